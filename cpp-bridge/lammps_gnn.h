@@ -1,0 +1,222 @@
+#ifndef LAMMPS_GNN_H
+#define LAMMPS_GNN_H
+
+/* Generated from src/ffi by cbindgen; do not edit. Regenerate: UPDATE_HEADER=1 cargo test --test c_header */
+
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+
+/*
+ Version of this C ABI; the plugin refuses a library with another version.
+ */
+#define GNN_API_VERSION 1
+
+/*
+ Opaque state of one pair style instance.
+ */
+typedef struct gnn_handle gnn_handle;
+
+/*
+ Per-atom arrays for one force call; `nall` = owned + ghost atoms. Vectors are `nall` rows of 3.
+ */
+typedef struct GnnAtoms {
+  int nlocal;
+  int nall;
+  const double *x;
+  const double *v;
+  const double *omega;
+  const double *radius;
+  const double *rmass;
+  /*
+   Atom types, 1-based.
+   */
+  const int *type_;
+  /*
+   Atom IDs (LAMMPS `tagint`, 32-bit with -DLAMMPS_SMALLBIG).
+   */
+  const int *tag;
+  const int *mask;
+  /*
+   Group bit of `fix freeze`, 0 if none.
+   */
+  int freeze_groupbit;
+  /*
+   Rigid-body mass per atom (0 if not in a body), or null without a rigid fix.
+   */
+  const double *mass_rigid;
+} GnnAtoms;
+
+/*
+ A half neighbour list (LAMMPS `NeighList`).
+ */
+typedef struct GnnNeighList {
+  int inum;
+  const int *ilist;
+  /*
+   Indexed by atom index.
+   */
+  const int *numneigh;
+  /*
+   Indexed by atom index; entries carry the special-bond bits above bit 29.
+   */
+  const int *const *firstneigh;
+  /*
+   `neighbor->ncalls`: changes whenever the list was rebuilt.
+   */
+  int64_t build;
+} GnnNeighList;
+
+/*
+ Settings of one force call.
+ */
+typedef struct GnnStep {
+  double dt;
+  /*
+   0 during the setup force call of a run (`update->setupflag`).
+   */
+  int history_update;
+  int newton_pair;
+  double special_lj[4];
+  int vflag_global;
+  int vflag_atom;
+} GnnStep;
+
+/*
+ Output arrays, accumulated into: `f`, `torque` (`nall` x 3), `virial` (6), `vatom`
+ (`nall` x 6, may be null unless `vflag_atom`).
+ */
+typedef struct GnnOutputs {
+  double *f;
+  double *torque;
+  double *virial;
+  double *vatom;
+} GnnOutputs;
+
+/*
+ Counts of one force call.
+ */
+typedef struct GnnStats {
+  int64_t pairs;
+  int64_t contacts;
+  /*
+   Contacts holding non-zero history after the call.
+   */
+  int64_t history_contacts;
+  /*
+   Bytes of history storage.
+   */
+  int64_t history_bytes;
+} GnnStats;
+
+
+
+#ifdef __cplusplus
+extern "C" {
+#endif // __cplusplus
+
+/*
+ The C ABI version of this library ([`GNN_API_VERSION`]).
+ */
+int gnn_api_version(void);
+
+/*
+ Creates a handle; never returns null unless allocation fails.
+ */
+struct gnn_handle *gnn_new(void);
+
+/*
+ Frees a handle made by [`gnn_new`]; null is ignored.
+
+ # Safety
+ `h` must come from [`gnn_new`] and not be used afterwards.
+ */
+void gnn_free(struct gnn_handle *h);
+
+/*
+ The message of the last failed call on `h` (empty after a successful call). The pointer
+ stays valid until the next call on `h`.
+
+ # Safety
+ `h` must be a live handle or null.
+ */
+const char *gnn_last_error(const struct gnn_handle *h);
+
+/*
+ Declares the number of atom types (resets all coefficients).
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_set_ntypes(struct gnn_handle *h, int ntypes);
+
+/*
+ Sets the analytic model of type pairs ilo..ihi x jlo..jhi from the arguments of a
+ `pair granular` pair_coeff line after the two type ranges (`narg` C strings).
+
+ # Safety
+ `args` must point to `narg` NUL-terminated strings.
+ */
+int gnn_pair_coeff(struct gnn_handle *h,
+                   int ilo,
+                   int ihi,
+                   int jlo,
+                   int jhi,
+                   int narg,
+                   const char *const *args);
+
+/*
+ Resolves all type pairs (mixing the unset ones) and sets up history storage.
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_init(struct gnn_handle *h);
+
+/*
+ History values per contact (0: the models keep no history). Valid after [`gnn_init`].
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_history_len(const struct gnn_handle *h);
+
+/*
+ The per-pair `cutoff` keyword of types (i, j) after [`gnn_init`], or -1 if none was given.
+
+ # Safety
+ `h` must be a live handle and `cutoff` a valid pointer.
+ */
+int gnn_pair_cutoff(struct gnn_handle *h, int i, int j, double *cutoff);
+
+/*
+ Writes a one-line description of the model of types (i, j) (pair_coeff syntax) into `buf`
+ (`len` bytes, NUL-terminated, truncated if needed).
+
+ # Safety
+ `buf` must hold `len` bytes.
+ */
+int gnn_describe(struct gnn_handle *h, int i, int j, char *buf, int len);
+
+/*
+ Computes every contact of the neighbour list with the analytic models and accumulates
+ forces, torques and virial into the caller's arrays.
+
+ # Safety
+ All pointers in the structs must be valid for the sizes they declare (see [`GnnAtoms`],
+ [`GnnNeighList`], [`GnnOutputs`]).
+ */
+int gnn_compute(struct gnn_handle *h,
+                const struct GnnAtoms *atoms,
+                const struct GnnNeighList *list,
+                const struct GnnStep *step,
+                struct GnnOutputs *out,
+                struct GnnStats *stats);
+
+#ifdef __cplusplus
+}  // extern "C"
+#endif  // __cplusplus
+
+#endif  /* LAMMPS_GNN_H */

@@ -1,0 +1,331 @@
+/* pair_style gnn: LAMMPS front end of the lammps-gnn library. */
+
+#include "pair_gnn.h"
+
+#include "lammps_gnn.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "fix.h"
+#include "force.h"
+#include "memory.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "update.h"
+#include "utils.h"
+
+#include <cstring>
+#include <vector>
+
+using namespace LAMMPS_NS;
+
+/* ---------------------------------------------------------------------- */
+
+PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
+{
+  single_enable = 0;
+  restartinfo = 0;
+  no_virial_fdotr_compute = 1;    // the library tallies the virial pair by pair
+  centroidstressflag = CENTROID_NOTAVAIL;
+  finitecutflag = 1;
+  comm_forward = 1;    // rigid-body masses of ghosts
+
+  handle = nullptr;
+  cutoff_global = -1.0;
+  history_len = 0;
+  history_bytes = 0.0;
+  onerad_dynamic = onerad_frozen = maxrad_dynamic = maxrad_frozen = nullptr;
+  freeze_group_bit = 0;
+  fix_rigid = nullptr;
+  mass_rigid = nullptr;
+  nmax = 0;
+
+  if (gnn_api_version() != GNN_API_VERSION)
+    error->all(FLERR, "Pair gnn: library C ABI version {} does not match the plugin's {}",
+               gnn_api_version(), GNN_API_VERSION);
+  handle = gnn_new();
+  if (!handle) error->all(FLERR, "Pair gnn: could not create the library handle");
+}
+
+/* ---------------------------------------------------------------------- */
+
+PairGNN::~PairGNN()
+{
+  gnn_free(handle);
+  if (allocated) {
+    memory->destroy(setflag);
+    memory->destroy(cutsq);
+    delete[] onerad_dynamic;
+    delete[] onerad_frozen;
+    delete[] maxrad_dynamic;
+    delete[] maxrad_frozen;
+  }
+  memory->destroy(mass_rigid);
+}
+
+/* ----------------------------------------------------------------------
+   turn a library return code into a LAMMPS error
+------------------------------------------------------------------------- */
+
+void PairGNN::check(int rc, const char *what)
+{
+  if (rc != 0) error->all(FLERR, "Pair gnn {}: {}", what, gnn_last_error(handle));
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairGNN::allocate()
+{
+  allocated = 1;
+  int n = atom->ntypes;
+  memory->create(setflag, n + 1, n + 1, "pair:setflag");
+  for (int i = 1; i <= n; i++)
+    for (int j = i; j <= n; j++) setflag[i][j] = 0;
+  memory->create(cutsq, n + 1, n + 1, "pair:cutsq");
+  onerad_dynamic = new double[n + 1];
+  onerad_frozen = new double[n + 1];
+  maxrad_dynamic = new double[n + 1];
+  maxrad_frozen = new double[n + 1];
+  check(gnn_set_ntypes(handle, n), "setup");
+}
+
+/* ----------------------------------------------------------------------
+   pair_style gnn none [cutoff X]
+   pair_style gnn MODEL [keyword value ...]   (learned model)
+------------------------------------------------------------------------- */
+
+void PairGNN::settings(int narg, char **arg)
+{
+  if (narg < 1)
+    error->all(FLERR, "Illegal pair_style gnn command: expected 'pair_style gnn none' or "
+                      "'pair_style gnn <model file>'");
+  model_file = arg[0];
+  int iarg = 1;
+  while (iarg < narg) {
+    if (strcmp(arg[iarg], "cutoff") == 0) {
+      if (iarg + 1 >= narg) error->all(FLERR, "Illegal pair_style gnn command: cutoff needs a value");
+      cutoff_global = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (cutoff_global <= 0.0)
+        error->all(FLERR, "Illegal pair_style gnn command: cutoff {} must be > 0", cutoff_global);
+      iarg += 2;
+    } else
+      error->all(FLERR, "Illegal pair_style gnn command: unknown keyword '{}' (valid: cutoff)",
+                 arg[iarg]);
+  }
+  if (model_file != "none")
+    error->all(FLERR,
+               "Pair gnn: learned model files are not supported by this build yet (got '{}'); "
+               "use 'pair_style gnn none' for the analytic granular models",
+               model_file);
+}
+
+/* ----------------------------------------------------------------------
+   pair_coeff I J <the arguments of pair granular>
+------------------------------------------------------------------------- */
+
+void PairGNN::coeff(int narg, char **arg)
+{
+  if (narg < 3)
+    error->all(FLERR, "Incorrect args for pair coefficients: pair_coeff I J <normal model> ... "
+                      "tangential <model> ... (the syntax of pair granular)");
+  if (!allocated) allocate();
+
+  int ilo, ihi, jlo, jhi;
+  utils::bounds(FLERR, arg[0], 1, atom->ntypes, ilo, ihi, error);
+  utils::bounds(FLERR, arg[1], 1, atom->ntypes, jlo, jhi, error);
+
+  check(gnn_pair_coeff(handle, ilo, ihi, jlo, jhi, narg - 2, arg + 2), "pair_coeff");
+
+  int count = 0;
+  for (int i = ilo; i <= ihi; i++)
+    for (int j = MAX(jlo, i); j <= jhi; j++) {
+      setflag[i][j] = 1;
+      count++;
+    }
+  if (count == 0) error->all(FLERR, "Incorrect args for pair coefficients");
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairGNN::init_style()
+{
+  if (!atom->radius_flag || !atom->rmass_flag || !atom->omega_flag)
+    error->all(FLERR, "Pair gnn requires atom_style sphere (per-atom radius, rmass and omega)");
+  if (comm->ghost_velocity == 0)
+    error->all(FLERR, "Pair gnn requires ghost atoms store velocity: add 'comm_modify vel yes'");
+
+  check(gnn_init(handle), "init");
+  history_len = gnn_history_len(handle);
+  if (history_len > 0) {
+    if (!atom->tag_enable)
+      error->all(FLERR, "Pair gnn with a history model requires atom IDs (atom_modify id yes)");
+    if (comm->nprocs > 1)
+      error->all(FLERR, "Pair gnn: tangential history across several MPI ranks is not supported "
+                        "yet; run on one rank or use tangential linear_nohistory");
+  }
+
+  neighbor->add_request(this, NeighConst::REQ_SIZE);
+
+  if (comm->me == 0) {
+    for (int i = 1; i <= atom->ntypes; i++)
+      for (int j = i; j <= atom->ntypes; j++) {
+        char buf[512];
+        if (gnn_describe(handle, i, j, buf, sizeof(buf)) == 0)
+          utils::logmesg(lmp, "pair gnn: types {} {}: {}\n", i, j, buf);
+      }
+    utils::logmesg(lmp, "pair gnn: {} history values per contact\n", history_len);
+  }
+
+  // fix freeze: a frozen particle acts as infinitely massive
+
+  auto freezes = modify->get_fix_by_style("^freeze");
+  if (freezes.size() > 1) error->all(FLERR, "Pair gnn: only one fix freeze at a time is allowed");
+  freeze_group_bit = freezes.empty() ? 0 : freezes.front()->groupbit;
+
+  // fix rigid: contacts use the body mass
+
+  fix_rigid = nullptr;
+  for (const auto &ifix : modify->get_fix_list())
+    if (ifix->rigid_flag) {
+      if (fix_rigid) error->all(FLERR, "Pair gnn: only one fix rigid at a time is allowed");
+      fix_rigid = ifix;
+    }
+
+  // largest radius per type, including particles that fix pour / fix deposit will insert
+
+  auto pours = modify->get_fix_by_style("^pour");
+  auto deposits = modify->get_fix_by_style("^deposit");
+  for (int i = 1; i <= atom->ntypes; i++) {
+    onerad_dynamic[i] = onerad_frozen[i] = 0.0;
+    for (auto &ifix : pours) {
+      int itype = i;
+      double maxrad = *((double *) ifix->extract("radius", itype));
+      if (maxrad > 0.0) onerad_dynamic[i] = maxrad;
+    }
+    for (auto &ifix : deposits) {
+      int itype = i;
+      double maxrad = *((double *) ifix->extract("radius", itype));
+      if (maxrad > 0.0) onerad_dynamic[i] = maxrad;
+    }
+  }
+  double *radius = atom->radius;
+  int *mask = atom->mask;
+  int *type = atom->type;
+  for (int i = 0; i < atom->nlocal; i++) {
+    double *target = (mask[i] & freeze_group_bit) ? onerad_frozen : onerad_dynamic;
+    target[type[i]] = MAX(target[type[i]], radius[i]);
+  }
+  MPI_Allreduce(&onerad_dynamic[1], &maxrad_dynamic[1], atom->ntypes, MPI_DOUBLE, MPI_MAX, world);
+  MPI_Allreduce(&onerad_frozen[1], &maxrad_frozen[1], atom->ntypes, MPI_DOUBLE, MPI_MAX, world);
+}
+
+/* ----------------------------------------------------------------------
+   interaction range of types i, j: the largest contact distance of their particles
+------------------------------------------------------------------------- */
+
+double PairGNN::init_one(int i, int j)
+{
+  double pair_cut = -1.0;
+  check(gnn_pair_cutoff(handle, i, j, &pair_cut), "init");
+  if (pair_cut > 0.0) return pair_cut;
+  if (cutoff_global > 0.0) return cutoff_global;
+
+  bool known = (maxrad_dynamic[i] > 0.0 && maxrad_dynamic[j] > 0.0) ||
+      (maxrad_dynamic[i] > 0.0 && maxrad_frozen[j] > 0.0) ||
+      (maxrad_frozen[i] > 0.0 && maxrad_dynamic[j] > 0.0);
+  if (known) return maxrad_dynamic[i] + maxrad_dynamic[j];
+
+  // no particle of type i or j exists yet: use the largest contact distance of any type
+  double cutmax = 0.0;
+  for (int k = 1; k <= atom->ntypes; k++) {
+    cutmax = MAX(cutmax, 2.0 * maxrad_dynamic[k]);
+    cutmax = MAX(cutmax, 2.0 * maxrad_frozen[k]);
+  }
+  return cutmax;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairGNN::compute(int eflag, int vflag)
+{
+  ev_init(eflag, vflag);
+
+  if (fix_rigid && neighbor->ago == 0) {
+    int tmp;
+    int *body = (int *) fix_rigid->extract("body", tmp);
+    auto mass_body = (double *) fix_rigid->extract("masstotal", tmp);
+    if (atom->nmax > nmax) {
+      memory->destroy(mass_rigid);
+      nmax = atom->nmax;
+      memory->create(mass_rigid, nmax, "pair:mass_rigid");
+    }
+    for (int i = 0; i < atom->nlocal; i++)
+      mass_rigid[i] = (body[i] >= 0) ? mass_body[body[i]] : 0.0;
+    comm->forward_comm(this);
+  }
+
+  const int nall = atom->nlocal + atom->nghost;
+  const bool have = nall > 0;
+
+  GnnAtoms atoms;
+  atoms.nlocal = atom->nlocal;
+  atoms.nall = nall;
+  atoms.x = have ? atom->x[0] : nullptr;
+  atoms.v = have ? atom->v[0] : nullptr;
+  atoms.omega = have ? atom->omega[0] : nullptr;
+  atoms.radius = atom->radius;
+  atoms.rmass = atom->rmass;
+  atoms.type_ = atom->type;
+  atoms.tag = atom->tag;
+  atoms.mask = atom->mask;
+  atoms.freeze_groupbit = freeze_group_bit;
+  atoms.mass_rigid = fix_rigid ? mass_rigid : nullptr;
+
+  GnnNeighList nl;
+  nl.inum = list->inum;
+  nl.ilist = list->ilist;
+  nl.numneigh = list->numneigh;
+  nl.firstneigh = list->firstneigh;
+  nl.build = neighbor->ncalls;
+
+  GnnStep step;
+  step.dt = update->dt;
+  step.history_update = update->setupflag == 0;
+  step.newton_pair = force->newton_pair;
+  for (int k = 0; k < 4; k++) step.special_lj[k] = force->special_lj[k];
+  step.vflag_global = vflag_global;
+  step.vflag_atom = vflag_atom;
+
+  GnnOutputs out;
+  out.f = have ? atom->f[0] : nullptr;
+  out.torque = have ? atom->torque[0] : nullptr;
+  out.virial = virial;
+  out.vatom = (vflag_atom && vatom) ? vatom[0] : nullptr;
+
+  GnnStats stats;
+  int rc = gnn_compute(handle, &atoms, &nl, &step, &out, &stats);
+  if (rc != 0) error->one(FLERR, "Pair gnn compute: {}", gnn_last_error(handle));
+  history_bytes = (double) stats.history_bytes;
+}
+
+/* ---------------------------------------------------------------------- */
+
+int PairGNN::pack_forward_comm(int n, int *list, double *buf, int /*pbc_flag*/, int * /*pbc*/)
+{
+  for (int i = 0; i < n; i++) buf[i] = mass_rigid[list[i]];
+  return n;
+}
+
+void PairGNN::unpack_forward_comm(int n, int first, double *buf)
+{
+  for (int i = 0; i < n; i++) mass_rigid[first + i] = buf[i];
+}
+
+/* ---------------------------------------------------------------------- */
+
+double PairGNN::memory_usage()
+{
+  return (double) nmax * sizeof(double) + history_bytes;
+}

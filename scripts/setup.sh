@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# One-time (idempotent) set-up of a fresh machine: Python venv with the pinned LAMMPS wheel,
+# Debian's LIGGGHTS, and release builds of the Rust library and the LAMMPS plugin.
+# A second run only checks and rebuilds what changed (seconds).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="$root/.venv"
+req="$root/scripts/requirements.txt"
+stamp="$venv/.requirements.sha256"
+
+log() { printf 'setup: %s\n' "$*"; }
+
+# 1. Python environment with the pip LAMMPS wheel
+if [ ! -x "$venv/bin/python" ]; then
+  log "creating $venv"
+  python3 -m venv "$venv"
+fi
+want="$(sha256sum "$req" | cut -d' ' -f1)"
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ] || [ ! -x "$venv/bin/lmp" ]; then
+  log "installing Python packages ($req)"
+  "$venv/bin/pip" install --quiet --disable-pip-version-check -r "$req"
+  echo "$want" > "$stamp"
+else
+  log "Python packages up to date"
+fi
+
+# 2. LIGGGHTS 3.8 from Debian (cross-checks)
+if ! command -v liggghts >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then
+    log "installing Debian liggghts"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq liggghts >/dev/null
+  else
+    log "WARNING: liggghts missing and not root; install it with: sudo apt-get install liggghts"
+  fi
+else
+  log "liggghts present"
+fi
+
+# 3. Rust library + C++ plugin against the wheel's headers
+"$root/scripts/build_plugin.sh"
+log "done; now: source scripts/env.sh"

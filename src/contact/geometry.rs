@@ -1,0 +1,107 @@
+//! Geometry and kinematics of one sphere-sphere contact, computed as LAMMPS `pair granular`
+//! does (`GranularModel::check_contact` and the first half of `calculate_forces`).
+
+use super::vec3::*;
+
+/// The state of the two particles of a candidate contact, as LAMMPS holds it at force time
+/// (velocities at the half step under velocity Verlet).
+#[derive(Clone, Copy, Debug)]
+pub struct PairState {
+    /// Positions [length], shape (3,).
+    pub xi: Vec3,
+    pub xj: Vec3,
+    /// Velocities [length/time].
+    pub vi: Vec3,
+    pub vj: Vec3,
+    /// Angular velocities [1/time].
+    pub omegai: Vec3,
+    pub omegaj: Vec3,
+    /// Radii [length].
+    pub radi: f64,
+    pub radj: f64,
+    /// Effective mass m_i m_j/(m_i + m_j) [mass] (or the other mass if one particle is frozen).
+    pub meff: f64,
+}
+
+/// Separation of two spheres before the contact test.
+#[derive(Clone, Copy, Debug)]
+pub struct Separation {
+    /// `x_i - x_j` (points from j to i).
+    pub dx: Vec3,
+    /// `|dx|^2`.
+    pub rsq: f64,
+    /// `R_i + R_j`.
+    pub radsum: f64,
+}
+
+/// `x_i - x_j` and the squared distance; the spheres touch when `rsq < radsum^2` (strict).
+#[inline(always)]
+pub fn separation(xi: &Vec3, xj: &Vec3, radi: f64, radj: f64) -> Separation {
+    let dx = sub3(xi, xj);
+    Separation { dx, rsq: lensq3(&dx), radsum: radi + radj }
+}
+
+impl Separation {
+    /// True when the spheres overlap (`rsq < radsum^2`, as `GranSubModNormal::touch`).
+    #[inline(always)]
+    pub fn touching(&self) -> bool {
+        self.rsq < self.radsum * self.radsum
+    }
+}
+
+/// Everything the sub-models read about a touching contact.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactGeometry {
+    /// `x_i - x_j`.
+    pub dx: Vec3,
+    /// Centre distance r [length] and its reciprocal.
+    pub r: f64,
+    pub rinv: f64,
+    /// Overlap delta = R_i + R_j - r [length].
+    pub delta: f64,
+    /// Effective radius R_eff = R_i R_j/(R_i + R_j) [length].
+    pub reff: f64,
+    /// delta R_eff [length^2].
+    pub dr: f64,
+    /// Unit normal from j to i.
+    pub nx: Vec3,
+    /// Normal relative velocity (v_i - v_j) . n [length/time]; negative while approaching.
+    pub vnnr: f64,
+    /// Relative tangential velocity at the contact, v_t - (R_i w_i + R_j w_j) x n.
+    pub vtr: Vec3,
+    /// |vtr|.
+    pub vrel: f64,
+    /// Contact radius a = sqrt(delta R_eff) [length], or 0 when no sub-model needs it.
+    pub contact_radius: f64,
+    /// Effective mass [mass].
+    pub meff: f64,
+    /// Radii of i and j [length] (lever arms of the torques).
+    pub radi: f64,
+    pub radj: f64,
+}
+
+/// Computes the contact geometry of two touching spheres.
+///
+/// `need_contact_radius` says whether any sub-model reads `a` (hertz, viscoelastic damping,
+/// mindlin); otherwise its square root is skipped, as LAMMPS does.
+#[inline(always)]
+pub fn contact_geometry(s: &PairState, sep: &Separation, need_contact_radius: bool) -> ContactGeometry {
+    let reff = s.radi * s.radj / sep.radsum;
+    let r = sep.rsq.sqrt();
+    let rinv = 1.0 / r;
+    let delta = sep.radsum - r;
+    let dr = delta * reff;
+    let nx = scale3(rinv, &sep.dx);
+
+    let vr = sub3(&s.vi, &s.vj);
+    let vnnr = dot3(&vr, &nx);
+    let vn = scale3(vnnr, &nx);
+    let vt = sub3(&vr, &vn);
+
+    let wr = add3(&scale3(s.radi, &s.omegai), &scale3(s.radj, &s.omegaj));
+    let vtr = sub3(&vt, &cross3(&wr, &nx));
+    let vrel = len3(&vtr);
+
+    let contact_radius = if need_contact_radius { dr.sqrt() } else { 0.0 };
+    ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, vnnr, vtr, vrel, contact_radius, meff: s.meff, radi: s.radi, radj: s.radj }
+}

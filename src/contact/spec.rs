@@ -1,0 +1,104 @@
+//! What a `pair_coeff` line says: the sub-model chosen for each slot with its raw coefficients,
+//! before mixing and resolution. Mixing works on specs, as LAMMPS mixes raw coefficients.
+
+/// A raw coefficient: a number, or `NULL` (allowed only where LAMMPS allows it: mindlin k_t).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Coeff {
+    Value(f64),
+    Null,
+}
+
+impl Coeff {
+    /// The numeric value; `NULL` is only accepted where the parser allowed it, so callers that
+    /// reach here with `Null` treat it as a programming error and get NaN.
+    pub fn value(self) -> f64 {
+        match self {
+            Coeff::Value(v) => v,
+            Coeff::Null => f64::NAN,
+        }
+    }
+}
+
+/// The slots of a granular contact model, in LAMMPS's order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    Normal,
+    Damping,
+    Tangential,
+    Rolling,
+    Twisting,
+}
+
+impl Slot {
+    pub const ALL: [Slot; 5] = [Slot::Normal, Slot::Damping, Slot::Tangential, Slot::Rolling, Slot::Twisting];
+
+    pub fn keyword(self) -> &'static str {
+        match self {
+            Slot::Normal => "normal",
+            Slot::Damping => "damping",
+            Slot::Tangential => "tangential",
+            Slot::Rolling => "rolling",
+            Slot::Twisting => "twisting",
+        }
+    }
+}
+
+/// One slot's choice: the sub-model keyword and its coefficients in input order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SubModelSpec {
+    pub name: String,
+    pub coeffs: Vec<Coeff>,
+}
+
+/// A complete contact-model specification for one type pair.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactSpec {
+    pub normal: SubModelSpec,
+    pub damping: SubModelSpec,
+    pub tangential: SubModelSpec,
+    pub rolling: SubModelSpec,
+    pub twisting: SubModelSpec,
+    /// `limit_damping`: clamp the total normal force at zero (no attraction from damping).
+    pub limit_damping: bool,
+    /// Per-pair `cutoff` keyword value, if given.
+    pub cutoff: Option<f64>,
+    /// True when `normal` holds mixed coefficients (hertz/material then stores E* itself).
+    pub mixed: bool,
+}
+
+impl ContactSpec {
+    pub fn slot(&self, slot: Slot) -> &SubModelSpec {
+        match slot {
+            Slot::Normal => &self.normal,
+            Slot::Damping => &self.damping,
+            Slot::Tangential => &self.tangential,
+            Slot::Rolling => &self.rolling,
+            Slot::Twisting => &self.twisting,
+        }
+    }
+
+    /// The specification as a `pair_coeff` argument string (for logs and model files).
+    pub fn to_args(&self) -> String {
+        let mut out = Vec::new();
+        for slot in Slot::ALL {
+            let s = self.slot(slot);
+            if slot != Slot::Normal {
+                out.push(slot.keyword().to_string());
+            }
+            out.push(s.name.clone());
+            for c in &s.coeffs {
+                out.push(match c {
+                    Coeff::Value(v) => format!("{v}"),
+                    Coeff::Null => "NULL".into(),
+                });
+            }
+        }
+        if self.limit_damping {
+            out.push("limit_damping".into());
+        }
+        if let Some(c) = self.cutoff {
+            out.push(format!("cutoff {c}"));
+        }
+        out.join(" ")
+    }
+}

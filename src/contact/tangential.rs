@@ -1,0 +1,139 @@
+//! Tangential (friction) sub-models: LAMMPS keywords `linear_nohistory`, `linear_history`,
+//! `mindlin` (gran_sub_mod_tangential.cpp, 22 Jul 2025).
+//!
+//! The history models keep the tangential spring displacement xi (3 values, in the frame of
+//! the contact owner i), rotate it into the current tangent plane (Luding 2008, eq. 17),
+//! integrate it with the relative tangential velocity (Thornton et al. 2013, eq. 18), and
+//! cap the force at the Coulomb limit mu |F_n|, resetting xi to the capped elastic part.
+
+use super::geometry::ContactGeometry;
+use super::vec3::*;
+
+/// Tolerance of the frame-rotation test, as LAMMPS's `EPSILON`.
+const FRAME_EPS: f64 = 1e-10;
+
+/// A resolved tangential sub-model of one type pair.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TangentialModel {
+    /// `linear_nohistory x_gamma_t mu`: viscous friction F_t = -min(mu F_n, eta_t v_rel) v_t/|v_t|.
+    LinearNoHistory { xt: f64, mu: f64 },
+    /// `linear_history k_t x_gamma_t mu`: spring k_t xi plus dashpot, Coulomb capped.
+    LinearHistory { k: f64, xt: f64, mu: f64 },
+    /// `mindlin k_t x_gamma_t mu`: as linear_history with stiffness k_t a (Mindlin 1949);
+    /// `k_t` = 8 G* when given as NULL.
+    Mindlin { k: f64, xt: f64, mu: f64 },
+}
+
+/// Inputs that the tangential model reads besides the geometry.
+#[derive(Clone, Copy, Debug)]
+pub struct TangentialInput<'g> {
+    pub geom: &'g ContactGeometry,
+    /// Normal damping coefficient eta_n of this contact.
+    pub damp_prefactor: f64,
+    /// |F_n,tot| after the optional damping limit.
+    pub fncrit: f64,
+    /// Timestep [time].
+    pub dt: f64,
+    /// False during the setup force call of a run (history is not integrated then).
+    pub history_update: bool,
+}
+
+impl TangentialModel {
+    /// The LAMMPS keyword of this sub-model.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TangentialModel::LinearNoHistory { .. } => "linear_nohistory",
+            TangentialModel::LinearHistory { .. } => "linear_history",
+            TangentialModel::Mindlin { .. } => "mindlin",
+        }
+    }
+
+    /// Number of history values per contact.
+    pub fn history_len(&self) -> usize {
+        match self {
+            TangentialModel::LinearNoHistory { .. } => 0,
+            _ => 3,
+        }
+    }
+
+    /// Whether the model needs the contact radius.
+    pub fn needs_contact_radius(&self) -> bool {
+        matches!(self, TangentialModel::Mindlin { .. })
+    }
+
+    /// Friction coefficient mu.
+    pub fn mu(&self) -> f64 {
+        match *self {
+            TangentialModel::LinearNoHistory { mu, .. }
+            | TangentialModel::LinearHistory { mu, .. }
+            | TangentialModel::Mindlin { mu, .. } => mu,
+        }
+    }
+
+    /// Tangential force on i [force]; updates `history` (length [`Self::history_len`]) in place.
+    #[inline(always)]
+    pub fn force(&self, input: &TangentialInput, history: &mut [f64]) -> Vec3 {
+        match *self {
+            TangentialModel::LinearNoHistory { xt, mu } => {
+                let g = input.geom;
+                let damp = xt * input.damp_prefactor;
+                let fscrit = mu * input.fncrit;
+                let fsmag = damp * g.vrel;
+                let ft = if g.vrel != 0.0 { fscrit.min_lammps(fsmag) / g.vrel } else { 0.0 };
+                scale3(-ft, &g.vtr)
+            }
+            TangentialModel::LinearHistory { k, xt, mu } => spring_dashpot_force(k, xt, mu, input, history),
+            TangentialModel::Mindlin { k, xt, mu } => {
+                spring_dashpot_force(k * input.geom.contact_radius, xt, mu, input, history)
+            }
+        }
+    }
+}
+
+/// The shared history model of linear_history (stiffness k_t) and mindlin (stiffness k_t a).
+#[inline(always)]
+fn spring_dashpot_force(k: f64, xt: f64, mu: f64, input: &TangentialInput, history: &mut [f64]) -> Vec3 {
+    let g = input.geom;
+    let damp = xt * input.damp_prefactor;
+    let fscrit = input.fncrit * mu;
+    let mut xi: Vec3 = [history[0], history[1], history[2]];
+
+    if input.history_update {
+        let rsht = dot3(&xi, &g.nx);
+        if rsht.abs() * k > FRAME_EPS * fscrit {
+            xi = rotate_rescale(&xi, &g.nx);
+        }
+        xi = add3(&xi, &scale3(input.dt, &g.vtr));
+    }
+
+    let fdamp = scale3(-damp, &g.vtr);
+    let mut fs = add3(&scale3(-k, &xi), &fdamp);
+
+    let magfs = len3(&fs);
+    if magfs > fscrit {
+        let shrmag = len3(&xi);
+        if shrmag != 0.0 {
+            // F_scrit (1/|F_t|), not F_scrit/|F_t|: the wheel's order (checked bit for bit).
+            fs = scale3(fscrit * (1.0 / magfs), &fs);
+            xi = scale3(-1.0 / k, &sub3(&fs, &fdamp));
+        } else {
+            fs = [0.0; 3];
+        }
+    }
+    history[0] = xi[0];
+    history[1] = xi[1];
+    history[2] = xi[2];
+    fs
+}
+
+/// `MIN(a, b)` exactly as the C macro `((a) < (b) ? (a) : (b))` (differs from f64::min on NaN).
+trait MinLammps {
+    fn min_lammps(self, other: f64) -> f64;
+}
+
+impl MinLammps for f64 {
+    #[inline(always)]
+    fn min_lammps(self, other: f64) -> f64 {
+        if self < other { self } else { other }
+    }
+}

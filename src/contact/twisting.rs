@@ -1,0 +1,19 @@
+//! Twisting-resistance slot. LAMMPS offers `none`, `marshall` and `sds`; pair gnn implements
+//! `none` and refuses the others with a clear message until they are implemented.
+
+/// A resolved twisting sub-model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TwistingModel {
+    /// No twisting resistance: costs nothing.
+    None,
+}
+
+impl TwistingModel {
+    pub fn name(&self) -> &'static str {
+        "none"
+    }
+    /// Number of history values per contact.
+    pub fn history_len(&self) -> usize {
+        0
+    }
+}

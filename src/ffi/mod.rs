@@ -1,0 +1,343 @@
+//! The C ABI of the library, used by the LAMMPS plugin in `cpp-bridge/`.
+//!
+//! Style of DeePMD-kit's C API: an opaque handle made by [`gnn_new`] and released by
+//! [`gnn_free`]; every call returns 0 on success and non-zero on error, with the message polled
+//! by [`gnn_last_error`]; all arrays are allocated by the caller (LAMMPS); no panic crosses the
+//! ABI (each exported body runs under `catch_unwind`). The header `cpp-bridge/lammps_gnn.h` is
+//! generated from this module by cbindgen and checked by a test.
+
+mod types;
+
+pub use types::*;
+
+use crate::error::{GnnError, Result};
+use crate::history::ContactHistory;
+use crate::pair::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, TypePairTable};
+use crate::contact::parse::parse_pair_coeff;
+use crate::contact::vec3::Vec3;
+use std::ffi::{c_char, c_int, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+/// Version of this C ABI; the plugin refuses a library with another version.
+pub const GNN_API_VERSION: c_int = 1;
+
+/// Opaque state of one pair style instance.
+pub struct GnnHandle {
+    table: Option<TypePairTable>,
+    history: ContactHistory,
+    initialized: bool,
+    error: CString,
+}
+
+impl GnnHandle {
+    fn set_error(&mut self, e: &GnnError) {
+        let msg = e.to_string().replace('\0', " ");
+        self.error = CString::new(msg).unwrap_or_default();
+    }
+}
+
+fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "panic".into()
+    }
+}
+
+/// Runs `f` on the handle, turning errors and panics into a return code and a message.
+fn guarded(h: *mut GnnHandle, f: impl FnOnce(&mut GnnHandle) -> Result<()>) -> c_int {
+    let Some(handle) = (unsafe { h.as_mut() }) else { return 2 };
+    let r = catch_unwind(AssertUnwindSafe(|| f(&mut *handle)));
+    match r {
+        Ok(Ok(())) => {
+            handle.error = CString::default();
+            0
+        }
+        Ok(Err(e)) => {
+            handle.set_error(&e);
+            1
+        }
+        Err(p) => {
+            handle.set_error(&GnnError::Internal(panic_text(p)));
+            3
+        }
+    }
+}
+
+fn abi<T>(msg: impl Into<String>) -> Result<T> {
+    Err(GnnError::Abi(msg.into()))
+}
+
+/// The C ABI version of this library ([`GNN_API_VERSION`]).
+#[no_mangle]
+pub extern "C" fn gnn_api_version() -> c_int {
+    GNN_API_VERSION
+}
+
+/// Creates a handle; never returns null unless allocation fails.
+#[no_mangle]
+pub extern "C" fn gnn_new() -> *mut GnnHandle {
+    catch_unwind(|| {
+        Box::into_raw(Box::new(GnnHandle {
+            table: None,
+            history: ContactHistory::new(0),
+            initialized: false,
+            error: CString::default(),
+        }))
+    })
+    .unwrap_or(std::ptr::null_mut())
+}
+
+/// Frees a handle made by [`gnn_new`]; null is ignored.
+///
+/// # Safety
+/// `h` must come from [`gnn_new`] and not be used afterwards.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_free(h: *mut GnnHandle) {
+    if !h.is_null() {
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(h))));
+    }
+}
+
+/// The message of the last failed call on `h` (empty after a successful call). The pointer
+/// stays valid until the next call on `h`.
+///
+/// # Safety
+/// `h` must be a live handle or null.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_last_error(h: *const GnnHandle) -> *const c_char {
+    match h.as_ref() {
+        Some(handle) => handle.error.as_ptr(),
+        None => c"null gnn handle".as_ptr(),
+    }
+}
+
+/// Declares the number of atom types (resets all coefficients).
+///
+/// # Safety
+/// `h` must be a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_set_ntypes(h: *mut GnnHandle, ntypes: c_int) -> c_int {
+    guarded(h, |s| {
+        if ntypes < 1 {
+            return abi(format!("number of atom types {ntypes} must be >= 1"));
+        }
+        s.table = Some(TypePairTable::new(ntypes as usize));
+        s.initialized = false;
+        s.history.clear();
+        Ok(())
+    })
+}
+
+/// Sets the analytic model of type pairs ilo..ihi x jlo..jhi from the arguments of a
+/// `pair granular` pair_coeff line after the two type ranges (`narg` C strings).
+///
+/// # Safety
+/// `args` must point to `narg` NUL-terminated strings.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_pair_coeff(
+    h: *mut GnnHandle,
+    ilo: c_int,
+    ihi: c_int,
+    jlo: c_int,
+    jhi: c_int,
+    narg: c_int,
+    args: *const *const c_char,
+) -> c_int {
+    guarded(h, |s| {
+        let Some(table) = s.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_pair_coeff") };
+        if narg < 0 || (narg > 0 && args.is_null()) {
+            return abi("null or negative argument list");
+        }
+        let mut strs = Vec::with_capacity(narg as usize);
+        for k in 0..narg as usize {
+            let p = *args.add(k);
+            if p.is_null() {
+                return abi(format!("argument {k} is null"));
+            }
+            match CStr::from_ptr(p).to_str() {
+                Ok(x) => strs.push(x),
+                Err(_) => return abi(format!("argument {k} is not UTF-8")),
+            }
+        }
+        let spec = parse_pair_coeff(&strs)?;
+        let to_u = |x: c_int| x.max(0) as usize;
+        table.set(to_u(ilo), to_u(ihi), to_u(jlo), to_u(jhi), &spec)?;
+        s.initialized = false;
+        Ok(())
+    })
+}
+
+/// Resolves all type pairs (mixing the unset ones) and sets up history storage.
+///
+/// # Safety
+/// `h` must be a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_init(h: *mut GnnHandle) -> c_int {
+    guarded(h, |s| {
+        let Some(table) = s.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_init") };
+        table.init()?;
+        let len = table.history_len();
+        if len != s.history.len_per_contact() {
+            s.history = ContactHistory::new(len);
+        }
+        s.initialized = true;
+        Ok(())
+    })
+}
+
+/// History values per contact (0: the models keep no history). Valid after [`gnn_init`].
+///
+/// # Safety
+/// `h` must be a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_history_len(h: *const GnnHandle) -> c_int {
+    h.as_ref().map(|s| s.history.len_per_contact() as c_int).unwrap_or(-1)
+}
+
+/// The per-pair `cutoff` keyword of types (i, j) after [`gnn_init`], or -1 if none was given.
+///
+/// # Safety
+/// `h` must be a live handle and `cutoff` a valid pointer.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_pair_cutoff(h: *mut GnnHandle, i: c_int, j: c_int, cutoff: *mut f64) -> c_int {
+    guarded(h, |s| {
+        if cutoff.is_null() {
+            return abi("null cutoff pointer");
+        }
+        let Some(spec) = s.table.as_ref().and_then(|t| t.spec(i.max(0) as usize, j.max(0) as usize)) else {
+            return abi(format!("type pair {i} {j} is not initialised"));
+        };
+        *cutoff = spec.cutoff.unwrap_or(-1.0);
+        Ok(())
+    })
+}
+
+/// Writes a one-line description of the model of types (i, j) (pair_coeff syntax) into `buf`
+/// (`len` bytes, NUL-terminated, truncated if needed).
+///
+/// # Safety
+/// `buf` must hold `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_describe(h: *mut GnnHandle, i: c_int, j: c_int, buf: *mut c_char, len: c_int) -> c_int {
+    guarded(h, |s| {
+        if buf.is_null() || len < 1 {
+            return abi("null or empty description buffer");
+        }
+        let Some(spec) = s.table.as_ref().and_then(|t| t.spec(i.max(0) as usize, j.max(0) as usize)) else {
+            return abi(format!("type pair {i} {j} is not initialised"));
+        };
+        let text = format!("{}{}", spec.to_args(), if spec.mixed { " (mixed)" } else { "" });
+        let bytes = text.as_bytes();
+        let n = bytes.len().min(len as usize - 1);
+        std::ptr::copy_nonoverlapping(bytes.as_ptr() as *const c_char, buf, n);
+        *buf.add(n) = 0;
+        Ok(())
+    })
+}
+
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T]> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return abi(format!("{what} is null"));
+    }
+    Ok(std::slice::from_raw_parts(p, n))
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T]> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return abi(format!("{what} is null"));
+    }
+    Ok(std::slice::from_raw_parts_mut(p, n))
+}
+
+/// Computes every contact of the neighbour list with the analytic models and accumulates
+/// forces, torques and virial into the caller's arrays.
+///
+/// # Safety
+/// All pointers in the structs must be valid for the sizes they declare (see [`GnnAtoms`],
+/// [`GnnNeighList`], [`GnnOutputs`]).
+#[no_mangle]
+pub unsafe extern "C" fn gnn_compute(
+    h: *mut GnnHandle,
+    atoms: *const GnnAtoms,
+    list: *const GnnNeighList,
+    step: *const GnnStep,
+    out: *mut GnnOutputs,
+    stats: *mut GnnStats,
+) -> c_int {
+    guarded(h, |s| {
+        if !s.initialized {
+            return abi("gnn_init must succeed before gnn_compute");
+        }
+        let (Some(a), Some(l), Some(st), Some(o)) = (atoms.as_ref(), list.as_ref(), step.as_ref(), out.as_mut()) else {
+            return abi("null argument to gnn_compute");
+        };
+        if a.nlocal < 0 || a.nall < a.nlocal || l.inum < 0 {
+            return abi(format!("inconsistent sizes nlocal {} nall {} inum {}", a.nlocal, a.nall, l.inum));
+        }
+        let nall = a.nall as usize;
+        let table = s.table.as_ref().expect("initialised");
+        let ntypes = table.ntypes();
+        let ilist = slice(l.ilist, l.inum as usize, "ilist")?;
+        let nrows = ilist.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+        if nrows > nall {
+            return abi("ilist refers to atoms beyond nall");
+        }
+        let type_ = slice(a.type_, nall, "type")?;
+        if let Some(bad) = type_.iter().find(|&&t| t < 1 || t as usize > ntypes) {
+            return abi(format!("atom type {bad} outside 1..{ntypes}"));
+        }
+        let atoms_arr = AtomArrays {
+            nlocal: a.nlocal as usize,
+            x: slice(a.x as *const Vec3, nall, "x")?,
+            v: slice(a.v as *const Vec3, nall, "v")?,
+            omega: slice(a.omega as *const Vec3, nall, "omega")?,
+            radius: slice(a.radius, nall, "radius")?,
+            rmass: slice(a.rmass, nall, "rmass")?,
+            type_,
+            tag: slice(a.tag, nall, "tag")?,
+            mask: slice(a.mask, nall, "mask")?,
+            freeze_groupbit: a.freeze_groupbit,
+            mass_rigid: if a.mass_rigid.is_null() { None } else { Some(slice(a.mass_rigid, nall, "mass_rigid")?) },
+        };
+        let nl = NeighborList {
+            ilist,
+            numneigh: slice(l.numneigh, nrows, "numneigh")?,
+            firstneigh: slice(l.firstneigh, nrows, "firstneigh")?,
+            build: l.build,
+        };
+        let settings = StepSettings {
+            dt: st.dt,
+            history_update: st.history_update != 0,
+            newton_pair: st.newton_pair != 0,
+            special_lj: st.special_lj,
+            vflag_global: st.vflag_global != 0,
+            vflag_atom: st.vflag_atom != 0,
+        };
+        if o.virial.is_null() {
+            return abi("virial is null");
+        }
+        let mut outputs = StepOutputs {
+            f: slice_mut(o.f as *mut Vec3, nall, "f")?,
+            torque: slice_mut(o.torque as *mut Vec3, nall, "torque")?,
+            virial: &mut *(o.virial as *mut [f64; 6]),
+            vatom: if settings.vflag_atom { Some(slice_mut(o.vatom as *mut [f64; 6], nall, "vatom")?) } else { None },
+        };
+        let r = compute_analytic(table.dense(), ntypes, &mut s.history, &atoms_arr, &nl, &settings, &mut outputs);
+        if let Some(stats) = stats.as_mut() {
+            stats.pairs = r.pairs as i64;
+            stats.contacts = r.contacts as i64;
+            stats.history_contacts = s.history.active_contacts() as i64;
+            stats.history_bytes = s.history.memory_bytes() as i64;
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,72 @@
+//! `#[repr(C)]` structs of the C ABI. Arrays are LAMMPS's own (contiguous `double **` storage
+//! passed as its first row), so nothing is copied.
+
+use std::ffi::c_int;
+
+/// Per-atom arrays for one force call; `nall` = owned + ghost atoms. Vectors are `nall` rows of 3.
+#[repr(C)]
+pub struct GnnAtoms {
+    pub nlocal: c_int,
+    pub nall: c_int,
+    pub x: *const f64,
+    pub v: *const f64,
+    pub omega: *const f64,
+    pub radius: *const f64,
+    pub rmass: *const f64,
+    /// Atom types, 1-based.
+    pub type_: *const c_int,
+    /// Atom IDs (LAMMPS `tagint`, 32-bit with -DLAMMPS_SMALLBIG).
+    pub tag: *const c_int,
+    pub mask: *const c_int,
+    /// Group bit of `fix freeze`, 0 if none.
+    pub freeze_groupbit: c_int,
+    /// Rigid-body mass per atom (0 if not in a body), or null without a rigid fix.
+    pub mass_rigid: *const f64,
+}
+
+/// A half neighbour list (LAMMPS `NeighList`).
+#[repr(C)]
+pub struct GnnNeighList {
+    pub inum: c_int,
+    pub ilist: *const c_int,
+    /// Indexed by atom index.
+    pub numneigh: *const c_int,
+    /// Indexed by atom index; entries carry the special-bond bits above bit 29.
+    pub firstneigh: *const *const c_int,
+    /// `neighbor->ncalls`: changes whenever the list was rebuilt.
+    pub build: i64,
+}
+
+/// Settings of one force call.
+#[repr(C)]
+pub struct GnnStep {
+    pub dt: f64,
+    /// 0 during the setup force call of a run (`update->setupflag`).
+    pub history_update: c_int,
+    pub newton_pair: c_int,
+    pub special_lj: [f64; 4],
+    pub vflag_global: c_int,
+    pub vflag_atom: c_int,
+}
+
+/// Output arrays, accumulated into: `f`, `torque` (`nall` x 3), `virial` (6), `vatom`
+/// (`nall` x 6, may be null unless `vflag_atom`).
+#[repr(C)]
+pub struct GnnOutputs {
+    pub f: *mut f64,
+    pub torque: *mut f64,
+    pub virial: *mut f64,
+    pub vatom: *mut f64,
+}
+
+/// Counts of one force call.
+#[repr(C)]
+#[derive(Default)]
+pub struct GnnStats {
+    pub pairs: i64,
+    pub contacts: i64,
+    /// Contacts holding non-zero history after the call.
+    pub history_contacts: i64,
+    /// Bytes of history storage.
+    pub history_bytes: i64,
+}

@@ -1,0 +1,127 @@
+use rustc_hash::FxHashMap;
+
+/// Neighbour-list-aligned history storage with ID-keyed transfer at re-neighbouring.
+#[derive(Debug, Default, Clone)]
+pub struct ContactHistory {
+    /// Values per contact (0 means no storage at all).
+    len: usize,
+    /// Start slot of each `ii` entry of the list, length inum + 1.
+    offsets: Vec<usize>,
+    /// Atom IDs (tag_i, tag_j) of each slot at the last rebuild.
+    keys: Vec<(i32, i32)>,
+    /// History values, `len` per slot.
+    values: Vec<f64>,
+    /// Neighbour-list build counter that the slots correspond to.
+    build: Option<i64>,
+}
+
+/// The shape of a neighbour list, as far as the history needs it.
+pub struct ListShape<'a> {
+    /// Owner of each `ii` entry.
+    pub ilist: &'a [i32],
+    /// Number of neighbours of each atom (indexed by local atom index).
+    pub numneigh: &'a [i32],
+    /// First neighbour pointer of each atom (indexed by local atom index).
+    pub firstneigh: &'a [*const i32],
+}
+
+const NEIGHMASK: i32 = 0x1FFF_FFFF;
+
+impl ContactHistory {
+    pub fn new(len: usize) -> Self {
+        ContactHistory { len, ..Default::default() }
+    }
+
+    /// Values per contact.
+    pub fn len_per_contact(&self) -> usize {
+        self.len
+    }
+
+    /// Number of contacts that currently hold non-zero history.
+    pub fn active_contacts(&self) -> usize {
+        if self.len == 0 {
+            return 0;
+        }
+        self.values.chunks_exact(self.len).filter(|h| h.iter().any(|&v| v != 0.0)).count()
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.offsets.capacity() * 8 + self.keys.capacity() * 8 + self.values.capacity() * 8
+    }
+
+    /// Makes the slots match the list: a no-op when the list has not been rebuilt since the
+    /// last call (`build` unchanged and same shape); otherwise transfers history by atom IDs.
+    ///
+    /// # Safety
+    /// `firstneigh[i]` must point to `numneigh[i]` valid entries for each `i` in `ilist`, and
+    /// `tag` must cover every index in the list.
+    pub unsafe fn sync(&mut self, build: i64, list: &ListShape, tag: &[i32]) {
+        if self.len == 0 {
+            return;
+        }
+        let inum = list.ilist.len();
+        let total: usize = list.ilist.iter().map(|&i| list.numneigh[i as usize] as usize).sum();
+        if self.build == Some(build) && self.offsets.len() == inum + 1 && self.offsets[inum] == total {
+            return;
+        }
+        // Old contacts with non-zero history, keyed by their ordered atom IDs.
+        let mut old: FxHashMap<(i32, i32), usize> = FxHashMap::default();
+        for (s, key) in self.keys.iter().enumerate() {
+            let h = &self.values[s * self.len..(s + 1) * self.len];
+            if h.iter().any(|&v| v != 0.0) {
+                old.insert(*key, s);
+            }
+        }
+        let mut offsets = Vec::with_capacity(inum + 1);
+        let mut keys = Vec::with_capacity(total);
+        let mut values = vec![0.0; total * self.len];
+        let mut slot = 0;
+        for &i in list.ilist {
+            let i = i as usize;
+            offsets.push(slot);
+            let n = list.numneigh[i] as usize;
+            let jlist = std::slice::from_raw_parts(list.firstneigh[i], n);
+            for &jraw in jlist {
+                let j = (jraw & NEIGHMASK) as usize;
+                let key = (tag[i], tag[j]);
+                if !old.is_empty() {
+                    let dst = &mut values[slot * self.len..(slot + 1) * self.len];
+                    if let Some(&s) = old.get(&key) {
+                        dst.copy_from_slice(&self.values[s * self.len..(s + 1) * self.len]);
+                    } else if let Some(&s) = old.get(&(key.1, key.0)) {
+                        for (d, v) in dst.iter_mut().zip(&self.values[s * self.len..(s + 1) * self.len]) {
+                            *d = -*v;
+                        }
+                    }
+                }
+                keys.push(key);
+                slot += 1;
+            }
+        }
+        offsets.push(slot);
+        self.offsets = offsets;
+        self.keys = keys;
+        self.values = values;
+        self.build = Some(build);
+    }
+
+    /// History of the contacts of list entry `ii` (`numneigh * len` values), or an empty slice
+    /// when no history is stored.
+    #[inline(always)]
+    pub fn row_mut(&mut self, ii: usize) -> &mut [f64] {
+        if self.len == 0 {
+            return &mut [];
+        }
+        let (a, b) = (self.offsets[ii], self.offsets[ii + 1]);
+        &mut self.values[a * self.len..b * self.len]
+    }
+
+    /// Forgets everything (e.g. after the model table changed).
+    pub fn clear(&mut self) {
+        self.offsets.clear();
+        self.keys.clear();
+        self.values.clear();
+        self.build = None;
+    }
+}

@@ -1,0 +1,15 @@
+//! lammps-gnn: a learned granular contact model for LAMMPS (`pair_style gnn`), with the
+//! analytic `pair granular` models as the per-contact fallback.
+//!
+//! Layout: [`contact`] holds the analytic sub-models (normal, damping, tangential, rolling,
+//! twisting) and contact geometry; [`history`] the per-contact history storage; [`pair`] the
+//! type-pair table and the force loop over a LAMMPS neighbour list; [`ffi`] the C ABI used by
+//! the C++ plugin in `cpp-bridge/`.
+
+pub mod contact;
+pub mod error;
+pub mod ffi;
+pub mod history;
+pub mod pair;
+
+pub use error::{GnnError, Result};

@@ -1,0 +1,8 @@
+//! The pair style's work: the per-type-pair model table and the force loop over the LAMMPS
+//! neighbour list.
+
+pub mod kernel;
+pub mod table;
+
+pub use kernel::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, StepStats};
+pub use table::TypePairTable;

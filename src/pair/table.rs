@@ -1,0 +1,112 @@
+//! The per-type-pair table of contact models: explicit `pair_coeff` lines, then mixing for the
+//! pairs left unset, as LAMMPS `PairGranular::coeff` and `init_one` do.
+
+use crate::contact::mixing::mix_specs;
+use crate::contact::spec::ContactSpec;
+use crate::contact::ContactModel;
+use crate::error::{GnnError, Result};
+
+/// Contact models of every type pair (1-based types, symmetric).
+#[derive(Clone, Debug, Default)]
+pub struct TypePairTable {
+    ntypes: usize,
+    /// Explicit specs, index `i * (ntypes + 1) + j` with i <= j.
+    explicit: Vec<Option<ContactSpec>>,
+    /// Resolved models for all (i, j) after [`TypePairTable::init`], symmetric.
+    models: Vec<Option<ContactModel>>,
+    /// Resolved specs (explicit or mixed), symmetric.
+    resolved: Vec<Option<ContactSpec>>,
+}
+
+impl TypePairTable {
+    pub fn new(ntypes: usize) -> Self {
+        let n = (ntypes + 1) * (ntypes + 1);
+        TypePairTable { ntypes, explicit: vec![None; n], models: vec![None; n], resolved: vec![None; n] }
+    }
+
+    pub fn ntypes(&self) -> usize {
+        self.ntypes
+    }
+
+    #[inline(always)]
+    fn idx(&self, i: usize, j: usize) -> usize {
+        i * (self.ntypes + 1) + j
+    }
+
+    /// Sets the spec of all pairs (i, j) with ilo <= i <= ihi, max(jlo, i) <= j <= jhi; returns
+    /// how many pairs were set (LAMMPS's rule: 0 is an error).
+    pub fn set(&mut self, ilo: usize, ihi: usize, jlo: usize, jhi: usize, spec: &ContactSpec) -> Result<usize> {
+        if ilo < 1 || jlo < 1 || ihi > self.ntypes || jhi > self.ntypes || ilo > ihi || jlo > jhi {
+            return Err(GnnError::Abi(format!(
+                "type range {ilo}*{ihi} {jlo}*{jhi} outside 1..{} or empty",
+                self.ntypes
+            )));
+        }
+        let mut count = 0;
+        for i in ilo..=ihi {
+            for j in jlo.max(i)..=jhi {
+                let k = self.idx(i, j);
+                self.explicit[k] = Some(spec.clone());
+                count += 1;
+            }
+        }
+        if count == 0 {
+            return Err(GnnError::Coeff("incorrect type ranges: no type pair was set".into()));
+        }
+        Ok(count)
+    }
+
+    /// Whether the pair (i, j) was set by a pair_coeff line.
+    pub fn is_explicit(&self, i: usize, j: usize) -> bool {
+        let (a, b) = (i.min(j), i.max(j));
+        self.explicit[self.idx(a, b)].is_some()
+    }
+
+    /// Resolves every pair: explicit ones as given, others mixed from (i, i) and (j, j).
+    pub fn init(&mut self) -> Result<()> {
+        for i in 1..=self.ntypes {
+            for j in i..=self.ntypes {
+                let spec = match &self.explicit[self.idx(i, j)] {
+                    Some(s) => s.clone(),
+                    None => {
+                        let (Some(a), Some(b)) = (&self.explicit[self.idx(i, i)], &self.explicit[self.idx(j, j)]) else {
+                            return Err(GnnError::Mixing(format!(
+                                "all pair coeffs are not set: type pair {i} {j} has no pair_coeff and cannot be mixed \
+                                 (types {i} and {j} each need one)"
+                            )));
+                        };
+                        mix_specs(i, j, a, b)?
+                    }
+                };
+                let model = ContactModel::from_spec(&spec)?;
+                let (k1, k2) = (self.idx(i, j), self.idx(j, i));
+                self.models[k1] = Some(model.clone());
+                self.models[k2] = Some(model);
+                self.resolved[k1] = Some(spec.clone());
+                self.resolved[k2] = Some(spec);
+            }
+        }
+        Ok(())
+    }
+
+    /// The resolved model of types (i, j); `None` before [`TypePairTable::init`].
+    #[inline(always)]
+    pub fn model(&self, i: usize, j: usize) -> Option<&ContactModel> {
+        self.models.get(self.idx(i, j)).and_then(|m| m.as_ref())
+    }
+
+    /// The resolved spec of types (i, j).
+    pub fn spec(&self, i: usize, j: usize) -> Option<&ContactSpec> {
+        self.resolved.get(self.idx(i, j)).and_then(|m| m.as_ref())
+    }
+
+    /// Largest history length over all pairs (0: no history storage at all).
+    pub fn history_len(&self) -> usize {
+        self.models.iter().flatten().map(|m| m.history_len()).max().unwrap_or(0)
+    }
+
+    /// Dense table of resolved models for the kernel, index `i * (ntypes + 1) + j`.
+    pub fn dense(&self) -> &[Option<ContactModel>] {
+        &self.models
+    }
+}
