@@ -6,7 +6,7 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum GnnError {
     /// A `pair_coeff` line that cannot be parsed or has an invalid coefficient.
-    #[error("pair_coeff: {0}")]
+    #[error("{0}")]
     Coeff(String),
     /// Two type pairs whose models cannot be mixed, or a type pair with no model.
     #[error("{0}")]

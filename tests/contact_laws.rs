@@ -1,0 +1,263 @@
+//! Closed-form results and invariants of the analytic contact models.
+
+use lammps_gnn::contact::parse::parse_pair_coeff;
+use lammps_gnn::contact::vec3::*;
+use lammps_gnn::contact::{contact_geometry, evaluate, separation, ContactModel, PairState};
+use proptest::prelude::*;
+
+fn model(args: &str) -> ContactModel {
+    let a: Vec<&str> = args.split_whitespace().collect();
+    ContactModel::from_spec(&parse_pair_coeff(&a).expect("valid pair_coeff")).expect("resolves")
+}
+
+fn pair(xi: Vec3, xj: Vec3, vi: Vec3, vj: Vec3, wi: Vec3, wj: Vec3, radi: f64, radj: f64, meff: f64) -> PairState {
+    PairState { xi, xj, vi, vj, omegai: wi, omegaj: wj, radi, radj, meff }
+}
+
+/// Force on i for a static pair along x with overlap about `delta`, and the overlap the
+/// geometry computed from the positions (round-off of r = R_i + R_j - delta).
+fn static_force(m: &ContactModel, radi: f64, radj: f64, delta: f64) -> (Vec3, f64) {
+    let s = pair([0.0; 3], [-(radi + radj - delta), 0.0, 0.0], [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3], radi, radj, 1.0);
+    let sep = separation(&s.xi, &s.xj, s.radi, s.radj);
+    assert!(sep.touching());
+    let g = contact_geometry(&s, &sep, m.needs_contact_radius);
+    let mut h = vec![0.0; m.history_len()];
+    assert!((g.delta - delta).abs() <= 1e-15 * (radi + radj) * 4.0);
+    (evaluate(m, &g, &mut h, true, 1e-6).force, g.delta)
+}
+
+#[test]
+fn hertz_material_force_follows_hertz_law() {
+    // F = (4/3) E* sqrt(R_eff) delta^(3/2), E* = 1/(2 (1 - nu^2)/E) for equal materials.
+    let (e, nu): (f64, f64) = (7.0e10, 0.22);
+    let m = model("hertz/material 7e10 0.0 0.22 damping velocity tangential linear_nohistory 0 0");
+    let (ri, rj): (f64, f64) = (1.0e-3, 0.6e-3);
+    let reff = ri * rj / (ri + rj);
+    let estar = e / (2.0 * (1.0 - nu * nu));
+    for delta in [1e-9f64, 1e-7, 1e-6, 1e-5, 1e-4] {
+        let (f, delta) = static_force(&m, ri, rj, delta);
+        let expect = 4.0 / 3.0 * estar * reff.sqrt() * delta.powf(1.5);
+        assert!(((f[0] - expect) / expect).abs() < 1e-9, "delta {delta}: {} vs {expect}", f[0]);
+        assert_eq!(f[1], 0.0);
+        assert_eq!(f[2], 0.0);
+    }
+}
+
+#[test]
+fn hooke_and_hertz_forces_are_closed_form() {
+    let hooke = model("hooke 1000 0 damping velocity tangential linear_nohistory 0 0");
+    let hertz = model("hertz 2e6 0 damping velocity tangential linear_nohistory 0 0");
+    for delta in [1e-6f64, 1e-4, 1e-3] {
+        let (f, delta) = static_force(&hooke, 1e-2, 1e-2, delta);
+        assert!((f[0] - 1000.0 * delta).abs() <= 1e-12 * 1000.0 * delta);
+        let (f, delta) = static_force(&hertz, 1e-2, 1e-2, delta);
+        let a = (0.5e-2 * delta).sqrt();
+        assert!((f[0] - 2e6 * a * delta).abs() <= 1e-12 * 2e6 * a * delta);
+    }
+}
+
+/// Head-on impact of two equal spheres integrated with velocity Verlet (LAMMPS's integrator);
+/// returns (restitution coefficient, contact duration).
+fn binary_impact(m: &ContactModel, v0: f64, radius: f64, mass: f64, dt_per_tc: f64, tc_guess: f64) -> (f64, f64) {
+    let dt = tc_guess * dt_per_tc;
+    let mut xi = 0.0f64;
+    let (mut vi, mut vj) = (v0 / 2.0, -v0 / 2.0);
+    let force = |xi: f64, xj: f64, vi: f64, vj: f64| -> f64 {
+        let s = pair([xj, 0.0, 0.0], [xi, 0.0, 0.0], [vj, 0.0, 0.0], [vi, 0.0, 0.0], [0.0; 3], [0.0; 3], radius, radius, mass / 2.0);
+        let sep = separation(&s.xi, &s.xj, s.radi, s.radj);
+        if !sep.touching() {
+            return 0.0;
+        }
+        let g = contact_geometry(&s, &sep, m.needs_contact_radius);
+        let mut h = vec![0.0; m.history_len()];
+        -evaluate(m, &g, &mut h, true, dt).force[0] // force on the left sphere i
+    };
+    // start just touching
+    let mut xj = xi + 2.0 * radius;
+    let mut f = force(xi, xj, vi, vj);
+    let (mut t, mut t_in, mut in_contact, mut ever) = (0.0, 0.0, false, false);
+    loop {
+        vi += 0.5 * dt * f / mass;
+        vj -= 0.5 * dt * f / mass;
+        xi += dt * vi;
+        xj += dt * vj;
+        f = force(xi, xj, vi, vj);
+        vi += 0.5 * dt * f / mass;
+        vj -= 0.5 * dt * f / mass;
+        t += dt;
+        let touching = xj - xi < 2.0 * radius;
+        if touching && !in_contact {
+            t_in = t;
+            ever = true;
+        }
+        if !touching && in_contact {
+            return ((vj - vi) / v0, t - t_in);
+        }
+        in_contact = touching;
+        assert!(t < 100.0 * tc_guess || !ever, "impact did not end");
+        assert!(t < 1000.0 * tc_guess, "impact never started");
+    }
+}
+
+#[test]
+fn coeff_restitution_with_hooke_gives_the_requested_restitution() {
+    // Linear spring-dashpot: e = exp(-pi zeta / sqrt(1 - zeta^2)) exactly in the dt -> 0 limit,
+    // and coeff_restitution chooses zeta from e.
+    let (k, mass, r): (f64, f64, f64) = (1.0e4, 1.0e-3, 1.0e-3);
+    let tc = std::f64::consts::PI / (k / (mass / 2.0)).sqrt();
+    for e in [0.5, 0.7, 0.9, 0.95] {
+        let m = model(&format!("hooke {k} {e} damping coeff_restitution tangential linear_nohistory 0 0"));
+        for v in [0.01, 0.1, 1.0] {
+            let (e_sim, _) = binary_impact(&m, v, r, mass, 1e-4, tc);
+            assert!((e_sim - e).abs() < 2e-3, "e {e} v {v}: simulated {e_sim}");
+        }
+    }
+}
+
+#[test]
+fn mass_velocity_damping_matches_damped_oscillator() {
+    let (k, mass, r, c2): (f64, f64, f64, f64) = (1.0e4, 1.0e-3, 1.0e-3, 500.0);
+    let meff = mass / 2.0;
+    let eta = c2 * meff;
+    let w0 = (k / meff).sqrt();
+    let zeta = eta / (2.0 * (k * meff).sqrt());
+    let e_exact = (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+    let tc_exact = std::f64::consts::PI / (w0 * (1.0 - zeta * zeta).sqrt());
+    let m = model(&format!("hooke {k} {c2} damping mass_velocity tangential linear_nohistory 0 0"));
+    let (e_sim, tc_sim) = binary_impact(&m, 0.1, r, mass, 1e-4, tc_exact);
+    assert!((e_sim - e_exact).abs() < 2e-3, "{e_sim} vs {e_exact}");
+    assert!((tc_sim - tc_exact).abs() / tc_exact < 2e-3, "{tc_sim} vs {tc_exact}");
+    // velocity damping with eta_n0 = eta gives the same oscillator
+    let mv = model(&format!("hooke {k} {eta} damping velocity tangential linear_nohistory 0 0"));
+    let (e_v, _) = binary_impact(&mv, 0.1, r, mass, 1e-4, tc_exact);
+    assert!((e_v - e_exact).abs() < 2e-3, "{e_v} vs {e_exact}");
+}
+
+#[test]
+fn hertzian_restitution_of_each_damping_model() {
+    // Glass-like beads, 1 mm radius.
+    let (r, rho): (f64, f64) = (1.0e-3, 2500.0);
+    let mass = rho * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let e_req = 0.8;
+    let hertz_tc = |v: f64| {
+        let estar = 7e10 / (2.0 * (1.0 - 0.22 * 0.22));
+        2.87 * ((mass / 2.0).powi(2) / ((r / 2.0) * estar * estar * v)).powf(0.2)
+    };
+    let e_of = |damping: &str, v: f64| {
+        let m = model(&format!("hertz/material 7e10 {e_req} 0.22 damping {damping} tangential linear_nohistory 0 0"));
+        binary_impact(&m, v, r, mass, 2e-4, hertz_tc(v)).0
+    };
+    // coeff_restitution and tsuji: damping ~ sqrt(m k(delta)) makes e independent of speed.
+    let cr: Vec<f64> = [0.01, 0.1, 1.0].iter().map(|&v| e_of("coeff_restitution", v)).collect();
+    for e in &cr {
+        assert!((e - e_req).abs() < 1e-5, "coeff_restitution gives {e}, requested {e_req}");
+    }
+    let ts: Vec<f64> = [0.01, 0.1, 1.0].iter().map(|&v| e_of("tsuji", v)).collect();
+    eprintln!("coeff_restitution e(v) = {cr:?}, tsuji e(v) = {ts:?} (requested {e_req})");
+    assert!((ts[0] - ts[2]).abs() < 2e-3, "tsuji restitution depends on speed: {ts:?}");
+    assert!((ts[1] - e_req).abs() > 0.01, "tsuji is known to miss the requested restitution: {ts:?}");
+    // viscoelastic: e falls as impact speed grows (Brilliantov et al. 1996).
+    let m = model("hertz/material 7e10 1e10 0.22 damping viscoelastic tangential linear_nohistory 0 0");
+    let ve: Vec<f64> = [0.01, 0.1, 1.0].iter().map(|&v| binary_impact(&m, v, r, mass, 2e-4, hertz_tc(v)).0).collect();
+    assert!(ve[0] > ve[1] && ve[1] > ve[2] && ve[2] > 0.0 && ve[0] < 1.0, "viscoelastic {ve:?}");
+}
+
+fn arb_vec(scale: f64) -> impl Strategy<Value = Vec3> {
+    prop::array::uniform3(-scale..scale)
+}
+
+fn history_models() -> Vec<ContactModel> {
+    vec![
+        model("hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5"),
+        model("hertz/material 1e7 0.5 0.3 damping tsuji tangential mindlin 2e6 0.5 0.3"),
+        model("hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5"),
+        model("hertz 1e6 1e3 damping viscoelastic tangential linear_history 85 0.0 0.7"),
+        model("hooke 300 20 damping velocity tangential linear_nohistory 0.5 0.4 limit_damping"),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn newton_third_law_and_angular_momentum(
+        which in 0usize..5, dir in arb_vec(1.0), overlap in 1e-6f64..0.2,
+        vi in arb_vec(0.5), vj in arb_vec(0.5), wi in arb_vec(100.0), wj in arb_vec(100.0),
+        hist in arb_vec(1e-4), radi in 0.3e-3f64..1e-3, radj in 0.3e-3f64..1e-3,
+    ) {
+        let m = &history_models()[which];
+        let nrm = len3(&dir);
+        prop_assume!(nrm > 1e-3);
+        let n = scale3(1.0 / nrm, &dir);
+        let r = (radi + radj) * (1.0 - overlap * 0.5);
+        let xj = scale3(-r, &n);
+        let s_ij = pair([0.0; 3], xj, vi, vj, wi, wj, radi, radj, 1e-6);
+        let s_ji = pair(xj, [0.0; 3], vj, vi, wj, wi, radj, radi, 1e-6);
+        let sep_ij = separation(&s_ij.xi, &s_ij.xj, radi, radj);
+        let sep_ji = separation(&s_ji.xi, &s_ji.xj, radj, radi);
+        prop_assume!(sep_ij.touching());
+        let g_ij = contact_geometry(&s_ij, &sep_ij, m.needs_contact_radius);
+        let g_ji = contact_geometry(&s_ji, &sep_ji, m.needs_contact_radius);
+        let hl = m.history_len();
+        let mut h_ij: Vec<f64> = hist[..hl].to_vec();
+        let mut h_ji: Vec<f64> = hist[..hl].iter().map(|x| -x).collect();
+        let c_ij = evaluate(m, &g_ij, &mut h_ij, true, 1e-6);
+        let c_ji = evaluate(m, &g_ji, &mut h_ji, true, 1e-6);
+        let fmag = len3(&c_ij.force).max(1e-300);
+        for k in 0..3 {
+            prop_assert!((c_ij.force[k] + c_ji.force[k]).abs() <= 1e-12 * fmag, "Newton 3: {:?} {:?}", c_ij.force, c_ji.force);
+            prop_assert!((h_ij.get(k).copied().unwrap_or(0.0) + h_ji.get(k).copied().unwrap_or(0.0)).abs()
+                <= 1e-12 * (len3(&hist) + 1e-300), "history antisymmetric");
+        }
+        // angular momentum: (x_i - x_j) x F_i + tau_i + tau_j = 0
+        let lever = cross3(&g_ij.dx, &c_ij.force);
+        let tmag = len3(&c_ij.torque_i) + len3(&lever) + 1e-300;
+        for k in 0..3 {
+            prop_assert!((lever[k] + c_ij.torque_i[k] + c_ij.torque_j[k]).abs() <= 1e-12 * tmag);
+        }
+    }
+
+    #[test]
+    fn coulomb_bound_holds(
+        which in 0usize..5, overlap in 1e-6f64..0.1, vi in arb_vec(2.0), wi in arb_vec(1000.0),
+        hist in arb_vec(1e-3),
+    ) {
+        let m = &history_models()[which];
+        let (radi, radj) = (0.5e-3, 0.7e-3);
+        let xj = [-(radi + radj) * (1.0 - overlap * 0.5), 0.0, 0.0];
+        let s = pair([0.0; 3], xj, vi, [0.0; 3], wi, [0.0; 3], radi, radj, 1e-6);
+        let sep = separation(&s.xi, &s.xj, radi, radj);
+        let g = contact_geometry(&s, &sep, m.needs_contact_radius);
+        let mut h: Vec<f64> = hist[..m.history_len()].to_vec();
+        let c = evaluate(m, &g, &mut h, true, 1e-6);
+        let mu = m.tangential.mu();
+        prop_assert!(len3(&c.ft) <= mu * c.fn_total.abs() * (1.0 + 1e-12) + 1e-300,
+            "|Ft| = {} > mu |Fn| = {}", len3(&c.ft), mu * c.fn_total.abs());
+        // tangential force lies in the tangent plane
+        prop_assert!(dot3(&c.ft, &g.nx).abs() <= 1e-9 * (len3(&c.ft) + 1e-300) + 1e-300);
+    }
+
+    #[test]
+    fn rotation_keeps_history_magnitude_and_projects_it(v in arb_vec(1.0), dir in arb_vec(1.0)) {
+        let nrm = len3(&dir);
+        prop_assume!(nrm > 1e-3);
+        let n = scale3(1.0 / nrm, &dir);
+        let r = rotate_rescale(&v, &n);
+        let perp = len3(&sub3(&v, &scale3(dot3(&v, &n), &n)));
+        if perp > 1e-9 * len3(&v) {
+            prop_assert!((len3(&r) - len3(&v)).abs() <= 1e-12 * len3(&v));
+            prop_assert!(dot3(&r, &n).abs() <= 1e-12 * len3(&v));
+        }
+    }
+
+    #[test]
+    fn no_force_without_overlap(gap in 1e-12f64..1e-3, dir in arb_vec(1.0)) {
+        let nrm = len3(&dir);
+        prop_assume!(nrm > 1e-3);
+        let n = scale3(1.0 / nrm, &dir);
+        let (radi, radj) = (0.5e-3, 0.7e-3);
+        let xj = scale3(-(radi + radj + gap), &n);
+        let sep = separation(&[0.0; 3], &xj, radi, radj);
+        prop_assert!(!sep.touching() || (radi + radj - sep.rsq.sqrt()) <= 1e-15);
+    }
+}

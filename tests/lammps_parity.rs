@@ -1,0 +1,137 @@
+//! `pair_style gnn none` against LAMMPS `pair_style granular` with the same pair_coeff lines,
+//! in the real LAMMPS of the pip wheel: a dense polydisperse packing of two particle types
+//! (mixed coefficients) compressed in a periodic box (ghost atoms, re-neighbouring).
+//!
+//! Bar (issue 2): per-atom forces and torques agree to a relative 1e-10 on the first step,
+//! positions to 1e-8 of a diameter after 2000 steps, and the pressure is the same.
+
+mod common;
+use common::*;
+
+const DECK: &str = "lammps-inputs/parity/in.dense_compression";
+
+const HERTZ_CR: (&str, &str) = (
+    "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5",
+    "hertz/material 2e7 0.6 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4",
+);
+const HERTZ_TSUJI: (&str, &str) = (
+    "hertz/material 1e7 0.5 0.3 damping tsuji tangential mindlin NULL 1.0 0.5",
+    "hertz/material 2e7 0.6 0.25 damping tsuji tangential mindlin NULL 1.0 0.4",
+);
+const HOOKE_MV: (&str, &str) = (
+    "hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5",
+    "hooke 400 1.2e4 damping mass_velocity tangential linear_history 110 0.5 0.4",
+);
+
+/// Largest per-atom relative difference of the vector columns `cols`, relative to each atom's
+/// own magnitude (floored at 1e-12 of the largest magnitude, for atoms with no contact).
+fn max_rel_diff(a: &Frame, b: &Frame, cols: [&str; 3]) -> f64 {
+    let ca: Vec<Vec<f64>> = cols.iter().map(|c| a.col(c)).collect();
+    let cb: Vec<Vec<f64>> = cols.iter().map(|c| b.col(c)).collect();
+    let n = ca[0].len();
+    let mag = |k: usize| (ca[0][k].powi(2) + ca[1][k].powi(2) + ca[2][k].powi(2)).sqrt();
+    let global = (0..n).map(mag).fold(0.0, f64::max);
+    (0..n)
+        .map(|k| {
+            let d = ((ca[0][k] - cb[0][k]).powi(2) + (ca[1][k] - cb[1][k]).powi(2) + (ca[2][k] - cb[2][k]).powi(2)).sqrt();
+            d / mag(k).max(1e-12 * global).max(f64::MIN_POSITIVE)
+        })
+        .fold(0.0, f64::max)
+}
+
+fn compare(name: &str, coeffs: (&str, &str), extra: &[(&str, &str)], natoms: usize) {
+    let deck = root().join(DECK);
+    let mut results = Vec::new();
+    for style in ["granular", "gnn none"] {
+        let dir = scratch(&format!("{name}-{}", style.replace(' ', "_")));
+        let mut vars = vec![("style", style), ("c11", coeffs.0), ("c22", coeffs.1), ("nsteps", "2000"), ("out", "run")];
+        vars.extend_from_slice(extra);
+        let run = run_lammps(&dir, &deck, &vars);
+        assert!(run.ok, "{name} {style} failed: {:?}\n{}", error_line(&run.output), run.output);
+        results.push((dir, run));
+    }
+    let (ref_dir, ref_run) = &results[0];
+    let (gnn_dir, gnn_run) = &results[1];
+    assert!(gnn_run.output.contains("pair gnn, perpetual"), "the gnn run used pair gnn");
+    let builds: u64 = gnn_run
+        .output
+        .lines()
+        .find_map(|l| l.strip_prefix("Neighbor list builds = "))
+        .and_then(|s| s.trim().parse().ok())
+        .expect("neighbour build count");
+    assert!(builds > 0, "the run must re-neighbour so that history transfer is exercised");
+
+    let a = read_dump(&ref_dir.join("run.dump"));
+    let b = read_dump(&gnn_dir.join("run.dump"));
+    assert_eq!(a[&0].rows.len(), natoms);
+    assert_eq!(a[&0].col("id"), b[&0].col("id"));
+
+    // first step: forces, torques, per-atom virial
+    let f0 = max_rel_diff(&a[&0], &b[&0], ["fx", "fy", "fz"]);
+    let t0 = max_rel_diff(&a[&0], &b[&0], ["tqx", "tqy", "tqz"]);
+    let s0 = max_rel_diff(&a[&0], &b[&0], ["c_sa[1]", "c_sa[2]", "c_sa[3]"]);
+    let s0o = max_rel_diff(&a[&0], &b[&0], ["c_sa[4]", "c_sa[5]", "c_sa[6]"]);
+    eprintln!("{name}: step 0 max relative difference: force {f0:e}, torque {t0:e}, stress/atom {s0:e} {s0o:e}");
+    assert!(f0 <= 1e-10 && t0 <= 1e-10, "{name}: first-step forces {f0:e}, torques {t0:e}");
+    assert!(s0 <= 1e-10 && s0o <= 1e-10, "{name}: per-atom virial {s0:e} {s0o:e}");
+
+    // after 2000 steps: positions in units of the smallest diameter
+    let (fa, fb) = (&a[&2000], &b[&2000]);
+    let dmin = fa.col("radius").iter().fold(f64::INFINITY, |m, r| m.min(2.0 * r));
+    let mut dx_max: f64 = 0.0;
+    for c in ["x", "y", "z"] {
+        for (p, q) in fa.col(c).iter().zip(fb.col(c)) {
+            dx_max = dx_max.max((p - q).abs() / dmin);
+        }
+    }
+    eprintln!("{name}: positions after 2000 steps differ by at most {dx_max:e} diameters");
+    assert!(dx_max <= 1e-8, "{name}: positions differ by {dx_max:e} diameters");
+
+    // pressure (pair part, all six components) on every thermo row
+    let (ha, ra) = thermo(&ref_run.output);
+    let (hb, rb) = thermo(&gnn_run.output);
+    assert_eq!(ha, hb);
+    assert_eq!(ra.len(), rb.len());
+    assert!(ra.len() >= 2);
+    for (x, y) in ra.iter().zip(&rb) {
+        for k in 3..x.len() {
+            let scale = x[3..6].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!((x[k] - y[k]).abs() <= 1e-10 * scale, "{name}: pressure {} {} vs {}", ha[k], x[k], y[k]);
+        }
+    }
+}
+
+#[test]
+fn hertz_material_coeff_restitution_mindlin_3d() {
+    compare("hertz_cr_3d", HERTZ_CR, &[], 4000);
+}
+
+#[test]
+fn hertz_material_tsuji_mindlin_3d() {
+    compare("hertz_tsuji_3d", HERTZ_TSUJI, &[], 4000);
+}
+
+#[test]
+fn hooke_mass_velocity_linear_history_3d() {
+    compare("hooke_mv_3d", HOOKE_MV, &[], 4000);
+}
+
+#[test]
+fn hertz_material_coeff_restitution_mindlin_3d_newton_off() {
+    compare("hertz_cr_3d_newton_off", HERTZ_CR, &[("newton", "off")], 4000);
+}
+
+#[test]
+fn hertz_material_coeff_restitution_mindlin_2d() {
+    compare("hertz_cr_2d", HERTZ_CR, &[("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn hertz_material_tsuji_mindlin_2d() {
+    compare("hertz_tsuji_2d", HERTZ_TSUJI, &[("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn hooke_mass_velocity_linear_history_2d() {
+    compare("hooke_mv_2d", HOOKE_MV, &[("dim", "2"), ("ncell", "16")], 2048);
+}
