@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The main job on a small default: set-up, then the same uniaxial compression of a dense
+# polydisperse packing (4000 spheres, two types) run with pair granular and with pair gnn none,
+# their per-atom agreement, and the pair-time ratio (bench_pair.sh).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bash "$root/scripts/setup.sh"
+source "$root/scripts/env.sh"
+out="$root/runs/main"
+mkdir -p "$out"
+deck="$root/lammps-inputs/parity/in.dense_compression"
+for style in granular "gnn none"; do
+  tag="$(echo "$style" | tr -d ' ')"
+  echo "main: running $style"
+  (cd "$out" && lmp -in "$deck" -var style "$style" -var nsteps 2000 -var out "$tag" -log "$tag.log" -screen none -nocite)
+done
+echo "main: pair gnn none against pair granular (same deck, same pair_coeff)"
+"$root/.venv/bin/python" "$root/scripts/compare_dumps.py" "$out/granular.dump" "$out/gnnnone.dump"
+bash "$root/scripts/bench_pair.sh" --runs 3 --steps 500 --model hertz_cr

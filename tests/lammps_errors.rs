@@ -1,0 +1,187 @@
+//! Bad input gets a clear LAMMPS `ERROR:` line naming the problem, never a crash.
+
+mod common;
+use common::*;
+
+/// A small valid deck; `{ATOM_STYLE}`, `{COMM}`, `{STYLE}` and `{COEFF}` are substituted.
+const TEMPLATE: &str = "
+units si
+atom_style {ATOM_STYLE}
+atom_modify map array
+lattice sc 1.0e-3
+region box block 0 4 0 4 0 4
+create_box 2 box
+create_atoms 1 box
+set type 1 type/fraction 2 0.5 7
+{SET}
+pair_style {STYLE}
+pair_coeff 1 1 {COEFF}
+pair_coeff 2 2 {COEFF2}
+{COMM}
+{FIX}
+timestep 1e-6
+run 10
+";
+
+const GOOD: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+
+struct Deck<'a> {
+    atom_style: &'a str,
+    comm: &'a str,
+    style: &'a str,
+    coeff: &'a str,
+    coeff2: &'a str,
+}
+
+impl Default for Deck<'_> {
+    fn default() -> Self {
+        Deck { atom_style: "sphere", comm: "comm_modify vel yes", style: "gnn none", coeff: GOOD, coeff2: GOOD }
+    }
+}
+
+fn run(name: &str, d: Deck) -> LammpsRun {
+    let sphere = d.atom_style == "sphere";
+    let set = if sphere { "set group all diameter 1.05e-3 density 2500" } else { "mass * 1.0" };
+    let fix = if sphere { "fix 1 all nve/sphere" } else { "fix 1 all nve" };
+    let text = TEMPLATE
+        .replace("{ATOM_STYLE}", d.atom_style)
+        .replace("{SET}", set)
+        .replace("{STYLE}", d.style)
+        .replace("{COEFF}", d.coeff)
+        .replace("{COEFF2}", d.coeff2)
+        .replace("{COMM}", d.comm)
+        .replace("{FIX}", fix);
+    run_deck_text(&scratch(name), &text, &[])
+}
+
+/// Asserts that the run failed with an ERROR line starting with `expected` (the text after it
+/// is LAMMPS's source location).
+fn assert_error(r: &LammpsRun, expected: &str) {
+    assert!(!r.ok, "the run should fail:\n{}", r.output);
+    let line = error_line(&r.output).unwrap_or_else(|| panic!("no ERROR line in:\n{}", r.output));
+    assert!(line.starts_with(expected), "expected `{expected}`, got `{line}`");
+    assert!(!r.output.contains("Segmentation fault") && !r.output.contains("panicked"), "{}", r.output);
+}
+
+#[test]
+fn the_valid_deck_runs() {
+    let r = run("valid", Deck::default());
+    assert!(r.ok, "{}", r.output);
+    assert!(r.output.contains("pair gnn: types 1 2: hertz/material"), "mixed pair logged:\n{}", r.output);
+}
+
+#[test]
+fn wrong_atom_style() {
+    let r = run("atom_style", Deck { atom_style: "atomic", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn requires atom_style sphere (per-atom radius, rmass and omega)");
+}
+
+#[test]
+fn missing_comm_modify_vel_yes() {
+    let r = run("comm_vel", Deck { comm: "", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn requires ghost atoms store velocity: add 'comm_modify vel yes'");
+}
+
+#[test]
+fn negative_modulus() {
+    let c = "hertz/material -1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    let r = run("neg_modulus", Deck { coeff: c, ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: hertz/material normal model: Young's modulus E = -10000000 must be > 0");
+}
+
+#[test]
+fn poisson_ratio_out_of_range() {
+    let c = "hertz/material 1e7 0.5 0.7 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    let r = run("poisson", Deck { coeff: c, ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: hertz/material normal model: Poisson's ratio nu = 0.7 must be in (-1, 0.5]");
+}
+
+#[test]
+fn restitution_out_of_range() {
+    let c = "hertz/material 1e7 1.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    let r = run("restitution", Deck { coeff: c, ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn pair_coeff: hertz/material normal model with coeff_restitution damping: restitution coefficient e = 1.5 must be in (0, 1]",
+    );
+}
+
+#[test]
+fn unknown_keyword() {
+    let c = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5 stickiness 3";
+    let r = run("keyword", Deck { coeff: c, ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn pair_coeff: unknown keyword 'stickiness' (valid: damping, tangential, rolling, twisting, limit_damping, cutoff)",
+    );
+}
+
+#[test]
+fn unknown_and_unsupported_models() {
+    let r = run("unknown_model", Deck { coeff: "hertz/plastic 1e7 0.5 tangential linear_nohistory 0 0", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: unknown normal model 'hertz/plastic' (valid: hooke, hertz, hertz/material)");
+    let c = "hertz/material 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5 rolling sds 1e3 0 0.1";
+    let r = run("unsupported", Deck { coeff: c, ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: rolling model 'sds' is not supported by pair gnn yet (supported: none)");
+}
+
+#[test]
+fn missing_tangential_model_and_short_coefficients() {
+    let r = run("no_tangential", Deck { coeff: "hooke 1000 0.5", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: a tangential model is required");
+    let r = run("short", Deck { coeff: "hooke 1000", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: hooke normal model needs 2 coefficients (k_n, damping coefficient), got 1");
+}
+
+#[test]
+fn mindlin_null_needs_material_properties() {
+    let r = run("mindlin_null", Deck { coeff: "hooke 1000 0.5 tangential mindlin NULL 1.0 0.5", ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn pair_coeff: mindlin tangential model with k_t = NULL needs a normal model with material properties (hertz/material), not hooke",
+    );
+}
+
+#[test]
+fn models_that_cannot_be_mixed() {
+    let c2 = "hooke 1000 0.5 damping mass_velocity tangential linear_history 300 0.5 0.5";
+    let r = run("mixing", Deck { coeff2: c2, ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn init: granular models of types 1 and 2 differ in the normal slot (hertz/material vs hooke) and cannot be mixed: set pair_coeff 1 2 explicitly",
+    );
+}
+
+#[test]
+fn learned_model_files_are_refused_clearly() {
+    let r = run("model_file", Deck { style: "gnn model.gnn", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn: learned model files are not supported by this build yet (got 'model.gnn')");
+}
+
+#[test]
+fn plugin_load_by_path_works_without_the_plugin_path() {
+    let dir = scratch("plugin_load");
+    let text = format!(
+        "plugin load {}\n{}",
+        plugin_dir().join("gnnplugin.so").display(),
+        TEMPLATE
+            .replace("{ATOM_STYLE}", "sphere")
+            .replace("{SET}", "set group all diameter 1.05e-3 density 2500")
+            .replace("{STYLE}", "gnn none")
+            .replace("{COEFF}", GOOD)
+            .replace("{COEFF2}", GOOD)
+            .replace("{COMM}", "comm_modify vel yes")
+            .replace("{FIX}", "fix 1 all nve/sphere")
+    );
+    let deck = dir.join("in.test");
+    std::fs::write(&deck, text).unwrap();
+    let out = std::process::Command::new(lmp())
+        .current_dir(&dir)
+        .args(["-in", "in.test", "-log", "none", "-nocite"])
+        .env_remove("LAMMPS_PLUGIN_PATH")
+        .output()
+        .unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{s}");
+    assert!(s.contains("Loading plugin: learned (GNN) granular contact model"), "{s}");
+}
