@@ -39,19 +39,22 @@ impl Default for Deck<'_> {
     }
 }
 
-fn run(name: &str, d: Deck) -> LammpsRun {
+fn deck_text(d: &Deck) -> String {
     let sphere = d.atom_style == "sphere";
     let set = if sphere { "set group all diameter 1.05e-3 density 2500" } else { "mass * 1.0" };
     let fix = if sphere { "fix 1 all nve/sphere" } else { "fix 1 all nve" };
-    let text = TEMPLATE
+    TEMPLATE
         .replace("{ATOM_STYLE}", d.atom_style)
         .replace("{SET}", set)
         .replace("{STYLE}", d.style)
         .replace("{COEFF}", d.coeff)
         .replace("{COEFF2}", d.coeff2)
         .replace("{COMM}", d.comm)
-        .replace("{FIX}", fix);
-    run_deck_text(&scratch(name), &text, &[])
+        .replace("{FIX}", fix)
+}
+
+fn run(name: &str, d: Deck) -> LammpsRun {
+    run_deck_text(&scratch(name), &deck_text(&d), &[])
 }
 
 /// Asserts that the run failed with an ERROR line starting with `expected` (the text after it
@@ -161,18 +164,7 @@ fn learned_model_files_are_refused_clearly() {
 #[test]
 fn plugin_load_by_path_works_without_the_plugin_path() {
     let dir = scratch("plugin_load");
-    let text = format!(
-        "plugin load {}\n{}",
-        plugin_dir().join("gnnplugin.so").display(),
-        TEMPLATE
-            .replace("{ATOM_STYLE}", "sphere")
-            .replace("{SET}", "set group all diameter 1.05e-3 density 2500")
-            .replace("{STYLE}", "gnn none")
-            .replace("{COEFF}", GOOD)
-            .replace("{COEFF2}", GOOD)
-            .replace("{COMM}", "comm_modify vel yes")
-            .replace("{FIX}", "fix 1 all nve/sphere")
-    );
+    let text = format!("plugin load {}\n{}", plugin_dir().join("gnnplugin.so").display(), deck_text(&Deck::default()));
     let deck = dir.join("in.test");
     std::fs::write(&deck, text).unwrap();
     let out = std::process::Command::new(lmp())

@@ -56,12 +56,6 @@ impl TypePairTable {
         Ok(count)
     }
 
-    /// Whether the pair (i, j) was set by a pair_coeff line.
-    pub fn is_explicit(&self, i: usize, j: usize) -> bool {
-        let (a, b) = (i.min(j), i.max(j));
-        self.explicit[self.idx(a, b)].is_some()
-    }
-
     /// Resolves every pair: explicit ones as given, others mixed from (i, i) and (j, j).
     pub fn init(&mut self) -> Result<()> {
         for i in 1..=self.ntypes {
