@@ -88,6 +88,12 @@ pub unsafe fn compute_analytic(
     history.sync(list.build, &shape, atoms.tag);
 
     let nlocal = atoms.nlocal;
+    let nall = atoms.x.len();
+    assert!(
+        atoms.v.len() == nall && atoms.omega.len() == nall && atoms.radius.len() == nall && atoms.rmass.len() == nall
+            && atoms.type_.len() == nall && atoms.mask.len() == nall && out.f.len() == nall && out.torque.len() == nall,
+        "per-atom arrays of unequal length"
+    );
     let mut stats = StepStats::default();
     let stride = ntypes + 1;
     let evflag = step.vflag_global || step.vflag_atom;
@@ -107,13 +113,16 @@ pub unsafe fn compute_analytic(
             if factor_lj == 0.0 {
                 continue;
             }
-            let jtype = atoms.type_[j] as usize;
+            // One range check for all per-atom arrays of j (checked equal in length above).
+            assert!(j < nall, "neighbour index {j} beyond nall {nall}");
+            let jtype = *atoms.type_.get_unchecked(j) as usize;
             let model = match &models[itype * stride + jtype] {
                 Some(m) => m,
                 None => continue,
             };
-            let radj = atoms.radius[j];
-            let sep = separation(&xi, &atoms.x[j], radi, radj);
+            let radj = *atoms.radius.get_unchecked(j);
+            let xj = *atoms.x.get_unchecked(j);
+            let sep = separation(&xi, &xj, radi, radj);
             let hist = &mut hrow[jj * hlen..(jj + 1) * hlen];
             if !sep.touching() {
                 for h in hist.iter_mut() {
@@ -125,7 +134,7 @@ pub unsafe fn compute_analytic(
             }
             stats.contacts += 1;
 
-            let (mut mi, mut mj) = (atoms.rmass[i], atoms.rmass[j]);
+            let (mut mi, mut mj) = (atoms.rmass[i], *atoms.rmass.get_unchecked(j));
             if let Some(mr) = atoms.mass_rigid {
                 if mr[i] > 0.0 {
                     mi = mr[i];
@@ -138,17 +147,17 @@ pub unsafe fn compute_analytic(
             if atoms.mask[i] & atoms.freeze_groupbit != 0 {
                 meff = mj;
             }
-            if atoms.mask[j] & atoms.freeze_groupbit != 0 {
+            if *atoms.mask.get_unchecked(j) & atoms.freeze_groupbit != 0 {
                 meff = mi;
             }
 
             let state = PairState {
                 xi,
-                xj: atoms.x[j],
+                xj,
                 vi: atoms.v[i],
-                vj: atoms.v[j],
+                vj: *atoms.v.get_unchecked(j),
                 omegai: atoms.omega[i],
-                omegaj: atoms.omega[j],
+                omegaj: *atoms.omega.get_unchecked(j),
                 radi,
                 radj,
                 meff,
@@ -168,11 +177,11 @@ pub unsafe fn compute_analytic(
             ti[1] += factor_lj * c.torque_i[1];
             ti[2] += factor_lj * c.torque_i[2];
             if step.newton_pair || j < nlocal {
-                let fj = &mut out.f[j];
+                let fj = out.f.get_unchecked_mut(j);
                 fj[0] -= fx;
                 fj[1] -= fy;
                 fj[2] -= fz;
-                let tj = &mut out.torque[j];
+                let tj = out.torque.get_unchecked_mut(j);
                 tj[0] += factor_lj * c.torque_j[0];
                 tj[1] += factor_lj * c.torque_j[1];
                 tj[2] += factor_lj * c.torque_j[2];
