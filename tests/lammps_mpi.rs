@@ -4,24 +4,9 @@
 
 mod common;
 use common::*;
-use std::process::Command;
 
 fn mpirun(dir: &std::path::Path, vars: &[(&str, &str)]) -> LammpsRun {
-    let mut cmd = Command::new(root().join(".venv/bin/mpirun"));
-    cmd.current_dir(dir)
-        .args(["-np", "2"])
-        .arg(lmp())
-        .arg("-in")
-        .arg(root().join("lammps-inputs/parity/in.dense_compression"))
-        .args(["-log", "log.lammps", "-nocite"]);
-    for (k, v) in vars {
-        cmd.arg("-var").arg(k).arg(v);
-    }
-    cmd.env("LAMMPS_PLUGIN_PATH", plugin_dir()).env("OMP_NUM_THREADS", "1");
-    let out = cmd.output().expect("mpirun runs");
-    let mut output = String::from_utf8_lossy(&out.stdout).into_owned();
-    output.push_str(&String::from_utf8_lossy(&out.stderr));
-    LammpsRun { ok: out.status.success(), output }
+    run_lammps_ranks(2, dir, &root().join("lammps-inputs/parity/in.dense_compression"), vars)
 }
 
 #[test]

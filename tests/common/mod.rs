@@ -38,7 +38,18 @@ pub struct LammpsRun {
 
 /// Runs `lmp -in deck` in `dir` with `-var name value` pairs, the plugin on LAMMPS_PLUGIN_PATH.
 pub fn run_lammps(dir: &Path, deck: &Path, vars: &[(&str, &str)]) -> LammpsRun {
-    let mut cmd = Command::new(lmp());
+    run_lammps_ranks(1, dir, deck, vars)
+}
+
+/// As [`run_lammps`], on `ranks` MPI ranks (the wheel's mpirun) when `ranks > 1`.
+pub fn run_lammps_ranks(ranks: usize, dir: &Path, deck: &Path, vars: &[(&str, &str)]) -> LammpsRun {
+    let mut cmd = if ranks > 1 {
+        let mut c = Command::new(root().join(".venv/bin/mpirun"));
+        c.arg("-np").arg(ranks.to_string()).arg(lmp());
+        c
+    } else {
+        Command::new(lmp())
+    };
     cmd.current_dir(dir).arg("-in").arg(deck).arg("-log").arg("log.lammps").arg("-nocite");
     for (k, v) in vars {
         cmd.arg("-var").arg(k).arg(v);
