@@ -15,6 +15,16 @@
 #define GNN_API_VERSION 1
 
 /*
+ Number of extra values of [`single_pair`].
+ */
+#define SINGLE_EXTRA 15
+
+/*
+ Index (0-based) of the first history value among the extra values.
+ */
+#define SINGLE_HISTORY_AT 12
+
+/*
  Opaque state of one pair style instance.
  */
 typedef struct gnn_handle gnn_handle;
@@ -64,7 +74,7 @@ typedef struct GnnNeighList {
    */
   const int *const *firstneigh;
   /*
-   `neighbor->ncalls`: changes whenever the list was rebuilt.
+   Changes whenever the list may have been rebuilt (equal values: same list, same order).
    */
   int64_t build;
 } GnnNeighList;
@@ -199,6 +209,30 @@ int gnn_pair_cutoff(struct gnn_handle *h, int i, int j, double *cutoff);
  `buf` must hold `len` bytes.
  */
 int gnn_describe(struct gnn_handle *h, int i, int j, char *buf, int len);
+
+/*
+ Number of extra values `gnn_single` writes (compute pair/local p1 ... pN).
+ */
+int gnn_single_extra(void);
+
+/*
+ One pair (i, j) for LAMMPS `Pair::single()`: writes F_ntot/r to `fforce` and
+ `gnn_single_extra()` values to `extra` (layout in `src/pair/single.rs`: pair granular's 12,
+ then the tangential history). Like pair granular's single(), it resets the history of a
+ sliding contact onto the Coulomb limit.
+
+ # Safety
+ As `gnn_compute`; `extra` must hold `gnn_single_extra()` doubles.
+ */
+int gnn_single(struct gnn_handle *h,
+               const struct GnnAtoms *atoms,
+               const struct GnnNeighList *list,
+               int i,
+               int j,
+               double factor_lj,
+               double dt,
+               double *fforce,
+               double *extra);
 
 /*
  Computes every contact of the neighbour list with the analytic models and accumulates

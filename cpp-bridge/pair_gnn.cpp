@@ -25,7 +25,7 @@ using namespace LAMMPS_NS;
 
 PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
 {
-  single_enable = 0;
+  single_enable = 1;    // compute pair/local: see gnn_single in lammps_gnn.h
   restartinfo = 0;
   no_virial_fdotr_compute = 1;    // the library tallies the virial pair by pair
   centroidstressflag = CENTROID_NOTAVAIL;
@@ -36,6 +36,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   cutoff_global = -1.0;
   history_len = 0;
   history_bytes = 0.0;
+  list_generation = 0;
   onerad_dynamic = onerad_frozen = maxrad_dynamic = maxrad_frozen = nullptr;
   freeze_group_bit = 0;
   fix_rigid = nullptr;
@@ -47,6 +48,8 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
                gnn_api_version(), GNN_API_VERSION);
   handle = gnn_new();
   if (!handle) error->all(FLERR, "Pair gnn: could not create the library handle");
+  single_extra = gnn_single_extra();
+  svector = new double[single_extra];
 }
 
 /* ---------------------------------------------------------------------- */
@@ -54,6 +57,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
 PairGNN::~PairGNN()
 {
   gnn_free(handle);
+  delete[] svector;
   if (allocated) {
     memory->destroy(setflag);
     memory->destroy(cutsq);
@@ -246,11 +250,59 @@ double PairGNN::init_one(int i, int j)
   return cutmax;
 }
 
+/* ----------------------------------------------------------------------
+   LAMMPS's per-atom arrays and the pair's neighbour list, as the C ABI takes them
+------------------------------------------------------------------------- */
+
+void PairGNN::fill_inputs(GnnAtoms &atoms, GnnNeighList &nl)
+{
+  const int nall = atom->nlocal + atom->nghost;
+  const bool have = nall > 0;
+  atoms.nlocal = atom->nlocal;
+  atoms.nall = nall;
+  atoms.x = have ? atom->x[0] : nullptr;
+  atoms.v = have ? atom->v[0] : nullptr;
+  atoms.omega = have ? atom->omega[0] : nullptr;
+  atoms.radius = atom->radius;
+  atoms.rmass = atom->rmass;
+  atoms.type_ = atom->type;
+  atoms.tag = atom->tag;
+  atoms.mask = atom->mask;
+  atoms.freeze_groupbit = freeze_group_bit;
+  atoms.mass_rigid = fix_rigid ? mass_rigid : nullptr;
+
+  nl.inum = list->inum;
+  nl.ilist = list->ilist;
+  nl.numneigh = list->numneigh;
+  nl.firstneigh = list->firstneigh;
+  nl.build = list_generation;
+}
+
+/* ----------------------------------------------------------------------
+   one pair for compute pair/local: fforce = F_ntot/r, svector = p1 ... p15
+------------------------------------------------------------------------- */
+
+double PairGNN::single(int i, int j, int /*itype*/, int /*jtype*/, double /*rsq*/,
+                       double /*factor_coul*/, double factor_lj, double &fforce)
+{
+  GnnAtoms atoms;
+  GnnNeighList nl;
+  fill_inputs(atoms, nl);
+  int rc = gnn_single(handle, &atoms, &nl, i, j, factor_lj, update->dt, &fforce, svector);
+  if (rc != 0) error->one(FLERR, "Pair gnn single: {}", gnn_last_error(handle));
+  return 0.0;
+}
+
 /* ---------------------------------------------------------------------- */
 
 void PairGNN::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
+
+  // A neighbour build resets neighbor->ago to 0 and only the next step's decide() raises it,
+  // so ago == 0 here means the list may have changed since the last call (neighbor->ncalls is
+  // no build identifier: every run's setup resets it to 0).
+  if (neighbor->ago == 0) list_generation++;
 
   if (fix_rigid && neighbor->ago == 0) {
     int tmp;
@@ -266,29 +318,10 @@ void PairGNN::compute(int eflag, int vflag)
     comm->forward_comm(this);
   }
 
-  const int nall = atom->nlocal + atom->nghost;
-  const bool have = nall > 0;
-
   GnnAtoms atoms;
-  atoms.nlocal = atom->nlocal;
-  atoms.nall = nall;
-  atoms.x = have ? atom->x[0] : nullptr;
-  atoms.v = have ? atom->v[0] : nullptr;
-  atoms.omega = have ? atom->omega[0] : nullptr;
-  atoms.radius = atom->radius;
-  atoms.rmass = atom->rmass;
-  atoms.type_ = atom->type;
-  atoms.tag = atom->tag;
-  atoms.mask = atom->mask;
-  atoms.freeze_groupbit = freeze_group_bit;
-  atoms.mass_rigid = fix_rigid ? mass_rigid : nullptr;
-
   GnnNeighList nl;
-  nl.inum = list->inum;
-  nl.ilist = list->ilist;
-  nl.numneigh = list->numneigh;
-  nl.firstneigh = list->firstneigh;
-  nl.build = neighbor->ncalls;
+  fill_inputs(atoms, nl);
+  const bool have = atoms.nall > 0;
 
   GnnStep step;
   step.dt = update->dt;

@@ -10,6 +10,8 @@
 #include <string>
 
 struct gnn_handle;
+struct GnnAtoms;
+struct GnnNeighList;
 
 namespace LAMMPS_NS {
 
@@ -23,6 +25,7 @@ class PairGNN : public Pair {
   void coeff(int, char **) override;
   void init_style() override;
   double init_one(int, int) override;
+  double single(int, int, int, int, double, double, double, double &) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
   double memory_usage() override;
@@ -33,6 +36,7 @@ class PairGNN : public Pair {
   double cutoff_global;      // -1: from particle radii
   int history_len;           // history values per contact (0: none stored)
   double history_bytes;
+  long long list_generation;    // changes whenever the neighbour list may have been rebuilt
 
   // particle radii per type, for the neighbour cutoff (as pair granular)
   double *onerad_dynamic, *onerad_frozen, *maxrad_dynamic, *maxrad_frozen;
@@ -43,6 +47,7 @@ class PairGNN : public Pair {
   int nmax;
 
   void allocate();
+  void fill_inputs(GnnAtoms &, GnnNeighList &);
   void check(int rc, const char *what);
 };
 

@@ -14,6 +14,9 @@ pub enum GnnError {
     /// Wrong use of the C ABI (null pointer, out-of-range argument, call out of order).
     #[error("C ABI: {0}")]
     Abi(String),
+    /// A data set or model file that cannot be read: the path and what is wrong with it.
+    #[error("{path}: {msg}")]
+    File { path: String, msg: String },
     /// A panic caught at the C ABI: a bug, reported instead of crashing LAMMPS.
     #[error("internal error (please report): {0}")]
     Internal(String),
@@ -24,4 +27,9 @@ pub type Result<T> = std::result::Result<T, GnnError>;
 /// Shorthand for a `pair_coeff` error.
 pub(crate) fn coeff_err<T>(msg: impl Into<String>) -> Result<T> {
     Err(GnnError::Coeff(msg.into()))
+}
+
+/// Shorthand for a file error.
+pub(crate) fn file_err<T>(path: &std::path::Path, msg: impl Into<String>) -> Result<T> {
+    Err(GnnError::File { path: path.display().to_string(), msg: msg.into() })
 }

@@ -4,9 +4,11 @@
 //! Layout: [`contact`] holds the analytic sub-models (normal, damping, tangential, rolling,
 //! twisting) and contact geometry; [`history`] the per-contact history storage; [`pair`] the
 //! type-pair table and the force loop over a LAMMPS neighbour list; [`ffi`] the C ABI used by
-//! the C++ plugin in `cpp-bridge/`.
+//! the C++ plugin in `cpp-bridge/`; [`dataset`] reads the training data sets written by
+//! `scripts/generate`.
 
 pub mod contact;
+pub mod dataset;
 pub mod error;
 pub mod ffi;
 pub mod history;

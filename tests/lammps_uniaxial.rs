@@ -1,6 +1,7 @@
 //! The uniaxial-compression decks (lammps-inputs/uniaxial) run in 3D and 2D: a packing is made
 //! and compressed, the time series and dumps are written, the axial stress grows with strain,
-//! and the same compression with pair gnn none gives the same time series as pair granular.
+//! and the same compression with pair gnn none gives the same time series and the same
+//! per-contact records (compute pair/local) as pair granular.
 
 mod common;
 use common::*;
@@ -30,7 +31,7 @@ fn pack_and_compress(name: &str, common_vars: &[(&str, &str)], strain: f64) -> (
     assert!(dir.join("packing.data").exists());
     let s = format!("{strain}");
     let mut out = Vec::new();
-    for (style, tag) in [("granular", "granular"), ("gnn none", "gnn")] {
+    for (style, tag) in [("granular", "granular"), ("gnn", "gnn")] {
         let mut vars = vec![
             ("decks", dstr.as_str()),
             ("packing", "packing.data"),
@@ -50,6 +51,18 @@ fn pack_and_compress(name: &str, common_vars: &[(&str, &str)], strain: f64) -> (
         assert!(steps.windows(2).all(|w| w[1] == w[0] + 1), "consecutive steps {steps:?}");
         assert!(!read_dump(&dir.join(format!("{tag}.atoms.dump"))).is_empty());
         out.push(series(&dir.join(format!("{tag}.series"))));
+    }
+    // compute pair/local (via single()) gives pair granular's values with either style; pair
+    // gnn adds the tangential history columns after them where the model has history
+    let g = read_dump(&dir.join("granular.contacts.dump"));
+    let n = read_dump(&dir.join("gnn.contacts.dump"));
+    assert_eq!(g.keys().collect::<Vec<_>>(), n.keys().collect::<Vec<_>>(), "same snapshot steps");
+    for (fg, fnn) in g.values().zip(n.values()) {
+        assert!(!fg.rows.is_empty());
+        assert_eq!(fg.rows.len(), fnn.rows.len());
+        for (a, b) in fg.rows.iter().zip(&fnn.rows) {
+            assert_eq!(a[..], b[..a.len()], "{name}: contact row identical to pair granular's");
+        }
     }
     (out.remove(0), out.remove(0))
 }
@@ -74,7 +87,7 @@ fn uniaxial_compression_3d_frictional_hertz() {
 
 #[test]
 fn uniaxial_compression_2d_frictionless_hooke() {
-    let vars = [("dim", "2"), ("model", "hooke_lh"), ("mu", "0"), ("phi0", "0.3"), ("phi", "0.82")];
+    let vars = [("dim", "2"), ("model", "hooke_lh"), ("mu", "0")];
     let (g, n) = pack_and_compress("uniaxial_2d", &vars, 0.01);
     check_series("2d granular", &g, 0.01);
     assert_eq!(g, n, "pair gnn none reproduces the pair granular time series exactly");

@@ -12,7 +12,7 @@ pub use types::*;
 
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
-use crate::pair::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, TypePairTable};
+use crate::pair::{compute_analytic, single_pair, AtomArrays, NeighborList, StepOutputs, StepSettings, TypePairTable, SINGLE_EXTRA};
 use crate::contact::parse::parse_pair_coeff;
 use crate::contact::vec3::Vec3;
 use std::ffi::{c_char, c_int, CStr, CString};
@@ -27,6 +27,8 @@ pub struct GnnHandle {
     history: ContactHistory,
     initialized: bool,
     error: CString,
+    /// List entry of the last `gnn_single` call.
+    single_hint: usize,
 }
 
 impl GnnHandle {
@@ -85,6 +87,7 @@ pub extern "C" fn gnn_new() -> *mut GnnHandle {
             history: ContactHistory::new(0),
             initialized: false,
             error: CString::default(),
+            single_hint: 0,
         }))
     })
     .unwrap_or(std::ptr::null_mut())
@@ -258,6 +261,92 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T
     Ok(std::slice::from_raw_parts_mut(p, n))
 }
 
+/// Borrows LAMMPS's per-atom arrays and neighbour list, checking sizes and atom types.
+///
+/// # Safety
+/// The pointers must be valid for the sizes they state (`nall` atoms, `inum` list entries).
+unsafe fn borrow_inputs<'a>(a: &'a GnnAtoms, l: &'a GnnNeighList, ntypes: usize) -> Result<(AtomArrays<'a>, NeighborList<'a>)> {
+    if a.nlocal < 0 || a.nall < a.nlocal || l.inum < 0 {
+        return abi(format!("inconsistent sizes nlocal {} nall {} inum {}", a.nlocal, a.nall, l.inum));
+    }
+    let nall = a.nall as usize;
+    let ilist = slice(l.ilist, l.inum as usize, "ilist")?;
+    let nrows = ilist.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+    if nrows > nall {
+        return abi("ilist refers to atoms beyond nall");
+    }
+    let type_ = slice(a.type_, nall, "type")?;
+    if let Some(bad) = type_.iter().find(|&&t| t < 1 || t as usize > ntypes) {
+        return abi(format!("atom type {bad} outside 1..{ntypes}"));
+    }
+    let atoms_arr = AtomArrays {
+        nlocal: a.nlocal as usize,
+        x: slice(a.x as *const Vec3, nall, "x")?,
+        v: slice(a.v as *const Vec3, nall, "v")?,
+        omega: slice(a.omega as *const Vec3, nall, "omega")?,
+        radius: slice(a.radius, nall, "radius")?,
+        rmass: slice(a.rmass, nall, "rmass")?,
+        type_,
+        tag: slice(a.tag, nall, "tag")?,
+        mask: slice(a.mask, nall, "mask")?,
+        freeze_groupbit: a.freeze_groupbit,
+        mass_rigid: if a.mass_rigid.is_null() { None } else { Some(slice(a.mass_rigid, nall, "mass_rigid")?) },
+    };
+    let nl = NeighborList {
+        ilist,
+        numneigh: slice(l.numneigh, nrows, "numneigh")?,
+        firstneigh: slice(l.firstneigh, nrows, "firstneigh")?,
+        build: l.build,
+    };
+    Ok((atoms_arr, nl))
+}
+
+/// Number of extra values `gnn_single` writes (compute pair/local p1 ... pN).
+#[no_mangle]
+pub extern "C" fn gnn_single_extra() -> c_int {
+    SINGLE_EXTRA as c_int
+}
+
+/// One pair (i, j) for LAMMPS `Pair::single()`: writes F_ntot/r to `fforce` and
+/// `gnn_single_extra()` values to `extra` (layout in `src/pair/single.rs`: pair granular's 12,
+/// then the tangential history). Like pair granular's single(), it resets the history of a
+/// sliding contact onto the Coulomb limit.
+///
+/// # Safety
+/// As `gnn_compute`; `extra` must hold `gnn_single_extra()` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_single(
+    h: *mut GnnHandle,
+    atoms: *const GnnAtoms,
+    list: *const GnnNeighList,
+    i: c_int,
+    j: c_int,
+    factor_lj: f64,
+    dt: f64,
+    fforce: *mut f64,
+    extra: *mut f64,
+) -> c_int {
+    guarded(h, |s| {
+        if !s.initialized {
+            return abi("gnn_init must succeed before gnn_single");
+        }
+        let (Some(a), Some(l), Some(ff)) = (atoms.as_ref(), list.as_ref(), fforce.as_mut()) else {
+            return abi("null argument to gnn_single");
+        };
+        let extra = slice_mut(extra, SINGLE_EXTRA, "extra")?;
+        let table = s.table.as_ref().expect("initialised");
+        let ntypes = table.ntypes();
+        let (atoms_arr, nl) = borrow_inputs(a, l, ntypes)?;
+        if i < 0 || j < 0 || i >= a.nall || j >= a.nall {
+            return abi(format!("pair ({i}, {j}) outside the {} atoms", a.nall));
+        }
+        let r = single_pair(table.dense(), ntypes, &mut s.history, &atoms_arr, &nl, i as usize, j as usize, factor_lj, dt, &mut s.single_hint);
+        *ff = r.fforce;
+        extra.copy_from_slice(&r.extra);
+        Ok(())
+    })
+}
+
 /// Computes every contact of the neighbour list with the analytic models and accumulates
 /// forces, torques and virial into the caller's arrays.
 ///
@@ -280,40 +369,10 @@ pub unsafe extern "C" fn gnn_compute(
         let (Some(a), Some(l), Some(st), Some(o)) = (atoms.as_ref(), list.as_ref(), step.as_ref(), out.as_mut()) else {
             return abi("null argument to gnn_compute");
         };
-        if a.nlocal < 0 || a.nall < a.nlocal || l.inum < 0 {
-            return abi(format!("inconsistent sizes nlocal {} nall {} inum {}", a.nlocal, a.nall, l.inum));
-        }
-        let nall = a.nall as usize;
         let table = s.table.as_ref().expect("initialised");
         let ntypes = table.ntypes();
-        let ilist = slice(l.ilist, l.inum as usize, "ilist")?;
-        let nrows = ilist.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
-        if nrows > nall {
-            return abi("ilist refers to atoms beyond nall");
-        }
-        let type_ = slice(a.type_, nall, "type")?;
-        if let Some(bad) = type_.iter().find(|&&t| t < 1 || t as usize > ntypes) {
-            return abi(format!("atom type {bad} outside 1..{ntypes}"));
-        }
-        let atoms_arr = AtomArrays {
-            nlocal: a.nlocal as usize,
-            x: slice(a.x as *const Vec3, nall, "x")?,
-            v: slice(a.v as *const Vec3, nall, "v")?,
-            omega: slice(a.omega as *const Vec3, nall, "omega")?,
-            radius: slice(a.radius, nall, "radius")?,
-            rmass: slice(a.rmass, nall, "rmass")?,
-            type_,
-            tag: slice(a.tag, nall, "tag")?,
-            mask: slice(a.mask, nall, "mask")?,
-            freeze_groupbit: a.freeze_groupbit,
-            mass_rigid: if a.mass_rigid.is_null() { None } else { Some(slice(a.mass_rigid, nall, "mass_rigid")?) },
-        };
-        let nl = NeighborList {
-            ilist,
-            numneigh: slice(l.numneigh, nrows, "numneigh")?,
-            firstneigh: slice(l.firstneigh, nrows, "firstneigh")?,
-            build: l.build,
-        };
+        let (atoms_arr, nl) = borrow_inputs(a, l, ntypes)?;
+        let nall = atoms_arr.x.len();
         let settings = StepSettings {
             dt: st.dt,
             history_update: st.history_update != 0,

@@ -33,7 +33,7 @@ pub struct GnnNeighList {
     pub numneigh: *const c_int,
     /// Indexed by atom index; entries carry the special-bond bits above bit 29.
     pub firstneigh: *const *const c_int,
-    /// `neighbor->ncalls`: changes whenever the list was rebuilt.
+    /// Changes whenever the list may have been rebuilt (equal values: same list, same order).
     pub build: i64,
 }
 

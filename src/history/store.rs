@@ -117,6 +117,15 @@ impl ContactHistory {
         &mut self.values[a * self.len..b * self.len]
     }
 
+    /// Read-only view of [`ContactHistory::row_mut`].
+    pub fn row(&self, ii: usize) -> &[f64] {
+        if self.len == 0 {
+            return &[];
+        }
+        let (a, b) = (self.offsets[ii], self.offsets[ii + 1]);
+        &self.values[a * self.len..b * self.len]
+    }
+
     /// Forgets everything (e.g. after the model table changed).
     pub fn clear(&mut self) {
         self.offsets.clear();

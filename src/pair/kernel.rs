@@ -65,8 +65,8 @@ pub struct StepStats {
     pub contacts: u64,
 }
 
-const SBBITS: i32 = 30;
-const NEIGHMASK: i32 = 0x1FFF_FFFF;
+pub(crate) const SBBITS: i32 = 30;
+pub(crate) const NEIGHMASK: i32 = 0x1FFF_FFFF;
 
 /// Computes all contacts with the analytic models of `models` (dense, index
 /// `itype * (ntypes + 1) + jtype`).
@@ -134,22 +134,7 @@ pub unsafe fn compute_analytic(
             }
             stats.contacts += 1;
 
-            let (mut mi, mut mj) = (atoms.rmass[i], *atoms.rmass.get_unchecked(j));
-            if let Some(mr) = atoms.mass_rigid {
-                if mr[i] > 0.0 {
-                    mi = mr[i];
-                }
-                if mr[j] > 0.0 {
-                    mj = mr[j];
-                }
-            }
-            let mut meff = mi * mj / (mi + mj);
-            if atoms.mask[i] & atoms.freeze_groupbit != 0 {
-                meff = mj;
-            }
-            if *atoms.mask.get_unchecked(j) & atoms.freeze_groupbit != 0 {
-                meff = mi;
-            }
+            let meff = effective_mass(atoms, i, j);
 
             let state = PairState {
                 xi,
@@ -192,6 +177,32 @@ pub unsafe fn compute_analytic(
         }
     }
     stats
+}
+
+/// Effective mass m_i m_j/(m_i + m_j) of a pair, with rigid-body masses and `fix freeze` as in
+/// pair granular (a frozen i gives m_j, then a frozen j gives m_i).
+///
+/// # Safety
+/// `i` and `j` must be below the length of the per-atom arrays.
+#[inline(always)]
+pub(crate) unsafe fn effective_mass(atoms: &AtomArrays, i: usize, j: usize) -> f64 {
+    let (mut mi, mut mj) = (*atoms.rmass.get_unchecked(i), *atoms.rmass.get_unchecked(j));
+    if let Some(mr) = atoms.mass_rigid {
+        if *mr.get_unchecked(i) > 0.0 {
+            mi = *mr.get_unchecked(i);
+        }
+        if *mr.get_unchecked(j) > 0.0 {
+            mj = *mr.get_unchecked(j);
+        }
+    }
+    let mut meff = mi * mj / (mi + mj);
+    if *atoms.mask.get_unchecked(i) & atoms.freeze_groupbit != 0 {
+        meff = mj;
+    }
+    if *atoms.mask.get_unchecked(j) & atoms.freeze_groupbit != 0 {
+        meff = mi;
+    }
+    meff
 }
 
 /// Virial of one pair force, as LAMMPS `Pair::ev_tally_xyz`: v = [dx fx, dy fy, dz fz,

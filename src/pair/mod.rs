@@ -2,7 +2,9 @@
 //! neighbour list.
 
 pub mod kernel;
+pub mod single;
 pub mod table;
 
 pub use kernel::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, StepStats};
+pub use single::{single_pair, SinglePair, SINGLE_EXTRA};
 pub use table::TypePairTable;

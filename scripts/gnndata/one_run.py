@@ -1,0 +1,76 @@
+"""One run of a sweep, in its own (temporary) folder: packing, compression, conversion, checks.
+
+    python -m gnndata.one_run --dir DIR --params JSON --decks lammps-inputs/uniaxial
+
+Writes DIR/packing.data, DIR/run.* (LAMMPS records), DIR/run.safetensors and, last of all,
+DIR/result.json (figures and wall times). Exits non-zero with an `ERROR:` line on failure.
+The parent (generate.py) makes the folder final only after this process succeeded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from . import checks
+from .convert import convert_run
+from .procs import child_dies_with_parent
+
+PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax")
+COMPRESS_VARS = ("dim", "rate", "strain", "K", "nseries", "wpos", "wlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
+
+
+def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> None:
+    cmd = ["lmp", "-in", str(deck), "-log", log, "-screen", "none"]
+    for k, v in vars_.items():
+        cmd += ["-var", k, str(v)]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, preexec_fn=child_dies_with_parent)
+    if r.returncode != 0:
+        text = (cwd / log).read_text(errors="replace") if (cwd / log).exists() else ""
+        text += r.stdout + r.stderr
+        m = re.findall(r"^ERROR.*$", text, re.M)
+        raise RuntimeError(f"{deck.name} failed (exit {r.returncode}): {m[-1] if m else text[-500:]}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--dir", required=True, type=Path)
+    ap.add_argument("--params", required=True)
+    ap.add_argument("--decks", required=True, type=Path)
+    a = ap.parse_args(argv)
+    p = json.loads(a.params)
+    d = a.dir
+    d.mkdir(parents=True, exist_ok=True)
+    decks = a.decks.resolve()
+    times = {}
+    try:
+        t0 = time.time()
+        lmp(decks / "pack.in", d, "packing.log", {**{k: p[k] for k in PACK_VARS}, "out": "packing", "decks": decks})
+        times["packing_s"] = time.time() - t0
+        t0 = time.time()
+        # pair gnn none gives pair granular's forces bit for bit and also reports the history
+        cv = {k: p[k] for k in COMPRESS_VARS}
+        lmp(decks / "compress.in", d, "run.log", {**cv, "packing": "packing.data", "pstyle": "gnn", "out": "run", "decks": decks})
+        times["compress_s"] = time.time() - t0
+        t0 = time.time()
+        summary = convert_run(d, "run", p, d / "run.safetensors")
+        checks.verify(summary["checks"])
+        times["convert_s"] = time.time() - t0
+    except Exception as e:  # reported to the parent through stderr and the exit code
+        print(f"ERROR: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+    tmp = d / "result.json.partial"
+    tmp.write_text(json.dumps({"params": p, "summary": summary, "times": times}, indent=1, sort_keys=True))
+    tmp.replace(d / "result.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,223 @@
+"""A sweep of uniaxial-compression runs, described in one TOML file and checked before any LAMMPS
+process starts.
+
+File layout (see lammps-inputs/sweeps/default.toml):
+
+    name = "default"            # data set name
+    [defaults]                  # parameters of every run (any key of PARAMS)
+    n = 1000
+    [grid]                      # optional: lists whose cartesian product makes runs
+    seed = [1, 2, 3]
+    [[runs]]                    # optional: explicit runs, overriding the defaults
+    seed = 7
+    dim = 2
+
+Each run is the defaults, updated by one point of the grid (if any), or by one `[[runs]]` entry.
+Every error names the entry (`defaults`, `grid.mu[2]`, `runs[3]`) and the parameter.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+
+class SweepError(ValueError):
+    """A sweep file that cannot be run; the message names the entry and the parameter."""
+
+
+@dataclass(frozen=True)
+class Param:
+    kind: type
+    default: object
+    doc: str
+
+
+# Parameters of one run: name -> (type, default, meaning [units]).
+PARAMS: dict[str, Param] = {
+    "dim": Param(int, 3, "2 (disks) or 3 (spheres)"),
+    "n": Param(int, 1000, "number of particles"),
+    "rmin": Param(float, 0.4e-3, "smallest radius [m]"),
+    "rmax": Param(float, 0.6e-3, "largest radius [m] (radii uniform in [rmin, rmax])"),
+    "density": Param(float, 2500.0, "particle density [kg/m^3] (2D: per unit area times 1 m)"),
+    "model": Param(str, "hertz_cr", "contact model of lammps-inputs/uniaxial/models.in"),
+    "E": Param(float, 1e7, "Young's modulus [Pa]"),
+    "nu": Param(float, 0.3, "Poisson ratio"),
+    "e": Param(float, 0.5, "coefficient of restitution"),
+    "mu": Param(float, 0.5, "friction coefficient (0: frictionless, no tangential history)"),
+    "seed": Param(int, 1, "random seed of the packing"),
+    "kefrac": Param(float, 1e-6, "packing relaxed when ke per particle < kefrac * pressure * mean volume"),
+  "pE": Param(float, 1e-4, "packing pressure as a fraction of E (2D: times the mean diameter)"),
+    "phi0": Param(float, None, "solid fraction of n spheres of radius rmax at insertion (3D 0.15, 2D 0.3)"),
+    "phistart": Param(float, None, "solid fraction after the fast compression (3D 0.5, 2D 0.75)"),
+    "phimax": Param(float, None, "largest solid fraction allowed while packing (3D 0.74, 2D 0.9)"),
+    "rate": Param(float, 1.0, "axial strain rate [1/s]"),
+    "strain": Param(float, 0.02, "final axial (engineering) strain"),
+    "K": Param(int, 500, "steps between snapshots"),
+    "nseries": Param(int, 100, "rows of the stress-strain time series"),
+    "wlen": Param(int, 10, "steps of the dense window (0: none)"),
+    "wpos": Param(float, 0.5, "position of the dense window as a fraction of the run"),
+}
+
+MODELS = ("hertz_cr", "hooke_lh")
+
+# defaults that depend on the dimension: name -> (3D, 2D)
+DIM_DEFAULTS = {"phi0": (0.15, 0.3), "phistart": (0.5, 0.75), "phimax": (0.74, 0.9)}
+
+
+def rayleigh_timestep(p: dict) -> float:
+    """The decks' timestep: 0.1 of the Rayleigh time of the smallest particle [s]."""
+    g = p["E"] / (2 * (1 + p["nu"]))
+    return 0.1 * math.pi * p["rmin"] * math.sqrt(p["density"] / g) / (0.1631 * p["nu"] + 0.8766)
+
+
+def compression_steps(p: dict) -> int:
+    """Timesteps of the compression, as compress.in computes them."""
+    return round(p["strain"] / (p["rate"] * rayleigh_timestep(p)))
+
+
+def _typed(where: str, key: str, value):
+    if key not in PARAMS:
+        known = ", ".join(sorted(PARAMS))
+        raise SweepError(f"{where}: unknown key '{key}' (known: {known})")
+    kind = PARAMS[key].kind
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if kind is int and isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if not isinstance(value, kind) or isinstance(value, bool):
+        raise SweepError(f"{where}: {key} = {value!r} must be of type {kind.__name__}")
+    return value
+
+
+def _check(where: str, p: dict) -> None:
+    """Physical and practical validity of one run; raises SweepError naming the entry."""
+
+    def bad(key, why):
+        raise SweepError(f"{where}: {key} = {p[key]!r} {why}")
+
+    if p["dim"] not in (2, 3):
+        bad("dim", "must be 2 or 3")
+    if p["n"] < 2:
+        bad("n", "must be at least 2")
+    for k in ("rmin", "rmax", "density", "E", "rate"):
+        if not (p[k] > 0 and math.isfinite(p[k])):
+            bad(k, "must be positive and finite")
+    if p["rmax"] < p["rmin"]:
+        bad("rmax", f"must be at least rmin = {p['rmin']!r}")
+    if p["rmax"] > 10 * p["rmin"]:
+        bad("rmax", f"gives a size ratio {p['rmax'] / p['rmin']:.3g} above 10")
+    if p["model"] not in MODELS:
+        bad("model", f"is not one of {', '.join(MODELS)}")
+    if not (-1 < p["nu"] <= 0.5):
+        bad("nu", "must be in (-1, 0.5]")
+    if not (0 < p["e"] <= 1):
+        bad("e", "must be in (0, 1]")
+    if not (p["mu"] >= 0 and math.isfinite(p["mu"])):
+        bad("mu", "must be 0 or positive")
+    if not (0 < p["phi0"] < p["phistart"] < p["phimax"]):
+        bad("phi0", f"phi0 < phistart = {p['phistart']!r} < phimax = {p['phimax']!r} must be increasing from 0")
+    if not (p["phimax"] <= (0.75 if p["dim"] == 3 else 0.91)):
+        bad("phimax", "is above the densest packing")
+    if not (0 < p["pE"] < 0.01):
+        bad("pE", "must be in (0, 0.01): larger pressures give overlaps of several percent")
+    if not (p["strain"] > 0):
+        bad("strain", "must be positive")
+    if p["strain"] >= 1:
+        raise SweepError(
+            f"{where}: strain rate {p['rate']!r} /s to strain {p['strain']!r} would invert the box "
+            f"(the axial length reaches {1 - p['strain']:.3g} of its initial value)"
+        )
+    if not (0 <= p["wpos"] <= 1):
+        bad("wpos", "must be in [0, 1]")
+    for k in ("K", "nseries"):
+        if p[k] < 1:
+            bad(k, "must be at least 1")
+    if p["wlen"] < 0:
+        bad("wlen", "must be 0 or positive")
+    if p["seed"] < 1:
+        bad("seed", "must be a positive integer (LAMMPS random seeds)")
+    nsteps = compression_steps(p)
+    if nsteps - p["wlen"] < p["K"]:
+        bad("K", f"leaves no snapshot: the compression has {nsteps} steps ({p['wlen']} of them in the window)")
+
+
+def run_name(index: int, p: dict) -> str:
+    """Stable directory name of a run: its index and a hash of its parameters."""
+    digest = hashlib.sha256(json.dumps(p, sort_keys=True).encode()).hexdigest()[:10]
+    return f"run{index:03d}-{digest}"
+
+
+@dataclass
+class Sweep:
+    name: str
+    runs: list[dict]
+    sha256: str
+    path: Path
+
+    def named_runs(self) -> list[tuple[str, dict]]:
+        return [(run_name(i, p), p) for i, p in enumerate(self.runs)]
+
+
+def load(path: str | Path) -> Sweep:
+    """Reads and validates a sweep file; raises SweepError on the first problem."""
+    path = Path(path)
+    raw = path.read_bytes()
+    try:
+        doc = tomllib.loads(raw.decode())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise SweepError(f"{path}: not a valid TOML file: {e}") from None
+    for key in doc:
+        if key not in ("name", "defaults", "grid", "runs"):
+            raise SweepError(f"{path}: unknown top-level key '{key}' (known: name, defaults, grid, runs)")
+    name = doc.get("name", path.stem)
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\ "):
+        raise SweepError(f"{path}: name = {name!r} must be a word usable as a folder name")
+
+    base = {k: v.default for k, v in PARAMS.items()}
+    defaults = doc.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise SweepError(f"{path}: [defaults] must be a table")
+    for k, v in defaults.items():
+        base[k] = _typed("defaults", k, v)
+
+    points: list[tuple[str, dict]] = []
+    grid = doc.get("grid", {})
+    if not isinstance(grid, dict):
+        raise SweepError(f"{path}: [grid] must be a table of lists")
+    if grid:
+        keys = list(grid)
+        for k in keys:
+            if not isinstance(grid[k], list) or not grid[k]:
+                raise SweepError(f"grid: {k} must be a non-empty list")
+            grid[k] = [_typed(f"grid.{k}[{i}]", k, v) for i, v in enumerate(grid[k])]
+        for combo in itertools.product(*(range(len(grid[k])) for k in keys)):
+            where = "grid(" + ", ".join(f"{k}[{i}]" for k, i in zip(keys, combo)) + ")"
+            points.append((where, {k: grid[k][i] for k, i in zip(keys, combo)}))
+    runs = doc.get("runs", [])
+    if not isinstance(runs, list):
+        raise SweepError(f"{path}: runs must be an array of tables ([[runs]])")
+    for i, r in enumerate(runs):
+        if not isinstance(r, dict):
+            raise SweepError(f"runs[{i}]: must be a table")
+        points.append((f"runs[{i}]", {k: _typed(f"runs[{i}]", k, v) for k, v in r.items()}))
+    if not points:
+        points.append(("defaults", {}))
+
+    out = []
+    for where, over in points:
+        p = dict(base, **over)
+        for k, (d3, d2) in DIM_DEFAULTS.items():
+            if p[k] is None:
+                p[k] = d3 if p["dim"] == 3 else d2
+        _check(where, p)
+        out.append(p)
+    dup = {json.dumps(p, sort_keys=True) for p in out}
+    if len(dup) != len(out):
+        raise SweepError(f"{path}: two runs have identical parameters")
+    return Sweep(name=name, runs=out, sha256=hashlib.sha256(raw).hexdigest(), path=path)

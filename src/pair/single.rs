@@ -1,0 +1,126 @@
+//! One pair evaluated on its own, for LAMMPS `Pair::single()` and so for `compute pair/local`.
+//!
+//! The extra values ("p1", "p2", ... of compute pair/local) follow pair granular's layout, so a
+//! deck reads them the same way with either pair style, and then add the contact history:
+//!
+//! | p     | value                                                        |
+//! |-------|--------------------------------------------------------------|
+//! | 1-3   | tangential force on i, F_t [force]                            |
+//! | 4     | \|F_t\|                                                      |
+//! | 5-8   | rolling force and its norm (0: no rolling model)              |
+//! | 9     | twisting torque (0: no twisting model)                        |
+//! | 10-12 | branch vector x_i - x_j [length]                              |
+//! | 13-15 | tangential history xi (spring displacement [length], 0 if none) |
+//!
+//! pair granular's `force` output is F_ntot (elastic plus damping normal force, positive when
+//! repulsive) and `fx fy fz` its vector F_ntot n on i. The history is the stored value that the
+//! force was computed with (no increment: single() never advances time). As in pair granular,
+//! a contact found sliding has its history reset onto the Coulomb limit by single() too (the
+//! tangential models do that even without a history update), so that a deck with
+//! `compute pair/local` follows the same trajectory with either pair style.
+
+use super::kernel::{effective_mass, AtomArrays, NeighborList, NEIGHMASK};
+use crate::contact::{contact_geometry, evaluate, separation, ContactModel, PairState};
+use crate::history::{ContactHistory, ListShape};
+
+/// Number of extra values of [`single_pair`].
+pub const SINGLE_EXTRA: usize = 15;
+/// Index (0-based) of the first history value among the extra values.
+pub const SINGLE_HISTORY_AT: usize = 12;
+
+/// Result of one pair: `fforce` = F_ntot / r (LAMMPS convention) and the extra values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SinglePair {
+    pub fforce: f64,
+    pub extra: [f64; SINGLE_EXTRA],
+}
+
+/// Evaluates the pair (i, j) as the force loop would during a setup call (no history
+/// increment; the slip reset of a sliding contact is kept, as pair granular's single() does).
+///
+/// `hint` remembers the list entry of the last i, so that a caller walking the list in order
+/// (as compute pair/local does) finds each i at once.
+///
+/// # Safety
+/// As [`super::compute_analytic`]; `i` and `j` must be below the length of the atom arrays.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn single_pair(
+    models: &[Option<ContactModel>],
+    ntypes: usize,
+    history: &mut ContactHistory,
+    atoms: &AtomArrays,
+    list: &NeighborList,
+    i: usize,
+    j: usize,
+    factor_lj: f64,
+    dt: f64,
+    hint: &mut usize,
+) -> SinglePair {
+    let zero = SinglePair { fforce: 0.0, extra: [0.0; SINGLE_EXTRA] };
+    let nall = atoms.x.len();
+    assert!(i < nall && j < nall, "single: atom index beyond nall");
+    if factor_lj == 0.0 {
+        return zero;
+    }
+    let (itype, jtype) = (atoms.type_[i] as usize, atoms.type_[j] as usize);
+    let Some(model) = &models[itype * (ntypes + 1) + jtype] else { return zero };
+    let sep = separation(&atoms.x[i], &atoms.x[j], atoms.radius[i], atoms.radius[j]);
+    if !sep.touching() {
+        return zero;
+    }
+
+    // Stored history of the pair, found through the list entry of i.
+    let hlen = model.history_len();
+    let mut hist = [0.0f64; SINGLE_EXTRA - SINGLE_HISTORY_AT];
+    let mut slot = None;
+    if hlen > 0 {
+        let shape = ListShape { ilist: list.ilist, numneigh: list.numneigh, firstneigh: list.firstneigh };
+        history.sync(list.build, &shape, atoms.tag);
+        if let Some(ii) = find_entry(list.ilist, i, hint) {
+            let jlist = std::slice::from_raw_parts(list.firstneigh[i], list.numneigh[i] as usize);
+            if let Some(jj) = jlist.iter().position(|&jr| (jr & NEIGHMASK) as usize == j) {
+                let stride = history.len_per_contact();
+                hist[..hlen].copy_from_slice(&history.row(ii)[jj * stride..jj * stride + hlen]);
+                slot = Some((ii, jj * stride));
+            }
+        }
+    }
+
+    let state = PairState {
+        xi: atoms.x[i],
+        xj: atoms.x[j],
+        vi: atoms.v[i],
+        vj: atoms.v[j],
+        omegai: atoms.omega[i],
+        omegaj: atoms.omega[j],
+        radi: atoms.radius[i],
+        radj: atoms.radius[j],
+        meff: effective_mass(atoms, i, j),
+    };
+    let g = contact_geometry(&state, &sep, model.needs_contact_radius);
+    let mut work = hist;
+    let c = evaluate(model, &g, &mut work[..hlen], false, dt);
+    if let Some((ii, at)) = slot {
+        history.row_mut(ii)[at..at + hlen].copy_from_slice(&work[..hlen]);
+    }
+
+    let mut extra = [0.0; SINGLE_EXTRA];
+    extra[..3].copy_from_slice(&c.ft);
+    extra[3] = (c.ft[0] * c.ft[0] + c.ft[1] * c.ft[1] + c.ft[2] * c.ft[2]).sqrt();
+    extra[9..12].copy_from_slice(&g.dx);
+    extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + hlen].copy_from_slice(&hist[..hlen]);
+    SinglePair { fforce: c.fn_total * g.rinv, extra }
+}
+
+/// The list entry `ii` with `ilist[ii] == i`, trying `hint` and `hint + 1` before a scan.
+fn find_entry(ilist: &[i32], i: usize, hint: &mut usize) -> Option<usize> {
+    for cand in [*hint, *hint + 1] {
+        if ilist.get(cand).is_some_and(|&v| v as usize == i) {
+            *hint = cand;
+            return Some(cand);
+        }
+    }
+    let ii = ilist.iter().position(|&v| v as usize == i)?;
+    *hint = ii;
+    Some(ii)
+}

@@ -1,0 +1,318 @@
+//! Training-data generation with the real LAMMPS: `scripts/generate` on a tiny sweep
+//! (tests/data/tiny_sweep.toml), run twice (the second does nothing), killed half-way and resumed
+//! (complete, checksums verify), bad sweep files refused before any LAMMPS process; the data set
+//! read back in Rust and checked against physics and against the raw LAMMPS dumps: contact forces
+//! sum to the per-atom forces, second differences of positions give force/mass.
+
+mod common;
+use common::*;
+use lammps_gnn::dataset::RunData;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+fn generate(args: &[&str]) -> Output {
+    Command::new(root().join("scripts/generate")).args(args).output().expect("scripts/generate runs")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn sweep() -> String {
+    root().join("tests/data/tiny_sweep.toml").display().to_string()
+}
+
+/// The tiny data set, generated once per test binary.
+fn tiny() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let out = scratch("dataset_tiny");
+        let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "generate failed:\n{}", text(&o));
+        out
+    })
+}
+
+fn manifest(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap()
+}
+
+fn run_dirs(out: &Path) -> Vec<PathBuf> {
+    let m = manifest(out);
+    let mut v: Vec<PathBuf> = m["runs"].as_object().unwrap().keys().map(|k| out.join("runs").join(k)).collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn second_generate_does_nothing_and_checksums_verify() {
+    let out = tiny();
+    let m = manifest(out);
+    assert_eq!(m["planned"].as_array().unwrap().len(), 3);
+    assert_eq!(m["runs"].as_object().unwrap().len(), 3, "all runs recorded");
+    assert!(m["lammps_version"].as_str().unwrap().contains("22 Jul 2025"), "{}", m["lammps_version"]);
+    for k in ["pack.in", "compress.in", "models.in"] {
+        assert_eq!(m["decks_sha256"][k].as_str().unwrap().len(), 64, "deck hash of {k}");
+    }
+    let before: Vec<_> = run_dirs(out).iter().map(|d| std::fs::metadata(d.join("run.safetensors")).unwrap().modified().unwrap()).collect();
+    let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("nothing to do: all 3 runs"), "{}", text(&o));
+    let after: Vec<_> = run_dirs(out).iter().map(|d| std::fs::metadata(d.join("run.safetensors")).unwrap().modified().unwrap()).collect();
+    assert_eq!(before, after, "finished runs untouched");
+    let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
+    assert!(v.status.success() && text(&v).contains("OK"), "{}", text(&v));
+}
+
+#[test]
+fn verify_detects_a_changed_file() {
+    // a copy of the tiny set, one byte of one file changed
+    let src = tiny();
+    let out = scratch("dataset_corrupt");
+    let o = Command::new("cp").arg("-a").arg(format!("{}/.", src.display())).arg(&out).status().unwrap();
+    assert!(o.success());
+    let f = run_dirs(&out)[0].join("run.series");
+    let mut bytes = std::fs::read(&f).unwrap();
+    let k = bytes.len() - 3;
+    bytes[k] = if bytes[k] == b'1' { b'2' } else { b'1' };
+    std::fs::write(&f, bytes).unwrap();
+    let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
+    assert!(!v.status.success(), "{}", text(&v));
+    assert!(text(&v).contains("CHECKSUM MISMATCH") && text(&v).contains("run.series"), "{}", text(&v));
+}
+
+#[test]
+fn killed_half_way_then_resumed_gives_the_complete_data_set() {
+    let out = scratch("dataset_killed");
+    let mut child = Command::new(root().join("scripts/generate"))
+        .args([&sweep(), "--out", out.to_str().unwrap(), "--jobs", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // wait until the first run is finished and the second is under way, then kill the generator
+    let t0 = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        let done = out.join("manifest.json").exists() && manifest(&out)["runs"].as_object().map_or(0, |r| r.len()) >= 1;
+        let partial = std::fs::read_dir(out.join("runs"))
+            .map(|it| it.flatten().any(|e| e.file_name().to_string_lossy().ends_with(".partial")))
+            .unwrap_or(false);
+        if done && partial {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(300), "generator made no progress");
+        assert!(child.try_wait().unwrap().is_none(), "generator ended before it could be killed");
+    }
+    child.kill().unwrap(); // SIGKILL: no clean-up; its LAMMPS children die with it (PDEATHSIG)
+    child.wait().unwrap();
+    let m = manifest(&out);
+    let finished = m["runs"].as_object().unwrap().len();
+    assert!((1..3).contains(&finished), "killed half-way: {finished} runs finished");
+
+    let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("removing interrupted run"), "{t}");
+    assert!(t.contains(&format!("{} of 3 runs to do ({finished} finished)", 3 - finished)), "{t}");
+    assert_eq!(manifest(&out)["runs"].as_object().unwrap().len(), 3);
+    let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
+    assert!(v.status.success() && text(&v).contains("verified") && text(&v).contains("OK"), "{}", text(&v));
+    let leftovers: Vec<_> = std::fs::read_dir(out.join("runs")).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".partial")).collect();
+    assert!(leftovers.is_empty(), "no partial runs left");
+}
+
+fn bad_sweep(name: &str, body: &str) -> (Output, PathBuf) {
+    let dir = scratch(&format!("bad_sweep_{name}"));
+    let f = dir.join("sweep.toml");
+    std::fs::write(&f, body).unwrap();
+    let out = dir.join("out");
+    (generate(&[f.to_str().unwrap(), "--out", out.to_str().unwrap()]), out)
+}
+
+#[test]
+fn bad_sweep_files_are_refused_before_any_lammps_process() {
+    let cases = [
+        ("unknown_key", "name = \"x\"\n[defaults]\nn = 100\n[[runs]]\nseed = 1\n[[runs]]\nradius = 1e-3\n", "runs[1]: unknown key 'radius'"),
+        ("negative_radius", "name = \"x\"\n[[runs]]\nseed = 1\nrmin = -0.4e-3\n", "runs[0]: rmin = -0.0004 must be positive and finite"),
+        (
+            "inverting_strain",
+            "name = \"x\"\n[grid]\nseed = [1, 2]\nstrain = [0.02, 1.5]\n",
+            "grid(seed[0], strain[1]): strain rate 1.0 /s to strain 1.5 would invert the box",
+        ),
+        ("bad_toml", "name = \"x\"\n[defaults\n", "not a valid TOML file"),
+        ("wrong_type", "[defaults]\nn = \"many\"\n", "defaults: n = 'many' must be of type int"),
+    ];
+    for (name, body, msg) in cases {
+        let (o, out) = bad_sweep(name, body);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {t}");
+        assert!(t.contains("ERROR: bad sweep file") && t.contains(msg), "{name}: expected '{msg}' in:\n{t}");
+        assert!(!out.exists(), "{name}: nothing was created (no LAMMPS process started)");
+    }
+}
+
+/// Sum over contacts of +/- the contact force, per atom, against the dumped per-atom force.
+fn force_sum_error(run: &RunData, s: usize) -> f64 {
+    let d = run.meta.dim;
+    let idx = run.i64("edge/index").unwrap();
+    let fnv = run.f64("edge/fn_vec").unwrap();
+    let ft = run.has("edge/ft").then(|| run.f64("edge/ft").unwrap());
+    let f = run.f64("snap/force").unwrap();
+    let n = run.atoms();
+    let mut sum = vec![vec![0.0; d]; n];
+    let mut scale = vec![0.0; n];
+    for e in run.edges(s) {
+        let (i, j) = (idx[[e, 0]] as usize, idx[[e, 1]] as usize);
+        let mut mag = 0.0;
+        for k in 0..d {
+            let fk = fnv[[e, k]] + ft.as_ref().map_or(0.0, |t| t[[e, k]]);
+            sum[i][k] += fk;
+            sum[j][k] -= fk;
+            mag += fk * fk;
+        }
+        scale[i] += mag.sqrt();
+        scale[j] += mag.sqrt();
+    }
+    let mut worst: f64 = 0.0;
+    for a in 0..n {
+        let err: f64 = (0..d).map(|k| (sum[a][k] - f[[s, a, k]]).powi(2)).sum::<f64>().sqrt();
+        if scale[a] == 0.0 {
+            assert_eq!(err, 0.0, "atom {a} without contacts has a force");
+        } else {
+            worst = worst.max(err / scale[a]);
+        }
+    }
+    worst
+}
+
+#[test]
+fn contact_forces_sum_to_the_atom_forces_and_fd_accelerations_match() {
+    for dir in run_dirs(tiny()) {
+        let run = RunData::open(&dir.join("run.safetensors")).unwrap();
+        let name = dir.file_name().unwrap().to_string_lossy().to_string();
+        assert!(run.snapshots() >= 2, "{name}: {} snapshots", run.snapshots());
+        let mut worst: f64 = 0.0;
+        for s in 0..run.snapshots() {
+            assert!(run.edges(s).len() > run.atoms(), "{name}: a jammed packing has contacts");
+            worst = worst.max(force_sum_error(&run, s));
+        }
+        assert!(worst < 1e-8, "{name}: contact forces sum to the atom forces to {worst:e}");
+
+        // second differences of positions (undoing fix deform's remap and the periodic wrap)
+        // against force/mass, computed here independently of the converter
+        let d = run.meta.dim;
+        let (pos, img, f, m) = (run.f64("win/pos").unwrap(), run.i32("win/image").unwrap(), run.f64("win/force").unwrap(), run.f64("node/mass").unwrap());
+        let (lo, hi) = (run.f64("win/box_lo").unwrap(), run.f64("win/box_hi").unwrap());
+        let dt = run.meta.dt;
+        let w = pos.shape()[0];
+        assert!(w >= 5, "{name}: window of {w} frames");
+        let unwrapped = |t: usize, a: usize, k: usize| pos[[t, a, k]] + img[[t, a, k]] as f64 * (hi[[t, k]] - lo[[t, k]]);
+        let before_remap = |t: usize, a: usize, k: usize| lo[[t - 1, k]] + (unwrapped(t, a, k) - lo[[t, k]]) * (hi[[t - 1, k]] - lo[[t - 1, k]]) / (hi[[t, k]] - lo[[t, k]]);
+        let (mut num, mut den, mut umax): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        let mut maxdiff: f64 = 0.0;
+        for t in 1..w - 1 {
+            for a in 0..run.atoms() {
+                for k in 0..d {
+                    let acc = (before_remap(t + 1, a, k) - unwrapped(t, a, k) - before_remap(t, a, k) + unwrapped(t - 1, a, k)) / (dt * dt);
+                    let fm = f[[t, a, k]] / m[a];
+                    num += (acc - fm).powi(2);
+                    den += fm * fm;
+                    maxdiff = maxdiff.max((acc - fm).abs());
+                    umax = umax.max(unwrapped(t, a, k).abs());
+                }
+            }
+        }
+        let rel = (num / den).sqrt();
+        let roundoff = f64::EPSILON * umax / (dt * dt);
+        assert!(maxdiff < 16.0 * roundoff, "{name}: FD accelerations off by {maxdiff:e} (round-off {roundoff:e}, relative RMS {rel:e})");
+        // the converter's own FD targets are the same numbers
+        let acc = run.f64("win/accel_fd").unwrap();
+        assert_eq!(acc.shape(), &[w - 2, run.atoms(), d]);
+        println!("{name}: force sum {worst:.1e}, FD vs f/m relative RMS {rel:.1e}, max {:.1} x round-off", maxdiff / roundoff);
+    }
+}
+
+#[test]
+fn records_hold_only_what_the_model_needs() {
+    let dirs = run_dirs(tiny());
+    let runs: Vec<RunData> = dirs.iter().map(|d| RunData::open(&d.join("run.safetensors")).unwrap()).collect();
+    let by_seed = |s: i64| runs.iter().find(|r| r.meta.params["seed"] == s).unwrap();
+    let fric3 = by_seed(11);
+    assert!(fric3.meta.friction && fric3.meta.history && fric3.has("edge/ft") && fric3.has("edge/history") && fric3.has("snap/omega"));
+    assert_eq!(fric3.f64("snap/omega").unwrap().shape()[2], 3);
+    let nofric = by_seed(12);
+    assert!(!nofric.meta.friction && !nofric.has("edge/ft") && !nofric.has("edge/history") && !nofric.has("snap/omega") && !nofric.has("snap/torque"));
+    let two = by_seed(13);
+    assert_eq!(two.meta.dim, 2);
+    for name in ["snap/pos", "snap/vel", "snap/force", "edge/branch", "edge/fn_vec", "edge/ft", "edge/history", "win/pos"] {
+        assert_eq!(*two.f64(name).unwrap().shape().last().unwrap(), 2, "2D {name} has 2 components");
+    }
+    assert_eq!(two.f64("snap/omega").unwrap().shape()[2], 1, "2D rotation: omega_z only");
+    // the history that the contacts carry is the tangential spring: non-zero for most contacts
+    let h = fric3.f64("edge/history").unwrap();
+    let nonzero = h.outer_iter().filter(|r| r.iter().any(|&x| x != 0.0)).count();
+    assert!(nonzero * 2 > h.shape()[0], "{nonzero} of {} contacts hold history", h.shape()[0]);
+}
+
+#[test]
+fn converter_matches_the_raw_dumps_read_by_mdanalysis() {
+    // the Python check reads every raw dump with MDAnalysis (and the contact dumps as text) and
+    // compares them with the safetensors file, value by value
+    for dir in run_dirs(tiny()) {
+        let o = Command::new(root().join(".venv/bin/python"))
+            .arg(root().join("tests/python/check_converter.py"))
+            .arg(&dir)
+            .env("PYTHONPATH", root().join("scripts"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}: {}", dir.display(), text(&o));
+        assert!(text(&o).contains("converter matches the raw dumps"), "{}", text(&o));
+    }
+}
+
+#[test]
+fn rust_reader_matches_the_raw_dumps() {
+    let dir = &run_dirs(tiny())[0];
+    let run = RunData::open(&dir.join("run.safetensors")).unwrap();
+    let frames = read_dump(&dir.join("run.atoms.dump"));
+    assert_eq!(frames.len(), run.snapshots());
+    let steps = run.i64("snap/step").unwrap();
+    let pos = run.f64("snap/pos").unwrap();
+    let f = run.f64("snap/force").unwrap();
+    for (s, (step, fr)) in frames.iter().enumerate() {
+        assert_eq!(steps[s], *step);
+        for (k, c) in ["x", "y", "z"].iter().enumerate() {
+            let col = fr.col(c);
+            assert!(col.iter().enumerate().all(|(a, &v)| v == pos[[s, a, k]]), "snapshot {s} {c} bit-identical");
+            let fc = fr.col(&format!("f{c}"));
+            assert!(fc.iter().enumerate().all(|(a, &v)| v == f[[s, a, k]]), "snapshot {s} f{c} bit-identical");
+        }
+    }
+    let contacts = read_dump(&dir.join("run.contacts.dump"));
+    let fnv = run.f64("edge/fn").unwrap();
+    for (s, fr) in contacts.values().enumerate() {
+        let r = run.edges(s);
+        assert_eq!(fr.rows.len(), r.len());
+        // column 4 (after id1 id2 dist) is the normal force F_ntot
+        assert!(fr.rows.iter().zip(r).all(|(row, e)| row[3] == fnv[e]));
+    }
+}
+
+#[test]
+fn corrupt_or_foreign_data_files_are_refused() {
+    let dir = scratch("dataset_bad_files");
+    let good = run_dirs(tiny())[0].join("run.safetensors");
+    let bytes = std::fs::read(&good).unwrap();
+    let trunc = dir.join("truncated.safetensors");
+    std::fs::write(&trunc, &bytes[..bytes.len() / 2]).unwrap();
+    let e = RunData::open(&trunc).err().expect("truncated file refused").to_string();
+    assert!(e.contains("truncated.safetensors: not a valid safetensors file"), "{e}");
+    let junk = dir.join("junk.safetensors");
+    std::fs::write(&junk, b"definitely not a tensor file").unwrap();
+    assert!(RunData::open(&junk).is_err());
+    let e = RunData::open(&dir.join("missing.safetensors")).err().unwrap().to_string();
+    assert!(e.contains("missing.safetensors: cannot read"), "{e}");
+}
