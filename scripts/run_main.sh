@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
-# The main job on a small default: set-up, then the same uniaxial compression of a dense
-# polydisperse packing (4000 spheres, two types) run with pair granular and with pair gnn none,
-# their per-atom agreement, and the pair-time ratio (bench_pair.sh).
+# The main job on a small default: set-up; the default training data set (scripts/generate on
+# lammps-inputs/sweeps/default.toml, resumable) and its stress-strain plot; the same uniaxial
+# compression of a dense polydisperse packing (4000 spheres, two types) run with pair granular
+# and with pair gnn none, their per-atom agreement, and the pair-time ratio (bench_pair.sh).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/scripts/setup.sh"
 source "$root/scripts/env.sh"
+data="$root/build/datasets/default"
+"$root/scripts/generate" "$root/lammps-inputs/sweeps/default.toml" --out "$data"
+PYTHONPATH="$root/scripts" "$root/.venv/bin/python" -m gnndata.plot "$data"
 out="$root/runs/main"
 mkdir -p "$out"
 deck="$root/lammps-inputs/parity/in.dense_compression"
