@@ -10,8 +10,11 @@
 pub mod contact;
 pub mod dataset;
 pub mod error;
+pub mod model;
 pub mod ffi;
 pub mod history;
 pub mod pair;
+#[cfg(feature = "train")]
+pub mod train;
 
 pub use error::{GnnError, Result};

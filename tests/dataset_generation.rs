@@ -50,8 +50,8 @@ fn run_dirs(out: &Path) -> Vec<PathBuf> {
 fn second_generate_does_nothing_and_checksums_verify() {
     let out = tiny();
     let m = manifest(out);
-    assert_eq!(m["planned"].as_array().unwrap().len(), 3);
-    assert_eq!(m["runs"].as_object().unwrap().len(), 3, "all runs recorded");
+    assert_eq!(m["planned"].as_array().unwrap().len(), 4);
+    assert_eq!(m["runs"].as_object().unwrap().len(), 4, "all runs recorded");
     assert!(m["lammps_version"].as_str().unwrap().contains("22 Jul 2025"), "{}", m["lammps_version"]);
     for k in ["pack.in", "compress.in", "models.in"] {
         assert_eq!(m["decks_sha256"][k].as_str().unwrap().len(), 64, "deck hash of {k}");
@@ -59,7 +59,7 @@ fn second_generate_does_nothing_and_checksums_verify() {
     let before: Vec<_> = run_dirs(out).iter().map(|d| std::fs::metadata(d.join("run.safetensors")).unwrap().modified().unwrap()).collect();
     let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("nothing to do: all 3 runs"), "{}", text(&o));
+    assert!(text(&o).contains("nothing to do: all 4 runs"), "{}", text(&o));
     let after: Vec<_> = run_dirs(out).iter().map(|d| std::fs::metadata(d.join("run.safetensors")).unwrap().modified().unwrap()).collect();
     assert_eq!(before, after, "finished runs untouched");
     let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
@@ -81,6 +81,25 @@ fn verify_detects_a_changed_file() {
     let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
     assert!(!v.status.success(), "{}", text(&v));
     assert!(text(&v).contains("CHECKSUM MISMATCH") && text(&v).contains("run.series"), "{}", text(&v));
+}
+
+#[test]
+fn a_run_made_with_other_decks_is_kept_aside_and_made_again() {
+    let src = tiny();
+    let out = scratch("dataset_stale");
+    assert!(Command::new("cp").arg("-a").arg(format!("{}/.", src.display())).arg(&out).status().unwrap().success());
+    let mut m = manifest(&out);
+    let name = m["planned"][0].as_str().unwrap().to_string();
+    m["runs"][&name]["decks_sha256"]["compress.in"] = serde_json::json!("0".repeat(64));
+    std::fs::write(out.join("manifest.json"), serde_json::to_string(&m).unwrap()).unwrap();
+    let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains(&format!("run {name} was made with other decks: moved to {name}.stale-")), "{t}");
+    assert!(t.contains("1 of 4 runs to do (3 finished)"), "{t}");
+    let kept = std::fs::read_dir(out.join("runs")).unwrap().flatten().any(|e| e.file_name().to_string_lossy().starts_with(&format!("{name}.stale-")));
+    assert!(kept, "the stale run is kept, not deleted");
+    assert_eq!(manifest(&out)["runs"][&name]["decks_sha256"], manifest(&out)["decks_sha256"]);
 }
 
 #[test]
@@ -110,14 +129,14 @@ fn killed_half_way_then_resumed_gives_the_complete_data_set() {
     child.wait().unwrap();
     let m = manifest(&out);
     let finished = m["runs"].as_object().unwrap().len();
-    assert!((1..3).contains(&finished), "killed half-way: {finished} runs finished");
+    assert!((1..4).contains(&finished), "killed half-way: {finished} runs finished");
 
     let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("removing interrupted run"), "{t}");
-    assert!(t.contains(&format!("{} of 3 runs to do ({finished} finished)", 3 - finished)), "{t}");
-    assert_eq!(manifest(&out)["runs"].as_object().unwrap().len(), 3);
+    assert!(t.contains(&format!("{} of 4 runs to do ({finished} finished)", 4 - finished)), "{t}");
+    assert_eq!(manifest(&out)["runs"].as_object().unwrap().len(), 4);
     let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
     assert!(v.status.success() && text(&v).contains("verified") && text(&v).contains("OK"), "{}", text(&v));
     let leftovers: Vec<_> = std::fs::read_dir(out.join("runs")).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".partial")).collect();

@@ -178,6 +178,14 @@ def main(argv=None) -> int:
     # finished runs of this sweep are in runs/<name>; anything else in runs/ is an interrupted or
     # foreign run
     finished = {n for n, _ in runs if (out / "runs" / n / "result.json").exists()}
+    # a run made with other decks is stale: kept aside (never deleted) and made again
+    for n in sorted(finished):
+        made_with = manifest["runs"].get(n, {}).get("decks_sha256")
+        if made_with is not None and made_with != manifest["decks_sha256"]:
+            aside = out / "runs" / f"{n}.stale-{time.strftime('%Y%m%dT%H%M%S')}"
+            say(f"run {n} was made with other decks: moved to {aside.name}, making it again")
+            (out / "runs" / n).replace(aside)
+            finished.discard(n)
     for n in list(manifest["runs"]):
         if n not in finished:
             del manifest["runs"][n]
@@ -187,7 +195,7 @@ def main(argv=None) -> int:
             shutil.rmtree(p)
     for n, p in runs:
         if n in finished and n not in manifest["runs"]:  # finished but not recorded (killed in between)
-            manifest["runs"][n] = record(out, n)
+            manifest["runs"][n] = record(out, n, manifest["decks_sha256"])
     write_json_atomic(man_path, manifest)
 
     todo = [(n, p) for n, p in runs if n not in finished]
@@ -233,7 +241,7 @@ def main(argv=None) -> int:
                         f.unlink()
                 final = out / "runs" / n
                 d.replace(final)  # atomic: the run appears complete or not at all
-                manifest["runs"][n] = record(out, n)
+                manifest["runs"][n] = record(out, n, manifest["decks_sha256"])
                 write_json_atomic(man_path, manifest)
                 progress.done += 1
                 progress.newline()
@@ -254,10 +262,10 @@ def main(argv=None) -> int:
     return 0
 
 
-def record(out: Path, name: str) -> dict:
+def record(out: Path, name: str, decks: dict) -> dict:
     d = out / "runs" / name
     res = json.loads((d / "result.json").read_text())
-    return {**res, "files": file_table(d, out)}
+    return {**res, "files": file_table(d, out), "decks_sha256": decks}
 
 
 if __name__ == "__main__":

@@ -93,4 +93,14 @@ impl NormalModel {
             NormalModel::Hooke { k, .. } | NormalModel::Hertz { k, .. } | NormalModel::HertzMaterial { k, .. } => k,
         }
     }
+
+    /// Force scale F_s [force] of a contact of effective radius `r_eff`: the elastic force at
+    /// an overlap equal to R_eff, so that F_ne / F_s is a function of delta / R_eff alone:
+    /// k R^2 for Hertz (F_ne / F_s = (delta/R)^1.5), k R for Hooke (F_ne / F_s = delta/R).
+    pub fn force_scale(&self, r_eff: f64) -> f64 {
+        match *self {
+            NormalModel::Hooke { k, .. } => k * r_eff,
+            NormalModel::Hertz { k, .. } | NormalModel::HertzMaterial { k, .. } => k * r_eff * r_eff,
+        }
+    }
 }

@@ -1,0 +1,184 @@
+//! gnn-train: train the GNN contact model on a `scripts/generate` data set, evaluate it, and
+//! benchmark native inference.
+//!
+//!   gnn-train train --data DIR --config FILE --out MODEL.gnn
+//!   gnn-train eval  --model MODEL.gnn --data DIR [--split test|val|train] [--out DIR]
+//!   gnn-train bench --model MODEL.gnn --data DIR [--runs 5]
+
+use lammps_gnn::model::graph::{batch, Graph};
+use lammps_gnn::model::metrics::evaluate;
+use lammps_gnn::model::Model;
+use lammps_gnn::train::data::load;
+use lammps_gnn::train::fit::{split, tch_forward, train};
+use lammps_gnn::train::Config;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+fn arg(args: &[String], key: &str) -> Option<String> {
+    args.iter().position(|a| a == key).and_then(|k| args.get(k + 1).cloned())
+}
+
+fn need(args: &[String], key: &str) -> Result<String, String> {
+    arg(args, key).ok_or_else(|| format!("missing {key}"))
+}
+
+fn code_version() -> String {
+    std::process::Command::new("git")
+        .args(["-C", env!("CARGO_MANIFEST_DIR"), "describe", "--always", "--dirty"])
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| env!("CARGO_PKG_VERSION").to_string())
+}
+
+/// Figures of a model on a split: accuracy, and native against tch forward passes.
+fn figures(model: &Model, graphs: &[&Graph]) -> BTreeMap<String, f64> {
+    let owned: Vec<Graph> = graphs.iter().map(|g| (*g).clone()).collect();
+    let preds: Vec<_> = owned.iter().map(|g| model.predict(g)).collect();
+    let mut m = evaluate(&owned, &preds);
+    // native inference against the tch forward pass of the same weights
+    let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
+    for g in &owned {
+        let a = model.forward_normalised(g);
+        let b = tch_forward(model, g);
+        for (x, y) in a.iter().zip(b.iter()) {
+            worst = worst.max((x - y).abs());
+            scale = scale.max(y.abs());
+        }
+    }
+    m.insert("native_vs_tch_max_rel".into(), worst / scale);
+    let inside: usize = owned.iter().map(|g| model.inside_envelope(g, 0.0).iter().filter(|&&b| b).count()).sum();
+    m.insert("inside_envelope_fraction".into(), inside as f64 / m["contacts"]);
+    m
+}
+
+fn write_parity(dir: &Path, model: &Model, graphs: &[&Graph]) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    let mut csv = String::from("fn_true,fn_pred,ft_true,ft_pred\n");
+    for g in graphs {
+        let p = model.predict(g);
+        let t = g.target_fn.as_ref().unwrap();
+        for k in 0..t.len() {
+            let (tt, pt) = match &g.target_ft {
+                Some(ft) => ((0..3).map(|d| ft[[k, d]].powi(2)).sum::<f64>().sqrt(), p.ft[k].iter().map(|v| v * v).sum::<f64>().sqrt()),
+                None => (0.0, 0.0),
+            };
+            csv += &format!("{:e},{:e},{:e},{:e}\n", t[k], p.fn_total[k], tt, pt);
+        }
+    }
+    std::fs::write(dir.join("parity.csv"), csv).map_err(|e| e.to_string())
+}
+
+fn selected<'a>(which: &str, s: &lammps_gnn::train::fit::Splits<'a>) -> Vec<&'a Graph> {
+    match which {
+        "train" => s.train.clone(),
+        "val" => s.val.clone(),
+        _ => s.test.clone(),
+    }
+}
+
+fn run(args: &[String]) -> Result<(), String> {
+    let cmd = args.first().map(String::as_str).unwrap_or("");
+    match cmd {
+        "train" => {
+            let data_dir = PathBuf::from(need(args, "--data")?);
+            let cfg_path = need(args, "--config")?;
+            let out = PathBuf::from(need(args, "--out")?);
+            let text = std::fs::read_to_string(&cfg_path).map_err(|e| format!("{cfg_path}: {e}"))?;
+            let cfg = Config::parse(&text).map_err(|e| format!("{cfg_path}: {e}"))?;
+            let t0 = Instant::now();
+            let data = load(&data_dir, &cfg.select)?;
+            let sp = split(&data, &cfg)?;
+            println!(
+                "train: {} runs ({} train / {} val / {} test snapshots), {} contacts in training, model M = {} H = {} depth {}",
+                data.runs.len(),
+                sp.train.len(),
+                sp.val.len(),
+                sp.test.len(),
+                sp.train.iter().map(|g| g.edge_i.len()).sum::<usize>(),
+                cfg.model.message_passing,
+                cfg.model.latent,
+                cfg.model.depth
+            );
+            let rep = train(&data, &cfg, &text, &out, &code_version(), &mut |l| println!("train: {l}"))?;
+            let model = Model::load(&out).map_err(|e| e.to_string())?;
+            let mut m = BTreeMap::new();
+            m.insert("train_seconds".to_string(), rep.seconds);
+            m.insert("epochs".to_string(), rep.epochs as f64);
+            m.insert("first_train_loss".to_string(), rep.first_train_loss);
+            m.insert("last_train_loss".to_string(), rep.last_train_loss);
+            for (name, gs) in [("val", &sp.val), ("test", &sp.test)] {
+                if gs.is_empty() {
+                    continue;
+                }
+                for (k, v) in figures(&model, gs) {
+                    m.insert(format!("{name}_{k}"), v);
+                }
+            }
+            lammps_gnn::model::file::update_metrics(&out, &m).map_err(|e| e.to_string())?;
+            println!("train: wrote {} after {:.0} s (best epoch {} of {})", out.display(), t0.elapsed().as_secs_f64(), rep.best_epoch, rep.epochs);
+            println!("{}", serde_json::to_string_pretty(&m).unwrap());
+            Ok(())
+        }
+        "eval" => {
+            let model_path = PathBuf::from(need(args, "--model")?);
+            let model = Model::load(&model_path).map_err(|e| e.to_string())?;
+            let cfg = Config::parse(&model.meta.train_config)?;
+            let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
+            let sp = split(&data, &cfg)?;
+            let which = arg(args, "--split").unwrap_or_else(|| "test".into());
+            let gs = selected(&which, &sp);
+            if gs.is_empty() {
+                return Err(format!("the {which} split is empty"));
+            }
+            let m = figures(&model, &gs);
+            if let Some(dir) = arg(args, "--out") {
+                let dir = PathBuf::from(dir);
+                write_parity(&dir, &model, &gs)?;
+                std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&m).unwrap()).map_err(|e| e.to_string())?;
+                let py = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+                let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/plot_parity.py");
+                let st = std::process::Command::new(py).arg(script).arg(dir.join("parity.csv")).arg(dir.join("parity.png")).status();
+                if !matches!(st, Ok(s) if s.success()) {
+                    eprintln!("eval: parity plot not made (python/matplotlib missing?)");
+                }
+            }
+            println!("{}", serde_json::to_string_pretty(&m).unwrap());
+            Ok(())
+        }
+        "bench" => {
+            let model = Model::load(&PathBuf::from(need(args, "--model")?)).map_err(|e| e.to_string())?;
+            let cfg = Config::parse(&model.meta.train_config)?;
+            let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
+            let runs: usize = arg(args, "--runs").and_then(|s| s.parse().ok()).unwrap_or(5);
+            let all: Vec<&Graph> = data.runs.iter().flat_map(|r| r.graphs.iter()).take(8).collect();
+            let g = batch(&all);
+            let ne = g.edge_i.len();
+            for threads in [1usize, 2] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+                let mut times: Vec<f64> = (0..runs)
+                    .map(|_| {
+                        let t = Instant::now();
+                        pool.install(|| std::hint::black_box(model.predict(&g)));
+                        t.elapsed().as_secs_f64()
+                    })
+                    .collect();
+                times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                let med = times[times.len() / 2];
+                println!("bench: {threads} thread(s): {ne} edges in {:.4} s (median of {runs}): {:.3e} edges/s", med, ne as f64 / med);
+            }
+            Ok(())
+        }
+        _ => Err("usage: gnn-train train|eval|bench ... (see the source header)".into()),
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Err(e) = run(&args) {
+        eprintln!("gnn-train: ERROR: {e}");
+        std::process::exit(1);
+    }
+}

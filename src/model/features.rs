@@ -1,0 +1,91 @@
+//! Dimensionless, rotation-invariant contact features and the contact frame in which the
+//! network's outputs become a force.
+//!
+//! Scales of one contact (R = R_eff, m = m_eff, F_s from the analytic normal model, see
+//! [`crate::contact::normal::NormalModel::force_scale`]):
+//!   length R, force F_s (k R^2 for Hertz, k R for Hooke), velocity v_s = sqrt(F_s R / m).
+//! With them every elastic and damping law of pair granular is a function of dimensionless
+//! numbers only, so one model serves other particle sizes and stiffnesses within its range.
+//!
+//! Features (all invariant under rotations and under the exchange of i and j, which flips n,
+//! v_trel and the history together):
+//!   delta/R, v_n/v_s, |v_trel|/v_s                          (every model)
+//!   |xi|/R, (xi . v_trel)/(R v_s), (xi . n)/R                (with friction; xi = history)
+//! Outputs y (dimensionless): F_ntot = F_s y0 along n, and F_t = F_s (y1 b_xi + y2 b_v) with the
+//! softly normalised directions b_xi = (xi/R) / (|xi/R| + eps_xi), b_v = (v_trel/v_s) /
+//! (|v_trel/v_s| + eps_v) (eps: training RMS values, stored in the model). Every tangential law
+//! of pair granular (spring-dashpot, Coulomb-capped) lies in span(xi, v_trel); the soft
+//! normalisation keeps y1, y2 bounded for a contact sliding fast (where F_t = mu F_n along a unit
+//! direction). The pair of forces (+F on i, -F on j) conserves momentum by construction.
+
+use crate::contact::vec3::*;
+use crate::contact::ContactGeometry;
+
+/// Names of the edge features, in order, without and with friction.
+pub const EDGE_FEATURES_FRICTIONLESS: [&str; 2] = ["delta_over_r", "vn_over_vs"];
+pub const EDGE_FEATURES_FRICTION: [&str; 6] = ["delta_over_r", "vn_over_vs", "vt_over_vs", "xi_over_r", "xi_dot_vt", "xi_dot_n"];
+/// Names of the node features (used by message passing).
+pub const NODE_FEATURES: [&str; 2] = ["contacts_over_6", "radius_over_neighbour_mean"];
+
+/// Number of edge features and of outputs.
+pub fn n_edge_features(friction: bool) -> usize {
+    if friction { 6 } else { 2 }
+}
+pub fn n_outputs(friction: bool) -> usize {
+    if friction { 3 } else { 1 }
+}
+
+/// The contact frame: what turns dimensionless outputs into a force on i.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EdgeFrame {
+    /// Unit normal from j to i.
+    pub n: Vec3,
+    /// History over R (dimensionless vector), 0 without friction.
+    pub xi: Vec3,
+    /// v_trel / v_s (dimensionless vector).
+    pub vt: Vec3,
+    /// Force scale F_s [force].
+    pub fs: f64,
+}
+
+/// Features of one touching contact, written to `out` (length [`n_edge_features`]).
+/// `history` is the tangential spring displacement the force uses [length] (None: frictionless),
+/// `fs` the force scale of the contact's analytic model.
+pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, out: &mut [f64]) -> EdgeFrame {
+    let r = g.reff;
+    let vs = (fs * r / g.meff).sqrt();
+    let vt = scale3(1.0 / vs, &g.vtr);
+    out[0] = g.delta / r;
+    out[1] = g.vnnr / vs;
+    let xi = match history {
+        Some(h) => {
+            let xi = scale3(1.0 / r, h);
+            out[2] = len3(&vt);
+            out[3] = len3(&xi);
+            out[4] = dot3(&xi, &vt);
+            out[5] = dot3(&xi, &g.nx);
+            xi
+        }
+        None => [0.0; 3],
+    };
+    EdgeFrame { n: g.nx, xi, vt, fs }
+}
+
+/// The softly normalised tangential directions (b_xi, b_v) of a contact.
+#[inline]
+pub fn tangential_basis(frame: &EdgeFrame, eps: [f64; 2]) -> (Vec3, Vec3) {
+    (scale3(1.0 / (len3(&frame.xi) + eps[0]), &frame.xi), scale3(1.0 / (len3(&frame.vt) + eps[1]), &frame.vt))
+}
+
+/// The force on i [force] from the dimensionless outputs y (length [`n_outputs`]): (F_ntot, F_t).
+#[inline]
+pub fn edge_force(frame: &EdgeFrame, y: &[f64], eps: [f64; 2]) -> (f64, Vec3) {
+    let fntot = frame.fs * y[0];
+    let ft = if y.len() > 1 {
+        let (bx, bv) = tangential_basis(frame, eps);
+        scale3(frame.fs, &add3(&scale3(y[1], &bx), &scale3(y[2], &bv)))
+    } else {
+        [0.0; 3]
+    };
+    (fntot, ft)
+}

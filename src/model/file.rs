@@ -1,0 +1,250 @@
+//! The model file: safetensors weights plus everything inference needs (architecture, feature
+//! lists, normalisation, trust envelope, units, dimension, the analytic model of the data,
+//! timestep and provenance) in its metadata. A file that is missing, truncated, corrupt (the
+//! weights' sha256 is stored and checked), of another format or of another format version is
+//! refused with a message saying which.
+
+use super::envelope::Envelope;
+use super::network::{Architecture, Network, Real};
+use super::normalization::{Normalizer, OutputScale};
+use crate::error::{file_err, Result};
+use ndarray::Array1;
+use safetensors::tensor::TensorView;
+use safetensors::{Dtype, SafeTensors};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+pub const MODEL_FORMAT: &str = "lammps-gnn-model";
+pub const MODEL_FORMAT_VERSION: &str = "1";
+
+/// What the model is and where it came from (stored as JSON in the file's metadata).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ModelMeta {
+    pub arch: Architecture,
+    /// "f32" or "f64": the element type of weights and of inference.
+    pub dtype: String,
+    /// 2 or 3.
+    pub dim: usize,
+    /// LAMMPS units style of the training data.
+    pub units: String,
+    /// Whether the model predicts tangential forces (uses the contact history).
+    pub friction: bool,
+    pub edge_features: Vec<String>,
+    pub node_features: Vec<String>,
+    pub outputs: Vec<String>,
+    /// eps_xi, eps_v of the tangential basis (see `features.rs`).
+    pub basis_eps: [f64; 2],
+    /// pair_coeff arguments of the analytic model the data came from (the default fallback).
+    pub analytic: String,
+    /// Timestep of the training data [s] and the integrator of the runs.
+    pub dt: f64,
+    pub integrator: String,
+    /// Whether a rollout (multi-step) loss was used: then `dt` must match the deck's.
+    pub rollout_trained: bool,
+    /// Input noise (standard deviations of the normalised features) used in training.
+    pub noise: f64,
+    /// sha256 of the data set manifest, code version, training configuration and figures.
+    pub dataset_manifest_sha256: String,
+    pub code_version: String,
+    pub train_config: String,
+    pub metrics: BTreeMap<String, f64>,
+}
+
+/// Weights of either element type.
+pub enum Weights {
+    F32(Network<f32>),
+    F64(Network<f64>),
+}
+
+/// A loaded model.
+pub struct Model {
+    pub meta: ModelMeta,
+    pub net: Weights,
+    pub edge_norm: Normalizer,
+    pub node_norm: Normalizer,
+    pub out: OutputScale,
+    pub envelope: Envelope,
+}
+
+/// The numbers a trainer hands over to be saved.
+pub struct ModelParts {
+    pub meta: ModelMeta,
+    /// Weight name, shape and values (in `meta.dtype`, given here as f64).
+    pub weights: Vec<(String, Vec<usize>, Vec<f64>)>,
+    pub edge_norm: Normalizer,
+    pub node_norm: Normalizer,
+    pub out: OutputScale,
+    pub envelope: Envelope,
+}
+
+fn aux_tensors(p: &ModelParts) -> Vec<(String, Vec<f64>)> {
+    vec![
+        ("norm/edge_mean".into(), p.edge_norm.mean.to_vec()),
+        ("norm/edge_std".into(), p.edge_norm.std.to_vec()),
+        ("norm/node_mean".into(), p.node_norm.mean.to_vec()),
+        ("norm/node_std".into(), p.node_norm.std.to_vec()),
+        ("out/shift".into(), p.out.shift.to_vec()),
+        ("out/scale".into(), p.out.scale.to_vec()),
+        ("envelope/min".into(), p.envelope.min.to_vec()),
+        ("envelope/max".into(), p.envelope.max.to_vec()),
+    ]
+}
+
+fn digest(entries: &BTreeMap<String, (Dtype, Vec<usize>, Vec<u8>)>) -> String {
+    let mut h = Sha256::new();
+    for (name, (dt, shape, bytes)) in entries {
+        h.update(name.as_bytes());
+        h.update(format!("{dt:?}{shape:?}").as_bytes());
+        h.update(bytes);
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Writes a model file (to `path.partial`, then renamed: never a half-written model).
+pub fn save_model(path: &Path, parts: &ModelParts) -> Result<()> {
+    let mut entries: BTreeMap<String, (Dtype, Vec<usize>, Vec<u8>)> = BTreeMap::new();
+    let f32w = parts.meta.dtype == "f32";
+    for (name, shape, vals) in &parts.weights {
+        let bytes: Vec<u8> = if f32w {
+            vals.iter().flat_map(|&v| (v as f32).to_le_bytes()).collect()
+        } else {
+            vals.iter().flat_map(|&v| v.to_le_bytes()).collect()
+        };
+        entries.insert(name.clone(), (if f32w { Dtype::F32 } else { Dtype::F64 }, shape.clone(), bytes));
+    }
+    for (name, vals) in aux_tensors(parts) {
+        let n = vals.len();
+        entries.insert(name, (Dtype::F64, vec![n], vals.iter().flat_map(|v| v.to_le_bytes()).collect()));
+    }
+    let mut meta = HashMap::new();
+    meta.insert("format".to_string(), MODEL_FORMAT.to_string());
+    meta.insert("format_version".to_string(), MODEL_FORMAT_VERSION.to_string());
+    meta.insert("meta".to_string(), serde_json::to_string(&parts.meta).expect("serialisable"));
+    meta.insert("weights_sha256".to_string(), digest(&entries));
+    let views: Vec<(String, TensorView)> = entries
+        .iter()
+        .map(|(k, (dt, shape, bytes))| (k.clone(), TensorView::new(*dt, shape.clone(), bytes).expect("consistent tensor")))
+        .collect();
+    let tmp = path.with_extension("partial");
+    if let Err(e) = safetensors::serialize_to_file(views, Some(meta), &tmp) {
+        return file_err(path, format!("cannot write: {e}"));
+    }
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        return file_err(path, format!("cannot rename the written file into place: {e}"));
+    }
+    Ok(())
+}
+
+fn values<T: Real>(dt: Dtype, bytes: &[u8]) -> Option<Vec<T>> {
+    match dt {
+        Dtype::F32 => Some(bytes.chunks_exact(4).map(|c| T::from(f32::from_le_bytes(c.try_into().expect("4 bytes"))).unwrap()).collect()),
+        Dtype::F64 => Some(bytes.chunks_exact(8).map(|c| T::from(f64::from_le_bytes(c.try_into().expect("8 bytes"))).unwrap()).collect()),
+        _ => None,
+    }
+}
+
+impl Model {
+    /// Reads and checks a model file.
+    pub fn load(path: &Path) -> Result<Model> {
+        let bytes = match std::fs::read(path) {
+            Ok(b) if b.is_empty() => return file_err(path, "model file is empty"),
+            Ok(b) => b,
+            Err(e) => return file_err(path, format!("cannot read model file: {e}")),
+        };
+        let st = match SafeTensors::deserialize(&bytes) {
+            Ok(s) => s,
+            Err(e) => return file_err(path, format!("not a valid model file (truncated or corrupt safetensors: {e})")),
+        };
+        let md: HashMap<String, String> = match SafeTensors::read_metadata(&bytes) {
+            Ok((_, m)) => m.metadata().clone().unwrap_or_default(),
+            Err(e) => return file_err(path, format!("not a valid model file (metadata: {e})")),
+        };
+        match md.get("format").map(String::as_str) {
+            Some(MODEL_FORMAT) => {}
+            Some(f) => return file_err(path, format!("file format '{f}' is not a {MODEL_FORMAT} file")),
+            None => return file_err(path, format!("no 'format' entry: not a {MODEL_FORMAT} file")),
+        }
+        match md.get("format_version").map(String::as_str) {
+            Some(MODEL_FORMAT_VERSION) => {}
+            v => return file_err(path, format!("model format version {} is not supported (this build reads {MODEL_FORMAT_VERSION})", v.unwrap_or("none"))),
+        }
+        let meta: ModelMeta = match md.get("meta").map(|m| serde_json::from_str(m)) {
+            Some(Ok(m)) => m,
+            Some(Err(e)) => return file_err(path, format!("model metadata unreadable: {e}")),
+            None => return file_err(path, "model metadata missing"),
+        };
+        let mut entries = BTreeMap::new();
+        for (name, view) in st.tensors() {
+            entries.insert(name, (view.dtype(), view.shape().to_vec(), view.data().to_vec()));
+        }
+        if md.get("weights_sha256") != Some(&digest(&entries)) {
+            return file_err(path, "weights do not match their stored sha256: the file is corrupt");
+        }
+        if meta.dim != 2 && meta.dim != 3 {
+            return file_err(path, format!("model dimension {} is not 2 or 3", meta.dim));
+        }
+        let aux = |name: &str, n: usize| -> Result<Array1<f64>> {
+            match entries.get(name) {
+                Some((Dtype::F64, shape, b)) if shape == &[n] => {
+                    let v: Vec<f64> = values(Dtype::F64, b).expect("f64");
+                    if v.iter().any(|x| !x.is_finite()) {
+                        return file_err(path, format!("tensor {name} holds non-finite values"));
+                    }
+                    Ok(Array1::from_vec(v))
+                }
+                _ => file_err(path, format!("tensor {name} missing or not float64 of length {n}")),
+            }
+        };
+        let (ne, nn, no) = (meta.arch.edge_in, meta.arch.node_in, meta.arch.out);
+        if meta.edge_features.len() != ne || meta.node_features.len() != nn || meta.outputs.len() != no {
+            return file_err(path, "feature lists do not match the architecture");
+        }
+        let edge_norm = Normalizer { mean: aux("norm/edge_mean", ne)?, std: aux("norm/edge_std", ne)? };
+        let node_norm = Normalizer { mean: aux("norm/node_mean", nn)?, std: aux("norm/node_std", nn)? };
+        let out = OutputScale { shift: aux("out/shift", no)?, scale: aux("out/scale", no)? };
+        let envelope = Envelope { min: aux("envelope/min", ne)?, max: aux("envelope/max", ne)? };
+        fn build<T: Real>(meta: &ModelMeta, entries: &BTreeMap<String, (Dtype, Vec<usize>, Vec<u8>)>, want: Dtype) -> std::result::Result<Network<T>, String> {
+            Network::from_weights(meta.arch, &|name, shape| match entries.get(name) {
+                Some((dt, s, b)) if *dt == want && s == shape => values::<T>(*dt, b).filter(|v| v.iter().all(|x| x.is_finite())),
+                _ => None,
+            })
+        }
+        let net = match meta.dtype.as_str() {
+            "f32" => build::<f32>(&meta, &entries, Dtype::F32).map(Weights::F32),
+            "f64" => build::<f64>(&meta, &entries, Dtype::F64).map(Weights::F64),
+            d => return file_err(path, format!("dtype '{d}' is not f32 or f64")),
+        };
+        let net = match net {
+            Ok(n) => n,
+            Err(e) => return file_err(path, format!("model weights: {e}")),
+        };
+        Ok(Model { meta, net, edge_norm, node_norm, out, envelope })
+    }
+}
+
+/// Rewrites the figures stored in a model file (weights untouched; written atomically).
+pub fn update_metrics(path: &Path, metrics: &BTreeMap<String, f64>) -> Result<()> {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => return file_err(path, format!("cannot read model file: {e}")),
+    };
+    let st = match SafeTensors::deserialize(&bytes) {
+        Ok(s) => s,
+        Err(e) => return file_err(path, format!("not a valid model file: {e}")),
+    };
+    let mut md: HashMap<String, String> = SafeTensors::read_metadata(&bytes).map(|(_, m)| m.metadata().clone().unwrap_or_default()).unwrap_or_default();
+    let mut meta: ModelMeta = match md.get("meta").map(|m| serde_json::from_str(m)) {
+        Some(Ok(m)) => m,
+        _ => return file_err(path, "model metadata unreadable"),
+    };
+    meta.metrics.extend(metrics.iter().map(|(k, v)| (k.clone(), *v)));
+    md.insert("meta".into(), serde_json::to_string(&meta).expect("serialisable"));
+    let views: Vec<(String, TensorView)> = st.tensors().into_iter().collect();
+    let tmp = path.with_extension("partial");
+    if let Err(e) = safetensors::serialize_to_file(views, Some(md), &tmp) {
+        return file_err(path, format!("cannot write: {e}"));
+    }
+    std::fs::rename(&tmp, path).or_else(|e| file_err(path, format!("cannot rename into place: {e}")))
+}

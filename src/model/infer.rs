@@ -1,0 +1,61 @@
+//! Native inference: features -> normalisation -> network -> contact forces, over all edges of a
+//! graph at once (rayon inside the network), in the model's element type.
+
+use super::features::edge_force;
+use super::file::{Model, Weights};
+use super::graph::Graph;
+use super::network::{Network, Real};
+use crate::contact::vec3::Vec3;
+use ndarray::Array2;
+
+/// Forces of every edge of a graph.
+#[derive(Clone, Debug)]
+pub struct Prediction {
+    /// F_ntot [force] (> 0 repulsive), along n from j to i.
+    pub fn_total: Vec<f64>,
+    /// Tangential force on i [force].
+    pub ft: Vec<Vec3>,
+    /// Dimensionless outputs y [E, n_out] (after de-normalisation).
+    pub y: Array2<f64>,
+}
+
+fn run<T: Real>(net: &Network<T>, ex: &Array2<f64>, nx: &Array2<f64>, g: &Graph) -> Array2<f64> {
+    let ex = ex.mapv(|v| T::from(v).unwrap());
+    let nx = nx.mapv(|v| T::from(v).unwrap());
+    net.forward(ex.view(), nx.view(), &g.edge_i, &g.edge_j).mapv(|v| v.to_f64().unwrap())
+}
+
+impl Model {
+    /// The network's normalised outputs for a graph (what the trainer's forward pass computes).
+    pub fn forward_normalised(&self, g: &Graph) -> Array2<f64> {
+        let ex = self.edge_norm.apply(g.edge_x.view());
+        let nx = self.node_norm.apply(g.node_x.view());
+        match &self.net {
+            Weights::F32(n) => run(n, &ex, &nx, g),
+            Weights::F64(n) => run(n, &ex, &nx, g),
+        }
+    }
+
+    /// Contact forces of every edge.
+    pub fn predict(&self, g: &Graph) -> Prediction {
+        let mut y = self.forward_normalised(g);
+        for mut row in y.rows_mut() {
+            for k in 0..row.len() {
+                row[k] = row[k] * self.out.scale[k] + self.out.shift[k];
+            }
+        }
+        let mut fn_total = Vec::with_capacity(y.nrows());
+        let mut ft = Vec::with_capacity(y.nrows());
+        for (k, frame) in g.frames.iter().enumerate() {
+            let (f, t) = edge_force(frame, y.row(k).as_slice().expect("contiguous"), self.meta.basis_eps);
+            fn_total.push(f);
+            ft.push(t);
+        }
+        Prediction { fn_total, ft, y }
+    }
+
+    /// Whether each edge's features lie inside the trust envelope widened by `margin`.
+    pub fn inside_envelope(&self, g: &Graph, margin: f64) -> Vec<bool> {
+        g.edge_x.rows().into_iter().map(|r| self.envelope.contains(r, margin)).collect()
+    }
+}

@@ -1,0 +1,17 @@
+//! The learned contact model: dimensionless contact features ([`features`]), the contact graph
+//! ([`graph`]), the encoder-processor-decoder network ([`network`]), normalisation
+//! ([`normalization`]), the trust envelope ([`envelope`]), the model file ([`file`]) and native
+//! inference ([`infer`]). Training (feature `train`) is in `crate::train`.
+
+pub mod envelope;
+pub mod features;
+pub mod file;
+pub mod graph;
+pub mod infer;
+pub mod metrics;
+pub mod network;
+pub mod normalization;
+
+pub use file::{Model, ModelMeta, ModelParts};
+pub use graph::Graph;
+pub use network::Architecture;

@@ -1,0 +1,230 @@
+//! The encoder-processor-decoder graph network (Battaglia et al. 2018; Sanchez-Gonzalez et al.
+//! 2020), native forward pass with `ndarray` + `rayon`. Inputs are normalised features, outputs
+//! normalised force coefficients; feature building, normalisation and the force assembly live in
+//! `features.rs`, `normalization.rs` and `infer.rs`.
+//!
+//!   e = enc_e(x_e), v = enc_v(x_v)                                   [E, H], [N, H]
+//!   M times: e <- e + phi_e([e, v_i + v_j, v_i * v_j])   (symmetric in i, j)
+//!            v <- v + phi_v([v, mean of e over the node's edges])
+//!   y = dec(e)                                                       [E, n_out]
+//! Every MLP has `depth` hidden layers of width H with SiLU activations and a linear output;
+//! all but the decoder end with a LayerNorm (as in Sanchez-Gonzalez et al. 2020), which keeps the
+//! residual message passing bounded.
+//! M = 0 is a per-contact network. Weights use the PyTorch layout (weight [out, in], bias [out]).
+
+use ndarray::{concatenate, s, Array1, Array2, ArrayView2, Axis, LinalgScalar};
+use num_traits::Float;
+use ndarray::parallel::prelude::*;
+
+/// Element type of a network (f32 or f64, as the model file says).
+pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::fmt::Debug + 'static {}
+impl Real for f32 {}
+impl Real for f64 {}
+
+/// Sizes of the network.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Architecture {
+    /// Latent width H.
+    pub latent: usize,
+    /// Hidden layers per MLP.
+    pub depth: usize,
+    /// Message-passing steps M.
+    pub message_passing: usize,
+    pub edge_in: usize,
+    pub node_in: usize,
+    pub out: usize,
+}
+
+impl Architecture {
+    /// (name, in, out) of every MLP, in the order of the weight names.
+    pub fn mlps(&self) -> Vec<(String, usize, usize)> {
+        let h = self.latent;
+        let mut v = vec![("edge_enc".to_string(), self.edge_in, h)];
+        if self.message_passing > 0 {
+            v.push(("node_enc".into(), self.node_in, h));
+        }
+        for m in 0..self.message_passing {
+            v.push((format!("proc.{m}.edge"), 3 * h, h));
+            v.push((format!("proc.{m}.node"), 2 * h, h));
+        }
+        v.push(("dec".into(), h, self.out));
+        v
+    }
+
+    /// (in, out) of the linear layers of an MLP.
+    pub fn layers(&self, input: usize, output: usize) -> Vec<(usize, usize)> {
+        let mut v = vec![(input, self.latent)];
+        for _ in 1..self.depth {
+            v.push((self.latent, self.latent));
+        }
+        v.push((self.latent, output));
+        v
+    }
+
+    /// Names and shapes of all weight tensors ("dec.2.weight": [out, in], "dec.2.bias": [out],
+    /// "edge_enc.norm.weight": [H], ...).
+    pub fn weight_shapes(&self) -> Vec<(String, Vec<usize>)> {
+        let mut v = Vec::new();
+        for (name, i, o) in self.mlps() {
+            for (k, (a, b)) in self.layers(i, o).into_iter().enumerate() {
+                v.push((format!("{name}.{k}.weight"), vec![b, a]));
+                v.push((format!("{name}.{k}.bias"), vec![b]));
+            }
+            if name != "dec" {
+                v.push((format!("{name}.norm.weight"), vec![o]));
+                v.push((format!("{name}.norm.bias"), vec![o]));
+            }
+        }
+        v
+    }
+}
+
+/// One linear layer: y = x W^T + b.
+#[derive(Clone, Debug)]
+pub struct Linear<T> {
+    pub w: Array2<T>,
+    pub b: Array1<T>,
+}
+
+/// A multi-layer perceptron with SiLU between layers and an optional LayerNorm
+/// (gamma, beta; eps 1e-5 as torch) on its output.
+#[derive(Clone, Debug)]
+pub struct Mlp<T> {
+    pub layers: Vec<Linear<T>>,
+    pub norm: Option<(Array1<T>, Array1<T>)>,
+}
+
+/// LayerNorm epsilon (torch's default).
+pub const LAYER_NORM_EPS: f64 = 1e-5;
+
+#[inline]
+fn silu<T: Real>(x: T) -> T {
+    x / (T::one() + (-x).exp())
+}
+
+/// Rows per rayon task.
+const CHUNK: usize = 1024;
+
+impl<T: Real> Mlp<T> {
+    fn forward_rows(&self, x: ArrayView2<T>) -> Array2<T> {
+        let mut h = x.to_owned();
+        let last = self.layers.len() - 1;
+        for (k, l) in self.layers.iter().enumerate() {
+            let mut y = h.dot(&l.w.t());
+            y += &l.b;
+            if k < last {
+                y.mapv_inplace(silu);
+            }
+            h = y;
+        }
+        if let Some((g, b)) = &self.norm {
+            let n = T::from(h.ncols()).unwrap();
+            let eps = T::from(LAYER_NORM_EPS).unwrap();
+            for mut row in h.rows_mut() {
+                let mean = row.iter().fold(T::zero(), |a, &x| a + x) / n;
+                let var = row.iter().fold(T::zero(), |a, &x| a + (x - mean) * (x - mean)) / n;
+                let inv = T::one() / (var + eps).sqrt();
+                for (k, x) in row.iter_mut().enumerate() {
+                    *x = (*x - mean) * inv * g[k] + b[k];
+                }
+            }
+        }
+        h
+    }
+
+    /// Forward pass over the rows of `x` [rows, in] -> [rows, out], in parallel chunks.
+    pub fn forward(&self, x: ArrayView2<T>) -> Array2<T> {
+        let rows = x.nrows();
+        let out = self.layers.last().map_or(0, |l| l.w.nrows());
+        if rows <= CHUNK {
+            return self.forward_rows(x);
+        }
+        let parts: Vec<Array2<T>> = (0..rows.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| self.forward_rows(x.slice(s![c * CHUNK..((c + 1) * CHUNK).min(rows), ..])))
+            .collect();
+        let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
+        if views.is_empty() {
+            return Array2::zeros((0, out));
+        }
+        concatenate(Axis(0), &views).expect("chunks of equal width")
+    }
+}
+
+/// The network with its weights.
+#[derive(Clone, Debug)]
+pub struct Network<T> {
+    pub arch: Architecture,
+    pub mlps: Vec<Mlp<T>>,
+}
+
+impl<T: Real> Network<T> {
+    /// Assembles the network from named weights (see [`Architecture::weight_shapes`]).
+    pub fn from_weights(arch: Architecture, get: &dyn Fn(&str, &[usize]) -> Option<Vec<T>>) -> Result<Network<T>, String> {
+        let mut mlps = Vec::new();
+        for (name, i, o) in arch.mlps() {
+            let mut layers = Vec::new();
+            for (k, (a, b)) in arch.layers(i, o).into_iter().enumerate() {
+                let wn = format!("{name}.{k}.weight");
+                let bn = format!("{name}.{k}.bias");
+                let w = get(&wn, &[b, a]).ok_or_else(|| format!("missing or misshapen weight {wn} [{b}, {a}]"))?;
+                let bias = get(&bn, &[b]).ok_or_else(|| format!("missing or misshapen weight {bn} [{b}]"))?;
+                layers.push(Linear { w: Array2::from_shape_vec((b, a), w).map_err(|e| e.to_string())?, b: Array1::from_vec(bias) });
+            }
+            let norm = if name != "dec" {
+                let g = get(&format!("{name}.norm.weight"), &[o]).ok_or_else(|| format!("missing or misshapen weight {name}.norm.weight [{o}]"))?;
+                let b = get(&format!("{name}.norm.bias"), &[o]).ok_or_else(|| format!("missing or misshapen weight {name}.norm.bias [{o}]"))?;
+                Some((Array1::from_vec(g), Array1::from_vec(b)))
+            } else {
+                None
+            };
+            mlps.push(Mlp { layers, norm });
+        }
+        Ok(Network { arch, mlps })
+    }
+
+    /// Forward pass: normalised edge features [E, edge_in], node features [N, node_in] and the
+    /// edges' node indices -> normalised outputs [E, out].
+    pub fn forward(&self, edge_x: ArrayView2<T>, node_x: ArrayView2<T>, ei: &[u32], ej: &[u32]) -> Array2<T> {
+        let m = self.arch.message_passing;
+        let mut it = self.mlps.iter();
+        let mut e = it.next().expect("edge encoder").forward(edge_x);
+        if m > 0 {
+            let mut v = it.next().expect("node encoder").forward(node_x);
+            let h = self.arch.latent;
+            for _ in 0..m {
+                let (phi_e, phi_v) = (it.next().expect("edge update"), it.next().expect("node update"));
+                let ne = e.nrows();
+                let mut inp = Array2::zeros((ne, 3 * h));
+                inp.slice_mut(s![.., ..h]).assign(&e);
+                inp.axis_iter_mut(Axis(0)).into_par_iter().enumerate().for_each(|(k, mut row)| {
+                    let (vi, vj) = (v.row(ei[k] as usize), v.row(ej[k] as usize));
+                    for c in 0..h {
+                        row[h + c] = vi[c] + vj[c];
+                        row[2 * h + c] = vi[c] * vj[c];
+                    }
+                });
+                e = e + phi_e.forward(inp.view());
+                let mut agg = Array2::<T>::zeros((v.nrows(), h));
+                let mut deg = vec![0usize; v.nrows()];
+                for k in 0..ne {
+                    let row = e.row(k);
+                    for &a in &[ei[k] as usize, ej[k] as usize] {
+                        deg[a] += 1;
+                        let mut dst = agg.row_mut(a);
+                        dst.zip_mut_with(&row, |d, &x| *d = *d + x);
+                    }
+                }
+                for (a, mut row) in agg.rows_mut().into_iter().enumerate() {
+                    if deg[a] > 1 {
+                        let inv = T::one() / T::from(deg[a]).unwrap();
+                        row.mapv_inplace(|x| x * inv);
+                    }
+                }
+                let inp = concatenate(Axis(1), &[v.view(), agg.view()]).expect("same rows");
+                v = v + phi_v.forward(inp.view());
+            }
+        }
+        it.next().expect("decoder").forward(e.view())
+    }
+}

@@ -1,0 +1,38 @@
+//! Normalisation statistics, computed from the training split and stored with the weights.
+
+use ndarray::{Array1, Array2, ArrayView2, Axis};
+
+/// x_norm = (x - mean) / std, per column.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Normalizer {
+    pub mean: Array1<f64>,
+    pub std: Array1<f64>,
+}
+
+/// Smallest standard deviation used (a constant feature is centred, not blown up).
+pub const MIN_STD: f64 = 1e-12;
+
+impl Normalizer {
+    /// Column means and standard deviations of `x` [rows, cols].
+    pub fn fit(x: ArrayView2<f64>) -> Normalizer {
+        let n = x.nrows().max(1) as f64;
+        let mean = x.sum_axis(Axis(0)) / n;
+        let mut var = Array1::zeros(x.ncols());
+        for (k, c) in x.axis_iter(Axis(1)).enumerate() {
+            var[k] = c.iter().map(|&v| (v - mean[k]).powi(2)).sum::<f64>() / n;
+        }
+        let std = var.mapv(|v| v.sqrt().max(MIN_STD));
+        Normalizer { mean, std }
+    }
+
+    pub fn apply(&self, x: ArrayView2<f64>) -> Array2<f64> {
+        (&x - &self.mean) / &self.std
+    }
+}
+
+/// Output scales: y = out * scale + shift (shift only on the normal component).
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputScale {
+    pub shift: Array1<f64>,
+    pub scale: Array1<f64>,
+}

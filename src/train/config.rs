@@ -1,0 +1,98 @@
+//! Training configuration (TOML). Every key has a default; unknown keys are refused.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Select {
+    /// Runs of this dimension only.
+    pub dim: usize,
+    /// Runs of this contact model of lammps-inputs/uniaxial/models.in only.
+    pub model: String,
+    /// Frictional runs (true) or frictionless runs (false).
+    pub friction: bool,
+}
+
+impl Default for Select {
+    fn default() -> Self {
+        Select { dim: 3, model: "hertz_cr".into(), friction: true }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Split {
+    /// Seeds of the runs held out for validation (early stopping) and for the test figures.
+    /// Splits are by whole runs, never by particles of one run.
+    pub val_seeds: Vec<i64>,
+    pub test_seeds: Vec<i64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelCfg {
+    pub latent: usize,
+    pub depth: usize,
+    pub message_passing: usize,
+    /// "f32" or "f64".
+    pub dtype: String,
+}
+
+impl Default for ModelCfg {
+    fn default() -> Self {
+        ModelCfg { latent: 64, depth: 2, message_passing: 2, dtype: "f32".into() }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainCfg {
+    pub epochs: usize,
+    /// Snapshots per optimiser step.
+    pub batch_graphs: usize,
+    pub lr: f64,
+    /// Learning-rate factor per epoch.
+    pub lr_decay: f64,
+    /// Standard deviation of the Gaussian noise added to the normalised input features.
+    pub noise: f64,
+    /// Weight of the tangential loss against the normal one.
+    pub tangential_weight: f64,
+    /// Epochs without a better validation loss before stopping.
+    pub patience: usize,
+    pub seed: i64,
+    /// Wall-time budget [min]: training stops after the epoch that exceeds it.
+    pub max_minutes: f64,
+    /// Threads of libtorch (0: its default).
+    pub threads: i32,
+}
+
+impl Default for TrainCfg {
+    fn default() -> Self {
+        TrainCfg { epochs: 40, batch_graphs: 4, lr: 2e-3, lr_decay: 0.95, noise: 0.01, tangential_weight: 1.0, patience: 8, seed: 1, max_minutes: 14.0, threads: 0 }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub select: Select,
+    pub split: Split,
+    pub model: ModelCfg,
+    pub train: TrainCfg,
+}
+
+impl Config {
+    pub fn parse(text: &str) -> Result<Config, String> {
+        let c: Config = toml::from_str(text).map_err(|e| e.to_string())?;
+        if c.model.latent == 0 || c.model.depth == 0 {
+            return Err("model.latent and model.depth must be at least 1".into());
+        }
+        if c.model.dtype != "f32" && c.model.dtype != "f64" {
+            return Err(format!("model.dtype = '{}' must be f32 or f64", c.model.dtype));
+        }
+        if c.train.batch_graphs == 0 || !(c.train.lr > 0.0) {
+            return Err("train.batch_graphs must be >= 1 and train.lr > 0".into());
+        }
+        Ok(c)
+    }
+}

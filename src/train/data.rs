@@ -1,0 +1,70 @@
+//! A data set made into contact graphs, split by whole runs.
+
+use super::config::Select;
+use crate::contact::parse::parse_pair_coeff;
+use crate::contact::ContactModel;
+use crate::dataset::RunData;
+use crate::model::graph::{snapshot_graph, Graph};
+use std::path::Path;
+
+/// The graphs of one run and what identifies it.
+pub struct RunGraphs {
+    pub name: String,
+    pub seed: i64,
+    pub graphs: Vec<Graph>,
+}
+
+/// The selected runs of a data set and what they share.
+pub struct DataSet {
+    pub runs: Vec<RunGraphs>,
+    pub dim: usize,
+    pub dt: f64,
+    /// pair_coeff arguments of the runs' analytic model (identical across the selected runs).
+    pub analytic: String,
+    pub manifest_sha256: String,
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The analytic model of a pair_coeff line ("pair_coeff * * hertz/material ...").
+pub fn analytic_model(pair_coeff: &str) -> Result<(String, ContactModel), String> {
+    let args: Vec<&str> = pair_coeff.split_whitespace().collect();
+    let start = if args.first() == Some(&"pair_coeff") { 3 } else { 0 };
+    let spec = parse_pair_coeff(&args[start.min(args.len())..]).map_err(|e| e.to_string())?;
+    let model = ContactModel::from_spec(&spec).map_err(|e| e.to_string())?;
+    Ok((args[start.min(args.len())..].join(" "), model))
+}
+
+/// Loads the runs of `dir` (a `scripts/generate` output) that match `select`.
+pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
+    let man_bytes = std::fs::read(dir.join("manifest.json")).map_err(|e| format!("{}: {e}", dir.join("manifest.json").display()))?;
+    let manifest: serde_json::Value = serde_json::from_slice(&man_bytes).map_err(|e| format!("manifest.json: {e}"))?;
+    let names: Vec<String> = manifest["runs"].as_object().ok_or("manifest.json has no runs")?.keys().cloned().collect();
+    let (mut runs, mut analytic, mut dt) = (Vec::new(), None::<String>, None);
+    for name in names {
+        let run = RunData::open(&dir.join("runs").join(&name).join("run.safetensors")).map_err(|e| e.to_string())?;
+        let p = &run.meta.params;
+        if run.meta.dim != select.dim || p["model"] != select.model.as_str() || run.meta.friction != select.friction {
+            continue;
+        }
+        if select.friction && !run.meta.history {
+            return Err(format!("run {name}: frictional but without recorded history"));
+        }
+        let (args, model) = analytic_model(&run.meta.pair_coeff).map_err(|e| format!("run {name}: {e}"))?;
+        // the stiffness may differ between runs: every run's own model gives its force scale
+        let fs = |r: f64| model.normal.force_scale(r);
+        let graphs = (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?;
+        if analytic.is_none() {
+            analytic = Some(args);
+            dt = Some(run.meta.dt);
+        }
+        runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs });
+    }
+    if runs.is_empty() {
+        return Err(format!("no run in {} matches dim {} model {} friction {}", dir.display(), select.dim, select.model, select.friction));
+    }
+    Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256: sha256_hex(&man_bytes) })
+}

@@ -1,0 +1,347 @@
+//! Training: Adam on the one-step contact-force loss with input-noise injection, normalisation
+//! from the training split, early stopping on the validation split, checkpoints (the best model
+//! so far is always on disk), a seed for reproducibility.
+//!
+//! Loss of a batch (normalised so that both parts are of order 1):
+//!   L = mean_e ((y0_e - F_n,e / F_s,e) / s_n)^2 + w_t mean_e |F_t,pred - F_t,e|^2 / (F_s,e s_t)^2
+//! with s_n, s_t the spreads of F_n/F_s and |F_t|/F_s over the training contacts.
+
+use super::config::Config;
+use super::data::DataSet;
+use super::net::{index_tensor, tensor1, tensor2, TchNet};
+use crate::model::envelope::Envelope;
+use crate::model::features::{n_outputs, tangential_basis, EDGE_FEATURES_FRICTION, EDGE_FEATURES_FRICTIONLESS, NODE_FEATURES};
+use crate::model::file::{save_model, ModelMeta, ModelParts};
+use crate::model::graph::{batch, Graph};
+use crate::model::network::Architecture;
+use crate::model::normalization::{Normalizer, OutputScale};
+use ndarray::{concatenate, Array1, Array2, Axis};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+use tch::{nn, nn::OptimizerConfig, Device, Kind, Tensor};
+
+/// Graphs of the three splits.
+pub struct Splits<'a> {
+    pub train: Vec<&'a Graph>,
+    pub val: Vec<&'a Graph>,
+    pub test: Vec<&'a Graph>,
+}
+
+pub fn split<'a>(data: &'a DataSet, cfg: &Config) -> Result<Splits<'a>, String> {
+    let mut s = Splits { train: vec![], val: vec![], test: vec![] };
+    for r in &data.runs {
+        let dst = if cfg.split.test_seeds.contains(&r.seed) {
+            &mut s.test
+        } else if cfg.split.val_seeds.contains(&r.seed) {
+            &mut s.val
+        } else {
+            &mut s.train
+        };
+        dst.extend(r.graphs.iter());
+    }
+    if s.train.is_empty() || s.val.is_empty() {
+        return Err("the split leaves no training or no validation run (see [split] val_seeds / test_seeds)".into());
+    }
+    Ok(s)
+}
+
+/// Statistics of the training split.
+pub struct Stats {
+    pub edge: Normalizer,
+    pub node: Normalizer,
+    pub out: OutputScale,
+    pub envelope: Envelope,
+    pub basis_eps: [f64; 2],
+}
+
+pub fn stats(train: &[&Graph], friction: bool) -> Stats {
+    let ex: Vec<_> = train.iter().map(|g| g.edge_x.view()).collect();
+    let nx: Vec<_> = train.iter().map(|g| g.node_x.view()).collect();
+    let ex = concatenate(Axis(0), &ex).expect("same width");
+    let nx = concatenate(Axis(0), &nx).expect("same width");
+    let (mut yn, mut tmag, mut ximag, mut vtmag) = (vec![], 0.0, 0.0, 0.0);
+    let mut n = 0.0;
+    for g in train {
+        let t = g.target_fn.as_ref().unwrap();
+        for (k, f) in g.frames.iter().enumerate() {
+            yn.push(t[k] / f.fs);
+            if let Some(ft) = &g.target_ft {
+                let m2: f64 = (0..3).map(|d| ft[[k, d]].powi(2)).sum::<f64>() / (f.fs * f.fs);
+                tmag += m2;
+                ximag += f.xi.iter().map(|v| v * v).sum::<f64>();
+                vtmag += f.vt.iter().map(|v| v * v).sum::<f64>();
+            }
+            n += 1.0;
+        }
+    }
+    let yn = Array2::from_shape_vec((yn.len(), 1), yn).unwrap();
+    let ny = Normalizer::fit(yn.view());
+    let (mut shift, mut scale) = (vec![ny.mean[0]], vec![ny.std[0]]);
+    let basis_eps = [(ximag / n).sqrt().max(1e-300), (vtmag / n).sqrt().max(1e-300)];
+    if friction {
+        let st = (tmag / n).sqrt();
+        shift.extend([0.0, 0.0]);
+        scale.extend([st, st]);
+    }
+    Stats {
+        edge: Normalizer::fit(ex.view()),
+        node: Normalizer::fit(nx.view()),
+        out: OutputScale { shift: Array1::from_vec(shift), scale: Array1::from_vec(scale) },
+        envelope: Envelope::fit(ex.view()),
+        basis_eps,
+    }
+}
+
+/// A batch as tensors.
+struct Batch {
+    ex: Tensor,
+    nx: Tensor,
+    ei: Tensor,
+    ej: Tensor,
+    tn: Tensor,
+    tt: Tensor,
+    xi: Tensor,
+    vt: Tensor,
+}
+
+fn make_batch(graphs: &[&Graph], st: &Stats, kind: Kind) -> Batch {
+    let g = batch(graphs);
+    let ex = st.edge.apply(g.edge_x.view());
+    let nx = st.node.apply(g.node_x.view());
+    let t = g.target_fn.as_ref().unwrap();
+    let tn: Vec<f64> = g.frames.iter().zip(t.iter()).map(|(f, v)| v / f.fs).collect();
+    let ne = g.frames.len();
+    let (mut tt, mut xi, mut vt) = (Array2::zeros((ne, 3)), Array2::zeros((ne, 3)), Array2::zeros((ne, 3)));
+    for (k, f) in g.frames.iter().enumerate() {
+        let (bx, bv) = tangential_basis(f, st.basis_eps);
+        for d in 0..3 {
+            if let Some(ft) = &g.target_ft {
+                tt[[k, d]] = ft[[k, d]] / f.fs;
+            }
+            xi[[k, d]] = bx[d];
+            vt[[k, d]] = bv[d];
+        }
+    }
+    Batch {
+        ex: tensor2(&ex, kind),
+        nx: tensor2(&nx, kind),
+        ei: index_tensor(&g.edge_i),
+        ej: index_tensor(&g.edge_j),
+        tn: tensor1(&tn, kind),
+        tt: tensor2(&tt, kind),
+        xi: tensor2(&xi, kind),
+        vt: tensor2(&vt, kind),
+    }
+}
+
+/// (normal, tangential) loss of a batch.
+fn losses(net: &TchNet, b: &Batch, st: &Stats, noise: f64, friction: bool) -> (Tensor, Option<Tensor>) {
+    let ex = if noise > 0.0 { &b.ex + b.ex.randn_like() * noise } else { b.ex.shallow_clone() };
+    let o = net.forward(&ex, &b.nx, &b.ei, &b.ej);
+    let (s0, m0) = (st.out.scale[0], st.out.shift[0]);
+    let y0 = o.select(1, 0) * s0 + m0;
+    let ln = ((y0 - &b.tn) / s0).square().mean(Kind::Float);
+    if !friction {
+        return (ln, None);
+    }
+    let (s1, s2) = (st.out.scale[1], st.out.scale[2]);
+    let c1 = (o.select(1, 1) * s1).unsqueeze(1);
+    let c2 = (o.select(1, 2) * s2).unsqueeze(1);
+    let ft = &b.xi * c1 + &b.vt * c2;
+    // s_t (= out scale 1): the RMS of |F_t|/F_s over the training contacts
+    let lt = (ft - &b.tt).square().sum_dim_intlist(1, false, Kind::Float).mean(Kind::Float) / (s1 * s1).max(1e-300);
+    (ln, Some(lt))
+}
+
+/// What training produced.
+pub struct Report {
+    pub epochs: usize,
+    pub best_epoch: usize,
+    pub best_val: f64,
+    pub first_train_loss: f64,
+    pub last_train_loss: f64,
+    pub seconds: f64,
+    pub history: Vec<(f64, f64)>,
+}
+
+fn weights_of(vs: &nn::VarStore, arch: &Architecture) -> Vec<(String, Vec<usize>, Vec<f64>)> {
+    let vars = vs.variables();
+    arch.weight_shapes()
+        .into_iter()
+        .map(|(name, shape)| {
+            let t = vars.get(&name).unwrap_or_else(|| panic!("variable {name}")).to_kind(Kind::Double).flatten(0, -1);
+            let v: Vec<f64> = Vec::<f64>::try_from(&t).expect("tensor to vec");
+            (name, shape, v)
+        })
+        .collect()
+}
+
+/// Trains a model on `data` with `cfg` and writes it (the best by validation loss) to `out`.
+pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_version: &str, log: &mut dyn FnMut(&str)) -> Result<Report, String> {
+    let t0 = Instant::now();
+    let friction = cfg.select.friction;
+    let sp = split(data, cfg)?;
+    let st = stats(&sp.train, friction);
+    tch::manual_seed(cfg.train.seed);
+    if cfg.train.threads > 0 {
+        tch::set_num_threads(cfg.train.threads);
+    }
+    let kind = if cfg.model.dtype == "f64" { Kind::Double } else { Kind::Float };
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    let feats: Vec<String> = if friction { EDGE_FEATURES_FRICTION.iter() } else { EDGE_FEATURES_FRICTIONLESS.iter() }.map(|s| s.to_string()).collect();
+    let arch = Architecture {
+        latent: cfg.model.latent,
+        depth: cfg.model.depth,
+        message_passing: cfg.model.message_passing,
+        edge_in: feats.len(),
+        node_in: NODE_FEATURES.len(),
+        out: n_outputs(friction),
+    };
+    let net = TchNet::new(&vs.root(), arch);
+    if kind == Kind::Double {
+        vs.double();
+    }
+    let mut opt = nn::Adam::default().build(&vs, cfg.train.lr).map_err(|e| e.to_string())?;
+    let val_batches: Vec<Batch> = sp.val.chunks(cfg.train.batch_graphs).map(|c| make_batch(c, &st, kind)).collect();
+    let mut rng = cfg.train.seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
+    let mut order: Vec<usize> = (0..sp.train.len()).collect();
+    let (mut best, mut best_epoch, mut since) = (f64::INFINITY, 0, 0);
+    let mut history = vec![];
+    let meta_for = |metrics: BTreeMap<String, f64>| ModelMeta {
+        arch,
+        dtype: cfg.model.dtype.clone(),
+        dim: data.dim,
+        units: "si".into(),
+        friction,
+        edge_features: feats.clone(),
+        node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
+        basis_eps: st.basis_eps,
+        outputs: if friction { vec!["fn_over_fs".into(), "ft_xi_coeff".into(), "ft_vt_coeff".into()] } else { vec!["fn_over_fs".into()] },
+        analytic: data.analytic.clone(),
+        dt: data.dt,
+        integrator: "velocity Verlet (fix nve/sphere)".into(),
+        rollout_trained: false,
+        noise: cfg.train.noise,
+        dataset_manifest_sha256: data.manifest_sha256.clone(),
+        code_version: code_version.to_string(),
+        train_config: cfg_text.to_string(),
+        metrics,
+    };
+    let mut epochs = 0;
+    for epoch in 1..=cfg.train.epochs {
+        epochs = epoch;
+        // shuffle (xorshift, seeded)
+        for k in (1..order.len()).rev() {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            order.swap(k, (rng % (k as u64 + 1)) as usize);
+        }
+        opt.set_lr(cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1));
+        let (mut tl, mut nb) = (0.0, 0);
+        for chunk in order.chunks(cfg.train.batch_graphs) {
+            let gs: Vec<&Graph> = chunk.iter().map(|&k| sp.train[k]).collect();
+            let b = make_batch(&gs, &st, kind);
+            let (ln, lt) = losses(&net, &b, &st, cfg.train.noise, friction);
+            let loss = match lt {
+                Some(lt) => ln + lt * cfg.train.tangential_weight,
+                None => ln,
+            };
+            opt.backward_step(&loss);
+            tl += loss.double_value(&[]);
+            nb += 1;
+        }
+        tl /= nb as f64;
+        let vl = tch::no_grad(|| {
+            val_batches
+                .iter()
+                .map(|b| {
+                    let (ln, lt) = losses(&net, b, &st, 0.0, friction);
+                    ln.double_value(&[]) + lt.map_or(0.0, |t| t.double_value(&[]) * cfg.train.tangential_weight)
+                })
+                .sum::<f64>()
+                / val_batches.len() as f64
+        });
+        history.push((tl, vl));
+        let el = t0.elapsed().as_secs_f64();
+        let mark = if vl < best { "*" } else { " " };
+        log(&format!("epoch {epoch:3}  train loss {tl:.4e}  val loss {vl:.4e} {mark}  lr {:.2e}  {el:.0} s", cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1)));
+        if vl < best {
+            best = vl;
+            best_epoch = epoch;
+            since = 0;
+            let parts = ModelParts {
+                meta: meta_for(BTreeMap::from([("best_val_loss".to_string(), vl), ("best_epoch".to_string(), epoch as f64)])),
+                weights: weights_of(&vs, &arch),
+                edge_norm: st.edge.clone(),
+                node_norm: st.node.clone(),
+                out: st.out.clone(),
+                envelope: st.envelope.clone(),
+            };
+            save_model(out, &parts).map_err(|e| e.to_string())?; // checkpoint: the best so far
+        } else {
+            since += 1;
+            if since >= cfg.train.patience {
+                log(&format!("early stop: no better validation loss for {since} epochs"));
+                break;
+            }
+        }
+        if el > cfg.train.max_minutes * 60.0 {
+            log(&format!("time budget of {} min reached", cfg.train.max_minutes));
+            break;
+        }
+    }
+    Ok(Report {
+        epochs,
+        best_epoch,
+        best_val: best,
+        first_train_loss: history.first().map_or(f64::NAN, |h| h.0),
+        last_train_loss: history.last().map_or(f64::NAN, |h| h.0),
+        seconds: t0.elapsed().as_secs_f64(),
+        history,
+    })
+}
+
+/// The tch forward pass of a saved model's weights on one graph (normalised outputs), to check
+/// native inference against it.
+pub fn tch_forward(model: &crate::model::Model, g: &Graph) -> Array2<f64> {
+    let kind = if model.meta.dtype == "f64" { Kind::Double } else { Kind::Float };
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    let net = TchNet::new(&vs.root(), model.meta.arch);
+    if kind == Kind::Double {
+        vs.double();
+    }
+    let names: Vec<(String, Vec<usize>)> = model.meta.arch.weight_shapes();
+    let get = |name: &str| -> Vec<f64> {
+        let mlp_idx = model.meta.arch.mlps().iter().position(|(n, _, _)| name.starts_with(&format!("{n}."))).unwrap();
+        let rest = &name[model.meta.arch.mlps()[mlp_idx].0.len() + 1..];
+        let (layer, what) = rest.split_once('.').unwrap();
+        fn pick<T: Copy + Into<f64>>(m: &crate::model::network::Mlp<T>, layer: &str, what: &str) -> Vec<f64> {
+            if layer == "norm" {
+                let (g, b) = m.norm.as_ref().expect("layer norm");
+                return if what == "weight" { g.iter().map(|&v| v.into()).collect() } else { b.iter().map(|&v| v.into()).collect() };
+            }
+            let l = &m.layers[layer.parse::<usize>().unwrap()];
+            if what == "weight" { l.w.iter().map(|&v| v.into()).collect() } else { l.b.iter().map(|&v| v.into()).collect() }
+        }
+        match &model.net {
+            crate::model::file::Weights::F32(n) => pick(&n.mlps[mlp_idx], layer, what),
+            crate::model::file::Weights::F64(n) => pick(&n.mlps[mlp_idx], layer, what),
+        }
+    };
+    tch::no_grad(|| {
+        let mut vars = vs.variables();
+        for (name, shape) in &names {
+            let v = get(name);
+            let t = Tensor::from_slice(&v).view(shape.iter().map(|&s| s as i64).collect::<Vec<_>>().as_slice()).to_kind(kind);
+            vars.get_mut(name).unwrap().copy_(&t);
+        }
+    });
+    let ex = model.edge_norm.apply(g.edge_x.view());
+    let nx = model.node_norm.apply(g.node_x.view());
+    let o = tch::no_grad(|| net.forward(&tensor2(&ex, kind), &tensor2(&nx, kind), &index_tensor(&g.edge_i), &index_tensor(&g.edge_j)));
+    let (r, c) = (o.size()[0] as usize, o.size()[1] as usize);
+    let v: Vec<f64> = Vec::<f64>::try_from(&o.to_kind(Kind::Double).flatten(0, -1)).unwrap();
+    Array2::from_shape_vec((r, c), v).unwrap()
+}

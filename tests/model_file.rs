@@ -1,0 +1,197 @@
+//! The model file and native inference, without libtorch: a model with random weights is saved
+//! and loaded back; bad files are refused with messages that say why; the predicted contact
+//! force obeys Newton's third law and rotation invariance by construction.
+
+use lammps_gnn::contact::{contact_geometry, separation, PairState};
+use lammps_gnn::model::envelope::Envelope;
+use lammps_gnn::model::features::{edge_features, EDGE_FEATURES_FRICTION, NODE_FEATURES};
+use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
+use lammps_gnn::model::graph::{node_features, Graph};
+use lammps_gnn::model::network::Architecture;
+use lammps_gnn::model::normalization::{Normalizer, OutputScale};
+use ndarray::{Array1, Array2};
+use proptest::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/lammps-tests").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A model with deterministic pseudo-random weights.
+fn parts(m: usize, dtype: &str) -> ModelParts {
+    let arch = Architecture { latent: 8, depth: 2, message_passing: m, edge_in: 6, node_in: 2, out: 3 };
+    let mut state = 12345u64;
+    let mut rnd = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((state >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.8
+    };
+    let weights = arch.weight_shapes().into_iter().map(|(n, s)| {
+        let len = s.iter().product();
+        let v = if n.ends_with("norm.weight") { vec![1.0; len] } else { (0..len).map(|_| rnd()).collect() };
+        (n, s, v)
+    }).collect();
+    let meta = ModelMeta {
+        arch,
+        dtype: dtype.into(),
+        dim: 3,
+        units: "si".into(),
+        friction: true,
+        edge_features: EDGE_FEATURES_FRICTION.iter().map(|s| s.to_string()).collect(),
+        node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
+        outputs: vec!["fn_over_fs".into(), "ft_xi_coeff".into(), "ft_vt_coeff".into()],
+        basis_eps: [1e-3, 1e-3],
+        analytic: "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5".into(),
+        dt: 1e-6,
+        integrator: "velocity Verlet (fix nve/sphere)".into(),
+        rollout_trained: false,
+        noise: 0.0,
+        dataset_manifest_sha256: "0".repeat(64),
+        code_version: "test".into(),
+        train_config: String::new(),
+        metrics: BTreeMap::new(),
+    };
+    ModelParts {
+        meta,
+        weights,
+        edge_norm: Normalizer { mean: Array1::zeros(6), std: Array1::from_elem(6, 0.01) },
+        node_norm: Normalizer { mean: Array1::zeros(2), std: Array1::ones(2) },
+        out: OutputScale { shift: Array1::zeros(3), scale: Array1::from_elem(3, 1e-3) },
+        envelope: Envelope { min: Array1::from_elem(6, -1.0), max: Array1::from_elem(6, 1.0) },
+    }
+}
+
+fn saved(dir: &Path, m: usize, dtype: &str) -> PathBuf {
+    let p = dir.join(format!("m{m}_{dtype}.gnn"));
+    save_model(&p, &parts(m, dtype)).unwrap();
+    p
+}
+
+/// A graph of one contact (i = 0, j = 1) and the same contact listed as (j, i).
+fn contact_graphs(dx: [f64; 3], vi: [f64; 3], wi: [f64; 3], h: [f64; 3]) -> (Graph, Graph) {
+    let mk = |xi: [f64; 3], xj: [f64; 3], vi: [f64; 3], vj: [f64; 3], wi: [f64; 3], wj: [f64; 3], h: [f64; 3], ri: f64, rj: f64| {
+        let s = PairState { xi, xj, vi, vj, omegai: wi, omegaj: wj, radi: ri, radj: rj, meff: 1e-6 };
+        let sep = separation(&s.xi, &s.xj, ri, rj);
+        let g = contact_geometry(&s, &sep, false);
+        let mut x = vec![0.0; 6];
+        let fs = 1e7 * g.reff * g.reff;
+        let frame = edge_features(&g, Some(&h), fs, &mut x);
+        let ei = vec![0u32];
+        let ej = vec![1u32];
+        let node_x = node_features(2, &ei, &ej, &[ri, rj]);
+        Graph { n_nodes: 2, edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((1, 6), x).unwrap(), node_x, frames: vec![frame], target_fn: None, target_ft: None }
+    };
+    let z = [0.0; 3];
+    let a = mk(dx, z, vi, z, wi, z, h, 5e-4, 4e-4);
+    let b = mk(z, dx, z, vi, z, wi, [-h[0], -h[1], -h[2]], 4e-4, 5e-4);
+    (a, b)
+}
+
+#[test]
+fn saved_models_load_back_and_both_dtypes_agree() {
+    let dir = scratch("model_file_roundtrip");
+    for m in [0, 2] {
+        let a = Model::load(&saved(&dir, m, "f32")).unwrap();
+        let b = Model::load(&saved(&dir, m, "f64")).unwrap();
+        assert_eq!(a.meta.arch.message_passing, m);
+        let (g, _) = contact_graphs([9.0e-4, 0.0, 0.0], [0.0, 1e-3, -2e-3], [1.0, 0.0, 2.0], [1e-6, 2e-6, 0.0]);
+        let (pa, pb) = (a.predict(&g), b.predict(&g));
+        let rel = (pa.fn_total[0] - pb.fn_total[0]).abs() / pb.fn_total[0].abs();
+        assert!(rel < 1e-5, "f32 against f64 inference: {rel:e}");
+    }
+}
+
+#[test]
+fn bad_model_files_are_refused_with_the_reason() {
+    let dir = scratch("model_file_bad");
+    let good = saved(&dir, 1, "f32");
+    let bytes = std::fs::read(&good).unwrap();
+    let err = |p: &Path| Model::load(p).err().expect("refused").to_string();
+
+    assert!(err(&dir.join("none.gnn")).contains("none.gnn: cannot read model file"));
+    std::fs::write(dir.join("empty.gnn"), b"").unwrap();
+    assert!(err(&dir.join("empty.gnn")).ends_with("empty.gnn: model file is empty"));
+    std::fs::write(dir.join("trunc.gnn"), &bytes[..bytes.len() - 100]).unwrap();
+    assert!(err(&dir.join("trunc.gnn")).contains("not a valid model file (truncated or corrupt"), "{}", err(&dir.join("trunc.gnn")));
+    let mut flipped = bytes.clone();
+    let k = bytes.len() - 40;
+    flipped[k] ^= 0x10;
+    std::fs::write(dir.join("flip.gnn"), &flipped).unwrap();
+    assert!(err(&dir.join("flip.gnn")).contains("weights do not match their stored sha256: the file is corrupt"));
+
+    // another format version, another format: same tensors, edited metadata
+    let text = String::from_utf8_lossy(&bytes).to_string();
+    let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header = &text[8..8 + header_len];
+    for (name, from, to, msg) in [
+        ("v2.gnn", "\"format_version\":\"1\"", "\"format_version\":\"2\"", "model format version 2 is not supported (this build reads 1)"),
+        ("other.gnn", "\"format\":\"lammps-gnn-model\"", "\"format\":\"lammps-gnn-datas\"", "file format 'lammps-gnn-datas' is not a lammps-gnn-model file"),
+    ] {
+        assert!(header.contains(from), "{from} in the header");
+        let h2 = header.replace(from, to);
+        assert_eq!(h2.len(), header.len());
+        let mut b2 = bytes[..8].to_vec();
+        b2.extend_from_slice(h2.as_bytes());
+        b2.extend_from_slice(&bytes[8 + header_len..]);
+        std::fs::write(dir.join(name), b2).unwrap();
+        assert!(err(&dir.join(name)).contains(msg), "{}", err(&dir.join(name)));
+    }
+    // a data set file is not a model
+    let junk = dir.join("junk.gnn");
+    std::fs::write(&junk, b"{\"not\": \"safetensors\"}").unwrap();
+    assert!(err(&junk).contains("not a valid model file"));
+}
+
+#[test]
+fn envelope_flags_features_outside_the_training_range() {
+    let dir = scratch("model_file_envelope");
+    let model = Model::load(&saved(&dir, 0, "f32")).unwrap();
+    let x = Array1::from_vec(vec![0.5, -0.5, 0.0, 0.9, 0.0, 0.0]);
+    assert!(model.envelope.contains(x.view(), 0.0));
+    let out = Array1::from_vec(vec![1.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert!(!model.envelope.contains(out.view(), 0.0));
+    assert!(model.envelope.contains(out.view(), 0.3), "inside with a 30% margin of the range 2");
+    assert_eq!(model.envelope.first_outside(out.view(), 0.0), Some(0));
+    let nan = Array1::from_vec(vec![f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert!(!model.envelope.contains(nan.view(), 10.0), "non-finite is never inside");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// Listing a contact as (j, i) instead of (i, j) gives exactly the opposite force on the
+    /// first particle (Newton's third law by construction), and rotating the whole contact
+    /// rotates its force.
+    #[test]
+    fn learned_force_is_antisymmetric_and_rotation_equivariant(
+        dir in prop::array::uniform3(-1.0f64..1.0), gap in 0.001f64..0.05,
+        v in prop::array::uniform3(-0.01f64..0.01), w in prop::array::uniform3(-5.0f64..5.0),
+        h in prop::array::uniform3(-5e-6f64..5e-6), angle in 0.0f64..6.28,
+    ) {
+        let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+        prop_assume!(n > 0.1);
+        let r = (5e-4 + 4e-4) * (1.0 - gap);
+        let dx = [dir[0] / n * r, dir[1] / n * r, dir[2] / n * r];
+        let model = Model::load(&saved(&scratch(&format!("model_prop_{}", std::process::id())), 2, "f64")).unwrap();
+        let (a, b) = contact_graphs(dx, v, w, h);
+        let (pa, pb) = (model.predict(&a), model.predict(&b));
+        let fa: Vec<f64> = (0..3).map(|k| pa.fn_total[0] * a.frames[0].n[k] + pa.ft[0][k]).collect();
+        let fb: Vec<f64> = (0..3).map(|k| pb.fn_total[0] * b.frames[0].n[k] + pb.ft[0][k]).collect();
+        let scale = fa.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        for k in 0..3 {
+            prop_assert!((fa[k] + fb[k]).abs() <= 1e-9 * scale, "F(i,j) = -F(j,i): {fa:?} {fb:?}");
+        }
+        // rotation about z
+        let (c, s) = (angle.cos(), angle.sin());
+        let rot = |p: [f64; 3]| [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]];
+        let (ar, _) = contact_graphs(rot(dx), rot(v), rot(w), rot(h));
+        let pr = model.predict(&ar);
+        let fr: Vec<f64> = (0..3).map(|k| pr.fn_total[0] * ar.frames[0].n[k] + pr.ft[0][k]).collect();
+        let want = rot([fa[0], fa[1], fa[2]]);
+        for k in 0..3 {
+            prop_assert!((fr[k] - want[k]).abs() <= 1e-7 * scale, "rotated force {fr:?} vs {want:?}");
+        }
+    }
+}

@@ -1,0 +1,124 @@
+//! Training with tch (feature `train`) on a tiny LAMMPS data set: the loss falls, the model file
+//! is written, native inference equals the tch forward pass, training is reproducible with a
+//! seed, and the `gnn-train` command line trains and evaluates.
+#![cfg(feature = "train")]
+
+mod common;
+use common::*;
+use lammps_gnn::model::Model;
+use lammps_gnn::train::data::load;
+use lammps_gnn::train::fit::{split, tch_forward, train};
+use lammps_gnn::train::Config;
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// The tiny data set (tests/data/tiny_sweep.toml), generated once and resumed on later runs.
+fn data() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let out = root().join("target/lammps-tests/dataset_train");
+        let o = Command::new(root().join("scripts/generate"))
+            .args([root().join("tests/data/tiny_sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        out
+    })
+}
+
+const CONFIG: &str = r#"
+[select]
+dim = 3
+model = "hertz_cr"
+friction = true
+[split]
+val_seeds = [14]
+[model]
+latent = 16
+depth = 2
+message_passing = 1
+[train]
+epochs = 12
+batch_graphs = 2
+lr = 3e-3
+patience = 50
+seed = 7
+threads = 1
+"#;
+
+#[test]
+fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
+    let cfg = Config::parse(CONFIG).unwrap();
+    let set = load(data(), &cfg.select).unwrap();
+    let dir = scratch("training_small");
+    let out = dir.join("small.gnn");
+    let mut lines = vec![];
+    let rep = train(&set, &cfg, CONFIG, &out, "test", &mut |l| lines.push(l.to_string())).unwrap();
+    assert_eq!(lines.len(), rep.epochs, "one progress line per epoch: {lines:?}");
+    assert!(rep.last_train_loss < 0.2 * rep.first_train_loss, "loss fell: {:?}", rep.history);
+    let model = Model::load(&out).unwrap();
+    assert_eq!(model.meta.arch.message_passing, 1);
+    assert_eq!(model.meta.dim, 3);
+    assert!(model.meta.analytic.starts_with("hertz/material"), "{}", model.meta.analytic);
+    assert_eq!(model.meta.dataset_manifest_sha256.len(), 64);
+
+    let sp = split(&set, &cfg).unwrap();
+    let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
+    for g in &sp.val {
+        let a = model.forward_normalised(g);
+        let b = tch_forward(&model, g);
+        for (x, y) in a.iter().zip(b.iter()) {
+            worst = worst.max((x - y).abs());
+            scale = scale.max(y.abs());
+        }
+    }
+    assert!(worst <= 1e-5 * scale, "native against tch: max difference {worst:e} of {scale:e}");
+}
+
+#[test]
+fn training_is_reproducible_with_a_seed() {
+    let text = CONFIG.replace("epochs = 12", "epochs = 2");
+    let cfg = Config::parse(&text).unwrap();
+    let set = load(data(), &cfg.select).unwrap();
+    let dir = scratch("training_seed");
+    let run = |name: &str| {
+        let p = dir.join(name);
+        train(&set, &cfg, &text, &p, "test", &mut |_| {}).unwrap();
+        let m = Model::load(&p).unwrap();
+        let (g, _) = (split(&set, &cfg).unwrap().val[0].clone(), ());
+        m.forward_normalised(&g)
+    };
+    assert_eq!(run("a.gnn"), run("b.gnn"), "same seed, same weights");
+}
+
+#[test]
+fn command_line_trains_and_evaluates_with_a_parity_plot() {
+    let dir = scratch("training_cli");
+    let cfg = dir.join("cfg.toml");
+    std::fs::write(&cfg, CONFIG.replace("epochs = 12", "epochs = 3").replace("val_seeds = [14]", "val_seeds = [14]\ntest_seeds = [11]\n").replace("[split]\n", "[split]\n")).unwrap();
+    // test split = seed 11 leaves no training run: refused with a message
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_gnn-train"));
+    let o = Command::new(&bin).args(["train", "--data", data().to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--out", dir.join("m.gnn").to_str().unwrap()]).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("the split leaves no training or no validation run"), "{}", String::from_utf8_lossy(&o.stderr));
+
+    std::fs::write(&cfg, CONFIG.replace("epochs = 12", "epochs = 3")).unwrap();
+    let model = dir.join("m.gnn");
+    let o = Command::new(&bin).args(["train", "--data", data().to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--out", model.to_str().unwrap()]).output().unwrap();
+    let t = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("train: epoch   3") && t.contains("val_normal_rel_rmse"), "{t}");
+    let m = Model::load(&model).unwrap();
+    assert!(m.meta.metrics.contains_key("val_npmncf_pearson") && m.meta.metrics.contains_key("train_seconds"));
+
+    let ev = dir.join("eval");
+    let o = Command::new(&bin).args(["eval", "--model", model.to_str().unwrap(), "--data", data().to_str().unwrap(), "--split", "val", "--out", ev.to_str().unwrap()]).output().unwrap();
+    let t = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{t}");
+    assert!(ev.join("parity.png").exists() && ev.join("metrics.json").exists(), "{t}");
+    let metrics: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ev.join("metrics.json")).unwrap()).unwrap();
+    for k in ["normal_rel_rmse", "tangential_rel_rmse", "normal_r2", "normal_pearson", "npmncf_pearson", "native_vs_tch_max_rel"] {
+        assert!(metrics[k].as_f64().unwrap().is_finite(), "{k}: {}", metrics[k]);
+    }
+}
