@@ -10,9 +10,19 @@
 #include <stdlib.h>
 
 /*
+ LayerNorm epsilon (torch's default).
+ */
+#define LAYER_NORM_EPS 1e-5
+
+/*
+ Smallest standard deviation used (a constant feature is centred, not blown up).
+ */
+#define MIN_STD 1e-12
+
+/*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 1
+#define GNN_API_VERSION 2
 
 /*
  Number of extra values of [`single_pair`].
@@ -92,6 +102,10 @@ typedef struct GnnStep {
   double special_lj[4];
   int vflag_global;
   int vflag_atom;
+  /*
+   MPI ranks of the run (1: ghost atoms are mapped to their owned atoms in the graph).
+   */
+  int nprocs;
 } GnnStep;
 
 /*
@@ -119,6 +133,25 @@ typedef struct GnnStats {
    Bytes of history storage.
    */
   int64_t history_bytes;
+  /*
+   With a learned model: contacts computed by the analytic fallback, and why (a contact
+   counts once, for the first reason found).
+   */
+  int64_t fallback;
+  int64_t outside_envelope;
+  int64_t non_finite;
+  int64_t coulomb;
+  int64_t too_large;
+  /*
+   Seconds in the network this call.
+   */
+  double inference_seconds;
+  /*
+   With `shadow yes`: mean and maximum relative deviation of the learned from the analytic
+   force over the contacts that used the learned force.
+   */
+  double shadow_mean;
+  double shadow_max;
 } GnnStats;
 
 
@@ -209,6 +242,49 @@ int gnn_pair_cutoff(struct gnn_handle *h, int i, int j, double *cutoff);
  `buf` must hold `len` bytes.
  */
 int gnn_describe(struct gnn_handle *h, int i, int j, char *buf, int len);
+
+/*
+ Loads a learned model file (replacing any loaded one). The error names the file and says
+ what is wrong with it (missing, empty, truncated, corrupt, other format or version).
+
+ # Safety
+ `h` must be a live handle, `path` a C string.
+ */
+int gnn_load_model(struct gnn_handle *h, const char *path);
+
+/*
+ Writes the loaded model's analytic pair_coeff arguments (the default fallback) to `buf`.
+
+ # Safety
+ `h` must be a live handle; `buf` holds `len` bytes.
+ */
+int gnn_model_analytic(struct gnn_handle *h, char *buf, int len);
+
+/*
+ Writes a one-line description of the loaded model to `buf`.
+
+ # Safety
+ `h` must be a live handle; `buf` holds `len` bytes.
+ */
+int gnn_model_describe(struct gnn_handle *h, char *buf, int len);
+
+/*
+ Sets a keyword of the learned model: margin, coulomb_tol, max_ratio (values >= 0), shadow
+ (0 or 1), threads (>= 1; 0 keeps rayon's default).
+
+ # Safety
+ `h` must be a live handle, `name` a C string.
+ */
+int gnn_set_option(struct gnn_handle *h, const char *name, double value);
+
+/*
+ Checks the loaded model against the run: dimension, units, and the timestep of a model
+ trained with a rollout loss. Succeeds trivially without a model.
+
+ # Safety
+ `h` must be a live handle, `units` a C string.
+ */
+int gnn_check_run(struct gnn_handle *h, int dimension, const char *units, double dt);
 
 /*
  Number of extra values `gnn_single` writes (compute pair/local p1 ... pN).

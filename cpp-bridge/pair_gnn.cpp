@@ -6,6 +6,7 @@
 
 #include "atom.h"
 #include "comm.h"
+#include "domain.h"
 #include "error.h"
 #include "fix.h"
 #include "force.h"
@@ -16,6 +17,7 @@
 #include "update.h"
 #include "utils.h"
 
+#include <cstdlib>
 #include <cstring>
 #include <vector>
 
@@ -50,6 +52,18 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   if (!handle) error->all(FLERR, "Pair gnn: could not create the library handle");
   single_extra = gnn_single_extra();
   svector = new double[single_extra];
+
+  // compute ID all pair gnn: contacts, fallback, fallback fraction (step), cumulative fallback
+  // fraction, inference time (step, s), cumulative inference time (s), shadow mean and max
+  // relative deviation (step)
+  nextra = 8;
+  pvector = new double[nextra];
+  for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
+  learned = false;
+  warn_fraction = 0.1;
+  warned = false;
+  total_contacts = total_fallback = 0.0;
+  total_inference = 0.0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -58,6 +72,7 @@ PairGNN::~PairGNN()
 {
   gnn_free(handle);
   delete[] svector;
+  delete[] pvector;
   if (allocated) {
     memory->destroy(setflag);
     memory->destroy(cutsq);
@@ -104,25 +119,58 @@ void PairGNN::settings(int narg, char **arg)
 {
   if (narg < 1)
     error->all(FLERR, "Illegal pair_style gnn command: expected 'pair_style gnn none' or "
-                      "'pair_style gnn <model file>'");
+                      "'pair_style gnn <model file> [keyword value ...]'");
   model_file = arg[0];
+  learned = model_file != "none";
+  if (learned) check(gnn_load_model(handle, model_file.c_str()), "model");
+
+  bool threads_given = false;
   int iarg = 1;
   while (iarg < narg) {
-    if (strcmp(arg[iarg], "cutoff") == 0) {
-      if (iarg + 1 >= narg) error->all(FLERR, "Illegal pair_style gnn command: cutoff needs a value");
+    const std::string key = arg[iarg];
+    if (iarg + 1 >= narg)
+      error->all(FLERR, "Illegal pair_style gnn command: keyword {} needs a value", key);
+    if (key == "cutoff") {
       cutoff_global = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
       if (cutoff_global <= 0.0)
         error->all(FLERR, "Illegal pair_style gnn command: cutoff {} must be > 0", cutoff_global);
-      iarg += 2;
+    } else if (!learned) {
+      error->all(FLERR, "Illegal pair_style gnn command: unknown keyword '{}' for gnn none "
+                        "(valid: cutoff)", key);
+    } else if (key == "margin" || key == "coulomb_tol" || key == "max_ratio" || key == "threads") {
+      double v = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      check(gnn_set_option(handle, key.c_str(), v), "pair_style");
+      if (key == "threads") threads_given = true;
+    } else if (key == "shadow") {
+      int v = utils::logical(FLERR, arg[iarg + 1], false, lmp);
+      check(gnn_set_option(handle, "shadow", v), "pair_style");
+    } else if (key == "warn_fraction") {
+      warn_fraction = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (warn_fraction < 0.0 || warn_fraction > 1.0)
+        error->all(FLERR, "Illegal pair_style gnn command: warn_fraction {} must be in [0, 1]",
+                   warn_fraction);
     } else
-      error->all(FLERR, "Illegal pair_style gnn command: unknown keyword '{}' (valid: cutoff)",
-                 arg[iarg]);
+      error->all(FLERR, "Illegal pair_style gnn command: unknown keyword '{}' (valid: cutoff, "
+                        "margin, coulomb_tol, max_ratio, shadow, threads, warn_fraction)", key);
+    iarg += 2;
   }
-  if (model_file != "none")
-    error->all(FLERR,
-               "Pair gnn: learned model files are not supported by this build yet (got '{}'); "
-               "use 'pair_style gnn none' for the analytic granular models",
-               model_file);
+  // inference threads: the keyword, else OMP_NUM_THREADS, else rayon's default
+  if (learned && !threads_given) {
+    const char *omp = std::getenv("OMP_NUM_THREADS");
+    if (omp && std::atoi(omp) >= 1) check(gnn_set_option(handle, "threads", std::atoi(omp)), "pair_style");
+  }
+  // the fallback defaults to the analytic model recorded in the model file, for every type
+  // pair; pair_coeff lines given afterwards replace it for their type pairs
+  if (learned && domain->box_exist) {
+    char buf[1024];
+    check(gnn_model_analytic(handle, buf, sizeof(buf)), "model");
+    std::vector<std::string> words = utils::split_words(std::string("* * ") + buf);
+    std::vector<char *> argv;
+    for (auto &w : words) argv.push_back(&w[0]);
+    coeff((int) argv.size(), argv.data());
+    if (comm->me == 0)
+      utils::logmesg(lmp, "pair gnn: fallback from the model file (until pair_coeff replaces it): {}\n", buf);
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -168,6 +216,13 @@ void PairGNN::init_style()
     if (comm->nprocs > 1)
       error->all(FLERR, "Pair gnn: tangential history across several MPI ranks is not supported "
                         "yet; run on one rank or use tangential linear_nohistory");
+  }
+
+  check(gnn_check_run(handle, domain->dimension, update->unit_style, update->dt), "model");
+  if (learned && comm->me == 0) {
+    char buf[1024];
+    if (gnn_model_describe(handle, buf, sizeof(buf)) == 0)
+      utils::logmesg(lmp, "pair gnn: model {}: {}\n", model_file, buf);
   }
 
   neighbor->add_request(this, NeighConst::REQ_SIZE);
@@ -330,6 +385,7 @@ void PairGNN::compute(int eflag, int vflag)
   for (int k = 0; k < 4; k++) step.special_lj[k] = force->special_lj[k];
   step.vflag_global = vflag_global;
   step.vflag_atom = vflag_atom;
+  step.nprocs = comm->nprocs;
 
   GnnOutputs out;
   out.f = have ? atom->f[0] : nullptr;
@@ -341,6 +397,29 @@ void PairGNN::compute(int eflag, int vflag)
   int rc = gnn_compute(handle, &atoms, &nl, &step, &out, &stats);
   if (rc != 0) error->one(FLERR, "Pair gnn compute: {}", gnn_last_error(handle));
   history_bytes = (double) stats.history_bytes;
+
+  if (learned) {
+    const double c = (double) stats.contacts, fb = (double) stats.fallback;
+    total_contacts += c;
+    total_fallback += fb;
+    total_inference += stats.inference_seconds;
+    pvector[0] = c;
+    pvector[1] = fb;
+    pvector[2] = c > 0.0 ? fb / c : 0.0;
+    pvector[3] = total_contacts > 0.0 ? total_fallback / total_contacts : 0.0;
+    pvector[4] = stats.inference_seconds;
+    pvector[5] = total_inference;
+    pvector[6] = stats.shadow_mean;
+    pvector[7] = stats.shadow_max;
+    if (!warned && c > 0.0 && fb / c > warn_fraction) {
+      warned = true;
+      error->warning(FLERR, "Pair gnn: {:.1f}% of {} contacts fell back to the analytic model at step "
+                            "{} (envelope {}, non-finite {}, Coulomb {}, too large {}); the run is "
+                            "leaving what the model was trained on (warned once)",
+                     100.0 * fb / c, stats.contacts, update->ntimestep, stats.outside_envelope,
+                     stats.non_finite, stats.coulomb, stats.too_large);
+    }
+  }
 }
 
 /* ---------------------------------------------------------------------- */

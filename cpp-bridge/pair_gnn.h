@@ -36,7 +36,11 @@ class PairGNN : public Pair {
   double cutoff_global;      // -1: from particle radii
   int history_len;           // history values per contact (0: none stored)
   double history_bytes;
-  long long list_generation;    // changes whenever the neighbour list may have been rebuilt
+  long long list_generation;
+  bool learned;              // a model file is loaded
+  double warn_fraction;      // warn (once) when this fraction of contacts falls back
+  bool warned;
+  double total_contacts, total_fallback, total_inference;    // changes whenever the neighbour list may have been rebuilt
 
   // particle radii per type, for the neighbour cutoff (as pair granular)
   double *onerad_dynamic, *onerad_frozen, *maxrad_dynamic, *maxrad_frozen;

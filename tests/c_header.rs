@@ -25,5 +25,6 @@ fn committed_header_matches_rust_abi() {
         committed == generated,
         "cpp-bridge/lammps_gnn.h is out of date with src/ffi; regenerate with UPDATE_HEADER=1 cargo test --test c_header"
     );
-    assert!(generated.contains("#define GNN_API_VERSION 1"), "API version constant exported");
+    let want = format!("#define GNN_API_VERSION {}", lammps_gnn::ffi::GNN_API_VERSION);
+    assert!(generated.contains(&want), "API version constant exported");
 }

@@ -23,7 +23,7 @@ from .convert import convert_run
 from .procs import child_dies_with_parent
 
 PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax")
-COMPRESS_VARS = ("dim", "rate", "strain", "K", "nseries", "wpos", "wlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
+COMPRESS_VARS = ("dim", "rate", "strain", "K", "K0", "n0", "nseries", "wpos", "wlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
 
 
 def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> None:

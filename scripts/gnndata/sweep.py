@@ -59,6 +59,8 @@ PARAMS: dict[str, Param] = {
     "rate": Param(float, 1.0, "axial strain rate [1/s]"),
     "strain": Param(float, 0.02, "final axial (engineering) strain"),
     "K": Param(int, 500, "steps between snapshots"),
+    "K0": Param(int, 20, "steps between the snapshots of the start-up transient"),
+    "n0": Param(int, 10, "snapshots of the start-up transient (0: none)"),
     "nseries": Param(int, 100, "rows of the stress-strain time series"),
     "wlen": Param(int, 10, "steps of the dense window (0: none)"),
     "wpos": Param(float, 0.5, "position of the dense window as a fraction of the run"),
@@ -138,12 +140,14 @@ def _check(where: str, p: dict) -> None:
     for k in ("K", "nseries"):
         if p[k] < 1:
             bad(k, "must be at least 1")
+    if p["K0"] < 1 or p["n0"] < 0:
+        bad("K0", "K0 must be >= 1 and n0 >= 0")
     if p["wlen"] < 0:
         bad("wlen", "must be 0 or positive")
     if p["seed"] < 1:
         bad("seed", "must be a positive integer (LAMMPS random seeds)")
     nsteps = compression_steps(p)
-    if nsteps - p["wlen"] < p["K"]:
+    if nsteps - p["wlen"] - p["n0"] * p["K0"] < p["K"]:
         bad("K", f"leaves no snapshot: the compression has {nsteps} steps ({p['wlen']} of them in the window)")
 
 

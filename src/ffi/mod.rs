@@ -12,14 +12,15 @@ pub use types::*;
 
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
-use crate::pair::{compute_analytic, single_pair, AtomArrays, NeighborList, StepOutputs, StepSettings, TypePairTable, SINGLE_EXTRA};
+use crate::model::Model;
+use crate::pair::{compute_analytic, compute_learned, single_pair, TrustSettings, AtomArrays, NeighborList, StepOutputs, StepSettings, TypePairTable, SINGLE_EXTRA};
 use crate::contact::parse::parse_pair_coeff;
 use crate::contact::vec3::Vec3;
 use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 1;
+pub const GNN_API_VERSION: c_int = 2;
 
 /// Opaque state of one pair style instance.
 pub struct GnnHandle {
@@ -29,6 +30,10 @@ pub struct GnnHandle {
     error: CString,
     /// List entry of the last `gnn_single` call.
     single_hint: usize,
+    /// The learned model, its trust settings and its thread pool (None: analytic only).
+    model: Option<Model>,
+    trust: TrustSettings,
+    pool: Option<rayon::ThreadPool>,
 }
 
 impl GnnHandle {
@@ -68,6 +73,16 @@ fn guarded(h: *mut GnnHandle, f: impl FnOnce(&mut GnnHandle) -> Result<()>) -> c
     }
 }
 
+/// A closure run on a rayon pool while its caller blocks in `install` (it borrows LAMMPS's
+/// arrays through raw pointers, which are not `Send`).
+struct OnCallerBehalf<F>(F);
+unsafe impl<F> Send for OnCallerBehalf<F> {}
+impl<R, F: FnOnce() -> R> OnCallerBehalf<F> {
+    fn call(self) -> R {
+        (self.0)()
+    }
+}
+
 fn abi<T>(msg: impl Into<String>) -> Result<T> {
     Err(GnnError::Abi(msg.into()))
 }
@@ -88,6 +103,9 @@ pub extern "C" fn gnn_new() -> *mut GnnHandle {
             initialized: false,
             error: CString::default(),
             single_hint: 0,
+            model: None,
+            trust: TrustSettings::default(),
+            pool: None,
         }))
     })
     .unwrap_or(std::ptr::null_mut())
@@ -261,6 +279,132 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T
     Ok(std::slice::from_raw_parts_mut(p, n))
 }
 
+unsafe fn c_str<'a>(p: *const c_char, what: &str) -> Result<&'a str> {
+    if p.is_null() {
+        return abi(format!("{what} is null"));
+    }
+    CStr::from_ptr(p).to_str().or_else(|_| abi(format!("{what} is not UTF-8")))
+}
+
+fn copy_out(text: &str, buf: *mut c_char, len: c_int) -> Result<()> {
+    if buf.is_null() || len <= 0 {
+        return abi("output buffer is null or empty");
+    }
+    let bytes = text.as_bytes();
+    let n = bytes.len().min(len as usize - 1);
+    unsafe {
+        std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf as *mut u8, n);
+        *buf.add(n) = 0;
+    }
+    Ok(())
+}
+
+/// Loads a learned model file (replacing any loaded one). The error names the file and says
+/// what is wrong with it (missing, empty, truncated, corrupt, other format or version).
+///
+/// # Safety
+/// `h` must be a live handle, `path` a C string.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_load_model(h: *mut GnnHandle, path: *const c_char) -> c_int {
+    guarded(h, |s| {
+        let p = c_str(path, "model path")?;
+        s.model = Some(Model::load(std::path::Path::new(p))?);
+        Ok(())
+    })
+}
+
+/// Writes the loaded model's analytic pair_coeff arguments (the default fallback) to `buf`.
+///
+/// # Safety
+/// `h` must be a live handle; `buf` holds `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_model_analytic(h: *mut GnnHandle, buf: *mut c_char, len: c_int) -> c_int {
+    guarded(h, |s| match &s.model {
+        Some(m) => copy_out(&m.meta.analytic, buf, len),
+        None => abi("no model loaded"),
+    })
+}
+
+/// Writes a one-line description of the loaded model to `buf`.
+///
+/// # Safety
+/// `h` must be a live handle; `buf` holds `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_model_describe(h: *mut GnnHandle, buf: *mut c_char, len: c_int) -> c_int {
+    guarded(h, |s| match &s.model {
+        Some(m) => {
+            let a = &m.meta.arch;
+            let text = format!(
+                "{}D {} model, M = {} message-passing steps, latent {} x {} layers, {}, units {}, trained on {} (data manifest {}), test normal-force relative RMSE {}",
+                m.meta.dim,
+                if m.meta.friction { "frictional" } else { "frictionless" },
+                a.message_passing,
+                a.latent,
+                a.depth,
+                m.meta.dtype,
+                m.meta.units,
+                m.meta.analytic,
+                &m.meta.dataset_manifest_sha256[..m.meta.dataset_manifest_sha256.len().min(12)],
+                m.meta.metrics.get("test_normal_rel_rmse").map_or("n/a".to_string(), |v| format!("{v:.4}")),
+            );
+            copy_out(&text, buf, len)
+        }
+        None => abi("no model loaded"),
+    })
+}
+
+/// Sets a keyword of the learned model: margin, coulomb_tol, max_ratio (values >= 0), shadow
+/// (0 or 1), threads (>= 1; 0 keeps rayon's default).
+///
+/// # Safety
+/// `h` must be a live handle, `name` a C string.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_set_option(h: *mut GnnHandle, name: *const c_char, value: f64) -> c_int {
+    guarded(h, |s| {
+        let n = c_str(name, "option name")?;
+        if !value.is_finite() || value < 0.0 {
+            return Err(GnnError::Coeff(format!("keyword {n} = {value} must be finite and >= 0")));
+        }
+        match n {
+            "margin" => s.trust.margin = value,
+            "coulomb_tol" => s.trust.coulomb_tol = value,
+            "max_ratio" if value >= 1.0 => s.trust.max_ratio = value,
+            "max_ratio" => return Err(GnnError::Coeff(format!("keyword max_ratio = {value} must be >= 1"))),
+            "shadow" => s.trust.shadow = value != 0.0,
+            "threads" if value >= 1.0 && value.fract() == 0.0 => {
+                s.pool = Some(rayon::ThreadPoolBuilder::new().num_threads(value as usize).build().map_err(|e| GnnError::Internal(e.to_string()))?);
+            }
+            "threads" if value == 0.0 => s.pool = None,
+            "threads" => return Err(GnnError::Coeff(format!("keyword threads = {value} must be a whole number >= 1"))),
+            other => return Err(GnnError::Coeff(format!("unknown keyword '{other}' (valid: margin, coulomb_tol, max_ratio, shadow, threads)"))),
+        }
+        Ok(())
+    })
+}
+
+/// Checks the loaded model against the run: dimension, units, and the timestep of a model
+/// trained with a rollout loss. Succeeds trivially without a model.
+///
+/// # Safety
+/// `h` must be a live handle, `units` a C string.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_check_run(h: *mut GnnHandle, dimension: c_int, units: *const c_char, dt: f64) -> c_int {
+    guarded(h, |s| {
+        let Some(m) = &s.model else { return Ok(()) };
+        let u = c_str(units, "units")?;
+        if dimension as usize != m.meta.dim {
+            return Err(GnnError::Coeff(format!("the model was trained in {}D; this run has dimension {dimension}", m.meta.dim)));
+        }
+        if u != m.meta.units {
+            return Err(GnnError::Coeff(format!("the model was trained in units {}; this run uses units {u} (no conversion is applied)", m.meta.units)));
+        }
+        if m.meta.rollout_trained && (dt - m.meta.dt).abs() > 1e-6 * m.meta.dt {
+            return Err(GnnError::Coeff(format!("the model was trained with rollouts at timestep {}; this run uses {dt}", m.meta.dt)));
+        }
+        Ok(())
+    })
+}
+
 /// Borrows LAMMPS's per-atom arrays and neighbour list, checking sizes and atom types.
 ///
 /// # Safety
@@ -390,6 +534,33 @@ pub unsafe extern "C" fn gnn_compute(
             virial: &mut *(o.virial as *mut [f64; 6]),
             vatom: if settings.vflag_atom { Some(slice_mut(o.vatom as *mut [f64; 6], nall, "vatom")?) } else { None },
         };
+        if let Some(model) = &s.model {
+            let (history, trust) = (&mut s.history, s.trust);
+            let single_rank = st.nprocs <= 1;
+            let mut run = || compute_learned(table.dense(), ntypes, history, model, &trust, single_rank, &atoms_arr, &nl, &settings, &mut outputs);
+            let r = match &s.pool {
+                // the calling thread waits inside install, so LAMMPS's arrays stay valid
+                Some(p) => {
+                    let job = OnCallerBehalf(run);
+                    p.install(move || job.call())
+                }
+                None => run(),
+            };
+            if let Some(stats) = stats.as_mut() {
+                stats.contacts = r.contacts as i64;
+                stats.fallback = r.fallback as i64;
+                stats.outside_envelope = r.outside_envelope as i64;
+                stats.non_finite = r.non_finite as i64;
+                stats.coulomb = r.coulomb as i64;
+                stats.too_large = r.too_large as i64;
+                stats.inference_seconds = r.inference_seconds;
+                stats.shadow_mean = r.shadow_mean;
+                stats.shadow_max = r.shadow_max;
+                stats.history_contacts = s.history.active_contacts() as i64;
+                stats.history_bytes = s.history.memory_bytes() as i64;
+            }
+            return Ok(());
+        }
         let r = compute_analytic(table.dense(), ntypes, &mut s.history, &atoms_arr, &nl, &settings, &mut outputs);
         if let Some(stats) = stats.as_mut() {
             stats.pairs = r.pairs as i64;

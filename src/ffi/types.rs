@@ -47,6 +47,8 @@ pub struct GnnStep {
     pub special_lj: [f64; 4],
     pub vflag_global: c_int,
     pub vflag_atom: c_int,
+    /// MPI ranks of the run (1: ghost atoms are mapped to their owned atoms in the graph).
+    pub nprocs: c_int,
 }
 
 /// Output arrays, accumulated into: `f`, `torque` (`nall` x 3), `virial` (6), `vatom`
@@ -69,4 +71,17 @@ pub struct GnnStats {
     pub history_contacts: i64,
     /// Bytes of history storage.
     pub history_bytes: i64,
+    /// With a learned model: contacts computed by the analytic fallback, and why (a contact
+    /// counts once, for the first reason found).
+    pub fallback: i64,
+    pub outside_envelope: i64,
+    pub non_finite: i64,
+    pub coulomb: i64,
+    pub too_large: i64,
+    /// Seconds in the network this call.
+    pub inference_seconds: f64,
+    /// With `shadow yes`: mean and maximum relative deviation of the learned from the analytic
+    /// force over the contacts that used the learned force.
+    pub shadow_mean: f64,
+    pub shadow_max: f64,
 }

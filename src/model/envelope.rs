@@ -1,6 +1,8 @@
-//! The trust envelope: the range of every input feature seen in training. A contact whose
-//! features leave the range widened by `margin` (a fraction of the range) is outside what the
-//! model was trained on, and the pair style computes it with the analytic model instead.
+//! The trust envelope: the range of every input feature that training covered densely, the
+//! 0.05% to 99.95% quantiles of the training contacts (so that a handful of rattlers does not
+//! stretch it). A contact whose features leave the range widened by `margin` (a fraction of the
+//! range) is outside what the model was trained on, and the pair style computes it with the
+//! analytic model instead.
 
 use ndarray::{Array1, ArrayView1, ArrayView2, Axis};
 
@@ -11,10 +13,23 @@ pub struct Envelope {
 }
 
 impl Envelope {
-    /// Column minima and maxima of the training features [rows, cols].
+    /// Quantile of the training features kept out at each end.
+    pub const TAIL: f64 = 5e-4;
+
+    /// Column quantiles [TAIL, 1 - TAIL] of the training features [rows, cols].
     pub fn fit(x: ArrayView2<f64>) -> Envelope {
-        let min = x.fold_axis(Axis(0), f64::INFINITY, |a, &b| a.min(b));
-        let max = x.fold_axis(Axis(0), f64::NEG_INFINITY, |a, &b| a.max(b));
+        let n = x.ncols();
+        let (mut min, mut max) = (Array1::zeros(n), Array1::zeros(n));
+        for (k, col) in x.axis_iter(Axis(1)).enumerate() {
+            let mut v: Vec<f64> = col.iter().copied().filter(|v| v.is_finite()).collect();
+            v.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+            if v.is_empty() {
+                continue;
+            }
+            let at = |q: f64| v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+            min[k] = at(Self::TAIL);
+            max[k] = at(1.0 - Self::TAIL);
+        }
         Envelope { min, max }
     }
 

@@ -2,9 +2,11 @@
 //! neighbour list.
 
 pub mod kernel;
+pub mod learned;
 pub mod single;
 pub mod table;
 
 pub use kernel::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, StepStats};
+pub use learned::{compute_learned, LearnedStats, TrustSettings};
 pub use single::{single_pair, SinglePair, SINGLE_EXTRA};
 pub use table::TypePairTable;
