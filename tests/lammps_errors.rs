@@ -156,9 +156,23 @@ fn models_that_cannot_be_mixed() {
 }
 
 #[test]
-fn learned_model_files_are_refused_clearly() {
-    let r = run("model_file", Deck { style: "gnn model.gnn", ..Default::default() });
-    assert_error(&r, "ERROR: Pair gnn: learned model files are not supported by this build yet (got 'model.gnn')");
+fn missing_empty_and_foreign_model_files_are_refused_clearly() {
+    let r = run("model_missing", Deck { style: "gnn model.gnn", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn model: model.gnn: cannot read model file: No such file or directory");
+    let dir = scratch("model_empty");
+    std::fs::write(dir.join("empty.gnn"), b"").unwrap();
+    let r = run_deck_text(&dir, &deck_text(&Deck { style: "gnn empty.gnn", ..Default::default() }), &[]);
+    assert_error(&r, "ERROR: Pair gnn model: empty.gnn: model file is empty");
+    let dir = scratch("model_foreign");
+    std::fs::write(dir.join("deck.gnn"), TEMPLATE).unwrap();
+    let r = run_deck_text(&dir, &deck_text(&Deck { style: "gnn deck.gnn", ..Default::default() }), &[]);
+    assert_error(&r, "ERROR: Pair gnn model: deck.gnn: not a valid model file (truncated or corrupt safetensors");
+}
+
+#[test]
+fn gnn_none_takes_only_the_cutoff_keyword() {
+    let r = run("none_keyword", Deck { style: "gnn none margin 0.1", ..Default::default() });
+    assert_error(&r, "ERROR: Illegal pair_style gnn command: unknown keyword 'margin' for gnn none (valid: cutoff)");
 }
 
 #[test]

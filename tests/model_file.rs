@@ -81,8 +81,8 @@ fn contact_graphs(dx: [f64; 3], vi: [f64; 3], wi: [f64; 3], h: [f64; 3]) -> (Gra
         let frame = edge_features(&g, Some(&h), fs, &mut x);
         let ei = vec![0u32];
         let ej = vec![1u32];
-        let node_x = node_features(2, &ei, &ej, &[ri, rj]);
-        Graph { n_nodes: 2, edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((1, 6), x).unwrap(), node_x, frames: vec![frame], target_fn: None, target_ft: None }
+        let node_x = node_features(2, &ei, &ej, &[ri, rj], None);
+        Graph { n_nodes: 2, edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((1, 6), x).unwrap(), node_x, frames: vec![frame], target_fn: None, target_ft: None, agg: None }
     };
     let z = [0.0; 3];
     let a = mk(dx, z, vi, z, wi, z, h, 5e-4, 4e-4);

@@ -24,14 +24,21 @@ pub struct Graph {
     /// Recorded F_ntot [E] and tangential force on i [E, 3], when built from data.
     pub target_fn: Option<Array1<f64>>,
     pub target_ft: Option<Array2<f64>>,
+    /// Edges that carry messages and count in the node features (None: all). A contact that
+    /// LAMMPS lists twice (newton off, across a periodic boundary) counts once, so that newton on
+    /// and off give the same graph.
+    pub agg: Option<Vec<bool>>,
 }
 
 /// Node features from the edges: number of contacts / 6 and radius over the mean radius of the
 /// contacting neighbours (1 for a particle without contacts).
-pub fn node_features(n_nodes: usize, edge_i: &[u32], edge_j: &[u32], radius: &[f64]) -> Array2<f64> {
+pub fn node_features(n_nodes: usize, edge_i: &[u32], edge_j: &[u32], radius: &[f64], agg: Option<&[bool]>) -> Array2<f64> {
     let mut z = vec![0.0; n_nodes];
     let mut rsum = vec![0.0; n_nodes];
-    for (&i, &j) in edge_i.iter().zip(edge_j) {
+    for (k, (&i, &j)) in edge_i.iter().zip(edge_j).enumerate() {
+        if agg.is_some_and(|a| !a[k]) {
+            continue;
+        }
         let (i, j) = (i as usize, j as usize);
         z[i] += 1.0;
         z[j] += 1.0;
@@ -126,8 +133,8 @@ pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn
         edge_j.push(j as u32);
     }
     let n_nodes = run.atoms();
-    let node_x = node_features(n_nodes, &edge_i, &edge_j, &rad);
-    Ok(Graph { n_nodes, edge_i, edge_j, edge_x, node_x, frames, target_fn: Some(target_fn), target_ft: friction.then_some(target_ft) })
+    let node_x = node_features(n_nodes, &edge_i, &edge_j, &rad, None);
+    Ok(Graph { n_nodes, edge_i, edge_j, edge_x, node_x, frames, target_fn: Some(target_fn), target_ft: friction.then_some(target_ft), agg: None })
 }
 
 /// Several graphs as one (node indices offset), for batched training and inference.
@@ -159,5 +166,11 @@ pub fn batch(graphs: &[&Graph]) -> Graph {
     }
     let has_t = graphs.iter().all(|g| g.target_fn.is_some());
     let has_ft = graphs.iter().all(|g| g.target_ft.is_some());
-    Graph { n_nodes, edge_i, edge_j, edge_x, node_x, frames, target_fn: has_t.then_some(tfn), target_ft: has_ft.then_some(tft) }
+    let agg = graphs.iter().any(|g| g.agg.is_some()).then(|| {
+        graphs.iter().flat_map(|g| match &g.agg {
+            Some(a) => a.clone(),
+            None => vec![true; g.edge_i.len()],
+        }).collect()
+    });
+    Graph { n_nodes, edge_i, edge_j, edge_x, node_x, frames, target_fn: has_t.then_some(tfn), target_ft: has_ft.then_some(tft), agg }
 }

@@ -22,7 +22,7 @@ pub struct Prediction {
 fn run<T: Real>(net: &Network<T>, ex: &Array2<f64>, nx: &Array2<f64>, g: &Graph) -> Array2<f64> {
     let ex = ex.mapv(|v| T::from(v).unwrap());
     let nx = nx.mapv(|v| T::from(v).unwrap());
-    net.forward(ex.view(), nx.view(), &g.edge_i, &g.edge_j).mapv(|v| v.to_f64().unwrap())
+    net.forward(ex.view(), nx.view(), &g.edge_i, &g.edge_j, g.agg.as_deref()).mapv(|v| v.to_f64().unwrap())
 }
 
 impl Model {

@@ -184,8 +184,9 @@ impl<T: Real> Network<T> {
     }
 
     /// Forward pass: normalised edge features [E, edge_in], node features [N, node_in] and the
-    /// edges' node indices -> normalised outputs [E, out].
-    pub fn forward(&self, edge_x: ArrayView2<T>, node_x: ArrayView2<T>, ei: &[u32], ej: &[u32]) -> Array2<T> {
+    /// edges' node indices -> normalised outputs [E, out]. `senders` (None: all) says which edges
+    /// send messages to their nodes.
+    pub fn forward(&self, edge_x: ArrayView2<T>, node_x: ArrayView2<T>, ei: &[u32], ej: &[u32], senders: Option<&[bool]>) -> Array2<T> {
         let m = self.arch.message_passing;
         let mut it = self.mlps.iter();
         let mut e = it.next().expect("edge encoder").forward(edge_x);
@@ -208,6 +209,9 @@ impl<T: Real> Network<T> {
                 let mut agg = Array2::<T>::zeros((v.nrows(), h));
                 let mut deg = vec![0usize; v.nrows()];
                 for k in 0..ne {
+                    if senders.is_some_and(|a| !a[k]) {
+                        continue;
+                    }
                     let row = e.row(k);
                     for &a in &[ei[k] as usize, ej[k] as usize] {
                         deg[a] += 1;

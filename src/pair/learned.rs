@@ -164,8 +164,12 @@ pub unsafe fn compute_learned(
         ei.push(node_of[c.i]);
         ej.push(node_of[c.j]);
     }
-    let node_x = node_features(nall, &ei, &ej, atoms.radius);
-    let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames, target_fn: None, target_ft: None };
+    // newton off lists a contact across a periodic boundary twice (once from each owner):
+    // it sends its messages once
+    let agg: Option<Vec<bool>> = (!step.newton_pair && single_rank)
+        .then(|| contacts.iter().map(|c| c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j]).collect());
+    let node_x = node_features(nall, &ei, &ej, atoms.radius, agg.as_deref());
+    let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames, target_fn: None, target_ft: None, agg };
     let t0 = Instant::now();
     let pred = if contacts.is_empty() { None } else { Some(model.predict(&graph)) };
     stats.inference_seconds = t0.elapsed().as_secs_f64();

@@ -1,0 +1,223 @@
+//! `pair_style gnn MODEL` in the real LAMMPS with a model trained here (tch, feature `train`) on
+//! the tiny data set: a compression runs with learned forces (no NaN, same start as pair
+//! granular; how closely a model follows pair granular over a whole compression is measured by
+//! scripts/gnndata/validate.py with the default models) and reports its fallback; momentum
+//! is conserved to round-off; newton on and off agree; a scene far outside the envelope falls
+//! back completely and then equals pair granular exactly; a 3D model refuses a 2D run and other
+//! units; the model's analytic model is the default fallback.
+#![cfg(feature = "train")]
+
+mod common;
+use common::*;
+use lammps_gnn::train::data::load;
+use lammps_gnn::train::fit::train;
+use lammps_gnn::train::Config;
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+const CONFIG: &str = r#"
+[select]
+dim = 3
+model = "hertz_cr"
+friction = true
+[split]
+val_seeds = [14]
+[model]
+latent = 16
+depth = 2
+message_passing = 1
+[train]
+epochs = 15
+batch_graphs = 2
+lr = 3e-3
+seed = 3
+threads = 1
+"#;
+
+/// A small model trained on the tiny data set (generated or resumed by scripts/generate).
+fn model() -> &'static PathBuf {
+    static M: OnceLock<PathBuf> = OnceLock::new();
+    M.get_or_init(|| {
+        let data = root().join("target/lammps-tests/dataset_train");
+        let o = Command::new(root().join("scripts/generate"))
+            .args([root().join("tests/data/tiny_sweep.toml").to_str().unwrap(), "--out", data.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let cfg = Config::parse(CONFIG).unwrap();
+        let set = load(&data, &cfg.select).unwrap();
+        let out = scratch("learned_model").join("tiny.gnn");
+        train(&set, &cfg, CONFIG, &out, "test", &mut |_| {}).unwrap();
+        out
+    })
+}
+
+fn decks() -> PathBuf {
+    root().join("lammps-inputs/uniaxial")
+}
+
+/// A 250-sphere packing of an unseen seed, made once per test that needs it.
+fn packing(dir: &std::path::Path) {
+    let d = decks();
+    let r = run_lammps(dir, &d.join("pack.in"), &[("decks", d.to_str().unwrap()), ("n", "250"), ("seed", "31"), ("out", "packing")]);
+    assert!(r.ok, "{}", r.output);
+}
+
+#[test]
+fn learned_compression_runs_and_reports_its_fallback() {
+    let dir = scratch("learned_compress");
+    packing(&dir);
+    let d = decks();
+    let m = model().to_str().unwrap().to_string();
+    let mut series = vec![];
+    for style in ["granular", "gnn"] {
+        let r = run_lammps(
+            &dir,
+            &d.join("compress.in"),
+            &[("decks", d.to_str().unwrap()), ("packing", "packing.data"), ("strain", "0.004"), ("K", "100000"), ("n0", "0"), ("wlen", "0"),
+              ("pstyle", style), ("gnnmodel", &m), ("gnnstats", if style == "gnn" { "1" } else { "0" }), ("out", style)],
+        );
+        assert!(r.ok, "{style}: {:?}\n{}", error_line(&r.output), r.output);
+        if style == "gnn" {
+            assert!(r.output.contains("pair gnn: model") && r.output.contains("fallback from the model file"), "{}", r.output);
+        }
+        let rows: Vec<Vec<f64>> = std::fs::read_to_string(dir.join(format!("{style}.series"))).unwrap().lines()
+            .filter(|l| !l.starts_with('#')).map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
+        series.push(rows);
+    }
+    let (g, n) = (&series[0], &series[1]);
+    assert!(n.iter().flatten().all(|v| v.is_finite()), "no NaN in the learned run");
+    assert_eq!(n.len(), g.len(), "the learned run completes");
+    assert!(n[0][3] > 0.0 && (n[0][3] - g[0][3]).abs() < 0.1 * g[0][3], "axial stress at the start {} vs granular {}", n[0][3], g[0][3]);
+    let stats = std::fs::read_to_string(dir.join("gnn.gnnstats")).unwrap();
+    let rows: Vec<Vec<f64>> = stats.lines().filter(|l| !l.starts_with('#')).map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
+    assert!(rows.len() > 10);
+    for r in &rows {
+        assert!(r[1] > 0.0, "contacts counted");
+        assert!((0.0..=1.0).contains(&r[3]) && (0.0..=1.0).contains(&r[4]), "fallback fractions {r:?}");
+    }
+}
+
+const CLOSED_BOX: &str = "
+units si
+dimension 3
+boundary p p p
+atom_style sphere
+atom_modify map array
+comm_modify vel yes
+newton ${newton}
+read_data packing.data
+pair_style gnn ${model}
+variable vx atom 0.01*(2*random(0,1,4)-1)
+variable vy atom 0.01*(2*random(0,1,5)-1)
+variable vz atom 0.01*(2*random(0,1,6)-1)
+velocity all set v_vx v_vy v_vz
+velocity all zero linear
+timestep 3e-6
+neighbor 0.4e-3 bin
+fix 1 all nve/sphere
+compute pg all pair gnn
+variable px equal mass(all)*vcm(all,x)
+variable py equal mass(all)*vcm(all,y)
+variable pz equal mass(all)*vcm(all,z)
+variable pabs atom mass*sqrt(vx*vx+vy*vy+vz*vz)
+compute pabs all reduce sum v_pabs
+thermo_style custom step v_px v_py v_pz c_pabs c_pg[1] c_pg[2]
+thermo_modify format float %.17g
+thermo 10
+run 0
+write_dump all custom start.dump id fx fy fz modify sort id format float %.17g
+run 40
+write_dump all custom final.dump id x y z modify sort id format float %.17g
+";
+
+#[test]
+fn momentum_is_conserved_and_newton_on_and_off_agree() {
+    let dir = scratch("learned_momentum");
+    packing(&dir);
+    let m = model().to_str().unwrap().to_string();
+    let mut finals = vec![];
+    for newton in ["on", "off"] {
+        let r = run_deck_text(&dir, CLOSED_BOX, &[("newton", newton), ("model", &m)]);
+        assert!(r.ok, "newton {newton}: {}", r.output);
+        let (_, rows) = thermo(&r.output);
+        assert!(rows.len() >= 6);
+        for row in &rows {
+            let p = (row[1] * row[1] + row[2] * row[2] + row[3] * row[3]).sqrt();
+            assert!(p <= 1e-13 * row[4], "newton {newton}: total momentum {p:e} of sum |p| {:e}", row[4]);
+            assert!(row[5] > 0.0, "contacts");
+        }
+        finals.push((read_dump(&dir.join("start.dump")).into_values().next().unwrap(), read_dump(&dir.join("final.dump")).into_values().next().unwrap()));
+    }
+    // the same forces up to the f32 round-off of the network (summation order differs) ...
+    let ((fa, xa), (fb, xb)) = (&finals[0], &finals[1]);
+    let fmax = ["fx", "fy", "fz"].iter().flat_map(|c| fa.col(c)).fold(0.0f64, |m, v| m.max(v.abs()));
+    for c in ["fx", "fy", "fz"] {
+        for (u, v) in fa.col(c).iter().zip(fb.col(c)) {
+            assert!((u - v).abs() <= 1e-5 * fmax, "forces, newton on vs off: {u} {v} (max {fmax})");
+        }
+    }
+    // ... and the same trajectory over 40 steps (to 1e-6 diameters)
+    for c in ["x", "y", "z"] {
+        for (u, v) in xa.col(c).iter().zip(xb.col(c)) {
+            assert!((u - v).abs() < 1e-6 * 1e-3, "positions after 40 steps, newton on vs off: {u} {v}");
+        }
+    }
+}
+
+#[test]
+fn far_outside_the_envelope_the_fallback_takes_over_and_equals_pair_granular() {
+    let dir = scratch("learned_extreme");
+    let deck = root().join("lammps-inputs/validate/extreme.in");
+    let m = model().to_str().unwrap().to_string();
+    let mut p = vec![];
+    for style in ["granular", "gnn"] {
+        let r = run_lammps(&dir, &deck, &[("pstyle", style), ("model", &m), ("overlap", "0.5"), ("vel", "0.5"), ("out", style)]);
+        assert!(r.ok, "{style}: {}", r.output);
+        if style == "gnn" {
+            assert!(r.output.contains("WARNING: Pair gnn: 100.0% of"), "warned once: {}", r.output);
+            assert_eq!(r.output.matches("WARNING: Pair gnn").count(), 1, "warned once");
+        }
+        p.push(std::fs::read_to_string(dir.join(format!("{style}.series"))).unwrap());
+    }
+    assert_eq!(p[0], p[1], "all contacts fell back: the pressure series equals pair granular's");
+    let stats = std::fs::read_to_string(dir.join("gnn.gnnstats")).unwrap();
+    let last: Vec<f64> = stats.lines().last().unwrap().split_whitespace().map(|x| x.parse().unwrap()).collect();
+    assert_eq!(last[4], 1.0, "cumulative fallback fraction");
+}
+
+#[test]
+fn the_model_is_checked_against_the_deck() {
+    let dir = scratch("learned_checks");
+    let m = model().to_str().unwrap().to_string();
+    let deck2d = "
+units si
+dimension 2
+boundary p p p
+atom_style sphere
+comm_modify vel yes
+region box block 0 0.01 0 0.01 -0.001 0.001
+create_box 1 box
+create_atoms 1 single 0.005 0.005 0
+set group all diameter 1e-3 density 2500
+pair_style gnn ${model}
+fix 1 all nve/sphere
+fix 2 all enforce2d
+run 1
+";
+    let r = run_deck_text(&dir, deck2d, &[("model", &m)]);
+    assert!(!r.ok);
+    let e = error_line(&r.output).unwrap();
+    assert!(e.starts_with("ERROR: Pair gnn model: the model was trained in 3D; this run has dimension 2"), "{e}");
+
+    let cgs = deck2d.replace("units si", "units cgs").replace("dimension 2", "dimension 3").replace("-0.001 0.001", "0 0.01").replace("0.005 0.005 0", "0.005 0.005 0.005").replace("fix 2 all enforce2d\n", "");
+    let r = run_deck_text(&dir, &cgs, &[("model", &m)]);
+    let e = error_line(&r.output).unwrap();
+    assert!(e.starts_with("ERROR: Pair gnn model: the model was trained in units si; this run uses units cgs (no conversion is applied)"), "{e}");
+
+    let bad_kw = deck2d.replace("pair_style gnn ${model}", "pair_style gnn ${model} margin -1");
+    let r = run_deck_text(&dir, &bad_kw, &[("model", &m)]);
+    let e = error_line(&r.output).unwrap();
+    assert!(e.starts_with("ERROR: Pair gnn pair_style: keyword margin = -1 must be finite and >= 0"), "{e}");
+}
