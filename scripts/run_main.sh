@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job on a small default: set-up; the default training data set (scripts/generate on
-# lammps-inputs/sweeps/default.toml, resumable) and its stress-strain plot; the same uniaxial
+# lammps-inputs/sweeps/default.toml, resumable) and its stress-strain plot; training and
+# validation of the per-contact learned model; the same uniaxial
 # compression of a dense polydisperse packing (4000 spheres, two types) run with pair granular
 # and with pair gnn none, their per-atom agreement, and the pair-time ratio (bench_pair.sh).
 set -euo pipefail
@@ -10,6 +11,12 @@ source "$root/scripts/env.sh"
 data="$root/build/datasets/default"
 "$root/scripts/generate" "$root/lammps-inputs/sweeps/default.toml" --out "$data"
 PYTHONPATH="$root/scripts" "$root/.venv/bin/python" -m gnndata.plot "$data"
+# the per-contact model (M = 0) on that data set, its test figures, and its validation inside
+# LAMMPS against pair granular on packings no training run used
+mkdir -p "$root/build/models"
+"$root/target/release/gnn-train" train --data "$data" --config "$root/scripts/configs/m0.toml" --out "$root/build/models/m0.gnn"
+"$root/target/release/gnn-train" eval --model "$root/build/models/m0.gnn" --data "$data" --split test --out "$root/build/models/m0-eval"
+PYTHONPATH="$root/scripts" "$root/.venv/bin/python" -m gnndata.validate --model "$root/build/models/m0.gnn"
 out="$root/runs/main"
 mkdir -p "$out"
 deck="$root/lammps-inputs/parity/in.dense_compression"
