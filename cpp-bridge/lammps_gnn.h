@@ -10,6 +10,11 @@
 #include <stdlib.h>
 
 /*
+ Quantile of the training features kept out at each end.
+ */
+#define Envelope_TAIL 5e-4
+
+/*
  LayerNorm epsilon (torch's default).
  */
 #define LAYER_NORM_EPS 1e-5

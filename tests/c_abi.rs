@@ -81,7 +81,7 @@ fn compute_on_two_touching_spheres() {
         let row1: [i32; 0] = [];
         let first = [row0.as_ptr(), row1.as_ptr()];
         let list = GnnNeighList { inum: 2, ilist: ilist.as_ptr(), numneigh: numneigh.as_ptr(), firstneigh: first.as_ptr(), build: 1 };
-        let step = GnnStep { dt: 1e-3, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 1, vflag_atom: 0 };
+        let step = GnnStep { dt: 1e-3, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 1, vflag_atom: 0, nprocs: 1 };
         let mut f = [0.0; 6];
         let mut t = [0.0; 6];
         let mut virial = [0.0; 6];
