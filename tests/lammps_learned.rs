@@ -13,7 +13,6 @@ use lammps_gnn::train::data::load;
 use lammps_gnn::train::fit::train;
 use lammps_gnn::train::Config;
 use std::path::PathBuf;
-use std::process::Command;
 use std::sync::OnceLock;
 
 const CONFIG: &str = r#"
@@ -39,12 +38,7 @@ threads = 1
 fn model() -> &'static PathBuf {
     static M: OnceLock<PathBuf> = OnceLock::new();
     M.get_or_init(|| {
-        let data = root().join("target/lammps-tests/dataset_train");
-        let o = Command::new(root().join("scripts/generate"))
-            .args([root().join("tests/data/tiny_sweep.toml").to_str().unwrap(), "--out", data.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let data = tiny_training_data();
         let cfg = Config::parse(CONFIG).unwrap();
         let set = load(&data, &cfg.select).unwrap();
         let out = scratch("learned_model").join("tiny.gnn");

@@ -16,15 +16,7 @@ use std::sync::OnceLock;
 /// The tiny data set (tests/data/tiny_sweep.toml), generated once and resumed on later runs.
 fn data() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let out = root().join("target/lammps-tests/dataset_train");
-        let o = Command::new(root().join("scripts/generate"))
-            .args([root().join("tests/data/tiny_sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-        out
-    })
+    DIR.get_or_init(tiny_training_data)
 }
 
 const CONFIG: &str = r#"

@@ -37,6 +37,11 @@ impl ContactHistory {
         self.len
     }
 
+    /// The list build the slots were last matched to (None before the first sync).
+    pub fn synced_build(&self) -> Option<i64> {
+        self.build
+    }
+
     /// Number of contacts that currently hold non-zero history.
     pub fn active_contacts(&self) -> usize {
         if self.len == 0 {

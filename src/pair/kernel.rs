@@ -89,11 +89,7 @@ pub unsafe fn compute_analytic(
 
     let nlocal = atoms.nlocal;
     let nall = atoms.x.len();
-    assert!(
-        atoms.v.len() == nall && atoms.omega.len() == nall && atoms.radius.len() == nall && atoms.rmass.len() == nall
-            && atoms.type_.len() == nall && atoms.mask.len() == nall && out.f.len() == nall && out.torque.len() == nall,
-        "per-atom arrays of unequal length"
-    );
+    assert_equal_lengths(atoms, out);
     let mut stats = StepStats::default();
     let stride = ntypes + 1;
     let evflag = step.vflag_global || step.vflag_atom;
@@ -177,6 +173,36 @@ pub unsafe fn compute_analytic(
         }
     }
     stats
+}
+
+/// Panics (caught at the C ABI) unless every per-atom input and output array has `nall` rows;
+/// the force loops then index j once against `nall` and read the arrays unchecked.
+pub(crate) fn assert_equal_lengths(atoms: &AtomArrays, out: &StepOutputs) {
+    let nall = atoms.x.len();
+    assert!(
+        atoms.v.len() == nall && atoms.omega.len() == nall && atoms.radius.len() == nall && atoms.rmass.len() == nall
+            && atoms.type_.len() == nall && atoms.mask.len() == nall && out.f.len() == nall && out.torque.len() == nall,
+        "per-atom arrays of unequal length"
+    );
+}
+
+/// The state of pair (i, j) as the sub-models read it (positions, velocities, radii, m_eff).
+///
+/// # Safety
+/// `i` and `j` must be below the length of the per-atom arrays.
+#[inline(always)]
+pub(crate) unsafe fn pair_state(atoms: &AtomArrays, i: usize, j: usize) -> PairState {
+    PairState {
+        xi: atoms.x[i],
+        xj: atoms.x[j],
+        vi: atoms.v[i],
+        vj: atoms.v[j],
+        omegai: atoms.omega[i],
+        omegaj: atoms.omega[j],
+        radi: atoms.radius[i],
+        radj: atoms.radius[j],
+        meff: effective_mass(atoms, i, j),
+    }
 }
 
 /// Effective mass m_i m_j/(m_i + m_j) of a pair, with rigid-body masses and `fix freeze` as in

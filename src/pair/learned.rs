@@ -10,9 +10,9 @@
 //! its ID (periodic images are the same particle), so the node features and messages are those
 //! of the periodic contact network; on several ranks a ghost is its own node.
 
-use super::kernel::{effective_mass, tally_virial, AtomArrays, NeighborList, StepOutputs, StepSettings, NEIGHMASK, SBBITS};
+use super::kernel::{assert_equal_lengths, pair_state, tally_virial, AtomArrays, NeighborList, StepOutputs, StepSettings, NEIGHMASK, SBBITS};
 use crate::contact::vec3::*;
-use crate::contact::{contact_geometry, evaluate, separation, ContactForces, ContactGeometry, ContactModel, PairState};
+use crate::contact::{contact_geometry, evaluate, separation, ContactForces, ContactGeometry, ContactModel};
 use crate::history::{ContactHistory, ListShape};
 use crate::model::features::{edge_features, n_edge_features};
 use crate::model::graph::{node_features, Graph};
@@ -63,6 +63,8 @@ struct Contact {
     g: ContactGeometry,
     analytic: ContactForces,
     mu: f64,
+    /// Force scale F_s of the contact's analytic normal model.
+    fs: f64,
 }
 
 /// Computes every contact with the learned model and its analytic fallback.
@@ -86,11 +88,7 @@ pub unsafe fn compute_learned(
     let shape = ListShape { ilist: list.ilist, numneigh: list.numneigh, firstneigh: list.firstneigh };
     history.sync(list.build, &shape, atoms.tag);
     let nall = atoms.x.len();
-    assert!(
-        atoms.v.len() == nall && atoms.omega.len() == nall && atoms.radius.len() == nall && atoms.rmass.len() == nall
-            && atoms.type_.len() == nall && atoms.mask.len() == nall && out.f.len() == nall && out.torque.len() == nall,
-        "per-atom arrays of unequal length"
-    );
+    assert_equal_lengths(atoms, out);
     let stride = ntypes + 1;
     let friction = model.meta.friction;
 
@@ -118,24 +116,14 @@ pub unsafe fn compute_learned(
                 hist.iter_mut().for_each(|h| *h = 0.0);
                 continue;
             }
-            let state = PairState {
-                xi: atoms.x[i],
-                xj: atoms.x[j],
-                vi: atoms.v[i],
-                vj: atoms.v[j],
-                omegai: atoms.omega[i],
-                omegaj: atoms.omega[j],
-                radi: atoms.radius[i],
-                radj: atoms.radius[j],
-                meff: effective_mass(atoms, i, j),
-            };
+            let state = pair_state(atoms, i, j);
             let g = contact_geometry(&state, &sep, m.needs_contact_radius);
             let c = evaluate(m, &g, &mut hist[..m.history_len()], step.history_update, step.dt);
             // the learned force takes the history as stored after this step's update (a sliding
             // contact's reset onto the Coulomb limit included): the state the training records
             // hold (x, v, stored history) and from which the analytic force follows exactly
             xi_used.push(if hist.len() >= 3 { [hist[0], hist[1], hist[2]] } else { [0.0; 3] });
-            contacts.push(Contact { i, j, factor_lj, g, analytic: c, mu: m.tangential.mu() });
+            contacts.push(Contact { i, j, factor_lj, g, analytic: c, mu: m.tangential.mu(), fs: m.normal.force_scale(g.reff) });
         }
     }
     let mut stats = LearnedStats { contacts: contacts.len() as u64, ..Default::default() };
@@ -156,9 +144,7 @@ pub unsafe fn compute_learned(
     let (mut ei, mut ej) = (Vec::with_capacity(contacts.len()), Vec::with_capacity(contacts.len()));
     let mut fx = vec![0.0; nf];
     for (k, c) in contacts.iter().enumerate() {
-        let m = models[atoms.type_[c.i] as usize * stride + atoms.type_[c.j] as usize].as_ref().expect("model of a contact");
-        let fs = m.normal.force_scale(c.g.reff);
-        let frame = edge_features(&c.g, friction.then_some(&xi_used[k]), fs, &mut fx);
+        let frame = edge_features(&c.g, friction.then_some(&xi_used[k]), c.fs, &mut fx);
         edge_x.row_mut(k).assign(&ndarray::ArrayView1::from(&fx[..]));
         frames.push(frame);
         ei.push(node_of[c.i]);
@@ -224,16 +210,6 @@ pub unsafe fn compute_learned(
     }
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;
-    }
-    if let Some(path) = std::env::var_os("GNN_DEBUG_CONTACTS") {
-        if let Some(p) = &pred {
-            let mut t = String::from("i,j,fn_l,fn_a,ft_l,ft_a,fs,features\n");
-            for (k, c) in contacts.iter().enumerate() {
-                let f: Vec<String> = graph.edge_x.row(k).iter().map(|v| format!("{v:e}")).collect();
-                t += &format!("{},{},{:e},{:e},{:e},{:e},{:e},{}\n", c.i, c.j, p.fn_total[k], c.analytic.fn_total, len3(&p.ft[k]), len3(&c.analytic.ft), graph.frames[k].fs, f.join(","));
-            }
-            let _ = std::fs::write(path, t);
-        }
     }
     stats
 }

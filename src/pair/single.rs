@@ -19,8 +19,8 @@
 //! tangential models do that even without a history update), so that a deck with
 //! `compute pair/local` follows the same trajectory with either pair style.
 
-use super::kernel::{effective_mass, AtomArrays, NeighborList, NEIGHMASK};
-use crate::contact::{contact_geometry, evaluate, separation, ContactModel, PairState};
+use super::kernel::{pair_state, AtomArrays, NeighborList, NEIGHMASK};
+use crate::contact::{contact_geometry, evaluate, separation, ContactModel};
 use crate::history::{ContactHistory, ListShape};
 
 /// Number of extra values of [`single_pair`].
@@ -75,7 +75,11 @@ pub unsafe fn single_pair(
     let mut slot = None;
     if hlen > 0 {
         let shape = ListShape { ilist: list.ilist, numneigh: list.numneigh, firstneigh: list.firstneigh };
-        history.sync(list.build, &shape, atoms.tag);
+        // the force call of this step has normally synced the slots already; sync() itself
+        // costs O(list) even then, which per pair would make compute pair/local quadratic
+        if history.synced_build() != Some(list.build) {
+            history.sync(list.build, &shape, atoms.tag);
+        }
         if let Some(ii) = find_entry(list.ilist, i, hint) {
             let jlist = std::slice::from_raw_parts(list.firstneigh[i], list.numneigh[i] as usize);
             if let Some(jj) = jlist.iter().position(|&jr| (jr & NEIGHMASK) as usize == j) {
@@ -86,17 +90,7 @@ pub unsafe fn single_pair(
         }
     }
 
-    let state = PairState {
-        xi: atoms.x[i],
-        xj: atoms.x[j],
-        vi: atoms.v[i],
-        vj: atoms.v[j],
-        omegai: atoms.omega[i],
-        omegaj: atoms.omega[j],
-        radi: atoms.radius[i],
-        radj: atoms.radius[j],
-        meff: effective_mass(atoms, i, j),
-    };
+    let state = pair_state(atoms, i, j);
     let g = contact_geometry(&state, &sep, model.needs_contact_radius);
     let mut work = hist;
     let c = evaluate(model, &g, &mut work[..hlen], false, dt);
