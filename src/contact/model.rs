@@ -77,3 +77,13 @@ impl ContactModel {
         self.tangential.history_len() + self.rolling.history_len() + self.twisting.history_len()
     }
 }
+
+/// The analytic model of a recorded pair_coeff line ("pair_coeff * * hertz/material ..." or its
+/// arguments after the type pair): the normalised arguments and the model.
+pub fn analytic_model(pair_coeff: &str) -> std::result::Result<(String, ContactModel), String> {
+    let args: Vec<&str> = pair_coeff.split_whitespace().collect();
+    let start = if args.first() == Some(&"pair_coeff") { 3 } else { 0 };
+    let spec = super::parse::parse_pair_coeff(&args[start.min(args.len())..]).map_err(|e| e.to_string())?;
+    let model = ContactModel::from_spec(&spec).map_err(|e| e.to_string())?;
+    Ok((args[start.min(args.len())..].join(" "), model))
+}

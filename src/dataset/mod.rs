@@ -4,5 +4,6 @@
 //! `scripts/gnndata/convert.py`; [`RunData`] reads them into `ndarray` arrays.
 
 mod run;
+pub mod window;
 
 pub use run::{RunData, RunMeta, FORMAT, FORMAT_VERSION};

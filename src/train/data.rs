@@ -1,8 +1,6 @@
 //! A data set made into contact graphs, split by whole runs.
 
 use super::config::Select;
-use crate::contact::parse::parse_pair_coeff;
-use crate::contact::ContactModel;
 use crate::dataset::RunData;
 use crate::model::graph::{snapshot_graph, Graph};
 use std::path::Path;
@@ -29,14 +27,7 @@ fn sha256_hex(bytes: &[u8]) -> String {
     Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// The analytic model of a pair_coeff line ("pair_coeff * * hertz/material ...").
-pub fn analytic_model(pair_coeff: &str) -> Result<(String, ContactModel), String> {
-    let args: Vec<&str> = pair_coeff.split_whitespace().collect();
-    let start = if args.first() == Some(&"pair_coeff") { 3 } else { 0 };
-    let spec = parse_pair_coeff(&args[start.min(args.len())..]).map_err(|e| e.to_string())?;
-    let model = ContactModel::from_spec(&spec).map_err(|e| e.to_string())?;
-    Ok((args[start.min(args.len())..].join(" "), model))
-}
+pub use crate::contact::model::analytic_model;
 
 /// Loads the runs of `dir` (a `scripts/generate` output) that match `select`.
 pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
