@@ -114,3 +114,70 @@ fn command_line_trains_and_evaluates_with_a_parity_plot() {
         assert!(metrics[k].as_f64().unwrap().is_finite(), "{k}: {}", metrics[k]);
     }
 }
+
+/// The config of the rollout tests: M = 0, trained from positions alone (no force loss) with the
+/// multi-step loss on the windows of the tiny runs.
+const ROLLOUT_CONFIG: &str = r#"
+[select]
+dim = 3
+model = "hertz_cr"
+friction = true
+[split]
+val_seeds = [14]
+[model]
+latent = 16
+depth = 2
+message_passing = 0
+[train]
+epochs = 10
+batch_graphs = 2
+lr = 3e-3
+patience = 50
+seed = 3
+threads = 1
+force_weight = 0.0
+rollout_steps = 3
+rollout_weight = 1.0
+rollout_decay = 0.5
+rollout_batch = 1
+"#;
+
+#[test]
+fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
+    use lammps_gnn::model::rollout::{rollout, window_errors};
+    use lammps_gnn::train::fit::tch_rollout;
+    let cfg = Config::parse(ROLLOUT_CONFIG).unwrap();
+    let set = load(data(), &cfg.select).unwrap();
+    let dir = scratch("training_rollout");
+    let out = dir.join("rollout.gnn");
+    let rep = train(&set, &cfg, ROLLOUT_CONFIG, &out, "test", &mut |_| {}).unwrap();
+    assert!(rep.last_train_loss < 0.5 * rep.first_train_loss, "rollout loss fell: {:?}", rep.history);
+    let model = Model::load(&out).unwrap();
+    assert!(model.meta.rollout_trained, "the file says the model was trained on rollouts");
+    assert!(model.meta.dt > 0.0 && model.meta.integrator.contains("Verlet"), "{} {}", model.meta.dt, model.meta.integrator);
+
+    // the differentiable rollout of training and the native one follow the same trajectory
+    let run = set.runs.iter().find(|r| r.seed == 14).unwrap();
+    let (w, acc) = run.window.as_ref().unwrap();
+    let fs = |r: f64| run.model.normal.force_scale(r);
+    let k = 3;
+    let native = rollout(&model, w, 1, k, &fs);
+    let tch = tch_rollout(&model, w, 1, k, &fs);
+    let (mut worst, mut scale) = (0.0f64, 0.0f64);
+    for s in 0..k {
+        for a in 0..w.radius.len() {
+            for d in 0..3 {
+                // compare the displacements from the start, not the absolute positions
+                let x0 = w.calls[1].x[a][d];
+                worst = worst.max((native[s].x[a][d] - tch[s][a][d]).abs());
+                scale = scale.max((native[s].x[a][d] - x0).abs());
+            }
+        }
+    }
+    eprintln!("rollout training: loss {:.3e} -> {:.3e}; native vs tch rollout {:.2e} of the displacement", rep.first_train_loss, rep.last_train_loss, worst / scale);
+    assert!(worst < 1e-5 * scale, "native vs tch rollout: {worst:e} against displacements of {scale:e}");
+
+    // the trained model's window figures are finite and computed on every start step
+    let e = window_errors(&model, w, acc, k, &fs);
+    assert!(e.accel_rel_rmse.is_finite() && e.rollout_rel.is_finite(), "{e:?}");
+}

@@ -8,7 +8,8 @@
 use lammps_gnn::model::graph::{batch, Graph};
 use lammps_gnn::model::metrics::evaluate;
 use lammps_gnn::model::Model;
-use lammps_gnn::train::data::load;
+use lammps_gnn::model::rollout::window_errors;
+use lammps_gnn::train::data::{load, DataSet};
 use lammps_gnn::train::fit::{split, tch_forward, train};
 use lammps_gnn::train::Config;
 use std::collections::BTreeMap;
@@ -33,8 +34,12 @@ fn code_version() -> String {
         .unwrap_or_else(|| env!("CARGO_PKG_VERSION").to_string())
 }
 
-/// Figures of a model on a split: accuracy, and native against tch forward passes.
-fn figures(model: &Model, graphs: &[&Graph]) -> BTreeMap<String, f64> {
+/// Steps of the rollouts that `eval` reports on the windows of a split.
+const EVAL_ROLLOUT_STEPS: usize = 4;
+
+/// Figures of a model on a split: accuracy, native against tch forward passes, and on the split's
+/// windows the one-step acceleration error and the K-step rollout error (positions alone).
+fn figures(model: &Model, graphs: &[&Graph], data: &DataSet, windows: &[usize]) -> BTreeMap<String, f64> {
     let owned: Vec<Graph> = graphs.iter().map(|g| (*g).clone()).collect();
     let preds: Vec<_> = owned.iter().map(|g| model.predict(g)).collect();
     let mut m = evaluate(&owned, &preds);
@@ -51,6 +56,20 @@ fn figures(model: &Model, graphs: &[&Graph]) -> BTreeMap<String, f64> {
     m.insert("native_vs_tch_max_rel".into(), worst / scale);
     let inside: usize = owned.iter().map(|g| model.inside_envelope(g, 0.0).iter().filter(|&&b| b).count()).sum();
     m.insert("inside_envelope_fraction".into(), inside as f64 / m["contacts"]);
+    if !windows.is_empty() {
+        let (mut acc, mut worst, mut rel) = (0.0f64, 0.0f64, 0.0f64);
+        for &r in windows {
+            let run = &data.runs[r];
+            let (w, a) = run.window.as_ref().unwrap();
+            let e = window_errors(model, w, a, EVAL_ROLLOUT_STEPS, &|reff| run.model.normal.force_scale(reff));
+            acc = acc.max(e.accel_rel_rmse);
+            worst = worst.max(e.rollout_max_diam);
+            rel = rel.max(e.rollout_rel);
+        }
+        m.insert("window_accel_rel_rmse".into(), acc);
+        m.insert(format!("rollout{EVAL_ROLLOUT_STEPS}_max_error_diameters"), worst);
+        m.insert(format!("rollout{EVAL_ROLLOUT_STEPS}_rel"), rel);
+    }
     m
 }
 
@@ -109,11 +128,11 @@ fn run(args: &[String]) -> Result<(), String> {
             m.insert("epochs".to_string(), rep.epochs as f64);
             m.insert("first_train_loss".to_string(), rep.first_train_loss);
             m.insert("last_train_loss".to_string(), rep.last_train_loss);
-            for (name, gs) in [("val", &sp.val), ("test", &sp.test)] {
+            for (name, gs, ws) in [("val", &sp.val, &sp.val_windows), ("test", &sp.test, &sp.test_windows)] {
                 if gs.is_empty() {
                     continue;
                 }
-                for (k, v) in figures(&model, gs) {
+                for (k, v) in figures(&model, gs, &data, ws) {
                     m.insert(format!("{name}_{k}"), v);
                 }
             }
@@ -133,7 +152,12 @@ fn run(args: &[String]) -> Result<(), String> {
             if gs.is_empty() {
                 return Err(format!("the {which} split is empty"));
             }
-            let m = figures(&model, &gs);
+            let ws = match which.as_str() {
+                "train" => &sp.train_windows,
+                "val" => &sp.val_windows,
+                _ => &sp.test_windows,
+            };
+            let m = figures(&model, &gs, &data, ws);
             if let Some(dir) = arg(args, "--out") {
                 let dir = PathBuf::from(dir);
                 write_parity(&dir, &model, &gs)?;

@@ -11,6 +11,7 @@ pub mod infer;
 pub mod metrics;
 pub mod network;
 pub mod normalization;
+pub mod rollout;
 
 pub use file::{Model, ModelMeta, ModelParts};
 pub use graph::Graph;

@@ -64,11 +64,22 @@ pub struct TrainCfg {
     pub max_minutes: f64,
     /// Threads of libtorch (0: its default).
     pub threads: i32,
+    /// Weight of the one-step loss on the recorded contact forces (0: train from positions alone).
+    pub force_weight: f64,
+    /// Steps K of the autoregressive rollout loss on the runs' windows (0: none; 1: the one-step
+    /// acceleration loss from positions alone). See `crate::train::rollout`.
+    pub rollout_steps: usize,
+    /// Weight of the rollout loss against the force loss.
+    pub rollout_weight: f64,
+    /// lambda_k = rollout_decay^(k-1).
+    pub rollout_decay: f64,
+    /// Rollout samples (window, start step) per optimiser step.
+    pub rollout_batch: usize,
 }
 
 impl Default for TrainCfg {
     fn default() -> Self {
-        TrainCfg { epochs: 40, batch_graphs: 4, lr: 2e-3, lr_decay: 0.95, noise: 0.01, tangential_weight: 1.0, patience: 8, seed: 1, max_minutes: 14.0, threads: 0 }
+        TrainCfg { epochs: 40, batch_graphs: 4, lr: 2e-3, lr_decay: 0.95, noise: 0.01, tangential_weight: 1.0, patience: 8, seed: 1, max_minutes: 14.0, threads: 0, force_weight: 1.0, rollout_steps: 0, rollout_weight: 0.1, rollout_decay: 0.5, rollout_batch: 2 }
     }
 }
 
@@ -92,6 +103,16 @@ impl Config {
         }
         if c.train.batch_graphs == 0 || !(c.train.lr > 0.0) {
             return Err("train.batch_graphs must be >= 1 and train.lr > 0".into());
+        }
+        let t = &c.train;
+        if !(t.force_weight >= 0.0) || !(t.rollout_weight >= 0.0) || !(t.rollout_decay > 0.0 && t.rollout_decay <= 1.0) {
+            return Err("train.force_weight and train.rollout_weight must be >= 0, train.rollout_decay in (0, 1]".into());
+        }
+        if t.rollout_steps > 0 && t.rollout_batch == 0 {
+            return Err("train.rollout_batch must be >= 1".into());
+        }
+        if t.force_weight == 0.0 && (t.rollout_steps == 0 || t.rollout_weight == 0.0) {
+            return Err("train.force_weight = 0 needs a rollout loss (train.rollout_steps >= 1, train.rollout_weight > 0)".into());
         }
         Ok(c)
     }

@@ -1,7 +1,11 @@
 //! A data set made into contact graphs, split by whole runs.
 
 use super::config::Select;
+use crate::contact::vec3::Vec3;
+use crate::contact::ContactModel;
+use crate::dataset::window::Window;
 use crate::dataset::RunData;
+use crate::model::rollout::recorded_accelerations;
 use crate::model::graph::{snapshot_graph, Graph};
 use std::path::Path;
 
@@ -10,6 +14,10 @@ pub struct RunGraphs {
     pub name: String,
     pub seed: i64,
     pub graphs: Vec<Graph>,
+    /// The run's analytic model (its normal model gives the force scale).
+    pub model: ContactModel,
+    /// The dense window of consecutive steps and its recorded accelerations [W-2][N], if any.
+    pub window: Option<(Window, Vec<Vec<Vec3>>)>,
 }
 
 /// The selected runs of a data set and what they share.
@@ -52,7 +60,13 @@ pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
             analytic = Some(args);
             dt = Some(run.meta.dt);
         }
-        runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs });
+        let window = if run.has("win/pos") {
+            let w = Window::from_run(&run, &model).map_err(|e| format!("run {name}: {e}"))?;
+            Some((w, recorded_accelerations(&run).map_err(|e| format!("run {name}: {e}"))?))
+        } else {
+            None
+        };
+        runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs, model, window });
     }
     if runs.is_empty() {
         return Err(format!("no run in {} matches dim {} model {} friction {}", dir.display(), select.dim, select.model, select.friction));

@@ -9,6 +9,7 @@
 use super::config::Config;
 use super::data::DataSet;
 use super::net::{index_tensor, tensor1, tensor2, TchNet};
+use super::rollout::{rollout_loss, sigma_a, RolloutBatch};
 use crate::model::envelope::Envelope;
 use crate::model::features::{n_outputs, tangential_basis, EDGE_FEATURES_FRICTION, EDGE_FEATURES_FRICTIONLESS, NODE_FEATURES};
 use crate::model::file::{save_model, ModelMeta, ModelParts};
@@ -26,19 +27,26 @@ pub struct Splits<'a> {
     pub train: Vec<&'a Graph>,
     pub val: Vec<&'a Graph>,
     pub test: Vec<&'a Graph>,
+    /// Runs (indices into `DataSet::runs`) with a window, per split.
+    pub train_windows: Vec<usize>,
+    pub val_windows: Vec<usize>,
+    pub test_windows: Vec<usize>,
 }
 
 pub fn split<'a>(data: &'a DataSet, cfg: &Config) -> Result<Splits<'a>, String> {
-    let mut s = Splits { train: vec![], val: vec![], test: vec![] };
-    for r in &data.runs {
-        let dst = if cfg.split.test_seeds.contains(&r.seed) {
-            &mut s.test
+    let mut s = Splits { train: vec![], val: vec![], test: vec![], train_windows: vec![], val_windows: vec![], test_windows: vec![] };
+    for (k, r) in data.runs.iter().enumerate() {
+        let (dst, wdst) = if cfg.split.test_seeds.contains(&r.seed) {
+            (&mut s.test, &mut s.test_windows)
         } else if cfg.split.val_seeds.contains(&r.seed) {
-            &mut s.val
+            (&mut s.val, &mut s.val_windows)
         } else {
-            &mut s.train
+            (&mut s.train, &mut s.train_windows)
         };
         dst.extend(r.graphs.iter());
+        if r.window.is_some() {
+            wdst.push(k);
+        }
     }
     if s.train.is_empty() || s.val.is_empty() {
         return Err("the split leaves no training or no validation run (see [split] val_seeds / test_seeds)".into());
@@ -154,6 +162,32 @@ fn losses(net: &TchNet, b: &Batch, st: &Stats, noise: f64, friction: bool) -> (T
     (ln, Some(lt))
 }
 
+/// The rollout batches of the windows of `runs`: every start call n0 >= 1 with n0 + k inside the
+/// window, `per_batch` samples per batch, in a seeded shuffled order.
+pub fn rollout_batches(data: &DataSet, runs: &[usize], k: usize, per_batch: usize, sig: f64, seed: u64) -> Vec<RolloutBatch> {
+    let mut samples: Vec<(usize, usize)> = vec![];
+    for &r in runs {
+        let (w, _) = data.runs[r].window.as_ref().expect("run with a window");
+        samples.extend((1..w.frames().saturating_sub(k)).map(|n0| (r, n0)));
+    }
+    let mut rng = seed ^ 0xD1B5_4A32_D192_ED03;
+    for i in (1..samples.len()).rev() {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        samples.swap(i, (rng % (i as u64 + 1)) as usize);
+    }
+    let fs = |r: usize, reff: f64| data.runs[r].model.normal.force_scale(reff);
+    samples
+        .chunks(per_batch)
+        .map(|c| {
+            let s: Vec<_> = c.iter().map(|&(r, n0)| (&data.runs[r].window.as_ref().unwrap().0, n0)).collect();
+            let ids: Vec<usize> = c.iter().map(|&(r, _)| r).collect();
+            RolloutBatch::new(&s, k, sig, &fs, &ids)
+        })
+        .collect()
+}
+
 /// What training produced.
 pub struct Report {
     pub epochs: usize,
@@ -204,6 +238,24 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     }
     let mut opt = nn::Adam::default().build(&vs, cfg.train.lr).map_err(|e| e.to_string())?;
     let val_batches: Vec<Batch> = sp.val.chunks(cfg.train.batch_graphs).map(|c| make_batch(c, &st, kind)).collect();
+    let tc = &cfg.train;
+    let (fw, rw, rk) = (tc.force_weight, if tc.rollout_steps > 0 { tc.rollout_weight } else { 0.0 }, tc.rollout_steps);
+    let (roll_train, roll_val, sig) = if rk > 0 {
+        if sp.train_windows.is_empty() || sp.val_windows.is_empty() {
+            return Err("train.rollout_steps > 0 needs runs with a window (wlen > 0) in the training and in the validation split".into());
+        }
+        let accels: Vec<_> = sp.train_windows.iter().map(|&r| &data.runs[r].window.as_ref().unwrap().1).collect();
+        let sig = sigma_a(&accels);
+        let tr = rollout_batches(data, &sp.train_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
+        let va = rollout_batches(data, &sp.val_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
+        if tr.is_empty() || va.is_empty() {
+            return Err(format!("train.rollout_steps = {rk} does not fit in the windows (wlen too short)"));
+        }
+        log(&format!("rollout loss: K = {rk}, {} training and {} validation batches, sigma_a = {sig:.4e} m/s^2", tr.len(), va.len()));
+        (tr, va, sig)
+    } else {
+        (vec![], vec![], f64::NAN)
+    };
     let mut rng = cfg.train.seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
     let mut order: Vec<usize> = (0..sp.train.len()).collect();
     let (mut best, mut best_epoch, mut since) = (f64::INFINITY, 0, 0);
@@ -221,7 +273,7 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
         analytic: data.analytic.clone(),
         dt: data.dt,
         integrator: "velocity Verlet (fix nve/sphere)".into(),
-        rollout_trained: false,
+        rollout_trained: rk > 0 && rw > 0.0,
         noise: cfg.train.noise,
         dataset_manifest_sha256: data.manifest_sha256.clone(),
         code_version: code_version.to_string(),
@@ -240,14 +292,28 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
         }
         opt.set_lr(cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1));
         let (mut tl, mut nb) = (0.0, 0);
-        for chunk in order.chunks(cfg.train.batch_graphs) {
-            let gs: Vec<&Graph> = chunk.iter().map(|&k| sp.train[k]).collect();
-            let b = make_batch(&gs, &st, kind);
-            let (ln, lt) = losses(&net, &b, &st, cfg.train.noise, friction);
-            let loss = match lt {
-                Some(lt) => ln + lt * cfg.train.tangential_weight,
-                None => ln,
-            };
+        let chunks: Vec<&[usize]> = order.chunks(cfg.train.batch_graphs).collect();
+        let steps = if fw > 0.0 { chunks.len() } else { roll_train.len() };
+        let mut roll_terms = vec![0.0; rk];
+        for step in 0..steps {
+            let mut loss = Tensor::from(0.0f64).to_kind(kind);
+            if fw > 0.0 {
+                let gs: Vec<&Graph> = chunks[step].iter().map(|&k| sp.train[k]).collect();
+                let b = make_batch(&gs, &st, kind);
+                let (ln, lt) = losses(&net, &b, &st, cfg.train.noise, friction);
+                loss = match lt {
+                    Some(lt) => ln + lt * cfg.train.tangential_weight,
+                    None => ln,
+                } * fw;
+            }
+            if rw > 0.0 {
+                let rb = &roll_train[(step + (epoch - 1) * steps) % roll_train.len()];
+                let (lr, terms) = rollout_loss(&net, rb, &st, friction, kind, tc.rollout_decay);
+                for (a, t) in roll_terms.iter_mut().zip(terms) {
+                    *a += t / steps as f64;
+                }
+                loss = loss.to_kind(Kind::Double) + lr * rw;
+            }
             opt.backward_step(&loss);
             tl += loss.double_value(&[]);
             nb += 1;
@@ -262,17 +328,27 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
                 })
                 .sum::<f64>()
                 / val_batches.len() as f64
+                * fw
+                + if rw > 0.0 { rw * roll_val.iter().map(|b| rollout_loss(&net, b, &st, friction, kind, tc.rollout_decay).0.double_value(&[])).sum::<f64>() / roll_val.len() as f64 } else { 0.0 }
         });
         history.push((tl, vl));
         let el = t0.elapsed().as_secs_f64();
         let mark = if vl < best { "*" } else { " " };
-        log(&format!("epoch {epoch:3}  train loss {tl:.4e}  val loss {vl:.4e} {mark}  lr {:.2e}  {el:.0} s", cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1)));
+        let roll = if rk > 0 { format!("  rollout terms k=1..{rk} {}", roll_terms.iter().map(|t| format!("{t:.3e}")).collect::<Vec<_>>().join(" ")) } else { String::new() };
+        log(&format!("epoch {epoch:3}  train loss {tl:.4e}  val loss {vl:.4e} {mark}  lr {:.2e}  {el:.0} s{roll}", cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1)));
         if vl < best {
             best = vl;
             best_epoch = epoch;
             since = 0;
             let parts = ModelParts {
-                meta: meta_for(BTreeMap::from([("best_val_loss".to_string(), vl), ("best_epoch".to_string(), epoch as f64)])),
+                meta: meta_for({
+                    let mut m = BTreeMap::from([("best_val_loss".to_string(), vl), ("best_epoch".to_string(), epoch as f64)]);
+                    if rk > 0 {
+                        m.insert("rollout_steps".to_string(), rk as f64);
+                        m.insert("rollout_sigma_a".to_string(), sig);
+                    }
+                    m
+                }),
                 weights: weights_of(&vs, &arch),
                 edge_norm: st.edge.clone(),
                 node_norm: st.node.clone(),
@@ -303,9 +379,8 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     })
 }
 
-/// The tch forward pass of a saved model's weights on one graph (normalised outputs), to check
-/// native inference against it.
-pub fn tch_forward(model: &crate::model::Model, g: &Graph) -> Array2<f64> {
+/// A saved model's weights in a tch network (for parity checks against native inference).
+pub fn tch_net_of(model: &crate::model::Model) -> (nn::VarStore, TchNet, Kind) {
     let kind = if model.meta.dtype == "f64" { Kind::Double } else { Kind::Float };
     let mut vs = nn::VarStore::new(Device::Cpu);
     let net = TchNet::new(&vs.root(), model.meta.arch);
@@ -338,10 +413,32 @@ pub fn tch_forward(model: &crate::model::Model, g: &Graph) -> Array2<f64> {
             vars.get_mut(name).unwrap().copy_(&t);
         }
     });
+    (vs, net, kind)
+}
+
+/// The tch forward pass of a saved model's weights on one graph (normalised outputs), to check
+/// native inference against it.
+pub fn tch_forward(model: &crate::model::Model, g: &Graph) -> Array2<f64> {
+    let (_vs, net, kind) = tch_net_of(model);
     let ex = model.edge_norm.apply(g.edge_x.view());
     let nx = model.node_norm.apply(g.node_x.view());
     let o = tch::no_grad(|| net.forward(&tensor2(&ex, kind), &tensor2(&nx, kind), &index_tensor(&g.edge_i), &index_tensor(&g.edge_j)));
     let (r, c) = (o.size()[0] as usize, o.size()[1] as usize);
     let v: Vec<f64> = Vec::<f64>::try_from(&o.to_kind(Kind::Double).flatten(0, -1)).unwrap();
     Array2::from_shape_vec((r, c), v).unwrap()
+}
+
+/// The differentiable (training) rollout of a saved model on a window: predicted positions of
+/// calls n0 + 1 ..= n0 + k [k][N], to check it against `crate::model::rollout::rollout`.
+pub fn tch_rollout(model: &crate::model::Model, w: &crate::dataset::window::Window, n0: usize, k: usize, force_scale: &dyn Fn(f64) -> f64) -> Vec<Vec<[f64; 3]>> {
+    let (_vs, net, kind) = tch_net_of(model);
+    let st = Stats { edge: model.edge_norm.clone(), node: model.node_norm.clone(), out: model.out.clone(), envelope: model.envelope.clone(), basis_eps: model.meta.basis_eps };
+    let b = RolloutBatch::new(&[(w, n0)], k, 1.0, &|_, r| force_scale(r), &[0]);
+    let xs = tch::no_grad(|| super::rollout::rollout(&net, &b, &st, model.meta.friction, kind));
+    xs.iter()
+        .map(|x| {
+            let v: Vec<f64> = Vec::<f64>::try_from(&x.flatten(0, -1)).unwrap();
+            v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+        })
+        .collect()
 }

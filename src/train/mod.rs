@@ -5,5 +5,6 @@ pub mod config;
 pub mod data;
 pub mod fit;
 pub mod net;
+pub mod rollout;
 
 pub use config::Config;
