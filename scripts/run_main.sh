@@ -3,7 +3,8 @@
 # lammps-inputs/sweeps/default.toml, resumable) and its stress-strain plot; training and
 # validation of the per-contact learned model; the same uniaxial
 # compression of a dense polydisperse packing (4000 spheres, two types) run with pair granular
-# and with pair gnn none, their per-atom agreement, and the pair-time ratio (bench_pair.sh).
+# and with pair gnn none, their per-atom agreement, and the pair-time ratio (bench_pair.sh);
+# the error-against-run-time report of all models (scripts/report).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/scripts/setup.sh"
@@ -11,11 +12,18 @@ source "$root/scripts/env.sh"
 data="$root/build/datasets/default"
 "$root/scripts/generate" "$root/lammps-inputs/sweeps/default.toml" --out "$data"
 PYTHONPATH="$root/scripts" "$root/.venv/bin/python" -m gnndata.plot "$data"
-# the per-contact model (M = 0) on that data set, its test figures, and its validation inside
-# LAMMPS against pair granular on packings no training run used
-mkdir -p "$root/build/models"
-"$root/target/release/gnn-train" train --data "$data" --config "$root/scripts/configs/m0.toml" --out "$root/build/models/m0.gnn"
-"$root/target/release/gnn-train" eval --model "$root/build/models/m0.gnn" --data "$data" --split test --out "$root/build/models/m0-eval"
+# the models on that data set: per-contact (M = 0), small and default message passing, and M = 0
+# fine-tuned with the rollout loss; their test figures; the validation of m0 inside LAMMPS
+# against pair granular on packings no training run used
+models="$root/build/models"
+mkdir -p "$models"
+for m in m0 small default; do
+  "$root/target/release/gnn-train" train --data "$data" --config "$root/scripts/configs/$m.toml" --out "$models/$m.gnn"
+done
+"$root/target/release/gnn-train" train --data "$data" --config "$root/scripts/configs/m0_rollout.toml" --init "$models/m0.gnn" --out "$models/m0_rollout.gnn"
+for m in m0 small default m0_rollout; do
+  "$root/target/release/gnn-train" eval --model "$models/$m.gnn" --data "$data" --split test --out "$models/$m-eval"
+done
 PYTHONPATH="$root/scripts" "$root/.venv/bin/python" -m gnndata.validate --model "$root/build/models/m0.gnn"
 out="$root/runs/main"
 mkdir -p "$out"
@@ -28,3 +36,5 @@ done
 echo "main: pair gnn none against pair granular (same deck, same pair_coeff)"
 "$root/.venv/bin/python" "$root/scripts/compare_dumps.py" "$out/granular.dump" "$out/gnnnone.dump"
 bash "$root/scripts/bench_pair.sh" --runs 3 --steps 500 --model hertz_cr
+# error against run time of every model on one unseen packing, and the cost at three sizes
+"$root/scripts/report" --out "$root/build/report"

@@ -42,7 +42,7 @@ fn model() -> &'static PathBuf {
         let cfg = Config::parse(CONFIG).unwrap();
         let set = load(&data, &cfg.select).unwrap();
         let out = scratch("learned_model").join("tiny.gnn");
-        train(&set, &cfg, CONFIG, &out, "test", &mut |_| {}).unwrap();
+        train(&set, &cfg, CONFIG, &out, "test", None, &mut |_| {}).unwrap();
         out
     })
 }

@@ -46,7 +46,7 @@ fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
     let dir = scratch("training_small");
     let out = dir.join("small.gnn");
     let mut lines = vec![];
-    let rep = train(&set, &cfg, CONFIG, &out, "test", &mut |l| lines.push(l.to_string())).unwrap();
+    let rep = train(&set, &cfg, CONFIG, &out, "test", None, &mut |l| lines.push(l.to_string())).unwrap();
     assert_eq!(lines.len(), rep.epochs, "one progress line per epoch: {lines:?}");
     assert!(rep.last_train_loss < 0.2 * rep.first_train_loss, "loss fell: {:?}", rep.history);
     let model = Model::load(&out).unwrap();
@@ -76,7 +76,7 @@ fn training_is_reproducible_with_a_seed() {
     let dir = scratch("training_seed");
     let run = |name: &str| {
         let p = dir.join(name);
-        train(&set, &cfg, &text, &p, "test", &mut |_| {}).unwrap();
+        train(&set, &cfg, &text, &p, "test", None, &mut |_| {}).unwrap();
         let m = Model::load(&p).unwrap();
         let (g, _) = (split(&set, &cfg).unwrap().val[0].clone(), ());
         m.forward_normalised(&g)
@@ -150,7 +150,7 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     let set = load(data(), &cfg.select).unwrap();
     let dir = scratch("training_rollout");
     let out = dir.join("rollout.gnn");
-    let rep = train(&set, &cfg, ROLLOUT_CONFIG, &out, "test", &mut |_| {}).unwrap();
+    let rep = train(&set, &cfg, ROLLOUT_CONFIG, &out, "test", None, &mut |_| {}).unwrap();
     assert!(rep.last_train_loss < 0.5 * rep.first_train_loss, "rollout loss fell: {:?}", rep.history);
     let model = Model::load(&out).unwrap();
     assert!(model.meta.rollout_trained, "the file says the model was trained on rollouts");

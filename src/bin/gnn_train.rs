@@ -1,15 +1,16 @@
 //! gnn-train: train the GNN contact model on a `scripts/generate` data set, evaluate it, and
 //! benchmark native inference.
 //!
-//!   gnn-train train --data DIR --config FILE --out MODEL.gnn
+//!   gnn-train train --data DIR --config FILE --out MODEL.gnn [--init MODEL.gnn (start from its weights)]
 //!   gnn-train eval  --model MODEL.gnn --data DIR [--split test|val|train] [--out DIR]
+//!   gnn-train eval  --model MODEL.gnn --run RUN.safetensors [--out DIR]   (every snapshot of one run)
 //!   gnn-train bench --model MODEL.gnn --data DIR [--runs 5]
 
 use lammps_gnn::model::graph::{batch, Graph};
 use lammps_gnn::model::metrics::evaluate;
 use lammps_gnn::model::Model;
 use lammps_gnn::model::rollout::window_errors;
-use lammps_gnn::train::data::{load, DataSet};
+use lammps_gnn::train::data::{load, load_run, DataSet};
 use lammps_gnn::train::fit::{split, tch_forward, train};
 use lammps_gnn::train::Config;
 use std::collections::BTreeMap;
@@ -121,7 +122,11 @@ fn run(args: &[String]) -> Result<(), String> {
                 cfg.model.latent,
                 cfg.model.depth
             );
-            let rep = train(&data, &cfg, &text, &out, &code_version(), &mut |l| println!("train: {l}"))?;
+            let init = match arg(args, "--init") {
+                Some(p) => Some(Model::load(Path::new(&p)).map_err(|e| e.to_string())?),
+                None => None,
+            };
+            let rep = train(&data, &cfg, &text, &out, &code_version(), init.as_ref(), &mut |l| println!("train: {l}"))?;
             let model = Model::load(&out).map_err(|e| e.to_string())?;
             let mut m = BTreeMap::new();
             m.insert("train_seconds".to_string(), rep.seconds);
@@ -145,22 +150,36 @@ fn run(args: &[String]) -> Result<(), String> {
             let model_path = PathBuf::from(need(args, "--model")?);
             let model = Model::load(&model_path).map_err(|e| e.to_string())?;
             let cfg = Config::parse(&model.meta.train_config)?;
-            let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
-            let sp = split(&data, &cfg)?;
-            let which = arg(args, "--split").unwrap_or_else(|| "test".into());
-            let gs = selected(&which, &sp);
-            if gs.is_empty() {
-                return Err(format!("the {which} split is empty"));
-            }
-            let ws = match which.as_str() {
-                "train" => &sp.train_windows,
-                "val" => &sp.val_windows,
-                _ => &sp.test_windows,
+            let m = if let Some(run) = arg(args, "--run") {
+                let data = load_run(Path::new(&run), &cfg.select)?;
+                let gs: Vec<&Graph> = data.runs[0].graphs.iter().collect();
+                let ws: Vec<usize> = if data.runs[0].window.is_some() { vec![0] } else { vec![] };
+                let m = figures(&model, &gs, &data, &ws);
+                if let Some(dir) = arg(args, "--out") {
+                    write_parity(&PathBuf::from(dir), &model, &gs)?;
+                }
+                m
+            } else {
+                let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
+                let sp = split(&data, &cfg)?;
+                let which = arg(args, "--split").unwrap_or_else(|| "test".into());
+                let gs = selected(&which, &sp);
+                if gs.is_empty() {
+                    return Err(format!("the {which} split is empty"));
+                }
+                let ws = match which.as_str() {
+                    "train" => &sp.train_windows,
+                    "val" => &sp.val_windows,
+                    _ => &sp.test_windows,
+                };
+                let m = figures(&model, &gs, &data, ws);
+                if let Some(dir) = arg(args, "--out") {
+                    write_parity(&PathBuf::from(dir), &model, &gs)?;
+                }
+                m
             };
-            let m = figures(&model, &gs, &data, ws);
             if let Some(dir) = arg(args, "--out") {
                 let dir = PathBuf::from(dir);
-                write_parity(&dir, &model, &gs)?;
                 std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&m).unwrap()).map_err(|e| e.to_string())?;
                 let py = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
                 let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/plot_parity.py");

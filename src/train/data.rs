@@ -42,9 +42,22 @@ pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
     let man_bytes = std::fs::read(dir.join("manifest.json")).map_err(|e| format!("{}: {e}", dir.join("manifest.json").display()))?;
     let manifest: serde_json::Value = serde_json::from_slice(&man_bytes).map_err(|e| format!("manifest.json: {e}"))?;
     let names: Vec<String> = manifest["runs"].as_object().ok_or("manifest.json has no runs")?.keys().cloned().collect();
+    let files: Vec<(String, std::path::PathBuf)> = names.into_iter().map(|n| (n.clone(), dir.join("runs").join(&n).join("run.safetensors"))).collect();
+    let what = dir.display().to_string();
+    load_files(&files, select, &what, sha256_hex(&man_bytes))
+}
+
+/// Loads one run file (for example a converted run of `scripts/report`) as a data set of one run.
+pub fn load_run(path: &Path, select: &Select) -> Result<DataSet, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    load_files(&[(path.display().to_string(), path.to_path_buf())], select, &path.display().to_string(), sha256_hex(&bytes))
+}
+
+fn load_files(files: &[(String, std::path::PathBuf)], select: &Select, what: &str, manifest_sha256: String) -> Result<DataSet, String> {
     let (mut runs, mut analytic, mut dt) = (Vec::new(), None::<String>, None);
-    for name in names {
-        let run = RunData::open(&dir.join("runs").join(&name).join("run.safetensors")).map_err(|e| e.to_string())?;
+    for (name, path) in files {
+        let name = name.clone();
+        let run = RunData::open(path).map_err(|e| e.to_string())?;
         let p = &run.meta.params;
         if run.meta.dim != select.dim || p["model"] != select.model.as_str() || run.meta.friction != select.friction {
             continue;
@@ -69,7 +82,7 @@ pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
         runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs, model, window });
     }
     if runs.is_empty() {
-        return Err(format!("no run in {} matches dim {} model {} friction {}", dir.display(), select.dim, select.model, select.friction));
+        return Err(format!("no run in {what} matches dim {} model {} friction {}", select.dim, select.model, select.friction));
     }
-    Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256: sha256_hex(&man_bytes) })
+    Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256 })
 }

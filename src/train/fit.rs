@@ -212,11 +212,12 @@ fn weights_of(vs: &nn::VarStore, arch: &Architecture) -> Vec<(String, Vec<usize>
 }
 
 /// Trains a model on `data` with `cfg` and writes it (the best by validation loss) to `out`.
-pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_version: &str, log: &mut dyn FnMut(&str)) -> Result<Report, String> {
+/// `init`: a saved model to start from (fine-tuning), whose normalisation is then kept.
+pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_version: &str, init: Option<&crate::model::Model>, log: &mut dyn FnMut(&str)) -> Result<Report, String> {
     let t0 = Instant::now();
     let friction = cfg.select.friction;
     let sp = split(data, cfg)?;
-    let st = stats(&sp.train, friction);
+    let mut st = stats(&sp.train, friction);
     tch::manual_seed(cfg.train.seed);
     if cfg.train.threads > 0 {
         tch::set_num_threads(cfg.train.threads);
@@ -235,6 +236,15 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     let net = TchNet::new(&vs.root(), arch);
     if kind == Kind::Double {
         vs.double();
+    }
+    if let Some(m) = init {
+        if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feats || m.meta.friction != friction {
+            return Err("the initial model has another architecture, element type or feature list than [model] and [select]".into());
+        }
+        copy_weights(&vs, m, kind);
+        // its weights belong to its normalisation: keep it (and its envelope and basis scales)
+        st = Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps };
+        log(&format!("initial weights and normalisation from the given model (code {})", m.meta.code_version));
     }
     let mut opt = nn::Adam::default().build(&vs, cfg.train.lr).map_err(|e| e.to_string())?;
     let val_batches: Vec<Batch> = sp.val.chunks(cfg.train.batch_graphs).map(|c| make_batch(c, &st, kind)).collect();
@@ -387,6 +397,12 @@ pub fn tch_net_of(model: &crate::model::Model) -> (nn::VarStore, TchNet, Kind) {
     if kind == Kind::Double {
         vs.double();
     }
+    copy_weights(&vs, model, kind);
+    (vs, net, kind)
+}
+
+/// Copies a saved model's weights into the variables of `vs` (same architecture).
+fn copy_weights(vs: &nn::VarStore, model: &crate::model::Model, kind: Kind) {
     let names: Vec<(String, Vec<usize>)> = model.meta.arch.weight_shapes();
     let get = |name: &str| -> Vec<f64> {
         let mlp_idx = model.meta.arch.mlps().iter().position(|(n, _, _)| name.starts_with(&format!("{n}."))).unwrap();
@@ -413,7 +429,6 @@ pub fn tch_net_of(model: &crate::model::Model) -> (nn::VarStore, TchNet, Kind) {
             vars.get_mut(name).unwrap().copy_(&t);
         }
     });
-    (vs, net, kind)
 }
 
 /// The tch forward pass of a saved model's weights on one graph (normalised outputs), to check

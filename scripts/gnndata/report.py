@@ -1,0 +1,302 @@
+"""Error against run time: the same uniaxial compression with pair granular (the reference),
+pair gnn none and pair gnn with each model, timed several times in one invocation, and the
+errors of each against the reference; then the cost at three particle counts.
+
+    scripts/report [--models m0.gnn small.gnn ...] [--n 1000] [--strain 0.004] [--repeats 3]
+                   [--scale 1,4,20] [--scale-steps 150] [--out build/report]
+
+Per style: wall time and pair time per atom-step (LAMMPS's timing breakdown, medians over the
+repeats) and their ratios to pair granular; peak resident memory of the LAMMPS process; and from
+one recorded run each (snapshots at a quarter, half, three quarters and the end):
+  - per-contact force error on the reference's contacts: the model evaluated (`gnn-train eval
+    --run`) on the snapshots of the pair gnn none run, which follows pair granular bit for bit;
+  - axial stress-strain deviation (max and mean relative, where the reference stress exceeds 10%
+    of its final value), coordination number deviation (max absolute);
+  - particle position error at the end of the run, in mean diameters (max and RMS);
+  - the fallback fraction (compute pair gnn).
+Scaling: the packing replicated (LAMMPS `replicate`) to each factor of --scale, every style run
+for --scale-steps steps, pair time per atom-step.
+Writes OUT/report.json (every figure), OUT/report.md (the tables) and OUT/error_vs_time.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+DECKS = ROOT / "lammps-inputs" / "uniaxial"
+GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
+COMMON = {"decks": DECKS, "model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500,
+          "rmin": 0.4e-3, "rmax": 0.6e-3}
+SEED = 41  # a packing that no training run used
+
+
+def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> dict:
+    """Runs LAMMPS; returns wall time and the peak resident memory of the process (its rusage)."""
+    cmd = ["lmp", "-in", str(deck), "-log", log, "-screen", "none", "-nocite"]
+    for k, v in vars_.items():
+        cmd += ["-var", k, str(v)]
+    t0 = time.perf_counter()
+    p = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         env=dict(os.environ, OMP_NUM_THREADS="1", RAYON_NUM_THREADS="1"))
+    _, status, ru = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
+    err = p.stderr.read().decode(errors="replace") if p.stderr else ""
+    if p.returncode != 0:
+        text = (cwd / log).read_text(errors="replace") if (cwd / log).exists() else err
+        errs = [l for l in text.splitlines() if l.startswith("ERROR")]
+        raise RuntimeError(f"{deck.name} {vars_.get('pstyle', '')} failed: {errs[-1] if errs else text[-400:]}")
+    return {"wall": wall, "maxrss_mb": ru.ru_maxrss / 1024.0}
+
+
+def timing(log: Path) -> dict:
+    """Loop time, steps, atoms and the Pair row's average time of the last run's breakdown."""
+    text = log.read_text(errors="replace")
+    loops = re.findall(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text, re.M)
+    pairs = re.findall(r"^Pair\s*\|\s*([0-9.eE+-]+)\s*\|\s*([0-9.eE+-]+)", text, re.M)
+    if not loops or not pairs:
+        raise RuntimeError(f"{log}: no timing breakdown (run ... post yes)")
+    loop, _, steps, atoms = loops[-1]
+    return {"loop_s": float(loop), "steps": int(steps), "atoms": int(atoms), "pair_s": float(pairs[-1][1])}
+
+
+def series(path: Path) -> np.ndarray:
+    return np.loadtxt(path, comments="#", ndmin=2)
+
+
+def curve_deviation(ref: np.ndarray, test: np.ndarray) -> dict:
+    steps = np.intersect1d(ref[:, 0], test[:, 0])
+    r, t = ref[np.isin(ref[:, 0], steps)], test[np.isin(test[:, 0], steps)]
+    mask = np.abs(r[:, 3]) > 0.1 * abs(r[-1, 3])
+    dev = np.abs(t[mask, 3] - r[mask, 3]) / np.abs(r[mask, 3])
+    return {"stress_max_rel": float(dev.max()), "stress_mean_rel": float(dev.mean()),
+            "coordination_max_abs": float(np.max(np.abs(t[:, 5] - r[:, 5]))),
+            "finite": bool(np.all(np.isfinite(test)))}
+
+
+def final_positions(d: Path, tag: str) -> tuple[np.ndarray, float]:
+    """Unwrapped positions of the last snapshot of a recorded run (rows sorted by id), and the
+    mean diameter."""
+    from .dumps import read_atoms, read_columns_file
+
+    fr = read_atoms(d / f"{tag}.atoms.dump", read_columns_file(d / f"{tag}.columns")["atoms"])
+    c = fr.columns
+    L = fr.box_hi[-1] - fr.box_lo[-1]
+    pos = np.stack([c[k][-1] + c[i][-1] * L[n] for n, (k, i) in enumerate([("x", "ix"), ("y", "iy"), ("z", "iz")])], axis=-1)
+    return pos, float(2 * c["radius"][-1].mean())
+
+
+def make_packings(out: Path, n: int, factors: list[int]) -> dict[int, Path]:
+    """The base packing (pack.in) and its replicas."""
+    base = out / "packing"
+    base.mkdir(parents=True, exist_ok=True)
+    data = base / "packing.data"
+    if not data.exists():
+        lmp(DECKS / "pack.in", base, "pack.log", {**COMMON, "dim": 3, "n": n, "seed": SEED, "out": "packing"})
+    files = {}
+    for f in factors:
+        if f == 1:
+            files[f] = data
+            continue
+        # replicate along x, y, z: factors 4 = 2x2x1, 20 = 5x2x2, 8 = 2x2x2 ...
+        reps = {2: (2, 1, 1), 4: (2, 2, 1), 8: (2, 2, 2), 10: (5, 2, 1), 20: (5, 2, 2), 27: (3, 3, 3)}.get(f)
+        if reps is None:
+            raise SystemExit(f"report: --scale factor {f} not one of 1 2 4 8 10 20 27")
+        p = base / f"packing_x{f}.data"
+        if not p.exists():
+            deck = base / f"replicate_x{f}.in"
+            deck.write_text("units si\natom_style sphere\ndimension 3\nboundary p p p\n"
+                            f"read_data {data}\nreplicate {reps[0]} {reps[1]} {reps[2]}\nwrite_data {p.name}\n")
+            lmp(deck, base, f"replicate_x{f}.log", {})
+        files[f] = p
+    return files
+
+
+def convert(d: Path, tag: str, style: str) -> Path:
+    from .convert import convert_run
+
+    out = d / f"{tag}.safetensors"
+    if not out.exists():
+        params = {**{k: v for k, v in COMMON.items() if k != "decks"}, "dim": 3, "seed": SEED, "pstyle": style}
+        params = {k: (str(v) if isinstance(v, Path) else v) for k, v in params.items()}
+        convert_run(d, tag, params, out)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--models", type=Path, nargs="*")
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--strain", type=float, default=0.004)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--scale", default="1,4,20")
+    ap.add_argument("--scale-steps", type=int, default=150)
+    ap.add_argument("--scale-repeats", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "report")
+    a = ap.parse_args(argv)
+    t_start = time.perf_counter()
+    out = a.out.resolve()
+    if out.exists():
+        shutil.rmtree(out / "runs", ignore_errors=True)
+    out.mkdir(parents=True, exist_ok=True)
+    models = a.models if a.models is not None else [ROOT / "build" / "models" / f"{m}.gnn" for m in ("m0", "small", "default", "m0_rollout")]
+    models = [m.resolve() for m in models if m.exists()]
+    if not models:
+        raise SystemExit("report: no model file found (train them first: scripts/run_main.sh)")
+    factors = [int(x) for x in a.scale.split(",")]
+    packs = make_packings(out, a.n, sorted(set(factors) | {1}))
+
+    styles = [("granular", "granular", None), ("gnn none", "gnn", None)] + [(f"gnn {m.stem}", "gnn", m) for m in models]
+    run_vars = {**COMMON, "dim": 3, "packing": packs[1], "rate": 1.0, "strain": a.strain, "n0": 0, "wlen": 0}
+    res: dict = {"machine": {"host": platform.node(), "cpu": platform.processor() or platform.machine(),
+                             "cores": os.cpu_count(), "python": platform.python_version()},
+                 "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+                 "n": a.n, "strain": a.strain, "repeats": a.repeats, "styles": {}}
+    runs = out / "runs"
+    for name, pstyle, model in styles:
+        tag = name.replace(" ", "_")
+        d = runs / tag
+        d.mkdir(parents=True, exist_ok=True)
+        extra = {"pstyle": pstyle}
+        if model is not None:
+            extra["gnnmodel"] = model
+        # timed runs: no snapshots, the timing breakdown of the one run segment
+        times = []
+        for r in range(a.repeats):
+            m = lmp(DECKS / "compress.in", d, f"time{r}.log", {**run_vars, **extra, "K": 10**9, "runpost": "yes", "out": f"time{r}"})
+            times.append({**m, **timing(d / f"time{r}.log")})
+        # the recorded run: four snapshots, the fallback statistics
+        rec = {**run_vars, **extra, "out": "rec", "gnnstats": 1 if model is not None else 0}
+        nsteps = times[0]["steps"]
+        rec["K"] = max(1, nsteps // 4)
+        lmp(DECKS / "compress.in", d, "rec.log", rec)
+        atom_steps = times[0]["atoms"] * times[0]["steps"]
+        res["styles"][name] = {
+            "model": str(model) if model else None,
+            "wall_s": [t["wall"] for t in times], "pair_s": [t["pair_s"] for t in times],
+            "loop_s": [t["loop_s"] for t in times],
+            "wall_us_per_atom_step": float(np.median([t["wall"] for t in times]) / atom_steps * 1e6),
+            "pair_us_per_atom_step": float(np.median([t["pair_s"] for t in times]) / atom_steps * 1e6),
+            "maxrss_mb": float(max(t["maxrss_mb"] for t in times)),
+            "atoms": times[0]["atoms"], "steps": nsteps,
+        }
+        print(f"report: {name}: pair {res['styles'][name]['pair_us_per_atom_step']:.3f} us/atom-step, "
+              f"wall {np.median([t['wall'] for t in times]):.1f} s (median of {a.repeats})", flush=True)
+
+    ref = res["styles"]["granular"]
+    gref = series(runs / "granular" / "rec.series")
+    pos_ref, diam = final_positions(runs / "granular", "rec")
+    none_file = convert(runs / "gnn_none", "rec", "gnn")
+    for name, pstyle, model in styles:
+        s = res["styles"][name]
+        d = runs / name.replace(" ", "_")
+        s["wall_ratio"] = s["wall_us_per_atom_step"] / ref["wall_us_per_atom_step"]
+        s["pair_ratio"] = s["pair_us_per_atom_step"] / ref["pair_us_per_atom_step"]
+        s.update(curve_deviation(gref, series(d / "rec.series")))
+        pos, _ = final_positions(d, "rec")
+        err = np.linalg.norm(pos - pos_ref, axis=1) / diam
+        s["position_max_diam"], s["position_rms_diam"] = float(err.max()), float(np.sqrt(np.mean(err**2)))
+        if model is not None:
+            fb = series(d / "rec.gnnstats")
+            s["fallback_fraction"] = float(fb[-1, 4])
+            r = subprocess.run([str(GNN_TRAIN), "eval", "--model", str(model), "--run", str(none_file)],
+                               capture_output=True, text=True, check=True)
+            m = json.loads(r.stdout[r.stdout.index("{"):])
+            s["force_normal_rel_rmse"] = m["normal_rel_rmse"]
+            s["force_tangential_rel_rmse"] = m["tangential_rel_rmse"]
+            s["npmncf_pearson"] = m["npmncf_pearson"]
+            s["contacts_scored"] = m["contacts"]
+        else:
+            s["fallback_fraction"] = None
+
+    # scaling: every style on each replica for a fixed number of steps
+    res["scaling"] = {}
+    for f in sorted(set(factors)):
+        for name, pstyle, model in styles:
+            d = runs / "scaling" / f"x{f}_{name.replace(' ', '_')}"
+            d.mkdir(parents=True, exist_ok=True)
+            extra = {"pstyle": pstyle, **({"gnnmodel": model} if model else {})}
+            # the strain that gives --scale-steps steps at this timestep
+            strain = a.strain * a.scale_steps / ref["steps"]
+            ts = []
+            for r in range(a.scale_repeats):
+                lmp(DECKS / "compress.in", d, f"t{r}.log", {**run_vars, **extra, "packing": packs[f], "strain": strain,
+                                                            "K": 10**9, "runpost": "yes", "out": f"t{r}"})
+                ts.append(timing(d / f"t{r}.log"))
+            atom_steps = ts[0]["atoms"] * ts[0]["steps"]
+            res["scaling"].setdefault(name, []).append({
+                "atoms": ts[0]["atoms"], "steps": ts[0]["steps"],
+                "pair_us_per_atom_step": float(np.median([t["pair_s"] for t in ts]) / atom_steps * 1e6),
+                "loop_us_per_atom_step": float(np.median([t["loop_s"] for t in ts]) / atom_steps * 1e6)})
+        print(f"report: scaling x{f} ({res['scaling']['granular'][-1]['atoms']} atoms) done", flush=True)
+    res["seconds"] = time.perf_counter() - t_start
+    (out / "report.json").write_text(json.dumps(res, indent=1))
+    (out / "report.md").write_text(markdown(res))
+    plot(res, out / "error_vs_time.png")
+    print((out / "report.md").read_text())
+    print(f"report: {out / 'report.json'}, {out / 'report.md'}, {out / 'error_vs_time.png'} in {res['seconds']:.0f} s")
+    return 0
+
+
+def fmt(v, spec=".3g"):
+    return "n/a" if v is None else format(v, spec)
+
+
+def markdown(res: dict) -> str:
+    m = res["machine"]
+    lines = [f"Measured {res['date']} on {m['host']} ({m['cpu']}, {m['cores']} cores), one MPI rank, one thread: "
+             f"uniaxial compression of {res['n']} spheres (seed {SEED}, R 0.4-0.6 mm, Hertz-Mindlin, mu 0.5) "
+             f"to strain {res['strain']}, medians of {res['repeats']} runs; errors against pair granular.", "",
+             "| style | pair us/atom-step | pair ratio | wall ratio | peak RSS MB | normal F rel. RMSE | tangential F rel. RMSE "
+             "| stress dev. max / mean | coordination dev. | position error max / RMS [diam] | fallback |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, s in res["styles"].items():
+        lines.append(f"| {name} | {s['pair_us_per_atom_step']:.3f} | {s['pair_ratio']:.2f} | {s['wall_ratio']:.2f} | "
+                     f"{s['maxrss_mb']:.0f} | {fmt(s.get('force_normal_rel_rmse'), '.2%')} | "
+                     f"{fmt(s.get('force_tangential_rel_rmse'), '.2%')} | {s['stress_max_rel']:.2%} / {s['stress_mean_rel']:.2%} | "
+                     f"{s['coordination_max_abs']:.3f} | {s['position_max_diam']:.2e} / {s['position_rms_diam']:.2e} | "
+                     f"{fmt(s['fallback_fraction'], '.2%')} |")
+    lines += ["", "Scaling (pair time per atom-step [us], packing replicated):", ""]
+    sizes = [p["atoms"] for p in res["scaling"]["granular"]]
+    lines.append("| style | " + " | ".join(f"{n} atoms" for n in sizes) + " |")
+    lines.append("|---|" + "---|" * len(sizes))
+    for name, pts in res["scaling"].items():
+        lines.append(f"| {name} | " + " | ".join(f"{p['pair_us_per_atom_step']:.3f}" for p in pts) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(res: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for name, s in res["styles"].items():
+        # exact styles have zero error: shown at a floor so that they appear on log axes
+        y = max(s["stress_max_rel"], 1e-7)
+        mk = "*" if name == "granular" else ("s" if name == "gnn none" else "o")
+        ax.scatter(s["pair_ratio"], y, marker=mk, s=120 if mk == "*" else 60, label=name, zorder=3)
+        ax.annotate(name, (s["pair_ratio"], y), textcoords="offset points", xytext=(6, 4), fontsize=8)
+    ax.set(xscale="log", yscale="log", xlabel="pair time / pair granular (same invocation)",
+           ylabel="max rel. axial stress deviation (floor 1e-7)", title="error against run time")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
