@@ -215,3 +215,56 @@ run 1
     let e = error_line(&r.output).unwrap();
     assert!(e.starts_with("ERROR: Pair gnn pair_style: keyword margin = -1 must be finite and >= 0"), "{e}");
 }
+
+/// A model trained with the rollout loss records the timesteps of its training windows; a run
+/// at another timestep is refused with a clear error, a run at that timestep goes.
+#[test]
+fn rollout_trained_model_refuses_another_timestep() {
+    const ROLLOUT: &str = r#"
+[select]
+dim = 3
+model = "hertz_cr"
+friction = true
+[split]
+val_seeds = [14]
+[model]
+latent = 16
+depth = 2
+message_passing = 0
+[train]
+epochs = 2
+batch_graphs = 2
+seed = 3
+threads = 1
+rollout_steps = 2
+rollout_weight = 0.01
+"#;
+    let data = tiny_training_data();
+    let cfg = Config::parse(ROLLOUT).unwrap();
+    let set = load(&data, &cfg.select).unwrap();
+    let dir = scratch("learned_rollout_dt");
+    let out = dir.join("rollout.gnn");
+    train(&set, &cfg, ROLLOUT, &out, "test", None, &mut |_| {}).unwrap();
+    let model = lammps_gnn::model::Model::load(&out).unwrap();
+    assert!(model.meta.rollout_trained);
+    let dt = model.meta.metrics["rollout_dt_min"];
+    assert_eq!(dt, model.meta.metrics["rollout_dt_max"], "the tiny training run has one timestep");
+    packing(&dir);
+    let d = decks();
+    let m = out.to_str().unwrap().to_string();
+    // compress.in sets the timestep from rmin: 0.4e-3 is that of the training runs, 0.3e-3 not
+    for (rmin, ok) in [("0.4e-3", true), ("0.3e-3", false)] {
+        let r = run_lammps(
+            &dir,
+            &d.join("compress.in"),
+            &[("decks", d.to_str().unwrap()), ("packing", "packing.data"), ("strain", "0.0005"), ("K", "100000"), ("n0", "0"), ("wlen", "0"),
+              ("rmin", rmin), ("pstyle", "gnn"), ("gnnmodel", &m), ("out", "run")],
+        );
+        if ok {
+            assert!(r.ok, "rmin {rmin}: {:?}", error_line(&r.output));
+        } else {
+            let e = error_line(&r.output).unwrap_or_default();
+            assert!(!r.ok && e.contains("trained with rollouts at timestep") && e.contains("this run uses"), "rmin {rmin}: {e}\n{}", r.output);
+        }
+    }
+}

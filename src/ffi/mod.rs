@@ -398,8 +398,14 @@ pub unsafe extern "C" fn gnn_check_run(h: *mut GnnHandle, dimension: c_int, unit
         if u != m.meta.units {
             return Err(GnnError::Coeff(format!("the model was trained in units {}; this run uses units {u} (no conversion is applied)", m.meta.units)));
         }
-        if m.meta.rollout_trained && (dt - m.meta.dt).abs() > 1e-6 * m.meta.dt {
-            return Err(GnnError::Coeff(format!("the model was trained with rollouts at timestep {}; this run uses {dt}", m.meta.dt)));
+        if m.meta.rollout_trained {
+            // the range of the training windows' timesteps, or the data's timestep
+            let lo = m.meta.metrics.get("rollout_dt_min").copied().unwrap_or(m.meta.dt);
+            let hi = m.meta.metrics.get("rollout_dt_max").copied().unwrap_or(m.meta.dt);
+            if dt < lo * (1.0 - 1e-6) || dt > hi * (1.0 + 1e-6) {
+                let range = if lo == hi { format!("timestep {lo}") } else { format!("timesteps {lo} to {hi}") };
+                return Err(GnnError::Coeff(format!("the model was trained with rollouts at {range}; this run uses {dt}")));
+            }
         }
         Ok(())
     })

@@ -356,6 +356,10 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
                     if rk > 0 {
                         m.insert("rollout_steps".to_string(), rk as f64);
                         m.insert("rollout_sigma_a".to_string(), sig);
+                        // the timesteps of the training windows (runs of other radii have others)
+                        let dts: Vec<f64> = sp.train_windows.iter().map(|&r| data.runs[r].window.as_ref().unwrap().0.dt).collect();
+                        m.insert("rollout_dt_min".to_string(), dts.iter().copied().fold(f64::INFINITY, f64::min));
+                        m.insert("rollout_dt_max".to_string(), dts.iter().copied().fold(0.0, f64::max));
                     }
                     m
                 }),
