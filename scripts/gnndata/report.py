@@ -16,7 +16,8 @@ one recorded run each (snapshots at a quarter, half, three quarters and the end)
   - the fallback fraction (compute pair gnn).
 Scaling: the packing replicated (LAMMPS `replicate`) to each factor of --scale, every style run
 for --scale-steps steps, pair time per atom-step.
-Writes OUT/report.json (every figure), OUT/report.md (the tables) and OUT/error_vs_time.png.
+Writes OUT/report.json (every figure), OUT/report.md (the tables) and OUT/error_vs_time.png;
+with the default OUT it also puts the tables into README.md, between the report markers.
 """
 
 from __future__ import annotations
@@ -246,8 +247,26 @@ def main(argv=None) -> int:
     (out / "report.md").write_text(markdown(res))
     plot(res, out / "error_vs_time.png")
     print((out / "report.md").read_text())
+    if out == (ROOT / "build" / "report").resolve():
+        update_readme(ROOT / "README.md", markdown(res))
     print(f"report: {out / 'report.json'}, {out / 'report.md'}, {out / 'error_vs_time.png'} in {res['seconds']:.0f} s")
     return 0
+
+
+BEGIN, END = "<!-- report:begin (written by scripts/report) -->", "<!-- report:end -->"
+
+
+def update_readme(readme: Path, table: str) -> None:
+    text = readme.read_text()
+    if BEGIN not in text or END not in text:
+        print(f"report: {readme} has no report markers; not updated")
+        return
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    tmp = readme.with_name(readme.name + ".partial")
+    tmp.write_text(head + BEGIN + "\n" + table + END + tail)
+    tmp.replace(readme)
+    print(f"report: tables written into {readme}")
 
 
 def fmt(v, spec=".3g"):
