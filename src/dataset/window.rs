@@ -114,23 +114,19 @@ pub fn remap(x: &Vec3, lo_prev: &Vec3, hi_prev: &Vec3, lo: &Vec3, hi: &Vec3, d: 
 }
 
 impl Window {
-    /// Branch vector x_i - x_j of `pair` in call `c` [m].
-    pub fn branch(&self, c: &ForceCall, p: &WindowPair) -> Vec3 {
-        let (xi, xj) = (c.x[p.i as usize], c.x[p.j as usize]);
-        [0, 1, 2].map(|k| xi[k] - xj[k] + p.image[k] * c.box_len[k])
-    }
-
-    /// The pair state of `pair` in call `c` (positions relative to x_j's image).
-    pub fn pair_state(&self, c: &ForceCall, p: &WindowPair) -> PairState {
+    /// The pair state of `pair` with positions `x`, velocities `v` and angular velocities
+    /// `omega` [N] in a periodic box of lengths `box_len`: x_i is the branch vector
+    /// x_i - x_j + image L and x_j the origin. Serves the recorded calls and predicted states.
+    pub fn pair_state(&self, x: &[Vec3], v: &[Vec3], omega: &[Vec3], box_len: &Vec3, p: &WindowPair) -> PairState {
         let (i, j) = (p.i as usize, p.j as usize);
         let (mi, mj) = (self.mass[i], self.mass[j]);
         PairState {
-            xi: self.branch(c, p),
+            xi: [0, 1, 2].map(|k| x[i][k] - x[j][k] + p.image[k] * box_len[k]),
             xj: [0.0; 3],
-            vi: c.v[i],
-            vj: c.v[j],
-            omegai: c.omega[i],
-            omegaj: c.omega[j],
+            vi: v[i],
+            vj: v[j],
+            omegai: omega[i],
+            omegaj: omega[j],
             radi: self.radius[i],
             radj: self.radius[j],
             meff: mi * mj / (mi + mj),
@@ -342,7 +338,7 @@ impl Window {
             let hl = model.history_len();
             let (mut af, mut at) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
             for (k, p) in w.pairs.iter().enumerate() {
-                let st = w.pair_state(&call, p);
+                let st = w.pair_state(&call.x, &call.v, &call.omega, &call.box_len, p);
                 let sep = separation(&st.xi, &st.xj, st.radi, st.radj);
                 if !sep.touching() {
                     h[k] = [0.0; 3];

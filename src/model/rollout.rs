@@ -41,24 +41,11 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
     let nf = super::features::n_edge_features(friction);
     let (mut ei, mut ej, mut rows, mut frames, mut ids) = (vec![], vec![], vec![], vec![], vec![]);
     for (k, p) in w.pairs.iter().enumerate() {
-        let (i, j) = (p.i as usize, p.j as usize);
-        let b = [0, 1, 2].map(|d| s.x[i][d] - s.x[j][d] + p.image[d] * c.box_len[d]);
-        let sep = separation(&b, &[0.0; 3], w.radius[i], w.radius[j]);
+        let st = w.pair_state(&s.x, &s.v, &s.omega, &c.box_len, p);
+        let sep = separation(&st.xi, &st.xj, st.radi, st.radj);
         if !sep.touching() {
             continue;
         }
-        let (mi, mj) = (w.mass[i], w.mass[j]);
-        let st = crate::contact::PairState {
-            xi: b,
-            xj: [0.0; 3],
-            vi: s.v[i],
-            vj: s.v[j],
-            omegai: s.omega[i],
-            omegaj: s.omega[j],
-            radi: w.radius[i],
-            radj: w.radius[j],
-            meff: mi * mj / (mi + mj),
-        };
         let g = contact_geometry(&st, &sep, false);
         let mut fx = vec![0.0; nf];
         frames.push(edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), &mut fx));

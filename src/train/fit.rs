@@ -162,6 +162,17 @@ fn losses(net: &TchNet, b: &Batch, st: &Stats, noise: f64, friction: bool) -> (T
     (ln, Some(lt))
 }
 
+/// Seeded Fisher-Yates shuffle with a xorshift generator whose state `rng` carries on between
+/// calls (so that each epoch gets a new order).
+fn shuffle<T>(v: &mut [T], rng: &mut u64) {
+    for i in (1..v.len()).rev() {
+        *rng ^= *rng << 13;
+        *rng ^= *rng >> 7;
+        *rng ^= *rng << 17;
+        v.swap(i, (*rng % (i as u64 + 1)) as usize);
+    }
+}
+
 /// The rollout batches of the windows of `runs`: every start call n0 >= 1 with n0 + k inside the
 /// window, `per_batch` samples per batch, in a seeded shuffled order.
 pub fn rollout_batches(data: &DataSet, runs: &[usize], k: usize, per_batch: usize, sig: f64, seed: u64) -> Vec<RolloutBatch> {
@@ -171,12 +182,7 @@ pub fn rollout_batches(data: &DataSet, runs: &[usize], k: usize, per_batch: usiz
         samples.extend((1..w.frames().saturating_sub(k)).map(|n0| (r, n0)));
     }
     let mut rng = seed ^ 0xD1B5_4A32_D192_ED03;
-    for i in (1..samples.len()).rev() {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        samples.swap(i, (rng % (i as u64 + 1)) as usize);
-    }
+    shuffle(&mut samples, &mut rng);
     let fs = |r: usize, reff: f64| data.runs[r].model.normal.force_scale(reff);
     samples
         .chunks(per_batch)
@@ -293,13 +299,7 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     let mut epochs = 0;
     for epoch in 1..=cfg.train.epochs {
         epochs = epoch;
-        // shuffle (xorshift, seeded)
-        for k in (1..order.len()).rev() {
-            rng ^= rng << 13;
-            rng ^= rng >> 7;
-            rng ^= rng << 17;
-            order.swap(k, (rng % (k as u64 + 1)) as usize);
-        }
+        shuffle(&mut order, &mut rng);
         opt.set_lr(cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1));
         let (mut tl, mut nb) = (0.0, 0);
         let chunks: Vec<&[usize]> = order.chunks(cfg.train.batch_graphs).collect();
