@@ -11,32 +11,20 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import re
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 from . import checks
 from .convert import convert_run
-from .procs import child_dies_with_parent
+from .procs import run_lmp
 
 PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax")
 COMPRESS_VARS = ("dim", "rate", "strain", "K", "K0", "n0", "nseries", "wpos", "wlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
 
 
 def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> None:
-    cmd = ["lmp", "-in", str(deck), "-log", log, "-screen", "none"]
-    for k, v in vars_.items():
-        cmd += ["-var", k, str(v)]
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, preexec_fn=child_dies_with_parent)
-    if r.returncode != 0:
-        text = (cwd / log).read_text(errors="replace") if (cwd / log).exists() else ""
-        text += r.stdout + r.stderr
-        m = re.findall(r"^ERROR.*$", text, re.M)
-        raise RuntimeError(f"{deck.name} failed (exit {r.returncode}): {m[-1] if m else text[-500:]}")
+    run_lmp(deck, cwd, log, vars_)
 
 
 def main(argv=None) -> int:

@@ -35,6 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .procs import run_lmp
+from .validate import stress_deviation
+
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "uniaxial"
 GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
@@ -44,22 +47,8 @@ SEED = 41  # a packing that no training run used
 
 
 def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> dict:
-    """Runs LAMMPS; returns wall time and the peak resident memory of the process (its rusage)."""
-    cmd = ["lmp", "-in", str(deck), "-log", log, "-screen", "none", "-nocite"]
-    for k, v in vars_.items():
-        cmd += ["-var", k, str(v)]
-    t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                         env=dict(os.environ, OMP_NUM_THREADS="1", RAYON_NUM_THREADS="1"))
-    _, status, ru = os.wait4(p.pid, 0)
-    wall = time.perf_counter() - t0
-    p.returncode = os.waitstatus_to_exitcode(status)
-    err = p.stderr.read().decode(errors="replace") if p.stderr else ""
-    if p.returncode != 0:
-        text = (cwd / log).read_text(errors="replace") if (cwd / log).exists() else err
-        errs = [l for l in text.splitlines() if l.startswith("ERROR")]
-        raise RuntimeError(f"{deck.name} {vars_.get('pstyle', '')} failed: {errs[-1] if errs else text[-400:]}")
-    return {"wall": wall, "maxrss_mb": ru.ru_maxrss / 1024.0}
+    """Runs LAMMPS with one thread for the model too; returns wall time and peak memory."""
+    return run_lmp(deck, cwd, log, vars_, env={"RAYON_NUM_THREADS": "1"}, nocite=True)
 
 
 def timing(log: Path) -> dict:
@@ -78,13 +67,13 @@ def series(path: Path) -> np.ndarray:
 
 
 def curve_deviation(ref: np.ndarray, test: np.ndarray) -> dict:
+    """The axial stress deviation of validate.stress_deviation and the coordination deviation
+    (max absolute, rows matched by step)."""
+    s = stress_deviation(ref, test)
     steps = np.intersect1d(ref[:, 0], test[:, 0])
     r, t = ref[np.isin(ref[:, 0], steps)], test[np.isin(test[:, 0], steps)]
-    mask = np.abs(r[:, 3]) > 0.1 * abs(r[-1, 3])
-    dev = np.abs(t[mask, 3] - r[mask, 3]) / np.abs(r[mask, 3])
-    return {"stress_max_rel": float(dev.max()), "stress_mean_rel": float(dev.mean()),
-            "coordination_max_abs": float(np.max(np.abs(t[:, 5] - r[:, 5]))),
-            "finite": bool(np.all(np.isfinite(test)))}
+    return {"stress_max_rel": s["max_rel"], "stress_mean_rel": s["mean_rel"],
+            "coordination_max_abs": float(np.max(np.abs(t[:, 5] - r[:, 5]))), "finite": s["finite"]}
 
 
 def final_positions(d: Path, tag: str) -> tuple[np.ndarray, float]:

@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
+
+from .procs import run_lmp
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "uniaxial"
@@ -30,16 +29,8 @@ CASES = [
 
 
 def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> float:
-    cmd = ["lmp", "-in", str(deck), "-log", log, "-screen", "none"]
-    for k, v in vars_.items():
-        cmd += ["-var", k, str(v)]
-    t0 = time.time()
-    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
-    if r.returncode != 0:
-        text = (cwd / log).read_text(errors="replace") if (cwd / log).exists() else r.stdout + r.stderr
-        errs = [l for l in text.splitlines() if l.startswith("ERROR")]
-        raise RuntimeError(f"{deck.name} failed: {errs[-1] if errs else text[-400:]}")
-    return time.time() - t0
+    """Runs LAMMPS (see procs.run_lmp); returns its wall time [s]."""
+    return run_lmp(deck, cwd, log, vars_)["wall"]
 
 
 def series(path: Path) -> np.ndarray:
