@@ -27,7 +27,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 2
+#define GNN_API_VERSION 3
 
 /*
  Number of extra values of [`single_pair`].
@@ -290,6 +290,26 @@ int gnn_set_option(struct gnn_handle *h, const char *name, double value);
  `h` must be a live handle, `units` a C string.
  */
 int gnn_check_run(struct gnn_handle *h, int dimension, const char *units, double dt);
+
+/*
+ The largest stable timestep of this rank's `nlocal` particles with their contact models
+ (see `crate::pair::timestep` for the formulas: the Rayleigh time for `hertz/material`, the
+ Verlet limit sqrt(2 m/k_n) for `hooke`, none for `hertz`). Writes it to `dt_limit`
+ (+infinity if no particle's model has a limit) and a one-line description to `buf`
+ (`len` bytes). The caller reduces over MPI ranks and warns when the timestep is above it.
+
+ # Safety
+ `h` must be a live, initialised handle; `radius`, `rmass`, `type_` hold `nlocal` values;
+ `dt_limit` is writable; `buf` holds `len` bytes.
+ */
+int gnn_stable_timestep(struct gnn_handle *h,
+                        int nlocal,
+                        const double *radius,
+                        const double *rmass,
+                        const int *type_,
+                        double *dt_limit,
+                        char *buf,
+                        int len);
 
 /*
  Number of extra values `gnn_single` writes (compute pair/local p1 ... pN).

@@ -62,6 +62,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   learned = false;
   warn_fraction = 0.1;
   warned = false;
+  dt_warned = 0.0;
   total_contacts = total_fallback = 0.0;
   total_inference = 0.0;
 }
@@ -219,6 +220,7 @@ void PairGNN::init_style()
   }
 
   check(gnn_check_run(handle, domain->dimension, update->unit_style, update->dt), "model");
+  check_timestep();
   if (learned && comm->me == 0) {
     char buf[1024];
     if (gnn_model_describe(handle, buf, sizeof(buf)) == 0)
@@ -278,6 +280,37 @@ void PairGNN::init_style()
   }
   MPI_Allreduce(&onerad_dynamic[1], &maxrad_dynamic[1], atom->ntypes, MPI_DOUBLE, MPI_MAX, world);
   MPI_Allreduce(&onerad_frozen[1], &maxrad_frozen[1], atom->ntypes, MPI_DOUBLE, MPI_MAX, world);
+}
+
+/* ----------------------------------------------------------------------
+   warn once per timestep value when it is above the stable limit of the contacts (the library's
+   gnn_stable_timestep: Rayleigh time of hertz/material particles, sqrt(2 m/k_n) for hooke),
+   reduced over ranks
+------------------------------------------------------------------------- */
+
+void PairGNN::check_timestep()
+{
+  double limit = 0.0;
+  char buf[512];
+  check(gnn_stable_timestep(handle, atom->nlocal, atom->radius, atom->rmass, atom->type, &limit, buf,
+                            sizeof(buf)),
+        "timestep");
+  struct {
+    double value;
+    int rank;
+  } mine = {limit, comm->me}, least;
+  MPI_Allreduce(&mine, &least, 1, MPI_DOUBLE_INT, MPI_MINLOC, world);
+  if (least.rank != 0) {
+    if (comm->me == least.rank) MPI_Send(buf, sizeof(buf), MPI_CHAR, 0, 0, world);
+    if (comm->me == 0) MPI_Recv(buf, sizeof(buf), MPI_CHAR, least.rank, 0, world, MPI_STATUS_IGNORE);
+  }
+  if (comm->me == 0 && update->dt > least.value && update->dt != dt_warned) {
+    error->warning(FLERR,
+                   "Pair gnn: timestep {:.4e} is {:.2f} times the stable limit of its contacts, {}; "
+                   "expect energy to be created in contacts",
+                   update->dt, update->dt / least.value, buf);
+    dt_warned = update->dt;
+  }
 }
 
 /* ----------------------------------------------------------------------

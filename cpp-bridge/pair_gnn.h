@@ -40,6 +40,7 @@ class PairGNN : public Pair {
   bool learned;              // a model file is loaded
   double warn_fraction;      // warn (once) when this fraction of contacts falls back
   bool warned;
+  double dt_warned;          // the timestep of the last stable-limit warning (0: none)
   double total_contacts, total_fallback, total_inference;    // changes whenever the neighbour list may have been rebuilt
 
   // particle radii per type, for the neighbour cutoff (as pair granular)
@@ -53,6 +54,7 @@ class PairGNN : public Pair {
   void allocate();
   void fill_inputs(GnnAtoms &, GnnNeighList &);
   void check(int rc, const char *what);
+  void check_timestep();
 };
 
 }    // namespace LAMMPS_NS

@@ -13,14 +13,14 @@ pub use types::*;
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
 use crate::model::Model;
-use crate::pair::{compute_analytic, compute_learned, single_pair, TrustSettings, AtomArrays, NeighborList, StepOutputs, StepSettings, TypePairTable, SINGLE_EXTRA};
+use crate::pair::{compute_analytic, compute_learned, single_pair, stable_timestep, TrustSettings, AtomArrays, NeighborList, StepOutputs, StepSettings, TypePairTable, SINGLE_EXTRA};
 use crate::contact::parse::parse_pair_coeff;
 use crate::contact::vec3::Vec3;
 use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 2;
+pub const GNN_API_VERSION: c_int = 3;
 
 /// Opaque state of one pair style instance.
 pub struct GnnHandle {
@@ -408,6 +408,42 @@ pub unsafe extern "C" fn gnn_check_run(h: *mut GnnHandle, dimension: c_int, unit
             }
         }
         Ok(())
+    })
+}
+
+/// The largest stable timestep of this rank's `nlocal` particles with their contact models
+/// (see `crate::pair::timestep` for the formulas: the Rayleigh time for `hertz/material`, the
+/// Verlet limit sqrt(2 m/k_n) for `hooke`, none for `hertz`). Writes it to `dt_limit`
+/// (+infinity if no particle's model has a limit) and a one-line description to `buf`
+/// (`len` bytes). The caller reduces over MPI ranks and warns when the timestep is above it.
+///
+/// # Safety
+/// `h` must be a live, initialised handle; `radius`, `rmass`, `type_` hold `nlocal` values;
+/// `dt_limit` is writable; `buf` holds `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_stable_timestep(
+    h: *mut GnnHandle,
+    nlocal: c_int,
+    radius: *const f64,
+    rmass: *const f64,
+    type_: *const c_int,
+    dt_limit: *mut f64,
+    buf: *mut c_char,
+    len: c_int,
+) -> c_int {
+    guarded(h, |s| {
+        if !s.initialized {
+            return abi("gnn_init must succeed before gnn_stable_timestep");
+        }
+        if nlocal < 0 || dt_limit.is_null() {
+            return abi(format!("gnn_stable_timestep: nlocal {nlocal} or a null dt_limit"));
+        }
+        let n = nlocal as usize;
+        let (r, m, t) = (slice(radius, n, "radius")?, slice(rmass, n, "rmass")?, slice(type_, n, "type")?);
+        let table = s.table.as_ref().expect("initialised");
+        let limit = stable_timestep(table.dense(), table.ntypes(), r, m, t);
+        *dt_limit = limit.map_or(f64::INFINITY, |l| l.dt);
+        copy_out(&limit.map_or_else(|| "no particle's model has a timestep limit".to_string(), |l| l.describe()), buf, len)
     })
 }
 
