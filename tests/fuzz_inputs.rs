@@ -1,6 +1,7 @@
 //! Property-test fuzzing (bounded, runs in CI) of what reads outside input: the model-file
 //! loader, the data-set reader, and the C ABI's argument checks. Whatever the bytes or
 //! arguments, the answer is a value or an error message: never a panic, never a crash.
+//! `scripts/fuzz --minutes 10` runs the same properties for a fixed time outside CI.
 
 use lammps_gnn::dataset::RunData;
 use lammps_gnn::ffi::*;
@@ -66,8 +67,14 @@ fn model_bytes() -> &'static Vec<u8> {
     })
 }
 
+/// Cases per property: 200 in the test suite; `scripts/fuzz` raises it (GNN_FUZZ_CASES) and loops
+/// with fresh random seeds for a fixed time.
+fn cases() -> u32 {
+    std::env::var("GNN_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(200)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(ProptestConfig::with_cases(cases()))]
 
     #[test]
     fn model_loader_never_panics_on_mutated_files(edits in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8), cut in any::<prop::sample::Index>(), truncate in any::<bool>()) {
