@@ -4,7 +4,8 @@
 # validation of the per-contact learned model; the same uniaxial
 # compression of a dense polydisperse packing (4000 spheres, two types) run with pair granular
 # and with pair gnn none, their per-atom agreement, and the pair-time ratio (bench_pair.sh);
-# the error-against-run-time report of all models (scripts/report).
+# the error-against-run-time report of all models (scripts/report); the stability suite
+# (scripts/stability) with the default model.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/scripts/setup.sh"
@@ -38,3 +39,5 @@ echo "main: pair gnn none against pair granular (same deck, same pair_coeff)"
 bash "$root/scripts/bench_pair.sh" --runs 3 --steps 500 --model hertz_cr
 # error against run time of every model on one unseen packing, and the cost at three sizes
 "$root/scripts/report" --out "$root/build/report"
+# the stability suite with pair granular, pair gnn none and the default model (README table)
+"$root/scripts/stability" --model "$root/build/models/default.gnn" --readme

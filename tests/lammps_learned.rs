@@ -15,36 +15,10 @@ use lammps_gnn::train::Config;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-const CONFIG: &str = r#"
-[select]
-dim = 3
-model = "hertz_cr"
-friction = true
-[split]
-val_seeds = [14]
-[model]
-latent = 16
-depth = 2
-message_passing = 1
-[train]
-epochs = 15
-batch_graphs = 2
-lr = 3e-3
-seed = 3
-threads = 1
-"#;
-
-/// A small model trained on the tiny data set (generated or resumed by scripts/generate).
+/// The small model trained on the tiny data set (common::tiny_model).
 fn model() -> &'static PathBuf {
     static M: OnceLock<PathBuf> = OnceLock::new();
-    M.get_or_init(|| {
-        let data = tiny_training_data();
-        let cfg = Config::parse(CONFIG).unwrap();
-        let set = load(&data, &cfg.select).unwrap();
-        let out = scratch("learned_model").join("tiny.gnn");
-        train(&set, &cfg, CONFIG, &out, "test", None, &mut |_| {}).unwrap();
-        out
-    })
+    M.get_or_init(|| tiny_model("learned_model"))
 }
 
 fn decks() -> PathBuf {

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .procs import run_lmp
+from .readme import update_readme
 from .validate import stress_deviation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -237,25 +238,9 @@ def main(argv=None) -> int:
     plot(res, out / "error_vs_time.png")
     print((out / "report.md").read_text())
     if out == (ROOT / "build" / "report").resolve():
-        update_readme(ROOT / "README.md", markdown(res))
+        update_readme(ROOT / "README.md", markdown(res), "report")
     print(f"report: {out / 'report.json'}, {out / 'report.md'}, {out / 'error_vs_time.png'} in {res['seconds']:.0f} s")
     return 0
-
-
-BEGIN, END = "<!-- report:begin (written by scripts/report) -->", "<!-- report:end -->"
-
-
-def update_readme(readme: Path, table: str) -> None:
-    text = readme.read_text()
-    if BEGIN not in text or END not in text:
-        print(f"report: {readme} has no report markers; not updated")
-        return
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    tmp = readme.with_name(readme.name + ".partial")
-    tmp.write_text(head + BEGIN + "\n" + table + END + tail)
-    tmp.replace(readme)
-    print(f"report: tables written into {readme}")
 
 
 def fmt(v, spec=".3g"):

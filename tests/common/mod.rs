@@ -144,3 +144,36 @@ pub fn tiny_training_data() -> PathBuf {
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     out
 }
+
+/// Training settings of the small test model (3D Hertz-Mindlin with friction, M = 1, latent 16).
+pub const TINY_MODEL_CONFIG: &str = r#"
+[select]
+dim = 3
+model = "hertz_cr"
+friction = true
+[split]
+val_seeds = [14]
+[model]
+latent = 16
+depth = 2
+message_passing = 1
+[train]
+epochs = 15
+batch_graphs = 2
+lr = 3e-3
+seed = 3
+threads = 1
+"#;
+
+/// A small model trained here (tch, feature `train`) on the tiny data set, in
+/// target/lammps-tests/`name`/tiny.gnn.
+#[cfg(feature = "train")]
+pub fn tiny_model(name: &str) -> PathBuf {
+    use lammps_gnn::train::{data::load, fit::train, Config};
+    let data = tiny_training_data();
+    let cfg = Config::parse(TINY_MODEL_CONFIG).unwrap();
+    let set = load(&data, &cfg.select).unwrap();
+    let out = scratch(name).join("tiny.gnn");
+    train(&set, &cfg, TINY_MODEL_CONFIG, &out, "test", None, &mut |_| {}).unwrap();
+    out
+}

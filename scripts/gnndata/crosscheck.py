@@ -1,0 +1,193 @@
+"""Cross-check against LIGGGHTS 3.8 (Debian's `liggghts`): binary impacts run by LIGGGHTS
+(`pair_style gran model hertz tangential history`) and by LAMMPS (pair granular, pair gnn none,
+and pair gnn with a model) from the twin decks lammps-inputs/liggghts/impact.{liggghts,lammps}.
+
+    scripts/crosscheck [--model build/models/default.gnn|none] [--out build/crosscheck]
+
+Parameter mapping (both codes' sources; the formulas sheet in the repository's notes):
+  LIGGGHTS youngsModulus E, poissonsRatio nu  ->  hertz/material E ... nu: both use
+      E* = E/(2(1 - nu^2)) and F_ne = 4/3 E* sqrt(R* delta) delta;
+  coefficientRestitution e  ->  damping coeff_restitution with the same e: LIGGGHTS
+      gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R* delta),
+      beta = ln e / sqrt(ln^2 e + pi^2); LAMMPS eta_n = d sqrt(m* F_ne/delta) with
+      d = -sqrt(3/2) 2 sqrt(5/6) ln e / sqrt(pi^2 + ln^2 e): the same number;
+  tangential history (k_t = S_t = 8 G* sqrt(R* delta), G* = E/(4 (2 - nu)(1 + nu)))  ->
+      tangential mindlin NULL (k_t = 8 G* a, the same); LIGGGHTS damps the tangential motion with
+      gamma_t = gamma_n sqrt(S_t/S_n) = gamma_n sqrt(2(1 - nu)/(2 - nu)), LAMMPS with
+      x_gamma_t eta_n: x_gamma_t = sqrt(2(1 - nu)/(2 - nu));
+  coefficientFriction mu  ->  mu. Differences left: LAMMPS caps |F_t| at mu |F_n| with the
+      damping inside the trial force and rescales the tangential displacement to its old length
+      after rotating it into the tangent plane; LIGGGHTS does neither. Head-on impacts do not
+      see them; oblique ones do, through the spin.
+Measured per impact: the restitution coefficient (normal relative velocity after over before,
+along the line of centres at first contact) and the contact duration (first to last time the
+centre distance is below the sum of the radii, the crossings interpolated linearly between
+steps); oblique impacts: the spin of sphere 1 after.
+Writes OUT/crosscheck.json and OUT/crosscheck.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from .procs import child_dies_with_parent, run_lmp
+
+ROOT = Path(__file__).resolve().parents[2]
+DECKS = ROOT / "lammps-inputs" / "liggghts"
+R, RHO, NU = 0.5e-3, 2500.0, 0.3
+
+HEAD_ON = [dict(v=v, e=e, E=E) for E in (7e10, 1e7) for v in (0.01, 0.1, 1.0) for e in (0.5, 0.7, 0.95)]
+OBLIQUE = [dict(v=1.0, e=0.7, E=7e10, b=0.1, mu=0.5, regime="sticking"),
+           dict(v=1.0, e=0.7, E=7e10, b=0.3, mu=0.5, regime="sticking"),
+           dict(v=1.0, e=0.7, E=7e10, b=0.6, mu=0.1, regime="sliding"),
+           dict(v=1.0, e=0.7, E=7e10, b=0.9, mu=0.1, regime="sliding")]
+
+
+def hertz_contact_time(v: float, E: float) -> float:
+    """Hertz contact duration of two equal spheres at relative speed v [s] (Johnson 1985, 11.24)."""
+    estar = E / (2 * (1 - NU * NU))
+    mstar = 0.5 * RHO * 4 / 3 * math.pi * R ** 3
+    return 2.87 * (mstar ** 2 / (0.5 * R * estar ** 2 * v)) ** 0.2
+
+
+def run_liggghts(deck: Path, cwd: Path, vars_: dict) -> None:
+    cmd = ["liggghts", "-in", str(deck), "-log", "log.liggghts", "-screen", "none", "-echo", "none"]
+    for k, v in vars_.items():
+        cmd += ["-var", k, str(v)]
+    p = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, preexec_fn=child_dies_with_parent,
+                       env=dict(os.environ, OMP_NUM_THREADS="1"))
+    log = (cwd / "log.liggghts").read_text(errors="replace") if (cwd / "log.liggghts").exists() else ""
+    if p.returncode != 0 or "ERROR" in log:
+        err = [l for l in (log + p.stdout + p.stderr).splitlines() if "ERROR" in l]
+        raise RuntimeError(f"liggghts {deck.name} failed: {err[-1] if err else p.stderr[-500:]}")
+
+
+def impact_measures(track: Path, b: float) -> dict:
+    """Restitution, contact duration and final spin from a track file (one row per step)."""
+    a = np.loadtxt(track, ndmin=2)
+    t, x1, y1, x2, y2, vx1, vy1, vx2, vy2, wz1, wz2 = a.T
+    d = np.hypot(x2 - x1, y2 - y1) - 2 * R  # gap: < 0 in contact
+    inside = np.nonzero(d < 0)[0]
+    if len(inside) == 0:
+        raise RuntimeError(f"{track}: the spheres never touched")
+    i0, i1 = inside[0], inside[-1]
+    if i1 + 1 >= len(t):
+        raise RuntimeError(f"{track}: the contact had not ended when the run stopped")
+    cross = lambda k: t[k] + (t[k + 1] - t[k]) * d[k] / (d[k] - d[k + 1])
+    t_on, t_off = cross(i0 - 1), cross(i1)
+    n = np.array([math.sqrt(1 - b * b), b])  # line of centres at first contact (from 1 to 2)
+    vn_before = (vx2[0] - vx1[0]) * n[0] + (vy2[0] - vy1[0]) * n[1]
+    vn_after = (vx2[-1] - vx1[-1]) * n[0] + (vy2[-1] - vy1[-1]) * n[1]
+    return {"restitution": -vn_after / vn_before, "contact_time": t_off - t_on, "spin1": wz1[-1], "spin2": wz2[-1]}
+
+
+def impact(case: dict, codes: list[dict], out: Path, damped: bool = True) -> dict:
+    tc = hertz_contact_time(case["v"], case["E"])
+    dt = tc / 400
+    nsteps = int(20 + 1.6 * tc / dt)
+    vars_ = {"E": case["E"], "nu": NU, "e": case["e"], "mu": case.get("mu", 0.5), "rho": RHO, "R": R, "v": case["v"],
+             "b": case.get("b", 0.0), "dt": dt, "nsteps": nsteps}
+    name = "_".join(f"{k}{case[k]:g}" for k in ("E", "v", "e", "b", "mu") if k in case) + ("" if damped else "_undamped")
+    res = {"case": case, "dt": dt, "steps": nsteps, "hertz_contact_time": tc, "codes": {}}
+    for c in codes:
+        d = out / name / c["key"].replace(" ", "_")
+        d.mkdir(parents=True, exist_ok=True)
+        if c["key"] == "liggghts":
+            run_liggghts(DECKS / "impact.liggghts", d, {**vars_, "out": "run", **({} if damped else {"tdamp": "off"})})
+        else:
+            run_lmp(DECKS / "impact.lammps", d, "log.lammps", {**vars_, "pstyle": c["pstyle"], "gmodel": c["gmodel"], "out": "run",
+                                                             **({} if damped else {"xgt": 0})},
+                    env={"RAYON_NUM_THREADS": "1"}, nocite=True)
+        res["codes"][c["key"]] = impact_measures(d / "run.track", case.get("b", 0.0))
+    ref = res["codes"]["liggghts"]
+    for k, m in res["codes"].items():
+        m["restitution_rel_diff"] = abs(m["restitution"] - ref["restitution"]) / abs(ref["restitution"])
+        m["contact_time_rel_diff"] = abs(m["contact_time"] - ref["contact_time"]) / ref["contact_time"]
+        m["spin_rel_diff"] = abs(m["spin1"] - ref["spin1"]) / abs(ref["spin1"]) if ref["spin1"] != 0 else abs(m["spin1"])
+    return res
+
+
+def codes_for(model: Path | None) -> list[dict]:
+    c = [dict(key="liggghts"), dict(key="granular", pstyle="granular", gmodel="none"), dict(key="gnn none", pstyle="gnn", gmodel="none")]
+    if model is not None:
+        c.append(dict(key=f"gnn {model.stem}", pstyle="gnn", gmodel=str(model)))
+    return c
+
+
+def markdown(res: dict) -> str:
+    codes = [k for k in res["codes"] if k != "liggghts"]
+    lines = ["Head-on impacts (relative differences to LIGGGHTS: restitution / contact duration):", "",
+             "| E [Pa] | v [m/s] | e | LIGGGHTS restitution | LIGGGHTS contact time [s] | " + " | ".join(codes) + " |",
+             "|" + "---|" * (5 + len(codes))]
+    for r in res["head_on"]:
+        c, l = r["case"], r["codes"]["liggghts"]
+        cells = [f"{r['codes'][k]['restitution_rel_diff']:.1e} / {r['codes'][k]['contact_time_rel_diff']:.1e}" for k in codes]
+        lines.append(f"| {c['E']:g} | {c['v']:g} | {c['e']:g} | {l['restitution']:.9f} | {l['contact_time']:.6e} | " + " | ".join(cells) + " |")
+    lines += ["", "Oblique impacts (E 70 GPa, 1 m/s, e 0.7; spin of sphere 1 after, and its relative difference to LIGGGHTS):", "",
+              "| impact parameter | mu | regime | LIGGGHTS spin [rad/s] | " + " | ".join(codes) + " |", "|" + "---|" * (4 + len(codes))]
+    for r in res["oblique"]:
+        c, l = r["case"], r["codes"]["liggghts"]
+        cells = [f"{r['codes'][k]['spin1']:.6g} ({r['codes'][k]['spin_rel_diff']:.1e})" for k in codes]
+        lines.append(f"| {c['b']:g} | {c['mu']:g} | {c['regime']} | {l['spin1']:.6g} | " + " | ".join(cells) + " |")
+    lines += ["", "The same oblique impacts without tangential damping (LIGGGHTS `tangential_damping off`, LAMMPS x_gamma_t 0):", "",
+              "| impact parameter | mu | regime | LIGGGHTS spin [rad/s] | granular | gnn none |", "|---|---|---|---|---|---|"]
+    for r in res["oblique_undamped"]:
+        c, l = r["case"], r["codes"]["liggghts"]
+        cells = [f"{r['codes'][k]['spin1']:.6g} ({r['codes'][k]['spin_rel_diff']:.1e})" for k in ("granular", "gnn none")]
+        lines.append(f"| {c['b']:g} | {c['mu']:g} | {c['regime']} | {l['spin1']:.6g} | " + " | ".join(cells) + " |")
+    s = res["summary"]
+    lines += ["", f"Worst head-on difference (pair granular vs LIGGGHTS): restitution {s['head_on_restitution_max']:.1e}, "
+              f"contact duration {s['head_on_contact_time_max']:.1e}; worst oblique spin difference {s['oblique_spin_max']:.1e} "
+              f"({s['oblique_undamped_spin_max']:.1e} without tangential damping). "
+              f"{res['date']}, {res['seconds']:.0f} s."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", type=Path, default=ROOT / "build" / "models" / "default.gnn",
+                    help="learned model for pair gnn (none: pair granular and pair gnn none only)")
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "crosscheck")
+    a = ap.parse_args(argv)
+    if shutil.which("liggghts") is None:
+        ap.error("liggghts not found: run scripts/setup.sh (Debian package liggghts)")
+    t0 = time.perf_counter()
+    out = a.out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    if str(a.model) != "none" and not a.model.exists():
+        ap.error(f"no model {a.model} (train one, or pass --model none)")
+    model = None if str(a.model) == "none" else a.model.resolve()
+    codes = codes_for(model)
+    res = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d"), "machine": platform.node(),
+           "model": str(model) if model else None, "codes": {c["key"]: c for c in codes},
+           "head_on": [impact(c, codes, out / "impacts") for c in HEAD_ON],
+           "oblique": [impact(c, codes, out / "impacts") for c in OBLIQUE],
+           # the same without tangential damping in either code: what is left of the difference
+           "oblique_undamped": [impact(c, codes[:3], out / "impacts", damped=False) for c in OBLIQUE]}
+    g = lambda rs, f: max(r["codes"]["granular"][f] for r in rs)
+    res["summary"] = {"head_on_restitution_max": g(res["head_on"], "restitution_rel_diff"),
+                      "head_on_contact_time_max": g(res["head_on"], "contact_time_rel_diff"),
+                      "oblique_spin_max": g(res["oblique"], "spin_rel_diff"),
+                      "oblique_undamped_spin_max": g(res["oblique_undamped"], "spin_rel_diff")}
+    res["seconds"] = time.perf_counter() - t0
+    for path, text in [(out / "crosscheck.json", json.dumps(res, indent=1)), (out / "crosscheck.md", markdown(res))]:
+        tmp = path.with_name(path.name + ".partial")
+        tmp.write_text(text)
+        tmp.replace(path)
+    print(markdown(res))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

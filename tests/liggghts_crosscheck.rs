@@ -1,0 +1,54 @@
+//! Cross-check against the real LIGGGHTS 3.8 (Debian's `liggghts`, installed by
+//! scripts/setup.sh): `scripts/crosscheck` runs binary impacts in LIGGGHTS
+//! (`pair_style gran model hertz tangential history`) and in LAMMPS (pair granular and pair gnn
+//! none with `hertz/material ... damping coeff_restitution tangential mindlin NULL x_gamma_t mu`,
+//! the mapping documented in scripts/gnndata/crosscheck.py).
+//!
+//! Head-on impacts, E 70 GPa and 10 MPa, 0.01 to 1 m/s, restitution 0.5 to 0.95: restitution
+//! coefficient and contact duration agree to 1e-6 (the mapping makes the normal models the same
+//! law). Oblique impacts with the tangential damping off in both codes: the spin after the impact
+//! agrees to 1e-6 when the contact slides and to 1% when it sticks (LAMMPS rescales the
+//! tangential displacement to its old length after turning it into the tangent plane, LIGGGHTS
+//! does not). With the tangential damping on, the codes differ by a few percent, because LAMMPS
+//! caps the spring plus the damping at mu |F_n| and LIGGGHTS only the spring: that difference is
+//! measured and reported by the script, not held to a bar here.
+
+mod common;
+use common::*;
+use serde_json::Value;
+use std::process::Command;
+
+#[test]
+fn binary_impacts_agree_with_liggghts() {
+    let out = scratch("crosscheck");
+    let o = Command::new(root().join("scripts/crosscheck"))
+        .args(["--model", "none", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{text}");
+    let res: Value = serde_json::from_str(&std::fs::read_to_string(out.join("crosscheck.json")).unwrap()).unwrap();
+    let head_on = res["head_on"].as_array().unwrap();
+    assert_eq!(head_on.len(), 18);
+    for r in head_on {
+        let l = &r["codes"]["liggghts"];
+        let e = r["case"]["e"].as_f64().unwrap();
+        // LIGGGHTS itself reproduces the requested restitution to the time-step resolution
+        assert!((l["restitution"].as_f64().unwrap() - e).abs() < 1e-3, "{r}");
+        for code in ["granular", "gnn none"] {
+            let m = &r["codes"][code];
+            assert!(m["restitution_rel_diff"].as_f64().unwrap() <= 1e-6, "{code}: {r}");
+            assert!(m["contact_time_rel_diff"].as_f64().unwrap() <= 1e-6, "{code}: {r}");
+        }
+    }
+    for r in res["oblique_undamped"].as_array().unwrap() {
+        let bar = if r["case"]["regime"] == "sliding" { 1e-6 } else { 1e-2 };
+        assert!(r["codes"]["liggghts"]["spin1"].as_f64().unwrap().abs() > 1.0, "the impact spins the spheres: {r}");
+        for code in ["granular", "gnn none"] {
+            assert!(r["codes"][code]["spin_rel_diff"].as_f64().unwrap() <= bar, "{code}: {r}");
+        }
+    }
+    for r in res["oblique"].as_array().unwrap() {
+        assert_eq!(r["codes"]["granular"]["spin1"], r["codes"]["gnn none"]["spin1"], "pair gnn none is pair granular: {r}");
+    }
+}

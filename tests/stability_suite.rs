@@ -1,0 +1,76 @@
+//! The stability suite (`scripts/stability`, decks in lammps-inputs/stability/) in the real
+//! LAMMPS with the real plugin: every case with pair granular, pair gnn none and pair gnn with
+//! the small model trained here (the README's table is the same suite with the default model).
+//!
+//! Checked for every case and style: the run ends, every value stays finite, no atom is lost,
+//! the momentum is conserved where no external force acts, pair gnn none prints pair granular's
+//! thermo digit for digit, pair gnn warns once exactly when the timestep is above the stable
+//! limit it computes, the contact crossing a periodic boundary ends as the one away from it, and
+//! pair granular's long pile comes to rest. Pair granular itself must be stable in every case but
+//! one: at 4 Rayleigh times the head-on impact creates energy (its restitution coefficient
+//! exceeds 1), and the suite must say so; pair gnn none must then say the same.
+//!
+//! Whether a learned model has pair granular's outcome class is a property of the model, not of
+//! the code: the README's table measures it for the default model. Here the small test model is
+//! held to the properties every model must keep whatever its accuracy (finite values, no lost
+//! atoms, momentum, the warning, the history across the boundary).
+#![cfg(feature = "train")]
+
+mod common;
+use common::*;
+use serde_json::Value;
+use std::process::Command;
+
+#[test]
+fn stability_suite_every_case_every_style() {
+    let model = tiny_model("stability_model");
+    let out = scratch("stability");
+    let o = Command::new(root().join("scripts/stability"))
+        .args(["--model", model.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"])
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{text}");
+    let res: Value = serde_json::from_str(&std::fs::read_to_string(out.join("stability.json")).unwrap()).unwrap();
+    let cases = res["cases"].as_object().unwrap();
+    assert_eq!(cases.len(), 20, "the whole suite ran");
+    let learned = "gnn tiny";
+    for (name, c) in cases {
+        let st = c["styles"].as_object().unwrap();
+        let g = &st["granular"];
+        let want = if name == "stiff_dt4" { "energy created" } else { "stable" };
+        assert_eq!(g["outcome"], want, "{name}: pair granular: {g}");
+        assert_eq!(c["gnn_none_identical"], true, "{name}: pair gnn none prints pair granular's thermo");
+        assert_eq!(c["dt_warning_ok"], true, "{name}: pair gnn warns once exactly above the stable limit: {c}");
+        for (style, r) in st {
+            let outcome = r["outcome"].as_str().unwrap();
+            if outcome == "n/a" {
+                assert!(name.ends_with("_2d") && style == learned, "{name} {style}: only a 3D model on a 2D case is skipped");
+                continue;
+            }
+            assert!(!["error", "non-finite", "lost atoms", "momentum drift"].contains(&outcome), "{name} {style}: {r}");
+            assert_eq!(r["finite"], true, "{name} {style}");
+            assert_eq!(r["atoms_end"], r["atoms_start"], "{name} {style}: no atom lost");
+            if let Some(d) = r["momentum_drift"].as_f64() {
+                assert!(d <= 1e-9, "{name} {style}: momentum drift {d}");
+            }
+            if name == "periodic_contact" {
+                let d = r["history_deviation"].as_f64().unwrap();
+                assert!(d <= 1e-9, "{name} {style}: the contact across the boundary ends {d} away from the reference");
+            }
+            if name == "pile_long" {
+                assert_eq!(r["steps"], 100000);
+                if style != learned {
+                    assert_eq!(r["ke_decays"], true, "{name} {style}: kinetic energy decays: {r}");
+                }
+            }
+        }
+        assert_eq!(st["gnn none"]["outcome"], g["outcome"], "{name}: pair gnn none has pair granular's outcome");
+    }
+    // the timestep warning names the formula and the particle
+    let log = std::fs::read_to_string(out.join("stiff_dt4/gnn_none/log.lammps")).unwrap();
+    let w = log.lines().find(|l| l.starts_with("WARNING: Pair gnn: timestep")).unwrap();
+    assert!(w.contains("4.00 times the stable limit of its contacts") && w.contains("Rayleigh time pi r sqrt(rho/G)/(0.1631 nu + 0.8766)"), "{w}");
+    // the README table is written only on request
+    assert!(out.join("stability.md").exists());
+}
