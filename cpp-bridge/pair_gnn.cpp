@@ -55,8 +55,9 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
 
   // compute ID all pair gnn: contacts, fallback, fallback fraction (step), cumulative fallback
   // fraction, inference time (step, s), cumulative inference time (s), shadow mean and max
-  // relative deviation (step)
-  nextra = 8;
+  // relative deviation (step), and why contacts fell back (step): outside the envelope,
+  // non-finite prediction, above the Coulomb bound, above max_ratio times the analytic force
+  nextra = 12;
   pvector = new double[nextra];
   for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
   learned = false;
@@ -444,6 +445,10 @@ void PairGNN::compute(int eflag, int vflag)
     pvector[5] = total_inference;
     pvector[6] = stats.shadow_mean;
     pvector[7] = stats.shadow_max;
+    pvector[8] = (double) stats.outside_envelope;
+    pvector[9] = (double) stats.non_finite;
+    pvector[10] = (double) stats.coulomb;
+    pvector[11] = (double) stats.too_large;
     if (!warned && c > 0.0 && fb / c > warn_fraction) {
       warned = true;
       error->warning(FLERR, "Pair gnn: {:.1f}% of {} contacts fell back to the analytic model at step "

@@ -5,7 +5,7 @@
 # compression of a dense polydisperse packing (4000 spheres, two types) run with pair granular
 # and with pair gnn none, their per-atom agreement, and the pair-time ratio (bench_pair.sh);
 # the error-against-run-time report of all models (scripts/report); the stability suite
-# (scripts/stability) with the default model.
+# (scripts/stability) with the default model; the cross-check against LIGGGHTS (scripts/crosscheck).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/scripts/setup.sh"
@@ -41,3 +41,5 @@ bash "$root/scripts/bench_pair.sh" --runs 3 --steps 500 --model hertz_cr
 "$root/scripts/report" --out "$root/build/report"
 # the stability suite with pair granular, pair gnn none and the default model (README table)
 "$root/scripts/stability" --model "$root/build/models/default.gnn" --readme
+# the cross-check against LIGGGHTS 3.8: binary impacts and the compression (README tables)
+"$root/scripts/crosscheck" --model "$root/build/models/default.gnn" --readme

@@ -12,6 +12,10 @@
 //! does not). With the tangential damping on, the codes differ by a few percent, because LAMMPS
 //! caps the spring plus the damping at mu |F_n| and LIGGGHTS only the spring: that difference is
 //! measured and reported by the script, not held to a bar here.
+//!
+//! Compression (300 spheres to strain 0.005, LIGGGHTS's `fix deform` twin of the training
+//! scene): pair granular follows LIGGGHTS's axial stress within 5% (the bar) with the same
+//! coordination and NPMNCF pattern; pair gnn none is pair granular.
 
 mod common;
 use common::*;
@@ -22,7 +26,7 @@ use std::process::Command;
 fn binary_impacts_agree_with_liggghts() {
     let out = scratch("crosscheck");
     let o = Command::new(root().join("scripts/crosscheck"))
-        .args(["--model", "none", "--out", out.to_str().unwrap()])
+        .args(["--model", "none", "--out", out.to_str().unwrap(), "--n", "300", "--strain", "0.005"])
         .output()
         .unwrap();
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
@@ -51,4 +55,13 @@ fn binary_impacts_agree_with_liggghts() {
     for r in res["oblique"].as_array().unwrap() {
         assert_eq!(r["codes"]["granular"]["spin1"], r["codes"]["gnn none"]["spin1"], "pair gnn none is pair granular: {r}");
     }
+    let c = &res["compression"]["codes"];
+    let g = &c["granular"];
+    assert!(g["stress"]["max_rel"].as_f64().unwrap() <= 0.05, "stress-strain within 5% of LIGGGHTS: {g}");
+    assert_eq!(g["stress"]["finite"], true);
+    assert!(g["coordination_max_abs_dev"].as_f64().unwrap() <= 0.1, "coordination: {g}");
+    assert!(g["npmncf_pearson"].as_array().unwrap().iter().all(|p| p.as_f64().unwrap() >= 0.99), "NPMNCF: {g}");
+    assert!(c["liggghts"]["contacts_end"].as_i64().unwrap() > 300, "a contact network: {}", c["liggghts"]);
+    assert_eq!(c["gnn none"]["final_axial_stress"], g["final_axial_stress"], "pair gnn none is pair granular");
+    assert_eq!(c["gnn none"]["position_max_dev_diam"], g["position_max_dev_diam"]);
 }

@@ -3,6 +3,7 @@
 and pair gnn with a model) from the twin decks lammps-inputs/liggghts/impact.{liggghts,lammps}.
 
     scripts/crosscheck [--model build/models/default.gnn|none] [--out build/crosscheck]
+                       [--n 1000] [--strain 0.01] [--impacts-only] [--readme]
 
 Parameter mapping (both codes' sources; the formulas sheet in the repository's notes):
   LIGGGHTS youngsModulus E, poissonsRatio nu  ->  hertz/material E ... nu: both use
@@ -23,7 +24,16 @@ Measured per impact: the restitution coefficient (normal relative velocity after
 along the line of centres at first contact) and the contact duration (first to last time the
 centre distance is below the sum of the radii, the crossings interpolated linearly between
 steps); oblique impacts: the spin of sphere 1 after.
-Writes OUT/crosscheck.json and OUT/crosscheck.md.
+Compression (compress.liggghts and its twin compress.lammps): an unseen packing made by LAMMPS
+(uniaxial/pack.in, seed 43) compressed along z in its periodic box by each code; compared with
+LIGGGHTS: the axial stress-strain curve (max and mean relative deviation where the stress exceeds
+10% of its final value), the coordination number against strain (max absolute deviation), the
+distribution of normal contact force over its mean at the end (quantiles), NPMNCF per particle
+(each particle's largest normal contact force over the mean, Pearson between the codes at every
+snapshot), and the trajectories of 5 tracked particles (read with MDAnalysis; distance to
+LIGGGHTS's in mean diameters).
+Writes OUT/crosscheck.json, OUT/crosscheck.md and OUT/compression.png (stress-strain,
+coordination, force distribution); with --readme the tables into README.md.
 """
 
 from __future__ import annotations
@@ -41,7 +51,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .dumps import read_atoms, read_local
 from .procs import child_dies_with_parent, run_lmp
+from .readme import update_readme
+from .validate import stress_deviation
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "liggghts"
@@ -118,6 +131,113 @@ def impact(case: dict, codes: list[dict], out: Path, damped: bool = True) -> dic
     return res
 
 
+def make_packing(out: Path, n: int) -> Path:
+    """An unseen packing (pack.in, seed 43) of n spheres, made once."""
+    d = out / "packing"
+    d.mkdir(parents=True, exist_ok=True)
+    data = d / "packing.data"
+    if not data.exists():
+        uni = ROOT / "lammps-inputs" / "uniaxial"
+        run_lmp(uni / "pack.in", d, "pack.log", {"decks": uni, "model": "hertz_cr", "E": 1e7, "nu": NU, "e": 0.5, "mu": 0.5,
+                                               "density": RHO, "rmin": 0.4e-3, "rmax": 0.6e-3, "dim": 3, "n": n, "seed": 43,
+                                               "out": "packing"}, nocite=True)
+    return data
+
+
+def npmncf(frames, s: int, ids: np.ndarray) -> np.ndarray:
+    """NPMNCF of every particle (in `ids` order) in local frame s: its largest |F_n| over the mean
+    |F_n| of all contacts (0 for a particle without contact)."""
+    rows = frames.rows[frames.offsets[s]:frames.offsets[s + 1]]
+    a, b = rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64)
+    f = np.linalg.norm(rows[:, -3:], axis=1)
+    idx = {int(i): k for k, i in enumerate(ids)}
+    best = np.zeros(len(ids))
+    for i, j, x in zip(a, b, f):
+        for q in (idx[int(i)], idx[int(j)]):
+            best[q] = max(best[q], x)
+    return best / f.mean()
+
+
+def compression(codes: list[dict], out: Path, n: int, strain: float) -> dict:
+    data = make_packing(out, n)
+    d0 = out / "compression"
+    res = {"n": n, "strain": strain, "codes": {}}
+    raw = {}
+    for c in codes:
+        d = d0 / c["key"].replace(" ", "_")
+        d.mkdir(parents=True, exist_ok=True)
+        vars_ = {"packing": data, "strain": strain, "E": 1e7, "nu": NU, "e": 0.5, "mu": 0.5, "rmin": 0.4e-3, "density": RHO, "out": "run"}
+        t0 = time.perf_counter()
+        if c["key"] == "liggghts":
+            run_liggghts(DECKS / "compress.liggghts", d, vars_)
+            contacts = read_local(d / "run.contacts.dump", 6)
+            contacts.rows = contacts.rows[:, [0, 1, 3, 4, 5]]  # drop LIGGGHTS's periodic flag
+        else:
+            run_lmp(DECKS / "compress.lammps", d, "log.lammps", {**vars_, "pstyle": c["pstyle"], "gmodel": c["gmodel"]},
+                    env={"RAYON_NUM_THREADS": "1"}, nocite=True)
+            contacts = read_local(d / "run.contacts.dump", 5)
+        raw[c["key"]] = {"series": np.loadtxt(d / "run.series", ndmin=2),
+                         "atoms": read_atoms(d / "run.atoms.dump", ["id", "type", "radius", "x", "y", "z", "vx", "vy", "vz"]),
+                         "contacts": contacts, "seconds": time.perf_counter() - t0}
+    ref = raw["liggghts"]
+    ids = ref["atoms"].ids
+    diam = 2 * ref["atoms"].columns["radius"][0].mean()
+    tracked = ids[np.linspace(0, len(ids) - 1, 5).astype(int)]
+    for k, r in raw.items():
+        m = {"seconds": r["seconds"]}
+        m["stress"] = stress_deviation(ref["series"], r["series"])
+        steps = np.intersect1d(ref["series"][:, 0], r["series"][:, 0])
+        zr = ref["series"][np.isin(ref["series"][:, 0], steps), 5]
+        zt = r["series"][np.isin(r["series"][:, 0], steps), 5]
+        m["coordination_max_abs_dev"] = float(np.max(np.abs(zt - zr)))
+        m["final_axial_stress"] = float(r["series"][-1, 3])
+        m["final_coordination"] = float(r["series"][-1, 5])
+        if not np.array_equal(r["atoms"].ids, ids) or not np.array_equal(r["atoms"].steps, ref["atoms"].steps):
+            raise RuntimeError(f"crosscheck: {k}'s snapshots do not match LIGGGHTS's (ids or steps)")
+        # periodic images: compare positions through the minimum image of the (shared) box
+        L = ref["atoms"].box_hi - ref["atoms"].box_lo
+        pos = lambda a: np.stack([a.columns[c] for c in ("x", "y", "z")], axis=-1)
+        dx = pos(r["atoms"]) - pos(ref["atoms"])
+        dx -= L[:, None, :] * np.round(dx / L[:, None, :])
+        dist = np.linalg.norm(dx, axis=-1) / diam
+        m["position_max_dev_diam"] = float(dist[-1].max())
+        m["position_rms_dev_diam"] = float(np.sqrt((dist[-1] ** 2).mean()))
+        sel = np.isin(ids, tracked)
+        m["tracked"] = {int(i): [float(x) for x in dist[:, q]] for i, q in zip(ids[sel], np.nonzero(sel)[0])}
+        nf = len(r["contacts"].steps)
+        m["npmncf_pearson"] = [float(np.corrcoef(npmncf(ref["contacts"], s, ids), npmncf(r["contacts"], s, ids))[0, 1]) for s in range(nf)]
+        last = r["contacts"].rows[r["contacts"].offsets[-2]:]
+        f = np.linalg.norm(last[:, -3:], axis=1)
+        m["contacts_end"] = int(len(f))
+        m["force_over_mean_quantiles"] = {q: float(np.quantile(f / f.mean(), q)) for q in (0.1, 0.5, 0.9, 0.99)}
+        res["codes"][k] = m
+    res["tracked_ids"] = [int(i) for i in tracked]
+    plot_compression(raw, out)
+    return res
+
+
+def plot_compression(raw: dict, out: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    for k, r in raw.items():
+        s = r["series"]
+        ax[0].plot(s[:, 2], s[:, 3], label=k, lw=1.2 if k == "liggghts" else 0.9, ls="-" if k == "liggghts" else "--")
+        ax[1].plot(s[:, 2], s[:, 5], label=k, lw=1.2 if k == "liggghts" else 0.9, ls="-" if k == "liggghts" else "--")
+        last = r["contacts"].rows[r["contacts"].offsets[-2]:]
+        f = np.linalg.norm(last[:, -3:], axis=1)
+        ax[2].hist(f / f.mean(), bins=60, histtype="step", density=True, label=k)
+    ax[0].set(xlabel="axial strain", ylabel="axial stress [Pa]", title="stress-strain")
+    ax[1].set(xlabel="axial strain", ylabel="coordination number", title="coordination")
+    ax[2].set(xlabel="|F_n| / mean", ylabel="density", yscale="log", title="normal contact forces at the end")
+    for a in ax:
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "compression.png", dpi=110)
+    plt.close(fig)
+
+
 def codes_for(model: Path | None) -> list[dict]:
     c = [dict(key="liggghts"), dict(key="granular", pstyle="granular", gmodel="none"), dict(key="gnn none", pstyle="gnn", gmodel="none")]
     if model is not None:
@@ -146,6 +266,18 @@ def markdown(res: dict) -> str:
         c, l = r["case"], r["codes"]["liggghts"]
         cells = [f"{r['codes'][k]['spin1']:.6g} ({r['codes'][k]['spin_rel_diff']:.1e})" for k in ("granular", "gnn none")]
         lines.append(f"| {c['b']:g} | {c['mu']:g} | {c['regime']} | {l['spin1']:.6g} | " + " | ".join(cells) + " |")
+    if "compression" in res:
+        c = res["compression"]
+        lines += ["", f"Compression of {c['n']} spheres to strain {c['strain']:g} (LIGGGHTS the reference; NPMNCF Pearson at the "
+                  "snapshots; positions at the end in mean diameters):", "",
+                  "| code | run time [s] | stress dev. max / mean | final axial stress [Pa] | coordination max dev. | final coordination | "
+                  "NPMNCF Pearson (min) | F_n/mean q50 / q90 / q99 | position dev. max / RMS [diam] |", "|---|---|---|---|---|---|---|---|---|"]
+        for k, m in c["codes"].items():
+            q = m["force_over_mean_quantiles"]
+            lines.append(f"| {k} | {m['seconds']:.1f} | {m['stress']['max_rel']:.2%} / {m['stress']['mean_rel']:.2%} | "
+                         f"{m['final_axial_stress']:.6g} | {m['coordination_max_abs_dev']:.3f} | {m['final_coordination']:.3f} | "
+                         f"{min(m['npmncf_pearson']):.5f} | {q[0.5]:.3f} / {q[0.9]:.3f} / {q[0.99]:.3f} | "
+                         f"{m['position_max_dev_diam']:.2e} / {m['position_rms_dev_diam']:.2e} |")
     s = res["summary"]
     lines += ["", f"Worst head-on difference (pair granular vs LIGGGHTS): restitution {s['head_on_restitution_max']:.1e}, "
               f"contact duration {s['head_on_contact_time_max']:.1e}; worst oblique spin difference {s['oblique_spin_max']:.1e} "
@@ -159,6 +291,10 @@ def main(argv=None) -> int:
     ap.add_argument("--model", type=Path, default=ROOT / "build" / "models" / "default.gnn",
                     help="learned model for pair gnn (none: pair granular and pair gnn none only)")
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "crosscheck")
+    ap.add_argument("--n", type=int, default=1000, help="spheres in the compressed packing")
+    ap.add_argument("--strain", type=float, default=0.01, help="axial strain of the compression")
+    ap.add_argument("--impacts-only", action="store_true")
+    ap.add_argument("--readme", action="store_true", help="write the tables into README.md")
     a = ap.parse_args(argv)
     if shutil.which("liggghts") is None:
         ap.error("liggghts not found: run scripts/setup.sh (Debian package liggghts)")
@@ -175,6 +311,8 @@ def main(argv=None) -> int:
            "oblique": [impact(c, codes, out / "impacts") for c in OBLIQUE],
            # the same without tangential damping in either code: what is left of the difference
            "oblique_undamped": [impact(c, codes[:3], out / "impacts", damped=False) for c in OBLIQUE]}
+    if not a.impacts_only:
+        res["compression"] = compression(codes, out, a.n, a.strain)
     g = lambda rs, f: max(r["codes"]["granular"][f] for r in rs)
     res["summary"] = {"head_on_restitution_max": g(res["head_on"], "restitution_rel_diff"),
                       "head_on_contact_time_max": g(res["head_on"], "contact_time_rel_diff"),
@@ -186,6 +324,8 @@ def main(argv=None) -> int:
         tmp.write_text(text)
         tmp.replace(path)
     print(markdown(res))
+    if a.readme:
+        update_readme(ROOT / "README.md", markdown(res), "crosscheck")
     return 0
 
 
