@@ -274,13 +274,15 @@ int gnn_model_analytic(struct gnn_handle *h, char *buf, int len);
 int gnn_model_describe(struct gnn_handle *h, char *buf, int len);
 
 /*
- Sets a keyword of the learned model: margin, coulomb_tol, max_ratio (values >= 0), shadow
+ Sets a keyword of the learned model: margin, coulomb_tol, max_ratio (values >= 0), shadow, load_floor
  (0 or 1), threads (>= 1; 0 keeps rayon's default).
 
  # Safety
  `h` must be a live handle, `name` a C string.
  */
-int gnn_set_option(struct gnn_handle *h, const char *name, double value);
+int gnn_set_option(struct gnn_handle *h,
+                   const char *name,
+                   double value);
 
 /*
  Checks the loaded model against the run: dimension, units, and the timestep of a model

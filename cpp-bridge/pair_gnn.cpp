@@ -143,9 +143,9 @@ void PairGNN::settings(int narg, char **arg)
       double v = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
       check(gnn_set_option(handle, key.c_str(), v), "pair_style");
       if (key == "threads") threads_given = true;
-    } else if (key == "shadow") {
+    } else if (key == "shadow" || key == "load_floor") {
       int v = utils::logical(FLERR, arg[iarg + 1], false, lmp);
-      check(gnn_set_option(handle, "shadow", v), "pair_style");
+      check(gnn_set_option(handle, key.c_str(), v), "pair_style");
     } else if (key == "warn_fraction") {
       warn_fraction = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
       if (warn_fraction < 0.0 || warn_fraction > 1.0)
@@ -153,7 +153,7 @@ void PairGNN::settings(int narg, char **arg)
                    warn_fraction);
     } else
       error->all(FLERR, "Illegal pair_style gnn command: unknown keyword '{}' (valid: cutoff, "
-                        "margin, coulomb_tol, max_ratio, shadow, threads, warn_fraction)", key);
+                        "margin, coulomb_tol, max_ratio, shadow, load_floor, threads, warn_fraction)", key);
     iarg += 2;
   }
   // inference threads: the keyword, else OMP_NUM_THREADS, else rayon's default

@@ -4,7 +4,8 @@
 //! scripts/gnndata/validate.py with the default models) and reports its fallback; momentum
 //! is conserved to round-off; newton on and off agree; a scene far outside the envelope falls
 //! back completely and then equals pair granular exactly; a 3D model refuses a 2D run and other
-//! units; the model's analytic model is the default fallback.
+//! units; the model's analytic model is the default fallback; contacts below the model's accuracy
+//! floor fall back.
 #![cfg(feature = "train")]
 
 mod common;
@@ -19,6 +20,13 @@ use std::sync::OnceLock;
 fn model() -> &'static PathBuf {
     static M: OnceLock<PathBuf> = OnceLock::new();
     M.get_or_init(|| tiny_model("learned_model"))
+}
+
+/// The model with its accuracy floor off (`load_floor no`): the small test model is not accurate
+/// enough anywhere to pass its own floor, so the tests of what learned forces do (momentum,
+/// newton on/off, fallback accounting) switch it off.
+fn model_without_floor() -> String {
+    format!("{} load_floor no", model().display())
 }
 
 fn decks() -> PathBuf {
@@ -37,7 +45,7 @@ fn learned_compression_runs_and_reports_its_fallback() {
     let dir = scratch("learned_compress");
     packing(&dir);
     let d = decks();
-    let m = model().to_str().unwrap().to_string();
+    let m = model_without_floor();
     let mut series = vec![];
     for style in ["granular", "gnn"] {
         let r = run_lammps(
@@ -104,7 +112,7 @@ write_dump all custom final.dump id x y z modify sort id format float %.17g
 fn momentum_is_conserved_and_newton_on_and_off_agree() {
     let dir = scratch("learned_momentum");
     packing(&dir);
-    let m = model().to_str().unwrap().to_string();
+    let m = model_without_floor();
     let mut finals = vec![];
     for newton in ["on", "off"] {
         let r = run_deck_text(&dir, CLOSED_BOX, &[("newton", newton), ("model", &m)]);
@@ -241,4 +249,33 @@ rollout_weight = 0.01
             assert!(!r.ok && e.contains("trained with rollouts at timestep") && e.contains("this run uses"), "rmin {rmin}: {e}\n{}", r.output);
         }
     }
+}
+
+#[test]
+fn contacts_below_the_accuracy_floor_fall_back() {
+    // the floor is measured at the end of training and stored in the model file; the small test
+    // model is not accurate enough in any bin, so its floor trusts nothing
+    let floor = lammps_gnn::model::Model::load(model()).unwrap().meta.metrics[lammps_gnn::model::accuracy::LOAD_FLOOR_KEY];
+    assert_eq!(floor, lammps_gnn::model::accuracy::NOTHING_TRUSTED, "the small model's floor");
+    // the compression of the first test: with the floor every contact falls back, without it the
+    // model takes most of them
+    let dir = scratch("learned_floor");
+    packing(&dir);
+    let d = decks();
+    let mut last = vec![];
+    for (tag, m) in [("floor", model().to_str().unwrap().to_string()), ("nofloor", model_without_floor())] {
+        let r = run_lammps(
+            &dir,
+            &d.join("compress.in"),
+            &[("decks", d.to_str().unwrap()), ("packing", "packing.data"), ("strain", "0.001"), ("K", "100000"), ("n0", "0"), ("wlen", "0"),
+              ("pstyle", "gnn"), ("gnnmodel", &m), ("gnnstats", "1"), ("out", tag)],
+        );
+        assert!(r.ok, "{tag}: {}", r.output);
+        let stats = std::fs::read_to_string(dir.join(format!("{tag}.gnnstats"))).unwrap();
+        let row: Vec<f64> = stats.lines().last().unwrap().split_whitespace().map(|x| x.parse().unwrap()).collect();
+        assert!(row[1] > 0.0, "{tag}: contacts");
+        last.push(row[4]);
+    }
+    assert_eq!(last[0], 1.0, "below the floor everything falls back");
+    assert!(last[1] < 0.5, "without the floor the model takes most contacts: cumulative fallback {}", last[1]);
 }

@@ -13,7 +13,8 @@
 //! Whether a learned model has pair granular's outcome class is a property of the model, not of
 //! the code: the README's table measures it for the default model. Here the small test model is
 //! held to the properties every model must keep whatever its accuracy (finite values, no lost
-//! atoms, momentum, the warning, the history across the boundary).
+//! atoms, momentum, the warning, the history across the boundary), with its accuracy floor off
+//! (`load_floor no`): its floor trusts nothing, and the point is to run learned forces.
 #![cfg(feature = "train")]
 
 mod common;
@@ -26,7 +27,7 @@ fn stability_suite_every_case_every_style() {
     let model = tiny_model("stability_model");
     let out = scratch("stability");
     let o = Command::new(root().join("scripts/stability"))
-        .args(["--model", model.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"])
+        .args(["--model", model.to_str().unwrap(), "--model-args", "load_floor no", "--out", out.to_str().unwrap(), "--jobs", "2"])
         .output()
         .unwrap();
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));

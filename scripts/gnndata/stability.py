@@ -4,7 +4,7 @@ pair gnn none and pair gnn with a learned model, and judged on what a contact mo
 do: produce a non-finite value, lose atoms, change the total momentum where no external force
 acts, or create energy (every contact is dissipative).
 
-    scripts/stability [--model build/models/default.gnn] [--out build/stability] [--jobs 2]
+    scripts/stability [--model build/models/default.gnn] [--model-args "KEYWORDS"] [--out build/stability] [--jobs 2]
                       [--cases NAME ...] [--readme]
 
 Per run (deck `measure.in` prints the thermo every few steps):
@@ -106,11 +106,11 @@ def model_dim(model: Path) -> int:
     return int(json.loads(meta["meta"])["dim"])
 
 
-def styles(model: Path | None) -> list[dict]:
+def styles(model: Path | None, model_args: str = "") -> list[dict]:
     s = [dict(key="granular", pstyle="granular", gmodel="none", learned=0),
          dict(key="gnn none", pstyle="gnn", gmodel="none", learned=0)]
     if model is not None:
-        s.append(dict(key=f"gnn {model.stem}", pstyle="gnn", gmodel=str(model), learned=1, dim=model_dim(model)))
+        s.append(dict(key=f"gnn {model.stem}", pstyle="gnn", gmodel=f"{model} {model_args}".strip(), learned=1, dim=model_dim(model)))
     return s
 
 
@@ -208,7 +208,7 @@ def run_one(case: dict, style: dict, out: Path, extra: dict | None = None, tag: 
     key = hashlib.sha256(json.dumps({
         "vars": {k: str(v) for k, v in sorted(vars_.items())},
         "decks": {p.name: file_sha(p) for p in sorted(DECKS.glob("*.in"))},
-        "model": file_sha(Path(style["gmodel"])) if style["learned"] else None,
+        "model": file_sha(Path(style["gmodel"].split()[0])) if style["learned"] else None,
         "plugin": [file_sha(PLUGIN / "gnnplugin.so"), file_sha(PLUGIN / "liblammps_gnn.so")],
     }, sort_keys=True).encode()).hexdigest()
     rec_path = d / "run.json"
@@ -294,6 +294,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", type=Path, default=ROOT / "build" / "models" / "default.gnn",
                     help="learned model for the third style (missing file: only granular and gnn none)")
+    ap.add_argument("--model-args", default="", help="pair_style gnn keywords after the model file (e.g. 'load_floor no')")
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "stability")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cases", nargs="*", help="run only these cases")
@@ -309,7 +310,7 @@ def main(argv=None) -> int:
     unknown = set(a.cases or []) - {c["name"] for c in CASES}
     if unknown:
         ap.error(f"unknown cases {sorted(unknown)}; known: {[c['name'] for c in CASES]}")
-    sty = styles(model)
+    sty = styles(model, a.model_args)
     # the long run first, so that it overlaps the short ones
     order = sorted(cases, key=lambda c: not c.get("long"))
     with ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:

@@ -4,9 +4,13 @@
 //!   gnn-train train --data DIR --config FILE --out MODEL.gnn [--init MODEL.gnn (start from its weights)]
 //!   gnn-train eval  --model MODEL.gnn --data DIR [--split test|val|train] [--out DIR]
 //!   gnn-train eval  --model MODEL.gnn --run RUN.safetensors [--out DIR]   (every snapshot of one run)
+//!   gnn-train calibrate --model MODEL.gnn --data DIR [--tol 0.1]   (the accuracy floor of
+//!                   lammps_gnn::model::accuracy on the val split, written into the model file;
+//!                   `train` does this itself)
 //!   gnn-train bench --model MODEL.gnn --data DIR [--runs 5]
 
 use lammps_gnn::model::graph::{batch, Graph};
+use lammps_gnn::model::accuracy::{measure_floor, LOAD_FLOOR_TOL};
 use lammps_gnn::model::metrics::evaluate;
 use lammps_gnn::model::Model;
 use lammps_gnn::model::rollout::window_errors;
@@ -191,6 +195,25 @@ fn run(args: &[String]) -> Result<(), String> {
             println!("{}", serde_json::to_string_pretty(&m).unwrap());
             Ok(())
         }
+        "calibrate" => {
+            // the accuracy floor of an existing model on its validation split, written into it
+            let model_path = PathBuf::from(need(args, "--model")?);
+            let model = Model::load(&model_path).map_err(|e| e.to_string())?;
+            let cfg = Config::parse(&model.meta.train_config)?;
+            let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
+            let sp = split(&data, &cfg)?;
+            if sp.val.is_empty() {
+                return Err("the val split is empty".into());
+            }
+            let tol = match arg(args, "--tol") {
+                Some(t) => t.parse::<f64>().map_err(|_| format!("--tol {t}: not a number"))?,
+                None => LOAD_FLOOR_TOL,
+            };
+            let m = measure_floor(&model, &sp.val, tol);
+            lammps_gnn::model::file::update_metrics(&model_path, &m).map_err(|e| e.to_string())?;
+            println!("calibrate: {}: {}", model_path.display(), serde_json::to_string(&m).unwrap());
+            Ok(())
+        }
         "bench" => {
             let model = Model::load(&PathBuf::from(need(args, "--model")?)).map_err(|e| e.to_string())?;
             let cfg = Config::parse(&model.meta.train_config)?;
@@ -214,7 +237,7 @@ fn run(args: &[String]) -> Result<(), String> {
             }
             Ok(())
         }
-        _ => Err("usage: gnn-train train|eval|bench ... (see the source header)".into()),
+        _ => Err("usage: gnn-train train|eval|calibrate|bench ... (see the source header)".into()),
     }
 }
 

@@ -353,7 +353,7 @@ pub unsafe extern "C" fn gnn_model_describe(h: *mut GnnHandle, buf: *mut c_char,
     })
 }
 
-/// Sets a keyword of the learned model: margin, coulomb_tol, max_ratio (values >= 0), shadow
+/// Sets a keyword of the learned model: margin, coulomb_tol, max_ratio (values >= 0), shadow, load_floor
 /// (0 or 1), threads (>= 1; 0 keeps rayon's default).
 ///
 /// # Safety
@@ -371,12 +371,13 @@ pub unsafe extern "C" fn gnn_set_option(h: *mut GnnHandle, name: *const c_char, 
             "max_ratio" if value >= 1.0 => s.trust.max_ratio = value,
             "max_ratio" => return Err(GnnError::Coeff(format!("keyword max_ratio = {value} must be >= 1"))),
             "shadow" => s.trust.shadow = value != 0.0,
+            "load_floor" => s.trust.load_floor = value != 0.0,
             "threads" if value >= 1.0 && value.fract() == 0.0 => {
                 s.pool = Some(rayon::ThreadPoolBuilder::new().num_threads(value as usize).build().map_err(|e| GnnError::Internal(e.to_string()))?);
             }
             "threads" if value == 0.0 => s.pool = None,
             "threads" => return Err(GnnError::Coeff(format!("keyword threads = {value} must be a whole number >= 1"))),
-            other => return Err(GnnError::Coeff(format!("unknown keyword '{other}' (valid: margin, coulomb_tol, max_ratio, shadow, threads)"))),
+            other => return Err(GnnError::Coeff(format!("unknown keyword '{other}' (valid: margin, coulomb_tol, max_ratio, shadow, load_floor, threads)"))),
         }
         Ok(())
     })

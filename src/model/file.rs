@@ -224,7 +224,9 @@ impl Model {
     }
 }
 
-/// Rewrites the figures stored in a model file (weights untouched; written atomically).
+/// Rewrites the figures stored in a model file (weights untouched; written atomically). A
+/// non-finite value is not stored (JSON has no NaN or infinity; a figure that could not be
+/// computed is absent rather than unreadable).
 pub fn update_metrics(path: &Path, metrics: &BTreeMap<String, f64>) -> Result<()> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
@@ -239,7 +241,7 @@ pub fn update_metrics(path: &Path, metrics: &BTreeMap<String, f64>) -> Result<()
         Some(Ok(m)) => m,
         _ => return file_err(path, "model metadata unreadable"),
     };
-    meta.metrics.extend(metrics.iter().map(|(k, v)| (k.clone(), *v)));
+    meta.metrics.extend(metrics.iter().filter(|(_, v)| v.is_finite()).map(|(k, v)| (k.clone(), *v)));
     md.insert("meta".into(), serde_json::to_string(&meta).expect("serialisable"));
     let views: Vec<(String, TensorView)> = st.tensors().into_iter().collect();
     let tmp = path.with_extension("partial");

@@ -94,3 +94,25 @@ pub fn evaluate(graphs: &[Graph], preds: &[Prediction]) -> BTreeMap<String, f64>
     }
     m
 }
+
+/// Per contact of graphs built from data: delta/R_eff (edge feature 0) and the relative error of
+/// the whole contact force, |F_pred - F_true| / |F_true| (normal and tangential parts, which are
+/// orthogonal), for [`super::accuracy::load_floor`].
+pub fn contact_relative_errors(graphs: &[Graph], preds: &[Prediction]) -> (Vec<f64>, Vec<f64>) {
+    let (mut x, mut e) = (vec![], vec![]);
+    for (g, p) in graphs.iter().zip(preds) {
+        let t = g.target_fn.as_ref().expect("graphs from data");
+        for k in 0..t.len() {
+            let (mut err2, mut mag2) = ((p.fn_total[k] - t[k]).powi(2), t[k] * t[k]);
+            if let Some(ft) = &g.target_ft {
+                for d in 0..3 {
+                    err2 += (p.ft[k][d] - ft[[k, d]]).powi(2);
+                    mag2 += ft[[k, d]].powi(2);
+                }
+            }
+            x.push(g.edge_x[[k, 0]]);
+            e.push(if mag2 > 0.0 { (err2 / mag2).sqrt() } else { f64::INFINITY });
+        }
+    }
+    (x, e)
+}

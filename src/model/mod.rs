@@ -1,8 +1,9 @@
 //! The learned contact model: dimensionless contact features ([`features`]), the contact graph
 //! ([`graph`]), the encoder-processor-decoder network ([`network`]), normalisation
-//! ([`normalization`]), the trust envelope ([`envelope`]), the model file ([`file`]) and native
+//! ([`normalization`]), the trust envelope ([`envelope`]) and its accuracy floor ([`accuracy`]), the model file ([`file`]) and native
 //! inference ([`infer`]). Training (feature `train`) is in `crate::train`.
 
+pub mod accuracy;
 pub mod envelope;
 pub mod features;
 pub mod file;

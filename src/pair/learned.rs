@@ -3,7 +3,7 @@
 //! move between the two at any step), then all contacts go through the network at once, and each
 //! contact takes the learned force unless it is untrusted, in which case it keeps the analytic
 //! one (the fallback). Untrusted means: a feature outside the training envelope (widened by
-//! `margin`), a non-finite prediction, a tangential force above (1 + coulomb_tol) mu |F_n|, or a
+//! `margin`) or an overlap below the model's accuracy floor, a non-finite prediction, a tangential force above (1 + coulomb_tol) mu |F_n|, or a
 //! force above `max_ratio` times the analytic one.
 //!
 //! The graph: nodes are particles; on one MPI rank a ghost atom is mapped to the owned atom with
@@ -16,6 +16,7 @@ use crate::contact::{contact_geometry, evaluate, separation, ContactForces, Cont
 use crate::history::{ContactHistory, ListShape};
 use crate::model::features::{edge_features, n_edge_features};
 use crate::model::graph::{node_features, Graph};
+use crate::model::accuracy::LOAD_FLOOR_KEY;
 use crate::model::Model;
 use ndarray::Array2;
 use rustc_hash::FxHashMap;
@@ -32,11 +33,14 @@ pub struct TrustSettings {
     pub max_ratio: f64,
     /// Also compare every trusted learned force with the analytic one.
     pub shadow: bool,
+    /// Treat contacts below the model's accuracy floor (delta/R, `crate::model::accuracy`) as
+    /// outside the envelope.
+    pub load_floor: bool,
 }
 
 impl Default for TrustSettings {
     fn default() -> Self {
-        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false }
+        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false, load_floor: true }
     }
 }
 
@@ -161,6 +165,7 @@ pub unsafe fn compute_learned(
     stats.inference_seconds = t0.elapsed().as_secs_f64();
 
     // 3. trust, fallback, accumulation
+    let floor = if trust.load_floor { model.meta.metrics.get(LOAD_FLOOR_KEY).copied().unwrap_or(0.0) } else { 0.0 };
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
     for (k, c) in contacts.iter().enumerate() {
         let p = pred.as_ref().expect("contacts were predicted");
@@ -168,7 +173,7 @@ pub unsafe fn compute_learned(
         let learned = add3(&scale3(fnl, &c.g.nx), &ftl);
         let a = &c.analytic;
         let mut trusted = true;
-        if !model.envelope.contains(graph.edge_x.row(k), trust.margin) {
+        if !model.envelope.contains(graph.edge_x.row(k), trust.margin) || graph.edge_x[[k, 0]] < floor {
             stats.outside_envelope += 1;
             trusted = false;
         } else if !(fnl.is_finite() && learned.iter().all(|v| v.is_finite())) {

@@ -382,6 +382,13 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
             break;
         }
     }
+    // the accuracy floor of the best model on the validation contacts (crate::model::accuracy)
+    if !sp.val.is_empty() && out.exists() {
+        let best_model = crate::model::Model::load(out).map_err(|e| e.to_string())?;
+        let m = crate::model::accuracy::measure_floor(&best_model, &sp.val, crate::model::accuracy::LOAD_FLOOR_TOL);
+        log(&format!("accuracy floor: delta/R >= {:.4e} ({:.1}% of the validation contacts below it)", m[crate::model::accuracy::LOAD_FLOOR_KEY], 100.0 * m["val_below_load_floor_fraction"]));
+        crate::model::file::update_metrics(out, &m).map_err(|e| e.to_string())?;
+    }
     Ok(Report {
         epochs,
         best_epoch,
