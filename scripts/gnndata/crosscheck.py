@@ -39,7 +39,6 @@ coordination, force distribution); with --readme the tables into README.md.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -53,7 +52,7 @@ import numpy as np
 
 from .dumps import read_atoms, read_local
 from .procs import child_dies_with_parent, run_lmp
-from .readme import update_readme
+from .results import publish
 from .validate import stress_deviation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -319,13 +318,7 @@ def main(argv=None) -> int:
                       "oblique_spin_max": g(res["oblique"], "spin_rel_diff"),
                       "oblique_undamped_spin_max": g(res["oblique_undamped"], "spin_rel_diff")}
     res["seconds"] = time.perf_counter() - t0
-    for path, text in [(out / "crosscheck.json", json.dumps(res, indent=1)), (out / "crosscheck.md", markdown(res))]:
-        tmp = path.with_name(path.name + ".partial")
-        tmp.write_text(text)
-        tmp.replace(path)
-    print(markdown(res))
-    if a.readme:
-        update_readme(ROOT / "README.md", markdown(res), "crosscheck")
+    publish(out, "crosscheck", res, markdown(res), "crosscheck" if a.readme else None)
     return 0
 
 

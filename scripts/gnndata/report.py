@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .procs import run_lmp
-from .readme import update_readme
+from .results import update_readme
 from .validate import stress_deviation
 
 ROOT = Path(__file__).resolve().parents[2]

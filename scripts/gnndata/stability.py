@@ -45,7 +45,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from .procs import run_lmp
-from .readme import update_readme
+from .results import publish
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "stability"
@@ -330,13 +330,7 @@ def main(argv=None) -> int:
                       "dt_warning_ok": sum(c["dt_warning_ok"] for c in cs),
                       "run_seconds": sum(v.get("seconds", 0.0) for c in cs for v in c["styles"].values())}
     res["seconds"] = time.perf_counter() - t0
-    for path, text in [(out / "stability.json", json.dumps(res, indent=1)), (out / "stability.md", markdown(res))]:
-        tmp = path.with_name(path.name + ".partial")
-        tmp.write_text(text)
-        tmp.replace(path)
-    print(markdown(res))
-    if a.readme:
-        update_readme(ROOT / "README.md", markdown(res), "stability")
+    publish(out, "stability", res, markdown(res), "stability" if a.readme else None)
     print(f"stability: {out / 'stability.json'}, {out / 'stability.md'} in {res['seconds']:.0f} s")
     return 0
 
