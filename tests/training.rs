@@ -47,13 +47,16 @@ fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
     let out = dir.join("small.gnn");
     let mut lines = vec![];
     let rep = train(&set, &cfg, CONFIG, &out, "test", None, &mut |l| lines.push(l.to_string())).unwrap();
-    assert_eq!(lines.len(), rep.epochs, "one progress line per epoch: {lines:?}");
+    assert_eq!(lines.iter().filter(|l| l.starts_with("epoch")).count(), rep.epochs, "one progress line per epoch: {lines:?}");
+    assert!(lines.last().unwrap().starts_with("accuracy floor: delta/R >= "), "the floor is measured last: {lines:?}");
     assert!(rep.last_train_loss < 0.2 * rep.first_train_loss, "loss fell: {:?}", rep.history);
     let model = Model::load(&out).unwrap();
     assert_eq!(model.meta.arch.message_passing, 1);
     assert_eq!(model.meta.dim, 3);
     assert!(model.meta.analytic.starts_with("hertz/material"), "{}", model.meta.analytic);
     assert_eq!(model.meta.dataset_manifest_sha256.len(), 64);
+    let floor = model.meta.metrics[lammps_gnn::model::accuracy::LOAD_FLOOR_KEY];
+    assert!(floor > 0.0 && floor.is_finite(), "the accuracy floor is stored: {floor}");
 
     let sp = split(&set, &cfg).unwrap();
     let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);

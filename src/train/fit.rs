@@ -386,7 +386,12 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     if !sp.val.is_empty() && out.exists() {
         let best_model = crate::model::Model::load(out).map_err(|e| e.to_string())?;
         let m = crate::model::accuracy::measure_floor(&best_model, &sp.val, crate::model::accuracy::LOAD_FLOOR_TOL);
-        log(&format!("accuracy floor: delta/R >= {:.4e} ({:.1}% of the validation contacts below it)", m[crate::model::accuracy::LOAD_FLOOR_KEY], 100.0 * m["val_below_load_floor_fraction"]));
+        let floor = m[crate::model::accuracy::LOAD_FLOOR_KEY];
+        if floor == crate::model::accuracy::NOTHING_TRUSTED {
+            log("accuracy floor: delta/R >= none: no bin of validation contacts is accurate enough, pair gnn will trust no contact (pair_style keyword load_floor no overrides)");
+        } else {
+            log(&format!("accuracy floor: delta/R >= {floor:.4e} ({:.1}% of the validation contacts below it)", 100.0 * m["val_below_load_floor_fraction"]));
+        }
         crate::model::file::update_metrics(out, &m).map_err(|e| e.to_string())?;
     }
     Ok(Report {
