@@ -211,15 +211,18 @@ def compression(codes: list[dict], out: Path, n: int, strain: float) -> dict:
         m["force_over_mean_quantiles"] = {q: float(np.quantile(f / f.mean(), q)) for q in (0.1, 0.5, 0.9, 0.99)}
         res["codes"][k] = m
     res["tracked_ids"] = [int(i) for i in tracked]
-    plot_compression(raw, out)
+    # the strain of each snapshot, from the series (step -> strain)
+    ser = ref["series"]
+    res["snapshot_strains"] = [float(np.interp(st, ser[:, 0], ser[:, 2])) for st in ref["atoms"].steps]
+    plot_compression(raw, res, out)
     return res
 
 
-def plot_compression(raw: dict, out: Path) -> None:
+def plot_compression(raw: dict, res: dict, out: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    fig, ax = plt.subplots(1, 4, figsize=(20, 4.2))
     for k, r in raw.items():
         s = r["series"]
         ax[0].plot(s[:, 2], s[:, 3], label=k, lw=1.2 if k == "liggghts" else 0.9, ls="-" if k == "liggghts" else "--")
@@ -230,6 +233,11 @@ def plot_compression(raw: dict, out: Path) -> None:
     ax[0].set(xlabel="axial strain", ylabel="axial stress [Pa]", title="stress-strain")
     ax[1].set(xlabel="axial strain", ylabel="coordination number", title="coordination")
     ax[2].set(xlabel="|F_n| / mean", ylabel="density", yscale="log", title="normal contact forces at the end")
+    styles = ["-", "--", ":", "-."]
+    for n, (k, m) in enumerate((k, m) for k, m in res["codes"].items() if k != "liggghts"):
+        for q, (pid, d) in enumerate(m["tracked"].items()):
+            ax[3].plot(res["snapshot_strains"], d, ls=styles[n % 4], color=f"C{q}", label=f"{k}, id {pid}" if n == 0 or q == 0 else None)
+    ax[3].set(xlabel="axial strain", ylabel="distance to LIGGGHTS [mean diameters]", title="tracked particles")
     for a in ax:
         a.legend(fontsize=8)
     fig.tight_layout()
@@ -277,6 +285,11 @@ def markdown(res: dict) -> str:
                          f"{m['final_axial_stress']:.6g} | {m['coordination_max_abs_dev']:.3f} | {m['final_coordination']:.3f} | "
                          f"{min(m['npmncf_pearson']):.5f} | {q[0.5]:.3f} / {q[0.9]:.3f} / {q[0.99]:.3f} | "
                          f"{m['position_max_dev_diam']:.2e} / {m['position_rms_dev_diam']:.2e} |")
+    if "compression" in res:
+        c = res["compression"]
+        worst = ", ".join(f"{k} {max(max(d) for d in m['tracked'].values()):.2e}" for k, m in c["codes"].items() if k != "liggghts")
+        lines += ["", f"Tracked particles (ids {', '.join(map(str, c['tracked_ids']))}), largest distance to their LIGGGHTS "
+                  f"positions over the snapshots, in mean diameters: {worst}. Plots: compression.png."]
     s = res["summary"]
     lines += ["", f"Worst head-on difference (pair granular vs LIGGGHTS): restitution {s['head_on_restitution_max']:.1e}, "
               f"contact duration {s['head_on_contact_time_max']:.1e}; worst oblique spin difference {s['oblique_spin_max']:.1e} "
