@@ -25,8 +25,8 @@ along the line of centres at first contact) and the contact duration (first to l
 centre distance is below the sum of the radii, the crossings interpolated linearly between
 steps); oblique impacts: the spin of sphere 1 after.
 Compression (compress.liggghts and its twin compress.lammps): an unseen packing made by LAMMPS
-(uniaxial/pack.in, seed 43) compressed along z in its periodic box by each code; compared with
-LIGGGHTS: the axial stress-strain curve (max and mean relative deviation where the stress exceeds
+(report.make_packings: uniaxial/pack.in, seed 43) compressed along z in its periodic box by
+each code; compared with LIGGGHTS: the axial stress-strain curve (max and mean relative deviation where the stress exceeds
 10% of its final value), the coordination number against strain (max absolute deviation), the
 distribution of normal contact force over its mean at the end (quantiles), NPMNCF per particle
 (each particle's largest normal contact force over the mean, Pearson between the codes at every
@@ -40,10 +40,9 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import platform
 import shutil
-import subprocess
+import re
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -51,13 +50,15 @@ from pathlib import Path
 import numpy as np
 
 from .dumps import read_atoms, read_local
-from .procs import child_dies_with_parent, run_lmp
+from .procs import run_lmp
+from .report import make_packings
 from .results import publish
 from .validate import stress_deviation
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "liggghts"
 R, RHO, NU = 0.5e-3, 2500.0, 0.3
+PACKING_SEED = 43  # the compressed packing: a seed no training run and no report used
 
 HEAD_ON = [dict(v=v, e=e, E=E) for E in (7e10, 1e7) for v in (0.01, 0.1, 1.0) for e in (0.5, 0.7, 0.95)]
 OBLIQUE = [dict(v=1.0, e=0.7, E=7e10, b=0.1, mu=0.5, regime="sticking"),
@@ -74,15 +75,11 @@ def hertz_contact_time(v: float, E: float) -> float:
 
 
 def run_liggghts(deck: Path, cwd: Path, vars_: dict) -> None:
-    cmd = ["liggghts", "-in", str(deck), "-log", "log.liggghts", "-screen", "none", "-echo", "none"]
-    for k, v in vars_.items():
-        cmd += ["-var", k, str(v)]
-    p = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, preexec_fn=child_dies_with_parent,
-                       env=dict(os.environ, OMP_NUM_THREADS="1"))
-    log = (cwd / "log.liggghts").read_text(errors="replace") if (cwd / "log.liggghts").exists() else ""
-    if p.returncode != 0 or "ERROR" in log:
-        err = [l for l in (log + p.stdout + p.stderr).splitlines() if "ERROR" in l]
-        raise RuntimeError(f"liggghts {deck.name} failed: {err[-1] if err else p.stderr[-500:]}")
+    """Runs LIGGGHTS (procs.run_lmp with exe liggghts, no echo); an ERROR line in its log fails too."""
+    run_lmp(deck, cwd, "log.liggghts", vars_, exe="liggghts", args=("-echo", "none"))
+    err = re.findall(r"^ERROR.*$", (cwd / "log.liggghts").read_text(errors="replace"), re.M)
+    if err:
+        raise RuntimeError(f"liggghts {deck.name} failed: {err[-1]}")
 
 
 def impact_measures(track: Path, b: float) -> dict:
@@ -130,19 +127,6 @@ def impact(case: dict, codes: list[dict], out: Path, damped: bool = True) -> dic
     return res
 
 
-def make_packing(out: Path, n: int) -> Path:
-    """An unseen packing (pack.in, seed 43) of n spheres, made once."""
-    d = out / "packing"
-    d.mkdir(parents=True, exist_ok=True)
-    data = d / "packing.data"
-    if not data.exists():
-        uni = ROOT / "lammps-inputs" / "uniaxial"
-        run_lmp(uni / "pack.in", d, "pack.log", {"decks": uni, "model": "hertz_cr", "E": 1e7, "nu": NU, "e": 0.5, "mu": 0.5,
-                                               "density": RHO, "rmin": 0.4e-3, "rmax": 0.6e-3, "dim": 3, "n": n, "seed": 43,
-                                               "out": "packing"}, nocite=True)
-    return data
-
-
 def npmncf(frames, s: int, ids: np.ndarray) -> np.ndarray:
     """NPMNCF of every particle (in `ids` order) in local frame s: its largest |F_n| over the mean
     |F_n| of all contacts (0 for a particle without contact)."""
@@ -158,7 +142,7 @@ def npmncf(frames, s: int, ids: np.ndarray) -> np.ndarray:
 
 
 def compression(codes: list[dict], out: Path, n: int, strain: float) -> dict:
-    data = make_packing(out, n)
+    data = make_packings(out, n, [1], seed=PACKING_SEED)[1]
     d0 = out / "compression"
     res = {"n": n, "strain": strain, "codes": {}}
     raw = {}

@@ -23,11 +23,13 @@ def child_dies_with_parent() -> None:
         pass
 
 
-def run_lmp(deck: Path, cwd: Path, log: str, vars_: dict, env: dict | None = None, nocite: bool = False) -> dict:
+def run_lmp(deck: Path, cwd: Path, log: str, vars_: dict, env: dict | None = None, nocite: bool = False,
+            exe: str = "lmp", args: tuple[str, ...] = ()) -> dict:
     """Runs `lmp -in deck` in `cwd` with `-var` for each of `vars_`, one OpenMP thread, as a child
     that dies with this process. Returns its wall time [s] and peak resident memory [MB] (the
-    child's own rusage); raises RuntimeError with LAMMPS's last `ERROR` line on failure."""
-    cmd = ["lmp", "-in", str(deck), "-log", log, "-screen", "none"] + (["-nocite"] if nocite else [])
+    child's own rusage); raises RuntimeError with LAMMPS's last `ERROR` line on failure. `exe`
+    runs another code with LAMMPS's command line (liggghts), `args` are added to it."""
+    cmd = [exe, "-in", str(deck), "-log", log, "-screen", "none", *args] + (["-nocite"] if nocite else [])
     for k, v in vars_.items():
         cmd += ["-var", k, str(v)]
     with tempfile.TemporaryFile() as out:

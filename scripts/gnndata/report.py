@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .procs import run_lmp
-from .results import update_readme
+from .results import fmt, update_readme
 from .validate import stress_deviation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -89,13 +89,13 @@ def final_positions(d: Path, tag: str) -> tuple[np.ndarray, float]:
     return pos, float(2 * c["radius"][-1].mean())
 
 
-def make_packings(out: Path, n: int, factors: list[int]) -> dict[int, Path]:
-    """The base packing (pack.in) and its replicas."""
+def make_packings(out: Path, n: int, factors: list[int], seed: int = SEED) -> dict[int, Path]:
+    """The base packing (pack.in, in OUT/packing, made once) and its replicas."""
     base = out / "packing"
     base.mkdir(parents=True, exist_ok=True)
     data = base / "packing.data"
     if not data.exists():
-        lmp(DECKS / "pack.in", base, "pack.log", {**COMMON, "dim": 3, "n": n, "seed": SEED, "out": "packing"})
+        lmp(DECKS / "pack.in", base, "pack.log", {**COMMON, "dim": 3, "n": n, "seed": seed, "out": "packing"})
     files = {}
     for f in factors:
         if f == 1:
@@ -241,10 +241,6 @@ def main(argv=None) -> int:
         update_readme(ROOT / "README.md", markdown(res), "report")
     print(f"report: {out / 'report.json'}, {out / 'report.md'}, {out / 'error_vs_time.png'} in {res['seconds']:.0f} s")
     return 0
-
-
-def fmt(v, spec=".3g"):
-    return "n/a" if v is None else format(v, spec)
 
 
 def markdown(res: dict) -> str:

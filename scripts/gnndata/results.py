@@ -7,6 +7,11 @@ import json
 from pathlib import Path
 
 
+def fmt(v, spec=".3g") -> str:
+    """A figure for a table: `spec`-formatted, or n/a for None."""
+    return "n/a" if v is None else format(v, spec)
+
+
 def write_atomic(path: Path, text: str) -> None:
     """Writes `text` to `path` through a temporary file renamed into place."""
     tmp = path.with_name(path.name + ".partial")

@@ -45,7 +45,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from .procs import run_lmp
-from .results import publish
+from .results import fmt, publish
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "stability"
@@ -255,10 +255,6 @@ def run_case(case: dict, sty: list[dict], out: Path) -> dict:
     res["dt_warning_ok"] = all(v.get("dt_warnings") == (1 if case.get("dt_warn") else 0)
                                for k, v in res["styles"].items() if k != "granular" and v["outcome"] != "n/a")
     return res
-
-
-def fmt(v, spec=".3g"):
-    return "n/a" if v is None else format(v, spec)
 
 
 def markdown(res: dict) -> str:
