@@ -95,11 +95,12 @@ fn write_parity(dir: &Path, model: &Model, graphs: &[&Graph]) -> Result<(), Stri
     std::fs::write(dir.join("parity.csv"), csv).map_err(|e| e.to_string())
 }
 
-fn selected<'a>(which: &str, s: &lammps_gnn::train::fit::Splits<'a>) -> Vec<&'a Graph> {
+/// The graphs of one split and its runs with a window.
+fn selected<'a>(which: &str, s: &lammps_gnn::train::fit::Splits<'a>) -> (Vec<&'a Graph>, Vec<usize>) {
     match which {
-        "train" => s.train.clone(),
-        "val" => s.val.clone(),
-        _ => s.test.clone(),
+        "train" => (s.train.clone(), s.train_windows.clone()),
+        "val" => (s.val.clone(), s.val_windows.clone()),
+        _ => (s.test.clone(), s.test_windows.clone()),
     }
 }
 
@@ -154,36 +155,28 @@ fn run(args: &[String]) -> Result<(), String> {
             let model_path = PathBuf::from(need(args, "--model")?);
             let model = Model::load(&model_path).map_err(|e| e.to_string())?;
             let cfg = Config::parse(&model.meta.train_config)?;
-            let m = if let Some(run) = arg(args, "--run") {
-                let data = load_run(Path::new(&run), &cfg.select)?;
-                let gs: Vec<&Graph> = data.runs[0].graphs.iter().collect();
-                let ws: Vec<usize> = if data.runs[0].window.is_some() { vec![0] } else { vec![] };
-                let m = figures(&model, &gs, &data, &ws);
-                if let Some(dir) = arg(args, "--out") {
-                    write_parity(&PathBuf::from(dir), &model, &gs)?;
-                }
-                m
+            // one converted run (all its snapshots and its window), or a split of a data set
+            let run = arg(args, "--run");
+            let data = match &run {
+                Some(r) => load_run(Path::new(r), &cfg.select)?,
+                None => load(&PathBuf::from(need(args, "--data")?), &cfg.select)?,
+            };
+            let sp;
+            let (gs, ws) = if run.is_some() {
+                (data.runs[0].graphs.iter().collect(), if data.runs[0].window.is_some() { vec![0] } else { vec![] })
             } else {
-                let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
-                let sp = split(&data, &cfg)?;
+                sp = split(&data, &cfg)?;
                 let which = arg(args, "--split").unwrap_or_else(|| "test".into());
-                let gs = selected(&which, &sp);
+                let (gs, ws) = selected(&which, &sp);
                 if gs.is_empty() {
                     return Err(format!("the {which} split is empty"));
                 }
-                let ws = match which.as_str() {
-                    "train" => &sp.train_windows,
-                    "val" => &sp.val_windows,
-                    _ => &sp.test_windows,
-                };
-                let m = figures(&model, &gs, &data, ws);
-                if let Some(dir) = arg(args, "--out") {
-                    write_parity(&PathBuf::from(dir), &model, &gs)?;
-                }
-                m
+                (gs, ws)
             };
+            let m = figures(&model, &gs, &data, &ws);
             if let Some(dir) = arg(args, "--out") {
                 let dir = PathBuf::from(dir);
+                write_parity(&dir, &model, &gs)?;
                 std::fs::write(dir.join("metrics.json"), serde_json::to_string_pretty(&m).unwrap()).map_err(|e| e.to_string())?;
                 let py = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
                 let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/plot_parity.py");
