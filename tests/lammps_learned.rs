@@ -202,31 +202,13 @@ run 1
 /// at another timestep is refused with a clear error, a run at that timestep goes.
 #[test]
 fn rollout_trained_model_refuses_another_timestep() {
-    const ROLLOUT: &str = r#"
-[select]
-dim = 3
-model = "hertz_cr"
-friction = true
-[split]
-val_seeds = [14]
-[model]
-latent = 16
-depth = 2
-message_passing = 0
-[train]
-epochs = 2
-batch_graphs = 2
-seed = 3
-threads = 1
-rollout_steps = 2
-rollout_weight = 0.01
-"#;
+    let text = tiny_config(0, "epochs = 2\nbatch_graphs = 2\nseed = 3\nthreads = 1\nrollout_steps = 2\nrollout_weight = 0.01");
     let data = tiny_training_data();
-    let cfg = Config::parse(ROLLOUT).unwrap();
+    let cfg = Config::parse(&text).unwrap();
     let set = load(&data, &cfg.select).unwrap();
     let dir = scratch("learned_rollout_dt");
     let out = dir.join("rollout.gnn");
-    train(&set, &cfg, ROLLOUT, &out, "test", None, &mut |_| {}).unwrap();
+    train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
     let model = lammps_gnn::model::Model::load(&out).unwrap();
     assert!(model.meta.rollout_trained);
     let dt = model.meta.metrics["rollout_dt_min"];

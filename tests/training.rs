@@ -19,34 +19,20 @@ fn data() -> &'static PathBuf {
     DIR.get_or_init(tiny_training_data)
 }
 
-const CONFIG: &str = r#"
-[select]
-dim = 3
-model = "hertz_cr"
-friction = true
-[split]
-val_seeds = [14]
-[model]
-latent = 16
-depth = 2
-message_passing = 1
-[train]
-epochs = 12
-batch_graphs = 2
-lr = 3e-3
-patience = 50
-seed = 7
-threads = 1
-"#;
+/// M = 1, 12 epochs.
+fn config() -> String {
+    tiny_config(1, "epochs = 12\nbatch_graphs = 2\nlr = 3e-3\npatience = 50\nseed = 7\nthreads = 1")
+}
 
 #[test]
 fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
-    let cfg = Config::parse(CONFIG).unwrap();
+    let text = config();
+    let cfg = Config::parse(&text).unwrap();
     let set = load(data(), &cfg.select).unwrap();
     let dir = scratch("training_small");
     let out = dir.join("small.gnn");
     let mut lines = vec![];
-    let rep = train(&set, &cfg, CONFIG, &out, "test", None, &mut |l| lines.push(l.to_string())).unwrap();
+    let rep = train(&set, &cfg, &text, &out, "test", None, &mut |l| lines.push(l.to_string())).unwrap();
     assert_eq!(lines.iter().filter(|l| l.starts_with("epoch")).count(), rep.epochs, "one progress line per epoch: {lines:?}");
     assert!(lines.last().unwrap().starts_with("accuracy floor: delta/R >= "), "the floor is measured last: {lines:?}");
     assert!(rep.last_train_loss < 0.2 * rep.first_train_loss, "loss fell: {:?}", rep.history);
@@ -73,7 +59,7 @@ fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
 
 #[test]
 fn training_is_reproducible_with_a_seed() {
-    let text = CONFIG.replace("epochs = 12", "epochs = 2");
+    let text = config().replace("epochs = 12", "epochs = 2");
     let cfg = Config::parse(&text).unwrap();
     let set = load(data(), &cfg.select).unwrap();
     let dir = scratch("training_seed");
@@ -91,14 +77,14 @@ fn training_is_reproducible_with_a_seed() {
 fn command_line_trains_and_evaluates_with_a_parity_plot() {
     let dir = scratch("training_cli");
     let cfg = dir.join("cfg.toml");
-    std::fs::write(&cfg, CONFIG.replace("epochs = 12", "epochs = 3").replace("val_seeds = [14]", "val_seeds = [14]\ntest_seeds = [11]\n").replace("[split]\n", "[split]\n")).unwrap();
+    std::fs::write(&cfg, config().replace("epochs = 12", "epochs = 3").replace("val_seeds = [14]", "val_seeds = [14]\ntest_seeds = [11]\n").replace("[split]\n", "[split]\n")).unwrap();
     // test split = seed 11 leaves no training run: refused with a message
     let bin = PathBuf::from(env!("CARGO_BIN_EXE_gnn-train"));
     let o = Command::new(&bin).args(["train", "--data", data().to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--out", dir.join("m.gnn").to_str().unwrap()]).output().unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("the split leaves no training or no validation run"), "{}", String::from_utf8_lossy(&o.stderr));
 
-    std::fs::write(&cfg, CONFIG.replace("epochs = 12", "epochs = 3")).unwrap();
+    std::fs::write(&cfg, config().replace("epochs = 12", "epochs = 3")).unwrap();
     let model = dir.join("m.gnn");
     let o = Command::new(&bin).args(["train", "--data", data().to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--out", model.to_str().unwrap()]).output().unwrap();
     let t = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
@@ -120,40 +106,20 @@ fn command_line_trains_and_evaluates_with_a_parity_plot() {
 
 /// The config of the rollout tests: M = 0, trained from positions alone (no force loss) with the
 /// multi-step loss on the windows of the tiny runs.
-const ROLLOUT_CONFIG: &str = r#"
-[select]
-dim = 3
-model = "hertz_cr"
-friction = true
-[split]
-val_seeds = [14]
-[model]
-latent = 16
-depth = 2
-message_passing = 0
-[train]
-epochs = 10
-batch_graphs = 2
-lr = 3e-3
-patience = 50
-seed = 3
-threads = 1
-force_weight = 0.0
-rollout_steps = 3
-rollout_weight = 1.0
-rollout_decay = 0.5
-rollout_batch = 1
-"#;
+fn rollout_config() -> String {
+    tiny_config(0, "epochs = 10\nbatch_graphs = 2\nlr = 3e-3\npatience = 50\nseed = 3\nthreads = 1\nforce_weight = 0.0\nrollout_steps = 3\nrollout_weight = 1.0\nrollout_decay = 0.5\nrollout_batch = 1")
+}
 
 #[test]
 fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     use lammps_gnn::model::rollout::{rollout, window_errors};
     use lammps_gnn::train::fit::tch_rollout;
-    let cfg = Config::parse(ROLLOUT_CONFIG).unwrap();
+    let text = rollout_config();
+    let cfg = Config::parse(&text).unwrap();
     let set = load(data(), &cfg.select).unwrap();
     let dir = scratch("training_rollout");
     let out = dir.join("rollout.gnn");
-    let rep = train(&set, &cfg, ROLLOUT_CONFIG, &out, "test", None, &mut |_| {}).unwrap();
+    let rep = train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
     assert!(rep.last_train_loss < 0.5 * rep.first_train_loss, "rollout loss fell: {:?}", rep.history);
     let model = Model::load(&out).unwrap();
     assert!(model.meta.rollout_trained, "the file says the model was trained on rollouts");

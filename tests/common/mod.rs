@@ -145,25 +145,20 @@ pub fn tiny_training_data() -> PathBuf {
     out
 }
 
-/// Training settings of the small test model (3D Hertz-Mindlin with friction, M = 1, latent 16).
-pub const TINY_MODEL_CONFIG: &str = r#"
-[select]
-dim = 3
-model = "hertz_cr"
-friction = true
-[split]
-val_seeds = [14]
-[model]
-latent = 16
-depth = 2
-message_passing = 1
-[train]
-epochs = 15
-batch_graphs = 2
-lr = 3e-3
-seed = 3
-threads = 1
-"#;
+/// A training configuration for the tiny data set: 3D Hertz-Mindlin with friction, validation
+/// run seed 14, latent 16, depth 2, `message_passing` rounds, and the `[train]` keys `train`
+/// (one `key = value` per line).
+pub fn tiny_config(message_passing: usize, train: &str) -> String {
+    format!(
+        "\n[select]\ndim = 3\nmodel = \"hertz_cr\"\nfriction = true\n[split]\nval_seeds = [14]\n[model]\nlatent = 16\ndepth = 2\nmessage_passing = {message_passing}\n[train]\n{}\n",
+        train.trim()
+    )
+}
+
+/// Training settings of the small test model (M = 1).
+pub fn tiny_model_config() -> String {
+    tiny_config(1, "epochs = 15\nbatch_graphs = 2\nlr = 3e-3\nseed = 3\nthreads = 1")
+}
 
 /// A small model trained here (tch, feature `train`) on the tiny data set, in
 /// target/lammps-tests/`name`/tiny.gnn.
@@ -171,9 +166,10 @@ threads = 1
 pub fn tiny_model(name: &str) -> PathBuf {
     use lammps_gnn::train::{data::load, fit::train, Config};
     let data = tiny_training_data();
-    let cfg = Config::parse(TINY_MODEL_CONFIG).unwrap();
+    let text = tiny_model_config();
+    let cfg = Config::parse(&text).unwrap();
     let set = load(&data, &cfg.select).unwrap();
     let out = scratch(name).join("tiny.gnn");
-    train(&set, &cfg, TINY_MODEL_CONFIG, &out, "test", None, &mut |_| {}).unwrap();
+    train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
     out
 }
