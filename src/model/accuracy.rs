@@ -26,9 +26,8 @@ pub const LOAD_FLOOR_BINS: usize = 20;
 /// tolerance `tol`: the metrics to store in its file (the floor, the tolerance, and the fraction
 /// of these contacts below the floor).
 pub fn measure_floor(model: &super::Model, graphs: &[&super::graph::Graph], tol: f64) -> std::collections::BTreeMap<String, f64> {
-    let owned: Vec<super::graph::Graph> = graphs.iter().map(|g| (*g).clone()).collect();
-    let preds: Vec<_> = owned.iter().map(|g| model.predict(g)).collect();
-    let (x, e) = super::metrics::contact_relative_errors(&owned, &preds);
+    let preds: Vec<_> = graphs.iter().map(|g| model.predict(g)).collect();
+    let (x, e) = super::metrics::contact_relative_errors(graphs, &preds);
     let floor = load_floor(&x, &e, LOAD_FLOOR_BINS, tol);
     let below = x.iter().filter(|&&v| v < floor).count() as f64 / x.len().max(1) as f64;
     std::collections::BTreeMap::from([

@@ -98,7 +98,7 @@ pub fn evaluate(graphs: &[Graph], preds: &[Prediction]) -> BTreeMap<String, f64>
 /// Per contact of graphs built from data: delta/R_eff (edge feature 0) and the relative error of
 /// the whole contact force, |F_pred - F_true| / |F_true| (normal and tangential parts, which are
 /// orthogonal), for [`super::accuracy::load_floor`].
-pub fn contact_relative_errors(graphs: &[Graph], preds: &[Prediction]) -> (Vec<f64>, Vec<f64>) {
+pub fn contact_relative_errors(graphs: &[&Graph], preds: &[Prediction]) -> (Vec<f64>, Vec<f64>) {
     let (mut x, mut e) = (vec![], vec![]);
     for (g, p) in graphs.iter().zip(preds) {
         let t = g.target_fn.as_ref().expect("graphs from data");
