@@ -20,7 +20,7 @@ fn static_force(m: &ContactModel, radi: f64, radj: f64, delta: f64) -> (Vec3, f6
     let s = pair([0.0; 3], [-(radi + radj - delta), 0.0, 0.0], [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3], radi, radj, 1.0);
     let sep = separation(&s.xi, &s.xj, s.radi, s.radj);
     assert!(sep.touching());
-    let g = contact_geometry(&s, &sep, m.needs_contact_radius);
+    let g = contact_geometry(&s, &sep, m.geometry);
     let mut h = vec![0.0; m.history_len()];
     assert!((g.delta - delta).abs() <= 1e-15 * (radi + radj) * 4.0);
     (evaluate(m, &g, &mut h, true, 1e-6).force, g.delta)
@@ -68,7 +68,7 @@ fn binary_impact(m: &ContactModel, v0: f64, radius: f64, mass: f64, dt_per_tc: f
         if !sep.touching() {
             return 0.0;
         }
-        let g = contact_geometry(&s, &sep, m.needs_contact_radius);
+        let g = contact_geometry(&s, &sep, m.geometry);
         let mut h = vec![0.0; m.history_len()];
         -evaluate(m, &g, &mut h, true, dt).force[0] // force on the left sphere i
     };
@@ -173,7 +173,72 @@ fn history_models() -> Vec<ContactModel> {
         model("hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5"),
         model("hertz 1e6 1e3 damping viscoelastic tangential linear_history 85 0.0 0.7"),
         model("hooke 300 20 damping velocity tangential linear_nohistory 0.5 0.4 limit_damping"),
+        model(LIGGGHTS_LAW),
     ]
+}
+
+/// LIGGGHTS 3.8's friction law on glass-like beads (the last of [`history_models`]).
+const LIGGGHTS_LAW: &str = "hertz/material 7e10 0.7 0.3 damping coeff_restitution tangential mindlin/liggghts NULL 0.9075 0.5";
+/// The same with LAMMPS's mindlin.
+const LAMMPS_LAW: &str = "hertz/material 7e10 0.7 0.3 damping coeff_restitution tangential mindlin NULL 0.9075 0.5";
+
+/// A pair of 0.5 mm spheres along x with overlap `delta`, i moving with `vi` and spinning with
+/// `wi`, `wj`; its geometry for model `m`.
+fn glass_pair(m: &ContactModel, delta: f64, vi: Vec3, wi: Vec3, wj: Vec3) -> lammps_gnn::contact::ContactGeometry {
+    let r = 0.5e-3;
+    let s = pair([0.0; 3], [-(2.0 * r - delta), 0.0, 0.0], vi, [0.0; 3], wi, wj, r, r, 1.3e-6 / 2.0);
+    let sep = separation(&s.xi, &s.xj, r, r);
+    contact_geometry(&s, &sep, m.geometry)
+}
+
+#[test]
+fn liggghts_friction_law_takes_the_contact_point_velocity() {
+    // LIGGGHTS: v_tr = v_t - ((R_i - delta/2) w_i + (R_j - delta/2) w_j) x n; LAMMPS: full radii.
+    let (lig, lmp) = (model(LIGGGHTS_LAW), model(LAMMPS_LAW));
+    assert!(lig.geometry.contact_point_lever && !lmp.geometry.contact_point_lever);
+    let (delta, wi, wj) = (2e-6, [10.0, -300.0, 700.0], [-50.0, 40.0, 200.0]);
+    let (gl, gm) = (glass_pair(&lig, delta, [0.01, 0.2, -0.1], wi, wj), glass_pair(&lmp, delta, [0.01, 0.2, -0.1], wi, wj));
+    let shift = cross3(&scale3(0.5 * gm.delta, &add3(&wi, &wj)), &gm.nx);
+    for k in 0..3 {
+        assert!((gl.vtr[k] - (gm.vtr[k] + shift[k])).abs() <= 1e-12 * len3(&gm.vtr), "{:?} vs {:?} + {shift:?}", gl.vtr, gm.vtr);
+    }
+    // without spin both codes' kinematics, and from zero history while sticking their forces, agree
+    let (gl, gm) = (glass_pair(&lig, delta, [0.0, 1e-3, 0.0], [0.0; 3], [0.0; 3]), glass_pair(&lmp, delta, [0.0, 1e-3, 0.0], [0.0; 3], [0.0; 3]));
+    let (mut hl, mut hm) = (vec![0.0; 3], vec![0.0; 3]);
+    let (cl, cm) = (evaluate(&lig, &gl, &mut hl, true, 1e-8), evaluate(&lmp, &gm, &mut hm, true, 1e-8));
+    assert!(len3(&cm.ft) < 0.5 * cm.fn_total, "the case sticks: {:?} vs Fn {}", cm.ft, cm.fn_total);
+    for k in 0..3 {
+        assert!((cl.ft[k] - cm.ft[k]).abs() <= 1e-12 * len3(&cm.ft), "{:?} vs {:?}", cl.ft, cm.ft);
+        assert!((hl[k] - hm[k]).abs() <= 1e-12 * len3(&hm.as_slice().try_into().unwrap()));
+    }
+}
+
+#[test]
+fn liggghts_friction_law_slides_without_damping() {
+    // A stored displacement far beyond the cap: the force is mu |F_n| along -xi, with no damping
+    // (the same with x_gamma_t = 0), and xi is cut back to the capped spring; LAMMPS's mindlin caps
+    // spring plus damping instead, so its force points along neither alone.
+    let lig = model(LIGGGHTS_LAW);
+    let undamped = model(&LIGGGHTS_LAW.replace("NULL 0.9075", "NULL 0"));
+    let g = glass_pair(&lig, 2e-6, [0.0, 0.0, 0.3], [0.0; 3], [0.0; 3]);
+    let hist = [0.0, -2e-6, 0.0]; // spring about 2.4 mu |F_n|, sliding across it at 0.3 m/s
+    let (mut h1, mut h2) = (hist.to_vec(), hist.to_vec());
+    let c = evaluate(&lig, &g, &mut h1, true, 1e-8);
+    let c0 = evaluate(&undamped, &g, &mut h2, true, 1e-8);
+    let mu_fn = 0.5 * c.fn_total.abs();
+    assert!((len3(&c.ft) - mu_fn).abs() <= 1e-12 * mu_fn, "|Ft| = {} vs mu |Fn| = {mu_fn}", len3(&c.ft));
+    assert_eq!(c.ft, c0.ft, "no damping while sliding");
+    assert_eq!(h1, h2);
+    let ka = len3(&c.ft) / len3(&h1.as_slice().try_into().unwrap());
+    for k in 0..3 {
+        assert!((c.ft[k] + ka * h1[k]).abs() <= 1e-12 * mu_fn, "Ft = -k a xi");
+    }
+    let lmp = model(LAMMPS_LAW);
+    let gm = glass_pair(&lmp, 2e-6, [0.0, 0.0, 0.3], [0.0; 3], [0.0; 3]);
+    let mut h3 = hist.to_vec();
+    let cm = evaluate(&lmp, &gm, &mut h3, true, 1e-8);
+    assert!((len3(&cm.ft) - mu_fn).abs() <= 1e-9 * mu_fn, "mindlin also slides at mu |Fn|");
+    assert!(len3(&sub3(&cm.ft, &c.ft)) > 1e-2 * mu_fn, "but in another direction: {:?} vs {:?}", cm.ft, c.ft);
 }
 
 proptest! {
@@ -181,7 +246,7 @@ proptest! {
 
     #[test]
     fn newton_third_law_and_angular_momentum(
-        which in 0usize..5, dir in arb_vec(1.0), overlap in 1e-6f64..0.2,
+        which in 0usize..6, dir in arb_vec(1.0), overlap in 1e-6f64..0.2,
         vi in arb_vec(0.5), vj in arb_vec(0.5), wi in arb_vec(100.0), wj in arb_vec(100.0),
         hist in arb_vec(1e-4), radi in 0.3e-3f64..1e-3, radj in 0.3e-3f64..1e-3,
     ) {
@@ -196,8 +261,8 @@ proptest! {
         let sep_ij = separation(&s_ij.xi, &s_ij.xj, radi, radj);
         let sep_ji = separation(&s_ji.xi, &s_ji.xj, radj, radi);
         prop_assume!(sep_ij.touching());
-        let g_ij = contact_geometry(&s_ij, &sep_ij, m.needs_contact_radius);
-        let g_ji = contact_geometry(&s_ji, &sep_ji, m.needs_contact_radius);
+        let g_ij = contact_geometry(&s_ij, &sep_ij, m.geometry);
+        let g_ji = contact_geometry(&s_ji, &sep_ji, m.geometry);
         let hl = m.history_len();
         let mut h_ij: Vec<f64> = hist[..hl].to_vec();
         let mut h_ji: Vec<f64> = hist[..hl].iter().map(|x| -x).collect();
@@ -222,12 +287,13 @@ proptest! {
         which in 0usize..5, overlap in 1e-6f64..0.1, vi in arb_vec(2.0), wi in arb_vec(1000.0),
         hist in arb_vec(1e-3),
     ) {
+        // LAMMPS's models (LIGGGHTS's law has its own bound below)
         let m = &history_models()[which];
         let (radi, radj) = (0.5e-3, 0.7e-3);
         let xj = [-(radi + radj) * (1.0 - overlap * 0.5), 0.0, 0.0];
         let s = pair([0.0; 3], xj, vi, [0.0; 3], wi, [0.0; 3], radi, radj, 1e-6);
         let sep = separation(&s.xi, &s.xj, radi, radj);
-        let g = contact_geometry(&s, &sep, m.needs_contact_radius);
+        let g = contact_geometry(&s, &sep, m.geometry);
         let mut h: Vec<f64> = hist[..m.history_len()].to_vec();
         let c = evaluate(m, &g, &mut h, true, 1e-6);
         let mu = m.tangential.mu();
@@ -235,6 +301,37 @@ proptest! {
             "|Ft| = {} > mu |Fn| = {}", len3(&c.ft), mu * c.fn_total.abs());
         // tangential force lies in the tangent plane
         prop_assert!(dot3(&c.ft, &g.nx).abs() <= 1e-9 * (len3(&c.ft) + 1e-300) + 1e-300);
+    }
+
+    #[test]
+    fn liggghts_law_caps_the_spring_and_damps_only_while_sticking(
+        overlap in 1e-6f64..0.05, vi in arb_vec(2.0), wi in arb_vec(1000.0), hist in arb_vec(1e-4),
+    ) {
+        // the spring force k_t a |xi| never exceeds mu |F_n|; while it sticks (below the cap) the
+        // rest of F_t is the damping, -eta_t v_tr; F_t lies in the tangent plane
+        let m = model(LIGGGHTS_LAW);
+        let (radi, radj) = (0.5e-3, 0.7e-3);
+        let xj = [-(radi + radj) * (1.0 - overlap * 0.5), 0.0, 0.0];
+        let s = pair([0.0; 3], xj, vi, [0.0; 3], wi, [0.0; 3], radi, radj, 1e-6);
+        let sep = separation(&s.xi, &s.xj, radi, radj);
+        let g = contact_geometry(&s, &sep, m.geometry);
+        let mut h: Vec<f64> = hist.to_vec();
+        let c = evaluate(&m, &g, &mut h, true, 1e-6);
+        let ka = 8.0 * lammps_gnn::contact::normal::effective_shear_modulus(7e10, 7e10, 0.3, 0.3) * g.contact_radius;
+        let xi: Vec3 = [h[0], h[1], h[2]];
+        let spring = scale3(-ka, &xi);
+        let mu_fn = 0.5 * c.fn_total.abs();
+        prop_assert!(len3(&spring) <= mu_fn * (1.0 + 1e-12), "spring {} > mu |Fn| {mu_fn}", len3(&spring));
+        prop_assert!(dot3(&xi, &g.nx).abs() <= 1e-12 * (len3(&xi) + 1e-300), "xi in the tangent plane");
+        prop_assert!(dot3(&c.ft, &g.nx).abs() <= 1e-9 * (len3(&c.ft) + 1e-300) + 1e-300);
+        let damp = sub3(&c.ft, &spring);
+        if len3(&spring) < mu_fn * (1.0 - 1e-9) {
+            // parallel to -v_tr
+            prop_assert!(len3(&cross3(&damp, &g.vtr)) <= 1e-9 * len3(&damp) * len3(&g.vtr) + 1e-300);
+            prop_assert!(dot3(&damp, &g.vtr) <= 0.0);
+        } else {
+            prop_assert!(len3(&damp) <= 1e-12 * mu_fn + 1e-300, "no damping while sliding: {damp:?}");
+        }
     }
 
     #[test]
@@ -260,4 +357,19 @@ proptest! {
         let sep = separation(&[0.0; 3], &xj, radi, radj);
         prop_assert!(!sep.touching() || (radi + radj - sep.rsq.sqrt()) <= 1e-15);
     }
+}
+
+#[test]
+fn liggghts_law_is_parsed_and_validated_as_mindlin() {
+    let m = model("hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin/liggghts 2e6 0.5 0.3");
+    assert_eq!(m.tangential.name(), "mindlin/liggghts");
+    assert_eq!(m.history_len(), 3);
+    assert!(m.geometry.contact_radius && m.geometry.contact_point_lever);
+    let err = |args: &str| parse_pair_coeff(&args.split_whitespace().collect::<Vec<_>>()).unwrap_err().to_string();
+    let e = err("hooke 1000 0.5 tangential mindlin/liggghts NULL 1.0 0.5");
+    assert!(e.contains("mindlin/liggghts tangential model with k_t = NULL needs") && e.contains("hooke"), "{e}");
+    let e = err("hertz/material 1e7 0.5 0.3 tangential mindlin/liggghts NULL 1.0");
+    assert!(e.contains("mindlin/liggghts tangential model needs 3 coefficients (k_t, x_gamma_t, mu), got 2"), "{e}");
+    let e = err("hertz/material 1e7 0.5 0.3 tangential mindlin/liggghts NULL -1 0.5");
+    assert!(e.contains("mindlin/liggghts tangential model: x_gamma_t = -1 must be >= 0"), "{e}");
 }

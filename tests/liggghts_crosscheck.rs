@@ -7,20 +7,26 @@
 //! Head-on impacts, E 70 GPa and 10 MPa, 0.01 to 1 m/s, restitution 0.5 to 0.95: restitution
 //! coefficient and contact duration agree to 1e-6 (the mapping makes the normal models the same
 //! law). Oblique impacts with the tangential damping off in both codes: the spin after the impact
-//! agrees to 1e-6 when the contact slides and to 1% when it sticks (LAMMPS rescales the
-//! tangential displacement to its old length after turning it into the tangent plane, LIGGGHTS
-//! does not). With the tangential damping on, the codes differ by a few percent, because LAMMPS
-//! caps the spring plus the damping at mu |F_n| and LIGGGHTS only the spring: that difference is
-//! measured and reported by the script, not held to a bar here.
+//! agrees to 1e-6 when the contact slides and to 1% when it sticks (LAMMPS's relative velocity at
+//! the contact takes the spins with the full radii as levers, LIGGGHTS's with R - delta/2). With
+//! the tangential damping on, pair granular differs by a few percent, because LAMMPS caps the
+//! spring plus the damping at mu |F_n| and LIGGGHTS only the spring: no pair granular parameter
+//! removes that, so it is reported by the script, not held to a bar here. Pair gnn none with
+//! `tangential mindlin/liggghts` (LIGGGHTS's friction law, implemented in the library) must agree
+//! with LIGGGHTS to 1e-6 in every impact, damped or not.
 //!
 //! Compression (300 spheres to strain 0.005, LIGGGHTS's `fix deform` twin of the training
 //! scene): pair granular follows LIGGGHTS's axial stress within 5% (the bar) with the same
-//! coordination and NPMNCF pattern; pair gnn none is pair granular.
+//! coordination and NPMNCF pattern; pair gnn none is pair granular; pair gnn none with
+//! LIGGGHTS's friction law is within the same bars.
 
 mod common;
 use common::*;
 use serde_json::Value;
 use std::process::Command;
+
+/// The script's key of pair gnn none with `tangential mindlin/liggghts`.
+const LIGGGHTS_LAW: &str = "gnn none mindlin/liggghts";
 
 #[test]
 fn binary_impacts_agree_with_liggghts() {
@@ -39,7 +45,7 @@ fn binary_impacts_agree_with_liggghts() {
         let e = r["case"]["e"].as_f64().unwrap();
         // LIGGGHTS itself reproduces the requested restitution to the time-step resolution
         assert!((l["restitution"].as_f64().unwrap() - e).abs() < 1e-3, "{r}");
-        for code in ["granular", "gnn none"] {
+        for code in ["granular", "gnn none", LIGGGHTS_LAW] {
             let m = &r["codes"][code];
             assert!(m["restitution_rel_diff"].as_f64().unwrap() <= 1e-6, "{code}: {r}");
             assert!(m["contact_time_rel_diff"].as_f64().unwrap() <= 1e-6, "{code}: {r}");
@@ -51,9 +57,12 @@ fn binary_impacts_agree_with_liggghts() {
         for code in ["granular", "gnn none"] {
             assert!(r["codes"][code]["spin_rel_diff"].as_f64().unwrap() <= bar, "{code}: {r}");
         }
+        assert!(r["codes"][LIGGGHTS_LAW]["spin_rel_diff"].as_f64().unwrap() <= 1e-6, "LIGGGHTS's own law, undamped: {r}");
     }
     for r in res["oblique"].as_array().unwrap() {
         assert_eq!(r["codes"]["granular"]["spin1"], r["codes"]["gnn none"]["spin1"], "pair gnn none is pair granular: {r}");
+        assert!(r["codes"]["liggghts"]["spin1"].as_f64().unwrap().abs() > 1.0, "the impact spins the spheres: {r}");
+        assert!(r["codes"][LIGGGHTS_LAW]["spin_rel_diff"].as_f64().unwrap() <= 1e-6, "LIGGGHTS's own law, damped: {r}");
     }
     let c = &res["compression"]["codes"];
     let g = &c["granular"];
@@ -64,4 +73,7 @@ fn binary_impacts_agree_with_liggghts() {
     assert!(c["liggghts"]["contacts_end"].as_i64().unwrap() > 300, "a contact network: {}", c["liggghts"]);
     assert_eq!(c["gnn none"]["final_axial_stress"], g["final_axial_stress"], "pair gnn none is pair granular");
     assert_eq!(c["gnn none"]["position_max_dev_diam"], g["position_max_dev_diam"]);
+    let l = &c[LIGGGHTS_LAW];
+    assert!(l["stress"]["max_rel"].as_f64().unwrap() <= 0.05, "LIGGGHTS's law, stress-strain: {l}");
+    assert!(l["npmncf_pearson"].as_array().unwrap().iter().all(|p| p.as_f64().unwrap() >= 0.99), "NPMNCF: {l}");
 }

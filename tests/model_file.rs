@@ -2,7 +2,7 @@
 //! and loaded back; bad files are refused with messages that say why; the predicted contact
 //! force obeys Newton's third law and rotation invariance by construction.
 
-use lammps_gnn::contact::{contact_geometry, separation, PairState};
+use lammps_gnn::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use lammps_gnn::model::envelope::Envelope;
 use lammps_gnn::model::features::{edge_features, EDGE_FEATURES_FRICTION, NODE_FEATURES};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
@@ -75,7 +75,7 @@ fn contact_graphs(dx: [f64; 3], vi: [f64; 3], wi: [f64; 3], h: [f64; 3]) -> (Gra
     let mk = |xi: [f64; 3], xj: [f64; 3], vi: [f64; 3], vj: [f64; 3], wi: [f64; 3], wj: [f64; 3], h: [f64; 3], ri: f64, rj: f64| {
         let s = PairState { xi, xj, vi, vj, omegai: wi, omegaj: wj, radi: ri, radj: rj, meff: 1e-6 };
         let sep = separation(&s.xi, &s.xj, ri, rj);
-        let g = contact_geometry(&s, &sep, false);
+        let g = contact_geometry(&s, &sep, GeometryNeeds::default());
         let mut x = vec![0.0; 6];
         let fs = 1e7 * g.reff * g.reff;
         let frame = edge_features(&g, Some(&h), fs, &mut x);

@@ -16,10 +16,15 @@ Parameter mapping (both codes' sources; the formulas sheet in the repository's n
       tangential mindlin NULL (k_t = 8 G* a, the same); LIGGGHTS damps the tangential motion with
       gamma_t = gamma_n sqrt(S_t/S_n) = gamma_n sqrt(2(1 - nu)/(2 - nu)), LAMMPS with
       x_gamma_t eta_n: x_gamma_t = sqrt(2(1 - nu)/(2 - nu));
-  coefficientFriction mu  ->  mu. Differences left: LAMMPS caps |F_t| at mu |F_n| with the
-      damping inside the trial force and rescales the tangential displacement to its old length
-      after rotating it into the tangent plane; LIGGGHTS does neither. Head-on impacts do not
-      see them; oblique ones do, through the spin.
+  coefficientFriction mu  ->  mu. Differences left, none of which a pair granular parameter
+      removes: (1) LAMMPS caps the trial force, spring plus damping, at mu |F_n|; LIGGGHTS caps
+      the spring alone and damps only a sticking contact (its |F_t| exceeds mu |F_n| by the
+      damping then); (2) LAMMPS's relative velocity at the contact takes the spins with the
+      full radii as levers, LIGGGHTS's with R - delta/2; (3) LAMMPS turns the old displacement
+      into the tangent plane and rescales it before adding v_t dt, LIGGGHTS adds first and drops
+      the normal part. Head-on impacts see none of them; oblique ones see (1) and (2) in the
+      spin. Pair gnn's `tangential mindlin/liggghts` is LIGGGHTS's law (all three), so the
+      script also runs pair gnn none with it (key "gnn none mindlin/liggghts").
 Measured per impact: the restitution coefficient (normal relative velocity after over before,
 along the line of centres at first contact) and the contact duration (first to last time the
 centre distance is below the sum of the radii, the crossings interpolated linearly between
@@ -58,6 +63,7 @@ from .validate import stress_deviation
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "liggghts"
 R, RHO, NU = 0.5e-3, 2500.0, 0.3
+LIGGGHTS_LAW = "gnn none mindlin/liggghts"  # pair gnn none with LIGGGHTS's tangential law
 PACKING_SEED = 43  # the compressed packing: a seed no training run and no report used
 
 HEAD_ON = [dict(v=v, e=e, E=E) for E in (7e10, 1e7) for v in (0.01, 0.1, 1.0) for e in (0.5, 0.7, 0.95)]
@@ -110,12 +116,12 @@ def impact(case: dict, codes: list[dict], out: Path, damped: bool = True) -> dic
     name = "_".join(f"{k}{case[k]:g}" for k in ("E", "v", "e", "b", "mu") if k in case) + ("" if damped else "_undamped")
     res = {"case": case, "dt": dt, "steps": nsteps, "hertz_contact_time": tc, "codes": {}}
     for c in codes:
-        d = out / name / c["key"].replace(" ", "_")
+        d = run_dir(out / name, c["key"])
         d.mkdir(parents=True, exist_ok=True)
         if c["key"] == "liggghts":
             run_liggghts(DECKS / "impact.liggghts", d, {**vars_, "out": "run", **({} if damped else {"tdamp": "off"})})
         else:
-            run_lmp(DECKS / "impact.lammps", d, "log.lammps", {**vars_, "pstyle": c["pstyle"], "gmodel": c["gmodel"], "out": "run",
+            run_lmp(DECKS / "impact.lammps", d, "log.lammps", {**vars_, "pstyle": c["pstyle"], "gmodel": c["gmodel"], "tmodel": c["tmodel"], "out": "run",
                                                              **({} if damped else {"xgt": 0})},
                     env={"RAYON_NUM_THREADS": "1"}, nocite=True)
         res["codes"][c["key"]] = impact_measures(d / "run.track", case.get("b", 0.0))
@@ -147,7 +153,7 @@ def compression(codes: list[dict], out: Path, n: int, strain: float) -> dict:
     res = {"n": n, "strain": strain, "codes": {}}
     raw = {}
     for c in codes:
-        d = d0 / c["key"].replace(" ", "_")
+        d = run_dir(d0, c["key"])
         d.mkdir(parents=True, exist_ok=True)
         vars_ = {"packing": data, "strain": strain, "E": 1e7, "nu": NU, "e": 0.5, "mu": 0.5, "rmin": 0.4e-3, "density": RHO, "out": "run"}
         t0 = time.perf_counter()
@@ -156,7 +162,7 @@ def compression(codes: list[dict], out: Path, n: int, strain: float) -> dict:
             contacts = read_local(d / "run.contacts.dump", 6)
             contacts.rows = contacts.rows[:, [0, 1, 3, 4, 5]]  # drop LIGGGHTS's periodic flag
         else:
-            run_lmp(DECKS / "compress.lammps", d, "log.lammps", {**vars_, "pstyle": c["pstyle"], "gmodel": c["gmodel"]},
+            run_lmp(DECKS / "compress.lammps", d, "log.lammps", {**vars_, "pstyle": c["pstyle"], "gmodel": c["gmodel"], "tmodel": c["tmodel"]},
                     env={"RAYON_NUM_THREADS": "1"}, nocite=True)
             contacts = read_local(d / "run.contacts.dump", 5)
         raw[c["key"]] = {"series": np.loadtxt(d / "run.series", ndmin=2),
@@ -230,14 +236,24 @@ def plot_compression(raw: dict, res: dict, out: Path) -> None:
 
 
 def codes_for(model: Path | None) -> list[dict]:
-    c = [dict(key="liggghts"), dict(key="granular", pstyle="granular", gmodel="none"), dict(key="gnn none", pstyle="gnn", gmodel="none")]
+    """The codes compared: LIGGGHTS, pair granular, pair gnn none with LAMMPS's friction law
+    (mindlin) and with LIGGGHTS's (mindlin/liggghts, which pair granular does not have), and pair
+    gnn with a learned model (mindlin fallback)."""
+    c = [dict(key="liggghts"), dict(key="granular", pstyle="granular", gmodel="none", tmodel="mindlin"),
+         dict(key="gnn none", pstyle="gnn", gmodel="none", tmodel="mindlin"),
+         dict(key=LIGGGHTS_LAW, pstyle="gnn", gmodel="none", tmodel="mindlin/liggghts")]
     if model is not None:
-        c.append(dict(key=f"gnn {model.stem}", pstyle="gnn", gmodel=str(model)))
+        c.append(dict(key=f"gnn {model.stem}", pstyle="gnn", gmodel=str(model), tmodel="mindlin"))
     return c
+
+
+def run_dir(base: Path, key: str) -> Path:
+    return base / key.replace(" ", "_").replace("/", "-")
 
 
 def markdown(res: dict) -> str:
     codes = [k for k in res["codes"] if k != "liggghts"]
+    undamped = [k for k in res["oblique_undamped"][0]["codes"] if k != "liggghts"]
     lines = ["Head-on impacts (relative differences to LIGGGHTS: restitution / contact duration):", "",
              "| E [Pa] | v [m/s] | e | LIGGGHTS restitution | LIGGGHTS contact time [s] | " + " | ".join(codes) + " |",
              "|" + "---|" * (5 + len(codes))]
@@ -252,10 +268,10 @@ def markdown(res: dict) -> str:
         cells = [f"{r['codes'][k]['spin1']:.6g} ({r['codes'][k]['spin_rel_diff']:.1e})" for k in codes]
         lines.append(f"| {c['b']:g} | {c['mu']:g} | {c['regime']} | {l['spin1']:.6g} | " + " | ".join(cells) + " |")
     lines += ["", "The same oblique impacts without tangential damping (LIGGGHTS `tangential_damping off`, LAMMPS x_gamma_t 0):", "",
-              "| impact parameter | mu | regime | LIGGGHTS spin [rad/s] | granular | gnn none |", "|---|---|---|---|---|---|"]
+              "| impact parameter | mu | regime | LIGGGHTS spin [rad/s] | " + " | ".join(undamped) + " |", "|" + "---|" * (4 + len(undamped))]
     for r in res["oblique_undamped"]:
         c, l = r["case"], r["codes"]["liggghts"]
-        cells = [f"{r['codes'][k]['spin1']:.6g} ({r['codes'][k]['spin_rel_diff']:.1e})" for k in ("granular", "gnn none")]
+        cells = [f"{r['codes'][k]['spin1']:.6g} ({r['codes'][k]['spin_rel_diff']:.1e})" for k in undamped]
         lines.append(f"| {c['b']:g} | {c['mu']:g} | {c['regime']} | {l['spin1']:.6g} | " + " | ".join(cells) + " |")
     if "compression" in res:
         c = res["compression"]
@@ -277,7 +293,9 @@ def markdown(res: dict) -> str:
     s = res["summary"]
     lines += ["", f"Worst head-on difference (pair granular vs LIGGGHTS): restitution {s['head_on_restitution_max']:.1e}, "
               f"contact duration {s['head_on_contact_time_max']:.1e}; worst oblique spin difference {s['oblique_spin_max']:.1e} "
-              f"({s['oblique_undamped_spin_max']:.1e} without tangential damping). "
+              f"({s['oblique_undamped_spin_max']:.1e} without tangential damping); with LIGGGHTS's friction law "
+              f"(pair gnn none, `tangential mindlin/liggghts`) {s['oblique_spin_max_liggghts_law']:.1e} "
+              f"({s['oblique_undamped_spin_max_liggghts_law']:.1e} undamped). "
               f"{res['date']}, {res['seconds']:.0f} s."]
     return "\n".join(lines) + "\n"
 
@@ -306,14 +324,18 @@ def main(argv=None) -> int:
            "head_on": [impact(c, codes, out / "impacts") for c in HEAD_ON],
            "oblique": [impact(c, codes, out / "impacts") for c in OBLIQUE],
            # the same without tangential damping in either code: what is left of the difference
-           "oblique_undamped": [impact(c, codes[:3], out / "impacts", damped=False) for c in OBLIQUE]}
+           "oblique_undamped": [impact(c, [k for k in codes if k.get("gmodel", "none") == "none"], out / "impacts", damped=False)
+                                 for c in OBLIQUE]}
     if not a.impacts_only:
         res["compression"] = compression(codes, out, a.n, a.strain)
     g = lambda rs, f: max(r["codes"]["granular"][f] for r in rs)
     res["summary"] = {"head_on_restitution_max": g(res["head_on"], "restitution_rel_diff"),
                       "head_on_contact_time_max": g(res["head_on"], "contact_time_rel_diff"),
                       "oblique_spin_max": g(res["oblique"], "spin_rel_diff"),
-                      "oblique_undamped_spin_max": g(res["oblique_undamped"], "spin_rel_diff")}
+                      "oblique_undamped_spin_max": g(res["oblique_undamped"], "spin_rel_diff"),
+                      "oblique_spin_max_liggghts_law": max(r["codes"][LIGGGHTS_LAW]["spin_rel_diff"] for r in res["oblique"]),
+                      "oblique_undamped_spin_max_liggghts_law":
+                          max(r["codes"][LIGGGHTS_LAW]["spin_rel_diff"] for r in res["oblique_undamped"])}
     res["seconds"] = time.perf_counter() - t0
     publish(out, "crosscheck", res, markdown(res), "crosscheck" if a.readme else None)
     return 0

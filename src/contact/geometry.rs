@@ -67,7 +67,9 @@ pub struct ContactGeometry {
     pub nx: Vec3,
     /// Normal relative velocity (v_i - v_j) . n [length/time]; negative while approaching.
     pub vnnr: f64,
-    /// Relative tangential velocity at the contact, v_t - (R_i w_i + R_j w_j) x n.
+    /// Relative tangential velocity at the contact, v_t - (R_i w_i + R_j w_j) x n (LAMMPS's
+    /// full radii as levers), or with the levers R - delta/2 (LIGGGHTS's contact point) when
+    /// [`GeometryNeeds::contact_point_lever`] is set.
     pub vtr: Vec3,
     /// |vtr|.
     pub vrel: f64,
@@ -80,12 +82,23 @@ pub struct ContactGeometry {
     pub radj: f64,
 }
 
-/// Computes the contact geometry of two touching spheres.
-///
-/// `need_contact_radius` says whether any sub-model reads `a` (hertz, viscoelastic damping,
-/// mindlin); otherwise its square root is skipped, as LAMMPS does.
+/// What the sub-models of a contact model need from the geometry beyond LAMMPS's minimum
+/// (`GeometryNeeds::default()`: no contact radius, full-radius levers).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct GeometryNeeds {
+    /// Some sub-model reads the contact radius `a` (hertz, viscoelastic damping, mindlin);
+    /// otherwise its square root is skipped, as LAMMPS does.
+    pub contact_radius: bool,
+    /// The tangential model takes the rotational velocity at the contact point, with levers
+    /// R_i - delta/2 and R_j - delta/2 (LIGGGHTS 3.8, `mindlin/liggghts`), instead of LAMMPS's
+    /// full radii.
+    pub contact_point_lever: bool,
+}
+
+
+/// Computes the contact geometry of two touching spheres, with what `needs` asks for.
 #[inline(always)]
-pub fn contact_geometry(s: &PairState, sep: &Separation, need_contact_radius: bool) -> ContactGeometry {
+pub fn contact_geometry(s: &PairState, sep: &Separation, needs: GeometryNeeds) -> ContactGeometry {
     let reff = s.radi * s.radj / sep.radsum;
     let r = sep.rsq.sqrt();
     let rinv = 1.0 / r;
@@ -98,10 +111,11 @@ pub fn contact_geometry(s: &PairState, sep: &Separation, need_contact_radius: bo
     let vn = scale3(vnnr, &nx);
     let vt = sub3(&vr, &vn);
 
-    let wr = add3(&scale3(s.radi, &s.omegai), &scale3(s.radj, &s.omegaj));
+    let (li, lj) = if needs.contact_point_lever { (s.radi - 0.5 * delta, s.radj - 0.5 * delta) } else { (s.radi, s.radj) };
+    let wr = add3(&scale3(li, &s.omegai), &scale3(lj, &s.omegaj));
     let vtr = sub3(&vt, &cross3(&wr, &nx));
     let vrel = len3(&vtr);
 
-    let contact_radius = if need_contact_radius { dr.sqrt() } else { 0.0 };
+    let contact_radius = if needs.contact_radius { dr.sqrt() } else { 0.0 };
     ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, vnnr, vtr, vrel, contact_radius, meff: s.meff, radi: s.radi, radj: s.radj }
 }

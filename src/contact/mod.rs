@@ -15,7 +15,7 @@ pub mod tangential;
 pub mod twisting;
 pub mod vec3;
 
-pub use geometry::{contact_geometry, separation, ContactGeometry, PairState, Separation};
+pub use geometry::{contact_geometry, separation, ContactGeometry, GeometryNeeds, PairState, Separation};
 pub use model::ContactModel;
 
 use tangential::TangentialInput;

@@ -1,6 +1,7 @@
 //! A resolved contact model of one type pair: one sub-model per slot, ready to evaluate.
 
 use super::damping::DampingModel;
+use super::geometry::GeometryNeeds;
 use super::normal::{effective_shear_modulus, effective_youngs_modulus, NormalModel, FOUR_THIRDS};
 use super::rolling::RollingModel;
 use super::spec::{Coeff, ContactSpec};
@@ -17,8 +18,9 @@ pub struct ContactModel {
     pub rolling: RollingModel,
     pub twisting: TwistingModel,
     pub limit_damping: bool,
-    /// Whether any slot needs the contact radius a = sqrt(R_eff delta).
-    pub needs_contact_radius: bool,
+    /// What the slots need from the geometry: the contact radius a = sqrt(R_eff delta), the
+    /// contact-point lever of LIGGGHTS's friction law.
+    pub geometry: GeometryNeeds,
 }
 
 impl ContactModel {
@@ -45,22 +47,28 @@ impl ContactModel {
         let tangential = match spec.tangential.name.as_str() {
             "linear_nohistory" => TangentialModel::LinearNoHistory { xt: tv(0), mu: tv(1) },
             "linear_history" => TangentialModel::LinearHistory { k: tv(0), xt: tv(1), mu: tv(2) },
-            "mindlin" => {
+            "mindlin" | "mindlin/liggghts" => {
                 let k = match t[0] {
                     Coeff::Value(k) => k,
                     Coeff::Null => {
                         let Some((emod, poiss)) = normal.material() else {
-                            return coeff_err("mindlin tangential model with k_t = NULL needs hertz/material");
+                            return coeff_err(format!("{} tangential model with k_t = NULL needs hertz/material", spec.tangential.name));
                         };
                         8.0 * effective_shear_modulus(emod, emod, poiss, poiss)
                     }
                 };
-                TangentialModel::Mindlin { k, xt: tv(1), mu: tv(2) }
+                if spec.tangential.name == "mindlin" {
+                    TangentialModel::Mindlin { k, xt: tv(1), mu: tv(2) }
+                } else {
+                    TangentialModel::MindlinLiggghts { k, xt: tv(1), mu: tv(2) }
+                }
             }
             other => return coeff_err(format!("unknown tangential model '{other}'")),
         };
-        let needs_contact_radius =
-            normal.needs_contact_radius() || damping.needs_contact_radius() || tangential.needs_contact_radius();
+        let geometry = GeometryNeeds {
+            contact_radius: normal.needs_contact_radius() || damping.needs_contact_radius() || tangential.needs_contact_radius(),
+            contact_point_lever: tangential.needs_contact_point_lever(),
+        };
         Ok(ContactModel {
             normal,
             damping,
@@ -68,7 +76,7 @@ impl ContactModel {
             rolling: RollingModel::None,
             twisting: TwistingModel::None,
             limit_damping: spec.limit_damping,
-            needs_contact_radius,
+            geometry,
         })
     }
 

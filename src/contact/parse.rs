@@ -10,7 +10,7 @@ fn supported(slot: Slot) -> &'static [(&'static str, usize)] {
     match slot {
         Slot::Normal => &[("hooke", 2), ("hertz", 2), ("hertz/material", 3)],
         Slot::Damping => &[("velocity", 0), ("mass_velocity", 0), ("viscoelastic", 0), ("tsuji", 0), ("coeff_restitution", 0)],
-        Slot::Tangential => &[("linear_nohistory", 2), ("linear_history", 3), ("mindlin", 3)],
+        Slot::Tangential => &[("linear_nohistory", 2), ("linear_history", 3), ("mindlin", 3), ("mindlin/liggghts", 3)],
         Slot::Rolling => &[("none", 0)],
         Slot::Twisting => &[("none", 0)],
     }
@@ -46,7 +46,7 @@ fn param_names(name: &str) -> &'static [&'static str] {
         "hooke" | "hertz" => &["k_n", "damping coefficient"],
         "hertz/material" => &["Young's modulus E", "damping coefficient", "Poisson's ratio nu"],
         "linear_nohistory" => &["x_gamma_t", "mu"],
-        "linear_history" | "mindlin" => &["k_t", "x_gamma_t", "mu"],
+        "linear_history" | "mindlin" | "mindlin/liggghts" => &["k_t", "x_gamma_t", "mu"],
         _ => &[],
     }
 }
@@ -77,11 +77,11 @@ fn parse_sub_model(slot: Slot, args: &[&str], iarg: &mut usize) -> Result<SubMod
     for (k, &s) in args[*iarg..*iarg + ncoeff].iter().enumerate() {
         let what = param_names(name).get(k).copied().unwrap_or("coefficient");
         if s == "NULL" {
-            if name == "mindlin" && k == 0 {
+            if (name == "mindlin" || name == "mindlin/liggghts") && k == 0 {
                 coeffs.push(Coeff::Null);
                 continue;
             }
-            return coeff_err(format!("{name}: {what} may not be NULL (only mindlin's k_t may)"));
+            return coeff_err(format!("{name}: {what} may not be NULL (only mindlin's and mindlin/liggghts's k_t may)"));
         }
         coeffs.push(Coeff::Value(parse_number(name, what, s)?));
     }
@@ -207,10 +207,10 @@ pub fn validate(spec: &ContactSpec) -> Result<()> {
             }
         }
     }
-    if t.name == "mindlin" && t.coeffs[0] == Coeff::Null && n.name != "hertz/material" {
+    if t.name.starts_with("mindlin") && t.coeffs[0] == Coeff::Null && n.name != "hertz/material" {
         return coeff_err(format!(
-            "mindlin tangential model with k_t = NULL needs a normal model with material properties (hertz/material), not {}",
-            n.name
+            "{} tangential model with k_t = NULL needs a normal model with material properties (hertz/material), not {}",
+            t.name, n.name
         ));
     }
     Ok(())

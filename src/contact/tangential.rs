@@ -1,10 +1,21 @@
 //! Tangential (friction) sub-models: LAMMPS keywords `linear_nohistory`, `linear_history`,
-//! `mindlin` (gran_sub_mod_tangential.cpp, 22 Jul 2025).
+//! `mindlin` (gran_sub_mod_tangential.cpp, 22 Jul 2025), and `mindlin/liggghts`, the
+//! tangential law of LIGGGHTS 3.8's `gran model hertz tangential history`, which pair granular
+//! does not have.
 //!
-//! The history models keep the tangential spring displacement xi (3 values, in the frame of
-//! the contact owner i), rotate it into the current tangent plane (Luding 2008, eq. 17),
+//! The LAMMPS history models keep the tangential spring displacement xi (3 values, in the frame
+//! of the contact owner i), rotate it into the current tangent plane (Luding 2008, eq. 17),
 //! integrate it with the relative tangential velocity (Thornton et al. 2013, eq. 18), and
 //! cap the force at the Coulomb limit mu |F_n|, resetting xi to the capped elastic part.
+//!
+//! `mindlin/liggghts` has the same stiffness k_t a and damping x_gamma_t eta_n, and differs in
+//! three steps (LIGGGHTS `tangential_model_history.h` and its contact kinematics): the relative
+//! velocity at the contact takes the spins with levers R - delta/2, not the full radii (the
+//! model asks the geometry for it); xi is integrated first and then projected
+//! onto the tangent plane (its normal part dropped, no rescaling to the old length); and the
+//! Coulomb test is on the spring force alone, |k xi| > mu |F_n|: a sliding contact has the
+//! capped spring force and no damping, a sticking one the spring plus the full damping (so |F_t|
+//! may exceed mu |F_n| by the damping force while it sticks).
 
 use super::geometry::ContactGeometry;
 use super::vec3::*;
@@ -22,6 +33,9 @@ pub enum TangentialModel {
     /// `mindlin k_t x_gamma_t mu`: as linear_history with stiffness k_t a (Mindlin 1949);
     /// `k_t` = 8 G* when given as NULL.
     Mindlin { k: f64, xt: f64, mu: f64 },
+    /// `mindlin/liggghts k_t x_gamma_t mu`: the Mindlin stiffness and damping with LIGGGHTS's
+    /// projection and Coulomb cap (module docs); `k_t` = 8 G* when NULL.
+    MindlinLiggghts { k: f64, xt: f64, mu: f64 },
 }
 
 /// Inputs that the tangential model reads besides the geometry.
@@ -45,6 +59,7 @@ impl TangentialModel {
             TangentialModel::LinearNoHistory { .. } => "linear_nohistory",
             TangentialModel::LinearHistory { .. } => "linear_history",
             TangentialModel::Mindlin { .. } => "mindlin",
+            TangentialModel::MindlinLiggghts { .. } => "mindlin/liggghts",
         }
     }
 
@@ -58,7 +73,13 @@ impl TangentialModel {
 
     /// Whether the model needs the contact radius.
     pub fn needs_contact_radius(&self) -> bool {
-        matches!(self, TangentialModel::Mindlin { .. })
+        matches!(self, TangentialModel::Mindlin { .. } | TangentialModel::MindlinLiggghts { .. })
+    }
+
+    /// Whether the model takes the relative velocity at the contact point (levers R - delta/2),
+    /// as LIGGGHTS does.
+    pub fn needs_contact_point_lever(&self) -> bool {
+        matches!(self, TangentialModel::MindlinLiggghts { .. })
     }
 
     /// Friction coefficient mu.
@@ -66,7 +87,8 @@ impl TangentialModel {
         match *self {
             TangentialModel::LinearNoHistory { mu, .. }
             | TangentialModel::LinearHistory { mu, .. }
-            | TangentialModel::Mindlin { mu, .. } => mu,
+            | TangentialModel::Mindlin { mu, .. }
+            | TangentialModel::MindlinLiggghts { mu, .. } => mu,
         }
     }
 
@@ -85,6 +107,9 @@ impl TangentialModel {
             TangentialModel::LinearHistory { k, xt, mu } => spring_dashpot_force(k, xt, mu, input, history),
             TangentialModel::Mindlin { k, xt, mu } => {
                 spring_dashpot_force(k * input.geom.contact_radius, xt, mu, input, history)
+            }
+            TangentialModel::MindlinLiggghts { k, xt, mu } => {
+                liggghts_spring_dashpot_force(k * input.geom.contact_radius, xt, mu, input, history)
             }
         }
     }
@@ -119,6 +144,35 @@ fn spring_dashpot_force(k: f64, xt: f64, mu: f64, input: &TangentialInput, histo
         } else {
             fs = [0.0; 3];
         }
+    }
+    history[0] = xi[0];
+    history[1] = xi[1];
+    history[2] = xi[2];
+    fs
+}
+
+/// The history model of `mindlin/liggghts` (stiffness `k` = k_t a): integrate, project onto the
+/// tangent plane, cap the spring force alone; damping only while the spring is below the cap.
+#[inline(always)]
+fn liggghts_spring_dashpot_force(k: f64, xt: f64, mu: f64, input: &TangentialInput, history: &mut [f64]) -> Vec3 {
+    let g = input.geom;
+    let mut xi: Vec3 = [history[0], history[1], history[2]];
+    if input.history_update {
+        xi = add3(&xi, &scale3(input.dt, &g.vtr));
+        xi = sub3(&xi, &scale3(dot3(&xi, &g.nx), &g.nx));
+    }
+    let shrmag = len3(&xi);
+    let fscrit = mu * input.fncrit;
+    let mut fs = scale3(-k, &xi);
+    if k * shrmag > fscrit {
+        if shrmag != 0.0 {
+            fs = scale3(fscrit / (k * shrmag), &fs);
+            xi = scale3(-1.0 / k, &fs);
+        } else {
+            fs = [0.0; 3];
+        }
+    } else {
+        fs = sub3(&fs, &scale3(xt * input.damp_prefactor, &g.vtr));
     }
     history[0] = xi[0];
     history[1] = xi[1];

@@ -344,7 +344,7 @@ impl Window {
                     h[k] = [0.0; 3];
                     continue;
                 }
-                let g = contact_geometry(&st, &sep, true);
+                let g = contact_geometry(&st, &sep, model.geometry);
                 let mut buf = vec![0.0; hl];
                 if hl > 0 {
                     buf[..3].copy_from_slice(&h[k]);

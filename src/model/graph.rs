@@ -4,7 +4,7 @@
 
 use super::features::{edge_features, n_edge_features, EdgeFrame, NODE_FEATURES};
 use crate::contact::vec3::Vec3;
-use crate::contact::{contact_geometry, separation, PairState};
+use crate::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use crate::dataset::RunData;
 use crate::error::Result;
 use ndarray::{Array1, Array2};
@@ -109,7 +109,7 @@ pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn
             meff: mi * mj / (mi + mj),
         };
         let sep = separation(&state.xi, &state.xj, state.radi, state.radj);
-        let g = contact_geometry(&state, &sep, false);
+        let g = contact_geometry(&state, &sep, GeometryNeeds::default());
         let h = hist.as_ref().map(|h| {
             let mut v = [0.0; 3];
             for (k, x) in v.iter_mut().enumerate().take(d) {

@@ -13,7 +13,7 @@ use super::features::edge_features;
 use super::file::Model;
 use super::graph::{node_features, Graph};
 use crate::contact::vec3::*;
-use crate::contact::{contact_geometry, separation};
+use crate::contact::{contact_geometry, separation, GeometryNeeds};
 use crate::dataset::window::{remap, Window, SPHERE_INERTIA};
 use ndarray::Array2;
 
@@ -46,7 +46,7 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
         if !sep.touching() {
             continue;
         }
-        let g = contact_geometry(&st, &sep, false);
+        let g = contact_geometry(&st, &sep, GeometryNeeds::default());
         let mut fx = vec![0.0; nf];
         frames.push(edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), &mut fx));
         rows.extend(fx);

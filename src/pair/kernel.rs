@@ -143,7 +143,7 @@ pub unsafe fn compute_analytic(
                 radj,
                 meff,
             };
-            let g = contact_geometry(&state, &sep, model.needs_contact_radius);
+            let g = contact_geometry(&state, &sep, model.geometry);
             let c = evaluate(model, &g, &mut hist[..model.history_len()], step.history_update, step.dt);
 
             let fx = factor_lj * c.force[0];

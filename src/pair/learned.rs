@@ -121,7 +121,7 @@ pub unsafe fn compute_learned(
                 continue;
             }
             let state = pair_state(atoms, i, j);
-            let g = contact_geometry(&state, &sep, m.needs_contact_radius);
+            let g = contact_geometry(&state, &sep, m.geometry);
             let c = evaluate(m, &g, &mut hist[..m.history_len()], step.history_update, step.dt);
             // the learned force takes the history as stored after this step's update (a sliding
             // contact's reset onto the Coulomb limit included): the state the training records

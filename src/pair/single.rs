@@ -91,7 +91,7 @@ pub unsafe fn single_pair(
     }
 
     let state = pair_state(atoms, i, j);
-    let g = contact_geometry(&state, &sep, model.needs_contact_radius);
+    let g = contact_geometry(&state, &sep, model.geometry);
     let mut work = hist;
     let c = evaluate(model, &g, &mut work[..hlen], false, dt);
     if let Some((ii, at)) = slot {
