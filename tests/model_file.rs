@@ -195,3 +195,91 @@ proptest! {
         }
     }
 }
+
+/// A packing-like graph: a jittered 5 x 5 x 5 lattice of spheres of radius 0.5 mm whose lattice
+/// neighbours overlap, with pseudo-random velocities, spins and histories.
+fn lattice_graph(seed: u64) -> Graph {
+    let mut state = seed;
+    let mut rnd = move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 33) as f64 / (1u64 << 31) as f64 - 0.5
+    };
+    let (n, r, a) = (5usize, 5e-4, 9.9e-4);
+    let mut x = Vec::new();
+    for p in 0..n * n * n {
+        let (i, j, k) = (p % n, (p / n) % n, p / (n * n));
+        x.push([i as f64 * a + 1e-5 * rnd(), j as f64 * a + 1e-5 * rnd(), k as f64 * a + 1e-5 * rnd()]);
+    }
+    let radius = vec![r; x.len()];
+    let (mut ei, mut ej, mut rows, mut frames) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for p in 0..x.len() {
+        for q in p + 1..x.len() {
+            let s = PairState {
+                xi: x[p], xj: x[q], vi: [rnd() * 1e-2, rnd() * 1e-2, rnd() * 1e-2], vj: [0.0; 3],
+                omegai: [rnd(), rnd(), rnd()], omegaj: [rnd(), rnd(), rnd()], radi: r, radj: r, meff: 1e-6,
+            };
+            let sep = separation(&s.xi, &s.xj, r, r);
+            if !sep.touching() {
+                continue;
+            }
+            let g = contact_geometry(&s, &sep, GeometryNeeds::default());
+            let h = [rnd() * 1e-6, rnd() * 1e-6, rnd() * 1e-6];
+            let mut f = vec![0.0; 6];
+            frames.push(edge_features(&g, Some(&h), 1e7 * g.reff * g.reff, &mut f));
+            rows.extend(f);
+            ei.push(p as u32);
+            ej.push(q as u32);
+        }
+    }
+    let ne = ei.len();
+    let node_x = node_features(x.len(), &ei, &ej, &radius, None);
+    Graph { n_nodes: x.len(), edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((ne, 6), rows).unwrap(), node_x, frames, target_fn: None, target_ft: None, agg: None }
+}
+
+#[test]
+fn the_network_on_a_receptive_field_gives_the_whole_graphs_outputs() {
+    // the pair style predicts only on the receptive field of the contacts that can take a learned
+    // force; those contacts must get exactly the forces of the whole graph, for every depth of
+    // message passing, and the field must be smaller than the graph when few are eligible
+    use lammps_gnn::model::receptive::receptive_field;
+    let dir = scratch("model_file_receptive");
+    let g = lattice_graph(7);
+    let ne = g.edge_i.len();
+    assert!(ne > 250, "{ne} contacts");
+    for m in [0, 1, 2, 3] {
+        for dtype in ["f64", "f32"] {
+            let model = Model::load(&saved(&dir, m, dtype)).unwrap();
+            let full = model.predict(&g);
+            for (fraction, seed) in [(0.02, 1u64), (0.2, 2), (0.7, 3)] {
+                let mut state = seed;
+                let needed: Vec<bool> = (0..ne)
+                    .map(|_| {
+                        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                        ((state >> 33) as f64 / (1u64 << 31) as f64) < fraction
+                    })
+                    .collect();
+                let part = model.predict_needed(&g, &needed);
+                for k in 0..ne {
+                    match part[k] {
+                        Some((f, t)) => {
+                            assert!(needed[k]);
+                            assert_eq!(f.to_bits(), full.fn_total[k].to_bits(), "M = {m} {dtype}: edge {k} normal force");
+                            for d in 0..3 {
+                                assert_eq!(t[d].to_bits(), full.ft[k][d].to_bits(), "M = {m} {dtype}: edge {k} tangential force");
+                            }
+                        }
+                        None => assert!(!needed[k], "M = {m}: edge {k} is needed but was not predicted"),
+                    }
+                }
+                let field = receptive_field(&g, &needed, m).edges.len();
+                let n_needed = needed.iter().filter(|&&n| n).count();
+                if m <= 1 {
+                    assert_eq!(field, n_needed, "M = {m}: the field of per-contact outputs is the contacts themselves");
+                } else if m == 2 && fraction < 0.05 {
+                    assert!(field < ne / 2, "M = {m}: {field} of {ne} edges for {n_needed} needed");
+                }
+            }
+            assert!(model.predict_needed(&g, &vec![false; ne]).iter().all(|p| p.is_none()));
+        }
+    }
+}

@@ -5,6 +5,7 @@ use super::features::edge_force;
 use super::file::{Model, Weights};
 use super::graph::Graph;
 use super::network::{Network, Real};
+use super::receptive::receptive_field;
 use crate::contact::vec3::Vec3;
 use ndarray::Array2;
 
@@ -52,6 +53,27 @@ impl Model {
             ft.push(t);
         }
         Prediction { fn_total, ft, y }
+    }
+
+    /// Forces of the edges marked in `needed` (None for the others): the network runs on their
+    /// receptive field only (`receptive.rs`), which gives the outputs of the whole graph there.
+    pub fn predict_needed(&self, g: &Graph, needed: &[bool]) -> Vec<Option<(f64, Vec3)>> {
+        let mut out = vec![None; needed.len()];
+        if !needed.iter().any(|&n| n) {
+            return out;
+        }
+        if needed.iter().all(|&n| n) {
+            let p = self.predict(g);
+            return p.fn_total.into_iter().zip(p.ft).map(Some).collect();
+        }
+        let sub = receptive_field(g, needed, self.meta.arch.message_passing);
+        let p = self.predict(&sub.graph);
+        for (s, &k) in sub.edges.iter().enumerate() {
+            if needed[k] {
+                out[k] = Some((p.fn_total[s], p.ft[s]));
+            }
+        }
+        out
     }
 
     /// Whether each edge's features lie inside the trust envelope widened by `margin`.

@@ -160,20 +160,23 @@ pub unsafe fn compute_learned(
         .then(|| contacts.iter().map(|c| c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j]).collect());
     let node_x = node_features(nall, &ei, &ej, atoms.radius, agg.as_deref());
     let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames, target_fn: None, target_ft: None, agg };
+    // contacts outside the envelope or below the accuracy floor fall back whatever the network
+    // says: it runs on the receptive field of the others only
+    let floor = if trust.load_floor { model.meta.metrics.get(LOAD_FLOOR_KEY).copied().unwrap_or(0.0) } else { 0.0 };
+    let eligible: Vec<bool> =
+        (0..contacts.len()).map(|k| model.envelope.contains(graph.edge_x.row(k), trust.margin) && graph.edge_x[[k, 0]] >= floor).collect();
     let t0 = Instant::now();
-    let pred = if contacts.is_empty() { None } else { Some(model.predict(&graph)) };
+    let pred = model.predict_needed(&graph, &eligible);
     stats.inference_seconds = t0.elapsed().as_secs_f64();
 
     // 3. trust, fallback, accumulation
-    let floor = if trust.load_floor { model.meta.metrics.get(LOAD_FLOOR_KEY).copied().unwrap_or(0.0) } else { 0.0 };
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
     for (k, c) in contacts.iter().enumerate() {
-        let p = pred.as_ref().expect("contacts were predicted");
-        let (fnl, ftl) = (p.fn_total[k], p.ft[k]);
+        let (fnl, ftl) = pred[k].unwrap_or((f64::NAN, [f64::NAN; 3]));
         let learned = add3(&scale3(fnl, &c.g.nx), &ftl);
         let a = &c.analytic;
         let mut trusted = true;
-        if !model.envelope.contains(graph.edge_x.row(k), trust.margin) || graph.edge_x[[k, 0]] < floor {
+        if !eligible[k] {
             stats.outside_envelope += 1;
             trusted = false;
         } else if !(fnl.is_finite() && learned.iter().all(|v| v.is_finite())) {
