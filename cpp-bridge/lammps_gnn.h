@@ -27,7 +27,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 3
+#define GNN_API_VERSION 4
 
 /*
  Number of extra values of [`single_pair`].
@@ -264,6 +264,17 @@ int gnn_load_model(struct gnn_handle *h, const char *path);
  `h` must be a live handle; `buf` holds `len` bytes.
  */
 int gnn_model_analytic(struct gnn_handle *h, char *buf, int len);
+
+/*
+ Writes to `buf` why the fallback's sub-models are not those the loaded model was trained on
+ (the type pairs and slots that differ, one sentence), or an empty string when they are the
+ same or no model is loaded. The learned forces follow the training model whatever the
+ fallback is; the caller warns. Valid after [`gnn_init`].
+
+ # Safety
+ `h` must be a live handle; `buf` holds `len` bytes.
+ */
+int gnn_fallback_mismatch(struct gnn_handle *h, char *buf, int len);
 
 /*
  Writes a one-line description of the loaded model to `buf`.

@@ -221,6 +221,14 @@ void PairGNN::init_style()
   }
 
   check(gnn_check_run(handle, domain->dimension, update->unit_style, update->dt), "model");
+  if (learned && comm->me == 0) {
+    char buf[2048];
+    check(gnn_fallback_mismatch(handle, buf, sizeof(buf)), "model");
+    if (buf[0] != '\0' && fallback_warned != buf) {
+      error->warning(FLERR, "Pair gnn: {}", buf);
+      fallback_warned = buf;
+    }
+  }
   check_timestep();
   if (learned && comm->me == 0) {
     char buf[1024];

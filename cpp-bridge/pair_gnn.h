@@ -41,6 +41,7 @@ class PairGNN : public Pair {
   double warn_fraction;      // warn (once) when this fraction of contacts falls back
   bool warned;
   double dt_warned;          // the timestep of the last stable-limit warning (0: none)
+  std::string fallback_warned;  // the last fallback-mismatch warning (given once per text)
   double total_contacts, total_fallback, total_inference;    // changes whenever the neighbour list may have been rebuilt
 
   // particle radii per type, for the neighbour cutoff (as pair granular)

@@ -37,6 +37,11 @@ fn misuse_is_reported_not_fatal() {
         assert!(last_error(h).contains("null argument"));
         assert_ne!(gnn_pair_cutoff(h, 1, 1, null_mut()), 0);
         assert_ne!(gnn_describe(h, 3, 3, null_mut(), 0), 0);
+        // without a model there is nothing to differ from; a null buffer is refused
+        let mut buf = [1 as std::ffi::c_char; 64];
+        assert_eq!(gnn_fallback_mismatch(h, buf.as_mut_ptr(), 64), 0);
+        assert_eq!(buf[0], 0, "empty text");
+        assert_ne!(gnn_fallback_mismatch(h, null_mut(), 64), 0);
         // a null handle is an error code, not a crash
         assert_ne!(gnn_init(null_mut()), 0);
         assert_eq!(gnn_history_len(null()), -1);

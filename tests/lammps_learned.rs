@@ -196,6 +196,20 @@ run 1
     let r = run_deck_text(&dir, &bad_kw, &[("model", &m)]);
     let e = error_line(&r.output).unwrap();
     assert!(e.starts_with("ERROR: Pair gnn pair_style: keyword margin = -1 must be finite and >= 0"), "{e}");
+
+    // a fallback with other sub-models than the training data's runs, with one warning that
+    // names the type pair and the slot; the model's own fallback gives none
+    let deck3d = cgs.replace("units cgs", "units si");
+    let warning = "WARNING: Pair gnn: the fallback differs from the model the learned forces were trained on";
+    let r = run_deck_text(&dir, &deck3d, &[("model", &m)]);
+    assert!(r.ok, "{}", r.output);
+    assert!(!r.output.contains(warning), "{}", r.output);
+    let other = deck3d.replace("pair_style gnn ${model}\n", "pair_style gnn ${model}\n\
+        pair_coeff * * hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin/liggghts NULL 1.0 0.5\nrun 1\n");
+    let r = run_deck_text(&dir, &other, &[("model", &m)]);
+    assert!(r.ok, "{}", r.output);
+    assert_eq!(r.output.matches(warning).count(), 1, "one warning over two runs: {}", r.output);
+    assert!(r.output.contains("types 1 1: tangential mindlin/liggghts (trained on mindlin)"), "{}", r.output);
 }
 
 /// A model trained with the rollout loss records the timesteps of its training windows; a run

@@ -20,7 +20,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 3;
+pub const GNN_API_VERSION: c_int = 4;
 
 /// Opaque state of one pair style instance.
 pub struct GnnHandle {
@@ -322,6 +322,33 @@ pub unsafe extern "C" fn gnn_model_analytic(h: *mut GnnHandle, buf: *mut c_char,
     guarded(h, |s| match &s.model {
         Some(m) => copy_out(&m.meta.analytic, buf, len),
         None => abi("no model loaded"),
+    })
+}
+
+/// Writes to `buf` why the fallback's sub-models are not those the loaded model was trained on
+/// (the type pairs and slots that differ, one sentence), or an empty string when they are the
+/// same or no model is loaded. The learned forces follow the training model whatever the
+/// fallback is; the caller warns. Valid after [`gnn_init`].
+///
+/// # Safety
+/// `h` must be a live handle; `buf` holds `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_fallback_mismatch(h: *mut GnnHandle, buf: *mut c_char, len: c_int) -> c_int {
+    guarded(h, |s| {
+        let (Some(m), Some(table)) = (&s.model, &s.table) else { return copy_out("", buf, len) };
+        let words: Vec<&str> = m.meta.analytic.split_whitespace().collect();
+        let training = parse_pair_coeff(&words)?;
+        let diff = table.sub_models_differing_from(&training);
+        if diff.is_empty() {
+            return copy_out("", buf, len);
+        }
+        let text = format!(
+            "the fallback differs from the model the learned forces were trained on ({}): {}; \
+             contacts that take learned forces follow the training model",
+            m.meta.analytic,
+            diff.join("; ")
+        );
+        copy_out(&text, buf, len)
     })
 }
 

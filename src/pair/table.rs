@@ -2,7 +2,7 @@
 //! pairs left unset, as LAMMPS `PairGranular::coeff` and `init_one` do.
 
 use crate::contact::mixing::mix_specs;
-use crate::contact::spec::ContactSpec;
+use crate::contact::spec::{ContactSpec, Slot};
 use crate::contact::ContactModel;
 use crate::error::{GnnError, Result};
 
@@ -102,5 +102,26 @@ impl TypePairTable {
     /// Dense table of resolved models for the kernel, index `i * (ntypes + 1) + j`.
     pub fn dense(&self) -> &[Option<ContactModel>] {
         &self.models
+    }
+
+    /// The type pairs whose resolved sub-models (by slot keyword) differ from `training`'s, the
+    /// analytic model a learned model's data came from, as one sentence per differing pair
+    /// (empty: none differ). Valid after [`TypePairTable::init`].
+    pub fn sub_models_differing_from(&self, training: &ContactSpec) -> Vec<String> {
+        let mut out = Vec::new();
+        for i in 1..=self.ntypes {
+            for j in i..=self.ntypes {
+                let Some(spec) = self.spec(i, j) else { continue };
+                let diff: Vec<String> = Slot::ALL
+                    .iter()
+                    .filter(|&&slot| spec.slot(slot).name != training.slot(slot).name)
+                    .map(|&slot| format!("{} {} (trained on {})", slot.keyword(), spec.slot(slot).name, training.slot(slot).name))
+                    .collect();
+                if !diff.is_empty() {
+                    out.push(format!("types {i} {j}: {}", diff.join(", ")));
+                }
+            }
+        }
+        out
     }
 }
