@@ -21,14 +21,20 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// Deterministic pseudo-random numbers in [0, 1) (a 64-bit LCG).
+fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 33) as f64 / (1u64 << 31) as f64
+    }
+}
+
 /// A model with deterministic pseudo-random weights.
 fn parts(m: usize, dtype: &str) -> ModelParts {
     let arch = Architecture { latent: 8, depth: 2, message_passing: m, edge_in: 6, node_in: 2, out: 3 };
-    let mut state = 12345u64;
-    let mut rnd = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((state >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.8
-    };
+    let mut u = uniform(12345);
+    let mut rnd = || (u() - 0.5) * 0.8;
     let weights = arch.weight_shapes().into_iter().map(|(n, s)| {
         let len = s.iter().product();
         let v = if n.ends_with("norm.weight") { vec![1.0; len] } else { (0..len).map(|_| rnd()).collect() };
@@ -199,11 +205,8 @@ proptest! {
 /// A packing-like graph: a jittered 5 x 5 x 5 lattice of spheres of radius 0.5 mm whose lattice
 /// neighbours overlap, with pseudo-random velocities, spins and histories.
 fn lattice_graph(seed: u64) -> Graph {
-    let mut state = seed;
-    let mut rnd = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 33) as f64 / (1u64 << 31) as f64 - 0.5
-    };
+    let mut u = uniform(seed);
+    let mut rnd = move || u() - 0.5;
     let (n, r, a) = (5usize, 5e-4, 9.9e-4);
     let mut x = Vec::new();
     for p in 0..n * n * n {
@@ -251,13 +254,8 @@ fn the_network_on_a_receptive_field_gives_the_whole_graphs_outputs() {
             let model = Model::load(&saved(&dir, m, dtype)).unwrap();
             let full = model.predict(&g);
             for (fraction, seed) in [(0.02, 1u64), (0.2, 2), (0.7, 3)] {
-                let mut state = seed;
-                let needed: Vec<bool> = (0..ne)
-                    .map(|_| {
-                        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                        ((state >> 33) as f64 / (1u64 << 31) as f64) < fraction
-                    })
-                    .collect();
+                let mut u = uniform(seed);
+                let needed: Vec<bool> = (0..ne).map(|_| u() < fraction).collect();
                 let part = model.predict_needed(&g, &needed);
                 for k in 0..ne {
                     match part[k] {

@@ -95,7 +95,6 @@ pub struct GeometryNeeds {
     pub contact_point_lever: bool,
 }
 
-
 /// Computes the contact geometry of two touching spheres, with what `needs` asks for.
 #[inline(always)]
 pub fn contact_geometry(s: &PairState, sep: &Separation, needs: GeometryNeeds) -> ContactGeometry {

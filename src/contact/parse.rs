@@ -27,6 +27,11 @@ fn known_unsupported(slot: Slot) -> &'static [&'static str] {
     }
 }
 
+/// The tangential models whose k_t may be `NULL` (8 G* from the normal model's E and nu).
+pub fn allows_null_stiffness(name: &str) -> bool {
+    matches!(name, "mindlin" | "mindlin/liggghts")
+}
+
 fn names(slot: Slot) -> String {
     supported(slot).iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
 }
@@ -77,7 +82,7 @@ fn parse_sub_model(slot: Slot, args: &[&str], iarg: &mut usize) -> Result<SubMod
     for (k, &s) in args[*iarg..*iarg + ncoeff].iter().enumerate() {
         let what = param_names(name).get(k).copied().unwrap_or("coefficient");
         if s == "NULL" {
-            if (name == "mindlin" || name == "mindlin/liggghts") && k == 0 {
+            if allows_null_stiffness(name) && k == 0 {
                 coeffs.push(Coeff::Null);
                 continue;
             }
@@ -207,7 +212,7 @@ pub fn validate(spec: &ContactSpec) -> Result<()> {
             }
         }
     }
-    if t.name.starts_with("mindlin") && t.coeffs[0] == Coeff::Null && n.name != "hertz/material" {
+    if allows_null_stiffness(&t.name) && t.coeffs[0] == Coeff::Null && n.name != "hertz/material" {
         return coeff_err(format!(
             "{} tangential model with k_t = NULL needs a normal model with material properties (hertz/material), not {}",
             t.name, n.name

@@ -76,17 +76,15 @@ pub fn receptive_field(g: &Graph, needed: &[bool], message_passing: usize) -> Su
     }
     let edges: Vec<usize> = (0..ne).filter(|&k| keep[k]).collect();
     // the nodes of the kept edges, renumbered in their original order
-    let mut node_new = vec![u32::MAX; g.n_nodes];
+    let mut used = vec![false; g.n_nodes];
     for &k in &edges {
-        node_new[g.edge_i[k] as usize] = 0;
-        node_new[g.edge_j[k] as usize] = 0;
+        used[g.edge_i[k] as usize] = true;
+        used[g.edge_j[k] as usize] = true;
     }
-    let mut nodes = Vec::new();
-    for (a, slot) in node_new.iter_mut().enumerate() {
-        if *slot == 0 {
-            *slot = nodes.len() as u32;
-            nodes.push(a);
-        }
+    let nodes: Vec<usize> = (0..g.n_nodes).filter(|&a| used[a]).collect();
+    let mut node_new = vec![u32::MAX; g.n_nodes];
+    for (new, &a) in nodes.iter().enumerate() {
+        node_new[a] = new as u32;
     }
     let graph = Graph {
         n_nodes: nodes.len(),

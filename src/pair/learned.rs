@@ -163,8 +163,10 @@ pub unsafe fn compute_learned(
     // contacts outside the envelope or below the accuracy floor fall back whatever the network
     // says: it runs on the receptive field of the others only
     let floor = if trust.load_floor { model.meta.metrics.get(LOAD_FLOOR_KEY).copied().unwrap_or(0.0) } else { 0.0 };
-    let eligible: Vec<bool> =
-        (0..contacts.len()).map(|k| model.envelope.contains(graph.edge_x.row(k), trust.margin) && graph.edge_x[[k, 0]] >= floor).collect();
+    let mut eligible = model.inside_envelope(&graph, trust.margin);
+    for (k, e) in eligible.iter_mut().enumerate() {
+        *e &= graph.edge_x[[k, 0]] >= floor;
+    }
     let t0 = Instant::now();
     let pred = model.predict_needed(&graph, &eligible);
     stats.inference_seconds = t0.elapsed().as_secs_f64();
