@@ -17,7 +17,6 @@
 #include "update.h"
 #include "utils.h"
 
-#include <cstdlib>
 #include <cstring>
 #include <vector>
 
@@ -92,7 +91,7 @@ PairGNN::~PairGNN()
 
 void PairGNN::check(int rc, const char *what)
 {
-  if (rc != 0) error->all(FLERR, "Pair gnn {}: {}", what, gnn_last_error(handle));
+  if (rc != GNN_OK) error->all(FLERR, "Pair gnn {}: {}", what, gnn_last_error(handle));
 }
 
 /* ---------------------------------------------------------------------- */
@@ -122,45 +121,26 @@ void PairGNN::settings(int narg, char **arg)
   if (narg < 1)
     error->all(FLERR, "Illegal pair_style gnn command: expected 'pair_style gnn none' or "
                       "'pair_style gnn <model file> [keyword value ...]'");
+  // a pair_style gnn given again starts from no model and default keywords (the coefficients
+  // stay, as LAMMPS keeps them for a re-specified pair style)
+  check(gnn_begin_settings(handle), "pair_style");
   model_file = arg[0];
   learned = model_file != "none";
   if (learned) check(gnn_load_model(handle, model_file.c_str()), "model");
 
-  bool threads_given = false;
-  int iarg = 1;
-  while (iarg < narg) {
+  // the keywords, their kinds and ranges are the library's (src/pair/options.rs)
+  for (int iarg = 1; iarg < narg; iarg += 2) {
     const std::string key = arg[iarg];
     if (iarg + 1 >= narg)
       error->all(FLERR, "Illegal pair_style gnn command: keyword {} needs a value", key);
-    if (key == "cutoff") {
-      cutoff_global = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (cutoff_global <= 0.0)
-        error->all(FLERR, "Illegal pair_style gnn command: cutoff {} must be > 0", cutoff_global);
-    } else if (!learned) {
-      error->all(FLERR, "Illegal pair_style gnn command: unknown keyword '{}' for gnn none "
-                        "(valid: cutoff)", key);
-    } else if (key == "margin" || key == "coulomb_tol" || key == "max_ratio" || key == "threads") {
-      double v = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      check(gnn_set_option(handle, key.c_str(), v), "pair_style");
-      if (key == "threads") threads_given = true;
-    } else if (key == "shadow" || key == "load_floor") {
-      int v = utils::logical(FLERR, arg[iarg + 1], false, lmp);
-      check(gnn_set_option(handle, key.c_str(), v), "pair_style");
-    } else if (key == "warn_fraction") {
-      warn_fraction = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (warn_fraction < 0.0 || warn_fraction > 1.0)
-        error->all(FLERR, "Illegal pair_style gnn command: warn_fraction {} must be in [0, 1]",
-                   warn_fraction);
-    } else
-      error->all(FLERR, "Illegal pair_style gnn command: unknown keyword '{}' (valid: cutoff, "
-                        "margin, coulomb_tol, max_ratio, shadow, load_floor, threads, warn_fraction)", key);
-    iarg += 2;
+    int kind = 0;
+    if (gnn_option_kind(handle, key.c_str(), &kind) != GNN_OK)
+      error->all(FLERR, "Illegal pair_style gnn command: {}", gnn_last_error(handle));
+    const double v = kind == GNN_OPTION_LOGICAL ? utils::logical(FLERR, arg[iarg + 1], false, lmp)
+                                                : utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    check(gnn_set_option(handle, key.c_str(), v), "pair_style");
   }
-  // inference threads: the keyword, else OMP_NUM_THREADS, else rayon's default
-  if (learned && !threads_given) {
-    const char *omp = std::getenv("OMP_NUM_THREADS");
-    if (omp && std::atoi(omp) >= 1) check(gnn_set_option(handle, "threads", std::atoi(omp)), "pair_style");
-  }
+  check(gnn_style_settings(handle, &cutoff_global, &warn_fraction), "pair_style");
   // the fallback defaults to the analytic model recorded in the model file, for every type
   // pair; pair_coeff lines given afterwards replace it for their type pairs
   if (learned && domain->box_exist) {
@@ -232,7 +212,7 @@ void PairGNN::init_style()
   check_timestep();
   if (learned && comm->me == 0) {
     char buf[1024];
-    if (gnn_model_describe(handle, buf, sizeof(buf)) == 0)
+    if (gnn_model_describe(handle, buf, sizeof(buf)) == GNN_OK)
       utils::logmesg(lmp, "pair gnn: model {}: {}\n", model_file, buf);
   }
 
@@ -242,7 +222,7 @@ void PairGNN::init_style()
     for (int i = 1; i <= atom->ntypes; i++)
       for (int j = i; j <= atom->ntypes; j++) {
         char buf[512];
-        if (gnn_describe(handle, i, j, buf, sizeof(buf)) == 0)
+        if (gnn_describe(handle, i, j, buf, sizeof(buf)) == GNN_OK)
           utils::logmesg(lmp, "pair gnn: types {} {}: {}\n", i, j, buf);
       }
     utils::logmesg(lmp, "pair gnn: {} history values per contact\n", history_len);
@@ -386,7 +366,7 @@ double PairGNN::single(int i, int j, int /*itype*/, int /*jtype*/, double /*rsq*
   GnnNeighList nl;
   fill_inputs(atoms, nl);
   int rc = gnn_single(handle, &atoms, &nl, i, j, factor_lj, update->dt, &fforce, svector);
-  if (rc != 0) error->one(FLERR, "Pair gnn single: {}", gnn_last_error(handle));
+  if (rc != GNN_OK) error->one(FLERR, "Pair gnn single: {}", gnn_last_error(handle));
   return 0.0;
 }
 
@@ -437,7 +417,7 @@ void PairGNN::compute(int eflag, int vflag)
 
   GnnStats stats;
   int rc = gnn_compute(handle, &atoms, &nl, &step, &out, &stats);
-  if (rc != 0) error->one(FLERR, "Pair gnn compute: {}", gnn_last_error(handle));
+  if (rc != GNN_OK) error->one(FLERR, "Pair gnn compute: {}", gnn_last_error(handle));
   history_bytes = (double) stats.history_bytes;
 
   if (learned) {

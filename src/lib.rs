@@ -4,14 +4,17 @@
 //! Layout: [`contact`] holds the analytic sub-models (normal, damping, tangential, rolling,
 //! twisting) and contact geometry; [`history`] the per-contact history storage; [`pair`] the
 //! type-pair table and the force loop over a LAMMPS neighbour list; [`ffi`] the C ABI used by
-//! the C++ plugin in `cpp-bridge/`; [`dataset`] reads the training data sets written by
-//! `scripts/generate`.
+//! the C++ plugin in `cpp-bridge/`; [`model`] the learned model as the plugin runs it.
+//! Apart from what the plugin runs: [`dataset`] reads the training data sets written by
+//! `scripts/generate`, [`eval`] measures a model against them, and `train` (feature `train`)
+//! fits one with tch.
 
 pub mod contact;
 pub mod dataset;
 pub mod error;
-pub mod model;
+pub mod eval;
 pub mod ffi;
+pub mod model;
 pub mod history;
 pub mod pair;
 #[cfg(feature = "train")]

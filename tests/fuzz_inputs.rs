@@ -6,7 +6,7 @@
 use lammps_gnn::dataset::RunData;
 use lammps_gnn::ffi::*;
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{EDGE_FEATURES_FRICTION, NODE_FEATURES};
+use lammps_gnn::model::features::{EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
 use lammps_gnn::model::network::Architecture;
 use lammps_gnn::model::normalization::{Normalizer, OutputScale};
@@ -41,12 +41,13 @@ fn model_bytes() -> &'static Vec<u8> {
             friction: true,
             edge_features: EDGE_FEATURES_FRICTION.iter().map(|s| s.to_string()).collect(),
             node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
-            outputs: vec!["a".into(), "b".into(), "c".into()],
+            outputs: OUTPUTS_FRICTION.iter().map(|s| s.to_string()).collect(),
             basis_eps: [1e-3, 1e-3],
             analytic: "hooke 1000 0.5 tangential linear_nohistory 0 0".into(),
             dt: 1e-6,
             integrator: "verlet".into(),
-            rollout_trained: false,
+            rollout: None,
+        accuracy_floor: None,
             noise: 0.0,
             dataset_manifest_sha256: String::new(),
             code_version: String::new(),

@@ -224,9 +224,10 @@ fn rollout_trained_model_refuses_another_timestep() {
     let out = dir.join("rollout.gnn");
     train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
     let model = lammps_gnn::model::Model::load(&out).unwrap();
-    assert!(model.meta.rollout_trained);
-    let dt = model.meta.metrics["rollout_dt_min"];
-    assert_eq!(dt, model.meta.metrics["rollout_dt_max"], "the tiny training run has one timestep");
+    let r = model.meta.rollout.expect("the file says the model was trained on rollouts");
+    assert_eq!(r.steps, 2);
+    assert_eq!(r.dt_min, r.dt_max, "the tiny training run has one timestep");
+    assert_eq!(r.dt_min, set.runs.iter().find_map(|run| run.window.as_ref()).unwrap().0.dt, "the windows' timestep");
     packing(&dir);
     let d = decks();
     let m = out.to_str().unwrap().to_string();
@@ -251,8 +252,9 @@ fn rollout_trained_model_refuses_another_timestep() {
 fn contacts_below_the_accuracy_floor_fall_back() {
     // the floor is measured at the end of training and stored in the model file; the small test
     // model is not accurate enough in any bin, so its floor trusts nothing
-    let floor = lammps_gnn::model::Model::load(model()).unwrap().meta.metrics[lammps_gnn::model::accuracy::LOAD_FLOOR_KEY];
-    assert_eq!(floor, lammps_gnn::model::accuracy::NOTHING_TRUSTED, "the small model's floor");
+    let floor = lammps_gnn::model::Model::load(model()).unwrap().meta.accuracy_floor.expect("measured at the end of training");
+    assert_eq!(floor.delta_over_r_min, lammps_gnn::eval::accuracy::NOTHING_TRUSTED, "the small model's floor");
+    assert_eq!(floor.val_below_fraction, 1.0, "every validation contact is below a floor that trusts nothing");
     // the compression of the first test: with the floor every contact falls back, without it the
     // model takes most of them
     let dir = scratch("learned_floor");

@@ -4,7 +4,7 @@
 
 use lammps_gnn::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{edge_features, EDGE_FEATURES_FRICTION, NODE_FEATURES};
+use lammps_gnn::model::features::{edge_features, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
 use lammps_gnn::model::graph::{node_features, Graph};
 use lammps_gnn::model::network::Architecture;
@@ -48,12 +48,13 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
         friction: true,
         edge_features: EDGE_FEATURES_FRICTION.iter().map(|s| s.to_string()).collect(),
         node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
-        outputs: vec!["fn_over_fs".into(), "ft_xi_coeff".into(), "ft_vt_coeff".into()],
+        outputs: OUTPUTS_FRICTION.iter().map(|s| s.to_string()).collect(),
         basis_eps: [1e-3, 1e-3],
         analytic: "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5".into(),
         dt: 1e-6,
         integrator: "velocity Verlet (fix nve/sphere)".into(),
-        rollout_trained: false,
+        rollout: None,
+        accuracy_floor: None,
         noise: 0.0,
         dataset_manifest_sha256: "0".repeat(64),
         code_version: "test".into(),
@@ -88,7 +89,7 @@ fn contact_graphs(dx: [f64; 3], vi: [f64; 3], wi: [f64; 3], h: [f64; 3]) -> (Gra
         let ei = vec![0u32];
         let ej = vec![1u32];
         let node_x = node_features(2, &ei, &ej, &[ri, rj], None);
-        Graph { n_nodes: 2, edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((1, 6), x).unwrap(), node_x, frames: vec![frame], target_fn: None, target_ft: None, agg: None }
+        Graph { n_nodes: 2, edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((1, 6), x).unwrap(), node_x, frames: vec![frame], agg: None }
     };
     let z = [0.0; 3];
     let a = mk(dx, z, vi, z, wi, z, h, 5e-4, 4e-4);
@@ -236,7 +237,7 @@ fn lattice_graph(seed: u64) -> Graph {
     }
     let ne = ei.len();
     let node_x = node_features(x.len(), &ei, &ej, &radius, None);
-    Graph { n_nodes: x.len(), edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((ne, 6), rows).unwrap(), node_x, frames, target_fn: None, target_ft: None, agg: None }
+    Graph { n_nodes: x.len(), edge_i: ei, edge_j: ej, edge_x: Array2::from_shape_vec((ne, 6), rows).unwrap(), node_x, frames, agg: None }
 }
 
 #[test]

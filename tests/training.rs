@@ -41,14 +41,15 @@ fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
     assert_eq!(model.meta.dim, 3);
     assert!(model.meta.analytic.starts_with("hertz/material"), "{}", model.meta.analytic);
     assert_eq!(model.meta.dataset_manifest_sha256.len(), 64);
-    let floor = model.meta.metrics[lammps_gnn::model::accuracy::LOAD_FLOOR_KEY];
-    assert!(floor > 0.0 && floor.is_finite(), "the accuracy floor is stored: {floor}");
+    let floor = model.meta.accuracy_floor.expect("the accuracy floor is stored");
+    assert!(floor.delta_over_r_min > 0.0 && floor.delta_over_r_min.is_finite(), "the accuracy floor: {floor:?}");
+    assert_eq!(floor.p90_rel_error, lammps_gnn::eval::accuracy::LOAD_FLOOR_TOL);
 
     let sp = split(&set, &cfg).unwrap();
     let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
     for g in &sp.val {
-        let a = model.forward_normalised(g);
-        let b = tch_forward(&model, g);
+        let a = model.forward_normalised(&g.graph);
+        let b = tch_forward(&model, &g.graph);
         for (x, y) in a.iter().zip(b.iter()) {
             worst = worst.max((x - y).abs());
             scale = scale.max(y.abs());
@@ -67,7 +68,7 @@ fn training_is_reproducible_with_a_seed() {
         let p = dir.join(name);
         train(&set, &cfg, &text, &p, "test", None, &mut |_| {}).unwrap();
         let m = Model::load(&p).unwrap();
-        let (g, _) = (split(&set, &cfg).unwrap().val[0].clone(), ());
+        let (g, _) = (split(&set, &cfg).unwrap().val[0].graph.clone(), ());
         m.forward_normalised(&g)
     };
     assert_eq!(run("a.gnn"), run("b.gnn"), "same seed, same weights");
@@ -112,7 +113,7 @@ fn rollout_config() -> String {
 
 #[test]
 fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
-    use lammps_gnn::model::rollout::{rollout, window_errors};
+    use lammps_gnn::eval::rollout::{rollout, window_errors};
     use lammps_gnn::train::fit::tch_rollout;
     let text = rollout_config();
     let cfg = Config::parse(&text).unwrap();
@@ -122,7 +123,8 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     let rep = train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
     assert!(rep.last_train_loss < 0.5 * rep.first_train_loss, "rollout loss fell: {:?}", rep.history);
     let model = Model::load(&out).unwrap();
-    assert!(model.meta.rollout_trained, "the file says the model was trained on rollouts");
+    let r = model.meta.rollout.expect("the file says the model was trained on rollouts");
+    assert_eq!((r.steps, r.dt_min), (3, model.meta.dt), "K and the windows' timestep");
     assert!(model.meta.dt > 0.0 && model.meta.integrator.contains("Verlet"), "{} {}", model.meta.dt, model.meta.integrator);
 
     // the differentiable rollout of training and the native one follow the same trajectory

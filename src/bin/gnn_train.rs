@@ -5,15 +5,16 @@
 //!   gnn-train eval  --model MODEL.gnn --data DIR [--split test|val|train] [--out DIR]
 //!   gnn-train eval  --model MODEL.gnn --run RUN.safetensors [--out DIR]   (every snapshot of one run)
 //!   gnn-train calibrate --model MODEL.gnn --data DIR [--tol 0.1]   (the accuracy floor of
-//!                   lammps_gnn::model::accuracy on the val split, written into the model file;
+//!                   lammps_gnn::eval::accuracy on the val split, written into the model file;
 //!                   `train` does this itself)
 //!   gnn-train bench --model MODEL.gnn --data DIR [--runs 5]
 
-use lammps_gnn::model::graph::{batch, Graph};
-use lammps_gnn::model::accuracy::{measure_floor, LOAD_FLOOR_TOL};
-use lammps_gnn::model::metrics::evaluate;
+use lammps_gnn::dataset::graph::{batch_labelled, LabelledGraph};
+use lammps_gnn::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL};
+use lammps_gnn::eval::metrics::evaluate;
+use lammps_gnn::eval::rollout::window_errors;
+use lammps_gnn::model::file::store_accuracy_floor;
 use lammps_gnn::model::Model;
-use lammps_gnn::model::rollout::window_errors;
 use lammps_gnn::train::data::{load, load_run, DataSet};
 use lammps_gnn::train::fit::{split, tch_forward, train};
 use lammps_gnn::train::Config;
@@ -44,13 +45,12 @@ const EVAL_ROLLOUT_STEPS: usize = 4;
 
 /// Figures of a model on a split: accuracy, native against tch forward passes, and on the split's
 /// windows the one-step acceleration error and the K-step rollout error (positions alone).
-fn figures(model: &Model, graphs: &[&Graph], data: &DataSet, windows: &[usize]) -> BTreeMap<String, f64> {
-    let owned: Vec<Graph> = graphs.iter().map(|g| (*g).clone()).collect();
-    let preds: Vec<_> = owned.iter().map(|g| model.predict(g)).collect();
-    let mut m = evaluate(&owned, &preds);
+fn figures(model: &Model, graphs: &[&LabelledGraph], data: &DataSet, windows: &[usize]) -> BTreeMap<String, f64> {
+    let preds: Vec<_> = graphs.iter().map(|g| model.predict(&g.graph)).collect();
+    let mut m = evaluate(graphs, &preds);
     // native inference against the tch forward pass of the same weights
     let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
-    for g in &owned {
+    for g in graphs.iter().map(|g| &g.graph) {
         let a = model.forward_normalised(g);
         let b = tch_forward(model, g);
         for (x, y) in a.iter().zip(b.iter()) {
@@ -59,7 +59,7 @@ fn figures(model: &Model, graphs: &[&Graph], data: &DataSet, windows: &[usize]) 
         }
     }
     m.insert("native_vs_tch_max_rel".into(), worst / scale);
-    let inside: usize = owned.iter().map(|g| model.inside_envelope(g, 0.0).iter().filter(|&&b| b).count()).sum();
+    let inside: usize = graphs.iter().map(|g| model.inside_envelope(&g.graph, 0.0).iter().filter(|&&b| b).count()).sum();
     m.insert("inside_envelope_fraction".into(), inside as f64 / m["contacts"]);
     if !windows.is_empty() {
         let (mut acc, mut worst, mut rel) = (0.0f64, 0.0f64, 0.0f64);
@@ -78,12 +78,12 @@ fn figures(model: &Model, graphs: &[&Graph], data: &DataSet, windows: &[usize]) 
     m
 }
 
-fn write_parity(dir: &Path, model: &Model, graphs: &[&Graph]) -> Result<(), String> {
+fn write_parity(dir: &Path, model: &Model, graphs: &[&LabelledGraph]) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
     let mut csv = String::from("fn_true,fn_pred,ft_true,ft_pred\n");
     for g in graphs {
-        let p = model.predict(g);
-        let t = g.target_fn.as_ref().unwrap();
+        let p = model.predict(&g.graph);
+        let t = &g.target_fn;
         for k in 0..t.len() {
             let (tt, pt) = match &g.target_ft {
                 Some(ft) => ((0..3).map(|d| ft[[k, d]].powi(2)).sum::<f64>().sqrt(), p.ft[k].iter().map(|v| v * v).sum::<f64>().sqrt()),
@@ -96,7 +96,7 @@ fn write_parity(dir: &Path, model: &Model, graphs: &[&Graph]) -> Result<(), Stri
 }
 
 /// The graphs of one split and its runs with a window.
-fn selected<'a>(which: &str, s: &lammps_gnn::train::fit::Splits<'a>) -> (Vec<&'a Graph>, Vec<usize>) {
+fn selected<'a>(which: &str, s: &lammps_gnn::train::fit::Splits<'a>) -> (Vec<&'a LabelledGraph>, Vec<usize>) {
     match which {
         "train" => (s.train.clone(), s.train_windows.clone()),
         "val" => (s.val.clone(), s.val_windows.clone()),
@@ -122,7 +122,7 @@ fn run(args: &[String]) -> Result<(), String> {
                 sp.train.len(),
                 sp.val.len(),
                 sp.test.len(),
-                sp.train.iter().map(|g| g.edge_i.len()).sum::<usize>(),
+                sp.train.iter().map(|g| g.graph.edge_i.len()).sum::<usize>(),
                 cfg.model.message_passing,
                 cfg.model.latent,
                 cfg.model.depth
@@ -202,9 +202,9 @@ fn run(args: &[String]) -> Result<(), String> {
                 Some(t) => t.parse::<f64>().map_err(|_| format!("--tol {t}: not a number"))?,
                 None => LOAD_FLOOR_TOL,
             };
-            let m = measure_floor(&model, &sp.val, tol);
-            lammps_gnn::model::file::update_metrics(&model_path, &m).map_err(|e| e.to_string())?;
-            println!("calibrate: {}: {}", model_path.display(), serde_json::to_string(&m).unwrap());
+            let f = measure_floor(&model, &sp.val, tol);
+            store_accuracy_floor(&model_path, f).map_err(|e| e.to_string())?;
+            println!("calibrate: {}: {}", model_path.display(), serde_json::to_string(&f).unwrap());
             Ok(())
         }
         "bench" => {
@@ -212,8 +212,8 @@ fn run(args: &[String]) -> Result<(), String> {
             let cfg = Config::parse(&model.meta.train_config)?;
             let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
             let runs: usize = arg(args, "--runs").and_then(|s| s.parse().ok()).unwrap_or(5);
-            let all: Vec<&Graph> = data.runs.iter().flat_map(|r| r.graphs.iter()).take(8).collect();
-            let g = batch(&all);
+            let all: Vec<&LabelledGraph> = data.runs.iter().flat_map(|r| r.graphs.iter()).take(8).collect();
+            let g = batch_labelled(&all).graph;
             let ne = g.edge_i.len();
             for threads in [1usize, 2] {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;

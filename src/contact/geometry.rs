@@ -110,7 +110,7 @@ pub fn contact_geometry(s: &PairState, sep: &Separation, needs: GeometryNeeds) -
     let vn = scale3(vnnr, &nx);
     let vt = sub3(&vr, &vn);
 
-    let (li, lj) = if needs.contact_point_lever { (s.radi - 0.5 * delta, s.radj - 0.5 * delta) } else { (s.radi, s.radj) };
+    let (li, lj) = if needs.contact_point_lever { (super::torque_lever(s.radi, delta), super::torque_lever(s.radj, delta)) } else { (s.radi, s.radj) };
     let wr = add3(&scale3(li, &s.omegai), &scale3(lj, &s.omegaj));
     let vtr = sub3(&vt, &cross3(&wr, &nx));
     let vrel = len3(&vtr);

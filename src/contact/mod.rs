@@ -50,15 +50,32 @@ pub fn evaluate(model: &ContactModel, g: &ContactGeometry, history: &mut [f64], 
     }
     let input = TangentialInput { geom: g, damp_prefactor, fncrit: fntot.abs(), dt, history_update };
     let ft = model.tangential.force(&input, history);
+    ContactForces::from_normal_tangential(fntot, ft, g)
+}
 
-    let force = add3(&scale3(fntot, &g.nx), &ft);
-    let t = scale3(-1.0, &cross3(&g.nx, &ft));
-    let half_delta = 0.5 * g.delta;
-    ContactForces {
-        force,
-        torque_i: scale3(g.radi - half_delta, &t),
-        torque_j: scale3(g.radj - half_delta, &t),
-        fn_total: fntot,
-        ft,
+impl ContactForces {
+    /// The force on i, F = F_n,tot n + F_t, and the torques its tangential part exerts on i and
+    /// j about their centres, with the levers of [`torque_lever`].
+    #[inline(always)]
+    pub fn from_normal_tangential(fn_total: f64, ft: Vec3, g: &ContactGeometry) -> ContactForces {
+        let (torque_i, torque_j) = contact_torques(&g.nx, &ft, g.radi, g.radj, g.delta);
+        ContactForces { force: add3(&scale3(fn_total, &g.nx), &ft), torque_i, torque_j, fn_total, ft }
     }
+}
+
+/// Torques [force length] on i and j of the tangential force `ft` on i at a contact of unit
+/// normal `n` (j to i), radii `radi`, `radj` and overlap `delta`: -(lever) n x F_t on both (the
+/// force on j is -F_t, its lever points the other way), as pair granular computes them.
+#[inline(always)]
+pub fn contact_torques(n: &Vec3, ft: &Vec3, radi: f64, radj: f64, delta: f64) -> (Vec3, Vec3) {
+    let t = scale3(-1.0, &cross3(n, ft));
+    (scale3(torque_lever(radi, delta), &t), scale3(torque_lever(radj, delta), &t))
+}
+
+/// The lever of a contact force about a particle's centre [length]: the distance R - delta/2 from
+/// the centre to the contact point (pair granular's torques; LIGGGHTS's slip velocity). Generic so
+/// that the trainer's tensors (`crate::train::rollout`) use the same formula.
+#[inline(always)]
+pub fn torque_lever<T: std::ops::Sub<Output = T> + std::ops::Mul<f64, Output = T>>(radius: T, delta: T) -> T {
+    radius - delta * 0.5
 }

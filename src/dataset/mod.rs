@@ -3,6 +3,7 @@
 //! steps with finite-difference accelerations. The tensor names, shapes and units are listed in
 //! `scripts/gnndata/convert.py`; [`RunData`] reads them into `ndarray` arrays.
 
+pub mod graph;
 mod run;
 pub mod window;
 

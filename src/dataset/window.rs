@@ -372,3 +372,10 @@ impl Window {
         self.calls.len()
     }
 }
+
+/// The recorded finite-difference accelerations of a run's window, [W-2][N] (3 components).
+pub fn recorded_accelerations(run: &RunData) -> Result<Vec<Vec<Vec3>>> {
+    let a = run.f64("win/accel_fd")?;
+    let (nw, n, d) = (a.shape()[0], a.shape()[1], a.shape()[2]);
+    Ok((0..nw).map(|f| (0..n).map(|i| [0, 1, 2].map(|k| if k < d { a[[f, i, k]] } else { 0.0 })).collect()).collect())
+}

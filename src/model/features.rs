@@ -24,15 +24,30 @@ use crate::contact::ContactGeometry;
 /// Names of the edge features, in order, without and with friction.
 pub const EDGE_FEATURES_FRICTIONLESS: [&str; 2] = ["delta_over_r", "vn_over_vs"];
 pub const EDGE_FEATURES_FRICTION: [&str; 6] = ["delta_over_r", "vn_over_vs", "vt_over_vs", "xi_over_r", "xi_dot_vt", "xi_dot_n"];
+/// Column of delta/R_eff among the edge features (first in both lists).
+pub const EDGE_DELTA_OVER_R: usize = 0;
 /// Names of the node features (used by message passing).
 pub const NODE_FEATURES: [&str; 2] = ["contacts_over_6", "radius_over_neighbour_mean"];
+/// Names of the outputs y, in order, without and with friction: F_ntot/F_s, then the
+/// coefficients of b_xi and b_v in F_t/F_s.
+pub const OUTPUTS_FRICTIONLESS: [&str; 1] = ["fn_over_fs"];
+pub const OUTPUTS_FRICTION: [&str; 3] = ["fn_over_fs", "ft_xi_coeff", "ft_vt_coeff"];
+
+/// The edge features of a model with or without friction, in order.
+pub fn edge_feature_names(friction: bool) -> &'static [&'static str] {
+    if friction { &EDGE_FEATURES_FRICTION } else { &EDGE_FEATURES_FRICTIONLESS }
+}
+/// The outputs of a model with or without friction, in order.
+pub fn output_names(friction: bool) -> &'static [&'static str] {
+    if friction { &OUTPUTS_FRICTION } else { &OUTPUTS_FRICTIONLESS }
+}
 
 /// Number of edge features and of outputs.
 pub fn n_edge_features(friction: bool) -> usize {
-    if friction { 6 } else { 2 }
+    edge_feature_names(friction).len()
 }
 pub fn n_outputs(friction: bool) -> usize {
-    if friction { 3 } else { 1 }
+    output_names(friction).len()
 }
 
 /// The contact frame: what turns dimensionless outputs into a force on i.
@@ -55,7 +70,7 @@ pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, out: 
     let r = g.reff;
     let vs = (fs * r / g.meff).sqrt();
     let vt = scale3(1.0 / vs, &g.vtr);
-    out[0] = g.delta / r;
+    out[EDGE_DELTA_OVER_R] = g.delta / r;
     out[1] = g.vnnr / vs;
     let xi = match history {
         Some(h) => {

@@ -1,10 +1,13 @@
 //! The model file: safetensors weights plus everything inference needs (architecture, feature
 //! lists, normalisation, trust envelope, units, dimension, the analytic model of the data,
-//! timestep and provenance) in its metadata. A file that is missing, truncated, corrupt (the
-//! weights' sha256 is stored and checked), of another format or of another format version is
-//! refused with a message saying which.
+//! timestep, what pair gnn's trust checks read (the accuracy floor, the timesteps of rollout
+//! training) and provenance) in its metadata, as typed fields. A file that is missing,
+//! truncated, corrupt (the weights' sha256 is stored and checked), of another format or of
+//! another format version, or whose feature and output names are not those of this build
+//! (`features.rs`, in order), is refused with a message saying which.
 
 use super::envelope::Envelope;
+use super::features::{edge_feature_names, output_names, NODE_FEATURES};
 use super::network::{Architecture, Network, Real};
 use super::normalization::{Normalizer, OutputScale};
 use crate::error::{file_err, Result};
@@ -17,7 +20,35 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 pub const MODEL_FORMAT: &str = "lammps-gnn-model";
-pub const MODEL_FORMAT_VERSION: &str = "1";
+/// Version 2: the accuracy floor and the rollout timesteps are typed fields
+/// ([`AccuracyFloor`], [`RolloutTraining`]); version 1 kept them in the free-form `metrics`.
+pub const MODEL_FORMAT_VERSION: &str = "2";
+
+/// The accuracy floor of a model (`crate::eval::accuracy`): pair gnn sends contacts with
+/// delta/R_eff below it to the analytic model (pair_style keyword `load_floor`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct AccuracyFloor {
+    /// The floor of delta/R_eff (dimensionless); f64::MAX when no contact is accurate enough.
+    pub delta_over_r_min: f64,
+    /// The tolerance it was measured with: above the floor, 90% of the contacts of every bin
+    /// have a force error of at most this fraction of their force.
+    pub p90_rel_error: f64,
+    /// Fraction of the validation contacts below the floor.
+    pub val_below_fraction: f64,
+}
+
+/// How a model trained with the rollout (multi-step) loss was trained: pair gnn refuses a run
+/// whose timestep is outside [`dt_min`, `dt_max`].
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RolloutTraining {
+    /// Rollout steps K of the loss.
+    pub steps: usize,
+    /// RMS recorded acceleration of the training windows [length/time^2].
+    pub sigma_a: f64,
+    /// Smallest and largest timestep of the training windows [time].
+    pub dt_min: f64,
+    pub dt_max: f64,
+}
 
 /// What the model is and where it came from (stored as JSON in the file's metadata).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -41,14 +72,19 @@ pub struct ModelMeta {
     /// Timestep of the training data [s] and the integrator of the runs.
     pub dt: f64,
     pub integrator: String,
-    /// Whether a rollout (multi-step) loss was used: then `dt` must match the deck's.
-    pub rollout_trained: bool,
+    /// The rollout (multi-step) loss, if one was used: then the deck's timestep must lie in
+    /// its range.
+    pub rollout: Option<RolloutTraining>,
+    /// The accuracy floor, once measured (at the end of training or by `gnn-train calibrate`).
+    pub accuracy_floor: Option<AccuracyFloor>,
     /// Input noise (standard deviations of the normalised features) used in training.
     pub noise: f64,
     /// sha256 of the data set manifest, code version, training configuration and figures.
     pub dataset_manifest_sha256: String,
     pub code_version: String,
     pub train_config: String,
+    /// Figures for people (losses, test and validation errors, timings); nothing in pair gnn
+    /// reads them.
     pub metrics: BTreeMap<String, f64>,
 }
 
@@ -168,6 +204,15 @@ impl Model {
         }
         match md.get("format_version").map(String::as_str) {
             Some(MODEL_FORMAT_VERSION) => {}
+            Some("1") => {
+                return file_err(
+                    path,
+                    format!(
+                        "model format version 1 is not supported (this build reads {MODEL_FORMAT_VERSION}, which stores the accuracy floor \
+                         and the rollout timesteps as typed fields): retrain the model with this build's gnn-train"
+                    ),
+                )
+            }
             v => return file_err(path, format!("model format version {} is not supported (this build reads {MODEL_FORMAT_VERSION})", v.unwrap_or("none"))),
         }
         let meta: ModelMeta = match md.get("meta").map(|m| serde_json::from_str(m)) {
@@ -201,6 +246,9 @@ impl Model {
         if meta.edge_features.len() != ne || meta.node_features.len() != nn || meta.outputs.len() != no {
             return file_err(path, "feature lists do not match the architecture");
         }
+        check_names(path, "edge features", &meta.edge_features, edge_feature_names(meta.friction))?;
+        check_names(path, "node features", &meta.node_features, &NODE_FEATURES)?;
+        check_names(path, "outputs", &meta.outputs, output_names(meta.friction))?;
         let edge_norm = Normalizer { mean: aux("norm/edge_mean", ne)?, std: aux("norm/edge_std", ne)? };
         let node_norm = Normalizer { mean: aux("norm/node_mean", nn)?, std: aux("norm/node_std", nn)? };
         let out = OutputScale { shift: aux("out/shift", no)?, scale: aux("out/scale", no)? };
@@ -224,10 +272,29 @@ impl Model {
     }
 }
 
-/// Rewrites the figures stored in a model file (weights untouched; written atomically). A
+/// Refuses a model whose names (features or outputs) are not `want`, in that order: the network
+/// would read this build's features in the wrong columns.
+fn check_names(path: &Path, what: &str, got: &[String], want: &[&str]) -> Result<()> {
+    if got.iter().map(String::as_str).ne(want.iter().copied()) {
+        return file_err(path, format!("the model's {what} are [{}], this build computes [{}] (in this order)", got.join(", "), want.join(", ")));
+    }
+    Ok(())
+}
+
+/// Adds figures to those stored in a model file (weights untouched; written atomically). A
 /// non-finite value is not stored (JSON has no NaN or infinity; a figure that could not be
 /// computed is absent rather than unreadable).
 pub fn update_metrics(path: &Path, metrics: &BTreeMap<String, f64>) -> Result<()> {
+    update_meta(path, |meta| meta.metrics.extend(metrics.iter().filter(|(_, v)| v.is_finite()).map(|(k, v)| (k.clone(), *v))))
+}
+
+/// Stores the accuracy floor in a model file (weights untouched; written atomically).
+pub fn store_accuracy_floor(path: &Path, floor: AccuracyFloor) -> Result<()> {
+    update_meta(path, |meta| meta.accuracy_floor = Some(floor))
+}
+
+/// Rewrites a model file's metadata with `edit` (weights untouched; written atomically).
+fn update_meta(path: &Path, edit: impl FnOnce(&mut ModelMeta)) -> Result<()> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) => return file_err(path, format!("cannot read model file: {e}")),
@@ -241,7 +308,7 @@ pub fn update_metrics(path: &Path, metrics: &BTreeMap<String, f64>) -> Result<()
         Some(Ok(m)) => m,
         _ => return file_err(path, "model metadata unreadable"),
     };
-    meta.metrics.extend(metrics.iter().filter(|(_, v)| v.is_finite()).map(|(k, v)| (k.clone(), *v)));
+    edit(&mut meta);
     md.insert("meta".into(), serde_json::to_string(&meta).expect("serialisable"));
     let views: Vec<(String, TensorView)> = st.tensors().into_iter().collect();
     let tmp = path.with_extension("partial");

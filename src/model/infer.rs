@@ -40,11 +40,7 @@ impl Model {
     /// Contact forces of every edge.
     pub fn predict(&self, g: &Graph) -> Prediction {
         let mut y = self.forward_normalised(g);
-        for mut row in y.rows_mut() {
-            for k in 0..row.len() {
-                row[k] = row[k] * self.out.scale[k] + self.out.shift[k];
-            }
-        }
+        self.out.to_outputs(&mut y);
         let mut fn_total = Vec::with_capacity(y.nrows());
         let mut ft = Vec::with_capacity(y.nrows());
         for (k, frame) in g.frames.iter().enumerate() {

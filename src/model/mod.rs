@@ -1,21 +1,19 @@
-//! The learned contact model: dimensionless contact features ([`features`]), the contact graph
-//! ([`graph`]), the encoder-processor-decoder network ([`network`]), normalisation
-//! ([`normalization`]), the trust envelope ([`envelope`]) and its accuracy floor ([`accuracy`]), the model file ([`file`]) and native
-//! inference ([`infer`]) on the receptive field of the contacts that can take a learned force
-//! ([`receptive`]). Training (feature `train`) is in `crate::train`.
+//! The learned contact model as pair gnn runs it: dimensionless contact features ([`features`]),
+//! the contact graph ([`graph`]), the encoder-processor-decoder network ([`network`]),
+//! normalisation and its inverse ([`normalization`]), the trust envelope ([`envelope`]), the
+//! model file with its typed metadata ([`file`]) and native inference ([`infer`]) on the
+//! receptive field of the contacts that can take a learned force ([`receptive`]). Nothing here
+//! reads a data set: evaluation is in `crate::eval`, training (feature `train`) in `crate::train`.
 
-pub mod accuracy;
 pub mod envelope;
 pub mod features;
 pub mod file;
 pub mod graph;
 pub mod infer;
-pub mod metrics;
 pub mod network;
 pub mod normalization;
 pub mod receptive;
-pub mod rollout;
 
-pub use file::{Model, ModelMeta, ModelParts};
+pub use file::{AccuracyFloor, Model, ModelMeta, ModelParts, RolloutTraining};
 pub use graph::Graph;
 pub use network::Architecture;

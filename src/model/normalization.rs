@@ -30,9 +30,21 @@ impl Normalizer {
     }
 }
 
-/// Output scales: y = out * scale + shift (shift only on the normal component).
+/// Output scales: y = out * scale + shift (shift only on the normal component), from the
+/// network's normalised outputs to the dimensionless outputs of `features.rs`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OutputScale {
     pub shift: Array1<f64>,
     pub scale: Array1<f64>,
+}
+
+impl OutputScale {
+    /// y = out * scale + shift, in place, for every row of `out` [rows, n_out].
+    pub fn to_outputs(&self, out: &mut Array2<f64>) {
+        for mut row in out.rows_mut() {
+            for k in 0..row.len() {
+                row[k] = row[k] * self.scale[k] + self.shift[k];
+            }
+        }
+    }
 }

@@ -93,8 +93,6 @@ pub fn receptive_field(g: &Graph, needed: &[bool], message_passing: usize) -> Su
         edge_x: g.edge_x.select(Axis(0), &edges),
         node_x: g.node_x.select(Axis(0), &nodes),
         frames: edges.iter().map(|&k| g.frames[k]).collect(),
-        target_fn: None,
-        target_ft: None,
         agg: g.agg.as_ref().map(|a| edges.iter().map(|&k| a[k]).collect()),
     };
     Subgraph { graph, edges }

@@ -10,13 +10,14 @@
 //! its ID (periodic images are the same particle), so the node features and messages are those
 //! of the periodic contact network; on several ranks a ghost is its own node.
 
-use super::kernel::{assert_equal_lengths, pair_state, tally_virial, AtomArrays, NeighborList, StepOutputs, StepSettings, NEIGHMASK, SBBITS};
+use super::accumulate::accumulate;
+use super::atoms::{AtomArrays, NeighborList, StepOutputs, StepSettings};
+use super::contacts::{for_each_contact, AnalyticContact};
 use crate::contact::vec3::*;
-use crate::contact::{contact_geometry, evaluate, separation, ContactForces, ContactGeometry, ContactModel};
-use crate::history::{ContactHistory, ListShape};
-use crate::model::features::{edge_features, n_edge_features};
+use crate::contact::{ContactForces, ContactModel};
+use crate::history::ContactHistory;
+use crate::model::features::{edge_features, n_edge_features, EDGE_DELTA_OVER_R};
 use crate::model::graph::{node_features, Graph};
-use crate::model::accuracy::LOAD_FLOOR_KEY;
 use crate::model::Model;
 use ndarray::Array2;
 use rustc_hash::FxHashMap;
@@ -60,18 +61,18 @@ pub struct LearnedStats {
     pub shadow_max: f64,
 }
 
-struct Contact {
-    i: usize,
-    j: usize,
-    factor_lj: f64,
-    g: ContactGeometry,
-    analytic: ContactForces,
-    mu: f64,
-    /// Force scale F_s of the contact's analytic normal model.
+/// A touching contact as the analytic pass leaves it for the network and the trust checks.
+struct Contact<'m> {
+    analytic: AnalyticContact<'m>,
+    /// The tangential history xi the learned force takes [length] (0 without history).
+    xi: Vec3,
+    /// Force scale F_s of the contact's analytic normal model [force].
     fs: f64,
 }
 
-/// Computes every contact with the learned model and its analytic fallback.
+/// Computes every contact with the learned model and its analytic fallback, in three phases:
+/// the analytic pass ([`analytic_pass`]), the graph and the network ([`learned_forces`]), and
+/// trust, fallback and accumulation ([`trust_and_accumulate`]).
 ///
 /// # Safety
 /// As [`super::compute_analytic`].
@@ -88,51 +89,44 @@ pub unsafe fn compute_learned(
     step: &StepSettings,
     out: &mut StepOutputs,
 ) -> LearnedStats {
-    let hlen = history.len_per_contact();
-    let shape = ListShape { ilist: list.ilist, numneigh: list.numneigh, firstneigh: list.firstneigh };
-    history.sync(list.build, &shape, atoms.tag);
-    let nall = atoms.x.len();
-    assert_equal_lengths(atoms, out);
-    let stride = ntypes + 1;
-    let friction = model.meta.friction;
-
-    // 1. analytic pass: geometry, analytic force, history update; the learned inputs
-    let mut contacts: Vec<Contact> = Vec::new();
-    let mut xi_used: Vec<Vec3> = Vec::new();
-    for (ii, &i) in list.ilist.iter().enumerate() {
-        let i = i as usize;
-        let itype = atoms.type_[i] as usize;
-        let jnum = list.numneigh[i] as usize;
-        let jlist = std::slice::from_raw_parts(list.firstneigh[i], jnum);
-        let hrow = history.row_mut(ii);
-        for (jj, &jraw) in jlist.iter().enumerate() {
-            let factor_lj = step.special_lj[((jraw >> SBBITS) & 3) as usize];
-            let j = (jraw & NEIGHMASK) as usize;
-            if factor_lj == 0.0 {
-                continue;
-            }
-            assert!(j < nall, "neighbour index {j} beyond nall {nall}");
-            let jtype = atoms.type_[j] as usize;
-            let Some(m) = &models[itype * stride + jtype] else { continue };
-            let sep = separation(&atoms.x[i], &atoms.x[j], atoms.radius[i], atoms.radius[j]);
-            let hist = &mut hrow[jj * hlen..(jj + 1) * hlen];
-            if !sep.touching() {
-                hist.iter_mut().for_each(|h| *h = 0.0);
-                continue;
-            }
-            let state = pair_state(atoms, i, j);
-            let g = contact_geometry(&state, &sep, m.geometry);
-            let c = evaluate(m, &g, &mut hist[..m.history_len()], step.history_update, step.dt);
-            // the learned force takes the history as stored after this step's update (a sliding
-            // contact's reset onto the Coulomb limit included): the state the training records
-            // hold (x, v, stored history) and from which the analytic force follows exactly
-            xi_used.push(if hist.len() >= 3 { [hist[0], hist[1], hist[2]] } else { [0.0; 3] });
-            contacts.push(Contact { i, j, factor_lj, g, analytic: c, mu: m.tangential.mu(), fs: m.normal.force_scale(g.reff) });
-        }
-    }
+    let contacts = analytic_pass(models, ntypes, history, atoms, list, step, out);
     let mut stats = LearnedStats { contacts: contacts.len() as u64, ..Default::default() };
+    let (graph, eligible) = contact_graph(&contacts, model, trust, single_rank, atoms, step);
+    let t0 = Instant::now();
+    let pred = model.predict_needed(&graph, &eligible);
+    stats.inference_seconds = t0.elapsed().as_secs_f64();
+    trust_and_accumulate(&contacts, &pred, &eligible, model.meta.friction, trust, atoms.nlocal, step, out, &mut stats);
+    stats
+}
 
-    // 2. the graph and the network
+/// Phase 1: every touching contact evaluated by its analytic model, which also advances the
+/// contact history (so a contact can move between learned and analytic at any step).
+unsafe fn analytic_pass<'m>(
+    models: &'m [Option<ContactModel>],
+    ntypes: usize,
+    history: &mut ContactHistory,
+    atoms: &AtomArrays,
+    list: &NeighborList,
+    step: &StepSettings,
+    out: &mut StepOutputs,
+) -> Vec<Contact<'m>> {
+    let mut contacts = Vec::new();
+    for_each_contact(models, ntypes, history, atoms, list, step, out, |c, hist, _| {
+        // the learned force takes the history as stored after this step's update (a sliding
+        // contact's reset onto the Coulomb limit included): the state the training records
+        // hold (x, v, stored history) and from which the analytic force follows exactly
+        let xi = if hist.len() >= 3 { [hist[0], hist[1], hist[2]] } else { [0.0; 3] };
+        contacts.push(Contact { analytic: *c, xi, fs: c.model.normal.force_scale(c.g.reff) });
+    });
+    contacts
+}
+
+/// Phase 2: the contact graph (nodes are particles; on one rank a ghost is the owned atom with
+/// its ID) with its features, and which contacts may take a learned force: inside the envelope
+/// widened by the margin and, with `load_floor`, at or above the model's accuracy floor.
+fn contact_graph(contacts: &[Contact], model: &Model, trust: &TrustSettings, single_rank: bool, atoms: &AtomArrays, step: &StepSettings) -> (Graph, Vec<bool>) {
+    let nall = atoms.x.len();
+    let friction = model.meta.friction;
     let node_of: Vec<u32> = if single_rank {
         let mut by_tag: FxHashMap<i32, u32> = FxHashMap::default();
         for a in 0..atoms.nlocal {
@@ -146,80 +140,73 @@ pub unsafe fn compute_learned(
     let mut edge_x = Array2::zeros((contacts.len(), nf));
     let mut frames = Vec::with_capacity(contacts.len());
     let (mut ei, mut ej) = (Vec::with_capacity(contacts.len()), Vec::with_capacity(contacts.len()));
-    let mut fx = vec![0.0; nf];
     for (k, c) in contacts.iter().enumerate() {
-        let frame = edge_features(&c.g, friction.then_some(&xi_used[k]), c.fs, &mut fx);
-        edge_x.row_mut(k).assign(&ndarray::ArrayView1::from(&fx[..]));
-        frames.push(frame);
-        ei.push(node_of[c.i]);
-        ej.push(node_of[c.j]);
+        let row = edge_x.row_mut(k).into_slice().expect("rows of a standard-layout array are contiguous");
+        frames.push(edge_features(&c.analytic.g, friction.then_some(&c.xi), c.fs, row));
+        ei.push(node_of[c.analytic.i]);
+        ej.push(node_of[c.analytic.j]);
     }
     // newton off lists a contact across a periodic boundary twice (once from each owner):
     // it sends its messages once
     let agg: Option<Vec<bool>> = (!step.newton_pair && single_rank)
-        .then(|| contacts.iter().map(|c| c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j]).collect());
+        .then(|| contacts.iter().map(|c| c.analytic.j < atoms.nlocal || atoms.tag[c.analytic.i] < atoms.tag[c.analytic.j]).collect());
     let node_x = node_features(nall, &ei, &ej, atoms.radius, agg.as_deref());
-    let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames, target_fn: None, target_ft: None, agg };
+    let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames, agg };
     // contacts outside the envelope or below the accuracy floor fall back whatever the network
     // says: it runs on the receptive field of the others only
-    let floor = if trust.load_floor { model.meta.metrics.get(LOAD_FLOOR_KEY).copied().unwrap_or(0.0) } else { 0.0 };
+    let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let mut eligible = model.inside_envelope(&graph, trust.margin);
     for (k, e) in eligible.iter_mut().enumerate() {
-        *e &= graph.edge_x[[k, 0]] >= floor;
+        *e &= graph.edge_x[[k, EDGE_DELTA_OVER_R]] >= floor;
     }
-    let t0 = Instant::now();
-    let pred = model.predict_needed(&graph, &eligible);
-    stats.inference_seconds = t0.elapsed().as_secs_f64();
+    (graph, eligible)
+}
 
-    // 3. trust, fallback, accumulation
+/// Phase 3: each contact takes its learned force unless it is untrusted (not eligible, a
+/// non-finite prediction, above the Coulomb bound, above `max_ratio` times the analytic force),
+/// then its force goes into LAMMPS's arrays.
+#[allow(clippy::too_many_arguments)]
+unsafe fn trust_and_accumulate(
+    contacts: &[Contact],
+    pred: &[Option<(f64, Vec3)>],
+    eligible: &[bool],
+    friction: bool,
+    trust: &TrustSettings,
+    nlocal: usize,
+    step: &StepSettings,
+    out: &mut StepOutputs,
+    stats: &mut LearnedStats,
+) {
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
     for (k, c) in contacts.iter().enumerate() {
-        let (fnl, ftl) = pred[k].unwrap_or((f64::NAN, [f64::NAN; 3]));
-        let learned = add3(&scale3(fnl, &c.g.nx), &ftl);
         let a = &c.analytic;
+        let (fnl, ftl) = pred[k].unwrap_or((f64::NAN, [f64::NAN; 3]));
+        let learned = ContactForces::from_normal_tangential(fnl, ftl, &a.g);
         let mut trusted = true;
         if !eligible[k] {
             stats.outside_envelope += 1;
             trusted = false;
-        } else if !(fnl.is_finite() && learned.iter().all(|v| v.is_finite())) {
+        } else if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
             stats.non_finite += 1;
             trusted = false;
-        } else if friction && len3(&ftl) > (1.0 + trust.coulomb_tol) * c.mu * fnl.abs() + 1e-300 {
+        } else if friction && len3(&ftl) > (1.0 + trust.coulomb_tol) * a.model.tangential.mu() * fnl.abs() + 1e-300 {
             stats.coulomb += 1;
             trusted = false;
-        } else if len3(&learned) > trust.max_ratio * len3(&a.force).max(1e-300) {
+        } else if len3(&learned.force) > trust.max_ratio * len3(&a.forces.force).max(1e-300) {
             stats.too_large += 1;
             trusted = false;
         }
-        let (force, ft) = if trusted { (learned, ftl) } else { (a.force, a.ft) };
         if !trusted {
             stats.fallback += 1;
         } else if trust.shadow {
-            let d = len3(&sub3(&learned, &a.force)) / len3(&a.force).max(1e-300);
+            let d = len3(&sub3(&learned.force, &a.forces.force)) / len3(&a.forces.force).max(1e-300);
             dev_sum += d;
             dev_n += 1;
             stats.shadow_max = stats.shadow_max.max(d);
         }
-        let t = scale3(-1.0, &cross3(&c.g.nx, &ft));
-        let half_delta = 0.5 * c.g.delta;
-        let (ti, tj) = (scale3(c.g.radi - half_delta, &t), scale3(c.g.radj - half_delta, &t));
-        let f = scale3(c.factor_lj, &force);
-        for d in 0..3 {
-            out.f[c.i][d] += f[d];
-            out.torque[c.i][d] += c.factor_lj * ti[d];
-        }
-        if step.newton_pair || c.j < atoms.nlocal {
-            for d in 0..3 {
-                out.f[c.j][d] -= f[d];
-                out.torque[c.j][d] += c.factor_lj * tj[d];
-            }
-        }
-        if step.vflag_global || step.vflag_atom {
-            tally_virial(c.i, c.j, atoms.nlocal, step, f, &c.g.dx, out);
-        }
+        accumulate(a.i, a.j, nlocal, a.factor_lj, if trusted { &learned } else { &a.forces }, &a.g.dx, step, out);
     }
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;
     }
-    stats
 }

@@ -1,13 +1,23 @@
-//! The pair style's work: the per-type-pair model table and the force loop over the LAMMPS
-//! neighbour list.
+//! The pair style's work: the per-type-pair model table, what LAMMPS hands over for a force call
+//! ([`atoms`]), the one walk over the neighbour list ([`contacts`]), the force loops of the
+//! analytic ([`kernel`]) and the learned ([`learned`]) model, their accumulation into LAMMPS's
+//! arrays ([`accumulate`]), one pair on its own ([`single`]), the stable timestep, and the pair
+//! style itself ([`style`]) with its keywords ([`options`]), which the C ABI drives.
 
+pub mod accumulate;
+pub mod atoms;
+pub mod contacts;
 pub mod kernel;
 pub mod learned;
+pub mod options;
 pub mod single;
+pub mod style;
 pub mod table;
 pub mod timestep;
 
-pub use kernel::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, StepStats};
+pub use atoms::{AtomArrays, NeighborList, StepOutputs, StepSettings};
+pub use contacts::StepStats;
+pub use kernel::compute_analytic;
 pub use learned::{compute_learned, LearnedStats, TrustSettings};
 pub use single::{single_pair, SinglePair, SINGLE_EXTRA};
 pub use table::TypePairTable;

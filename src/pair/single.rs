@@ -19,9 +19,10 @@
 //! tangential models do that even without a history update), so that a deck with
 //! `compute pair/local` follows the same trajectory with either pair style.
 
-use super::kernel::{pair_state, AtomArrays, NeighborList, NEIGHMASK};
-use crate::contact::{contact_geometry, evaluate, separation, ContactModel};
-use crate::history::{ContactHistory, ListShape};
+use super::atoms::{AtomArrays, NeighborList, NEIGHMASK};
+use super::contacts::{analytic_contact, pair_model, AnalyticContact};
+use crate::contact::ContactModel;
+use crate::history::ContactHistory;
 
 /// Number of extra values of [`single_pair`].
 pub const SINGLE_EXTRA: usize = 15;
@@ -62,9 +63,7 @@ pub unsafe fn single_pair(
     if factor_lj == 0.0 {
         return zero;
     }
-    let (itype, jtype) = (atoms.type_[i] as usize, atoms.type_[j] as usize);
-    let Some(model) = &models[itype * (ntypes + 1) + jtype] else { return zero };
-    let sep = separation(&atoms.x[i], &atoms.x[j], atoms.radius[i], atoms.radius[j]);
+    let Some((model, sep)) = pair_model(models, ntypes, atoms, i, j) else { return zero };
     if !sep.touching() {
         return zero;
     }
@@ -74,15 +73,13 @@ pub unsafe fn single_pair(
     let mut hist = [0.0f64; SINGLE_EXTRA - SINGLE_HISTORY_AT];
     let mut slot = None;
     if hlen > 0 {
-        let shape = ListShape { ilist: list.ilist, numneigh: list.numneigh, firstneigh: list.firstneigh };
         // the force call of this step has normally synced the slots already; sync() itself
         // costs O(list) even then, which per pair would make compute pair/local quadratic
         if history.synced_build() != Some(list.build) {
-            history.sync(list.build, &shape, atoms.tag);
+            history.sync(list.build, &list.shape(), atoms.tag);
         }
         if let Some(ii) = find_entry(list.ilist, i, hint) {
-            let jlist = std::slice::from_raw_parts(list.firstneigh[i], list.numneigh[i] as usize);
-            if let Some(jj) = jlist.iter().position(|&jr| (jr & NEIGHMASK) as usize == j) {
+            if let Some(jj) = list.neighbors(i).iter().position(|&jr| (jr & NEIGHMASK) as usize == j) {
                 let stride = history.len_per_contact();
                 hist[..hlen].copy_from_slice(&history.row(ii)[jj * stride..jj * stride + hlen]);
                 slot = Some((ii, jj * stride));
@@ -90,10 +87,8 @@ pub unsafe fn single_pair(
         }
     }
 
-    let state = pair_state(atoms, i, j);
-    let g = contact_geometry(&state, &sep, model.geometry);
     let mut work = hist;
-    let c = evaluate(model, &g, &mut work[..hlen], false, dt);
+    let AnalyticContact { g, forces: c, .. } = analytic_contact(model, &sep, atoms, i, j, factor_lj, &mut work[..hlen], false, dt);
     if let Some((ii, at)) = slot {
         history.row_mut(ii)[at..at + hlen].copy_from_slice(&work[..hlen]);
     }

@@ -3,17 +3,16 @@
 use super::config::Select;
 use crate::contact::vec3::Vec3;
 use crate::contact::ContactModel;
-use crate::dataset::window::Window;
+use crate::dataset::graph::{snapshot_graph, LabelledGraph};
+use crate::dataset::window::{recorded_accelerations, Window};
 use crate::dataset::RunData;
-use crate::model::rollout::recorded_accelerations;
-use crate::model::graph::{snapshot_graph, Graph};
 use std::path::Path;
 
 /// The graphs of one run and what identifies it.
 pub struct RunGraphs {
     pub name: String,
     pub seed: i64,
-    pub graphs: Vec<Graph>,
+    pub graphs: Vec<LabelledGraph>,
     /// The run's analytic model (its normal model gives the force scale).
     pub model: ContactModel,
     /// The dense window of consecutive steps and its recorded accelerations [W-2][N], if any.

@@ -6,17 +6,18 @@
 //!   L = mean_e ((y0_e - F_n,e / F_s,e) / s_n)^2 + w_t mean_e |F_t,pred - F_t,e|^2 / (F_s,e s_t)^2
 //! with s_n, s_t the spreads of F_n/F_s and |F_t|/F_s over the training contacts.
 
-use super::config::Config;
+use super::config::{Config, TrainCfg};
 use super::data::DataSet;
 use super::net::{index_tensor, tensor1, tensor2, TchNet};
 use super::rollout::{rollout_loss, sigma_a, RolloutBatch};
-use crate::model::envelope::Envelope;
-use crate::model::features::{n_outputs, tangential_basis, EDGE_FEATURES_FRICTION, EDGE_FEATURES_FRICTIONLESS, NODE_FEATURES};
-use crate::model::file::{save_model, ModelMeta, ModelParts};
-use crate::model::graph::{batch, Graph};
+use super::stats::{stats, Stats};
+use crate::dataset::graph::{batch_labelled, LabelledGraph};
+use crate::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
+use crate::model::features::{edge_feature_names, n_outputs, output_names, tangential_basis, NODE_FEATURES};
+use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
 use crate::model::network::Architecture;
-use crate::model::normalization::{Normalizer, OutputScale};
-use ndarray::{concatenate, Array1, Array2, Axis};
+use crate::model::Model;
+use ndarray::Array2;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
@@ -24,9 +25,9 @@ use tch::{nn, nn::OptimizerConfig, Device, Kind, Tensor};
 
 /// Graphs of the three splits.
 pub struct Splits<'a> {
-    pub train: Vec<&'a Graph>,
-    pub val: Vec<&'a Graph>,
-    pub test: Vec<&'a Graph>,
+    pub train: Vec<&'a LabelledGraph>,
+    pub val: Vec<&'a LabelledGraph>,
+    pub test: Vec<&'a LabelledGraph>,
     /// Runs (indices into `DataSet::runs`) with a window, per split.
     pub train_windows: Vec<usize>,
     pub val_windows: Vec<usize>,
@@ -54,53 +55,6 @@ pub fn split<'a>(data: &'a DataSet, cfg: &Config) -> Result<Splits<'a>, String> 
     Ok(s)
 }
 
-/// Statistics of the training split.
-pub struct Stats {
-    pub edge: Normalizer,
-    pub node: Normalizer,
-    pub out: OutputScale,
-    pub envelope: Envelope,
-    pub basis_eps: [f64; 2],
-}
-
-pub fn stats(train: &[&Graph], friction: bool) -> Stats {
-    let ex: Vec<_> = train.iter().map(|g| g.edge_x.view()).collect();
-    let nx: Vec<_> = train.iter().map(|g| g.node_x.view()).collect();
-    let ex = concatenate(Axis(0), &ex).expect("same width");
-    let nx = concatenate(Axis(0), &nx).expect("same width");
-    let (mut yn, mut tmag, mut ximag, mut vtmag) = (vec![], 0.0, 0.0, 0.0);
-    let mut n = 0.0;
-    for g in train {
-        let t = g.target_fn.as_ref().unwrap();
-        for (k, f) in g.frames.iter().enumerate() {
-            yn.push(t[k] / f.fs);
-            if let Some(ft) = &g.target_ft {
-                let m2: f64 = (0..3).map(|d| ft[[k, d]].powi(2)).sum::<f64>() / (f.fs * f.fs);
-                tmag += m2;
-                ximag += f.xi.iter().map(|v| v * v).sum::<f64>();
-                vtmag += f.vt.iter().map(|v| v * v).sum::<f64>();
-            }
-            n += 1.0;
-        }
-    }
-    let yn = Array2::from_shape_vec((yn.len(), 1), yn).unwrap();
-    let ny = Normalizer::fit(yn.view());
-    let (mut shift, mut scale) = (vec![ny.mean[0]], vec![ny.std[0]]);
-    let basis_eps = [(ximag / n).sqrt().max(1e-300), (vtmag / n).sqrt().max(1e-300)];
-    if friction {
-        let st = (tmag / n).sqrt();
-        shift.extend([0.0, 0.0]);
-        scale.extend([st, st]);
-    }
-    Stats {
-        edge: Normalizer::fit(ex.view()),
-        node: Normalizer::fit(nx.view()),
-        out: OutputScale { shift: Array1::from_vec(shift), scale: Array1::from_vec(scale) },
-        envelope: Envelope::fit(ex.view()),
-        basis_eps,
-    }
-}
-
 /// A batch as tensors.
 struct Batch {
     ex: Tensor,
@@ -113,18 +67,18 @@ struct Batch {
     vt: Tensor,
 }
 
-fn make_batch(graphs: &[&Graph], st: &Stats, kind: Kind) -> Batch {
-    let g = batch(graphs);
+fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
+    let lg = batch_labelled(graphs);
+    let g = &lg.graph;
     let ex = st.edge.apply(g.edge_x.view());
     let nx = st.node.apply(g.node_x.view());
-    let t = g.target_fn.as_ref().unwrap();
-    let tn: Vec<f64> = g.frames.iter().zip(t.iter()).map(|(f, v)| v / f.fs).collect();
+    let tn: Vec<f64> = g.frames.iter().zip(lg.target_fn.iter()).map(|(f, v)| v / f.fs).collect();
     let ne = g.frames.len();
     let (mut tt, mut xi, mut vt) = (Array2::zeros((ne, 3)), Array2::zeros((ne, 3)), Array2::zeros((ne, 3)));
     for (k, f) in g.frames.iter().enumerate() {
         let (bx, bv) = tangential_basis(f, st.basis_eps);
         for d in 0..3 {
-            if let Some(ft) = &g.target_ft {
+            if let Some(ft) = &lg.target_ft {
                 tt[[k, d]] = ft[[k, d]] / f.fs;
             }
             xi[[k, d]] = bx[d];
@@ -217,152 +171,216 @@ fn weights_of(vs: &nn::VarStore, arch: &Architecture) -> Vec<(String, Vec<usize>
         .collect()
 }
 
+/// The rollout loss's batches, when `train.rollout_steps` > 0.
+struct Rollouts {
+    train: Vec<RolloutBatch>,
+    val: Vec<RolloutBatch>,
+    sigma_a: f64,
+    /// The timesteps of the training windows (runs of other radii have others) [time].
+    dt_range: (f64, f64),
+}
+
+impl Rollouts {
+    fn prepare(data: &DataSet, sp: &Splits, tc: &TrainCfg, log: &mut dyn FnMut(&str)) -> Result<Option<Rollouts>, String> {
+        let rk = tc.rollout_steps;
+        if rk == 0 {
+            return Ok(None);
+        }
+        if sp.train_windows.is_empty() || sp.val_windows.is_empty() {
+            return Err("train.rollout_steps > 0 needs runs with a window (wlen > 0) in the training and in the validation split".into());
+        }
+        let window = |r: usize| data.runs[r].window.as_ref().expect("a run with a window");
+        let accels: Vec<_> = sp.train_windows.iter().map(|&r| &window(r).1).collect();
+        let sig = sigma_a(&accels);
+        let train = rollout_batches(data, &sp.train_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
+        let val = rollout_batches(data, &sp.val_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
+        if train.is_empty() || val.is_empty() {
+            return Err(format!("train.rollout_steps = {rk} does not fit in the windows (wlen too short)"));
+        }
+        log(&format!("rollout loss: K = {rk}, {} training and {} validation batches, sigma_a = {sig:.4e} m/s^2", train.len(), val.len()));
+        let dts: Vec<f64> = sp.train_windows.iter().map(|&r| window(r).0.dt).collect();
+        let dt_range = (dts.iter().copied().fold(f64::INFINITY, f64::min), dts.iter().copied().fold(0.0, f64::max));
+        Ok(Some(Rollouts { train, val, sigma_a: sig, dt_range }))
+    }
+}
+
+/// The loss weights of a configuration: (force, rollout, rollout steps K, rollout decay).
+fn loss_weights(tc: &TrainCfg) -> (f64, f64, usize, f64) {
+    (tc.force_weight, if tc.rollout_steps > 0 { tc.rollout_weight } else { 0.0 }, tc.rollout_steps, tc.rollout_decay)
+}
+
+/// The network sizes of a configuration.
+fn architecture(cfg: &Config) -> Architecture {
+    let friction = cfg.select.friction;
+    Architecture {
+        latent: cfg.model.latent,
+        depth: cfg.model.depth,
+        message_passing: cfg.model.message_passing,
+        edge_in: edge_feature_names(friction).len(),
+        node_in: NODE_FEATURES.len(),
+        out: n_outputs(friction),
+    }
+}
+
+/// Everything a model file says about itself besides its weights and statistics.
+fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout: Option<RolloutTraining>, code_version: &str, metrics: BTreeMap<String, f64>) -> ModelMeta {
+    let friction = cfg.select.friction;
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
+    ModelMeta {
+        arch: architecture(cfg),
+        dtype: cfg.model.dtype.clone(),
+        dim: data.dim,
+        units: "si".into(),
+        friction,
+        edge_features: names(edge_feature_names(friction)),
+        node_features: names(&NODE_FEATURES),
+        outputs: names(output_names(friction)),
+        basis_eps: st.basis_eps,
+        analytic: data.analytic.clone(),
+        dt: data.dt,
+        integrator: "velocity Verlet (fix nve/sphere)".into(),
+        rollout,
+        accuracy_floor: None,
+        noise: cfg.train.noise,
+        dataset_manifest_sha256: data.manifest_sha256.clone(),
+        code_version: code_version.to_string(),
+        train_config: cfg_text.to_string(),
+        metrics,
+    }
+}
+
+/// One epoch of Adam steps: the force loss on the training graphs in `order` and, with a
+/// rollout weight, the rollout loss of the next rollout batches. Returns the mean loss and the
+/// mean rollout terms k = 1..K.
+#[allow(clippy::too_many_arguments)]
+fn train_epoch(epoch: usize, order: &[usize], sp: &Splits, rollouts: Option<&Rollouts>, net: &TchNet, opt: &mut nn::Optimizer, st: &Stats, cfg: &Config, kind: Kind) -> (f64, Vec<f64>) {
+    let friction = cfg.select.friction;
+    let (fw, rw, rk, decay) = loss_weights(&cfg.train);
+    let (mut tl, mut nb) = (0.0, 0);
+    let chunks: Vec<&[usize]> = order.chunks(cfg.train.batch_graphs).collect();
+    let roll_train = rollouts.map_or(&[][..], |r| &r.train[..]);
+    let steps = if fw > 0.0 { chunks.len() } else { roll_train.len() };
+    let mut roll_terms = vec![0.0; rk];
+    for step in 0..steps {
+        let mut loss = Tensor::from(0.0f64).to_kind(kind);
+        if fw > 0.0 {
+            let gs: Vec<&LabelledGraph> = chunks[step].iter().map(|&k| sp.train[k]).collect();
+            let b = make_batch(&gs, st, kind);
+            let (ln, lt) = losses(net, &b, st, cfg.train.noise, friction);
+            loss = match lt {
+                Some(lt) => ln + lt * cfg.train.tangential_weight,
+                None => ln,
+            } * fw;
+        }
+        if rw > 0.0 {
+            let rb = &roll_train[(step + (epoch - 1) * steps) % roll_train.len()];
+            let (lr, terms) = rollout_loss(net, rb, st, friction, kind, decay);
+            for (a, t) in roll_terms.iter_mut().zip(terms) {
+                *a += t / steps as f64;
+            }
+            loss = loss.to_kind(Kind::Double) + lr * rw;
+        }
+        opt.backward_step(&loss);
+        tl += loss.double_value(&[]);
+        nb += 1;
+    }
+    (tl / nb as f64, roll_terms)
+}
+
+/// The validation loss: the force loss of the validation batches and the rollout loss of the
+/// validation rollouts, with the training weights.
+fn validation_loss(val_batches: &[Batch], rollouts: Option<&Rollouts>, net: &TchNet, st: &Stats, cfg: &Config, kind: Kind) -> f64 {
+    let friction = cfg.select.friction;
+    let (fw, rw, _, decay) = loss_weights(&cfg.train);
+    tch::no_grad(|| {
+        let force = val_batches
+            .iter()
+            .map(|b| {
+                let (ln, lt) = losses(net, b, st, 0.0, friction);
+                ln.double_value(&[]) + lt.map_or(0.0, |t| t.double_value(&[]) * cfg.train.tangential_weight)
+            })
+            .sum::<f64>()
+            / val_batches.len() as f64
+            * fw;
+        let roll = match rollouts {
+            Some(r) if rw > 0.0 => rw * r.val.iter().map(|b| rollout_loss(net, b, st, friction, kind, decay).0.double_value(&[])).sum::<f64>() / r.val.len() as f64,
+            _ => 0.0,
+        };
+        force + roll
+    })
+}
+
+/// Measures the accuracy floor of the model at `out` on the validation contacts
+/// (`crate::eval::accuracy`) and stores it in the file.
+fn store_floor(out: &Path, val: &[&LabelledGraph], log: &mut dyn FnMut(&str)) -> Result<(), String> {
+    let best_model = Model::load(out).map_err(|e| e.to_string())?;
+    let f = measure_floor(&best_model, val, LOAD_FLOOR_TOL);
+    if f.delta_over_r_min == NOTHING_TRUSTED {
+        log("accuracy floor: delta/R >= none: no bin of validation contacts is accurate enough, pair gnn will trust no contact (pair_style keyword load_floor no overrides)");
+    } else {
+        log(&format!("accuracy floor: delta/R >= {:.4e} ({:.1}% of the validation contacts below it)", f.delta_over_r_min, 100.0 * f.val_below_fraction));
+    }
+    store_accuracy_floor(out, f).map_err(|e| e.to_string())
+}
+
 /// Trains a model on `data` with `cfg` and writes it (the best by validation loss) to `out`.
 /// `init`: a saved model to start from (fine-tuning), whose normalisation is then kept.
-pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_version: &str, init: Option<&crate::model::Model>, log: &mut dyn FnMut(&str)) -> Result<Report, String> {
+pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_version: &str, init: Option<&Model>, log: &mut dyn FnMut(&str)) -> Result<Report, String> {
     let t0 = Instant::now();
     let friction = cfg.select.friction;
     let sp = split(data, cfg)?;
-    let mut st = stats(&sp.train, friction);
     tch::manual_seed(cfg.train.seed);
     if cfg.train.threads > 0 {
         tch::set_num_threads(cfg.train.threads);
     }
     let kind = if cfg.model.dtype == "f64" { Kind::Double } else { Kind::Float };
     let mut vs = nn::VarStore::new(Device::Cpu);
-    let feats: Vec<String> = if friction { EDGE_FEATURES_FRICTION.iter() } else { EDGE_FEATURES_FRICTIONLESS.iter() }.map(|s| s.to_string()).collect();
-    let arch = Architecture {
-        latent: cfg.model.latent,
-        depth: cfg.model.depth,
-        message_passing: cfg.model.message_passing,
-        edge_in: feats.len(),
-        node_in: NODE_FEATURES.len(),
-        out: n_outputs(friction),
-    };
+    let arch = architecture(cfg);
     let net = TchNet::new(&vs.root(), arch);
     if kind == Kind::Double {
         vs.double();
     }
-    if let Some(m) = init {
-        if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feats || m.meta.friction != friction {
-            return Err("the initial model has another architecture, element type or feature list than [model] and [select]".into());
+    let st = match init {
+        Some(m) => {
+            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != edge_feature_names(friction) || m.meta.friction != friction {
+                return Err("the initial model has another architecture, element type or feature list than [model] and [select]".into());
+            }
+            copy_weights(&vs, m, kind);
+            log(&format!("initial weights and normalisation from the given model (code {})", m.meta.code_version));
+            // its weights belong to its normalisation: keep it (and its envelope and basis scales)
+            Stats::of_model(m)
         }
-        copy_weights(&vs, m, kind);
-        // its weights belong to its normalisation: keep it (and its envelope and basis scales)
-        st = Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps };
-        log(&format!("initial weights and normalisation from the given model (code {})", m.meta.code_version));
-    }
+        None => stats(&sp.train, friction),
+    };
     let mut opt = nn::Adam::default().build(&vs, cfg.train.lr).map_err(|e| e.to_string())?;
     let val_batches: Vec<Batch> = sp.val.chunks(cfg.train.batch_graphs).map(|c| make_batch(c, &st, kind)).collect();
-    let tc = &cfg.train;
-    let (fw, rw, rk) = (tc.force_weight, if tc.rollout_steps > 0 { tc.rollout_weight } else { 0.0 }, tc.rollout_steps);
-    let (roll_train, roll_val, sig) = if rk > 0 {
-        if sp.train_windows.is_empty() || sp.val_windows.is_empty() {
-            return Err("train.rollout_steps > 0 needs runs with a window (wlen > 0) in the training and in the validation split".into());
-        }
-        let accels: Vec<_> = sp.train_windows.iter().map(|&r| &data.runs[r].window.as_ref().unwrap().1).collect();
-        let sig = sigma_a(&accels);
-        let tr = rollout_batches(data, &sp.train_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
-        let va = rollout_batches(data, &sp.val_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
-        if tr.is_empty() || va.is_empty() {
-            return Err(format!("train.rollout_steps = {rk} does not fit in the windows (wlen too short)"));
-        }
-        log(&format!("rollout loss: K = {rk}, {} training and {} validation batches, sigma_a = {sig:.4e} m/s^2", tr.len(), va.len()));
-        (tr, va, sig)
-    } else {
-        (vec![], vec![], f64::NAN)
-    };
+    let rollouts = Rollouts::prepare(data, &sp, &cfg.train, log)?;
+    let (_, rw, rk, _) = loss_weights(&cfg.train);
+    let rollout_meta = rollouts.as_ref().filter(|_| rw > 0.0).map(|r| RolloutTraining { steps: rk, sigma_a: r.sigma_a, dt_min: r.dt_range.0, dt_max: r.dt_range.1 });
     let mut rng = cfg.train.seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
     let mut order: Vec<usize> = (0..sp.train.len()).collect();
     let (mut best, mut best_epoch, mut since) = (f64::INFINITY, 0, 0);
     let mut history = vec![];
-    let meta_for = |metrics: BTreeMap<String, f64>| ModelMeta {
-        arch,
-        dtype: cfg.model.dtype.clone(),
-        dim: data.dim,
-        units: "si".into(),
-        friction,
-        edge_features: feats.clone(),
-        node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
-        basis_eps: st.basis_eps,
-        outputs: if friction { vec!["fn_over_fs".into(), "ft_xi_coeff".into(), "ft_vt_coeff".into()] } else { vec!["fn_over_fs".into()] },
-        analytic: data.analytic.clone(),
-        dt: data.dt,
-        integrator: "velocity Verlet (fix nve/sphere)".into(),
-        rollout_trained: rk > 0 && rw > 0.0,
-        noise: cfg.train.noise,
-        dataset_manifest_sha256: data.manifest_sha256.clone(),
-        code_version: code_version.to_string(),
-        train_config: cfg_text.to_string(),
-        metrics,
-    };
     let mut epochs = 0;
     for epoch in 1..=cfg.train.epochs {
         epochs = epoch;
         shuffle(&mut order, &mut rng);
-        opt.set_lr(cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1));
-        let (mut tl, mut nb) = (0.0, 0);
-        let chunks: Vec<&[usize]> = order.chunks(cfg.train.batch_graphs).collect();
-        let steps = if fw > 0.0 { chunks.len() } else { roll_train.len() };
-        let mut roll_terms = vec![0.0; rk];
-        for step in 0..steps {
-            let mut loss = Tensor::from(0.0f64).to_kind(kind);
-            if fw > 0.0 {
-                let gs: Vec<&Graph> = chunks[step].iter().map(|&k| sp.train[k]).collect();
-                let b = make_batch(&gs, &st, kind);
-                let (ln, lt) = losses(&net, &b, &st, cfg.train.noise, friction);
-                loss = match lt {
-                    Some(lt) => ln + lt * cfg.train.tangential_weight,
-                    None => ln,
-                } * fw;
-            }
-            if rw > 0.0 {
-                let rb = &roll_train[(step + (epoch - 1) * steps) % roll_train.len()];
-                let (lr, terms) = rollout_loss(&net, rb, &st, friction, kind, tc.rollout_decay);
-                for (a, t) in roll_terms.iter_mut().zip(terms) {
-                    *a += t / steps as f64;
-                }
-                loss = loss.to_kind(Kind::Double) + lr * rw;
-            }
-            opt.backward_step(&loss);
-            tl += loss.double_value(&[]);
-            nb += 1;
-        }
-        tl /= nb as f64;
-        let vl = tch::no_grad(|| {
-            val_batches
-                .iter()
-                .map(|b| {
-                    let (ln, lt) = losses(&net, b, &st, 0.0, friction);
-                    ln.double_value(&[]) + lt.map_or(0.0, |t| t.double_value(&[]) * cfg.train.tangential_weight)
-                })
-                .sum::<f64>()
-                / val_batches.len() as f64
-                * fw
-                + if rw > 0.0 { rw * roll_val.iter().map(|b| rollout_loss(&net, b, &st, friction, kind, tc.rollout_decay).0.double_value(&[])).sum::<f64>() / roll_val.len() as f64 } else { 0.0 }
-        });
+        let lr = cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1);
+        opt.set_lr(lr);
+        let (tl, roll_terms) = train_epoch(epoch, &order, &sp, rollouts.as_ref(), &net, &mut opt, &st, cfg, kind);
+        let vl = validation_loss(&val_batches, rollouts.as_ref(), &net, &st, cfg, kind);
         history.push((tl, vl));
         let el = t0.elapsed().as_secs_f64();
         let mark = if vl < best { "*" } else { " " };
         let roll = if rk > 0 { format!("  rollout terms k=1..{rk} {}", roll_terms.iter().map(|t| format!("{t:.3e}")).collect::<Vec<_>>().join(" ")) } else { String::new() };
-        log(&format!("epoch {epoch:3}  train loss {tl:.4e}  val loss {vl:.4e} {mark}  lr {:.2e}  {el:.0} s{roll}", cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1)));
+        log(&format!("epoch {epoch:3}  train loss {tl:.4e}  val loss {vl:.4e} {mark}  lr {lr:.2e}  {el:.0} s{roll}"));
         if vl < best {
             best = vl;
             best_epoch = epoch;
             since = 0;
+            let metrics = BTreeMap::from([("best_val_loss".to_string(), vl), ("best_epoch".to_string(), epoch as f64)]);
             let parts = ModelParts {
-                meta: meta_for({
-                    let mut m = BTreeMap::from([("best_val_loss".to_string(), vl), ("best_epoch".to_string(), epoch as f64)]);
-                    if rk > 0 {
-                        m.insert("rollout_steps".to_string(), rk as f64);
-                        m.insert("rollout_sigma_a".to_string(), sig);
-                        // the timesteps of the training windows (runs of other radii have others)
-                        let dts: Vec<f64> = sp.train_windows.iter().map(|&r| data.runs[r].window.as_ref().unwrap().0.dt).collect();
-                        m.insert("rollout_dt_min".to_string(), dts.iter().copied().fold(f64::INFINITY, f64::min));
-                        m.insert("rollout_dt_max".to_string(), dts.iter().copied().fold(0.0, f64::max));
-                    }
-                    m
-                }),
+                meta: model_meta(cfg, cfg_text, data, &st, rollout_meta, code_version, metrics),
                 weights: weights_of(&vs, &arch),
                 edge_norm: st.edge.clone(),
                 node_norm: st.node.clone(),
@@ -382,17 +400,8 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
             break;
         }
     }
-    // the accuracy floor of the best model on the validation contacts (crate::model::accuracy)
     if !sp.val.is_empty() && out.exists() {
-        let best_model = crate::model::Model::load(out).map_err(|e| e.to_string())?;
-        let m = crate::model::accuracy::measure_floor(&best_model, &sp.val, crate::model::accuracy::LOAD_FLOOR_TOL);
-        let floor = m[crate::model::accuracy::LOAD_FLOOR_KEY];
-        if floor == crate::model::accuracy::NOTHING_TRUSTED {
-            log("accuracy floor: delta/R >= none: no bin of validation contacts is accurate enough, pair gnn will trust no contact (pair_style keyword load_floor no overrides)");
-        } else {
-            log(&format!("accuracy floor: delta/R >= {floor:.4e} ({:.1}% of the validation contacts below it)", 100.0 * m["val_below_load_floor_fraction"]));
-        }
-        crate::model::file::update_metrics(out, &m).map_err(|e| e.to_string())?;
+        store_floor(out, &sp.val, log)?;
     }
     Ok(Report {
         epochs,
@@ -406,7 +415,7 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
 }
 
 /// A saved model's weights in a tch network (for parity checks against native inference).
-pub fn tch_net_of(model: &crate::model::Model) -> (nn::VarStore, TchNet, Kind) {
+pub fn tch_net_of(model: &Model) -> (nn::VarStore, TchNet, Kind) {
     let kind = if model.meta.dtype == "f64" { Kind::Double } else { Kind::Float };
     let mut vs = nn::VarStore::new(Device::Cpu);
     let net = TchNet::new(&vs.root(), model.meta.arch);
@@ -418,7 +427,7 @@ pub fn tch_net_of(model: &crate::model::Model) -> (nn::VarStore, TchNet, Kind) {
 }
 
 /// Copies a saved model's weights into the variables of `vs` (same architecture).
-fn copy_weights(vs: &nn::VarStore, model: &crate::model::Model, kind: Kind) {
+fn copy_weights(vs: &nn::VarStore, model: &Model, kind: Kind) {
     let names: Vec<(String, Vec<usize>)> = model.meta.arch.weight_shapes();
     let get = |name: &str| -> Vec<f64> {
         let mlp_idx = model.meta.arch.mlps().iter().position(|(n, _, _)| name.starts_with(&format!("{n}."))).unwrap();
@@ -449,7 +458,7 @@ fn copy_weights(vs: &nn::VarStore, model: &crate::model::Model, kind: Kind) {
 
 /// The tch forward pass of a saved model's weights on one graph (normalised outputs), to check
 /// native inference against it.
-pub fn tch_forward(model: &crate::model::Model, g: &Graph) -> Array2<f64> {
+pub fn tch_forward(model: &Model, g: &crate::model::Graph) -> Array2<f64> {
     let (_vs, net, kind) = tch_net_of(model);
     let ex = model.edge_norm.apply(g.edge_x.view());
     let nx = model.node_norm.apply(g.node_x.view());
@@ -460,10 +469,10 @@ pub fn tch_forward(model: &crate::model::Model, g: &Graph) -> Array2<f64> {
 }
 
 /// The differentiable (training) rollout of a saved model on a window: predicted positions of
-/// calls n0 + 1 ..= n0 + k [k][N], to check it against `crate::model::rollout::rollout`.
-pub fn tch_rollout(model: &crate::model::Model, w: &crate::dataset::window::Window, n0: usize, k: usize, force_scale: &dyn Fn(f64) -> f64) -> Vec<Vec<[f64; 3]>> {
+/// calls n0 + 1 ..= n0 + k [k][N], to check it against `crate::eval::rollout::rollout`.
+pub fn tch_rollout(model: &Model, w: &crate::dataset::window::Window, n0: usize, k: usize, force_scale: &dyn Fn(f64) -> f64) -> Vec<Vec<[f64; 3]>> {
     let (_vs, net, kind) = tch_net_of(model);
-    let st = Stats { edge: model.edge_norm.clone(), node: model.node_norm.clone(), out: model.out.clone(), envelope: model.envelope.clone(), basis_eps: model.meta.basis_eps };
+    let st = Stats::of_model(model);
     let b = RolloutBatch::new(&[(w, n0)], k, 1.0, &|_, r| force_scale(r), &[0]);
     let xs = tch::no_grad(|| super::rollout::rollout(&net, &b, &st, model.meta.friction, kind));
     xs.iter()

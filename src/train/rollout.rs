@@ -1,5 +1,5 @@
 //! The losses from positions alone: K-step autoregressive rollouts on the windows of the training
-//! runs, differentiable in tch, with the integrator LAMMPS uses (see `crate::model::rollout`, the
+//! runs, differentiable in tch, with the integrator LAMMPS uses (see `crate::eval::rollout`, the
 //! native version this mirrors step by step, and `crate::dataset::window` for the states).
 //!
 //! From the recorded state of call n0 (positions x, half-step velocities v and angular
@@ -13,7 +13,8 @@
 //! steps, so every term is of order (acceleration error / sigma_a)^2; the k = 1 term is exactly
 //! the one-step acceleration loss |a_hat - a_fd|^2 / sigma_a^2 with a_fd from positions alone.
 
-use super::fit::Stats;
+use super::stats::Stats;
+use crate::contact::torque_lever;
 use super::net::TchNet;
 use crate::dataset::window::{Window, SPHERE_INERTIA};
 use tch::{Kind, Tensor};
@@ -216,7 +217,7 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
         let c2 = o.select(1, 2).unsqueeze(1) * st.out.scale[2];
         let ft = &fs * (c1 * bxi + c2 * bv);
         let tq = -n.linalg_cross(&ft, 1);
-        torque = torque.index_add(0, &pi, &((&radi - &delta * 0.5) * &tq)).index_add(0, &pj, &((&radj - &delta * 0.5) * &tq));
+        torque = torque.index_add(0, &pi, &(torque_lever(radi.shallow_clone(), delta.shallow_clone()) * &tq)).index_add(0, &pj, &(torque_lever(radj.shallow_clone(), delta.shallow_clone()) * &tq));
         fvec = fvec + ft;
     }
     let force = Tensor::zeros(nn3, (Kind::Double, x.device())).index_add(0, &pi, &fvec).index_add(0, &pj, &(-&fvec));

@@ -7,13 +7,13 @@
 //! contact is still "known", yet its force is wrong; a scene made only of weak contacts (a pile
 //! under its own weight) then runs on wrong forces. The floor is measured on the validation
 //! contacts at the end of training (`gnn-train train`, or `gnn-train calibrate` for an existing
-//! model), stored in the model file's metrics under [`LOAD_FLOOR_KEY`], and pair gnn treats a
-//! contact with delta/R below it as outside the envelope.
+//! model), stored in the model file ([`crate::model::file::AccuracyFloor`]), and pair gnn treats
+//! a contact with delta/R below it as outside the envelope.
 
-/// Metrics key of the floor (delta/R_eff, dimensionless).
-pub const LOAD_FLOOR_KEY: &str = "trusted_delta_over_r_min";
-/// Metrics key of the tolerance the floor was measured with.
-pub const LOAD_FLOOR_TOL_KEY: &str = "trusted_p90_rel_error";
+use crate::dataset::graph::LabelledGraph;
+use crate::model::file::AccuracyFloor;
+use crate::model::Model;
+
 /// Default tolerance: above the floor, 90% of the contacts of every bin have a force error of at
 /// most 10% of their force.
 pub const LOAD_FLOOR_TOL: f64 = 0.1;
@@ -23,18 +23,13 @@ pub const NOTHING_TRUSTED: f64 = f64::MAX;
 pub const LOAD_FLOOR_BINS: usize = 20;
 
 /// Measures the floor of `model` on graphs built from data (the validation split) with
-/// tolerance `tol`: the metrics to store in its file (the floor, the tolerance, and the fraction
-/// of these contacts below the floor).
-pub fn measure_floor(model: &super::Model, graphs: &[&super::graph::Graph], tol: f64) -> std::collections::BTreeMap<String, f64> {
-    let preds: Vec<_> = graphs.iter().map(|g| model.predict(g)).collect();
+/// tolerance `tol`: the floor, the tolerance, and the fraction of these contacts below it.
+pub fn measure_floor(model: &Model, graphs: &[&LabelledGraph], tol: f64) -> AccuracyFloor {
+    let preds: Vec<_> = graphs.iter().map(|g| model.predict(&g.graph)).collect();
     let (x, e) = super::metrics::contact_relative_errors(graphs, &preds);
     let floor = load_floor(&x, &e, LOAD_FLOOR_BINS, tol);
     let below = x.iter().filter(|&&v| v < floor).count() as f64 / x.len().max(1) as f64;
-    std::collections::BTreeMap::from([
-        (LOAD_FLOOR_KEY.to_string(), floor),
-        (LOAD_FLOOR_TOL_KEY.to_string(), tol),
-        ("val_below_load_floor_fraction".to_string(), below),
-    ])
+    AccuracyFloor { delta_over_r_min: floor, p90_rel_error: tol, val_below_fraction: below }
 }
 
 /// The floor of delta/R: the lower edge of the lowest of `bins` equal-count bins (contacts sorted

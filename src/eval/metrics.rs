@@ -7,8 +7,10 @@
 //!   contacts divided by the mean of that maximum over the particles of the snapshot; Pearson
 //!   correlation of predicted against recorded NPMNCF over all particles with contacts.
 
-use super::graph::Graph;
-use super::infer::Prediction;
+use crate::dataset::graph::LabelledGraph;
+use crate::model::features::EDGE_DELTA_OVER_R;
+use crate::model::graph::Graph;
+use crate::model::infer::Prediction;
 use std::collections::BTreeMap;
 
 /// Pearson correlation of two equally long series.
@@ -56,11 +58,11 @@ pub fn npmncf(g: &Graph, truth: &[f64], pred: &[f64]) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// All figures over a set of graphs and their predictions.
-pub fn evaluate(graphs: &[Graph], preds: &[Prediction]) -> BTreeMap<String, f64> {
+pub fn evaluate(graphs: &[&LabelledGraph], preds: &[Prediction]) -> BTreeMap<String, f64> {
     let (mut pn, mut tn, mut pt, mut tt, mut nt, mut np) = (vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut friction = true;
     for (g, p) in graphs.iter().zip(preds) {
-        let t = g.target_fn.as_ref().expect("graphs from data");
+        let t = &g.target_fn;
         pn.extend_from_slice(&p.fn_total);
         tn.extend(t.iter());
         match &g.target_ft {
@@ -75,7 +77,7 @@ pub fn evaluate(graphs: &[Graph], preds: &[Prediction]) -> BTreeMap<String, f64>
             None => friction = false,
         }
         let tv: Vec<f64> = t.to_vec();
-        let (a, b) = npmncf(g, &tv, &p.fn_total);
+        let (a, b) = npmncf(&g.graph, &tv, &p.fn_total);
         nt.extend(a);
         np.extend(b);
     }
@@ -95,13 +97,13 @@ pub fn evaluate(graphs: &[Graph], preds: &[Prediction]) -> BTreeMap<String, f64>
     m
 }
 
-/// Per contact of graphs built from data: delta/R_eff (edge feature 0) and the relative error of
+/// Per contact of graphs built from data: delta/R_eff and the relative error of
 /// the whole contact force, |F_pred - F_true| / |F_true| (normal and tangential parts, which are
 /// orthogonal), for [`super::accuracy::load_floor`].
-pub fn contact_relative_errors(graphs: &[&Graph], preds: &[Prediction]) -> (Vec<f64>, Vec<f64>) {
+pub fn contact_relative_errors(graphs: &[&LabelledGraph], preds: &[Prediction]) -> (Vec<f64>, Vec<f64>) {
     let (mut x, mut e) = (vec![], vec![]);
     for (g, p) in graphs.iter().zip(preds) {
-        let t = g.target_fn.as_ref().expect("graphs from data");
+        let t = &g.target_fn;
         for k in 0..t.len() {
             let (mut err2, mut mag2) = ((p.fn_total[k] - t[k]).powi(2), t[k] * t[k]);
             if let Some(ft) = &g.target_ft {
@@ -110,7 +112,7 @@ pub fn contact_relative_errors(graphs: &[&Graph], preds: &[Prediction]) -> (Vec<
                     mag2 += ft[[k, d]].powi(2);
                 }
             }
-            x.push(g.edge_x[[k, 0]]);
+            x.push(g.graph.edge_x[[k, EDGE_DELTA_OVER_R]]);
             e.push(if mag2 > 0.0 { (err2 / mag2).sqrt() } else { f64::INFINITY });
         }
     }

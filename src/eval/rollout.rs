@@ -9,12 +9,12 @@
 //! box are those of the data (the box is prescribed by fix deform anyway). This native rollout is
 //! the reference for the differentiable one the trainer uses (`crate::train::rollout`).
 
-use super::features::edge_features;
-use super::file::Model;
-use super::graph::{node_features, Graph};
 use crate::contact::vec3::*;
-use crate::contact::{contact_geometry, separation, GeometryNeeds};
+use crate::contact::{contact_geometry, contact_torques, separation, GeometryNeeds};
 use crate::dataset::window::{remap, Window, SPHERE_INERTIA};
+use crate::model::features::{edge_features, n_edge_features, EDGE_DELTA_OVER_R};
+use crate::model::graph::{node_features, Graph};
+use crate::model::Model;
 use ndarray::Array2;
 
 /// Positions the force call sees, half-step velocities and angular velocities [N].
@@ -38,7 +38,7 @@ impl State {
 /// `force_scale(R_eff)` is the data's analytic force scale.
 pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale: &dyn Fn(f64) -> f64) -> (Graph, Vec<usize>) {
     let c = &w.calls[n];
-    let nf = super::features::n_edge_features(friction);
+    let nf = n_edge_features(friction);
     let (mut ei, mut ej, mut rows, mut frames, mut ids) = (vec![], vec![], vec![], vec![], vec![]);
     for (k, p) in w.pairs.iter().enumerate() {
         let st = w.pair_state(&s.x, &s.v, &s.omega, &c.box_len, p);
@@ -57,7 +57,7 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
     let n_nodes = w.radius.len();
     let node_x = node_features(n_nodes, &ei, &ej, &w.radius, None);
     let edge_x = Array2::from_shape_vec((ei.len(), nf), rows).expect("rows of nf features");
-    (Graph { n_nodes, edge_i: ei, edge_j: ej, edge_x, node_x, frames, target_fn: None, target_ft: None, agg: None }, ids)
+    (Graph { n_nodes, edge_i: ei, edge_j: ej, edge_x, node_x, frames, agg: None }, ids)
 }
 
 /// Per-atom force and torque of the model in state `s` at call `n`.
@@ -71,11 +71,11 @@ pub fn model_forces(model: &Model, w: &Window, n: usize, s: &State, force_scale:
         let force = add3(&scale3(p.fn_total[e], &fr.n), &p.ft[e]);
         f[i] = add3(&f[i], &force);
         f[j] = sub3(&f[j], &force);
-        // lever arms as pair granular: R - delta/2 (delta from the feature delta/R)
-        let delta = g.edge_x[[e, 0]] * w.radius[i] * w.radius[j] / (w.radius[i] + w.radius[j]);
-        let tq = scale3(-1.0, &cross3(&fr.n, &p.ft[e]));
-        t[i] = add3(&t[i], &scale3(w.radius[i] - 0.5 * delta, &tq));
-        t[j] = add3(&t[j], &scale3(w.radius[j] - 0.5 * delta, &tq));
+        // lever arms as pair granular (delta from the feature delta/R)
+        let delta = g.edge_x[[e, EDGE_DELTA_OVER_R]] * w.radius[i] * w.radius[j] / (w.radius[i] + w.radius[j]);
+        let (ti, tj) = contact_torques(&fr.n, &p.ft[e], w.radius[i], w.radius[j], delta);
+        t[i] = add3(&t[i], &ti);
+        t[j] = add3(&t[j], &tj);
     }
     (f, t)
 }
@@ -160,11 +160,4 @@ pub fn window_errors(model: &Model, w: &Window, accel_fd: &[Vec<Vec3>], k: usize
         rollout_rel: if cnt > 0 { (sq / cnt as f64).sqrt() } else { f64::NAN },
         rollout_steps: k,
     }
-}
-
-/// The recorded finite-difference accelerations of a run's window, [W-2][N] (3 components).
-pub fn recorded_accelerations(run: &crate::dataset::RunData) -> crate::Result<Vec<Vec<Vec3>>> {
-    let a = run.f64("win/accel_fd")?;
-    let (nw, n, d) = (a.shape()[0], a.shape()[1], a.shape()[2]);
-    Ok((0..nw).map(|f| (0..n).map(|i| [0, 1, 2].map(|k| if k < d { a[[f, i, k]] } else { 0.0 })).collect()).collect())
 }

@@ -1,0 +1,145 @@
+//! What LAMMPS hands the pair style for one force call, borrowed: the per-atom arrays, the half
+//! neighbour list, the call's settings and the arrays the results are accumulated into; and the
+//! pair state (positions, velocities, radii, effective mass) that the contact models read.
+
+use crate::contact::vec3::Vec3;
+use crate::contact::PairState;
+use crate::history::ListShape;
+
+/// Per-atom arrays of LAMMPS (owned atoms first, then ghosts), borrowed for one force call.
+pub struct AtomArrays<'a> {
+    pub nlocal: usize,
+    /// Positions [length], velocities [length/time], angular velocities [1/time]: `nall` rows of 3.
+    pub x: &'a [Vec3],
+    pub v: &'a [Vec3],
+    pub omega: &'a [Vec3],
+    /// Radius [length] and per-atom mass [mass], `nall`.
+    pub radius: &'a [f64],
+    pub rmass: &'a [f64],
+    /// Atom type (1-based) and ID, `nall`.
+    pub type_: &'a [i32],
+    pub tag: &'a [i32],
+    /// Group mask and the bit of the `fix freeze` group (0 if none), `nall`.
+    pub mask: &'a [i32],
+    pub freeze_groupbit: i32,
+    /// Rigid-body masses (0 for atoms not in a body), `nall`, if a rigid fix exists.
+    pub mass_rigid: Option<&'a [f64]>,
+}
+
+/// The half neighbour list of the pair style.
+pub struct NeighborList<'a> {
+    pub ilist: &'a [i32],
+    pub numneigh: &'a [i32],
+    pub firstneigh: &'a [*const i32],
+    /// Neighbour build counter (changes when the list is rebuilt).
+    pub build: i64,
+}
+
+impl NeighborList<'_> {
+    /// The shape the contact history is aligned with.
+    pub fn shape(&self) -> ListShape<'_> {
+        ListShape { ilist: self.ilist, numneigh: self.numneigh, firstneigh: self.firstneigh }
+    }
+
+    /// The neighbours of atom `i` (raw entries, special bits included).
+    ///
+    /// # Safety
+    /// `firstneigh[i]` must point to `numneigh[i]` valid entries.
+    #[inline(always)]
+    pub unsafe fn neighbors(&self, i: usize) -> &[i32] {
+        std::slice::from_raw_parts(self.firstneigh[i], self.numneigh[i] as usize)
+    }
+}
+
+/// Bits of a neighbour entry that hold its special-bond kind, and the mask of its atom index
+/// (LAMMPS `SBBITS`, `NEIGHMASK`).
+pub(crate) const SBBITS: i32 = 30;
+pub(crate) const NEIGHMASK: i32 = 0x1FFF_FFFF;
+
+/// Atom index and special-bond weight of a raw neighbour entry.
+#[inline(always)]
+pub(crate) fn neighbor_entry(jraw: i32, special_lj: &[f64; 4]) -> (usize, f64) {
+    ((jraw & NEIGHMASK) as usize, special_lj[((jraw >> SBBITS) & 3) as usize])
+}
+
+/// Settings of this force call.
+pub struct StepSettings {
+    /// Timestep [time].
+    pub dt: f64,
+    /// False during the setup force call of a run.
+    pub history_update: bool,
+    pub newton_pair: bool,
+    /// `force->special_lj`.
+    pub special_lj: [f64; 4],
+    pub vflag_global: bool,
+    pub vflag_atom: bool,
+}
+
+/// Where the results go (LAMMPS's arrays; accumulated into).
+pub struct StepOutputs<'a> {
+    /// Force [force] and torque [force length], `nall` rows of 3.
+    pub f: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
+    /// Global virial (xx, yy, zz, xy, xz, yz) [energy].
+    pub virial: &'a mut [f64; 6],
+    /// Per-atom virial, `nall` rows of 6, when `vflag_atom`.
+    pub vatom: Option<&'a mut [[f64; 6]]>,
+}
+
+/// Panics (caught at the C ABI) unless every per-atom input and output array has `nall` rows;
+/// the force loops then index j once against `nall` and read the arrays unchecked.
+pub(crate) fn assert_equal_lengths(atoms: &AtomArrays, out: &StepOutputs) {
+    let nall = atoms.x.len();
+    assert!(
+        atoms.v.len() == nall && atoms.omega.len() == nall && atoms.radius.len() == nall && atoms.rmass.len() == nall
+            && atoms.type_.len() == nall && atoms.mask.len() == nall && atoms.tag.len() == nall
+            && out.f.len() == nall && out.torque.len() == nall && atoms.mass_rigid.is_none_or(|m| m.len() == nall)
+            && out.vatom.as_deref().is_none_or(|v| v.len() == nall),
+        "per-atom arrays of unequal length"
+    );
+}
+
+/// The state of pair (i, j) as the sub-models read it (positions, velocities, radii, m_eff).
+///
+/// # Safety
+/// `i` and `j` must be below the length of the per-atom arrays.
+#[inline(always)]
+pub(crate) unsafe fn pair_state(atoms: &AtomArrays, i: usize, j: usize) -> PairState {
+    PairState {
+        xi: *atoms.x.get_unchecked(i),
+        xj: *atoms.x.get_unchecked(j),
+        vi: *atoms.v.get_unchecked(i),
+        vj: *atoms.v.get_unchecked(j),
+        omegai: *atoms.omega.get_unchecked(i),
+        omegaj: *atoms.omega.get_unchecked(j),
+        radi: *atoms.radius.get_unchecked(i),
+        radj: *atoms.radius.get_unchecked(j),
+        meff: effective_mass(atoms, i, j),
+    }
+}
+
+/// Effective mass m_i m_j/(m_i + m_j) of a pair, with rigid-body masses and `fix freeze` as in
+/// pair granular (a frozen i gives m_j, then a frozen j gives m_i).
+///
+/// # Safety
+/// `i` and `j` must be below the length of the per-atom arrays.
+#[inline(always)]
+pub(crate) unsafe fn effective_mass(atoms: &AtomArrays, i: usize, j: usize) -> f64 {
+    let (mut mi, mut mj) = (*atoms.rmass.get_unchecked(i), *atoms.rmass.get_unchecked(j));
+    if let Some(mr) = atoms.mass_rigid {
+        if *mr.get_unchecked(i) > 0.0 {
+            mi = *mr.get_unchecked(i);
+        }
+        if *mr.get_unchecked(j) > 0.0 {
+            mj = *mr.get_unchecked(j);
+        }
+    }
+    let mut meff = mi * mj / (mi + mj);
+    if *atoms.mask.get_unchecked(i) & atoms.freeze_groupbit != 0 {
+        meff = mj;
+    }
+    if *atoms.mask.get_unchecked(j) & atoms.freeze_groupbit != 0 {
+        meff = mi;
+    }
+    meff
+}

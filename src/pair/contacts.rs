@@ -1,0 +1,112 @@
+//! The one walk over the half neighbour list that every force path shares: special-bond weight,
+//! type pair and its analytic model, separation, history reset of a pair that no longer touches,
+//! contact geometry and the analytic force (which advances the contact history). The analytic
+//! force loop accumulates what it yields; the learned one collects it for the network.
+
+use super::atoms::{assert_equal_lengths, neighbor_entry, pair_state, AtomArrays, NeighborList, StepOutputs, StepSettings};
+use crate::contact::{contact_geometry, evaluate, separation, ContactForces, ContactGeometry, ContactModel, Separation};
+use crate::history::ContactHistory;
+
+/// Counts of one walk.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Neighbour pairs examined.
+    pub pairs: u64,
+    /// Pairs in contact.
+    pub contacts: u64,
+}
+
+/// One touching pair of the list as its analytic model computes it.
+#[derive(Clone, Copy, Debug)]
+pub struct AnalyticContact<'m> {
+    /// Atom indices (owned i, owned or ghost j).
+    pub i: usize,
+    pub j: usize,
+    /// Special-bond weight of the pair (`special_lj`, never 0 here).
+    pub factor_lj: f64,
+    pub model: &'m ContactModel,
+    pub g: ContactGeometry,
+    /// The analytic force and torques, computed with the history as stored before this step.
+    pub forces: ContactForces,
+}
+
+/// The analytic model of the type pair of atoms i and j (dense table `models`, index
+/// `itype * (ntypes + 1) + jtype`) and their separation; None when the pair has no model.
+///
+/// # Safety
+/// `i` and `j` must be below the length of the per-atom arrays.
+#[inline(always)]
+pub(crate) unsafe fn pair_model<'m>(models: &'m [Option<ContactModel>], ntypes: usize, atoms: &AtomArrays, i: usize, j: usize) -> Option<(&'m ContactModel, Separation)> {
+    let (itype, jtype) = (*atoms.type_.get_unchecked(i) as usize, *atoms.type_.get_unchecked(j) as usize);
+    let model = models[itype * (ntypes + 1) + jtype].as_ref()?;
+    let sep = separation(atoms.x.get_unchecked(i), atoms.x.get_unchecked(j), *atoms.radius.get_unchecked(i), *atoms.radius.get_unchecked(j));
+    Some((model, sep))
+}
+
+/// The analytic force of the touching pair (i, j) with separation `sep`, advancing `history` (the
+/// model's [`ContactModel::history_len`] values) when `step.history_update`.
+///
+/// # Safety
+/// As [`pair_model`].
+#[inline(always)]
+pub(crate) unsafe fn analytic_contact<'m>(model: &'m ContactModel, sep: &Separation, atoms: &AtomArrays, i: usize, j: usize, factor_lj: f64, history: &mut [f64], history_update: bool, dt: f64) -> AnalyticContact<'m> {
+    let state = pair_state(atoms, i, j);
+    let g = contact_geometry(&state, sep, model.geometry);
+    let forces = evaluate(model, &g, history, history_update, dt);
+    AnalyticContact { i, j, factor_lj, model, g, forces }
+}
+
+/// Walks every pair of the half list `list` (after syncing `history` with it): pairs excluded by
+/// special bonds or without a model are skipped, pairs that do not touch have their history
+/// zeroed, and every touching pair is evaluated by its analytic model and handed to `visit`
+/// with its history as stored after this step's update and the output arrays (checked to have
+/// one row per atom).
+///
+/// # Safety
+/// `list.firstneigh[i]` must point to `list.numneigh[i]` valid neighbour indices below the
+/// length of the atom arrays, for every `i` in `list.ilist`.
+#[inline(always)]
+pub unsafe fn for_each_contact<'m>(
+    models: &'m [Option<ContactModel>],
+    ntypes: usize,
+    history: &mut ContactHistory,
+    atoms: &AtomArrays,
+    list: &NeighborList,
+    step: &StepSettings,
+    out: &mut StepOutputs,
+    mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], &mut StepOutputs),
+) -> StepStats {
+    let hlen = history.len_per_contact();
+    history.sync(list.build, &list.shape(), atoms.tag);
+    let nall = atoms.x.len();
+    assert_equal_lengths(atoms, out);
+    let mut stats = StepStats::default();
+    for (ii, &i) in list.ilist.iter().enumerate() {
+        let i = i as usize;
+        assert!(i < nall, "list atom {i} beyond nall {nall}");
+        let hrow = history.row_mut(ii);
+        for (jj, &jraw) in list.neighbors(i).iter().enumerate() {
+            stats.pairs += 1;
+            let (j, factor_lj) = neighbor_entry(jraw, &step.special_lj);
+            if factor_lj == 0.0 {
+                continue;
+            }
+            // One range check for all per-atom arrays of j (checked equal in length above).
+            assert!(j < nall, "neighbour index {j} beyond nall {nall}");
+            let Some((model, sep)) = pair_model(models, ntypes, atoms, i, j) else { continue };
+            let hist = &mut hrow[jj * hlen..(jj + 1) * hlen];
+            if !sep.touching() {
+                for h in hist.iter_mut() {
+                    if *h != 0.0 {
+                        *h = 0.0;
+                    }
+                }
+                continue;
+            }
+            stats.contacts += 1;
+            let c = analytic_contact(model, &sep, atoms, i, j, factor_lj, &mut hist[..model.history_len()], step.history_update, step.dt);
+            visit(&c, hist, out);
+        }
+    }
+    stats
+}

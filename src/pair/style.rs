@@ -1,0 +1,319 @@
+//! The pair style as one Rust value: the type-pair table, the contact history, the learned model
+//! with its trust settings and thread pool, and the rules that pair gnn applies to a deck (the
+//! run check, the fallback-mismatch warning, the keywords, the descriptions). The C ABI
+//! (`crate::ffi`) only turns C pointers into slices and calls these methods.
+
+use super::atoms::{AtomArrays, NeighborList, StepOutputs, StepSettings};
+use super::learned::{compute_learned, TrustSettings};
+use super::options::{self, OptionKind, StyleSettings, Threads};
+use super::{compute_analytic, single_pair, stable_timestep, SinglePair, StableTimestep, TypePairTable};
+use crate::contact::parse::parse_pair_coeff;
+use crate::contact::spec::ContactSpec;
+use crate::error::{GnnError, Result};
+use crate::history::ContactHistory;
+use crate::model::Model;
+use std::path::Path;
+
+/// A loaded model with what pair gnn derives from it once, at load.
+struct Learned {
+    model: Model,
+    /// The analytic model its training data came from (`meta.analytic`, parsed).
+    training: ContactSpec,
+    pool: Option<rayon::ThreadPool>,
+}
+
+/// Counts of one force call (what `compute pair gnn` shows).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ComputeReport {
+    /// Neighbour pairs examined (analytic loop only).
+    pub pairs: u64,
+    pub contacts: u64,
+    pub fallback: u64,
+    pub outside_envelope: u64,
+    pub non_finite: u64,
+    pub coulomb: u64,
+    pub too_large: u64,
+    /// Seconds in the network.
+    pub inference_seconds: f64,
+    pub shadow_mean: f64,
+    pub shadow_max: f64,
+    /// Contacts holding history, and the bytes the history holds.
+    pub history_contacts: u64,
+    pub history_bytes: u64,
+}
+
+/// One `pair_style gnn` instance.
+#[derive(Default)]
+pub struct PairStyle {
+    table: Option<TypePairTable>,
+    history: ContactHistory,
+    initialized: bool,
+    /// List entry of the last [`PairStyle::single`] call.
+    single_hint: usize,
+    learned: Option<Learned>,
+    trust: TrustSettings,
+    settings: StyleSettings,
+}
+
+fn abi<T>(msg: impl Into<String>) -> Result<T> {
+    Err(GnnError::Abi(msg.into()))
+}
+
+fn pool(threads: Threads) -> Result<Option<rayon::ThreadPool>> {
+    threads.map(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| GnnError::Internal(e.to_string()))).transpose()
+}
+
+/// A closure run on a rayon pool while its caller blocks in `install` (it borrows LAMMPS's
+/// arrays through raw pointers, which are not `Send`).
+struct OnCallerBehalf<F>(F);
+unsafe impl<F> Send for OnCallerBehalf<F> {}
+impl<R, F: FnOnce() -> R> OnCallerBehalf<F> {
+    fn call(self) -> R {
+        (self.0)()
+    }
+}
+
+impl PairStyle {
+    /// Declares the number of atom types (resets all coefficients and the history).
+    pub fn set_ntypes(&mut self, ntypes: i64) -> Result<()> {
+        if ntypes < 1 {
+            return abi(format!("number of atom types {ntypes} must be >= 1"));
+        }
+        self.table = Some(TypePairTable::new(ntypes as usize));
+        self.initialized = false;
+        self.history.clear();
+        Ok(())
+    }
+
+    /// Sets the analytic model of type pairs ilo..ihi x jlo..jhi from the arguments of a
+    /// `pair granular` pair_coeff line after the two type ranges.
+    pub fn pair_coeff(&mut self, ilo: usize, ihi: usize, jlo: usize, jhi: usize, args: &[&str]) -> Result<()> {
+        let Some(table) = self.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_pair_coeff") };
+        let spec = parse_pair_coeff(args)?;
+        table.set(ilo, ihi, jlo, jhi, &spec)?;
+        self.initialized = false;
+        Ok(())
+    }
+
+    /// Resolves all type pairs (mixing the unset ones) and sets up the history storage.
+    pub fn init(&mut self) -> Result<()> {
+        let Some(table) = self.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_init") };
+        table.init()?;
+        let len = table.history_len();
+        if len != self.history.len_per_contact() {
+            self.history = ContactHistory::new(len);
+        }
+        self.initialized = true;
+        Ok(())
+    }
+
+    /// Refuses a call that needs [`PairStyle::init`] to have succeeded.
+    pub fn check_initialized(&self, call: &str) -> Result<()> {
+        self.initialized_table(call).map(|_| ())
+    }
+
+    fn initialized_table(&self, call: &str) -> Result<&TypePairTable> {
+        match (&self.table, self.initialized) {
+            (Some(t), true) => Ok(t),
+            _ => abi(format!("gnn_init must succeed before {call}")),
+        }
+    }
+
+    /// History values per contact (0: the models keep no history).
+    pub fn history_len(&self) -> usize {
+        self.history.len_per_contact()
+    }
+
+    fn resolved_spec(&self, i: usize, j: usize) -> Result<&ContactSpec> {
+        match self.table.as_ref().and_then(|t| t.spec(i, j)) {
+            Some(s) => Ok(s),
+            None => abi(format!("type pair {i} {j} is not initialised")),
+        }
+    }
+
+    /// The per-pair `cutoff` keyword of types (i, j), if one was given.
+    pub fn pair_cutoff(&self, i: usize, j: usize) -> Result<Option<f64>> {
+        Ok(self.resolved_spec(i, j)?.cutoff)
+    }
+
+    /// The model of types (i, j) in pair_coeff syntax, "(mixed)" for a mixed pair.
+    pub fn describe_pair(&self, i: usize, j: usize) -> Result<String> {
+        let spec = self.resolved_spec(i, j)?;
+        Ok(format!("{}{}", spec.to_args(), if spec.mixed { " (mixed)" } else { "" }))
+    }
+
+    /// Starts a `pair_style gnn` command: no model, default keywords (the coefficients stay).
+    pub fn begin_settings(&mut self) {
+        self.learned = None;
+        self.trust = TrustSettings::default();
+        self.settings = StyleSettings::default();
+    }
+
+    /// Loads a learned model file (replacing any loaded one); its thread pool follows
+    /// OMP_NUM_THREADS until the `threads` keyword says otherwise.
+    pub fn load_model(&mut self, path: &Path) -> Result<()> {
+        let model = Model::load(path)?;
+        let words: Vec<&str> = model.meta.analytic.split_whitespace().collect();
+        let training = parse_pair_coeff(&words).map_err(|e| GnnError::File {
+            path: path.display().to_string(),
+            msg: format!("the model's analytic model '{}' is not valid: {e}", model.meta.analytic),
+        })?;
+        let threads = std::env::var("OMP_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1);
+        self.learned = Some(Learned { model, training, pool: pool(threads)? });
+        Ok(())
+    }
+
+    fn learned(&self) -> Result<&Learned> {
+        self.learned.as_ref().map_or_else(|| abi("no model loaded"), Ok)
+    }
+
+    /// The loaded model's analytic pair_coeff arguments (the default fallback).
+    pub fn model_analytic(&self) -> Result<&str> {
+        Ok(&self.learned()?.model.meta.analytic)
+    }
+
+    /// Why the fallback's sub-models are not those the loaded model was trained on (the type
+    /// pairs and slots that differ), or None when they are the same or no model is loaded.
+    pub fn fallback_mismatch(&self) -> Option<String> {
+        let (l, table) = (self.learned.as_ref()?, self.table.as_ref()?);
+        let diff = table.sub_models_differing_from(&l.training);
+        (!diff.is_empty()).then(|| {
+            format!(
+                "the fallback differs from the model the learned forces were trained on ({}): {}; \
+                 contacts that take learned forces follow the training model",
+                l.model.meta.analytic,
+                diff.join("; ")
+            )
+        })
+    }
+
+    /// A one-line description of the loaded model.
+    pub fn describe_model(&self) -> Result<String> {
+        let m = &self.learned()?.model;
+        let a = &m.meta.arch;
+        Ok(format!(
+            "{}D {} model, M = {} message-passing steps, latent {} x {} layers, {}, units {}, trained on {} (data manifest {}), test normal-force relative RMSE {}",
+            m.meta.dim,
+            if m.meta.friction { "frictional" } else { "frictionless" },
+            a.message_passing,
+            a.latent,
+            a.depth,
+            m.meta.dtype,
+            m.meta.units,
+            m.meta.analytic,
+            &m.meta.dataset_manifest_sha256[..m.meta.dataset_manifest_sha256.len().min(12)],
+            m.meta.metrics.get("test_normal_rel_rmse").map_or("n/a".to_string(), |v| format!("{v:.4}")),
+        ))
+    }
+
+    /// How the value of keyword `name` is parsed; an unknown keyword (or one that needs a model,
+    /// for `pair_style gnn none`) is refused with the valid ones.
+    pub fn option_kind(&self, name: &str) -> Result<OptionKind> {
+        Ok(options::lookup(name, self.learned.is_some())?.kind)
+    }
+
+    /// Sets keyword `name` (see `options.rs` for the keywords and their ranges).
+    pub fn set_option(&mut self, name: &str, value: f64) -> Result<()> {
+        let o = options::lookup(name, self.learned.is_some())?;
+        let mut threads = None;
+        options::apply(o, value, &mut self.trust, &mut self.settings, &mut threads)?;
+        if o.name == "threads" {
+            let p = pool(threads)?;
+            self.learned.as_mut().expect("threads needs a model (options::lookup)").pool = p;
+        }
+        Ok(())
+    }
+
+    /// The keywords' values that the plugin needs (cutoff, warn_fraction).
+    pub fn settings(&self) -> StyleSettings {
+        self.settings
+    }
+
+    /// Checks the loaded model against the run: dimension, units, and the timestep of a model
+    /// trained with a rollout loss. Succeeds without a model.
+    pub fn check_run(&self, dimension: usize, units: &str, dt: f64) -> Result<()> {
+        let Some(l) = &self.learned else { return Ok(()) };
+        let meta = &l.model.meta;
+        if dimension != meta.dim {
+            return Err(GnnError::Coeff(format!("the model was trained in {}D; this run has dimension {dimension}", meta.dim)));
+        }
+        if units != meta.units {
+            return Err(GnnError::Coeff(format!("the model was trained in units {}; this run uses units {units} (no conversion is applied)", meta.units)));
+        }
+        if let Some(r) = &meta.rollout {
+            let (lo, hi) = (r.dt_min, r.dt_max);
+            if dt < lo * (1.0 - 1e-6) || dt > hi * (1.0 + 1e-6) {
+                let range = if lo == hi { format!("timestep {lo}") } else { format!("timesteps {lo} to {hi}") };
+                return Err(GnnError::Coeff(format!("the model was trained with rollouts at {range}; this run uses {dt}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The largest stable timestep of these particles with their contact models (None: no
+    /// particle's model has a limit).
+    pub fn stable_timestep(&self, radius: &[f64], rmass: &[f64], type_: &[i32]) -> Result<Option<StableTimestep>> {
+        let table = self.initialized_table("gnn_stable_timestep")?;
+        Ok(stable_timestep(table.dense(), table.ntypes(), radius, rmass, type_))
+    }
+
+    /// Refuses atom types outside the table (checked before any kernel indexes with them).
+    pub fn check_types(&self, type_: &[i32]) -> Result<()> {
+        let n = self.table.as_ref().map_or(0, |t| t.ntypes());
+        match type_.iter().find(|&&t| t < 1 || t as usize > n) {
+            Some(bad) => abi(format!("atom type {bad} outside 1..{n}")),
+            None => Ok(()),
+        }
+    }
+
+    /// One pair (i, j) for LAMMPS `Pair::single()` (see `single.rs`).
+    ///
+    /// # Safety
+    /// As [`super::compute_analytic`]; `i` and `j` below the length of the atom arrays.
+    pub unsafe fn single(&mut self, atoms: &AtomArrays, list: &NeighborList, i: usize, j: usize, factor_lj: f64, dt: f64) -> Result<SinglePair> {
+        let table = self.table.as_ref().filter(|_| self.initialized).ok_or_else(|| GnnError::Abi("gnn_init must succeed before gnn_single".into()))?;
+        Ok(single_pair(table.dense(), table.ntypes(), &mut self.history, atoms, list, i, j, factor_lj, dt, &mut self.single_hint))
+    }
+
+    /// Every contact of the list, with the learned model if one is loaded (on `nprocs` MPI
+    /// ranks), else with the analytic models; accumulated into `out`.
+    ///
+    /// # Safety
+    /// As [`super::compute_analytic`].
+    pub unsafe fn compute(&mut self, atoms: &AtomArrays, list: &NeighborList, step: &StepSettings, nprocs: i32, out: &mut StepOutputs) -> Result<ComputeReport> {
+        let table = self.table.as_ref().filter(|_| self.initialized).ok_or_else(|| GnnError::Abi("gnn_init must succeed before gnn_compute".into()))?;
+        let (models, ntypes, history) = (table.dense(), table.ntypes(), &mut self.history);
+        let mut r = ComputeReport::default();
+        match &self.learned {
+            Some(l) => {
+                let trust = self.trust;
+                let mut run = || compute_learned(models, ntypes, history, &l.model, &trust, nprocs <= 1, atoms, list, step, out);
+                let s = match &l.pool {
+                    // the calling thread waits inside install, so LAMMPS's arrays stay valid
+                    Some(p) => {
+                        let job = OnCallerBehalf(run);
+                        p.install(move || job.call())
+                    }
+                    None => run(),
+                };
+                r.contacts = s.contacts;
+                r.fallback = s.fallback;
+                r.outside_envelope = s.outside_envelope;
+                r.non_finite = s.non_finite;
+                r.coulomb = s.coulomb;
+                r.too_large = s.too_large;
+                r.inference_seconds = s.inference_seconds;
+                r.shadow_mean = s.shadow_mean;
+                r.shadow_max = s.shadow_max;
+            }
+            None => {
+                let s = compute_analytic(models, ntypes, history, atoms, list, step, out);
+                r.pairs = s.pairs;
+                r.contacts = s.contacts;
+            }
+        }
+        r.history_contacts = self.history.active_contacts() as u64;
+        r.history_bytes = self.history.memory_bytes() as u64;
+        Ok(r)
+    }
+}

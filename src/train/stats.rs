@@ -1,0 +1,65 @@
+//! What training derives from the training split and stores with the weights: the input
+//! normalisation, the output scales, the trust envelope and the scales of the tangential basis.
+//! A model fine-tuned from another keeps that model's ([`Stats::of_model`]): its weights belong to
+//! its normalisation.
+
+use crate::dataset::graph::LabelledGraph;
+use crate::model::envelope::Envelope;
+use crate::model::normalization::{Normalizer, OutputScale};
+use crate::model::Model;
+use ndarray::{concatenate, Array1, Array2, Axis};
+
+/// Statistics of the training split.
+#[derive(Clone, Debug)]
+pub struct Stats {
+    pub edge: Normalizer,
+    pub node: Normalizer,
+    pub out: OutputScale,
+    pub envelope: Envelope,
+    pub basis_eps: [f64; 2],
+}
+
+pub fn stats(train: &[&LabelledGraph], friction: bool) -> Stats {
+    let ex: Vec<_> = train.iter().map(|g| g.graph.edge_x.view()).collect();
+    let nx: Vec<_> = train.iter().map(|g| g.graph.node_x.view()).collect();
+    let ex = concatenate(Axis(0), &ex).expect("same width");
+    let nx = concatenate(Axis(0), &nx).expect("same width");
+    let (mut yn, mut tmag, mut ximag, mut vtmag) = (vec![], 0.0, 0.0, 0.0);
+    let mut n = 0.0;
+    for g in train {
+        let t = &g.target_fn;
+        for (k, f) in g.graph.frames.iter().enumerate() {
+            yn.push(t[k] / f.fs);
+            if let Some(ft) = &g.target_ft {
+                let m2: f64 = (0..3).map(|d| ft[[k, d]].powi(2)).sum::<f64>() / (f.fs * f.fs);
+                tmag += m2;
+                ximag += f.xi.iter().map(|v| v * v).sum::<f64>();
+                vtmag += f.vt.iter().map(|v| v * v).sum::<f64>();
+            }
+            n += 1.0;
+        }
+    }
+    let yn = Array2::from_shape_vec((yn.len(), 1), yn).unwrap();
+    let ny = Normalizer::fit(yn.view());
+    let (mut shift, mut scale) = (vec![ny.mean[0]], vec![ny.std[0]]);
+    let basis_eps = [(ximag / n).sqrt().max(1e-300), (vtmag / n).sqrt().max(1e-300)];
+    if friction {
+        let st = (tmag / n).sqrt();
+        shift.extend([0.0, 0.0]);
+        scale.extend([st, st]);
+    }
+    Stats {
+        edge: Normalizer::fit(ex.view()),
+        node: Normalizer::fit(nx.view()),
+        out: OutputScale { shift: Array1::from_vec(shift), scale: Array1::from_vec(scale) },
+        envelope: Envelope::fit(ex.view()),
+        basis_eps,
+    }
+}
+
+impl Stats {
+    /// The statistics stored in a model file.
+    pub fn of_model(m: &Model) -> Stats {
+        Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps }
+    }
+}
