@@ -3,6 +3,8 @@
 use lammps_gnn::contact::parse::parse_pair_coeff;
 use lammps_gnn::contact::vec3::*;
 use lammps_gnn::contact::{contact_geometry, evaluate, separation, ContactModel, PairState};
+use lammps_gnn::history::{ContactHistory, ListShape};
+use lammps_gnn::pair::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, StepStats, TypePairTable};
 use proptest::prelude::*;
 
 fn model(args: &str) -> ContactModel {
@@ -348,15 +350,80 @@ proptest! {
     }
 
     #[test]
-    fn no_force_without_overlap(gap in 1e-12f64..1e-3, dir in arb_vec(1.0)) {
+    fn no_force_without_overlap(
+        log_gap in -12.0f64..-3.0, dir in arb_vec(1.0), vi in arb_vec(0.5), wi in arb_vec(100.0), hist in arb_vec(1e-4),
+    ) {
+        // the real force loop on two atoms a gap apart (1e-12 to 1e-3 m, log-uniform so that gaps
+        // near round-off are drawn as often as wide ones), moving and spinning, with stored
+        // tangential history: no force, no torque, no virial, no contact, and the history reset
         let nrm = len3(&dir);
-        prop_assume!(nrm > 1e-3);
+        prop_assume!(nrm > 1e-3 && len3(&hist) > 0.0);
         let n = scale3(1.0 / nrm, &dir);
-        let (radi, radj) = (0.5e-3, 0.7e-3);
-        let xj = scale3(-(radi + radj + gap), &n);
-        let sep = separation(&[0.0; 3], &xj, radi, radj);
-        prop_assert!(!sep.touching() || (radi + radj - sep.rsq.sqrt()) <= 1e-15);
+        let gap = 10f64.powf(log_gap);
+        let r = force_loop_on_pair(scale3(-(0.5e-3 + 0.7e-3 + gap), &n), vi, wi, hist);
+        prop_assert_eq!(r.stats, StepStats { pairs: 1, contacts: 0 });
+        prop_assert_eq!(r.f, [[0.0; 3]; 2]);
+        prop_assert_eq!(r.torque, [[0.0; 3]; 2]);
+        prop_assert_eq!(r.virial, [0.0; 6]);
+        prop_assert_eq!(r.history, vec![0.0; 3], "history of an open contact is reset");
     }
+}
+
+/// What [`force_loop_on_pair`] returns: the outputs of one `compute_analytic` call.
+struct ForceLoopResult {
+    f: [Vec3; 2],
+    torque: [Vec3; 2],
+    virial: [f64; 6],
+    stats: StepStats,
+    /// The pair's history slot after the call.
+    history: Vec<f64>,
+}
+
+/// One call of the force loop of pair gnn none, `compute_analytic`, on atom 0 (0.5 mm radius, at
+/// the origin, velocity `vi`, spin `wi`) and atom 1 (0.7 mm, at rest at `xj`), listed as one
+/// half-list pair, with a history model (hertz/material + mindlin NULL) whose history slot holds
+/// `hist` before the call.
+fn force_loop_on_pair(xj: Vec3, vi: Vec3, wi: Vec3, hist: Vec3) -> ForceLoopResult {
+    let spec = parse_pair_coeff(&HISTORY_LAW.split_whitespace().collect::<Vec<_>>()).unwrap();
+    let mut table = TypePairTable::new(1);
+    table.set(1, 1, 1, 1, &spec).unwrap();
+    table.init().unwrap();
+    assert_eq!(table.history_len(), 3);
+    let (x, v, omega) = ([[0.0; 3], xj], [vi, [0.0; 3]], [wi, [0.0; 3]]);
+    let (radius, rmass, type_, tag, mask) = ([0.5e-3, 0.7e-3], [1.3e-6, 3.6e-6], [1, 1], [1, 2], [0, 0]);
+    let atoms = AtomArrays {
+        nlocal: 2, x: &x, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask,
+        freeze_groupbit: 0, mass_rigid: None,
+    };
+    let (ilist, numneigh, neigh_of_0, neigh_of_1) = ([0], [1, 0], [1], Vec::<i32>::new());
+    let firstneigh = [neigh_of_0.as_ptr(), neigh_of_1.as_ptr()];
+    let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+    let mut history = ContactHistory::new(table.history_len());
+    let shape = ListShape { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh };
+    // Same build number as the force call's: the loop's own sync keeps the slot as filled here.
+    unsafe { history.sync(1, &shape, &tag) };
+    history.row_mut(0).copy_from_slice(&hist);
+    let step = StepSettings { dt: 1e-7, history_update: true, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
+    let (mut f, mut torque, mut virial) = ([[0.0; 3]; 2], [[0.0; 3]; 2], [0.0; 6]);
+    let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
+    // SAFETY: firstneigh points to numneigh valid indices below the two atoms.
+    let stats = unsafe { compute_analytic(table.dense(), 1, &mut history, &atoms, &list, &step, &mut out) };
+    ForceLoopResult { f, torque, virial, stats, history: history.row(0).to_vec() }
+}
+
+/// The history model of [`force_loop_on_pair`].
+const HISTORY_LAW: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+
+#[test]
+fn force_loop_harness_sees_an_overlapping_pair() {
+    // the control of no_force_without_overlap: the same call with a 1 um overlap has a contact,
+    // a repulsive force on atom 0 (along -x_j), torques and updated history
+    let r = force_loop_on_pair([-(1.2e-3 - 1e-6), 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 50.0], [0.0, 1e-7, 0.0]);
+    assert_eq!(r.stats, StepStats { pairs: 1, contacts: 1 });
+    assert!(r.f[0][0] > 0.0 && r.f[1][0] == -r.f[0][0], "{:?}", r.f);
+    assert!(r.torque[0] != [0.0; 3] && r.torque[1] != [0.0; 3], "{:?}", r.torque);
+    assert!(r.virial != [0.0; 6]);
+    assert!(r.history != vec![0.0, 1e-7, 0.0] && r.history != vec![0.0; 3], "{:?}", r.history);
 }
 
 #[test]
