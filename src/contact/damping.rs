@@ -2,9 +2,14 @@
 //! `tsuji`, `coeff_restitution` (gran_sub_mod_damping.cpp, 22 Jul 2025).
 //!
 //! Every model gives a damping coefficient eta_n (its "prefactor") and the damping force
-//! F_damp = -eta_n v_n along n; the tangential models scale eta_n by x_gamma_t.
+//! F_damp = -eta_n v_n along n; the tangential models scale eta_n by x_gamma_t. None takes
+//! coefficients of its own: all read the normal model's second one (as LAMMPS's `get_damp`).
+//! Validation and resolution here; the declarations in [`super::registry::SUB_MODELS`].
 
 use super::normal::NormalModel;
+use super::registry::SubModelInfo;
+use super::spec::ContactSpec;
+use crate::error::{coeff_err, Result};
 use std::f64::consts::PI;
 
 /// Tsuji's damping factor alpha(e) (Tsuji et al. 1992; polynomial fit of Marshall 2009, eq. 53),
@@ -64,22 +69,6 @@ pub enum DampingModel {
 }
 
 impl DampingModel {
-    /// Builds the damping model named `name` from the normal model's second coefficient,
-    /// as `GranSubModDamping*::init` does.
-    pub fn resolve(name: &str, normal: &NormalModel) -> Option<DampingModel> {
-        let c2 = normal.damp();
-        Some(match name {
-            "velocity" => DampingModel::Velocity { eta: c2 },
-            "mass_velocity" => DampingModel::MassVelocity { eta: c2 },
-            "viscoelastic" => DampingModel::Viscoelastic { eta: c2 },
-            "tsuji" => DampingModel::Tsuji { alpha: tsuji_alpha(c2) },
-            "coeff_restitution" => DampingModel::CoeffRestitution {
-                d: coeff_restitution_factor(c2, matches!(normal, NormalModel::Hooke { .. })),
-            },
-            _ => return None,
-        })
-    }
-
     /// The LAMMPS keyword of this sub-model.
     pub fn name(&self) -> &'static str {
         match self {
@@ -89,11 +78,6 @@ impl DampingModel {
             DampingModel::Tsuji { .. } => "tsuji",
             DampingModel::CoeffRestitution { .. } => "coeff_restitution",
         }
-    }
-
-    /// Whether eta_n needs the contact radius.
-    pub fn needs_contact_radius(&self) -> bool {
-        matches!(self, DampingModel::Viscoelastic { .. })
     }
 
     /// Damping coefficient eta_n [mass/time] of a contact with effective mass `meff`, contact
@@ -108,4 +92,57 @@ impl DampingModel {
             DampingModel::CoeffRestitution { d } => d * sqrt_mass_stiffness(meff, fne, delta),
         }
     }
+}
+
+/// The damping coefficient of a spec: its normal model's second coefficient.
+fn damping_coefficient(spec: &ContactSpec) -> f64 {
+    spec.normal.coeffs[1].value()
+}
+
+/// Checks the damping coefficient eta_n0 >= 0 (velocity [mass/time], mass_velocity [1/time],
+/// viscoelastic [1/(time length)]).
+pub(super) fn validate_coefficient(_: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
+    let damp = damping_coefficient(spec);
+    if !(damp >= 0.0) {
+        return coeff_err(format!("{} normal model: damping coefficient = {damp} must be >= 0", spec.normal.name));
+    }
+    Ok(())
+}
+
+/// Checks that the damping coefficient, a restitution coefficient e for tsuji and
+/// coeff_restitution, is in (0, 1].
+pub(super) fn validate_restitution(row: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
+    let damp = damping_coefficient(spec);
+    if !(damp > 0.0 && damp <= 1.0) {
+        return coeff_err(format!(
+            "{} normal model with {} damping: restitution coefficient e = {damp} must be in (0, 1]",
+            spec.normal.name, row.keyword
+        ));
+    }
+    Ok(())
+}
+
+/// `velocity`: eta_n0 = the normal model's damping coefficient.
+pub(super) fn resolve_velocity(normal: &NormalModel) -> DampingModel {
+    DampingModel::Velocity { eta: normal.damp() }
+}
+
+/// `mass_velocity`.
+pub(super) fn resolve_mass_velocity(normal: &NormalModel) -> DampingModel {
+    DampingModel::MassVelocity { eta: normal.damp() }
+}
+
+/// `viscoelastic`.
+pub(super) fn resolve_viscoelastic(normal: &NormalModel) -> DampingModel {
+    DampingModel::Viscoelastic { eta: normal.damp() }
+}
+
+/// `tsuji`: alpha(e) from the restitution coefficient.
+pub(super) fn resolve_tsuji(normal: &NormalModel) -> DampingModel {
+    DampingModel::Tsuji { alpha: tsuji_alpha(normal.damp()) }
+}
+
+/// `coeff_restitution`: d(e), for a linear spring when the normal model is hooke.
+pub(super) fn resolve_coeff_restitution(normal: &NormalModel) -> DampingModel {
+    DampingModel::CoeffRestitution { d: coeff_restitution_factor(normal.damp(), matches!(normal, NormalModel::Hooke { .. })) }
 }

@@ -1,9 +1,11 @@
 //! Mixing of two type's specs into the spec of the mixed pair (i, j), as LAMMPS
 //! `GranularModel::mix_coeffs` does: every slot must name the same sub-model; coefficients mix
-//! geometrically, except hertz/material's modulus (effective modulus E* of the two materials)
-//! and mindlin's `NULL` stiffness (stays NULL if either side is NULL).
+//! by the rule its row declares ([`Mix`]): geometrically, except hertz/material's modulus
+//! (effective modulus E* of the two materials); a `NULL` (mindlin's stiffness) stays NULL if
+//! either side is NULL.
 
 use super::normal::effective_youngs_modulus;
+use super::registry::{lookup, Mix, SubModelInfo};
 use super::spec::{Coeff, ContactSpec, Slot, SubModelSpec};
 use crate::error::{GnnError, Result};
 
@@ -11,8 +13,10 @@ fn mix_geom(a: f64, b: f64) -> f64 {
     (a * b).sqrt()
 }
 
-fn mix_plain(a: &SubModelSpec, b: &SubModelSpec) -> SubModelSpec {
-    let coeffs = a
+/// Mixes one slot's coefficients (the same sub-model on both sides) by its row's rule; a name
+/// not in the table mixes geometrically.
+fn mix_slot(slot: Slot, a: &SubModelSpec, b: &SubModelSpec) -> SubModelSpec {
+    let mut coeffs: Vec<Coeff> = a
         .coeffs
         .iter()
         .zip(&b.coeffs)
@@ -21,6 +25,10 @@ fn mix_plain(a: &SubModelSpec, b: &SubModelSpec) -> SubModelSpec {
             _ => Coeff::Null,
         })
         .collect();
+    if let Some(SubModelInfo { mix: Mix::EffectiveModulus { modulus, poisson }, .. }) = lookup(slot, &a.name) {
+        let v = |s: &SubModelSpec, k: usize| s.coeffs[k].value();
+        coeffs[*modulus] = Coeff::Value(effective_youngs_modulus(v(a, *modulus), v(b, *modulus), v(a, *poisson), v(b, *poisson)));
+    }
     SubModelSpec { name: a.name.clone(), coeffs }
 }
 
@@ -38,26 +46,12 @@ pub fn mix_specs(itype: usize, jtype: usize, a: &ContactSpec, b: &ContactSpec) -
             )));
         }
     }
-    let normal = if a.normal.name == "hertz/material" {
-        let (ea, da, na) = (a.normal.coeffs[0].value(), a.normal.coeffs[1].value(), a.normal.coeffs[2].value());
-        let (eb, db, nb) = (b.normal.coeffs[0].value(), b.normal.coeffs[1].value(), b.normal.coeffs[2].value());
-        SubModelSpec {
-            name: a.normal.name.clone(),
-            coeffs: vec![
-                Coeff::Value(effective_youngs_modulus(ea, eb, na, nb)),
-                Coeff::Value(mix_geom(da, db)),
-                Coeff::Value(mix_geom(na, nb)),
-            ],
-        }
-    } else {
-        mix_plain(&a.normal, &b.normal)
-    };
     Ok(ContactSpec {
-        normal,
-        damping: mix_plain(&a.damping, &b.damping),
-        tangential: mix_plain(&a.tangential, &b.tangential),
-        rolling: mix_plain(&a.rolling, &b.rolling),
-        twisting: mix_plain(&a.twisting, &b.twisting),
+        normal: mix_slot(Slot::Normal, &a.normal, &b.normal),
+        damping: mix_slot(Slot::Damping, &a.damping, &b.damping),
+        tangential: mix_slot(Slot::Tangential, &a.tangential, &b.tangential),
+        rolling: mix_slot(Slot::Rolling, &a.rolling, &b.rolling),
+        twisting: mix_slot(Slot::Twisting, &a.twisting, &b.twisting),
         limit_damping: a.limit_damping || b.limit_damping,
         cutoff: match (a.cutoff, b.cutoff) {
             (Some(x), Some(y)) => Some(x.max(y)),

@@ -9,6 +9,7 @@ pub mod mixing;
 pub mod model;
 pub mod normal;
 pub mod parse;
+pub mod registry;
 pub mod rolling;
 pub mod spec;
 pub mod tangential;

@@ -1,10 +1,12 @@
-//! A resolved contact model of one type pair: one sub-model per slot, ready to evaluate.
+//! A resolved contact model of one type pair: one sub-model per slot, ready to evaluate, built
+//! by the rows of [`super::registry::SUB_MODELS`] that the spec names.
 
 use super::damping::DampingModel;
 use super::geometry::GeometryNeeds;
-use super::normal::{effective_shear_modulus, effective_youngs_modulus, NormalModel, FOUR_THIRDS};
+use super::normal::NormalModel;
+use super::registry::{lookup, Resolve, SubModelInfo};
 use super::rolling::RollingModel;
-use super::spec::{Coeff, ContactSpec};
+use super::spec::{ContactSpec, Slot};
 use super::tangential::TangentialModel;
 use super::twisting::TwistingModel;
 use crate::error::{coeff_err, Result};
@@ -21,68 +23,55 @@ pub struct ContactModel {
     /// What the slots need from the geometry: the contact radius a = sqrt(R_eff delta), the
     /// contact-point lever of LIGGGHTS's friction law.
     pub geometry: GeometryNeeds,
+    /// History values per contact, summed over the slots' rows.
+    history_len: usize,
+}
+
+/// The row of the sub-model that `spec` names in `slot`.
+fn row(spec: &ContactSpec, slot: Slot) -> Result<&'static SubModelInfo> {
+    let name = &spec.slot(slot).name;
+    match lookup(slot, name) {
+        Some(row) => Ok(row),
+        None => coeff_err(format!("unknown {} model '{name}'", slot.keyword())),
+    }
 }
 
 impl ContactModel {
-    /// Resolves a (validated) spec into kernel parameters.
+    /// Resolves a (validated) spec into kernel parameters, slot by slot in LAMMPS's order.
     pub fn from_spec(spec: &ContactSpec) -> Result<ContactModel> {
-        let v = |k: usize| spec.normal.coeffs[k].value();
-        let normal = match spec.normal.name.as_str() {
-            "hooke" => NormalModel::Hooke { k: v(0), damp: v(1) },
-            "hertz" => NormalModel::Hertz { k: v(0), damp: v(1) },
-            "hertz/material" => {
-                let (emod, damp, poiss) = (v(0), v(1), v(2));
-                // An explicit pair stores E and uses E* of two equal materials; a mixed pair
-                // stores E* itself (LAMMPS GranSubModNormalHertzMaterial::mix_coeffs).
-                let estar = if spec.mixed { emod } else { effective_youngs_modulus(emod, emod, poiss, poiss) };
-                NormalModel::HertzMaterial { emod, damp, poiss, k: FOUR_THIRDS * estar }
-            }
-            other => return coeff_err(format!("unknown normal model '{other}'")),
-        };
-        let Some(damping) = DampingModel::resolve(&spec.damping.name, &normal) else {
-            return coeff_err(format!("unknown damping model '{}'", spec.damping.name));
-        };
-        let t = &spec.tangential.coeffs;
-        let tv = |k: usize| t[k].value();
-        let tangential = match spec.tangential.name.as_str() {
-            "linear_nohistory" => TangentialModel::LinearNoHistory { xt: tv(0), mu: tv(1) },
-            "linear_history" => TangentialModel::LinearHistory { k: tv(0), xt: tv(1), mu: tv(2) },
-            "mindlin" | "mindlin/liggghts" => {
-                let k = match t[0] {
-                    Coeff::Value(k) => k,
-                    Coeff::Null => {
-                        let Some((emod, poiss)) = normal.material() else {
-                            return coeff_err(format!("{} tangential model with k_t = NULL needs hertz/material", spec.tangential.name));
-                        };
-                        8.0 * effective_shear_modulus(emod, emod, poiss, poiss)
-                    }
-                };
-                if spec.tangential.name == "mindlin" {
-                    TangentialModel::Mindlin { k, xt: tv(1), mu: tv(2) }
-                } else {
-                    TangentialModel::MindlinLiggghts { k, xt: tv(1), mu: tv(2) }
-                }
-            }
-            other => return coeff_err(format!("unknown tangential model '{other}'")),
-        };
+        // lookup(slot, ..) only returns rows of that slot, so each match has one arm that applies
+        let mismatch = || -> ! { unreachable!("registry::lookup returned a row of another slot") };
+        let n = row(spec, Slot::Normal)?;
+        let normal = match n.resolve { Resolve::Normal { build, .. } => build(spec), _ => mismatch() };
+        let d = row(spec, Slot::Damping)?;
+        let damping = match d.resolve { Resolve::Damping(build) => build(&normal), _ => mismatch() };
+        let t = row(spec, Slot::Tangential)?;
+        let tangential = match t.resolve { Resolve::Tangential(build) => build(t, &spec.tangential.coeffs, &normal)?, _ => mismatch() };
+        let r = row(spec, Slot::Rolling)?;
+        let rolling = match r.resolve { Resolve::Rolling(build) => build(&spec.rolling.coeffs), _ => mismatch() };
+        let w = row(spec, Slot::Twisting)?;
+        let twisting = match w.resolve { Resolve::Twisting(build) => build(&spec.twisting.coeffs), _ => mismatch() };
+        let rows = [n, d, t, r, w];
         let geometry = GeometryNeeds {
-            contact_radius: normal.needs_contact_radius() || damping.needs_contact_radius() || tangential.needs_contact_radius(),
-            contact_point_lever: tangential.needs_contact_point_lever(),
+            contact_radius: rows.iter().any(|r| r.needs.contact_radius),
+            contact_point_lever: rows.iter().any(|r| r.needs.contact_point_lever),
         };
         Ok(ContactModel {
             normal,
             damping,
             tangential,
-            rolling: RollingModel::None,
-            twisting: TwistingModel::None,
+            rolling,
+            twisting,
             limit_damping: spec.limit_damping,
             geometry,
+            history_len: rows.iter().map(|r| r.history_len).sum(),
         })
     }
 
     /// History values per contact that this model uses.
+    #[inline(always)]
     pub fn history_len(&self) -> usize {
-        self.tangential.history_len() + self.rolling.history_len() + self.twisting.history_len()
+        self.history_len
     }
 }
 

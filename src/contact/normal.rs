@@ -1,5 +1,10 @@
 //! Normal (elastic) sub-models: LAMMPS `pair granular` keywords `hooke`, `hertz`,
-//! `hertz/material` (gran_sub_mod_normal.cpp, 22 Jul 2025).
+//! `hertz/material` (gran_sub_mod_normal.cpp, 22 Jul 2025): their force, validation and
+//! resolution (declared in [`super::registry::SUB_MODELS`]).
+
+use super::registry::SubModelInfo;
+use super::spec::ContactSpec;
+use crate::error::{coeff_err, Result};
 
 /// 4/3 with the same rounding as LAMMPS's `FOURTHIRDS`.
 pub const FOUR_THIRDS: f64 = 1.333_333_333_333_333_333_33;
@@ -57,11 +62,6 @@ impl NormalModel {
         }
     }
 
-    /// Whether the force needs the contact radius a.
-    pub fn needs_contact_radius(&self) -> bool {
-        !matches!(self, NormalModel::Hooke { .. })
-    }
-
     /// The second coefficient (eta_n0 for velocity/mass_velocity/viscoelastic damping, the
     /// restitution coefficient for tsuji/coeff_restitution).
     pub fn damp(&self) -> f64 {
@@ -103,4 +103,46 @@ impl NormalModel {
             NormalModel::Hertz { k, .. } | NormalModel::HertzMaterial { k, .. } => k * r_eff * r_eff,
         }
     }
+}
+
+/// Checks hooke's and hertz's stiffness k_n [force/length, force/length^2] >= 0.
+pub(super) fn validate_spring(row: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
+    let k = spec.normal.coeffs[0].value();
+    if !(k >= 0.0) {
+        return coeff_err(format!("{} normal model: {} = {k} must be >= 0", row.keyword, row.coeffs[0]));
+    }
+    Ok(())
+}
+
+/// Checks hertz/material's E [pressure] > 0 and, for an explicit pair, nu in (-1, 0.5].
+pub(super) fn validate_material(row: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
+    let c = |k: usize| spec.normal.coeffs[k].value();
+    if !(c(0) > 0.0) {
+        return coeff_err(format!("{} normal model: {} = {} must be > 0", row.keyword, row.coeffs[0], c(0)));
+    }
+    if !spec.mixed && !(c(2) > -1.0 && c(2) <= 0.5) {
+        return coeff_err(format!("{} normal model: {} = {} must be in (-1, 0.5]", row.keyword, row.coeffs[2], c(2)));
+    }
+    Ok(())
+}
+
+/// `hooke k_n eta_n0`.
+pub(super) fn resolve_hooke(spec: &ContactSpec) -> NormalModel {
+    let v = |k: usize| spec.normal.coeffs[k].value();
+    NormalModel::Hooke { k: v(0), damp: v(1) }
+}
+
+/// `hertz k_n eta_n0`.
+pub(super) fn resolve_hertz(spec: &ContactSpec) -> NormalModel {
+    let v = |k: usize| spec.normal.coeffs[k].value();
+    NormalModel::Hertz { k: v(0), damp: v(1) }
+}
+
+/// `hertz/material E eta_n0 nu`: an explicit pair stores E and uses E* of two equal materials;
+/// a mixed pair stores E* itself (LAMMPS `GranSubModNormalHertzMaterial::mix_coeffs`).
+pub(super) fn resolve_hertz_material(spec: &ContactSpec) -> NormalModel {
+    let v = |k: usize| spec.normal.coeffs[k].value();
+    let (emod, damp, poiss) = (v(0), v(1), v(2));
+    let estar = if spec.mixed { emod } else { effective_youngs_modulus(emod, emod, poiss, poiss) };
+    NormalModel::HertzMaterial { emod, damp, poiss, k: FOUR_THIRDS * estar }
 }

@@ -1,6 +1,7 @@
 //! Rolling-resistance slot. LAMMPS offers `none` and `sds`; pair gnn implements `none` and
 //! refuses `sds` with a clear message until it is implemented. The slot exists so that a
-//! rolling model adds its history length, coefficients and torque without touching the others.
+//! rolling model adds its row (history length, coefficients; [`super::registry::SUB_MODELS`]),
+//! variant and torque without touching the others.
 
 /// A resolved rolling sub-model.
 #[derive(Clone, Debug, PartialEq)]
@@ -10,11 +11,8 @@ pub enum RollingModel {
 }
 
 impl RollingModel {
+    /// The LAMMPS keyword of this sub-model.
     pub fn name(&self) -> &'static str {
         "none"
-    }
-    /// Number of history values per contact.
-    pub fn history_len(&self) -> usize {
-        0
     }
 }

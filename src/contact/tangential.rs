@@ -18,7 +18,11 @@
 //! may exceed mu |F_n| by the damping force while it sticks).
 
 use super::geometry::ContactGeometry;
+use super::normal::{effective_shear_modulus, NormalModel};
+use super::registry::{self, SubModelInfo};
+use super::spec::{Coeff, ContactSpec, Slot};
 use super::vec3::*;
+use crate::error::{coeff_err, Result};
 
 /// Tolerance of the frame-rotation test, as LAMMPS's `EPSILON`.
 const FRAME_EPS: f64 = 1e-10;
@@ -63,25 +67,6 @@ impl TangentialModel {
         }
     }
 
-    /// Number of history values per contact.
-    pub fn history_len(&self) -> usize {
-        match self {
-            TangentialModel::LinearNoHistory { .. } => 0,
-            _ => 3,
-        }
-    }
-
-    /// Whether the model needs the contact radius.
-    pub fn needs_contact_radius(&self) -> bool {
-        matches!(self, TangentialModel::Mindlin { .. } | TangentialModel::MindlinLiggghts { .. })
-    }
-
-    /// Whether the model takes the relative velocity at the contact point (levers R - delta/2),
-    /// as LIGGGHTS does.
-    pub fn needs_contact_point_lever(&self) -> bool {
-        matches!(self, TangentialModel::MindlinLiggghts { .. })
-    }
-
     /// Friction coefficient mu.
     pub fn mu(&self) -> f64 {
         match *self {
@@ -92,7 +77,7 @@ impl TangentialModel {
         }
     }
 
-    /// Tangential force on i [force]; updates `history` (length [`Self::history_len`]) in place.
+    /// Tangential force on i [force]; updates `history` (the row's `history_len` values) in place.
     #[inline(always)]
     pub fn force(&self, input: &TangentialInput, history: &mut [f64]) -> Vec3 {
         match *self {
@@ -111,6 +96,71 @@ impl TangentialModel {
             TangentialModel::MindlinLiggghts { k, xt, mu } => {
                 liggghts_spring_dashpot_force(k * input.geom.contact_radius, xt, mu, input, history)
             }
+        }
+    }
+}
+
+/// Checks every given coefficient (k_t [force/length, or pressure for mindlin], x_gamma_t, mu)
+/// >= 0, then that a `NULL` k_t has a normal model with material properties to come from.
+pub(super) fn validate(row: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
+    let t = &spec.tangential;
+    for (coeff, what) in t.coeffs.iter().zip(row.coeffs) {
+        if let Coeff::Value(v) = coeff {
+            if !(*v >= 0.0) {
+                return coeff_err(format!("{} tangential model: {what} = {v} must be >= 0", t.name));
+            }
+        }
+    }
+    if let Some(k) = row.null_allowed {
+        let material = registry::lookup(Slot::Normal, &spec.normal.name).is_some_and(registry::has_material);
+        if t.coeffs[k] == Coeff::Null && !material {
+            return coeff_err(format!(
+                "{} tangential model with {} = NULL needs a normal model with material properties ({}), not {}",
+                t.name,
+                row.coeffs[k],
+                registry::material_normal_models(),
+                spec.normal.name
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `linear_nohistory x_gamma_t mu`.
+pub(super) fn resolve_linear_nohistory(_: &SubModelInfo, c: &[Coeff], _: &NormalModel) -> Result<TangentialModel> {
+    Ok(TangentialModel::LinearNoHistory { xt: c[0].value(), mu: c[1].value() })
+}
+
+/// `linear_history k_t x_gamma_t mu`.
+pub(super) fn resolve_linear_history(_: &SubModelInfo, c: &[Coeff], _: &NormalModel) -> Result<TangentialModel> {
+    Ok(TangentialModel::LinearHistory { k: c[0].value(), xt: c[1].value(), mu: c[2].value() })
+}
+
+/// `mindlin k_t x_gamma_t mu`.
+pub(super) fn resolve_mindlin(row: &SubModelInfo, c: &[Coeff], normal: &NormalModel) -> Result<TangentialModel> {
+    Ok(TangentialModel::Mindlin { k: mindlin_stiffness(row, c[0], normal)?, xt: c[1].value(), mu: c[2].value() })
+}
+
+/// `mindlin/liggghts k_t x_gamma_t mu`.
+pub(super) fn resolve_mindlin_liggghts(row: &SubModelInfo, c: &[Coeff], normal: &NormalModel) -> Result<TangentialModel> {
+    Ok(TangentialModel::MindlinLiggghts { k: mindlin_stiffness(row, c[0], normal)?, xt: c[1].value(), mu: c[2].value() })
+}
+
+/// Mindlin's k_t [pressure]: as given, or 8 G* of two equal materials from the normal model's
+/// E and nu when `NULL`.
+fn mindlin_stiffness(row: &SubModelInfo, k: Coeff, normal: &NormalModel) -> Result<f64> {
+    match k {
+        Coeff::Value(k) => Ok(k),
+        Coeff::Null => {
+            let Some((emod, poiss)) = normal.material() else {
+                return coeff_err(format!(
+                    "{} tangential model with {} = NULL needs {}",
+                    row.keyword,
+                    row.coeffs[0],
+                    registry::material_normal_models()
+                ));
+            };
+            Ok(8.0 * effective_shear_modulus(emod, emod, poiss, poiss))
         }
     }
 }

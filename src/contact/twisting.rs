@@ -9,11 +9,8 @@ pub enum TwistingModel {
 }
 
 impl TwistingModel {
+    /// The LAMMPS keyword of this sub-model.
     pub fn name(&self) -> &'static str {
         "none"
-    }
-    /// Number of history values per contact.
-    pub fn history_len(&self) -> usize {
-        0
     }
 }
