@@ -10,34 +10,40 @@
 #include <stdlib.h>
 
 /*
- Quantile of the training features kept out at each end.
- */
-#define Envelope_TAIL 5e-4
-
-/*
- LayerNorm epsilon (torch's default).
- */
-#define LAYER_NORM_EPS 1e-5
-
-/*
- Smallest standard deviation used (a constant feature is centred, not blown up).
- */
-#define MIN_STD 1e-12
-
-/*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 4
+#define GNN_API_VERSION 5
 
 /*
- Number of extra values of [`single_pair`].
+ Status of a call: success.
  */
-#define SINGLE_EXTRA 15
+#define GNN_OK 0
 
 /*
- Index (0-based) of the first history value among the extra values.
+ Status of a call: refused (bad input, call out of order, unreadable file); see
+ [`gnn_last_error`].
  */
-#define SINGLE_HISTORY_AT 12
+#define GNN_ERROR 1
+
+/*
+ Status of a call: the handle is null.
+ */
+#define GNN_NULL_HANDLE 2
+
+/*
+ Status of a call: an internal error (a caught panic: a bug); see [`gnn_last_error`].
+ */
+#define GNN_INTERNAL_ERROR 3
+
+/*
+ [`gnn_option_kind`]: the keyword takes a number (LAMMPS `utils::numeric`).
+ */
+#define GNN_OPTION_NUMBER 1
+
+/*
+ [`gnn_option_kind`]: the keyword takes yes/no (LAMMPS `utils::logical`, passed as 1 or 0).
+ */
+#define GNN_OPTION_LOGICAL 2
 
 /*
  Opaque state of one pair style instance.
@@ -159,8 +165,6 @@ typedef struct GnnStats {
   double shadow_max;
 } GnnStats;
 
-
-
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -224,7 +228,8 @@ int gnn_pair_coeff(struct gnn_handle *h,
 int gnn_init(struct gnn_handle *h);
 
 /*
- History values per contact (0: the models keep no history). Valid after [`gnn_init`].
+ History values per contact (0: the models keep no history), -1 for a null handle. Valid
+ after [`gnn_init`].
 
  # Safety
  `h` must be a live handle.
@@ -285,15 +290,42 @@ int gnn_fallback_mismatch(struct gnn_handle *h, char *buf, int len);
 int gnn_model_describe(struct gnn_handle *h, char *buf, int len);
 
 /*
- Sets a keyword of the learned model: margin, coulomb_tol, max_ratio (values >= 0), shadow, load_floor
- (0 or 1), threads (>= 1; 0 keeps rayon's default).
+ Starts a `pair_style gnn` command: forgets a loaded model and the keywords of an earlier one
+ (the coefficients stay).
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_begin_settings(struct gnn_handle *h);
+
+/*
+ Writes to `kind` how the value of `pair_style gnn` keyword `name` is given:
+ [`GNN_OPTION_NUMBER`] or [`GNN_OPTION_LOGICAL`]. An unknown keyword (or one that needs a
+ model, after `pair_style gnn none`) fails with the valid keywords in the message. Call after
+ [`gnn_load_model`] for a learned model.
+
+ # Safety
+ `h` must be a live handle, `name` a C string, `kind` writable.
+ */
+int gnn_option_kind(struct gnn_handle *h, const char *name, int *kind);
+
+/*
+ Sets `pair_style gnn` keyword `name` (a logical one as 1 or 0): cutoff (> 0), margin,
+ coulomb_tol (>= 0), max_ratio (>= 1), shadow, load_floor, threads (a whole number >= 1; 0
+ keeps rayon's default), warn_fraction (in [0, 1]).
 
  # Safety
  `h` must be a live handle, `name` a C string.
  */
-int gnn_set_option(struct gnn_handle *h,
-                   const char *name,
-                   double value);
+int gnn_set_option(struct gnn_handle *h, const char *name, double value);
+
+/*
+ Writes the global `cutoff` keyword (-1 if not given) and the `warn_fraction` keyword.
+
+ # Safety
+ `h` must be a live handle; both pointers writable.
+ */
+int gnn_style_settings(struct gnn_handle *h, double *cutoff, double *warn_fraction);
 
 /*
  Checks the loaded model against the run: dimension, units, and the timestep of a model
@@ -349,8 +381,9 @@ int gnn_single(struct gnn_handle *h,
                double *extra);
 
 /*
- Computes every contact of the neighbour list with the analytic models and accumulates
- forces, torques and virial into the caller's arrays.
+ Computes every contact of the neighbour list (with the learned model if one is loaded,
+ else with the analytic models) and accumulates forces, torques and virial into the
+ caller's arrays; writes the counts of the call to `stats` (may be null).
 
  # Safety
  All pointers in the structs must be valid for the sizes they declare (see [`GnnAtoms`],

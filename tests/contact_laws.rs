@@ -4,7 +4,7 @@ use lammps_gnn::contact::parse::parse_pair_coeff;
 use lammps_gnn::contact::vec3::*;
 use lammps_gnn::contact::{contact_geometry, evaluate, separation, ContactModel, PairState};
 use lammps_gnn::history::{ContactHistory, ListShape};
-use lammps_gnn::pair::{compute_analytic, AtomArrays, NeighborList, StepOutputs, StepSettings, StepStats, TypePairTable};
+use lammps_gnn::pair::{compute_analytic, AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings, StepStats, TypePairTable};
 use proptest::prelude::*;
 
 fn model(args: &str) -> ContactModel {
@@ -407,7 +407,8 @@ fn force_loop_on_pair(xj: Vec3, vi: Vec3, wi: Vec3, hist: Vec3) -> ForceLoopResu
     let (mut f, mut torque, mut virial) = ([[0.0; 3]; 2], [[0.0; 3]; 2], [0.0; 6]);
     let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
     // SAFETY: firstneigh points to numneigh valid indices below the two atoms.
-    let stats = unsafe { compute_analytic(table.dense(), 1, &mut history, &atoms, &list, &step, &mut out) };
+    let call = ForceCall { atoms, list, step };
+    let stats = unsafe { compute_analytic(&table, &mut history, &call, &mut out) };
     ForceLoopResult { f, torque, virial, stats, history: history.row(0).to_vec() }
 }
 

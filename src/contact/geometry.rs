@@ -23,6 +23,16 @@ pub struct PairState {
     pub meff: f64,
 }
 
+impl PairState {
+    /// The state of a pair from its branch vector `dx` = x_i - x_j (periodic image applied)
+    /// [length], the velocities, angular velocities, radii and masses of i and j; m_eff is
+    /// m_i m_j/(m_i + m_j). How the data sets and their windows see a pair.
+    pub fn from_branch(dx: Vec3, v: [Vec3; 2], omega: [Vec3; 2], radius: [f64; 2], mass: [f64; 2]) -> PairState {
+        let [mi, mj] = mass;
+        PairState { xi: dx, xj: [0.0; 3], vi: v[0], vj: v[1], omegai: omega[0], omegaj: omega[1], radi: radius[0], radj: radius[1], meff: mi * mj / (mi + mj) }
+    }
+}
+
 /// Separation of two spheres before the contact test.
 #[derive(Clone, Copy, Debug)]
 pub struct Separation {

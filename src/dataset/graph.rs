@@ -63,19 +63,8 @@ pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn
                 None => [0.0; 3],
             }
         };
-        let (mi, mj) = (mass[i], mass[j]);
-        // the branch vector stands for x_i - x_j (the recorded periodic image)
-        let state = PairState {
-            xi: b,
-            xj: [0.0; 3],
-            vi: vec_at(&vel, s, i, d),
-            vj: vec_at(&vel, s, j, d),
-            omegai: w(i),
-            omegaj: w(j),
-            radi: rad[i],
-            radj: rad[j],
-            meff: mi * mj / (mi + mj),
-        };
+        // the branch vector is x_i - x_j with the recorded periodic image
+        let state = PairState::from_branch(b, [vec_at(&vel, s, i, d), vec_at(&vel, s, j, d)], [w(i), w(j)], [rad[i], rad[j]], [mass[i], mass[j]]);
         let sep = separation(&state.xi, &state.xj, state.radi, state.radj);
         let g = contact_geometry(&state, &sep, GeometryNeeds::default());
         let h = hist.as_ref().map(|h| {

@@ -119,18 +119,8 @@ impl Window {
     /// x_i - x_j + image L and x_j the origin. Serves the recorded calls and predicted states.
     pub fn pair_state(&self, x: &[Vec3], v: &[Vec3], omega: &[Vec3], box_len: &Vec3, p: &WindowPair) -> PairState {
         let (i, j) = (p.i as usize, p.j as usize);
-        let (mi, mj) = (self.mass[i], self.mass[j]);
-        PairState {
-            xi: [0, 1, 2].map(|k| x[i][k] - x[j][k] + p.image[k] * box_len[k]),
-            xj: [0.0; 3],
-            vi: v[i],
-            vj: v[j],
-            omegai: omega[i],
-            omegaj: omega[j],
-            radi: self.radius[i],
-            radj: self.radius[j],
-            meff: mi * mj / (mi + mj),
-        }
+        let dx = [0, 1, 2].map(|k| x[i][k] - x[j][k] + p.image[k] * box_len[k]);
+        PairState::from_branch(dx, [v[i], v[j]], [omega[i], omega[j]], [self.radius[i], self.radius[j]], [self.mass[i], self.mass[j]])
     }
 
     /// Reconstructs the window of `run`; `model` is the run's analytic model (it advances the

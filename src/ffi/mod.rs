@@ -16,7 +16,7 @@ use crate::contact::vec3::Vec3;
 use crate::error::{GnnError, Result};
 use crate::pair::options::OptionKind;
 use crate::pair::style::PairStyle;
-use crate::pair::{AtomArrays, NeighborList, StepOutputs, StepSettings, SINGLE_EXTRA};
+use crate::pair::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings, SINGLE_EXTRA};
 use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -427,10 +427,10 @@ pub unsafe extern "C" fn gnn_single(
     extra: *mut f64,
 ) -> c_int {
     guarded(h, |s| {
+        s.check_initialized("gnn_single")?;
         let (Some(a), Some(l), Some(ff)) = (atoms.as_ref(), list.as_ref(), fforce.as_mut()) else {
             return abi("null argument to gnn_single");
         };
-        s.check_initialized("gnn_single")?;
         let extra = slice_mut(extra, SINGLE_EXTRA, "extra")?;
         let (atoms_arr, nl) = borrow_inputs(s, a, l)?;
         if i < 0 || j < 0 || i >= a.nall || j >= a.nall {
@@ -460,10 +460,10 @@ pub unsafe extern "C" fn gnn_compute(
     stats: *mut GnnStats,
 ) -> c_int {
     guarded(h, |s| {
+        s.check_initialized("gnn_compute")?;
         let (Some(a), Some(l), Some(st), Some(o)) = (atoms.as_ref(), list.as_ref(), step.as_ref(), out.as_mut()) else {
             return abi("null argument to gnn_compute");
         };
-        s.check_initialized("gnn_compute")?;
         let (atoms_arr, nl) = borrow_inputs(s, a, l)?;
         let nall = atoms_arr.x.len();
         let settings = StepSettings {
@@ -481,19 +481,21 @@ pub unsafe extern "C" fn gnn_compute(
             virial,
             vatom: if settings.vflag_atom { Some(slice_mut(o.vatom as *mut [f64; 6], nall, "vatom")?) } else { None },
         };
-        let r = s.compute(&atoms_arr, &nl, &settings, st.nprocs, &mut outputs)?;
+        let call = ForceCall { atoms: atoms_arr, list: nl, step: settings };
+        let r = s.compute(&call, st.nprocs, &mut outputs)?;
         if let Some(stats) = stats.as_mut() {
+            let l = &r.stats;
             *stats = GnnStats {
-                pairs: r.pairs as i64,
-                contacts: r.contacts as i64,
-                fallback: r.fallback as i64,
-                outside_envelope: r.outside_envelope as i64,
-                non_finite: r.non_finite as i64,
-                coulomb: r.coulomb as i64,
-                too_large: r.too_large as i64,
-                inference_seconds: r.inference_seconds,
-                shadow_mean: r.shadow_mean,
-                shadow_max: r.shadow_max,
+                pairs: l.walk.pairs as i64,
+                contacts: l.walk.contacts as i64,
+                fallback: l.fallback as i64,
+                outside_envelope: l.outside_envelope as i64,
+                non_finite: l.non_finite as i64,
+                coulomb: l.coulomb as i64,
+                too_large: l.too_large as i64,
+                inference_seconds: l.inference_seconds,
+                shadow_mean: l.shadow_mean,
+                shadow_max: l.shadow_max,
                 history_contacts: r.history_contacts as i64,
                 history_bytes: r.history_bytes as i64,
             };

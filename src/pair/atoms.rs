@@ -62,6 +62,13 @@ pub(crate) fn neighbor_entry(jraw: i32, special_lj: &[f64; 4]) -> (usize, f64) {
     ((jraw & NEIGHMASK) as usize, special_lj[((jraw >> SBBITS) & 3) as usize])
 }
 
+/// Everything LAMMPS hands over for one force call, besides where the results go.
+pub struct ForceCall<'a> {
+    pub atoms: AtomArrays<'a>,
+    pub list: NeighborList<'a>,
+    pub step: StepSettings,
+}
+
 /// Settings of this force call.
 pub struct StepSettings {
     /// Timestep [time].

@@ -3,7 +3,8 @@
 //! contact geometry and the analytic force (which advances the contact history). The analytic
 //! force loop accumulates what it yields; the learned one collects it for the network.
 
-use super::atoms::{assert_equal_lengths, neighbor_entry, pair_state, AtomArrays, NeighborList, StepOutputs, StepSettings};
+use super::atoms::{assert_equal_lengths, neighbor_entry, pair_state, AtomArrays, ForceCall, StepOutputs};
+use super::table::TypePairTable;
 use crate::contact::{contact_geometry, evaluate, separation, ContactForces, ContactGeometry, ContactModel, Separation};
 use crate::history::ContactHistory;
 
@@ -30,15 +31,14 @@ pub struct AnalyticContact<'m> {
     pub forces: ContactForces,
 }
 
-/// The analytic model of the type pair of atoms i and j (dense table `models`, index
-/// `itype * (ntypes + 1) + jtype`) and their separation; None when the pair has no model.
+/// The analytic model of the type pair of atoms i and j and their separation; None when the
+/// pair has no model.
 ///
 /// # Safety
 /// `i` and `j` must be below the length of the per-atom arrays.
 #[inline(always)]
-pub(crate) unsafe fn pair_model<'m>(models: &'m [Option<ContactModel>], ntypes: usize, atoms: &AtomArrays, i: usize, j: usize) -> Option<(&'m ContactModel, Separation)> {
-    let (itype, jtype) = (*atoms.type_.get_unchecked(i) as usize, *atoms.type_.get_unchecked(j) as usize);
-    let model = models[itype * (ntypes + 1) + jtype].as_ref()?;
+pub(crate) unsafe fn pair_model<'m>(table: &'m TypePairTable, atoms: &AtomArrays, i: usize, j: usize) -> Option<(&'m ContactModel, Separation)> {
+    let model = table.model(*atoms.type_.get_unchecked(i) as usize, *atoms.type_.get_unchecked(j) as usize)?;
     let sep = separation(atoms.x.get_unchecked(i), atoms.x.get_unchecked(j), *atoms.radius.get_unchecked(i), *atoms.radius.get_unchecked(j));
     Some((model, sep))
 }
@@ -56,7 +56,7 @@ pub(crate) unsafe fn analytic_contact<'m>(model: &'m ContactModel, sep: &Separat
     AnalyticContact { i, j, factor_lj, model, g, forces }
 }
 
-/// Walks every pair of the half list `list` (after syncing `history` with it): pairs excluded by
+/// Walks every pair of the half list of `call` (after syncing `history` with it): pairs excluded by
 /// special bonds or without a model are skipped, pairs that do not touch have their history
 /// zeroed, and every touching pair is evaluated by its analytic model and handed to `visit`
 /// with its history as stored after this step's update and the output arrays (checked to have
@@ -66,16 +66,8 @@ pub(crate) unsafe fn analytic_contact<'m>(model: &'m ContactModel, sep: &Separat
 /// `list.firstneigh[i]` must point to `list.numneigh[i]` valid neighbour indices below the
 /// length of the atom arrays, for every `i` in `list.ilist`.
 #[inline(always)]
-pub unsafe fn for_each_contact<'m>(
-    models: &'m [Option<ContactModel>],
-    ntypes: usize,
-    history: &mut ContactHistory,
-    atoms: &AtomArrays,
-    list: &NeighborList,
-    step: &StepSettings,
-    out: &mut StepOutputs,
-    mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], &mut StepOutputs),
-) -> StepStats {
+pub unsafe fn for_each_contact<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], &mut StepOutputs)) -> StepStats {
+    let ForceCall { atoms, list, step } = call;
     let hlen = history.len_per_contact();
     history.sync(list.build, &list.shape(), atoms.tag);
     let nall = atoms.x.len();
@@ -93,7 +85,7 @@ pub unsafe fn for_each_contact<'m>(
             }
             // One range check for all per-atom arrays of j (checked equal in length above).
             assert!(j < nall, "neighbour index {j} beyond nall {nall}");
-            let Some((model, sep)) = pair_model(models, ntypes, atoms, i, j) else { continue };
+            let Some((model, sep)) = pair_model(table, atoms, i, j) else { continue };
             let hist = &mut hrow[jj * hlen..(jj + 1) * hlen];
             if !sep.touching() {
                 for h in hist.iter_mut() {

@@ -3,28 +3,19 @@
 //! in the same order as `PairGranular::compute`, so that results agree to the last bit.
 
 use super::accumulate::accumulate;
-use super::atoms::{AtomArrays, NeighborList, StepOutputs, StepSettings};
+use super::atoms::{ForceCall, StepOutputs};
 use super::contacts::{for_each_contact, StepStats};
-use crate::contact::ContactModel;
+use super::table::TypePairTable;
 use crate::history::ContactHistory;
 
-/// Computes all contacts with the analytic models of `models` (dense, index
-/// `itype * (ntypes + 1) + jtype`).
+/// Computes all contacts with the analytic models of their type pairs.
 ///
 /// # Safety
 /// `list.firstneigh[i]` must point to `list.numneigh[i]` valid neighbour indices below the
 /// length of the atom arrays, for every `i` in `list.ilist`.
-pub unsafe fn compute_analytic(
-    models: &[Option<ContactModel>],
-    ntypes: usize,
-    history: &mut ContactHistory,
-    atoms: &AtomArrays,
-    list: &NeighborList,
-    step: &StepSettings,
-    out: &mut StepOutputs,
-) -> StepStats {
-    let nlocal = atoms.nlocal;
-    for_each_contact(models, ntypes, history, atoms, list, step, out, |c, _, out| {
+pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    let (nlocal, step) = (call.atoms.nlocal, &call.step);
+    for_each_contact(table, history, call, out, |c, _, out| {
         accumulate(c.i, c.j, nlocal, c.factor_lj, &c.forces, &c.g.dx, step, out);
     })
 }

@@ -11,10 +11,11 @@
 //! of the periodic contact network; on several ranks a ghost is its own node.
 
 use super::accumulate::accumulate;
-use super::atoms::{AtomArrays, NeighborList, StepOutputs, StepSettings};
-use super::contacts::{for_each_contact, AnalyticContact};
+use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
+use super::contacts::{for_each_contact, AnalyticContact, StepStats};
+use super::table::TypePairTable;
 use crate::contact::vec3::*;
-use crate::contact::{ContactForces, ContactModel};
+use crate::contact::ContactForces;
 use crate::history::ContactHistory;
 use crate::model::features::{edge_features, n_edge_features, EDGE_DELTA_OVER_R};
 use crate::model::graph::{node_features, Graph};
@@ -48,7 +49,8 @@ impl Default for TrustSettings {
 /// Counts of one force call.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LearnedStats {
-    pub contacts: u64,
+    /// Pairs examined and contacts.
+    pub walk: StepStats,
     pub fallback: u64,
     pub outside_envelope: u64,
     pub non_finite: u64,
@@ -71,26 +73,15 @@ struct Contact<'m> {
 }
 
 /// Computes every contact with the learned model and its analytic fallback, in three phases:
-/// the analytic pass ([`analytic_pass`]), the graph and the network ([`learned_forces`]), and
+/// the analytic pass ([`analytic_pass`]), the graph ([`contact_graph`]) and the network, and
 /// trust, fallback and accumulation ([`trust_and_accumulate`]).
 ///
 /// # Safety
 /// As [`super::compute_analytic`].
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn compute_learned(
-    models: &[Option<ContactModel>],
-    ntypes: usize,
-    history: &mut ContactHistory,
-    model: &Model,
-    trust: &TrustSettings,
-    single_rank: bool,
-    atoms: &AtomArrays,
-    list: &NeighborList,
-    step: &StepSettings,
-    out: &mut StepOutputs,
-) -> LearnedStats {
-    let contacts = analytic_pass(models, ntypes, history, atoms, list, step, out);
-    let mut stats = LearnedStats { contacts: contacts.len() as u64, ..Default::default() };
+pub unsafe fn compute_learned(table: &TypePairTable, history: &mut ContactHistory, model: &Model, trust: &TrustSettings, single_rank: bool, call: &ForceCall, out: &mut StepOutputs) -> LearnedStats {
+    let (contacts, walk) = analytic_pass(table, history, call, out);
+    let mut stats = LearnedStats { walk, ..Default::default() };
+    let (atoms, step) = (&call.atoms, &call.step);
     let (graph, eligible) = contact_graph(&contacts, model, trust, single_rank, atoms, step);
     let t0 = Instant::now();
     let pred = model.predict_needed(&graph, &eligible);
@@ -101,24 +92,16 @@ pub unsafe fn compute_learned(
 
 /// Phase 1: every touching contact evaluated by its analytic model, which also advances the
 /// contact history (so a contact can move between learned and analytic at any step).
-unsafe fn analytic_pass<'m>(
-    models: &'m [Option<ContactModel>],
-    ntypes: usize,
-    history: &mut ContactHistory,
-    atoms: &AtomArrays,
-    list: &NeighborList,
-    step: &StepSettings,
-    out: &mut StepOutputs,
-) -> Vec<Contact<'m>> {
+unsafe fn analytic_pass<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> (Vec<Contact<'m>>, StepStats) {
     let mut contacts = Vec::new();
-    for_each_contact(models, ntypes, history, atoms, list, step, out, |c, hist, _| {
+    let walk = for_each_contact(table, history, call, out, |c, hist, _| {
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
         // hold (x, v, stored history) and from which the analytic force follows exactly
         let xi = if hist.len() >= 3 { [hist[0], hist[1], hist[2]] } else { [0.0; 3] };
         contacts.push(Contact { analytic: *c, xi, fs: c.model.normal.force_scale(c.g.reff) });
     });
-    contacts
+    (contacts, walk)
 }
 
 /// Phase 2: the contact graph (nodes are particles; on one rank a ghost is the owned atom with

@@ -15,7 +15,7 @@ pub mod style;
 pub mod table;
 pub mod timestep;
 
-pub use atoms::{AtomArrays, NeighborList, StepOutputs, StepSettings};
+pub use atoms::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
 pub use contacts::StepStats;
 pub use kernel::compute_analytic;
 pub use learned::{compute_learned, LearnedStats, TrustSettings};

@@ -21,7 +21,7 @@
 
 use super::atoms::{AtomArrays, NeighborList, NEIGHMASK};
 use super::contacts::{analytic_contact, pair_model, AnalyticContact};
-use crate::contact::ContactModel;
+use super::table::TypePairTable;
 use crate::history::ContactHistory;
 
 /// Number of extra values of [`single_pair`].
@@ -46,8 +46,7 @@ pub struct SinglePair {
 /// As [`super::compute_analytic`]; `i` and `j` must be below the length of the atom arrays.
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn single_pair(
-    models: &[Option<ContactModel>],
-    ntypes: usize,
+    table: &TypePairTable,
     history: &mut ContactHistory,
     atoms: &AtomArrays,
     list: &NeighborList,
@@ -63,7 +62,7 @@ pub unsafe fn single_pair(
     if factor_lj == 0.0 {
         return zero;
     }
-    let Some((model, sep)) = pair_model(models, ntypes, atoms, i, j) else { return zero };
+    let Some((model, sep)) = pair_model(table, atoms, i, j) else { return zero };
     if !sep.touching() {
         return zero;
     }

@@ -3,8 +3,8 @@
 //! run check, the fallback-mismatch warning, the keywords, the descriptions). The C ABI
 //! (`crate::ffi`) only turns C pointers into slices and calls these methods.
 
-use super::atoms::{AtomArrays, NeighborList, StepOutputs, StepSettings};
-use super::learned::{compute_learned, TrustSettings};
+use super::atoms::{AtomArrays, ForceCall, NeighborList, StepOutputs};
+use super::learned::{compute_learned, LearnedStats, TrustSettings};
 use super::options::{self, OptionKind, StyleSettings, Threads};
 use super::{compute_analytic, single_pair, stable_timestep, SinglePair, StableTimestep, TypePairTable};
 use crate::contact::parse::parse_pair_coeff;
@@ -23,20 +23,10 @@ struct Learned {
 }
 
 /// Counts of one force call (what `compute pair gnn` shows).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct ComputeReport {
-    /// Neighbour pairs examined (analytic loop only).
-    pub pairs: u64,
-    pub contacts: u64,
-    pub fallback: u64,
-    pub outside_envelope: u64,
-    pub non_finite: u64,
-    pub coulomb: u64,
-    pub too_large: u64,
-    /// Seconds in the network.
-    pub inference_seconds: f64,
-    pub shadow_mean: f64,
-    pub shadow_max: f64,
+    /// The walk's counts and, with a learned model, its fallback and timing.
+    pub stats: LearnedStats,
     /// Contacts holding history, and the bytes the history holds.
     pub history_contacts: u64,
     pub history_bytes: u64,
@@ -272,7 +262,7 @@ impl PairStyle {
     /// As [`super::compute_analytic`]; `i` and `j` below the length of the atom arrays.
     pub unsafe fn single(&mut self, atoms: &AtomArrays, list: &NeighborList, i: usize, j: usize, factor_lj: f64, dt: f64) -> Result<SinglePair> {
         let table = self.table.as_ref().filter(|_| self.initialized).ok_or_else(|| GnnError::Abi("gnn_init must succeed before gnn_single".into()))?;
-        Ok(single_pair(table.dense(), table.ntypes(), &mut self.history, atoms, list, i, j, factor_lj, dt, &mut self.single_hint))
+        Ok(single_pair(table, &mut self.history, atoms, list, i, j, factor_lj, dt, &mut self.single_hint))
     }
 
     /// Every contact of the list, with the learned model if one is loaded (on `nprocs` MPI
@@ -280,40 +270,24 @@ impl PairStyle {
     ///
     /// # Safety
     /// As [`super::compute_analytic`].
-    pub unsafe fn compute(&mut self, atoms: &AtomArrays, list: &NeighborList, step: &StepSettings, nprocs: i32, out: &mut StepOutputs) -> Result<ComputeReport> {
+    pub unsafe fn compute(&mut self, call: &ForceCall, nprocs: i32, out: &mut StepOutputs) -> Result<ComputeReport> {
         let table = self.table.as_ref().filter(|_| self.initialized).ok_or_else(|| GnnError::Abi("gnn_init must succeed before gnn_compute".into()))?;
-        let (models, ntypes, history) = (table.dense(), table.ntypes(), &mut self.history);
-        let mut r = ComputeReport::default();
-        match &self.learned {
+        let history = &mut self.history;
+        let stats = match &self.learned {
             Some(l) => {
                 let trust = self.trust;
-                let mut run = || compute_learned(models, ntypes, history, &l.model, &trust, nprocs <= 1, atoms, list, step, out);
-                let s = match &l.pool {
+                let mut run = || compute_learned(table, history, &l.model, &trust, nprocs <= 1, call, out);
+                match &l.pool {
                     // the calling thread waits inside install, so LAMMPS's arrays stay valid
                     Some(p) => {
                         let job = OnCallerBehalf(run);
                         p.install(move || job.call())
                     }
                     None => run(),
-                };
-                r.contacts = s.contacts;
-                r.fallback = s.fallback;
-                r.outside_envelope = s.outside_envelope;
-                r.non_finite = s.non_finite;
-                r.coulomb = s.coulomb;
-                r.too_large = s.too_large;
-                r.inference_seconds = s.inference_seconds;
-                r.shadow_mean = s.shadow_mean;
-                r.shadow_max = s.shadow_max;
+                }
             }
-            None => {
-                let s = compute_analytic(models, ntypes, history, atoms, list, step, out);
-                r.pairs = s.pairs;
-                r.contacts = s.contacts;
-            }
-        }
-        r.history_contacts = self.history.active_contacts() as u64;
-        r.history_bytes = self.history.memory_bytes() as u64;
-        Ok(r)
+            None => LearnedStats { walk: compute_analytic(table, history, call, out), ..Default::default() },
+        };
+        Ok(ComputeReport { stats, history_contacts: self.history.active_contacts() as u64, history_bytes: self.history.memory_bytes() as u64 })
     }
 }
