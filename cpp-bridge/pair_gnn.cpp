@@ -124,6 +124,9 @@ void PairGNN::settings(int narg, char **arg)
   // a pair_style gnn given again starts from no model and default keywords (the coefficients
   // stay, as LAMMPS keeps them for a re-specified pair style)
   check(gnn_begin_settings(handle), "pair_style");
+  for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
+  total_contacts = total_fallback = total_inference = 0.0;
+  warned = false;
   model_file = arg[0];
   learned = model_file != "none";
   if (learned) check(gnn_load_model(handle, model_file.c_str()), "model");
@@ -420,6 +423,7 @@ void PairGNN::compute(int eflag, int vflag)
   if (rc != GNN_OK) error->one(FLERR, "Pair gnn compute: {}", gnn_last_error(handle));
   history_bytes = (double) stats.history_bytes;
 
+  pvector[0] = (double) stats.contacts;
   if (learned) {
     const double c = (double) stats.contacts, fb = (double) stats.fallback;
     total_contacts += c;

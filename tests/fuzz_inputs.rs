@@ -1,16 +1,19 @@
 //! Property-test fuzzing (bounded, runs in CI) of what reads outside input: the model-file
 //! loader, the data-set reader, and the C ABI's argument checks. Whatever the bytes or
-//! arguments, the answer is a value or an error message: never a panic, never a crash.
+//! arguments, the answer is a value or an error message: never a panic, never a crash; a mutated
+//! model file that still loads is the original model, and the C ABI's size checks answer for a
+//! valid model.
 //! `scripts/fuzz --minutes 10` runs the same properties for a fixed time outside CI.
 
 use lammps_gnn::dataset::RunData;
 use lammps_gnn::ffi::*;
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
+use lammps_gnn::model::features::{EdgeFrame, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
+use lammps_gnn::model::graph::Graph;
 use lammps_gnn::model::network::Architecture;
 use lammps_gnn::model::normalization::{Normalizer, OutputScale};
-use ndarray::Array1;
+use ndarray::{Array1, Array2};
 use proptest::prelude::*;
 use std::collections::BTreeMap;
 use std::ffi::CString;
@@ -68,6 +71,24 @@ fn model_bytes() -> &'static Vec<u8> {
     })
 }
 
+/// The unmutated model of [`model_bytes`].
+fn original() -> &'static Model {
+    static M: OnceLock<Model> = OnceLock::new();
+    M.get_or_init(|| {
+        let p = dir().join("valid.gnn");
+        model_bytes();
+        Model::load(&p).unwrap()
+    })
+}
+
+/// One contact with features inside the model's range, to compare predictions.
+fn probe_graph() -> Graph {
+    let x = Array2::from_shape_vec((1, 6), vec![0.01, -0.1, 0.2, 0.001, 0.0, 0.0]).unwrap();
+    let node_x = Array2::from_shape_vec((2, 2), vec![1.0 / 6.0, 1.0, 1.0 / 6.0, 1.0]).unwrap();
+    let frame = EdgeFrame { n: [1.0, 0.0, 0.0], xi: [0.0, 1e-3, 0.0], vt: [0.0, 0.2, 0.0], fs: 1.0 };
+    Graph { n_nodes: 2, edge_i: vec![0], edge_j: vec![1], edge_x: x, node_x, frames: vec![frame], agg: None }
+}
+
 /// Cases per property: 200 in the test suite; `scripts/fuzz` raises it (GNN_FUZZ_CASES) and loops
 /// with fresh random seeds for a fixed time.
 fn cases() -> u32 {
@@ -89,10 +110,19 @@ proptest! {
         }
         let p = dir().join(format!("mut_{}.gnn", std::process::id()));
         std::fs::write(&p, &b).unwrap();
-        let r = catch_unwind(|| Model::load(&p).map(|_| ()).map_err(|e| e.to_string()));
+        let r = catch_unwind(|| Model::load(&p).map_err(|e| e.to_string()));
         prop_assert!(r.is_ok(), "Model::load panicked");
-        if let Ok(Err(msg)) = r {
-            prop_assert!(msg.contains("mut_"), "the error names the file: {msg}");
+        match r.unwrap() {
+            Err(msg) => prop_assert!(msg.contains("mut_"), "the error names the file: {msg}"),
+            // the sha256 covers the metadata and every tensor: a file that still loads holds the
+            // original model, and predicts exactly its forces
+            Ok(m) => {
+                let orig = original();
+                prop_assert_eq!(&m.meta, &orig.meta, "a mutated file loaded with other metadata");
+                let g = probe_graph();
+                let (a, b) = (m.predict(&g), orig.predict(&g));
+                prop_assert!(a.y == b.y, "a mutated file loaded with other weights: {:?} vs {:?}", a.y, b.y);
+            }
         }
     }
 
@@ -123,8 +153,19 @@ proptest! {
                 prop_assert!(!std::ffi::CStr::from_ptr(gnn_last_error(h)).to_bytes().is_empty(), "an error has a message");
             }
             let name = CString::new(opt).unwrap();
-            let _ = gnn_set_option(h, name.as_ptr(), val);
+            let rc = gnn_set_option(h, name.as_ptr(), val);
+            if rc != GNN_OK {
+                prop_assert!(!std::ffi::CStr::from_ptr(gnn_last_error(h)).to_bytes().is_empty(), "an error has a message");
+            }
             let _ = gnn_init(h);
+            // whatever the words did, a valid model for every type, so that what follows reaches
+            // the size checks of gnn_compute
+            let n = ntypes.max(1);
+            prop_assert_eq!(gnn_set_ntypes(h, n), GNN_OK);
+            let valid: Vec<CString> = "hertz/material 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5".split(' ').map(|w| CString::new(w).unwrap()).collect();
+            let vp: Vec<*const std::ffi::c_char> = valid.iter().map(|c| c.as_ptr()).collect();
+            prop_assert_eq!(gnn_pair_coeff(h, 1, n, 1, n, vp.len() as i32, vp.as_ptr()), GNN_OK);
+            prop_assert_eq!(gnn_init(h), GNN_OK, "{:?}", std::ffi::CStr::from_ptr(gnn_last_error(h)));
             // sizes that do not fit the (null) arrays: refused, not read
             let atoms = GnnAtoms { nlocal, nall, x: std::ptr::null(), v: std::ptr::null(), omega: std::ptr::null(), radius: std::ptr::null(), rmass: std::ptr::null(),
                 type_: std::ptr::null(), tag: std::ptr::null(), mask: std::ptr::null(), freeze_groupbit: 0, mass_rigid: std::ptr::null() };
@@ -133,8 +174,15 @@ proptest! {
             let mut virial = [0.0f64; 6];
             let mut out = GnnOutputs { f: std::ptr::null_mut(), torque: std::ptr::null_mut(), virial: virial.as_mut_ptr(), vatom: std::ptr::null_mut() };
             let rc = gnn_compute(h, &atoms, &list, &step, &mut out, std::ptr::null_mut());
-            if nall > 0 || inum > 0 {
-                prop_assert_ne!(rc, 0, "non-empty sizes with null arrays are refused");
+            let msg = std::ffi::CStr::from_ptr(gnn_last_error(h)).to_string_lossy().to_string();
+            if nlocal < 0 || nall < nlocal || inum < 0 {
+                prop_assert_eq!(rc, GNN_ERROR);
+                prop_assert!(msg.contains(&format!("inconsistent sizes nlocal {nlocal} nall {nall} inum {inum}")), "{}", msg);
+            } else if nall > 0 || inum > 0 {
+                prop_assert_eq!(rc, GNN_ERROR, "non-empty sizes with null arrays are refused");
+                prop_assert!(msg.ends_with(" is null"), "the null array is named: {}", msg);
+            } else {
+                prop_assert_eq!(rc, GNN_OK, "an empty step computes nothing: {}", msg);
             }
             gnn_free(h);
         }

@@ -69,10 +69,19 @@ fn learned_compression_runs_and_reports_its_fallback() {
     let stats = std::fs::read_to_string(dir.join("gnn.gnnstats")).unwrap();
     let rows: Vec<Vec<f64>> = stats.lines().filter(|l| !l.starts_with('#')).map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
     assert!(rows.len() > 10);
-    for r in &rows {
-        assert!(r[1] > 0.0, "contacts counted");
-        assert!((0.0..=1.0).contains(&r[3]) && (0.0..=1.0).contains(&r[4]), "fallback fractions {r:?}");
+    // pair gnn's contacts are LAMMPS's (compute contact/atom: coordination = 2 contacts / N on
+    // the series row of the same step; exact at the start, within 1% later, as contact/atom counts
+    // after fix deform has remapped the positions of the step), and its fractions are its counts
+    let learned_series = &series[1];
+    let natoms = 250.0;
+    assert_eq!(rows[0][1], learned_series[0][5] * natoms / 2.0, "contacts at the start");
+    for (r, s) in rows.iter().zip(learned_series) {
+        assert_eq!(r[0], s[0], "the same steps");
+        assert!((r[1] - s[5] * natoms / 2.0).abs() <= 0.01 * r[1], "step {}: pair gnn counts {} contacts, compute contact/atom {}", r[0], r[1], s[5] * natoms / 2.0);
+        assert!(r[2] <= r[1] && r[2].fract() == 0.0, "fallback {} of {} contacts", r[2], r[1]);
+        assert!((r[3] - r[2] / r[1]).abs() <= 1e-12, "step fallback fraction {} is {} / {}", r[3], r[2], r[1]);
     }
+    assert!(rows.iter().all(|r| (0.0..=1.0).contains(&r[4])), "cumulative fallback fractions");
 }
 
 const CLOSED_BOX: &str = "
@@ -276,4 +285,38 @@ fn contacts_below_the_accuracy_floor_fall_back() {
     }
     assert_eq!(last[0], 1.0, "below the floor everything falls back");
     assert!(last[1] < 0.5, "without the floor the model takes most contacts: cumulative fallback {}", last[1]);
+}
+
+/// A `pair_style gnn none` given after a learned model runs the analytic models alone: its
+/// forces are those of a deck that never loaded the model, bit for bit, and `compute pair gnn`
+/// counts its contacts with no fallback statistics left over from the model.
+#[test]
+fn pair_style_gnn_none_after_a_model_runs_the_analytic_models() {
+    let dir = scratch("learned_then_none");
+    packing(&dir);
+    let coeff = lammps_gnn::model::Model::load(model()).unwrap().meta.analytic;
+    let head = "units si\ndimension 3\nboundary p p p\natom_style sphere\natom_modify map array\ncomm_modify vel yes\nread_data packing.data\n";
+    let tail = format!(
+        "pair_style gnn none\npair_coeff * * {coeff}\nrun 0\nwrite_dump all custom ${{out}}.dump id fx fy fz modify sort id format float %.17g\n"
+    );
+    let learned_first = format!(
+        "{head}pair_style gnn ${{model}}\ncompute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2] c_pg[3]\nthermo_modify format float %.17g\nrun 0\nwrite_dump all custom learned.dump id fx fy fz modify sort id format float %.17g\n{tail}"
+    );
+    let m = model_without_floor();
+    let r = run_deck_text(&dir, &learned_first, &[("model", &m), ("out", "switched")]);
+    assert!(r.ok, "{}", r.output);
+    let only = format!("{head}{tail}");
+    let r2 = run_deck_text(&dir, &only, &[("out", "none")]);
+    assert!(r2.ok, "{}", r2.output);
+    let (_, rows) = thermo(&r.output);
+    assert_eq!(rows.len(), 2, "two run 0: {}", r.output);
+    assert!(rows[0][1] > 0.0 && rows[0][2] < rows[0][1], "the model takes some contacts: {:?}", rows[0]);
+    assert_eq!(rows[1][1], rows[0][1], "the same contacts counted");
+    assert_eq!((rows[1][2], rows[1][3]), (0.0, 0.0), "no fallback statistics after pair_style gnn none: {:?}", rows[1]);
+    let read = |n: &str| read_dump(&dir.join(n)).into_values().next().unwrap();
+    let (learned, switched, none) = (read("learned.dump"), read("switched.dump"), read("none.dump"));
+    assert_ne!(learned.col("fx"), none.col("fx"), "the learned forces differ from the analytic ones");
+    for c in ["fx", "fy", "fz"] {
+        assert_eq!(switched.col(c), none.col(c), "{c}: pair gnn none after a model is pair gnn none");
+    }
 }

@@ -127,14 +127,18 @@ fn bad_model_files_are_refused_with_the_reason() {
     let k = bytes.len() - 40;
     flipped[k] ^= 0x10;
     std::fs::write(dir.join("flip.gnn"), &flipped).unwrap();
-    assert!(err(&dir.join("flip.gnn")).contains("weights do not match their stored sha256: the file is corrupt"));
+    assert!(err(&dir.join("flip.gnn")).contains("weights or metadata do not match their stored sha256: the file is corrupt"));
 
     // another format version, another format: same tensors, edited metadata
     let text = String::from_utf8_lossy(&bytes).to_string();
     let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
     let header = &text[8..8 + header_len];
     for (name, from, to, msg) in [
-        ("v2.gnn", "\"format_version\":\"1\"", "\"format_version\":\"2\"", "model format version 2 is not supported (this build reads 1)"),
+        ("v3.gnn", "\"format_version\":\"2\"", "\"format_version\":\"3\"", "model format version 3 is not supported (this build reads 2)"),
+        ("v1.gnn", "\"format_version\":\"2\"", "\"format_version\":\"1\"", "model format version 1 is not supported (this build reads 2, which stores the accuracy floor and the rollout timesteps as typed fields): retrain the model"),
+        // metadata is covered by the stored sha256: an edited timestep is refused
+        // (the metadata JSON is a string inside the header: its quotes are escaped)
+        ("meta.gnn", "\\\"dt\\\":1e-6", "\\\"dt\\\":2e-6", "weights or metadata do not match their stored sha256"),
         ("other.gnn", "\"format\":\"lammps-gnn-model\"", "\"format\":\"lammps-gnn-datas\"", "file format 'lammps-gnn-datas' is not a lammps-gnn-model file"),
     ] {
         assert!(header.contains(from), "{from} in the header");
@@ -146,6 +150,16 @@ fn bad_model_files_are_refused_with_the_reason() {
         std::fs::write(dir.join(name), b2).unwrap();
         assert!(err(&dir.join(name)).contains(msg), "{}", err(&dir.join(name)));
     }
+    // features or outputs in another order than this build computes them
+    let mut p = parts(1, "f32");
+    p.meta.edge_features.swap(0, 1);
+    save_model(&dir.join("order.gnn"), &p).unwrap();
+    let e = err(&dir.join("order.gnn"));
+    assert!(e.contains("the model's edge features are [vn_over_vs, delta_over_r, vt_over_vs") && e.contains("this build computes [delta_over_r, vn_over_vs,"), "{e}");
+    let mut p = parts(1, "f32");
+    p.meta.outputs[1] = "ft_other".into();
+    save_model(&dir.join("outputs.gnn"), &p).unwrap();
+    assert!(err(&dir.join("outputs.gnn")).contains("the model's outputs are [fn_over_fs, ft_other, ft_vt_coeff]"), "{}", err(&dir.join("outputs.gnn")));
     // a data set file is not a model
     let junk = dir.join("junk.gnn");
     std::fs::write(&junk, b"{\"not\": \"safetensors\"}").unwrap();

@@ -13,7 +13,8 @@
 //! Whether a learned model has pair granular's outcome class is a property of the model, not of
 //! the code: the README's table measures it for the default model. Here the small test model is
 //! held to the properties every model must keep whatever its accuracy (finite values, no lost
-//! atoms, momentum, the warning, the history across the boundary), with its accuracy floor off
+//! atoms, momentum, the warning, the history across the boundary) and to pair granular's outcome
+//! except where its case names another ([`learned_exception`]), with its accuracy floor off
 //! (`load_floor no`): its floor trusts nothing, and the point is to run learned forces.
 #![cfg(feature = "train")]
 
@@ -21,6 +22,21 @@ mod common;
 use common::*;
 use serde_json::Value;
 use std::process::Command;
+
+/// The outcome other than pair granular's that the small test model may have in a case, and
+/// only there: above the stable timestep (the cases where pair gnn warns) a learned force is not
+/// bound to dissipate, so an impact may gain energy; in the 1e5-step pile its accuracy floor is
+/// off, and the weakest contacts run on forces it cannot get right (the README's pile), so the
+/// pile need not come to rest. Everything else must end as it does with pair granular.
+fn learned_exception(name: &str, flags: &Value) -> Option<&'static str> {
+    if flags["dt_warn"] == true {
+        Some("energy created")
+    } else if name == "pile_long" {
+        Some("kinetic energy grows")
+    } else {
+        None
+    }
+}
 
 #[test]
 fn stability_suite_every_case_every_style() {
@@ -35,6 +51,9 @@ fn stability_suite_every_case_every_style() {
     let res: Value = serde_json::from_str(&std::fs::read_to_string(out.join("stability.json")).unwrap()).unwrap();
     let cases = res["cases"].as_object().unwrap();
     assert_eq!(cases.len(), 20, "the whole suite ran");
+    // the cases under an external force (a wall, gravity) are these; every other one is free
+    let forced: Vec<&str> = cases.iter().filter(|(_, c)| c["flags"]["free"] != true).map(|(n, _)| n.as_str()).collect();
+    assert_eq!(forced, ["impact10_wall", "impact50_wall", "pile_long"], "the cases with an external force");
     let learned = "gnn tiny";
     for (name, c) in cases {
         let st = c["styles"].as_object().unwrap();
@@ -49,11 +68,20 @@ fn stability_suite_every_case_every_style() {
                 assert!(name.ends_with("_2d") && style == learned, "{name} {style}: only a 3D model on a 2D case is skipped");
                 continue;
             }
-            assert!(!["error", "non-finite", "lost atoms", "momentum drift"].contains(&outcome), "{name} {style}: {r}");
+            // granular and gnn none: the outcome asserted above and below; the learned style:
+            // pair granular's, or the one exception its case allows (learned_exception)
+            if style == learned {
+                let allowed = learned_exception(name, &c["flags"]);
+                assert!(outcome == g["outcome"] || Some(outcome) == allowed, "{name} {style}: {outcome} (pair granular: {}, allowed: {allowed:?}): {r}", g["outcome"]);
+            }
             assert_eq!(r["finite"], true, "{name} {style}");
             assert_eq!(r["atoms_end"], r["atoms_start"], "{name} {style}: no atom lost");
-            if let Some(d) = r["momentum_drift"].as_f64() {
+            // every case without an external force reports its momentum drift, and it is round-off
+            if c["flags"]["free"] == true {
+                let d = r["momentum_drift"].as_f64().unwrap_or_else(|| panic!("{name} {style}: no momentum drift reported: {r}"));
                 assert!(d <= 1e-9, "{name} {style}: momentum drift {d}");
+            } else {
+                assert!(r["momentum_drift"].is_null(), "{name} {style}: a drift under an external force means nothing: {r}");
             }
             if name == "periodic_contact" {
                 let d = r["history_deviation"].as_f64().unwrap();

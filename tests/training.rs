@@ -100,9 +100,27 @@ fn command_line_trains_and_evaluates_with_a_parity_plot() {
     assert!(o.status.success(), "{t}");
     assert!(ev.join("parity.png").exists() && ev.join("metrics.json").exists(), "{t}");
     let metrics: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ev.join("metrics.json")).unwrap()).unwrap();
-    for k in ["normal_rel_rmse", "tangential_rel_rmse", "normal_r2", "normal_pearson", "npmncf_pearson", "native_vs_tch_max_rel"] {
-        assert!(metrics[k].as_f64().unwrap().is_finite(), "{k}: {}", metrics[k]);
-    }
+    let fig = |k: &str| metrics[k].as_f64().unwrap_or_else(|| panic!("{k}: {}", metrics[k]));
+    // the figures are those of the model's forces in parity.csv, recomputed here from its columns
+    let rows: Vec<Vec<f64>> = std::fs::read_to_string(ev.join("parity.csv")).unwrap().lines().skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let (t, p): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (r[0], r[1])).unzip();
+    assert_eq!(fig("contacts") as usize, rows.len(), "one parity row per validation contact");
+    let mean = t.iter().map(|v| v.abs()).sum::<f64>() / t.len() as f64;
+    let (num, den) = t.iter().zip(&p).filter(|(t, _)| t.abs() > 0.01 * mean).fold((0.0, 0.0), |(n, d), (t, p)| (n + (p - t).powi(2), d + t * t));
+    let rmse = (num / den).sqrt();
+    assert!((fig("normal_rel_rmse") - rmse).abs() <= 1e-4 * rmse, "normal_rel_rmse {} against {rmse} from parity.csv", fig("normal_rel_rmse"));
+    let (mt, mp) = (t.iter().sum::<f64>() / t.len() as f64, p.iter().sum::<f64>() / p.len() as f64);
+    let ss_res: f64 = t.iter().zip(&p).map(|(t, p)| (t - p).powi(2)).sum();
+    let ss_tot: f64 = t.iter().map(|t| (t - mt).powi(2)).sum();
+    let cov: f64 = t.iter().zip(&p).map(|(t, p)| (t - mt) * (p - mp)).sum();
+    let pearson = cov / (ss_tot * p.iter().map(|p| (p - mp).powi(2)).sum::<f64>()).sqrt();
+    assert!((fig("normal_r2") - (1.0 - ss_res / ss_tot)).abs() <= 1e-4, "normal_r2 {} against {}", fig("normal_r2"), 1.0 - ss_res / ss_tot);
+    assert!((fig("normal_pearson") - pearson).abs() <= 1e-4, "normal_pearson {} against {pearson}", fig("normal_pearson"));
+    assert!(fig("tangential_rel_rmse") > 0.0 && fig("npmncf_pearson") <= 1.0 && fig("npmncf_pearson") > 0.0, "{metrics}");
+    assert!(fig("native_vs_tch_max_rel") <= 1e-5, "native inference is the tch forward pass: {}", fig("native_vs_tch_max_rel"));
+    // the command line's validation figures are the ones training stored in the model file
+    assert_eq!(m.meta.metrics["val_normal_rel_rmse"], fig("normal_rel_rmse"), "train and eval compute the same figures");
 }
 
 /// The config of the rollout tests: M = 0, trained from positions alone (no force loss) with the
@@ -148,7 +166,11 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     eprintln!("rollout training: loss {:.3e} -> {:.3e}; native vs tch rollout {:.2e} of the displacement", rep.first_train_loss, rep.last_train_loss, worst / scale);
     assert!(worst < 1e-5 * scale, "native vs tch rollout: {worst:e} against displacements of {scale:e}");
 
-    // the trained model's window figures are finite and computed on every start step
+    // the window figures: the one-step rollout error, scaled by dt^2 sigma_a, is the one-step
+    // acceleration error (the k = 1 term of the loss is the acceleration loss)
     let e = window_errors(&model, w, acc, k, &fs);
-    assert!(e.accel_rel_rmse.is_finite() && e.rollout_rel.is_finite(), "{e:?}");
+    assert_eq!(e.rollout_steps, k);
+    assert!(e.accel_rel_rmse > 0.0 && e.rollout_rel > 0.0 && e.rollout_max_diam > 0.0, "{e:?}");
+    let e1 = window_errors(&model, w, acc, 1, &fs);
+    assert!((e1.rollout_rel - e1.accel_rel_rmse).abs() <= 1e-6 * e1.accel_rel_rmse, "one-step rollout {} against acceleration error {}", e1.rollout_rel, e1.accel_rel_rmse);
 }

@@ -233,7 +233,8 @@ def run_one(case: dict, style: dict, out: Path, extra: dict | None = None, tag: 
 
 
 def run_case(case: dict, sty: list[dict], out: Path) -> dict:
-    res = {"what": case["what"], "deck": case["deck"], "vars": case["vars"], "styles": {}}
+    res = {"what": case["what"], "deck": case["deck"], "vars": case["vars"],
+           "flags": {k: bool(case.get(k)) for k in ("free", "long", "periodic", "dt_warn")}, "styles": {}}
     for s in sty:
         if s.get("dim") and int(case["vars"].get("dim", 3)) != s["dim"]:
             # pair gnn refuses a model of another dimension (tested in tests/lammps_learned.rs)

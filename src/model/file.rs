@@ -128,8 +128,11 @@ fn aux_tensors(p: &ModelParts) -> Vec<(String, Vec<f64>)> {
     ]
 }
 
-fn digest(entries: &BTreeMap<String, (Dtype, Vec<usize>, Vec<u8>)>) -> String {
+/// sha256 of the metadata JSON and of every tensor (name, dtype, shape, bytes): a file whose
+/// weights, statistics or metadata were altered is refused.
+fn digest(meta_json: &str, entries: &BTreeMap<String, (Dtype, Vec<usize>, Vec<u8>)>) -> String {
     let mut h = Sha256::new();
+    h.update(meta_json.as_bytes());
     for (name, (dt, shape, bytes)) in entries {
         h.update(name.as_bytes());
         h.update(format!("{dt:?}{shape:?}").as_bytes());
@@ -157,8 +160,9 @@ pub fn save_model(path: &Path, parts: &ModelParts) -> Result<()> {
     let mut meta = HashMap::new();
     meta.insert("format".to_string(), MODEL_FORMAT.to_string());
     meta.insert("format_version".to_string(), MODEL_FORMAT_VERSION.to_string());
-    meta.insert("meta".to_string(), serde_json::to_string(&parts.meta).expect("serialisable"));
-    meta.insert("weights_sha256".to_string(), digest(&entries));
+    let meta_json = serde_json::to_string(&parts.meta).expect("serialisable");
+    meta.insert("weights_sha256".to_string(), digest(&meta_json, &entries));
+    meta.insert("meta".to_string(), meta_json);
     let views: Vec<(String, TensorView)> = entries
         .iter()
         .map(|(k, (dt, shape, bytes))| (k.clone(), TensorView::new(*dt, shape.clone(), bytes).expect("consistent tensor")))
@@ -224,8 +228,8 @@ impl Model {
         for (name, view) in st.tensors() {
             entries.insert(name, (view.dtype(), view.shape().to_vec(), view.data().to_vec()));
         }
-        if md.get("weights_sha256") != Some(&digest(&entries)) {
-            return file_err(path, "weights do not match their stored sha256: the file is corrupt");
+        if md.get("weights_sha256") != Some(&digest(md.get("meta").map_or("", String::as_str), &entries)) {
+            return file_err(path, "weights or metadata do not match their stored sha256: the file is corrupt");
         }
         if meta.dim != 2 && meta.dim != 3 {
             return file_err(path, format!("model dimension {} is not 2 or 3", meta.dim));
@@ -309,7 +313,10 @@ fn update_meta(path: &Path, edit: impl FnOnce(&mut ModelMeta)) -> Result<()> {
         _ => return file_err(path, "model metadata unreadable"),
     };
     edit(&mut meta);
-    md.insert("meta".into(), serde_json::to_string(&meta).expect("serialisable"));
+    let meta_json = serde_json::to_string(&meta).expect("serialisable");
+    let entries: BTreeMap<_, _> = st.tensors().into_iter().map(|(n, v)| (n, (v.dtype(), v.shape().to_vec(), v.data().to_vec()))).collect();
+    md.insert("weights_sha256".into(), digest(&meta_json, &entries));
+    md.insert("meta".into(), meta_json);
     let views: Vec<(String, TensorView)> = st.tensors().into_iter().collect();
     let tmp = path.with_extension("partial");
     if let Err(e) = safetensors::serialize_to_file(views, Some(md), &tmp) {
