@@ -127,6 +127,27 @@ proptest! {
     }
 
     #[test]
+    fn a_changed_digit_in_the_metadata_is_refused(at in any::<prop::sample::Index>(), by in 1u8..10) {
+        // the digits of the header (the metadata JSON: timestep, basis scales, architecture, ...)
+        let b = model_bytes();
+        let header_len = u64::from_le_bytes(b[..8].try_into().unwrap()) as usize;
+        let digits: Vec<usize> = (8..8 + header_len).filter(|&k| b[k].is_ascii_digit()).collect();
+        let k = digits[at.index(digits.len())];
+        let mut m = b.clone();
+        m[k] = b'0' + (m[k] - b'0' + by) % 10;
+        let p = dir().join(format!("digit_{}.gnn", std::process::id()));
+        std::fs::write(&p, &m).unwrap();
+        match Model::load(&p) {
+            Err(e) => prop_assert!(e.to_string().contains("digit_"), "the error names the file: {e}"),
+            Ok(loaded) => {
+                let orig = original();
+                prop_assert_eq!(&loaded.meta, &orig.meta, "a changed digit at byte {} loaded as other metadata", k);
+                prop_assert!(loaded.predict(&probe_graph()).y == orig.predict(&probe_graph()).y, "a changed digit at byte {} loaded as other weights", k);
+            }
+        }
+    }
+
+    #[test]
     fn dataset_reader_never_panics_on_random_bytes(bytes in prop::collection::vec(any::<u8>(), 0..512), header in 0u64..400) {
         let mut b = header.to_le_bytes().to_vec();
         b.extend(bytes);
