@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 5
+#define GNN_API_VERSION 6
 
 /*
  Status of a call: success.
@@ -137,10 +137,6 @@ typedef struct GnnStats {
   int64_t pairs;
   int64_t contacts;
   /*
-   Contacts holding non-zero history after the call.
-   */
-  int64_t history_contacts;
-  /*
    Bytes of history storage.
    */
   int64_t history_bytes;
@@ -235,6 +231,15 @@ int gnn_init(struct gnn_handle *h);
  `h` must be a live handle.
  */
 int gnn_history_len(const struct gnn_handle *h);
+
+/*
+ Contacts that hold non-zero history (a scan of the storage: call it when needed, not per
+ step), -1 for a null handle.
+
+ # Safety
+ `h` must be a live handle or null.
+ */
+int64_t gnn_history_contacts(const struct gnn_handle *h);
 
 /*
  The per-pair `cutoff` keyword of types (i, j) after [`gnn_init`], or -1 if none was given.

@@ -94,7 +94,7 @@ fn compute_on_two_touching_spheres() {
         let mut stats = GnnStats::default();
         assert_eq!(gnn_compute(h, &atoms, &list, &step, &mut out, &mut stats), 0, "{}", last_error(h));
         assert_eq!(stats.contacts, 1);
-        assert_eq!(stats.history_contacts, 1);
+        assert_eq!(gnn_history_contacts(h), 1);
         // normal: k delta = 1000 * 0.1 pushes i (at x = 0) towards -x; Newton's third law
         assert!((f[0] + 100.0).abs() < 1e-9, "{f:?}");
         for k in 0..3 {

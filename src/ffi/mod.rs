@@ -21,7 +21,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 5;
+pub const GNN_API_VERSION: c_int = 6;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -195,6 +195,16 @@ pub unsafe extern "C" fn gnn_init(h: *mut GnnHandle) -> c_int {
 #[no_mangle]
 pub unsafe extern "C" fn gnn_history_len(h: *const GnnHandle) -> c_int {
     h.as_ref().map(|s| s.style.history_len() as c_int).unwrap_or(-1)
+}
+
+/// Contacts that hold non-zero history (a scan of the storage: call it when needed, not per
+/// step), -1 for a null handle.
+///
+/// # Safety
+/// `h` must be a live handle or null.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_history_contacts(h: *const GnnHandle) -> i64 {
+    h.as_ref().map_or(-1, |s| s.style.history_contacts() as i64)
 }
 
 /// The per-pair `cutoff` keyword of types (i, j) after [`gnn_init`], or -1 if none was given.
@@ -496,7 +506,6 @@ pub unsafe extern "C" fn gnn_compute(
                 inference_seconds: l.inference_seconds,
                 shadow_mean: l.shadow_mean,
                 shadow_max: l.shadow_max,
-                history_contacts: r.history_contacts as i64,
                 history_bytes: r.history_bytes as i64,
             };
         }

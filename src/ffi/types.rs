@@ -67,8 +67,6 @@ pub struct GnnOutputs {
 pub struct GnnStats {
     pub pairs: i64,
     pub contacts: i64,
-    /// Contacts holding non-zero history after the call.
-    pub history_contacts: i64,
     /// Bytes of history storage.
     pub history_bytes: i64,
     /// With a learned model: contacts computed by the analytic fallback, and why (a contact

@@ -10,6 +10,7 @@ pub mod features;
 pub mod file;
 pub mod graph;
 pub mod infer;
+pub mod kernels;
 pub mod network;
 pub mod normalization;
 pub mod receptive;

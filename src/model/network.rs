@@ -12,14 +12,47 @@
 //! residual message passing bounded.
 //! M = 0 is a per-contact network. Weights use the PyTorch layout (weight [out, in], bias [out]).
 
+use super::kernels::{self, dense, layer_norm};
 use ndarray::{concatenate, s, Array1, Array2, ArrayView2, Axis, LinalgScalar};
 use num_traits::Float;
 use ndarray::parallel::prelude::*;
+use rayon::slice::{ParallelSlice, ParallelSliceMut};
 
-/// Element type of a network (f32 or f64, as the model file says).
-pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::fmt::Debug + 'static {}
-impl Real for f32 {}
-impl Real for f64 {}
+/// Element type of a network (f32 or f64, as the model file says), with its GEMM and SiLU.
+pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::fmt::Debug + 'static {
+    /// C = A B + C for A [m, k], B [k, n], C [m, n] with the given row and column strides.
+    ///
+    /// # Safety
+    /// The pointers and strides must describe valid, non-overlapping matrices of these sizes.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn gemm(m: usize, k: usize, n: usize, a: *const Self, rsa: isize, csa: isize, b: *const Self, rsb: isize, csb: isize, c: *mut Self, rsc: isize, csc: isize);
+    /// SiLU in place.
+    fn silu(y: &mut [Self]);
+    /// y += x W^T by a kernel of this element type for the shape, if it has one (false: none,
+    /// y untouched); `wt` is W^T [k, n].
+    fn dense_kernel(_x: &[Self], _rows: usize, _k: usize, _wt: &[Self], _n: usize, _y: &mut [Self]) -> bool {
+        false
+    }
+}
+impl Real for f32 {
+    unsafe fn gemm(m: usize, k: usize, n: usize, a: *const f32, rsa: isize, csa: isize, b: *const f32, rsb: isize, csb: isize, c: *mut f32, rsc: isize, csc: isize) {
+        matrixmultiply::sgemm(m, k, n, 1.0, a, rsa, csa, b, rsb, csb, 1.0, c, rsc, csc)
+    }
+    fn silu(y: &mut [f32]) {
+        kernels::silu_f32(y)
+    }
+    fn dense_kernel(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) -> bool {
+        kernels::dense_f32(x, rows, k, wt, n, y)
+    }
+}
+impl Real for f64 {
+    unsafe fn gemm(m: usize, k: usize, n: usize, a: *const f64, rsa: isize, csa: isize, b: *const f64, rsb: isize, csb: isize, c: *mut f64, rsc: isize, csc: isize) {
+        matrixmultiply::dgemm(m, k, n, 1.0, a, rsa, csa, b, rsb, csb, 1.0, c, rsc, csc)
+    }
+    fn silu(y: &mut [f64]) {
+        kernels::silu_exact(y)
+    }
+}
 
 /// Sizes of the network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -84,6 +117,16 @@ impl Architecture {
 pub struct Linear<T> {
     pub w: Array2<T>,
     pub b: Array1<T>,
+    /// W^T [in, out], row-major: the layout the f32 kernel reads (`kernels::dense`).
+    pub wt: Vec<T>,
+}
+
+impl<T: Real> Linear<T> {
+    /// The layer of weights `w` [out, in] and bias `b` [out].
+    pub fn new(w: Array2<T>, b: Array1<T>) -> Linear<T> {
+        let wt = w.t().iter().copied().collect();
+        Linear { w, b, wt }
+    }
 }
 
 /// A multi-layer perceptron with SiLU between layers and an optional LayerNorm
@@ -97,57 +140,59 @@ pub struct Mlp<T> {
 /// LayerNorm epsilon (torch's default).
 pub const LAYER_NORM_EPS: f64 = 1e-5;
 
-#[inline]
-fn silu<T: Real>(x: T) -> T {
-    x / (T::one() + (-x).exp())
-}
-
-/// Rows per rayon task.
+/// Rows per rayon task (and per pass of the layers, so that a chunk's activations stay in cache).
 const CHUNK: usize = 1024;
 
 impl<T: Real> Mlp<T> {
-    fn forward_rows(&self, x: ArrayView2<T>) -> Array2<T> {
-        let mut h = x.to_owned();
+    /// Width of the input and of the output.
+    pub fn n_in(&self) -> usize {
+        self.layers[0].w.ncols()
+    }
+    pub fn n_out(&self) -> usize {
+        self.layers.last().map_or(0, |l| l.w.nrows())
+    }
+
+    /// The MLP on `rows` rows of `x` [rows, n_in] into `out` [rows, n_out], with two scratch
+    /// buffers for the hidden layers.
+    fn forward_chunk(&self, x: &[T], rows: usize, out: &mut [T], tmp: &mut [Vec<T>; 2]) {
         let last = self.layers.len() - 1;
-        for (k, l) in self.layers.iter().enumerate() {
-            let mut y = h.dot(&l.w.t());
-            y += &l.b;
-            if k < last {
-                y.mapv_inplace(silu);
+        let mut k = self.n_in();
+        for (li, l) in self.layers.iter().enumerate() {
+            let n = l.w.nrows();
+            let (w, b) = ((l.w.as_slice().expect("standard layout"), &l.wt[..]), l.b.as_slice().expect("contiguous"));
+            if li == last {
+                let input = if li == 0 { x } else { &tmp[(li - 1) % 2][..rows * k] };
+                dense(input, rows, k, w, b, out);
+            } else {
+                let [t0, t1] = tmp;
+                let (src, dst) = if li % 2 == 0 { (&*t1, t0) } else { (&*t0, t1) };
+                dst.resize(rows * n, T::zero());
+                let input = if li == 0 { x } else { &src[..rows * k] };
+                dense(input, rows, k, w, b, dst);
+                T::silu(&mut dst[..rows * n]);
             }
-            h = y;
+            k = n;
         }
         if let Some((g, b)) = &self.norm {
-            let n = T::from(h.ncols()).unwrap();
-            let eps = T::from(LAYER_NORM_EPS).unwrap();
-            for mut row in h.rows_mut() {
-                let mean = row.iter().fold(T::zero(), |a, &x| a + x) / n;
-                let var = row.iter().fold(T::zero(), |a, &x| a + (x - mean) * (x - mean)) / n;
-                let inv = T::one() / (var + eps).sqrt();
-                for (k, x) in row.iter_mut().enumerate() {
-                    *x = (*x - mean) * inv * g[k] + b[k];
-                }
-            }
+            let n = self.n_out();
+            layer_norm(&mut out[..rows * n], n, g.as_slice().expect("contiguous"), b.as_slice().expect("contiguous"), T::from(LAYER_NORM_EPS).unwrap());
         }
-        h
     }
 
     /// Forward pass over the rows of `x` [rows, in] -> [rows, out], in parallel chunks.
     pub fn forward(&self, x: ArrayView2<T>) -> Array2<T> {
-        let rows = x.nrows();
-        let out = self.layers.last().map_or(0, |l| l.w.nrows());
+        let x = x.as_standard_layout();
+        let (rows, nin, nout) = (x.nrows(), self.n_in(), self.n_out());
+        let xs = x.as_slice().expect("standard layout");
+        let mut out = vec![T::zero(); rows * nout];
         if rows <= CHUNK {
-            return self.forward_rows(x);
+            self.forward_chunk(xs, rows, &mut out, &mut [Vec::new(), Vec::new()]);
+        } else {
+            out.par_chunks_mut(CHUNK * nout).zip(xs.par_chunks(CHUNK * nin)).for_each(|(o, xi)| {
+                self.forward_chunk(xi, xi.len() / nin, o, &mut [Vec::new(), Vec::new()]);
+            });
         }
-        let parts: Vec<Array2<T>> = (0..rows.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| self.forward_rows(x.slice(s![c * CHUNK..((c + 1) * CHUNK).min(rows), ..])))
-            .collect();
-        let views: Vec<_> = parts.iter().map(|p| p.view()).collect();
-        if views.is_empty() {
-            return Array2::zeros((0, out));
-        }
-        concatenate(Axis(0), &views).expect("chunks of equal width")
+        Array2::from_shape_vec((rows, nout), out).expect("rows x n_out values")
     }
 }
 
@@ -169,7 +214,7 @@ impl<T: Real> Network<T> {
                 let bn = format!("{name}.{k}.bias");
                 let w = get(&wn, &[b, a]).ok_or_else(|| format!("missing or misshapen weight {wn} [{b}, {a}]"))?;
                 let bias = get(&bn, &[b]).ok_or_else(|| format!("missing or misshapen weight {bn} [{b}]"))?;
-                layers.push(Linear { w: Array2::from_shape_vec((b, a), w).map_err(|e| e.to_string())?, b: Array1::from_vec(bias) });
+                layers.push(Linear::new(Array2::from_shape_vec((b, a), w).map_err(|e| e.to_string())?, Array1::from_vec(bias)));
             }
             let norm = if name != "dec" {
                 let g = get(&format!("{name}.norm.weight"), &[o]).ok_or_else(|| format!("missing or misshapen weight {name}.norm.weight [{o}]"))?;
@@ -193,7 +238,7 @@ impl<T: Real> Network<T> {
         if m > 0 {
             let mut v = it.next().expect("node encoder").forward(node_x);
             let h = self.arch.latent;
-            for _ in 0..m {
+            for step in 0..m {
                 let (phi_e, phi_v) = (it.next().expect("edge update"), it.next().expect("node update"));
                 let ne = e.nrows();
                 let mut inp = Array2::zeros((ne, 3 * h));
@@ -225,8 +270,11 @@ impl<T: Real> Network<T> {
                         row.mapv_inplace(|x| x * inv);
                     }
                 }
-                let inp = concatenate(Axis(1), &[v.view(), agg.view()]).expect("same rows");
-                v = v + phi_v.forward(inp.view());
+                // the decoder reads only the edges: the last node update would feed nothing
+                if step + 1 < m {
+                    let inp = concatenate(Axis(1), &[v.view(), agg.view()]).expect("same rows");
+                    v = v + phi_v.forward(inp.view());
+                }
             }
         }
         it.next().expect("decoder").forward(e.view())

@@ -63,6 +63,37 @@ pub struct LearnedStats {
     pub shadow_max: f64,
 }
 
+/// What the learned loop keeps from one force call to the next.
+#[derive(Debug, Default)]
+pub struct LearnedScratch {
+    /// The graph node of every atom (on one rank a ghost is the owned atom with its ID), and the
+    /// (list build, nlocal, nall, one rank) it was made for: ghosts change only with the list.
+    node_of: Vec<u32>,
+    node_of_for: Option<(i64, usize, usize, bool)>,
+}
+
+impl LearnedScratch {
+    /// The node of every atom of this call, rebuilt only when the neighbour list was.
+    fn node_of(&mut self, atoms: &AtomArrays, build: i64, single_rank: bool) -> &[u32] {
+        let nall = atoms.x.len();
+        let key = (build, atoms.nlocal, nall, single_rank);
+        if self.node_of_for != Some(key) {
+            self.node_of.clear();
+            if single_rank {
+                let mut by_tag: FxHashMap<i32, u32> = FxHashMap::default();
+                for a in 0..atoms.nlocal {
+                    by_tag.insert(atoms.tag[a], a as u32);
+                }
+                self.node_of.extend((0..nall).map(|a| if a < atoms.nlocal { a as u32 } else { *by_tag.get(&atoms.tag[a]).unwrap_or(&(a as u32)) }));
+            } else {
+                self.node_of.extend(0..nall as u32);
+            }
+            self.node_of_for = Some(key);
+        }
+        &self.node_of
+    }
+}
+
 /// A touching contact as the analytic pass leaves it for the network and the trust checks.
 struct Contact<'m> {
     analytic: AnalyticContact<'m>,
@@ -78,11 +109,22 @@ struct Contact<'m> {
 ///
 /// # Safety
 /// As [`super::compute_analytic`].
-pub unsafe fn compute_learned(table: &TypePairTable, history: &mut ContactHistory, model: &Model, trust: &TrustSettings, single_rank: bool, call: &ForceCall, out: &mut StepOutputs) -> LearnedStats {
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn compute_learned(
+    table: &TypePairTable,
+    history: &mut ContactHistory,
+    model: &Model,
+    trust: &TrustSettings,
+    single_rank: bool,
+    scratch: &mut LearnedScratch,
+    call: &ForceCall,
+    out: &mut StepOutputs,
+) -> LearnedStats {
     let (contacts, walk) = analytic_pass(table, history, call, out);
     let mut stats = LearnedStats { walk, ..Default::default() };
     let (atoms, step) = (&call.atoms, &call.step);
-    let (graph, eligible) = contact_graph(&contacts, model, trust, single_rank, atoms, step);
+    let node_of = scratch.node_of(atoms, call.list.build, single_rank);
+    let (graph, eligible) = contact_graph(&contacts, model, trust, single_rank, node_of, atoms, step);
     let t0 = Instant::now();
     let pred = model.predict_needed(&graph, &eligible);
     stats.inference_seconds = t0.elapsed().as_secs_f64();
@@ -107,18 +149,9 @@ unsafe fn analytic_pass<'m>(table: &'m TypePairTable, history: &mut ContactHisto
 /// Phase 2: the contact graph (nodes are particles; on one rank a ghost is the owned atom with
 /// its ID) with its features, and which contacts may take a learned force: inside the envelope
 /// widened by the margin and, with `load_floor`, at or above the model's accuracy floor.
-fn contact_graph(contacts: &[Contact], model: &Model, trust: &TrustSettings, single_rank: bool, atoms: &AtomArrays, step: &StepSettings) -> (Graph, Vec<bool>) {
+fn contact_graph(contacts: &[Contact], model: &Model, trust: &TrustSettings, single_rank: bool, node_of: &[u32], atoms: &AtomArrays, step: &StepSettings) -> (Graph, Vec<bool>) {
     let nall = atoms.x.len();
     let friction = model.meta.friction;
-    let node_of: Vec<u32> = if single_rank {
-        let mut by_tag: FxHashMap<i32, u32> = FxHashMap::default();
-        for a in 0..atoms.nlocal {
-            by_tag.insert(atoms.tag[a], a as u32);
-        }
-        (0..nall).map(|a| if a < atoms.nlocal { a as u32 } else { *by_tag.get(&atoms.tag[a]).unwrap_or(&(a as u32)) }).collect()
-    } else {
-        (0..nall as u32).collect()
-    };
     let nf = n_edge_features(friction);
     let mut edge_x = Array2::zeros((contacts.len(), nf));
     let mut frames = Vec::with_capacity(contacts.len());

@@ -4,7 +4,7 @@
 //! (`crate::ffi`) only turns C pointers into slices and calls these methods.
 
 use super::atoms::{AtomArrays, ForceCall, NeighborList, StepOutputs};
-use super::learned::{compute_learned, LearnedStats, TrustSettings};
+use super::learned::{compute_learned, LearnedScratch, LearnedStats, TrustSettings};
 use super::options::{self, OptionKind, StyleSettings, Threads};
 use super::{compute_analytic, single_pair, stable_timestep, SinglePair, StableTimestep, TypePairTable};
 use crate::contact::parse::parse_pair_coeff;
@@ -20,6 +20,7 @@ struct Learned {
     /// The analytic model its training data came from (`meta.analytic`, parsed).
     training: ContactSpec,
     pool: Option<rayon::ThreadPool>,
+    scratch: LearnedScratch,
 }
 
 /// Counts of one force call (what `compute pair gnn` shows).
@@ -27,8 +28,7 @@ struct Learned {
 pub struct ComputeReport {
     /// The walk's counts and, with a learned model, its fallback and timing.
     pub stats: LearnedStats,
-    /// Contacts holding history, and the bytes the history holds.
-    pub history_contacts: u64,
+    /// Bytes the contact history holds.
     pub history_bytes: u64,
 }
 
@@ -109,6 +109,11 @@ impl PairStyle {
         }
     }
 
+    /// Contacts that hold non-zero history (a scan of the storage: on request, not per step).
+    pub fn history_contacts(&self) -> usize {
+        self.history.active_contacts()
+    }
+
     /// History values per contact (0: the models keep no history).
     pub fn history_len(&self) -> usize {
         self.history.len_per_contact()
@@ -149,7 +154,7 @@ impl PairStyle {
             msg: format!("the model's analytic model '{}' is not valid: {e}", model.meta.analytic),
         })?;
         let threads = std::env::var("OMP_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1);
-        self.learned = Some(Learned { model, training, pool: pool(threads)? });
+        self.learned = Some(Learned { model, training, pool: pool(threads)?, scratch: LearnedScratch::default() });
         Ok(())
     }
 
@@ -273,10 +278,11 @@ impl PairStyle {
     pub unsafe fn compute(&mut self, call: &ForceCall, nprocs: i32, out: &mut StepOutputs) -> Result<ComputeReport> {
         let table = self.table.as_ref().filter(|_| self.initialized).ok_or_else(|| GnnError::Abi("gnn_init must succeed before gnn_compute".into()))?;
         let history = &mut self.history;
-        let stats = match &self.learned {
+        let stats = match &mut self.learned {
             Some(l) => {
                 let trust = self.trust;
-                let mut run = || compute_learned(table, history, &l.model, &trust, nprocs <= 1, call, out);
+                let (model, scratch) = (&l.model, &mut l.scratch);
+                let mut run = || compute_learned(table, history, model, &trust, nprocs <= 1, scratch, call, out);
                 match &l.pool {
                     // the calling thread waits inside install, so LAMMPS's arrays stay valid
                     Some(p) => {
@@ -288,6 +294,6 @@ impl PairStyle {
             }
             None => LearnedStats { walk: compute_analytic(table, history, call, out), ..Default::default() },
         };
-        Ok(ComputeReport { stats, history_contacts: self.history.active_contacts() as u64, history_bytes: self.history.memory_bytes() as u64 })
+        Ok(ComputeReport { stats, history_bytes: self.history.memory_bytes() as u64 })
     }
 }

@@ -1,0 +1,70 @@
+"""A/B timing of builds of the plugin: the report's compression (1000 spheres of a packing no
+training run used) with pair granular and with each (plugin folder, pair style) given, the runs
+interleaved, one thread; the medians of the pair time per atom-step and their ratios to pair
+granular, and whether the runs' final thermo lines are identical.
+
+    scripts/ab --arm NAME PLUGIN_DIR STYLE [--arm ...] [--repeats 5] [--n 1000] [--strain 0.004]
+
+STYLE is `none` or a model file; PLUGIN_DIR is a folder with gnnplugin.so (for example a copy
+of build/plugin of another commit). Writes OUT/ab.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+from pathlib import Path
+
+from .procs import run_lmp
+from .report import COMMON, DECKS, make_packings, timing
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--arm", nargs=3, action="append", metavar=("NAME", "PLUGIN_DIR", "STYLE"), required=True)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--strain", type=float, default=0.004)
+    ap.add_argument("--out", type=Path, default=Path("build/ab"))
+    a = ap.parse_args()
+    out = a.out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    packs = make_packings(out, a.n, [1])
+    base = {**COMMON, "dim": 3, "packing": packs[1], "rate": 1.0, "strain": a.strain, "n0": 0, "wlen": 0,
+            "K": 10**9, "runpost": "yes"}
+    arms = [("granular", None, None)] + [(n, Path(p).resolve(), s) for n, p, s in a.arm]
+    times: dict[str, list[float]] = {n: [] for n, _, _ in arms}
+    last: dict[str, set[str]] = {n: set() for n, _, _ in arms}
+    for r in range(a.repeats):
+        for name, plugin, style in arms:
+            d = out / name
+            d.mkdir(exist_ok=True)
+            v = dict(base, out=f"t{r}")
+            env = {"RAYON_NUM_THREADS": "1"}
+            if style is None:
+                v["pstyle"] = "granular"
+            else:
+                v["pstyle"] = "gnn"
+                if style != "none":
+                    v["gnnmodel"] = str(Path(style).resolve())
+                env["LAMMPS_PLUGIN_PATH"] = str(plugin)
+            run_lmp(DECKS / "compress.in", d, f"t{r}.log", v, env=env, nocite=True)
+            t = timing(d / f"t{r}.log")
+            times[name].append(1e6 * t["pair_s"] / (t["steps"] * t["atoms"]))
+            text = (d / f"t{r}.log").read_text().splitlines()
+            i = max(k for k, l in enumerate(text) if l.startswith("Loop time"))
+            last[name].add(text[i - 1])
+    med = {n: statistics.median(v) for n, v in times.items()}
+    res = {"repeats": a.repeats, "n": a.n, "strain": a.strain,
+           "arms": {n: {"pair_us_per_atom_step": times[n], "median": med[n], "ratio_to_granular": med[n] / med["granular"],
+                        "final_thermo": sorted(last[n])} for n in times}}
+    (out / "ab.json").write_text(json.dumps(res, indent=1))
+    for n in times:
+        print(f"ab: {n:>12}: pair {med[n]:.3f} us/atom-step (median of {a.repeats}: {', '.join(f'{x:.3f}' for x in times[n])}), "
+              f"{med[n] / med['granular']:.2f} x granular; final thermo {'reproducible' if len(last[n]) == 1 else 'varies'}: {sorted(last[n])[0].split()[:4]}")
+
+
+if __name__ == "__main__":
+    main()

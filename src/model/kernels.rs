@@ -1,0 +1,298 @@
+//! The numerical kernels of the native forward pass, on contiguous row-major buffers:
+//! a dense layer with its bias fused into the product (matrixmultiply's GEMM, which reaches more
+//! of this machine's rate at the network's skinny shapes than the `gemm` crate: 85 against 65
+//! GFLOP/s at 1024x64 by 64x64, measured on 2026-12-16), SiLU with a branch-free exponential
+//! that vectorises, and LayerNorm with lane-wise sums. The element-wise kernels are compiled for
+//! AVX-512 and AVX2 as well and picked at run time (the library itself targets baseline x86-64).
+
+use super::network::Real;
+
+/// y = x W^T + b for the `rows` rows of x [rows, k]; `w` = (W [n, k] (PyTorch layout), W^T
+/// [k, n]), y [rows, n]. The bias is the initial value of the accumulators.
+pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, w: (&[T], &[T]), b: &[T], y: &mut [T]) {
+    let n = b.len();
+    let (w, wt) = w;
+    assert!(x.len() >= rows * k && w.len() == n * k && wt.len() == n * k && y.len() >= rows * n, "dense layer buffer sizes");
+    for row in y[..rows * n].chunks_exact_mut(n) {
+        row.copy_from_slice(b);
+    }
+    if T::dense_kernel(x, rows, k, wt, n, y) {
+        return;
+    }
+    // y = 1 (x W^T) + 1 y
+    // SAFETY: the sizes are checked above; strides describe row-major x, y and W^T.
+    unsafe { T::gemm(rows, k, n, x.as_ptr(), k as isize, 1, w.as_ptr(), 1, k as isize, y.as_mut_ptr(), n as isize, 1) };
+}
+
+/// Rows per register block of the f32 kernel.
+const MR: usize = 4;
+
+/// y[MR rows, NB columns] += x[MR rows, k] W^T[k, NB columns], the accumulators in registers
+/// (MR x NB / 16 zmm), one broadcast of x and NB / 16 loads of W^T per step of k. Row strides:
+/// x `k`, W^T and y `n`.
+///
+/// # Safety
+/// The pointers must hold these blocks.
+#[inline(always)]
+unsafe fn block_f32<const ROWS: usize, const NB: usize>(x: *const f32, k: usize, wt: *const f32, n: usize, y: *mut f32) {
+    let mut acc = [[0f32; NB]; ROWS];
+    for (r, a) in acc.iter_mut().enumerate() {
+        for (c, v) in a.iter_mut().enumerate() {
+            *v = *y.add(r * n + c);
+        }
+    }
+    for q in 0..k {
+        let w = wt.add(q * n);
+        for (r, a) in acc.iter_mut().enumerate() {
+            let xv = *x.add(r * k + q);
+            for (c, v) in a.iter_mut().enumerate() {
+                *v = xv.mul_add(*w.add(c), *v);
+            }
+        }
+    }
+    for (r, a) in acc.iter().enumerate() {
+        for (c, v) in a.iter().enumerate() {
+            *y.add(r * n + c) = *v;
+        }
+    }
+}
+
+#[inline(always)]
+unsafe fn columns_f32<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: *const f32, n: usize, y: *mut f32) {
+    let mut r = 0;
+    while r + MR <= rows {
+        block_f32::<MR, NB>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
+        r += MR;
+    }
+    while r < rows {
+        block_f32::<1, NB>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
+        r += 1;
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+unsafe fn dense_f32_avx512(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) {
+    // column blocks of 64, 32 or 16 (n is a multiple of 16)
+    let mut c0 = 0;
+    while c0 < n {
+        let (w, yc) = (wt.as_ptr().add(c0), y.as_mut_ptr().add(c0));
+        let nb = match n - c0 {
+            left if left >= 64 => 64,
+            left if left >= 32 => 32,
+            _ => 16,
+        };
+        match nb {
+            64 => columns_f32::<64>(x, rows, k, w, n, yc),
+            32 => columns_f32::<32>(x, rows, k, w, n, yc),
+            _ => columns_f32::<16>(x, rows, k, w, n, yc),
+        }
+        c0 += nb;
+    }
+}
+
+/// y += x W^T for f32 on a CPU with AVX-512, when n is a multiple of 16 (the latent widths):
+/// no packing (W^T is laid out at load, x is read in place). Returns false otherwise (the
+/// caller then uses the GEMM). Each output is the FMA chain over k in order.
+pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if n % 16 == 0 && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
+            assert!(x.len() >= rows * k && wt.len() == k * n && y.len() >= rows * n, "dense kernel buffer sizes");
+            // SAFETY: the CPU has AVX-512F and FMA; the sizes are checked.
+            unsafe { dense_f32_avx512(x, rows, k, wt, n, y) };
+            return true;
+        }
+    }
+    let _ = (x, rows, k, wt, n, y);
+    false
+}
+
+/// The exponential of f32 without libm: Cody-Waite reduction x = n ln 2 + r and Cephes's
+/// degree-6 polynomial for e^r (relative error within 2 ulp of the correctly rounded value on
+/// [-87.3, 88.4]), so that loops over it vectorise. Clamped to the finite range; NaN stays NaN.
+#[inline(always)]
+pub fn exp_f32(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // 1.5 * 2^23: adding and subtracting it rounds to the nearest integer
+    const ROUND: f32 = 12_582_912.0;
+    let x = x.clamp(-87.336_55, 88.376_26);
+    let t = x * LOG2E + ROUND;
+    let n = t - ROUND;
+    // n as an integer from the mantissa of t (a float-to-int conversion would not vectorise)
+    let ni = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32);
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let mut p = 1.987_569_1e-4f32;
+    p = p * r + 1.398_2e-3;
+    p = p * r + 8.333_452e-3;
+    p = p * r + 4.166_579_6e-2;
+    p = p * r + 1.666_666_5e-1;
+    p = p * r + 5.000_000_1e-1;
+    let e = p * r * r + r + 1.0;
+    // 2^n through the exponent bits (n in [-126, 127] after the clamp)
+    e * f32::from_bits((ni.wrapping_add(127) << 23) as u32)
+}
+
+#[inline(always)]
+fn silu_f32_lanes(y: &mut [f32]) {
+    for v in y.iter_mut() {
+        *v /= 1.0 + exp_f32(-*v);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn silu_f32_avx512(y: &mut [f32]) {
+    silu_f32_lanes(y)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn silu_f32_avx2(y: &mut [f32]) {
+    silu_f32_lanes(y)
+}
+
+/// SiLU x / (1 + e^-x) in place, f32, with [`exp_f32`].
+pub fn silu_f32(y: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { silu_f32_avx512(y) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has AVX2 and FMA.
+            return unsafe { silu_f32_avx2(y) };
+        }
+    }
+    silu_f32_lanes(y)
+}
+
+/// SiLU in place with the standard library's exponential (f64).
+pub fn silu_exact<T: Real>(y: &mut [T]) {
+    for v in y.iter_mut() {
+        *v = *v / (T::one() + (-*v).exp());
+    }
+}
+
+/// Independent partial sums of a LayerNorm row: lane l sums the elements l, l + LANES, ...
+const LANES: usize = 16;
+
+#[inline(always)]
+fn lane_sum<T: Real>(row: &[T], f: impl Fn(T) -> T) -> T {
+    let mut acc = [T::zero(); LANES];
+    let mut chunks = row.chunks_exact(LANES);
+    for c in &mut chunks {
+        for l in 0..LANES {
+            acc[l] += f(c[l]);
+        }
+    }
+    for (l, &v) in chunks.remainder().iter().enumerate() {
+        acc[l] += f(v);
+    }
+    acc.iter().fold(T::zero(), |a, &v| a + v)
+}
+
+#[inline(always)]
+fn layer_norm_lanes<T: Real>(h: &mut [T], width: usize, gamma: &[T], beta: &[T], eps: T) {
+    let n = T::from(width).unwrap();
+    for row in h.chunks_exact_mut(width) {
+        let mean = lane_sum(row, |x| x) / n;
+        let var = lane_sum(row, |x| (x - mean) * (x - mean)) / n;
+        let inv = T::one() / (var + eps).sqrt();
+        for ((x, &g), &b) in row.iter_mut().zip(gamma).zip(beta) {
+            *x = (*x - mean) * inv * g + b;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn layer_norm_avx512<T: Real>(h: &mut [T], width: usize, gamma: &[T], beta: &[T], eps: T) {
+    layer_norm_lanes(h, width, gamma, beta, eps)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn layer_norm_avx2<T: Real>(h: &mut [T], width: usize, gamma: &[T], beta: &[T], eps: T) {
+    layer_norm_lanes(h, width, gamma, beta, eps)
+}
+
+/// LayerNorm of every row of `h` [rows, width]: (x - mean) / sqrt(var + eps) gamma + beta, the
+/// variance biased as torch's.
+pub fn layer_norm<T: Real>(h: &mut [T], width: usize, gamma: &[T], beta: &[T], eps: T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { layer_norm_avx512(h, width, gamma, beta, eps) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has AVX2 and FMA.
+            return unsafe { layer_norm_avx2(h, width, gamma, beta, eps) };
+        }
+    }
+    layer_norm_lanes(h, width, gamma, beta, eps)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_f32_is_within_two_ulp_of_libm() {
+        let mut worst = 0.0f64;
+        for k in -87_000..88_000 {
+            let x = k as f32 * 1e-3 + 1.234e-4;
+            let (a, b) = (exp_f32(x) as f64, (x as f64).exp());
+            worst = worst.max(((a - b) / b).abs());
+        }
+        assert!(worst < 2.0 * f32::EPSILON as f64, "worst relative error {worst:e}");
+        assert!(exp_f32(f32::NAN).is_nan());
+        assert!(exp_f32(-1e4) > 0.0 && exp_f32(1e4).is_finite());
+    }
+
+    #[test]
+    fn kernels_equal_their_plain_definitions() {
+        // n = 19: the GEMM; 48, 64, 80: the f32 kernel's column blocks (where the CPU has it)
+        for n in [19, 48, 64, 80] {
+            kernels_at(37, 6, n);
+            kernels_at(9, 64, n);
+        }
+    }
+
+    fn kernels_at(rows: usize, k: usize, n: usize) {
+        let x: Vec<f32> = (0..rows * k).map(|i| ((i * 37 % 101) as f32 - 50.0) * 0.03).collect();
+        let w: Vec<f32> = (0..n * k).map(|i| ((i * 13 % 29) as f32 - 14.0) * 0.05).collect();
+        let b: Vec<f32> = (0..n).map(|i| i as f32 * 0.1 - 1.0).collect();
+        let mut y = vec![0f32; rows * n];
+        let wt: Vec<f32> = (0..k * n).map(|i| w[(i % n) * k + i / n]).collect();
+        dense(&x, rows, k, (&w, &wt), &b, &mut y);
+        for r in 0..rows {
+            for c in 0..n {
+                let want: f64 = b[c] as f64 + (0..k).map(|q| x[r * k + q] as f64 * w[c * k + q] as f64).sum::<f64>();
+                assert!((y[r * n + c] as f64 - want).abs() <= 1e-5 * (1.0 + want.abs()), "dense ({r}, {c})");
+            }
+        }
+        let mut s = y.clone();
+        silu_f32(&mut s);
+        for (a, v) in s.iter().zip(&y) {
+            let want = *v as f64 / (1.0 + (-*v as f64).exp());
+            assert!((*a as f64 - want).abs() <= 4.0 * f32::EPSILON as f64 * want.abs() + 1e-30, "silu({v}) = {a}, not {want}");
+        }
+        let (g, be): (Vec<f32>, Vec<f32>) = ((0..n).map(|i| 1.0 + i as f32 * 0.01).collect(), (0..n).map(|i| i as f32 * -0.02).collect());
+        let mut ln = y.clone();
+        layer_norm(&mut ln, n, &g, &be, 1e-5);
+        for r in 0..rows {
+            let row: Vec<f64> = y[r * n..(r + 1) * n].iter().map(|&v| v as f64).collect();
+            let mean = row.iter().sum::<f64>() / n as f64;
+            let var = row.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+            for c in 0..n {
+                let want = (row[c] - mean) / (var + 1e-5).sqrt() * g[c] as f64 + be[c] as f64;
+                assert!((ln[r * n + c] as f64 - want).abs() <= 1e-5 * (1.0 + want.abs()), "layer norm ({r}, {c})");
+            }
+        }
+    }
+}
