@@ -14,6 +14,9 @@ use lammps_gnn::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL};
 use lammps_gnn::eval::metrics::evaluate;
 use lammps_gnn::eval::rollout::window_errors;
 use lammps_gnn::model::file::store_accuracy_floor;
+use lammps_gnn::model::file::Weights;
+use lammps_gnn::model::kernels::gemm_probe;
+use lammps_gnn::model::network::{Network, Real, CHUNK};
 use lammps_gnn::model::Model;
 use lammps_gnn::train::data::{load, load_run, DataSet};
 use lammps_gnn::train::fit::{split, tch_forward, train};
@@ -102,6 +105,56 @@ fn selected<'a>(which: &str, s: &lammps_gnn::train::fit::Splits<'a>) -> (Vec<&'a
         "val" => (s.val.clone(), s.val_windows.clone()),
         _ => (s.test.clone(), s.test_windows.clone()),
     }
+}
+
+/// The median of `runs` timings of `f` [s].
+fn median_seconds(runs: usize, mut f: impl FnMut()) -> f64 {
+    let mut t: Vec<f64> = (0..runs)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+/// `bench`: the network's FLOPs counted from its architecture, its rate on a batch of data-set
+/// graphs with 1 and 2 threads, a plain GEMM of the same layer shapes measured in the same run
+/// (one thread), and the whole prediction (features to forces).
+fn bench<T: Real>(model: &Model, net: &Network<T>, g: &lammps_gnn::model::Graph, runs: usize) -> Result<(), String> {
+    let a = &model.meta.arch;
+    let (ne, nn) = (g.edge_i.len(), if a.message_passing > 0 { g.n_nodes } else { 0 });
+    let (me, mn) = a.macs();
+    let flops = 2.0 * (ne * me + nn * mn) as f64;
+    println!(
+        "bench: M = {}, H = {}, depth {}, {}: {} FLOP per contact, {} per node (linear layers); {ne} contacts, {nn} nodes: {:.3e} FLOP per pass",
+        a.message_passing, a.latent, a.depth, model.meta.dtype, 2 * me, 2 * mn, flops
+    );
+    let ex = model.edge_norm.apply(g.edge_x.view()).mapv(|v| T::from(v).unwrap());
+    let nx = model.node_norm.apply(g.node_x.view()).mapv(|v| T::from(v).unwrap());
+    let probe: f64 = a.pass_layers().iter().map(|&(edge, k, n)| gemm_probe::<T>(if edge { ne } else { nn }, k, n, CHUNK, runs)).sum();
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+        let t_net = median_seconds(runs, || {
+            pool.install(|| std::hint::black_box(net.forward(ex.view(), nx.view(), &g.edge_i, &g.edge_j, g.agg.as_deref())));
+        });
+        let t_pred = median_seconds(runs, || {
+            pool.install(|| std::hint::black_box(model.predict(g)));
+        });
+        let rate = flops / t_net / 1e9;
+        let probe_note = if threads == 1 {
+            format!("; GEMM probe of the same shapes {probe:.4} s = {:.1} GFLOP/s, network / probe {:.2}", flops / probe / 1e9, probe / t_net)
+        } else {
+            String::new()
+        };
+        println!(
+            "bench: {threads} thread(s): network {t_net:.4} s = {rate:.1} GFLOP/s{probe_note}; prediction (normalisation to forces) {t_pred:.4} s = {:.3e} contacts/s (medians of {runs})",
+            ne as f64 / t_pred
+        );
+    }
+    Ok(())
 }
 
 fn run(args: &[String]) -> Result<(), String> {
@@ -214,21 +267,10 @@ fn run(args: &[String]) -> Result<(), String> {
             let runs: usize = arg(args, "--runs").and_then(|s| s.parse().ok()).unwrap_or(5);
             let all: Vec<&LabelledGraph> = data.runs.iter().flat_map(|r| r.graphs.iter()).take(8).collect();
             let g = batch_labelled(&all).graph;
-            let ne = g.edge_i.len();
-            for threads in [1usize, 2] {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
-                let mut times: Vec<f64> = (0..runs)
-                    .map(|_| {
-                        let t = Instant::now();
-                        pool.install(|| std::hint::black_box(model.predict(&g)));
-                        t.elapsed().as_secs_f64()
-                    })
-                    .collect();
-                times.sort_by(|a, b| a.partial_cmp(b).unwrap());
-                let med = times[times.len() / 2];
-                println!("bench: {threads} thread(s): {ne} edges in {:.4} s (median of {runs}): {:.3e} edges/s", med, ne as f64 / med);
+            match &model.net {
+                Weights::F32(net) => bench(&model, net, &g, runs),
+                Weights::F64(net) => bench(&model, net, &g, runs),
             }
-            Ok(())
         }
         _ => Err("usage: gnn-train train|eval|calibrate|bench ... (see the source header)".into()),
     }

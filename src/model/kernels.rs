@@ -24,6 +24,30 @@ pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, w: (&[T], &[T]), b: &[T], 
     unsafe { T::gemm(rows, k, n, x.as_ptr(), k as isize, 1, w.as_ptr(), 1, k as isize, y.as_mut_ptr(), n as isize, 1) };
 }
 
+/// Seconds of plain GEMMs C += A B with A [rows, k], B [k, n], in blocks of `chunk` rows as the
+/// network runs them (the probe `gnn-train bench` compares the network with): the median of
+/// `reps` passes on fixed buffers, after one warm-up.
+pub fn gemm_probe<T: Real>(rows: usize, k: usize, n: usize, chunk: usize, reps: usize) -> f64 {
+    let a: Vec<T> = (0..rows * k).map(|i| T::from((i % 17) as f64 * 0.01).unwrap()).collect();
+    let b: Vec<T> = (0..k * n).map(|i| T::from((i % 13) as f64 * 0.01).unwrap()).collect();
+    let mut c = vec![T::zero(); rows * n];
+    let mut times = Vec::with_capacity(reps);
+    for r in 0..=reps {
+        let t = std::time::Instant::now();
+        for r0 in (0..rows).step_by(chunk.max(1)) {
+            let m = chunk.min(rows - r0);
+            // SAFETY: the buffers hold these row-major matrices.
+            unsafe { T::gemm(m, k, n, a.as_ptr().add(r0 * k), k as isize, 1, b.as_ptr(), n as isize, 1, c.as_mut_ptr().add(r0 * n), n as isize, 1) };
+        }
+        if r > 0 {
+            times.push(t.elapsed().as_secs_f64());
+        }
+    }
+    std::hint::black_box(&c);
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
 /// Rows per register block of the f32 kernel.
 const MR: usize = 4;
 

@@ -94,6 +94,30 @@ impl Architecture {
         v
     }
 
+    /// The linear layers of one forward pass as (per edge: true, per node: false; in, out), in
+    /// order; the processor's last node update is not run, so it is not listed.
+    pub fn pass_layers(&self) -> Vec<(bool, usize, usize)> {
+        let (h, m) = (self.latent, self.message_passing);
+        let mut v: Vec<(bool, usize, usize)> = self.layers(self.edge_in, h).into_iter().map(|(a, b)| (true, a, b)).collect();
+        if m > 0 {
+            v.extend(self.layers(self.node_in, h).into_iter().map(|(a, b)| (false, a, b)));
+        }
+        for step in 0..m {
+            v.extend(self.layers(3 * h, h).into_iter().map(|(a, b)| (true, a, b)));
+            if step + 1 < m {
+                v.extend(self.layers(2 * h, h).into_iter().map(|(a, b)| (false, a, b)));
+            }
+        }
+        v.extend(self.layers(h, self.out).into_iter().map(|(a, b)| (true, a, b)));
+        v
+    }
+
+    /// Multiply-adds of one forward pass per edge and per node, counted from its linear layers
+    /// (element-wise work, the gathers and the mean aggregation are not counted): (edge, node).
+    pub fn macs(&self) -> (usize, usize) {
+        self.pass_layers().iter().fold((0, 0), |(e, n), &(edge, a, b)| if edge { (e + a * b, n) } else { (e, n + a * b) })
+    }
+
     /// Names and shapes of all weight tensors ("dec.2.weight": [out, in], "dec.2.bias": [out],
     /// "edge_enc.norm.weight": [H], ...).
     pub fn weight_shapes(&self) -> Vec<(String, Vec<usize>)> {
@@ -141,7 +165,7 @@ pub struct Mlp<T> {
 pub const LAYER_NORM_EPS: f64 = 1e-5;
 
 /// Rows per rayon task (and per pass of the layers, so that a chunk's activations stay in cache).
-const CHUNK: usize = 1024;
+pub const CHUNK: usize = 1024;
 
 impl<T: Real> Mlp<T> {
     /// Width of the input and of the output.
