@@ -12,6 +12,7 @@ use crate::contact::ContactForces;
 /// # Safety
 /// `i` and `j` must be below the length of the output arrays.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn accumulate(i: usize, j: usize, nlocal: usize, factor_lj: f64, load: &ContactForces, dx: &Vec3, step: &StepSettings, out: &mut StepOutputs) {
     let f = [factor_lj * load.force[0], factor_lj * load.force[1], factor_lj * load.force[2]];
     let fi = out.f.get_unchecked_mut(i);

@@ -100,8 +100,8 @@ pub(crate) fn assert_equal_lengths(atoms: &AtomArrays, out: &StepOutputs) {
     assert!(
         atoms.v.len() == nall && atoms.omega.len() == nall && atoms.radius.len() == nall && atoms.rmass.len() == nall
             && atoms.type_.len() == nall && atoms.mask.len() == nall && atoms.tag.len() == nall
-            && out.f.len() == nall && out.torque.len() == nall && atoms.mass_rigid.is_none_or(|m| m.len() == nall)
-            && out.vatom.as_deref().is_none_or(|v| v.len() == nall),
+            && out.f.len() == nall && out.torque.len() == nall && atoms.mass_rigid.map_or(true, |m| m.len() == nall)
+            && out.vatom.as_deref().map_or(true, |v| v.len() == nall),
         "per-atom arrays of unequal length"
     );
 }

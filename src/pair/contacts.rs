@@ -49,6 +49,7 @@ pub(crate) unsafe fn pair_model<'m>(table: &'m TypePairTable, atoms: &AtomArrays
 /// # Safety
 /// As [`pair_model`].
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn analytic_contact<'m>(model: &'m ContactModel, sep: &Separation, atoms: &AtomArrays, i: usize, j: usize, factor_lj: f64, history: &mut [f64], history_update: bool, dt: f64) -> AnalyticContact<'m> {
     let state = pair_state(atoms, i, j);
     let g = contact_geometry(&state, sep, model.geometry);
