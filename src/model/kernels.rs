@@ -7,12 +7,11 @@
 
 use super::network::Real;
 
-/// y = x W^T + b for the `rows` rows of x [rows, k]; `w` = (W [n, k] (PyTorch layout), W^T
-/// [k, n]), y [rows, n]. The bias is the initial value of the accumulators.
-pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, w: (&[T], &[T]), b: &[T], y: &mut [T]) {
+/// y = x W^T + b for the `rows` rows of x [rows, k]; `wt` = W^T [k, n] row-major (W in the
+/// PyTorch layout [n, k]), y [rows, n]. The bias is the initial value of the accumulators.
+pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, wt: &[T], b: &[T], y: &mut [T]) {
     let n = b.len();
-    let (w, wt) = w;
-    assert!(x.len() >= rows * k && w.len() == n * k && wt.len() == n * k && y.len() >= rows * n, "dense layer buffer sizes");
+    assert!(x.len() >= rows * k && wt.len() == n * k && y.len() >= rows * n, "dense layer buffer sizes");
     for row in y[..rows * n].chunks_exact_mut(n) {
         row.copy_from_slice(b);
     }
@@ -21,7 +20,7 @@ pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, w: (&[T], &[T]), b: &[T], 
     }
     // y = 1 (x W^T) + 1 y
     // SAFETY: the sizes are checked above; strides describe row-major x, y and W^T.
-    unsafe { T::gemm(rows, k, n, x.as_ptr(), k as isize, 1, w.as_ptr(), 1, k as isize, y.as_mut_ptr(), n as isize, 1) };
+    unsafe { T::gemm(rows, k, n, x.as_ptr(), k as isize, 1, wt.as_ptr(), n as isize, 1, y.as_mut_ptr(), n as isize, 1) };
 }
 
 /// Seconds of plain GEMMs C += A B with A [rows, k], B [k, n], in blocks of `chunk` rows as the
@@ -293,7 +292,7 @@ mod tests {
         let b: Vec<f32> = (0..n).map(|i| i as f32 * 0.1 - 1.0).collect();
         let mut y = vec![0f32; rows * n];
         let wt: Vec<f32> = (0..k * n).map(|i| w[(i % n) * k + i / n]).collect();
-        dense(&x, rows, k, (&w, &wt), &b, &mut y);
+        dense(&x, rows, k, &wt, &b, &mut y);
         for r in 0..rows {
             for c in 0..n {
                 let want: f64 = b[c] as f64 + (0..k).map(|q| x[r * k + q] as f64 * w[c * k + q] as f64).sum::<f64>();

@@ -141,7 +141,7 @@ impl Architecture {
 pub struct Linear<T> {
     pub w: Array2<T>,
     pub b: Array1<T>,
-    /// W^T [in, out], row-major: the layout the f32 kernel reads (`kernels::dense`).
+    /// W^T [in, out], row-major: the layout the forward pass reads (`kernels::dense`).
     pub wt: Vec<T>,
 }
 
@@ -183,7 +183,7 @@ impl<T: Real> Mlp<T> {
         let mut k = self.n_in();
         for (li, l) in self.layers.iter().enumerate() {
             let n = l.w.nrows();
-            let (w, b) = ((l.w.as_slice().expect("standard layout"), &l.wt[..]), l.b.as_slice().expect("contiguous"));
+            let (w, b) = (&l.wt[..], l.b.as_slice().expect("contiguous"));
             if li == last {
                 let input = if li == 0 { x } else { &tmp[(li - 1) % 2][..rows * k] };
                 dense(input, rows, k, w, b, out);

@@ -49,6 +49,15 @@ fn abi<T>(msg: impl Into<String>) -> Result<T> {
     Err(GnnError::Abi(msg.into()))
 }
 
+/// The table once [`PairStyle::init`] has succeeded, else the refusal of `call` (a function of
+/// the two fields, so that callers can borrow the history mutably beside it).
+fn initialized_table<'t>(table: &'t Option<TypePairTable>, initialized: bool, call: &str) -> Result<&'t TypePairTable> {
+    match (table, initialized) {
+        (Some(t), true) => Ok(t),
+        _ => abi(format!("gnn_init must succeed before {call}")),
+    }
+}
+
 fn pool(threads: Threads) -> Result<Option<rayon::ThreadPool>> {
     threads.map(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| GnnError::Internal(e.to_string()))).transpose()
 }
@@ -99,14 +108,7 @@ impl PairStyle {
 
     /// Refuses a call that needs [`PairStyle::init`] to have succeeded.
     pub fn check_initialized(&self, call: &str) -> Result<()> {
-        self.initialized_table(call).map(|_| ())
-    }
-
-    fn initialized_table(&self, call: &str) -> Result<&TypePairTable> {
-        match (&self.table, self.initialized) {
-            (Some(t), true) => Ok(t),
-            _ => abi(format!("gnn_init must succeed before {call}")),
-        }
+        initialized_table(&self.table, self.initialized, call).map(|_| ())
     }
 
     /// Contacts that hold non-zero history (a scan of the storage: on request, not per step).
@@ -248,7 +250,7 @@ impl PairStyle {
     /// The largest stable timestep of these particles with their contact models (None: no
     /// particle's model has a limit).
     pub fn stable_timestep(&self, radius: &[f64], rmass: &[f64], type_: &[i32]) -> Result<Option<StableTimestep>> {
-        let table = self.initialized_table("gnn_stable_timestep")?;
+        let table = initialized_table(&self.table, self.initialized, "gnn_stable_timestep")?;
         Ok(stable_timestep(table.dense(), table.ntypes(), radius, rmass, type_))
     }
 
@@ -266,7 +268,7 @@ impl PairStyle {
     /// # Safety
     /// As [`super::compute_analytic`]; `i` and `j` below the length of the atom arrays.
     pub unsafe fn single(&mut self, atoms: &AtomArrays, list: &NeighborList, i: usize, j: usize, factor_lj: f64, dt: f64) -> Result<SinglePair> {
-        let table = self.table.as_ref().filter(|_| self.initialized).ok_or_else(|| GnnError::Abi("gnn_init must succeed before gnn_single".into()))?;
+        let table = initialized_table(&self.table, self.initialized, "gnn_single")?;
         Ok(single_pair(table, &mut self.history, atoms, list, i, j, factor_lj, dt, &mut self.single_hint))
     }
 
@@ -276,7 +278,7 @@ impl PairStyle {
     /// # Safety
     /// As [`super::compute_analytic`].
     pub unsafe fn compute(&mut self, call: &ForceCall, nprocs: i32, out: &mut StepOutputs) -> Result<ComputeReport> {
-        let table = self.table.as_ref().filter(|_| self.initialized).ok_or_else(|| GnnError::Abi("gnn_init must succeed before gnn_compute".into()))?;
+        let table = initialized_table(&self.table, self.initialized, "gnn_compute")?;
         let history = &mut self.history;
         let stats = match &mut self.learned {
             Some(l) => {
