@@ -1,8 +1,16 @@
-//! Allocations of pair gnn none's force call in the steady state, counted by a global
-//! allocator: after the first call on a neighbour list (which lays out the contact history),
-//! a force call allocates nothing.
+//! Allocations of a force call in the steady state, counted by a global allocator: after the
+//! first call on a neighbour list (which lays out the contact history and sizes the learned
+//! model's buffers), a force call of pair gnn none and of a per-contact learned model allocates
+//! nothing.
 
 use lammps_gnn::contact::vec3::Vec3;
+use lammps_gnn::model::envelope::Envelope;
+use lammps_gnn::model::features::{EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
+use lammps_gnn::model::file::{save_model, ModelMeta, ModelParts};
+use lammps_gnn::model::network::Architecture;
+use lammps_gnn::model::normalization::{Normalizer, OutputScale};
+use ndarray::Array1;
+use std::collections::BTreeMap;
 use lammps_gnn::pair::style::PairStyle;
 use lammps_gnn::pair::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -30,49 +38,158 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static COUNTING: Counting = Counting;
 
-#[test]
-fn a_steady_force_call_of_pair_gnn_none_allocates_nothing() {
-    // a 4 x 4 x 4 lattice of spheres of radius 0.5 mm at spacing 0.99 mm: every neighbour pair
-    // overlaps; a half list by brute force
-    let n = 4;
-    let mut x: Vec<Vec3> = Vec::new();
-    for i in 0..n {
-        for j in 0..n {
-            for k in 0..n {
-                x.push([i as f64 * 0.99e-3, j as f64 * 0.99e-3, k as f64 * 0.99e-3]);
+
+const HERTZ: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+
+/// A per-contact model (M = 0, latent 16) with deterministic pseudo-random weights, whose
+/// envelope admits the separating contacts only (v_n >= 0), in `dtype` (f32: an f64 model's
+/// layers go through matrixmultiply's GEMM, which allocates its packing buffers).
+fn per_contact_model(path: &std::path::Path, dtype: &str) {
+    let arch = Architecture { latent: 16, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
+    let mut state = 12345u64;
+    let mut rnd = move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((state >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.8
+    };
+    let weights = arch.weight_shapes().into_iter().map(|(n, s)| {
+        let len = s.iter().product();
+        let v = if n.ends_with("norm.weight") { vec![1.0; len] } else { (0..len).map(|_| rnd()).collect() };
+        (n, s, v)
+    }).collect();
+    let meta = ModelMeta {
+        arch,
+        dtype: dtype.into(),
+        dim: 3,
+        units: "si".into(),
+        friction: true,
+        edge_features: EDGE_FEATURES_FRICTION.iter().map(|s| s.to_string()).collect(),
+        node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
+        outputs: OUTPUTS_FRICTION.iter().map(|s| s.to_string()).collect(),
+        basis_eps: [1e-3, 1e-3],
+        analytic: HERTZ.into(),
+        dt: 1e-7,
+        integrator: "velocity Verlet (fix nve/sphere)".into(),
+        rollout: None,
+        accuracy_floor: None,
+        noise: 0.0,
+        dataset_manifest_sha256: "0".repeat(64),
+        code_version: "test".into(),
+        train_config: String::new(),
+        metrics: BTreeMap::new(),
+    };
+    let (mut min, max) = (Array1::from_elem(6, -1e9), Array1::from_elem(6, 1e9));
+    min[1] = 0.0;
+    let parts = ModelParts {
+        meta,
+        weights,
+        edge_norm: Normalizer { mean: Array1::zeros(6), std: Array1::from_elem(6, 0.01) },
+        node_norm: Normalizer { mean: Array1::zeros(2), std: Array1::ones(2) },
+        out: OutputScale { shift: Array1::zeros(3), scale: Array1::from_elem(3, 1e-3) },
+        envelope: Envelope { min, max },
+    };
+    save_model(path, &parts).unwrap();
+}
+
+/// A cubic lattice of n^3 spheres of radius 0.5 mm at spacing 0.99 mm (every nearest-neighbour
+/// pair overlaps) with varied velocities and spins, and its half list by brute force.
+struct Lattice {
+    x: Vec<Vec3>,
+    v: Vec<Vec3>,
+    omega: Vec<Vec3>,
+    radius: Vec<f64>,
+    rmass: Vec<f64>,
+    type_: Vec<i32>,
+    tag: Vec<i32>,
+    mask: Vec<i32>,
+    neigh: Vec<Vec<i32>>,
+}
+
+impl Lattice {
+    fn new(n: usize) -> Lattice {
+        let mut x: Vec<Vec3> = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    x.push([i as f64 * 0.99e-3, j as f64 * 0.99e-3, k as f64 * 0.99e-3]);
+                }
             }
         }
+        let na = x.len();
+        let v: Vec<Vec3> = (0..na).map(|a| [1e-3 * (a % 3) as f64, -1e-3 * (a % 5) as f64, 0.0]).collect();
+        let omega: Vec<Vec3> = (0..na).map(|a| [0.0, 0.0, 10.0 * (a % 2) as f64]).collect();
+        let neigh: Vec<Vec<i32>> = (0..na).map(|a| ((a + 1)..na).filter(|&b| (0..3).map(|d| (x[a][d] - x[b][d]).powi(2)).sum::<f64>() < 1.1e-6).map(|b| b as i32).collect()).collect();
+        Lattice { x, v, omega, radius: vec![0.5e-3; na], rmass: vec![1.3e-6; na], type_: vec![1; na], tag: (1..=na as i32).collect(), mask: vec![0; na], neigh }
     }
-    let na = x.len();
-    let v: Vec<Vec3> = (0..na).map(|a| [1e-3 * (a % 3) as f64, -1e-3 * (a % 5) as f64, 0.0]).collect();
-    let omega: Vec<Vec3> = (0..na).map(|a| [0.0, 0.0, 10.0 * (a % 2) as f64]).collect();
-    let (radius, rmass) = (vec![0.5e-3; na], vec![1.3e-6; na]);
-    let (type_, tag, mask) = (vec![1; na], (1..=na as i32).collect::<Vec<_>>(), vec![0; na]);
-    let neigh: Vec<Vec<i32>> = (0..na).map(|a| ((a + 1)..na).filter(|&b| (0..3).map(|d| (x[a][d] - x[b][d]).powi(2)).sum::<f64>() < 1.1e-6).map(|b| b as i32).collect()).collect();
-    let ilist: Vec<i32> = (0..na as i32).collect();
-    let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
-    let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
-    assert!(numneigh.iter().sum::<i32>() > 100, "a packed lattice");
 
+    /// Allocations of each of `calls` force calls of `style` on the lattice (one list build),
+    /// and the counts of the last call (pairs in contact, fallbacks).
+    fn allocations_per_call(&self, style: &mut PairStyle, calls: usize) -> (Vec<usize>, u64, u64) {
+        let na = self.x.len();
+        let ilist: Vec<i32> = (0..na as i32).collect();
+        let numneigh: Vec<i32> = self.neigh.iter().map(|l| l.len() as i32).collect();
+        let firstneigh: Vec<*const i32> = self.neigh.iter().map(|l| l.as_ptr()).collect();
+        let (mut f, mut torque, mut virial) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6]);
+        let (mut counts, mut contacts, mut fallback) = (vec![], 0, 0);
+        for call in 0..calls {
+            let atoms = AtomArrays { nlocal: na, x: &self.x, v: &self.v, omega: &self.omega, radius: &self.radius, rmass: &self.rmass, type_: &self.type_, tag: &self.tag, mask: &self.mask, freeze_groupbit: 0, mass_rigid: None };
+            let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+            let step = StepSettings { dt: 1e-7, history_update: call > 0, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
+            let fc = ForceCall { atoms, list, step };
+            let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
+            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            // SAFETY: firstneigh points to numneigh valid indices below na for every atom.
+            let r = unsafe { style.compute(&fc, 1, &mut out) }.unwrap();
+            counts.push(ALLOCATIONS.load(Ordering::Relaxed) - before);
+            assert_eq!(r.stats.walk.contacts, numneigh.iter().sum::<i32>() as u64, "every listed pair touches");
+            (contacts, fallback) = (r.stats.walk.contacts, r.stats.fallback);
+        }
+        (counts, contacts, fallback)
+    }
+}
+
+fn analytic_style() -> PairStyle {
     let mut style = PairStyle::default();
     style.set_ntypes(1).unwrap();
-    let words: Vec<&str> = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5".split(' ').collect();
+    let words: Vec<&str> = HERTZ.split(' ').collect();
     style.pair_coeff(1, 1, 1, 1, &words).unwrap();
+    style
+}
+
+/// One test, so that no other test's threads (a pool's workers ending, say) allocate while a
+/// call is counted; every pair style lives to the end.
+#[test]
+fn steady_force_calls_allocate_nothing() {
+    let mut styles = Vec::new();
+
+    // pair gnn none
+    let lattice = Lattice::new(4);
+    let mut style = analytic_style();
     style.init().unwrap();
-    let (mut f, mut torque, mut virial) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6]);
-    let mut counts = vec![];
-    for call in 0..5 {
-        let atoms = AtomArrays { nlocal: na, x: &x, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None };
-        let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
-        let step = StepSettings { dt: 1e-7, history_update: call > 0, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
-        let fc = ForceCall { atoms, list, step };
-        let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
-        // SAFETY: firstneigh points to numneigh valid indices below na for every atom.
-        let r = unsafe { style.compute(&fc, 1, &mut out) }.unwrap();
-        counts.push(ALLOCATIONS.load(Ordering::Relaxed) - before);
-        assert_eq!(r.stats.walk.contacts, numneigh.iter().sum::<i32>() as u64, "every listed pair touches");
-    }
+    let (counts, contacts, _) = lattice.allocations_per_call(&mut style, 5);
+    assert!(contacts > 100, "a packed lattice");
     assert!(counts[0] > 0, "the first call lays out the history: {counts:?}");
-    assert_eq!(&counts[1..], &[0, 0, 0, 0], "allocations per force call after the first: {counts:?}");
+    assert_eq!(&counts[1..], &[0, 0, 0, 0], "pair gnn none: allocations per force call after the first: {counts:?}");
+    styles.push(style);
+
+    // a per-contact model on 8^3 spheres: 1344 contacts, more than one chunk of the network
+    // (1024 rows), so that the parallel path runs too; the envelope sends the approaching
+    // contacts to the fallback
+    let lattice = Lattice::new(8);
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/lammps-tests/allocations");
+    std::fs::create_dir_all(&dir).unwrap();
+    for threads in [1, 2] {
+        let path = dir.join("m0_f32.gnn");
+        per_contact_model(&path, "f32");
+        let mut style = analytic_style();
+        style.load_model(&path).unwrap();
+        style.set_option("threads", threads as f64).unwrap();
+        style.set_option("margin", 0.0).unwrap();
+        style.init().unwrap();
+        let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10);
+        assert!(contacts > 1024, "more contacts than one chunk: {contacts}");
+        assert!(fallback > 0 && fallback < contacts, "some contacts fall back, not all: {fallback} of {contacts}");
+        assert!(counts[0] > 0, "{threads} threads: the first call sizes the buffers: {counts:?}");
+        assert!(counts[1..].iter().all(|&c| c == 0), "per-contact model, {threads} threads: allocations per force call after the first: {counts:?}");
+        styles.push(style);
+    }
 }

@@ -114,16 +114,31 @@ unsafe fn dense_f32_avx512(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usiz
     }
 }
 
-/// y += x W^T for f32 on a CPU with AVX-512, when n is a multiple of 16 (the latent widths):
-/// no packing (W^T is laid out at load, x is read in place). Returns false otherwise (the
-/// caller then uses the GEMM). Each output is the FMA chain over k in order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: &[f32], y: &mut [f32]) {
+    columns_f32::<NB>(x, rows, k, wt.as_ptr(), NB, y.as_mut_ptr())
+}
+
+/// y += x W^T for f32 on a CPU with AVX-512, when n is a multiple of 16 (the latent widths) or
+/// 1 to 4 (the decoder's outputs): no packing (W^T is laid out at load, x is read in place),
+/// no allocation. Returns false otherwise (the caller then uses the GEMM). Each output is the
+/// FMA chain over k in order.
 pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        if n % 16 == 0 && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
+        if (n % 16 == 0 || n <= 4) && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
             assert!(x.len() >= rows * k && wt.len() == k * n && y.len() >= rows * n, "dense kernel buffer sizes");
             // SAFETY: the CPU has AVX-512F and FMA; the sizes are checked.
-            unsafe { dense_f32_avx512(x, rows, k, wt, n, y) };
+            unsafe {
+                match n {
+                    1 => dense_f32_narrow_avx512::<1>(x, rows, k, wt, y),
+                    2 => dense_f32_narrow_avx512::<2>(x, rows, k, wt, y),
+                    3 => dense_f32_narrow_avx512::<3>(x, rows, k, wt, y),
+                    4 => dense_f32_narrow_avx512::<4>(x, rows, k, wt, y),
+                    _ => dense_f32_avx512(x, rows, k, wt, n, y),
+                }
+            }
             return true;
         }
     }
@@ -279,8 +294,9 @@ mod tests {
 
     #[test]
     fn kernels_equal_their_plain_definitions() {
-        // n = 19: the GEMM; 48, 64, 80: the f32 kernel's column blocks (where the CPU has it)
-        for n in [19, 48, 64, 80] {
+        // n = 19: the GEMM; 48, 64, 80: the f32 kernel's column blocks, 1 and 3 its narrow
+        // outputs (where the CPU has it)
+        for n in [1, 3, 19, 48, 64, 80] {
             kernels_at(37, 6, n);
             kernels_at(9, 64, n);
         }

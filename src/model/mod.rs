@@ -5,6 +5,7 @@
 //! receptive field of the contacts that can take a learned force ([`receptive`]). Nothing here
 //! reads a data set: evaluation is in `crate::eval`, training (feature `train`) in `crate::train`.
 
+pub mod batch;
 pub mod envelope;
 pub mod features;
 pub mod file;

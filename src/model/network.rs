@@ -206,18 +206,43 @@ impl<T: Real> Mlp<T> {
     /// Forward pass over the rows of `x` [rows, in] -> [rows, out], in parallel chunks.
     pub fn forward(&self, x: ArrayView2<T>) -> Array2<T> {
         let x = x.as_standard_layout();
-        let (rows, nin, nout) = (x.nrows(), self.n_in(), self.n_out());
-        let xs = x.as_slice().expect("standard layout");
-        let mut out = vec![T::zero(); rows * nout];
-        if rows <= CHUNK {
-            self.forward_chunk(xs, rows, &mut out, &mut [Vec::new(), Vec::new()]);
-        } else {
-            out.par_chunks_mut(CHUNK * nout).zip(xs.par_chunks(CHUNK * nin)).for_each(|(o, xi)| {
-                self.forward_chunk(xi, xi.len() / nin, o, &mut [Vec::new(), Vec::new()]);
-            });
-        }
+        let (rows, nout) = (x.nrows(), self.n_out());
+        let mut out = Vec::new();
+        self.forward_into(x.as_slice().expect("standard layout"), rows, &mut out, &mut Vec::new());
         Array2::from_shape_vec((rows, nout), out).expect("rows x n_out values")
     }
+
+    /// Forward pass over `rows` rows of `x` [rows, in] into `out` [rows, out], in parallel
+    /// chunks of [`CHUNK`] rows, each with its pair of hidden-layer buffers in `hidden`: once the
+    /// buffers have grown to a call's size, a call of that size or smaller allocates nothing.
+    pub fn forward_into(&self, x: &[T], rows: usize, out: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>) {
+        let (nin, nout) = (self.n_in(), self.n_out());
+        assert!(x.len() >= rows * nin, "{rows} rows of {nin} inputs");
+        // every value is written by the output layer (bias, then the product)
+        out.resize(rows * nout, T::zero());
+        let chunks = rows.div_ceil(CHUNK).max(1);
+        if hidden.len() < chunks {
+            hidden.resize_with(chunks, Default::default);
+        }
+        if rows <= CHUNK {
+            self.forward_chunk(&x[..rows * nin], rows, out, &mut hidden[0]);
+        } else {
+            out.par_chunks_mut(CHUNK * nout).zip(x[..rows * nin].par_chunks(CHUNK * nin)).zip(hidden.par_iter_mut()).for_each(|((o, xi), tmp)| {
+                self.forward_chunk(xi, xi.len() / nin, o, tmp);
+            });
+        }
+    }
+}
+
+/// Buffers of a per-contact forward pass ([`Network::forward_edges_into`]), kept from one call
+/// to the next.
+#[derive(Debug, Default)]
+pub struct EdgePassBuffers<T> {
+    /// Edge latents [rows, H].
+    latent: Vec<T>,
+    /// Normalised outputs [rows, out].
+    pub out: Vec<T>,
+    hidden: Vec<[Vec<T>; 2]>,
 }
 
 /// The network with its weights.
@@ -250,6 +275,17 @@ impl<T: Real> Network<T> {
             mlps.push(Mlp { layers, norm });
         }
         Ok(Network { arch, mlps })
+    }
+
+    /// The per-contact network (M = 0: the edge encoder, then the decoder) on `rows` rows of
+    /// normalised edge features `x` [rows, edge_in]; the normalised outputs [rows, out] are left
+    /// in `buf.out`. The same numbers as [`Network::forward`], without allocating once `buf` has
+    /// grown to the size of a call.
+    pub fn forward_edges_into(&self, x: &[T], rows: usize, buf: &mut EdgePassBuffers<T>) {
+        assert_eq!(self.arch.message_passing, 0, "a per-contact pass needs a network without message passing");
+        let (enc, dec) = (&self.mlps[0], &self.mlps[1]);
+        enc.forward_into(x, rows, &mut buf.latent, &mut buf.hidden);
+        dec.forward_into(&buf.latent, rows, &mut buf.out, &mut buf.hidden);
     }
 
     /// Forward pass: normalised edge features [E, edge_in], node features [N, node_in] and the

@@ -28,6 +28,12 @@ impl Normalizer {
     pub fn apply(&self, x: ArrayView2<f64>) -> Array2<f64> {
         (&x - &self.mean) / &self.std
     }
+
+    /// The normalised value of `v` in column `k` (the same arithmetic as [`Normalizer::apply`]).
+    #[inline]
+    pub fn apply_one(&self, k: usize, v: f64) -> f64 {
+        (v - self.mean[k]) / self.std[k]
+    }
 }
 
 /// Output scales: y = out * scale + shift (shift only on the normal component), from the
@@ -43,8 +49,14 @@ impl OutputScale {
     pub fn to_outputs(&self, out: &mut Array2<f64>) {
         for mut row in out.rows_mut() {
             for k in 0..row.len() {
-                row[k] = row[k] * self.scale[k] + self.shift[k];
+                row[k] = self.to_output(k, row[k]);
             }
         }
+    }
+
+    /// The output `k` of one normalised network output `v`.
+    #[inline]
+    pub fn to_output(&self, k: usize, v: f64) -> f64 {
+        v * self.scale[k] + self.shift[k]
     }
 }

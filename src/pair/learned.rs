@@ -12,15 +12,16 @@
 
 use super::accumulate::accumulate;
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{for_each_contact, AnalyticContact, StepStats};
+use super::contacts::{for_each_contact, StepStats};
 use super::table::TypePairTable;
 use crate::contact::vec3::*;
-use crate::contact::ContactForces;
+use crate::contact::{ContactForces, ContactGeometry};
 use crate::history::ContactHistory;
-use crate::model::features::{edge_features, n_edge_features, EDGE_DELTA_OVER_R};
+use crate::model::batch::ContactBatch;
+use crate::model::features::{edge_features, n_edge_features, EdgeFrame, EDGE_DELTA_OVER_R};
 use crate::model::graph::{node_features, Graph};
 use crate::model::Model;
-use ndarray::Array2;
+use ndarray::{Array2, ArrayView1};
 use rustc_hash::FxHashMap;
 use std::time::Instant;
 
@@ -63,13 +64,22 @@ pub struct LearnedStats {
     pub shadow_max: f64,
 }
 
-/// What the learned loop keeps from one force call to the next.
+/// What the learned loop keeps from one force call to the next: the ghost-to-node map and the
+/// buffers of every phase, so that a steady call of a per-contact model allocates nothing.
 #[derive(Debug, Default)]
 pub struct LearnedScratch {
     /// The graph node of every atom (on one rank a ghost is the owned atom with its ID), and the
     /// (list build, nlocal, nall, one rank) it was made for: ghosts change only with the list.
     node_of: Vec<u32>,
     node_of_for: Option<(i64, usize, usize, bool)>,
+    /// The touching contacts of the call, in list order.
+    contacts: Vec<Contact>,
+    /// Per-contact model (M = 0): the eligible contacts' normalised features and the network.
+    batch: ContactBatch,
+    /// Message passing (M > 0): every contact's raw edge features [contacts, edge_in], and the
+    /// predicted (F_ntot, F_t) of each contact (NaN where none was needed).
+    edge_x: Vec<f64>,
+    pred: Vec<(f64, Vec3)>,
 }
 
 impl LearnedScratch {
@@ -94,18 +104,36 @@ impl LearnedScratch {
     }
 }
 
+/// Marks a contact that takes no learned force (outside the envelope or below the floor).
+const NOT_ELIGIBLE: u32 = u32::MAX;
+
 /// A touching contact as the analytic pass leaves it for the network and the trust checks.
-struct Contact<'m> {
-    analytic: AnalyticContact<'m>,
-    /// The tangential history xi the learned force takes [length] (0 without history).
-    xi: Vec3,
-    /// Force scale F_s of the contact's analytic normal model [force].
-    fs: f64,
+#[derive(Clone, Copy, Debug)]
+struct Contact {
+    /// Atom indices (owned i, owned or ghost j) and special-bond weight.
+    i: usize,
+    j: usize,
+    factor_lj: f64,
+    g: ContactGeometry,
+    /// The analytic force (the fallback) and the friction coefficient of the pair's model.
+    analytic: ContactForces,
+    mu: f64,
+    /// The frame in which the network's outputs become a force.
+    frame: EdgeFrame,
+    /// Row in the per-contact batch (M = 0), or 0 (M > 0); [`NOT_ELIGIBLE`] when the contact
+    /// may not take a learned force.
+    row: u32,
+}
+
+impl Contact {
+    fn eligible(&self) -> bool {
+        self.row != NOT_ELIGIBLE
+    }
 }
 
 /// Computes every contact with the learned model and its analytic fallback, in three phases:
-/// the analytic pass ([`analytic_pass`]), the graph ([`contact_graph`]) and the network, and
-/// trust, fallback and accumulation ([`trust_and_accumulate`]).
+/// the analytic pass with the features and the envelope ([`analytic_pass`]), the network
+/// ([`predict`]), and trust, fallback and accumulation ([`trust_and_accumulate`]).
 ///
 /// # Safety
 /// As [`super::compute_analytic`].
@@ -120,107 +148,114 @@ pub unsafe fn compute_learned(
     call: &ForceCall,
     out: &mut StepOutputs,
 ) -> LearnedStats {
-    let (contacts, walk) = analytic_pass(table, history, call, out);
+    let walk = analytic_pass(table, history, model, trust, scratch, call, out);
     let mut stats = LearnedStats { walk, ..Default::default() };
-    let (atoms, step) = (&call.atoms, &call.step);
-    let node_of = scratch.node_of(atoms, call.list.build, single_rank);
-    let (graph, eligible) = contact_graph(&contacts, model, trust, single_rank, node_of, atoms, step);
     let t0 = Instant::now();
-    let pred = model.predict_needed(&graph, &eligible);
+    predict(model, single_rank, scratch, call);
     stats.inference_seconds = t0.elapsed().as_secs_f64();
-    trust_and_accumulate(&contacts, &pred, &eligible, model.meta.friction, trust, atoms.nlocal, step, out, &mut stats);
+    trust_and_accumulate(scratch, model, trust, call.atoms.nlocal, &call.step, out, &mut stats);
     stats
 }
 
 /// Phase 1: every touching contact evaluated by its analytic model, which also advances the
-/// contact history (so a contact can move between learned and analytic at any step).
-unsafe fn analytic_pass<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> (Vec<Contact<'m>>, StepStats) {
-    let mut contacts = Vec::new();
-    let walk = for_each_contact(table, history, call, out, |c, hist, _| {
+/// contact history (so a contact can move between learned and analytic at any step), with its
+/// features and whether it may take a learned force: inside the envelope widened by the margin
+/// and, with `load_floor`, at or above the model's accuracy floor. A per-contact model's
+/// eligible contacts go into the batch as they are found.
+unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, model: &Model, trust: &TrustSettings, scratch: &mut LearnedScratch, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    let friction = model.meta.friction;
+    let per_contact = model.meta.arch.message_passing == 0;
+    let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
+    let nf = n_edge_features(friction);
+    let LearnedScratch { contacts, batch, edge_x, .. } = scratch;
+    contacts.clear();
+    batch.clear();
+    edge_x.clear();
+    for_each_contact(table, history, call, out, |c, hist, _| {
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
         // hold (x, v, stored history) and from which the analytic force follows exactly
         let xi = if hist.len() >= 3 { [hist[0], hist[1], hist[2]] } else { [0.0; 3] };
-        contacts.push(Contact { analytic: *c, xi, fs: c.model.normal.force_scale(c.g.reff) });
-    });
-    (contacts, walk)
+        let mut raw = [0.0; 6];
+        let raw = &mut raw[..nf];
+        let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
+        let eligible = model.envelope.contains(ArrayView1::from(&raw[..]), trust.margin) && raw[EDGE_DELTA_OVER_R] >= floor;
+        let row = match (eligible, per_contact) {
+            (false, _) => NOT_ELIGIBLE,
+            (true, true) => batch.push(model, raw) as u32,
+            (true, false) => 0,
+        };
+        if !per_contact {
+            edge_x.extend_from_slice(raw);
+        }
+        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), frame, row });
+    })
 }
 
-/// Phase 2: the contact graph (nodes are particles; on one rank a ghost is the owned atom with
-/// its ID) with its features, and which contacts may take a learned force: inside the envelope
-/// widened by the margin and, with `load_floor`, at or above the model's accuracy floor.
-fn contact_graph(contacts: &[Contact], model: &Model, trust: &TrustSettings, single_rank: bool, node_of: &[u32], atoms: &AtomArrays, step: &StepSettings) -> (Graph, Vec<bool>) {
-    let nall = atoms.x.len();
-    let friction = model.meta.friction;
-    let nf = n_edge_features(friction);
-    let mut edge_x = Array2::zeros((contacts.len(), nf));
-    let mut frames = Vec::with_capacity(contacts.len());
-    let (mut ei, mut ej) = (Vec::with_capacity(contacts.len()), Vec::with_capacity(contacts.len()));
-    for (k, c) in contacts.iter().enumerate() {
-        let row = edge_x.row_mut(k).into_slice().expect("rows of a standard-layout array are contiguous");
-        frames.push(edge_features(&c.analytic.g, friction.then_some(&c.xi), c.fs, row));
-        ei.push(node_of[c.analytic.i]);
-        ej.push(node_of[c.analytic.j]);
+/// Phase 2: the network. A per-contact model runs on its batch; a message-passing one on the
+/// contact graph (nodes are particles; on one rank a ghost is the owned atom with its ID),
+/// restricted to the receptive field of the eligible contacts.
+fn predict(model: &Model, single_rank: bool, scratch: &mut LearnedScratch, call: &ForceCall) {
+    if model.meta.arch.message_passing == 0 {
+        scratch.batch.run(model);
+        return;
     }
+    let (atoms, step) = (&call.atoms, &call.step);
+    let node_of = scratch.node_of(atoms, call.list.build, single_rank).to_vec();
+    let contacts = &scratch.contacts;
+    let ne = contacts.len();
+    let ei: Vec<u32> = contacts.iter().map(|c| node_of[c.i]).collect();
+    let ej: Vec<u32> = contacts.iter().map(|c| node_of[c.j]).collect();
     // newton off lists a contact across a periodic boundary twice (once from each owner):
     // it sends its messages once
-    let agg: Option<Vec<bool>> = (!step.newton_pair && single_rank)
-        .then(|| contacts.iter().map(|c| c.analytic.j < atoms.nlocal || atoms.tag[c.analytic.i] < atoms.tag[c.analytic.j]).collect());
+    let agg: Option<Vec<bool>> = (!step.newton_pair && single_rank).then(|| contacts.iter().map(|c| c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j]).collect());
+    let nall = atoms.x.len();
     let node_x = node_features(nall, &ei, &ej, atoms.radius, agg.as_deref());
-    let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames, agg };
-    // contacts outside the envelope or below the accuracy floor fall back whatever the network
-    // says: it runs on the receptive field of the others only
-    let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
-    let mut eligible = model.inside_envelope(&graph, trust.margin);
-    for (k, e) in eligible.iter_mut().enumerate() {
-        *e &= graph.edge_x[[k, EDGE_DELTA_OVER_R]] >= floor;
-    }
-    (graph, eligible)
+    let edge_x = Array2::from_shape_vec((ne, n_edge_features(model.meta.friction)), scratch.edge_x.clone()).expect("one row of features per contact");
+    let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames: contacts.iter().map(|c| c.frame).collect(), agg };
+    let eligible: Vec<bool> = contacts.iter().map(Contact::eligible).collect();
+    let pred = model.predict_needed(&graph, &eligible);
+    scratch.pred.clear();
+    scratch.pred.extend(pred.into_iter().map(|p| p.unwrap_or((f64::NAN, [f64::NAN; 3]))));
 }
 
 /// Phase 3: each contact takes its learned force unless it is untrusted (not eligible, a
 /// non-finite prediction, above the Coulomb bound, above `max_ratio` times the analytic force),
 /// then its force goes into LAMMPS's arrays.
-#[allow(clippy::too_many_arguments)]
-unsafe fn trust_and_accumulate(
-    contacts: &[Contact],
-    pred: &[Option<(f64, Vec3)>],
-    eligible: &[bool],
-    friction: bool,
-    trust: &TrustSettings,
-    nlocal: usize,
-    step: &StepSettings,
-    out: &mut StepOutputs,
-    stats: &mut LearnedStats,
-) {
+unsafe fn trust_and_accumulate(scratch: &LearnedScratch, model: &Model, trust: &TrustSettings, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
+    let friction = model.meta.friction;
+    let per_contact = model.meta.arch.message_passing == 0;
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
-    for (k, c) in contacts.iter().enumerate() {
-        let a = &c.analytic;
-        let (fnl, ftl) = pred[k].unwrap_or((f64::NAN, [f64::NAN; 3]));
-        let learned = ContactForces::from_normal_tangential(fnl, ftl, &a.g);
+    for (k, c) in scratch.contacts.iter().enumerate() {
+        let (fnl, ftl) = match (c.eligible(), per_contact) {
+            (false, _) => (f64::NAN, [f64::NAN; 3]),
+            (true, true) => scratch.batch.force(model, c.row as usize, &c.frame),
+            (true, false) => scratch.pred[k],
+        };
+        let learned = ContactForces::from_normal_tangential(fnl, ftl, &c.g);
         let mut trusted = true;
-        if !eligible[k] {
+        if !c.eligible() {
             stats.outside_envelope += 1;
             trusted = false;
         } else if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
             stats.non_finite += 1;
             trusted = false;
-        } else if friction && len3(&ftl) > (1.0 + trust.coulomb_tol) * a.model.tangential.mu() * fnl.abs() + 1e-300 {
+        } else if friction && len3(&ftl) > (1.0 + trust.coulomb_tol) * c.mu * fnl.abs() + 1e-300 {
             stats.coulomb += 1;
             trusted = false;
-        } else if len3(&learned.force) > trust.max_ratio * len3(&a.forces.force).max(1e-300) {
+        } else if len3(&learned.force) > trust.max_ratio * len3(&c.analytic.force).max(1e-300) {
             stats.too_large += 1;
             trusted = false;
         }
         if !trusted {
             stats.fallback += 1;
         } else if trust.shadow {
-            let d = len3(&sub3(&learned.force, &a.forces.force)) / len3(&a.forces.force).max(1e-300);
+            let d = len3(&sub3(&learned.force, &c.analytic.force)) / len3(&c.analytic.force).max(1e-300);
             dev_sum += d;
             dev_n += 1;
             stats.shadow_max = stats.shadow_max.max(d);
         }
-        accumulate(a.i, a.j, nlocal, a.factor_lj, if trusted { &learned } else { &a.forces }, &a.g.dx, step, out);
+        accumulate(c.i, c.j, nlocal, c.factor_lj, if trusted { &learned } else { &c.analytic }, &c.g.dx, step, out);
     }
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;

@@ -58,8 +58,14 @@ fn initialized_table<'t>(table: &'t Option<TypePairTable>, initialized: bool, ca
     }
 }
 
+/// A pool of `threads` threads (None: rayon's global pool), returned once every thread runs: a
+/// worker lays out its task queue when it starts, which would otherwise fall into some later
+/// force call.
 fn pool(threads: Threads) -> Result<Option<rayon::ThreadPool>> {
-    threads.map(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| GnnError::Internal(e.to_string()))).transpose()
+    let Some(n) = threads else { return Ok(None) };
+    let p = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| GnnError::Internal(e.to_string()))?;
+    p.broadcast(|_| ());
+    Ok(Some(p))
 }
 
 /// A closure run on a rayon pool while its caller blocks in `install` (it borrows LAMMPS's

@@ -1,0 +1,96 @@
+//! The per-contact batch: the contacts of one force call that may take a learned force from a
+//! per-contact model (M = 0), normalised into the model's element type as they are found, run
+//! through the network at once and turned back into forces, in buffers kept from one call to
+//! the next (a steady call allocates nothing). The numbers are those of [`Model::predict`] on
+//! the same contacts: the same normalisation, the same chunks of the same kernels, the same
+//! de-normalisation.
+
+use super::features::{edge_force, EdgeFrame};
+use super::file::{Model, Weights};
+use super::network::{EdgePassBuffers, Network, Real};
+use crate::contact::vec3::Vec3;
+
+/// Rows of one element type: normalised features [rows, edge_in] and the pass's buffers.
+#[derive(Debug, Default)]
+struct Rows<T> {
+    x: Vec<T>,
+    pass: EdgePassBuffers<T>,
+}
+
+impl<T: Real> Rows<T> {
+    fn push(&mut self, model: &Model, raw: &[f64]) {
+        self.x.extend(raw.iter().enumerate().map(|(k, &v)| T::from(model.edge_norm.apply_one(k, v)).expect("a float converts")));
+    }
+    fn run(&mut self, net: &Network<T>, rows: usize) {
+        net.forward_edges_into(&self.x, rows, &mut self.pass);
+    }
+    fn output(&self, row: usize, k: usize, n_out: usize) -> f64 {
+        self.pass.out[row * n_out + k].to_f64().expect("a float converts")
+    }
+}
+
+/// The batch of one force call (see the module docs).
+#[derive(Debug, Default)]
+pub struct ContactBatch {
+    rows: usize,
+    f32: Rows<f32>,
+    f64: Rows<f64>,
+}
+
+impl ContactBatch {
+    /// Empties the batch for a new call (keeping its buffers).
+    pub fn clear(&mut self) {
+        self.rows = 0;
+        self.f32.x.clear();
+        self.f64.x.clear();
+    }
+
+    /// Number of contacts in the batch.
+    pub fn len(&self) -> usize {
+        self.rows
+    }
+    pub fn is_empty(&self) -> bool {
+        self.rows == 0
+    }
+
+    /// Appends one contact by its raw edge features (`features::edge_features`, length
+    /// edge_in); returns its row.
+    pub fn push(&mut self, model: &Model, raw: &[f64]) -> usize {
+        debug_assert_eq!(raw.len(), model.meta.arch.edge_in);
+        match &model.net {
+            Weights::F32(_) => self.f32.push(model, raw),
+            Weights::F64(_) => self.f64.push(model, raw),
+        }
+        self.rows += 1;
+        self.rows - 1
+    }
+
+    /// Runs the network on every row.
+    ///
+    /// # Panics
+    /// If the model passes messages (M > 0): its outputs depend on the graph, not on a contact.
+    pub fn run(&mut self, model: &Model) {
+        if self.rows == 0 {
+            return;
+        }
+        match &model.net {
+            Weights::F32(n) => self.f32.run(n, self.rows),
+            Weights::F64(n) => self.f64.run(n, self.rows),
+        }
+    }
+
+    /// The force of row `row` (after [`ContactBatch::run`]) in the contact frame `frame`:
+    /// (F_ntot [force], F_t on i [force]).
+    pub fn force(&self, model: &Model, row: usize, frame: &EdgeFrame) -> (f64, Vec3) {
+        let n_out = model.meta.arch.out;
+        let mut y = [0.0; 8];
+        for (k, v) in y[..n_out].iter_mut().enumerate() {
+            let raw = match &model.net {
+                Weights::F32(_) => self.f32.output(row, k, n_out),
+                Weights::F64(_) => self.f64.output(row, k, n_out),
+            };
+            *v = model.out.to_output(k, raw);
+        }
+        edge_force(frame, &y[..n_out], model.meta.basis_eps)
+    }
+}
