@@ -7,20 +7,25 @@
 
 use super::network::Real;
 
-/// y = x W^T + b for the `rows` rows of x [rows, k]; `wt` = W^T [k, n] row-major (W in the
-/// PyTorch layout [n, k]), y [rows, n]. The bias is the initial value of the accumulators.
-pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, wt: &[T], b: &[T], y: &mut [T]) {
+/// y = x W^T + b, followed by SiLU when `silu`, for the `rows` rows of x [rows, k]; `wt` = W^T
+/// [k, n] row-major (W in the PyTorch layout [n, k]), y [rows, n]. The bias is the initial
+/// value of the accumulators; a kernel that has them in registers applies SiLU before it
+/// stores them (the same function as [`silu_f32`], so the same numbers as a separate pass).
+pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, wt: &[T], b: &[T], y: &mut [T], silu: bool) {
     let n = b.len();
     assert!(x.len() >= rows * k && wt.len() == n * k && y.len() >= rows * n, "dense layer buffer sizes");
     for row in y[..rows * n].chunks_exact_mut(n) {
         row.copy_from_slice(b);
     }
-    if T::dense_kernel(x, rows, k, wt, n, y) {
+    if T::dense_kernel(x, rows, k, wt, n, y, silu) {
         return;
     }
     // y = 1 (x W^T) + 1 y
     // SAFETY: the sizes are checked above; strides describe row-major x, y and W^T.
     unsafe { T::gemm(rows, k, n, x.as_ptr(), k as isize, 1, wt.as_ptr(), n as isize, 1, y.as_mut_ptr(), n as isize, 1) };
+    if silu {
+        T::silu(&mut y[..rows * n]);
+    }
 }
 
 /// Seconds of plain GEMMs C += A B with A [rows, k], B [k, n], in blocks of `chunk` rows as the
@@ -51,13 +56,13 @@ pub fn gemm_probe<T: Real>(rows: usize, k: usize, n: usize, chunk: usize, reps: 
 const MR: usize = 4;
 
 /// y[MR rows, NB columns] += x[MR rows, k] W^T[k, NB columns], the accumulators in registers
-/// (MR x NB / 16 zmm), one broadcast of x and NB / 16 loads of W^T per step of k. Row strides:
-/// x `k`, W^T and y `n`.
+/// (MR x NB / 16 zmm), one broadcast of x and NB / 16 loads of W^T per step of k, then SiLU on
+/// the accumulators when `SILU`. Row strides: x `k`, W^T and y `n`.
 ///
 /// # Safety
 /// The pointers must hold these blocks.
 #[inline(always)]
-unsafe fn block_f32<const ROWS: usize, const NB: usize>(x: *const f32, k: usize, wt: *const f32, n: usize, y: *mut f32) {
+unsafe fn block_f32<const ROWS: usize, const NB: usize, const SILU: bool>(x: *const f32, k: usize, wt: *const f32, n: usize, y: *mut f32) {
     let mut acc = [[0f32; NB]; ROWS];
     for (r, a) in acc.iter_mut().enumerate() {
         for (c, v) in a.iter_mut().enumerate() {
@@ -74,28 +79,28 @@ unsafe fn block_f32<const ROWS: usize, const NB: usize>(x: *const f32, k: usize,
         }
     }
     for (r, a) in acc.iter().enumerate() {
-        for (c, v) in a.iter().enumerate() {
-            *y.add(r * n + c) = *v;
+        for (c, &v) in a.iter().enumerate() {
+            *y.add(r * n + c) = if SILU { silu_one(v) } else { v };
         }
     }
 }
 
 #[inline(always)]
-unsafe fn columns_f32<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: *const f32, n: usize, y: *mut f32) {
+unsafe fn columns_f32<const NB: usize, const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: *const f32, n: usize, y: *mut f32) {
     let mut r = 0;
     while r + MR <= rows {
-        block_f32::<MR, NB>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
+        block_f32::<MR, NB, SILU>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
         r += MR;
     }
     while r < rows {
-        block_f32::<1, NB>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
+        block_f32::<1, NB, SILU>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
         r += 1;
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-unsafe fn dense_f32_avx512(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) {
+unsafe fn dense_f32_avx512<const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) {
     // column blocks of 64, 32 or 16 (n is a multiple of 16)
     let mut c0 = 0;
     while c0 < n {
@@ -106,9 +111,9 @@ unsafe fn dense_f32_avx512(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usiz
             _ => 16,
         };
         match nb {
-            64 => columns_f32::<64>(x, rows, k, w, n, yc),
-            32 => columns_f32::<32>(x, rows, k, w, n, yc),
-            _ => columns_f32::<16>(x, rows, k, w, n, yc),
+            64 => columns_f32::<64, SILU>(x, rows, k, w, n, yc),
+            32 => columns_f32::<32, SILU>(x, rows, k, w, n, yc),
+            _ => columns_f32::<16, SILU>(x, rows, k, w, n, yc),
         }
         c0 += nb;
     }
@@ -116,15 +121,19 @@ unsafe fn dense_f32_avx512(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usiz
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: &[f32], y: &mut [f32]) {
-    columns_f32::<NB>(x, rows, k, wt.as_ptr(), NB, y.as_mut_ptr())
+unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: &[f32], y: &mut [f32], silu: bool) {
+    if silu {
+        columns_f32::<NB, true>(x, rows, k, wt.as_ptr(), NB, y.as_mut_ptr())
+    } else {
+        columns_f32::<NB, false>(x, rows, k, wt.as_ptr(), NB, y.as_mut_ptr())
+    }
 }
 
 /// y += x W^T for f32 on a CPU with AVX-512, when n is a multiple of 16 (the latent widths) or
 /// 1 to 4 (the decoder's outputs): no packing (W^T is laid out at load, x is read in place),
 /// no allocation. Returns false otherwise (the caller then uses the GEMM). Each output is the
-/// FMA chain over k in order.
-pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) -> bool {
+/// FMA chain over k in order; SiLU follows on the accumulators when `silu`.
+pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         if (n % 16 == 0 || n <= 4) && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
@@ -132,17 +141,18 @@ pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut
             // SAFETY: the CPU has AVX-512F and FMA; the sizes are checked.
             unsafe {
                 match n {
-                    1 => dense_f32_narrow_avx512::<1>(x, rows, k, wt, y),
-                    2 => dense_f32_narrow_avx512::<2>(x, rows, k, wt, y),
-                    3 => dense_f32_narrow_avx512::<3>(x, rows, k, wt, y),
-                    4 => dense_f32_narrow_avx512::<4>(x, rows, k, wt, y),
-                    _ => dense_f32_avx512(x, rows, k, wt, n, y),
+                    1 => dense_f32_narrow_avx512::<1>(x, rows, k, wt, y, silu),
+                    2 => dense_f32_narrow_avx512::<2>(x, rows, k, wt, y, silu),
+                    3 => dense_f32_narrow_avx512::<3>(x, rows, k, wt, y, silu),
+                    4 => dense_f32_narrow_avx512::<4>(x, rows, k, wt, y, silu),
+                    _ if silu => dense_f32_avx512::<true>(x, rows, k, wt, n, y),
+                    _ => dense_f32_avx512::<false>(x, rows, k, wt, n, y),
                 }
             }
             return true;
         }
     }
-    let _ = (x, rows, k, wt, n, y);
+    let _ = (x, rows, k, wt, n, y, silu);
     false
 }
 
@@ -173,10 +183,16 @@ pub fn exp_f32(x: f32) -> f32 {
     e * f32::from_bits((ni.wrapping_add(127) << 23) as u32)
 }
 
+/// SiLU of one f32 with [`exp_f32`].
+#[inline(always)]
+fn silu_one(v: f32) -> f32 {
+    v / (1.0 + exp_f32(-v))
+}
+
 #[inline(always)]
 fn silu_f32_lanes(y: &mut [f32]) {
     for v in y.iter_mut() {
-        *v /= 1.0 + exp_f32(-*v);
+        *v = silu_one(*v);
     }
 }
 
@@ -215,7 +231,8 @@ pub fn silu_exact<T: Real>(y: &mut [T]) {
     }
 }
 
-/// Independent partial sums of a LayerNorm row: lane l sums the elements l, l + LANES, ...
+/// Independent partial sums of a LayerNorm row: lane l sums the elements l, l + LANES, ...,
+/// then the lanes are added pairwise.
 const LANES: usize = 16;
 
 #[inline(always)]
@@ -230,7 +247,15 @@ fn lane_sum<T: Real>(row: &[T], f: impl Fn(T) -> T) -> T {
     for (l, &v) in chunks.remainder().iter().enumerate() {
         acc[l] += f(v);
     }
-    acc.iter().fold(T::zero(), |a, &v| a + v)
+    // pairwise: four dependent additions instead of fifteen
+    let mut w = LANES;
+    while w > 1 {
+        w /= 2;
+        for l in 0..w {
+            acc[l] = acc[l] + acc[l + w];
+        }
+    }
+    acc[0]
 }
 
 #[inline(always)]
@@ -308,7 +333,12 @@ mod tests {
         let b: Vec<f32> = (0..n).map(|i| i as f32 * 0.1 - 1.0).collect();
         let mut y = vec![0f32; rows * n];
         let wt: Vec<f32> = (0..k * n).map(|i| w[(i % n) * k + i / n]).collect();
-        dense(&x, rows, k, &wt, &b, &mut y);
+        dense(&x, rows, k, &wt, &b, &mut y, false);
+        let mut fused = vec![0f32; rows * n];
+        dense(&x, rows, k, &wt, &b, &mut fused, true);
+        let mut separate = y.clone();
+        silu_f32(&mut separate);
+        assert_eq!(fused, separate, "SiLU fused into the dense layer is the separate pass, bit for bit");
         for r in 0..rows {
             for c in 0..n {
                 let want: f64 = b[c] as f64 + (0..k).map(|q| x[r * k + q] as f64 * w[c * k + q] as f64).sum::<f64>();

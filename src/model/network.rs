@@ -30,7 +30,8 @@ pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::
     fn silu(y: &mut [Self]);
     /// y += x W^T by a kernel of this element type for the shape, if it has one (false: none,
     /// y untouched); `wt` is W^T [k, n].
-    fn dense_kernel(_x: &[Self], _rows: usize, _k: usize, _wt: &[Self], _n: usize, _y: &mut [Self]) -> bool {
+    /// With `silu`, SiLU follows on the outputs.
+    fn dense_kernel(_x: &[Self], _rows: usize, _k: usize, _wt: &[Self], _n: usize, _y: &mut [Self], _silu: bool) -> bool {
         false
     }
 }
@@ -41,8 +42,8 @@ impl Real for f32 {
     fn silu(y: &mut [f32]) {
         kernels::silu_f32(y)
     }
-    fn dense_kernel(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) -> bool {
-        kernels::dense_f32(x, rows, k, wt, n, y)
+    fn dense_kernel(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
+        kernels::dense_f32(x, rows, k, wt, n, y, silu)
     }
 }
 impl Real for f64 {
@@ -186,14 +187,13 @@ impl<T: Real> Mlp<T> {
             let (w, b) = (&l.wt[..], l.b.as_slice().expect("contiguous"));
             if li == last {
                 let input = if li == 0 { x } else { &tmp[(li - 1) % 2][..rows * k] };
-                dense(input, rows, k, w, b, out);
+                dense(input, rows, k, w, b, out, false);
             } else {
                 let [t0, t1] = tmp;
                 let (src, dst) = if li % 2 == 0 { (&*t1, t0) } else { (&*t0, t1) };
                 dst.resize(rows * n, T::zero());
                 let input = if li == 0 { x } else { &src[..rows * k] };
-                dense(input, rows, k, w, b, dst);
-                T::silu(&mut dst[..rows * n]);
+                dense(input, rows, k, w, b, dst, true);
             }
             k = n;
         }
