@@ -21,8 +21,8 @@ impl<T: Real> Rows<T> {
     fn push(&mut self, model: &Model, raw: &[f64]) {
         self.x.extend(raw.iter().enumerate().map(|(k, &v)| T::from(model.edge_norm.apply_one(k, v)).expect("a float converts")));
     }
-    fn run(&mut self, net: &Network<T>, rows: usize) {
-        net.forward_edges_into(&self.x, rows, &mut self.pass);
+    fn run(&mut self, net: &Network<T>, rows: usize, parallel: bool) {
+        net.forward_edges_into(&self.x, rows, &mut self.pass, parallel);
     }
     fn output(&self, row: usize, k: usize, n_out: usize) -> f64 {
         self.pass.out[row * n_out + k].to_f64().expect("a float converts")
@@ -65,17 +65,18 @@ impl ContactBatch {
         self.rows - 1
     }
 
-    /// Runs the network on every row.
+    /// Runs the network on every row, in parallel chunks on the current rayon pool when
+    /// `parallel` (else on this thread: the same numbers).
     ///
     /// # Panics
     /// If the model passes messages (M > 0): its outputs depend on the graph, not on a contact.
-    pub fn run(&mut self, model: &Model) {
+    pub fn run(&mut self, model: &Model, parallel: bool) {
         if self.rows == 0 {
             return;
         }
         match &model.net {
-            Weights::F32(n) => self.f32.run(n, self.rows),
-            Weights::F64(n) => self.f64.run(n, self.rows),
+            Weights::F32(n) => self.f32.run(n, self.rows, parallel),
+            Weights::F64(n) => self.f64.run(n, self.rows, parallel),
         }
     }
 

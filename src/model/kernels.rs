@@ -80,7 +80,12 @@ unsafe fn block_f32<const ROWS: usize, const NB: usize, const SILU: bool>(x: *co
     }
     for (r, a) in acc.iter().enumerate() {
         for (c, &v) in a.iter().enumerate() {
-            *y.add(r * n + c) = if SILU { silu_one(v) } else { v };
+            if !SILU {
+                *y.add(r * n + c) = v;
+            }
+        }
+        if SILU {
+            silu_store_avx512(a, y.add(r * n));
         }
     }
 }
@@ -189,6 +194,50 @@ fn silu_one(v: f32) -> f32 {
     v / (1.0 + exp_f32(-v))
 }
 
+/// SiLU of 16 f32 lanes on AVX-512: [`exp_f32`]'s reduction and polynomial, and 1 / (1 + e^-x)
+/// as the 14-bit reciprocal estimate refined by one Newton step (within 2 ulp of the division,
+/// at a fraction of its cost). A NaN stays NaN (x itself is the last factor).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512f")]
+unsafe fn silu_x16(v: std::arch::x86_64::__m512) -> std::arch::x86_64::__m512 {
+    use std::arch::x86_64::*;
+    let set = _mm512_set1_ps;
+    let x = _mm512_min_ps(_mm512_max_ps(_mm512_sub_ps(_mm512_setzero_ps(), v), set(-87.336_55)), set(88.376_26));
+    let round = set(12_582_912.0);
+    let t = _mm512_add_ps(_mm512_mul_ps(x, set(std::f32::consts::LOG2_E)), round);
+    let n = _mm512_sub_ps(t, round);
+    let ni = _mm512_sub_epi32(_mm512_castps_si512(t), _mm512_castps_si512(round));
+    let r = _mm512_sub_ps(_mm512_sub_ps(x, _mm512_mul_ps(n, set(0.693_359_4))), _mm512_mul_ps(n, set(-2.121_944_4e-4)));
+    let mut p = set(1.987_569_1e-4);
+    for c in [1.398_2e-3, 8.333_452e-3, 4.166_579_6e-2, 1.666_666_5e-1, 5.000_000_1e-1] {
+        p = _mm512_fmadd_ps(p, r, set(c));
+    }
+    let e = _mm512_add_ps(_mm512_fmadd_ps(_mm512_mul_ps(p, r), r, r), set(1.0));
+    let pow2n = _mm512_castsi512_ps(_mm512_slli_epi32::<23>(_mm512_add_epi32(ni, _mm512_set1_epi32(127))));
+    let d = _mm512_fmadd_ps(e, pow2n, set(1.0));
+    let r0 = _mm512_rcp14_ps(d);
+    let r1 = _mm512_fmadd_ps(r0, _mm512_fnmadd_ps(d, r0, set(1.0)), r0);
+    _mm512_mul_ps(v, r1)
+}
+
+/// SiLU of the NB values of `src` into `dst`, 16 lanes at a time (the last ones masked).
+///
+/// # Safety
+/// The CPU must have AVX-512F; `dst` must hold NB values.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn silu_store_avx512<const NB: usize>(src: &[f32; NB], dst: *mut f32) {
+    use std::arch::x86_64::*;
+    let mut c = 0;
+    while c < NB {
+        let m: u16 = if NB - c >= 16 { 0xffff } else { (1u16 << (NB - c)) - 1 };
+        let v = _mm512_maskz_loadu_ps(m, src.as_ptr().add(c));
+        _mm512_mask_storeu_ps(dst.add(c), m, silu_x16(v));
+        c += 16;
+    }
+}
+
 #[inline(always)]
 fn silu_f32_lanes(y: &mut [f32]) {
     for v in y.iter_mut() {
@@ -199,7 +248,16 @@ fn silu_f32_lanes(y: &mut [f32]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn silu_f32_avx512(y: &mut [f32]) {
-    silu_f32_lanes(y)
+    use std::arch::x86_64::*;
+    let mut chunks = y.chunks_exact_mut(16);
+    for c in &mut chunks {
+        _mm512_storeu_ps(c.as_mut_ptr(), silu_x16(_mm512_loadu_ps(c.as_ptr())));
+    }
+    let rest = chunks.into_remainder();
+    if !rest.is_empty() {
+        let m: u16 = (1u16 << rest.len()) - 1;
+        _mm512_mask_storeu_ps(rest.as_mut_ptr(), m, silu_x16(_mm512_maskz_loadu_ps(m, rest.as_ptr())));
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -315,6 +373,20 @@ mod tests {
         assert!(worst < 2.0 * f32::EPSILON as f64, "worst relative error {worst:e}");
         assert!(exp_f32(f32::NAN).is_nan());
         assert!(exp_f32(-1e4) > 0.0 && exp_f32(1e4).is_finite());
+    }
+
+    #[test]
+    fn silu_f32_is_within_four_ulp_of_the_exact_function() {
+        let mut y: Vec<f32> = (-87_000..88_000).map(|k| k as f32 * 1e-3 + 1.234e-4).collect();
+        let x = y.clone();
+        silu_f32(&mut y);
+        for (&a, &v) in y.iter().zip(&x) {
+            let want = v as f64 / (1.0 + (-v as f64).exp());
+            assert!((a as f64 - want).abs() <= 4.0 * f32::EPSILON as f64 * want.abs() + 1e-37, "silu({v}) = {a}, not {want}");
+        }
+        let mut special = [f32::NAN, f32::INFINITY, 0.0, -0.0];
+        silu_f32(&mut special);
+        assert!(special[0].is_nan() && special[1] == f32::INFINITY && special[2] == 0.0 && special[3] == 0.0, "{special:?}");
     }
 
     #[test]

@@ -208,14 +208,15 @@ impl<T: Real> Mlp<T> {
         let x = x.as_standard_layout();
         let (rows, nout) = (x.nrows(), self.n_out());
         let mut out = Vec::new();
-        self.forward_into(x.as_slice().expect("standard layout"), rows, &mut out, &mut Vec::new());
+        self.forward_into(x.as_slice().expect("standard layout"), rows, &mut out, &mut Vec::new(), true);
         Array2::from_shape_vec((rows, nout), out).expect("rows x n_out values")
     }
 
     /// Forward pass over `rows` rows of `x` [rows, in] into `out` [rows, out], in parallel
-    /// chunks of [`CHUNK`] rows, each with its pair of hidden-layer buffers in `hidden`: once the
+    /// chunks of [`CHUNK`] rows (on the current rayon pool when `parallel`, else one after the
+    /// other on this thread), each with its pair of hidden-layer buffers in `hidden`: once the
     /// buffers have grown to a call's size, a call of that size or smaller allocates nothing.
-    pub fn forward_into(&self, x: &[T], rows: usize, out: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>) {
+    pub fn forward_into(&self, x: &[T], rows: usize, out: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>, parallel: bool) {
         let (nin, nout) = (self.n_in(), self.n_out());
         assert!(x.len() >= rows * nin, "{rows} rows of {nin} inputs");
         // every value is written by the output layer (bias, then the product)
@@ -226,6 +227,10 @@ impl<T: Real> Mlp<T> {
         }
         if rows <= CHUNK {
             self.forward_chunk(&x[..rows * nin], rows, out, &mut hidden[0]);
+        } else if !parallel {
+            for ((o, xi), tmp) in out.chunks_mut(CHUNK * nout).zip(x[..rows * nin].chunks(CHUNK * nin)).zip(hidden.iter_mut()) {
+                self.forward_chunk(xi, xi.len() / nin, o, tmp);
+            }
         } else {
             out.par_chunks_mut(CHUNK * nout).zip(x[..rows * nin].par_chunks(CHUNK * nin)).zip(hidden.par_iter_mut()).for_each(|((o, xi), tmp)| {
                 self.forward_chunk(xi, xi.len() / nin, o, tmp);
@@ -280,12 +285,12 @@ impl<T: Real> Network<T> {
     /// The per-contact network (M = 0: the edge encoder, then the decoder) on `rows` rows of
     /// normalised edge features `x` [rows, edge_in]; the normalised outputs [rows, out] are left
     /// in `buf.out`. The same numbers as [`Network::forward`], without allocating once `buf` has
-    /// grown to the size of a call.
-    pub fn forward_edges_into(&self, x: &[T], rows: usize, buf: &mut EdgePassBuffers<T>) {
+    /// grown to the size of a call. `parallel`: as [`Mlp::forward_into`].
+    pub fn forward_edges_into(&self, x: &[T], rows: usize, buf: &mut EdgePassBuffers<T>, parallel: bool) {
         assert_eq!(self.arch.message_passing, 0, "a per-contact pass needs a network without message passing");
         let (enc, dec) = (&self.mlps[0], &self.mlps[1]);
-        enc.forward_into(x, rows, &mut buf.latent, &mut buf.hidden);
-        dec.forward_into(&buf.latent, rows, &mut buf.out, &mut buf.hidden);
+        enc.forward_into(x, rows, &mut buf.latent, &mut buf.hidden, parallel);
+        dec.forward_into(&buf.latent, rows, &mut buf.out, &mut buf.hidden, parallel);
     }
 
     /// Forward pass: normalised edge features [E, edge_in], node features [N, node_in] and the

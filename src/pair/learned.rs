@@ -80,6 +80,8 @@ pub struct LearnedScratch {
     /// predicted (F_ntot, F_t) of each contact (NaN where none was needed).
     edge_x: Vec<f64>,
     pred: Vec<(f64, Vec3)>,
+    /// Run the per-contact network on this thread (a pool of one thread: no hand-over).
+    pub serial: bool,
 }
 
 impl LearnedScratch {
@@ -197,7 +199,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
 /// restricted to the receptive field of the eligible contacts.
 fn predict(model: &Model, single_rank: bool, scratch: &mut LearnedScratch, call: &ForceCall) {
     if model.meta.arch.message_passing == 0 {
-        scratch.batch.run(model);
+        scratch.batch.run(model, !scratch.serial);
         return;
     }
     let (atoms, step) = (&call.atoms, &call.step);
