@@ -16,7 +16,7 @@ use lammps_gnn::eval::rollout::window_errors;
 use lammps_gnn::model::file::store_accuracy_floor;
 use lammps_gnn::model::file::Weights;
 use lammps_gnn::model::kernels::gemm_probe;
-use lammps_gnn::model::network::{Network, Real, CHUNK};
+use lammps_gnn::model::network::{EdgePassBuffers, Network, Real, CHUNK};
 use lammps_gnn::model::Model;
 use lammps_gnn::train::data::{load, load_run, DataSet};
 use lammps_gnn::train::fit::{split, tch_forward, train};
@@ -137,8 +137,17 @@ fn bench<T: Real>(model: &Model, net: &Network<T>, g: &lammps_gnn::model::Graph,
     let probe: f64 = a.pass_layers().iter().map(|&(edge, k, n)| gemm_probe::<T>(if edge { ne } else { nn }, k, n, CHUNK, runs)).sum();
     for threads in [1usize, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+        // a per-contact network as pair gnn runs it: buffers kept from pass to pass, on the
+        // calling thread for one thread
+        let mut bufs = EdgePassBuffers::default();
+        let xs = ex.as_standard_layout();
         let t_net = median_seconds(runs, || {
-            pool.install(|| std::hint::black_box(net.forward(ex.view(), nx.view(), &g.edge_i, &g.edge_j, g.agg.as_deref())));
+            if a.message_passing == 0 {
+                pool.install(|| net.forward_edges_into(xs.as_slice().expect("standard layout"), ne, &mut bufs, threads > 1));
+                std::hint::black_box(&bufs.out);
+            } else {
+                pool.install(|| std::hint::black_box(net.forward(ex.view(), nx.view(), &g.edge_i, &g.edge_j, g.agg.as_deref())));
+            }
         });
         let t_pred = median_seconds(runs, || {
             pool.install(|| std::hint::black_box(model.predict(g)));

@@ -241,13 +241,19 @@ impl<T: Real> Mlp<T> {
 
 /// Buffers of a per-contact forward pass ([`Network::forward_edges_into`]), kept from one call
 /// to the next.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct EdgePassBuffers<T> {
     /// Edge latents [rows, H].
     latent: Vec<T>,
     /// Normalised outputs [rows, out].
     pub out: Vec<T>,
     hidden: Vec<[Vec<T>; 2]>,
+}
+
+impl<T> Default for EdgePassBuffers<T> {
+    fn default() -> Self {
+        EdgePassBuffers { latent: Vec::new(), out: Vec::new(), hidden: Vec::new() }
+    }
 }
 
 /// The network with its weights.
