@@ -141,7 +141,7 @@ unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: us
 pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        if (n % 16 == 0 || n <= 4) && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
+        if (n.is_multiple_of(16) || n <= 4) && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
             assert!(x.len() >= rows * k && wt.len() == k * n && y.len() >= rows * n, "dense kernel buffer sizes");
             // SAFETY: the CPU has AVX-512F and FMA; the sizes are checked.
             unsafe {
@@ -310,7 +310,8 @@ fn lane_sum<T: Real>(row: &[T], f: impl Fn(T) -> T) -> T {
     while w > 1 {
         w /= 2;
         for l in 0..w {
-            acc[l] = acc[l] + acc[l + w];
+            let v = acc[l + w];
+            acc[l] += v;
         }
     }
     acc[0]

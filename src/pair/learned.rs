@@ -84,26 +84,25 @@ pub struct LearnedScratch {
     pub serial: bool,
 }
 
-impl LearnedScratch {
-    /// The node of every atom of this call, rebuilt only when the neighbour list was.
-    fn node_of(&mut self, atoms: &AtomArrays, build: i64, single_rank: bool) -> &[u32] {
-        let nall = atoms.x.len();
-        let key = (build, atoms.nlocal, nall, single_rank);
-        if self.node_of_for != Some(key) {
-            self.node_of.clear();
-            if single_rank {
-                let mut by_tag: FxHashMap<i32, u32> = FxHashMap::default();
-                for a in 0..atoms.nlocal {
-                    by_tag.insert(atoms.tag[a], a as u32);
-                }
-                self.node_of.extend((0..nall).map(|a| if a < atoms.nlocal { a as u32 } else { *by_tag.get(&atoms.tag[a]).unwrap_or(&(a as u32)) }));
-            } else {
-                self.node_of.extend(0..nall as u32);
+/// The graph node of every atom of this call, rebuilt only when the neighbour list was:
+/// `node_of` and the key it was made for (`for_key`).
+fn nodes_of_atoms<'a>(node_of: &'a mut Vec<u32>, for_key: &mut Option<(i64, usize, usize, bool)>, atoms: &AtomArrays, build: i64, single_rank: bool) -> &'a [u32] {
+    let nall = atoms.x.len();
+    let key = (build, atoms.nlocal, nall, single_rank);
+    if *for_key != Some(key) {
+        node_of.clear();
+        if single_rank {
+            let mut by_tag: FxHashMap<i32, u32> = FxHashMap::default();
+            for a in 0..atoms.nlocal {
+                by_tag.insert(atoms.tag[a], a as u32);
             }
-            self.node_of_for = Some(key);
+            node_of.extend((0..nall).map(|a| if a < atoms.nlocal { a as u32 } else { *by_tag.get(&atoms.tag[a]).unwrap_or(&(a as u32)) }));
+        } else {
+            node_of.extend(0..nall as u32);
         }
-        &self.node_of
+        *for_key = Some(key);
     }
+    node_of
 }
 
 /// Marks a contact that takes no learned force (outside the envelope or below the floor).
@@ -203,8 +202,8 @@ fn predict(model: &Model, single_rank: bool, scratch: &mut LearnedScratch, call:
         return;
     }
     let (atoms, step) = (&call.atoms, &call.step);
-    let node_of = scratch.node_of(atoms, call.list.build, single_rank).to_vec();
-    let contacts = &scratch.contacts;
+    let LearnedScratch { node_of, node_of_for, contacts, edge_x, pred, .. } = scratch;
+    let node_of = nodes_of_atoms(node_of, node_of_for, atoms, call.list.build, single_rank);
     let ne = contacts.len();
     let ei: Vec<u32> = contacts.iter().map(|c| node_of[c.i]).collect();
     let ej: Vec<u32> = contacts.iter().map(|c| node_of[c.j]).collect();
@@ -213,12 +212,11 @@ fn predict(model: &Model, single_rank: bool, scratch: &mut LearnedScratch, call:
     let agg: Option<Vec<bool>> = (!step.newton_pair && single_rank).then(|| contacts.iter().map(|c| c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j]).collect());
     let nall = atoms.x.len();
     let node_x = node_features(nall, &ei, &ej, atoms.radius, agg.as_deref());
-    let edge_x = Array2::from_shape_vec((ne, n_edge_features(model.meta.friction)), scratch.edge_x.clone()).expect("one row of features per contact");
+    let edge_x = Array2::from_shape_vec((ne, n_edge_features(model.meta.friction)), edge_x.clone()).expect("one row of features per contact");
     let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames: contacts.iter().map(|c| c.frame).collect(), agg };
     let eligible: Vec<bool> = contacts.iter().map(Contact::eligible).collect();
-    let pred = model.predict_needed(&graph, &eligible);
-    scratch.pred.clear();
-    scratch.pred.extend(pred.into_iter().map(|p| p.unwrap_or((f64::NAN, [f64::NAN; 3]))));
+    pred.clear();
+    pred.extend(model.predict_needed(&graph, &eligible).into_iter().map(|p| p.unwrap_or((f64::NAN, [f64::NAN; 3]))));
 }
 
 /// Phase 3: each contact takes its learned force unless it is untrusted (not eligible, a
