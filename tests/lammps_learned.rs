@@ -205,6 +205,12 @@ run 1
     let r = run_deck_text(&dir, &bad_kw, &[("model", &m)]);
     let e = error_line(&r.output).unwrap();
     assert!(e.starts_with("ERROR: Pair gnn pair_style: keyword margin = -1 must be finite and >= 0"), "{e}");
+    // a thread count above the cores is refused at once (a pool of 100000 threads took minutes
+    // to start)
+    let many = deck2d.replace("pair_style gnn ${model}", "pair_style gnn ${model} threads 100000");
+    let r = run_deck_text(&dir, &many, &[("model", &m)]);
+    let e = error_line(&r.output).unwrap();
+    assert!(e.starts_with("ERROR: Pair gnn pair_style: keyword threads = 100000 must be a whole number from 1 to"), "{e}");
 
     // a fallback with other sub-models than the training data's runs, with one warning that
     // names the type pair and the slot; the model's own fallback gives none

@@ -12,6 +12,55 @@ pub enum OptionKind {
     Logical,
 }
 
+/// The values a keyword accepts (one statement per keyword, so that every wrong value of it
+/// gets the same message).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Valid {
+    /// Finite and > 0.
+    Positive,
+    /// Finite and >= 0.
+    NonNegative,
+    /// Finite and >= 1.
+    AtLeastOne,
+    /// In [0, 1].
+    Fraction,
+    /// A whole number from 1 to the cores of the machine, or 0 (rayon's default).
+    Threads,
+    /// yes or no (the plugin's `utils::logical` gives 1 or 0).
+    Logical,
+}
+
+impl Valid {
+    /// Whether `value` is valid, and else what it must be.
+    fn check(self, value: f64) -> std::result::Result<(), String> {
+        let ok = value.is_finite()
+            && match self {
+                Valid::Positive => value > 0.0,
+                Valid::NonNegative => value >= 0.0,
+                Valid::AtLeastOne => value >= 1.0,
+                Valid::Fraction => (0.0..=1.0).contains(&value),
+                Valid::Threads => value >= 0.0 && value.fract() == 0.0 && value <= cores() as f64,
+                Valid::Logical => value == 0.0 || value == 1.0,
+            };
+        if ok {
+            return Ok(());
+        }
+        Err(match self {
+            Valid::Positive => "finite and > 0".into(),
+            Valid::NonNegative => "finite and >= 0".into(),
+            Valid::AtLeastOne => "finite and >= 1".into(),
+            Valid::Fraction => "in [0, 1]".into(),
+            Valid::Threads => format!("a whole number from 1 to {} (the cores of this machine), or 0 for the default", cores()),
+            Valid::Logical => "yes or no".into(),
+        })
+    }
+}
+
+/// The cores this process may use.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 /// One keyword of `pair_style gnn`.
 #[derive(Clone, Copy, Debug)]
 pub struct StyleOption {
@@ -19,22 +68,23 @@ pub struct StyleOption {
     pub kind: OptionKind,
     /// Only with a learned model (not with `pair_style gnn none`).
     pub learned_only: bool,
+    pub valid: Valid,
 }
 
-const fn opt(name: &'static str, kind: OptionKind, learned_only: bool) -> StyleOption {
-    StyleOption { name, kind, learned_only }
+const fn opt(name: &'static str, kind: OptionKind, learned_only: bool, valid: Valid) -> StyleOption {
+    StyleOption { name, kind, learned_only, valid }
 }
 
 /// Every keyword, in the order the messages list them.
 pub const STYLE_OPTIONS: [StyleOption; 8] = [
-    opt("cutoff", OptionKind::Number, false),
-    opt("margin", OptionKind::Number, true),
-    opt("coulomb_tol", OptionKind::Number, true),
-    opt("max_ratio", OptionKind::Number, true),
-    opt("shadow", OptionKind::Logical, true),
-    opt("load_floor", OptionKind::Logical, true),
-    opt("threads", OptionKind::Number, true),
-    opt("warn_fraction", OptionKind::Number, true),
+    opt("cutoff", OptionKind::Number, false, Valid::Positive),
+    opt("margin", OptionKind::Number, true, Valid::NonNegative),
+    opt("coulomb_tol", OptionKind::Number, true, Valid::NonNegative),
+    opt("max_ratio", OptionKind::Number, true, Valid::AtLeastOne),
+    opt("shadow", OptionKind::Logical, true, Valid::Logical),
+    opt("load_floor", OptionKind::Logical, true, Valid::Logical),
+    opt("threads", OptionKind::Number, true, Valid::Threads),
+    opt("warn_fraction", OptionKind::Number, true, Valid::Fraction),
 ];
 
 fn names(learned: bool) -> String {
@@ -69,27 +119,18 @@ impl Default for StyleSettings {
 /// Threads of the network's thread pool: None keeps rayon's default.
 pub type Threads = Option<usize>;
 
-/// Validates `value` for keyword `o` and stores it.
+/// Validates `value` for keyword `o` (its [`Valid`]) and stores it.
 pub fn apply(o: &StyleOption, value: f64, trust: &mut TrustSettings, settings: &mut StyleSettings, threads: &mut Threads) -> Result<()> {
-    let n = o.name;
-    if !value.is_finite() || value < 0.0 {
-        return Err(GnnError::Coeff(format!("keyword {n} = {value} must be finite and >= 0")));
-    }
-    let bad = |why: &str| Err(GnnError::Coeff(format!("keyword {n} = {value} must be {why}")));
-    match n {
-        "cutoff" if value > 0.0 => settings.cutoff = Some(value),
-        "cutoff" => return bad("> 0"),
+    o.valid.check(value).map_err(|why| GnnError::Coeff(format!("keyword {} = {value} must be {why}", o.name)))?;
+    match o.name {
+        "cutoff" => settings.cutoff = Some(value),
         "margin" => trust.margin = value,
         "coulomb_tol" => trust.coulomb_tol = value,
-        "max_ratio" if value >= 1.0 => trust.max_ratio = value,
-        "max_ratio" => return bad(">= 1"),
+        "max_ratio" => trust.max_ratio = value,
         "shadow" => trust.shadow = value != 0.0,
         "load_floor" => trust.load_floor = value != 0.0,
-        "threads" if value >= 1.0 && value.fract() == 0.0 => *threads = Some(value as usize),
-        "threads" if value == 0.0 => *threads = None,
-        "threads" => return bad("a whole number >= 1"),
-        "warn_fraction" if value <= 1.0 => settings.warn_fraction = value,
-        "warn_fraction" => return bad("in [0, 1]"),
+        "threads" => *threads = (value >= 1.0).then_some(value as usize),
+        "warn_fraction" => settings.warn_fraction = value,
         other => unreachable!("keyword {other} is in STYLE_OPTIONS but not applied"),
     }
     Ok(())
@@ -114,7 +155,20 @@ mod tests {
         );
         let (mut t, mut s, mut th) = (TrustSettings::default(), StyleSettings::default(), None);
         let o = lookup("max_ratio", true).unwrap();
-        assert_eq!(apply(o, 0.5, &mut t, &mut s, &mut th).unwrap_err().to_string(), "keyword max_ratio = 0.5 must be >= 1");
-        assert_eq!(apply(o, -1.0, &mut t, &mut s, &mut th).unwrap_err().to_string(), "keyword max_ratio = -1 must be finite and >= 0");
+        // every wrong value of a keyword gets the same message
+        for v in [0.5, 0.0, -1.0, f64::NAN] {
+            assert_eq!(apply(o, v, &mut t, &mut s, &mut th).unwrap_err().to_string(), format!("keyword max_ratio = {v} must be finite and >= 1"));
+        }
+        // threads: bounded by the cores (a huge pool takes minutes to start)
+        let o = lookup("threads", true).unwrap();
+        let n = cores();
+        apply(o, n as f64, &mut t, &mut s, &mut th).unwrap();
+        assert_eq!(th, Some(n));
+        apply(o, 0.0, &mut t, &mut s, &mut th).unwrap();
+        assert_eq!(th, None);
+        for v in [(n + 1) as f64, 100000.0, 1.5, -1.0] {
+            let e = apply(o, v, &mut t, &mut s, &mut th).unwrap_err().to_string();
+            assert_eq!(e, format!("keyword threads = {v} must be a whole number from 1 to {n} (the cores of this machine), or 0 for the default"));
+        }
     }
 }
