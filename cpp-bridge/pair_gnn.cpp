@@ -420,7 +420,7 @@ void PairGNN::compute(int eflag, int vflag)
 
   GnnStats stats;
   int rc = gnn_compute(handle, &atoms, &nl, &step, &out, &stats);
-  if (rc != GNN_OK) error->one(FLERR, "Pair gnn compute: {}", gnn_last_error(handle));
+  if (rc != GNN_OK) error->one(FLERR, "Pair gnn compute at step {}: {}", update->ntimestep, gnn_last_error(handle));
   history_bytes = (double) stats.history_bytes;
 
   pvector[0] = (double) stats.contacts;

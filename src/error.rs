@@ -17,6 +17,9 @@ pub enum GnnError {
     /// A data set or model file that cannot be read: the path and what is wrong with it.
     #[error("{path}: {msg}")]
     File { path: String, msg: String },
+    /// A state the forces cannot be computed from (a non-finite position, say): what and where.
+    #[error("{0}")]
+    State(String),
     /// A panic caught at the C ABI: a bug, reported instead of crashing LAMMPS.
     #[error("internal error (please report): {0}")]
     Internal(String),

@@ -74,6 +74,21 @@ fn the_valid_deck_runs() {
 }
 
 #[test]
+fn two_particles_at_one_point_stop_the_run_naming_the_atom() {
+    // LAMMPS's own pair granular runs on with NaN thermo; pair gnn stops at the first
+    // non-finite position, velocity or spin, naming the atom ID, the step and the quantity
+    let text = deck_text(&Deck::default()).replace(
+        "set group all diameter 1.05e-3 density 2500",
+        "create_atoms 1 single 1.0e-3 1.0e-3 1.0e-3 units box\nset group all diameter 1.05e-3 density 2500",
+    );
+    let r = run_deck_text(&scratch("same_point"), &text, &[]);
+    assert!(!r.ok, "the run should fail:\n{}", r.output);
+    let line = error_line(&r.output).unwrap_or_else(|| panic!("no ERROR line in:\n{}", r.output));
+    let re_start = "ERROR on proc 0: Pair gnn compute at step ";
+    assert!(line.starts_with(re_start) && line.contains(": atom ID ") && line.contains(" has a non-finite position (NaN, NaN, NaN)"), "{line}");
+}
+
+#[test]
 fn wrong_atom_style() {
     let r = run("atom_style", Deck { atom_style: "atomic", ..Default::default() });
     assert_error(&r, "ERROR: Pair gnn requires atom_style sphere (per-atom radius, rmass and omega)");

@@ -150,3 +150,40 @@ pub(crate) unsafe fn effective_mass(atoms: &AtomArrays, i: usize, j: usize) -> f
     }
     meff
 }
+
+/// The first owned atom whose position, velocity or angular velocity has a non-finite
+/// component: (atom ID, which quantity, its value). LAMMPS itself runs on with NaN thermo.
+pub fn first_non_finite(atoms: &AtomArrays) -> Option<(i32, &'static str, Vec3)> {
+    let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+    (0..atoms.nlocal).find_map(|a| {
+        [("position", &atoms.x[a]), ("velocity", &atoms.v[a]), ("angular velocity", &atoms.omega[a])]
+            .into_iter()
+            .find(|(_, v)| !finite(v))
+            .map(|(what, v)| (atoms.tag[a], what, *v))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_non_finite_quantity_is_named_by_atom_id() {
+        let x = vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
+        let mut v = vec![[0.0; 3]; 3];
+        let mut w = vec![[0.0; 3]; 3];
+        let (radius, rmass, type_, tag, mask) = (vec![0.5; 3], vec![1.0; 3], vec![1; 3], vec![10, 20, 30], vec![0; 3]);
+        let check = |v: &[Vec3], w: &[Vec3], nlocal| {
+            let atoms = AtomArrays { nlocal, x: &x, v, omega: w, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None };
+            first_non_finite(&atoms)
+        };
+        assert_eq!(check(&v, &w, 3), None);
+        w[2][1] = f64::INFINITY;
+        assert_eq!(check(&v, &w, 3), Some((30, "angular velocity", [0.0, f64::INFINITY, 0.0])));
+        // a ghost is not checked: its owner is
+        assert_eq!(check(&v, &w, 2), None);
+        v[1][0] = f64::NAN;
+        let (id, what, value) = check(&v, &w, 3).unwrap();
+        assert!(id == 20 && what == "velocity" && value[0].is_nan());
+    }
+}

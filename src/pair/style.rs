@@ -3,7 +3,7 @@
 //! run check, the fallback-mismatch warning, the keywords, the descriptions). The C ABI
 //! (`crate::ffi`) only turns C pointers into slices and calls these methods.
 
-use super::atoms::{AtomArrays, ForceCall, NeighborList, StepOutputs};
+use super::atoms::{first_non_finite, AtomArrays, ForceCall, NeighborList, StepOutputs};
 use super::learned::{compute_learned, LearnedScratch, LearnedStats, TrustSettings};
 use super::options::{self, OptionKind, StyleSettings, Threads};
 use super::{compute_analytic, single_pair, stable_timestep, SinglePair, StableTimestep, TypePairTable};
@@ -285,6 +285,12 @@ impl PairStyle {
     /// As [`super::compute_analytic`].
     pub unsafe fn compute(&mut self, call: &ForceCall, nprocs: i32, out: &mut StepOutputs) -> Result<ComputeReport> {
         let table = initialized_table(&self.table, self.initialized, "gnn_compute")?;
+        if let Some((id, what, v)) = first_non_finite(&call.atoms) {
+            return Err(GnnError::State(format!(
+                "atom ID {id} has a non-finite {what} ({}, {}, {}): the run has become unstable (a time step too large for the stiffness?) or the input holds NaN",
+                v[0], v[1], v[2]
+            )));
+        }
         let history = &mut self.history;
         let stats = match &mut self.learned {
             Some(l) => {
