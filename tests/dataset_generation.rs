@@ -1,6 +1,7 @@
 //! Training-data generation with the real LAMMPS: `scripts/generate` on a tiny sweep
-//! (tests/data/tiny_sweep.toml), run twice (the second does nothing), killed half-way and resumed
-//! (complete, checksums verify), bad sweep files refused before any LAMMPS process; the data set
+//! (tests/data/tiny_sweep.toml), run twice (the second does nothing), killed half-way with
+//! SIGKILL (no LAMMPS process outlives it) and resumed (complete, checksums verify), bad sweep
+//! files refused before any LAMMPS process; the data set
 //! read back in Rust and checked against physics and against the raw LAMMPS dumps: contact forces
 //! sum to the per-atom forces, second differences of positions give force/mass.
 
@@ -111,22 +112,39 @@ fn killed_half_way_then_resumed_gives_the_complete_data_set() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // wait until the first run is finished and the second is under way, then kill the generator
+    // wait until the first run is finished and LAMMPS compresses the second (seconds of work
+    // left), then kill the generator
     let t0 = Instant::now();
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
+    let partial = loop {
+        std::thread::sleep(Duration::from_millis(20));
         let done = out.join("manifest.json").exists() && manifest(&out)["runs"].as_object().map_or(0, |r| r.len()) >= 1;
-        let partial = std::fs::read_dir(out.join("runs"))
-            .map(|it| it.flatten().any(|e| e.file_name().to_string_lossy().ends_with(".partial")))
-            .unwrap_or(false);
-        if done && partial {
-            break;
+        // the LAMMPS binary itself (not a wrapper script around it) compressing
+        let binary = |pid: u32| std::fs::read_link(format!("/proc/{pid}/exe")).is_ok_and(|e| e.file_name().is_some_and(|n| n == "lmp"));
+        let compressing = processes_working_in(&out.join("runs")).into_iter().find(|(pid, cmd)| binary(*pid) && cmd.contains("compress.in"));
+        if let (true, Some((pid, _))) = (done, compressing) {
+            break std::fs::read_link(format!("/proc/{pid}/cwd")).unwrap();
         }
         assert!(t0.elapsed() < Duration::from_secs(300), "generator made no progress");
         assert!(child.try_wait().unwrap().is_none(), "generator ended before it could be killed");
-    }
-    child.kill().unwrap(); // SIGKILL: no clean-up; its LAMMPS children die with it (PDEATHSIG)
+    };
+    child.kill().unwrap(); // SIGKILL: no clean-up; every child dies with its parent (PDEATHSIG)
     child.wait().unwrap();
+    // the death signal reaches the LAMMPS binary itself within moments (a LAMMPS run of the tiny
+    // sweep lasts seconds: an orphan would still be there)
+    let t_kill = Instant::now();
+    let mut left = processes_working_in(&out);
+    while !left.is_empty() && t_kill.elapsed() < Duration::from_millis(1000) {
+        std::thread::sleep(Duration::from_millis(50));
+        left = processes_working_in(&out);
+    }
+    for (pid, _) in &left {
+        let _ = Command::new("kill").args(["-s", "KILL", "--", &pid.to_string()]).status(); // do not leave them running
+    }
+    assert!(left.is_empty(), "processes outlived the killed generator: {left:?}");
+    // and none of them went on writing: the compression's log never reaches LAMMPS's last line
+    std::thread::sleep(Duration::from_secs(2));
+    let log = std::fs::read_to_string(partial.join("run.log")).unwrap_or_default();
+    assert!(!log.contains("Total wall time"), "LAMMPS finished the run in {} after the generator was killed", partial.display());
     let m = manifest(&out);
     let finished = m["runs"].as_object().unwrap().len();
     assert!((1..4).contains(&finished), "killed half-way: {finished} runs finished");

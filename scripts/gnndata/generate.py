@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from .convert import sha256
-from .procs import child_dies_with_parent
+from .procs import dies_with_this_process, program_env
 from .sweep import SweepError, compression_steps, load
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -40,7 +40,8 @@ def say(msg: str) -> None:
 
 
 def lammps_version() -> str:
-    r = subprocess.run(["lmp", "-h"], capture_output=True, text=True)
+    binary, env = program_env("lmp")
+    r = subprocess.run([binary, "-h"], capture_output=True, text=True, env=env, preexec_fn=dies_with_this_process())
     for line in r.stdout.splitlines():
         if "Large-scale Atomic/Molecular Massively Parallel Simulator" in line:
             return line.split(" - ", 1)[1].strip()
@@ -220,7 +221,7 @@ def main(argv=None) -> int:
                 err = open(d / "one_run.stderr", "w")
                 proc = subprocess.Popen(
                     [sys.executable, "-m", "gnndata.one_run", "--dir", str(d), "--params", json.dumps(p), "--decks", str(DECKS)],
-                    env=env, stdout=err, stderr=subprocess.STDOUT, preexec_fn=child_dies_with_parent,
+                    env=env, stdout=err, stderr=subprocess.STDOUT, preexec_fn=dies_with_this_process(),
                 )
                 running[n] = (d, p, proc, err)
             time.sleep(0.5)

@@ -173,3 +173,66 @@ pub fn tiny_model(name: &str) -> PathBuf {
     train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
     out
 }
+
+/// What a command printed and how it ended, run with a time limit.
+pub struct Bounded {
+    /// Exit code (None: killed by a signal, or by the time limit).
+    pub code: Option<i32>,
+    /// stdout + stderr.
+    pub output: String,
+    /// The time limit was reached (the command and its process group were killed).
+    pub timed_out: bool,
+}
+
+/// Runs `cmd` (stdin closed) in its own process group; after `limit` the whole group gets
+/// SIGKILL and the result says `timed_out`.
+pub fn run_bounded(cmd: &mut Command, limit: std::time::Duration) -> Bounded {
+    use std::io::Read;
+    use std::os::unix::process::CommandExt;
+    use std::process::Stdio;
+    let mut child = cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0).spawn().expect("command starts");
+    let (mut so, mut se) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
+    let t_out = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = so.read_to_string(&mut s);
+        s
+    });
+    let t_err = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = se.read_to_string(&mut s);
+        s
+    });
+    let t0 = std::time::Instant::now();
+    let mut timed_out = false;
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if t0.elapsed() > limit {
+            timed_out = true;
+            assert!(child.id() > 1, "a process group to kill");
+            // the group: the command and everything it started ("--" first: util-linux's kill
+            // reads `kill -KILL -PGID` as kill(-1), every process)
+            let _ = Command::new("kill").args(["-s", "KILL", "--", &format!("-{}", child.id())]).status();
+            break child.wait().unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let output = t_out.join().unwrap() + &t_err.join().unwrap();
+    Bounded { code: status.code(), output, timed_out }
+}
+
+/// PIDs of the processes whose working folder is inside `dir` (LAMMPS runs in its run's folder).
+pub fn processes_working_in(dir: &Path) -> Vec<(u32, String)> {
+    let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    let mut v = vec![];
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cwd) = std::fs::read_link(e.path().join("cwd")) else { continue };
+        if cwd.starts_with(&dir) {
+            let cmdline = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+            v.push((pid, String::from_utf8_lossy(&cmdline).replace('\0', " ").trim().to_string()));
+        }
+    }
+    v
+}
