@@ -1,7 +1,8 @@
 //! Training-data generation with the real LAMMPS: `scripts/generate` on a tiny sweep
 //! (tests/data/tiny_sweep.toml), run twice (the second does nothing), killed half-way with
-//! SIGKILL (no LAMMPS process outlives it) and resumed (complete, checksums verify), bad sweep
-//! files refused before any LAMMPS process; the data set
+//! SIGKILL (no LAMMPS process outlives it) and resumed (complete, checksums verify), a run file
+//! changed after generation made again, a second sweep merged into the manifest, a truncated
+//! manifest refused, bad sweep files refused before any LAMMPS process; the data set
 //! read back in Rust and checked against physics and against the raw LAMMPS dumps: contact forces
 //! sum to the per-atom forces, second differences of positions give force/mass.
 
@@ -352,4 +353,78 @@ fn corrupt_or_foreign_data_files_are_refused() {
     assert!(RunData::open(&junk).is_err());
     let e = RunData::open(&dir.join("missing.safetensors")).err().unwrap().to_string();
     assert!(e.contains("missing.safetensors: cannot read"), "{e}");
+}
+
+/// A copy of the tiny data set in a scratch folder.
+fn tiny_copy(name: &str) -> PathBuf {
+    let out = scratch(name);
+    assert!(Command::new("cp").arg("-a").arg(format!("{}/.", tiny().display())).arg(&out).status().unwrap().success());
+    out
+}
+
+/// The run of the tiny data set with `seed`.
+fn run_of_seed(out: &Path, seed: i64) -> String {
+    let m = manifest(out);
+    m["runs"].as_object().unwrap().iter().find(|(_, r)| r["params"]["seed"] == seed).map(|(k, _)| k.clone()).unwrap()
+}
+
+#[test]
+fn a_run_file_changed_after_generation_is_made_again() {
+    let out = tiny_copy("dataset_tampered");
+    let name = run_of_seed(&out, 13); // the 2D run: the quickest to make again
+    let f = out.join("runs").join(&name).join("run.safetensors");
+    let mut bytes = std::fs::read(&f).unwrap();
+    let k = bytes.len() - 5; // a byte of the last tensor's data: the file still reads
+    bytes[k] ^= 0x01;
+    std::fs::write(&f, &bytes).unwrap();
+    let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(!t.contains("nothing to do"), "the changed run is noticed: {t}");
+    assert!(t.contains(&format!("run {name}: runs/{name}/run.safetensors changed after it was made")), "{t}");
+    assert!(t.contains("1 of 4 runs to do (3 finished)"), "{t}");
+    let kept = std::fs::read_dir(out.join("runs")).unwrap().flatten().any(|e| e.file_name().to_string_lossy().starts_with(&format!("{name}.modified-")));
+    assert!(kept, "the changed run is kept aside, not deleted");
+    let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
+    assert!(v.status.success() && text(&v).contains("OK"), "{}", text(&v));
+}
+
+#[test]
+fn a_second_sweep_into_the_same_folder_adds_its_runs_to_the_manifest() {
+    let out = tiny_copy("dataset_two_sweeps");
+    let first: Vec<String> = manifest(&out)["runs"].as_object().unwrap().keys().cloned().collect();
+    let second = out.join("second.toml");
+    std::fs::write(&second, "name = \"second\"\n[defaults]\nn = 150\nstrain = 0.004\nK = 300\nwlen = 6\ndim = 2\n[[runs]]\nseed = 21\n").unwrap();
+    let o = generate(&[second.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let m = manifest(&out);
+    let runs = m["runs"].as_object().unwrap();
+    assert_eq!(runs.len(), first.len() + 1, "the first sweep's runs stay: {:?}", runs.keys().collect::<Vec<_>>());
+    assert!(first.iter().all(|n| runs.contains_key(n)), "every run of the first sweep is still recorded");
+    let sweeps: Vec<&str> = m["sweeps"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(sweeps, ["tiny", "second"]);
+    assert_eq!(m["planned"].as_array().unwrap().len(), first.len() + 1);
+    // the first sweep again: nothing to do, nothing dropped; every file of both verifies
+    let o = generate(&[&sweep(), "--out", out.to_str().unwrap()]);
+    assert!(text(&o).contains("nothing to do: all 4 runs"), "{}", text(&o));
+    assert_eq!(manifest(&out)["runs"].as_object().unwrap().len(), first.len() + 1);
+    let v = generate(&[&sweep(), "--out", out.to_str().unwrap(), "--verify"]);
+    assert!(v.status.success() && text(&v).contains(&format!("of {} runs: OK", first.len() + 1)), "{}", text(&v));
+}
+
+#[test]
+fn a_truncated_manifest_is_refused_with_its_name() {
+    let out = tiny_copy("dataset_truncated_manifest");
+    let p = out.join("manifest.json");
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+    for args in [vec![sweep(), "--out".into(), out.display().to_string(), "--verify".into()], vec![sweep(), "--out".into(), out.display().to_string()]] {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = generate(&a);
+        let t = text(&o);
+        assert!(!o.status.success(), "{args:?}: {t}");
+        assert!(t.contains(&format!("{}: not a readable manifest (truncated or corrupt", p.display())), "{args:?}: {t}");
+        assert!(!t.contains("Traceback"), "{args:?}: {t}");
+    }
+    assert_eq!(std::fs::read(&p).unwrap(), &bytes[..bytes.len() / 2], "the manifest is left as it was");
 }

@@ -8,10 +8,15 @@
 - Resumable: a run is finished when DIR/runs/<name>/ exists (it is renamed there from a
   `.partial` folder only after the run, its conversion and its checks succeeded). A rerun skips
   finished runs and redoes interrupted ones, and says when there is nothing to do.
-- DIR/manifest.json (rewritten atomically after every finished run) records the sweep, the
-  LAMMPS version, the hashes of the decks and of the plugin library, the code version, and per
-  run its parameters, figures and the sha256 of every file. `--verify` rehashes every file
-  against it.
+- A rerun also rehashes the files of its finished runs against the manifest: a run with a file
+  changed after it was made is moved aside (`runs/<name>.modified-<time>`, never deleted) and
+  made again.
+- DIR/manifest.json (rewritten atomically after every finished run) records the sweeps made into
+  DIR, the LAMMPS version, the hashes of the decks and of the plugin library, the code version,
+  and per run its parameters, figures, provenance and the sha256 of every file. A second sweep
+  into the same DIR adds its runs: the manifest is merged, never overwritten. `--verify` rehashes
+  every file against it.
+- Every argument is checked before any work starts; errors name the argument, never a traceback.
 """
 
 from __future__ import annotations
@@ -26,13 +31,20 @@ import sys
 import time
 from pathlib import Path
 
+from .cli import ArgError, Once, backstop, input_folder, output_folder, whole
 from .convert import sha256
 from .procs import dies_with_this_process, program_env
 from .sweep import SweepError, compression_steps, load
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "uniaxial"
-MANIFEST_VERSION = 1
+# 2: `sweeps` (every sweep made into the folder) and per-run provenance; version 1 manifests are
+# read and merged into it
+MANIFEST_VERSION = 2
+
+
+class ManifestError(ValueError):
+    """A manifest.json that cannot be read or does not have the manifest's layout."""
 
 
 def say(msg: str) -> None:
@@ -70,12 +82,50 @@ def file_table(run_dir: Path, base: Path) -> dict:
 
 
 def write_json_atomic(path: Path, obj) -> None:
+    """Writes `obj` to `path.partial`, syncs it and renames it over `path` (then syncs the
+    folder): a reader sees the old file or the new one, never a part."""
     tmp = path.with_name(path.name + ".partial")
     with open(tmp, "w") as f:
         json.dump(obj, f, indent=1, sort_keys=True)
         f.flush()
         os.fsync(f.fileno())
     tmp.replace(path)
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read_manifest(path: Path) -> dict | None:
+    """The manifest at `path` (None when there is none); ManifestError when it is truncated,
+    corrupt or not laid out as a manifest."""
+    if not path.exists():
+        return None
+    try:
+        man = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ManifestError(f"{path}: not a readable manifest (truncated or corrupt: {e})") from None
+    if not isinstance(man, dict) or not isinstance(man.get("runs"), dict):
+        raise ManifestError(f"{path}: not a manifest (no table of runs)")
+    for name, run in man["runs"].items():
+        files = run.get("files") if isinstance(run, dict) else None
+        if not isinstance(files, dict) or not all(isinstance(f, dict) and isinstance(f.get("sha256"), str)
+                                                  and isinstance(f.get("bytes"), int) for f in files.values()):
+            raise ManifestError(f"{path}: run {name} has no table of files with sha256 and bytes")
+    if not isinstance(man.get("planned", []), list) or not isinstance(man.get("sweeps", []), list):
+        raise ManifestError(f"{path}: 'planned' and 'sweeps' must be lists")
+    return man
+
+
+def changed_files(out: Path, run: dict) -> list[str]:
+    """The files of a recorded run that are missing or differ from the manifest (size, sha256)."""
+    bad = []
+    for rel, info in run["files"].items():
+        p = out / rel
+        if not p.is_file() or p.stat().st_size != info["bytes"] or sha256(p) != info["sha256"]:
+            bad.append(rel)
+    return bad
 
 
 class Progress:
@@ -115,7 +165,9 @@ class Progress:
 
 
 def verify(out: Path) -> int:
-    man = json.loads((out / "manifest.json").read_text())
+    man = read_manifest(out / "manifest.json")
+    if man is None:
+        raise ArgError(f"--verify: no manifest.json in {out}: nothing was generated there (run scripts/generate without --verify)")
     bad = 0
     n = 0
     for name, run in man["runs"].items():
@@ -128,7 +180,7 @@ def verify(out: Path) -> int:
             elif p.stat().st_size != info["bytes"] or sha256(p) != info["sha256"]:
                 say(f"CHECKSUM MISMATCH {rel}")
                 bad += 1
-    missing = [r for r in man["planned"] if r not in man["runs"]]
+    missing = [r for r in man.get("planned", []) if r not in man["runs"]]
     for r in missing:
         say(f"run {r} not finished")
     say(f"verified {n} files of {len(man['runs'])} runs: {'OK' if not bad and not missing else 'FAILED'}")
@@ -138,22 +190,32 @@ def verify(out: Path) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/generate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("sweep", nargs="?", default=str(ROOT / "lammps-inputs/sweeps/default.toml"))
-    ap.add_argument("--out", type=Path, help="data set folder (default build/datasets/<sweep name>)")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--out", type=Path, help="data set folder (default build/datasets/<sweep name>)", action=Once)
+    ap.add_argument("--jobs", type=whole(1), default=os.cpu_count() or 1, help="runs at a time (at least 1; default: the cores)", action=Once)
     ap.add_argument("--verify", action="store_true", help="check every file against the manifest and exit")
     ap.add_argument("--drop-raw", action="store_true", help="delete the LAMMPS dumps once converted and checked")
     a = ap.parse_args(argv)
 
     try:
         sweep = load(a.sweep)
-    except (SweepError, OSError) as e:
+    except SweepError as e:
         say(f"ERROR: bad sweep file: {e}")
         return 2
+    except OSError as e:
+        say(f"ERROR: bad sweep file: {a.sweep}: cannot read it: {e.strerror or e}")
+        return 2
     out = (a.out or ROOT / "build" / "datasets" / sweep.name).resolve()
-    if a.verify:
-        return verify(out)
+    try:
+        if a.verify:
+            return verify(input_folder("--out", out))
+        output_folder("--out", out)
+    except ManifestError as e:
+        say(f"ERROR: {e}")
+        return 1
+    except ArgError as e:
+        say(f"ERROR: {e}")
+        return 2
     runs = sweep.named_runs()
-    out.mkdir(parents=True, exist_ok=True)
     (out / "runs").mkdir(exist_ok=True)
 
     lock = open(out / ".lock", "w")
@@ -164,39 +226,62 @@ def main(argv=None) -> int:
         return 3
 
     man_path = out / "manifest.json"
-    manifest = json.loads(man_path.read_text()) if man_path.exists() else {"runs": {}}
+    try:
+        manifest = read_manifest(man_path) or {"runs": {}}
+    except ManifestError as e:
+        say(f"ERROR: {e}; move it aside to record the finished runs again from their folders")
+        return 1
+    planned = [n for n, _ in runs]
+    this = {"name": sweep.name, "file": str(Path(a.sweep).resolve()), "sha256": sweep.sha256, "text": Path(a.sweep).read_text(),
+            "planned": planned}
+    # every sweep made into this folder (a version 1 manifest had one, with its plan at the top)
+    sweeps = manifest.get("sweeps") or ([{**manifest["sweep"], "planned": manifest.get("planned", [])}] if "sweep" in manifest else [])
+    sweeps = [s for s in sweeps if s.get("sha256") != sweep.sha256] + [this]
     manifest.update(
         {
             "manifest_version": MANIFEST_VERSION,
-            "sweep": {"name": sweep.name, "file": str(Path(a.sweep).resolve()), "sha256": sweep.sha256, "text": Path(a.sweep).read_text()},
+            "sweep": {k: v for k, v in this.items() if k != "planned"},
+            "sweeps": sweeps,
             "lammps_version": lammps_version(),
             "decks_sha256": {p.name: sha256(p) for p in sorted(DECKS.glob("*.in"))},
             "plugin_sha256": plugin_hash(),
             "code_version": code_version(),
-            "planned": [n for n, _ in runs],
+            "planned": list(dict.fromkeys(n for s in sweeps for n in s.get("planned", []))),
         }
     )
-    # finished runs of this sweep are in runs/<name>; anything else in runs/ is an interrupted or
-    # foreign run
-    finished = {n for n, _ in runs if (out / "runs" / n / "result.json").exists()}
-    # a run made with other decks is stale: kept aside (never deleted) and made again
+    # finished runs of this sweep are in runs/<name>; anything else in runs/ is an interrupted run
+    # or a run of another sweep (whose record this sweep leaves alone)
+    finished = {n for n in planned if (out / "runs" / n / "result.json").exists()}
+    stamp = time.strftime("%Y%m%dT%H%M%S")
     for n in sorted(finished):
-        made_with = manifest["runs"].get(n, {}).get("decks_sha256")
+        rec = manifest["runs"].get(n)
+        if rec is None:
+            continue
+        # a run made with other decks is stale: kept aside (never deleted) and made again
+        made_with = rec.get("decks_sha256")
         if made_with is not None and made_with != manifest["decks_sha256"]:
-            aside = out / "runs" / f"{n}.stale-{time.strftime('%Y%m%dT%H%M%S')}"
+            aside = out / "runs" / f"{n}.stale-{stamp}"
             say(f"run {n} was made with other decks: moved to {aside.name}, making it again")
-            (out / "runs" / n).replace(aside)
-            finished.discard(n)
-    for n in list(manifest["runs"]):
+        else:
+            # a run with a file changed since it was made: kept aside and made again
+            bad = changed_files(out, rec)
+            if not bad:
+                continue
+            aside = out / "runs" / f"{n}.modified-{stamp}"
+            say(f"run {n}: {', '.join(bad)} changed after it was made (size or sha256 differs from the manifest): "
+                f"moved to {aside.name}, making it again")
+        (out / "runs" / n).replace(aside)
+        finished.discard(n)
+    for n in planned:
         if n not in finished:
-            del manifest["runs"][n]
+            manifest["runs"].pop(n, None)
     for p in (out / "runs").iterdir():
         if p.name.endswith(".partial"):
             say(f"removing interrupted run {p.name[:-8]}")
             shutil.rmtree(p)
-    for n, p in runs:
+    for n in planned:
         if n in finished and n not in manifest["runs"]:  # finished but not recorded (killed in between)
-            manifest["runs"][n] = record(out, n, manifest["decks_sha256"])
+            manifest["runs"][n] = record(out, n, manifest)
     write_json_atomic(man_path, manifest)
 
     todo = [(n, p) for n, p in runs if n not in finished]
@@ -242,7 +327,7 @@ def main(argv=None) -> int:
                         f.unlink()
                 final = out / "runs" / n
                 d.replace(final)  # atomic: the run appears complete or not at all
-                manifest["runs"][n] = record(out, n, manifest["decks_sha256"])
+                manifest["runs"][n] = record(out, n, manifest)
                 write_json_atomic(man_path, manifest)
                 progress.done += 1
                 progress.newline()
@@ -263,11 +348,14 @@ def main(argv=None) -> int:
     return 0
 
 
-def record(out: Path, name: str, decks: dict) -> dict:
+def record(out: Path, name: str, manifest: dict) -> dict:
+    """A finished run's manifest entry: its result, the sha256 of every file, and what made it
+    (decks, LAMMPS, plugin, code), so that a merged manifest keeps each run's provenance."""
     d = out / "runs" / name
     res = json.loads((d / "result.json").read_text())
-    return {**res, "files": file_table(d, out), "decks_sha256": decks}
+    made_by = {k: manifest[k] for k in ("decks_sha256", "lammps_version", "plugin_sha256", "code_version")}
+    return {**res, "files": file_table(d, out), **made_by}
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(backstop("scripts/generate", main))

@@ -52,7 +52,7 @@ PARAMS: dict[str, Param] = {
     "mu": Param(float, 0.5, "friction coefficient (0: frictionless, no tangential history)"),
     "seed": Param(int, 1, "random seed of the packing"),
     "kefrac": Param(float, 1e-6, "packing relaxed when ke per particle < kefrac * pressure * mean volume"),
-  "pE": Param(float, 1e-4, "packing pressure as a fraction of E (2D: times the mean diameter)"),
+    "pE": Param(float, 1e-4, "packing pressure as a fraction of E (2D: times the mean diameter)"),
     "phi0": Param(float, None, "solid fraction of n spheres of radius rmax at insertion (3D 0.15, 2D 0.3)"),
     "phistart": Param(float, None, "solid fraction after the fast compression (3D 0.5, 2D 0.75)"),
     "phimax": Param(float, None, "largest solid fraction allowed while packing (3D 0.74, 2D 0.9)"),
@@ -126,6 +126,9 @@ def _check(where: str, p: dict) -> None:
         bad("phi0", f"phi0 < phistart = {p['phistart']!r} < phimax = {p['phimax']!r} must be increasing from 0")
     if not (p["phimax"] <= (0.75 if p["dim"] == 3 else 0.91)):
         bad("phimax", "is above the densest packing")
+    if not (0 < p["kefrac"] < 1):
+        bad("kefrac", "must be in (0, 1): the packing is relaxed when its kinetic energy per particle falls below "
+                      "kefrac times the pressure times the mean particle volume")
     if not (0 < p["pE"] < 0.01):
         bad("pE", "must be in (0, 0.01): larger pressures give overlaps of several percent")
     if not (p["strain"] > 0):
