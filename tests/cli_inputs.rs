@@ -69,3 +69,18 @@ fn generate_refuses_a_bad_kefrac_before_any_lammps_run() {
         assert!(!out.exists(), "kefrac {v}: no LAMMPS process started");
     }
 }
+
+#[test]
+fn report_refuses_a_missing_model_file_naming_it() {
+    let dir = scratch("cli_report");
+    let a = dir.join("a.gnn");
+    std::fs::write(&a, "not looked at: the typo is refused first").unwrap();
+    let typo = dir.join("typo.gnn");
+    let out = dir.join("report");
+    let b = run_bounded(
+        Command::new(root().join("scripts/report")).args(["--models", a.to_str().unwrap(), typo.to_str().unwrap(), "--out", out.to_str().unwrap()]),
+        LIMIT,
+    );
+    refused(&b, 2, &format!("--models {}: no such file", typo.display()), "--models a.gnn typo.gnn");
+    assert!(!out.exists(), "refused before any run");
+}

@@ -18,6 +18,8 @@ Scaling: the packing replicated (LAMMPS `replicate`) to each factor of --scale, 
 for --scale-steps steps, pair time per atom-step.
 Writes OUT/report.json (every figure), OUT/report.md (the tables) and OUT/error_vs_time.png;
 with the default OUT it also puts the tables into README.md, between the report markers.
+Every argument is checked before the first LAMMPS run: a missing model file, a bad number or an
+OUT that cannot be a folder is refused with a message naming it.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli import ArgError, Once, backstop, input_file, number, output_folder, whole
 from .procs import run_lmp
 from .results import fmt, update_readme
 from .validate import stress_deviation
@@ -42,6 +45,8 @@ from .validate import stress_deviation
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "uniaxial"
 GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
+# --scale factors and how the packing is replicated along x, y, z for each
+REPLICAS = {1: (1, 1, 1), 2: (2, 1, 1), 4: (2, 2, 1), 8: (2, 2, 2), 10: (5, 2, 1), 20: (5, 2, 2), 27: (3, 3, 3)}
 COMMON = {"decks": DECKS, "model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500,
           "rmin": 0.4e-3, "rmax": 0.6e-3}
 SEED = 41  # a packing that no training run used
@@ -101,10 +106,7 @@ def make_packings(out: Path, n: int, factors: list[int], seed: int = SEED) -> di
         if f == 1:
             files[f] = data
             continue
-        # replicate along x, y, z: factors 4 = 2x2x1, 20 = 5x2x2, 8 = 2x2x2 ...
-        reps = {2: (2, 1, 1), 4: (2, 2, 1), 8: (2, 2, 2), 10: (5, 2, 1), 20: (5, 2, 2), 27: (3, 3, 3)}.get(f)
-        if reps is None:
-            raise SystemExit(f"report: --scale factor {f} not one of 1 2 4 8 10 20 27")
+        reps = REPLICAS[f]  # checked by scale_factors
         p = base / f"packing_x{f}.data"
         if not p.exists():
             deck = base / f"replicate_x{f}.in"
@@ -126,27 +128,57 @@ def convert(d: Path, tag: str, style: str) -> Path:
     return out
 
 
+def scale_factors(text: str) -> list[int]:
+    """argparse type of --scale: a comma-separated list of replication factors."""
+    try:
+        factors = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of whole numbers") from None
+    bad = [f for f in factors if f not in REPLICAS]
+    if bad:
+        raise argparse.ArgumentTypeError(f"factor {bad[0]} is not one of {' '.join(map(str, REPLICAS))}")
+    return factors
+
+
+def model_files(given: list[Path] | None) -> list[Path]:
+    """The model files to report: every one given with --models must exist (a typo is an error,
+    not a model left out); without --models, those of build/models/ that exist."""
+    if given is None:
+        found = [p for m in ("m0", "small", "default", "m0_rollout") if (p := ROOT / "build" / "models" / f"{m}.gnn").exists()]
+        if not found:
+            raise ArgError("no model file in build/models/ (train them first: scripts/run_main.sh, or give --models)")
+        return [m.resolve() for m in found]
+    if not given:
+        raise ArgError("--models: no model file given")
+    for m in given:
+        input_file("--models", m)
+    names = [m.stem for m in given]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise ArgError(f"--models: two model files named {sorted(dup)[0]}.gnn (styles are named by the file name)")
+    return [m.resolve() for m in given]
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--models", type=Path, nargs="*")
-    ap.add_argument("--n", type=int, default=1000)
-    ap.add_argument("--strain", type=float, default=0.004)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--scale", default="1,4,20")
-    ap.add_argument("--scale-steps", type=int, default=150)
-    ap.add_argument("--scale-repeats", type=int, default=2)
-    ap.add_argument("--out", type=Path, default=ROOT / "build" / "report")
+    ap = argparse.ArgumentParser(prog="scripts/report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--models", type=Path, nargs="*", action=Once)
+    ap.add_argument("--n", type=whole(2), default=1000, action=Once)
+    ap.add_argument("--strain", type=number(0, 1), default=0.004, action=Once)
+    ap.add_argument("--repeats", type=whole(1), default=3, action=Once)
+    ap.add_argument("--scale", type=scale_factors, default="1,4,20", action=Once)
+    ap.add_argument("--scale-steps", type=whole(1), default=150, action=Once)
+    ap.add_argument("--scale-repeats", type=whole(1), default=2, action=Once)
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "report", action=Once)
     a = ap.parse_args(argv)
     t_start = time.perf_counter()
-    out = a.out.resolve()
-    if out.exists():
-        shutil.rmtree(out / "runs", ignore_errors=True)
-    out.mkdir(parents=True, exist_ok=True)
-    models = a.models if a.models is not None else [ROOT / "build" / "models" / f"{m}.gnn" for m in ("m0", "small", "default", "m0_rollout")]
-    models = [m.resolve() for m in models if m.exists()]
-    if not models:
-        raise SystemExit("report: no model file found (train them first: scripts/run_main.sh)")
-    factors = [int(x) for x in a.scale.split(",")]
+    # the arguments given first, then what is looked for without them (build/models/)
+    models = model_files(a.models) if a.models is not None else None
+    out = output_folder("--out", a.out.resolve())
+    models = models or model_files(None)
+    if not GNN_TRAIN.exists():
+        raise ArgError(f"{GNN_TRAIN} missing (it scores the models' forces): run scripts/setup.sh")
+    shutil.rmtree(out / "runs", ignore_errors=True)
+    factors = a.scale
     packs = make_packings(out, a.n, sorted(set(factors) | {1}))
 
     styles = [("granular", "granular", None), ("gnn none", "gnn", None)] + [(f"gnn {m.stem}", "gnn", m) for m in models]
@@ -288,4 +320,4 @@ def plot(res: dict, path: Path) -> None:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(backstop("scripts/report", main))
