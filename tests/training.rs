@@ -174,3 +174,94 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     let e1 = window_errors(&model, w, acc, 1, &fs);
     assert!((e1.rollout_rel - e1.accel_rel_rmse).abs() <= 1e-6 * e1.accel_rel_rmse, "one-step rollout {} against acceleration error {}", e1.rollout_rel, e1.accel_rel_rmse);
 }
+
+/// A copy of the tiny data set in a scratch folder, and the name of its run of `seed`.
+fn data_copy(name: &str, seed: i64) -> (PathBuf, String) {
+    let out = scratch(name);
+    assert!(Command::new("cp").arg("-a").arg(format!("{}/.", data().display())).arg(&out).status().unwrap().success());
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let run = m["runs"].as_object().unwrap().iter().find(|(_, r)| r["params"]["seed"] == seed).map(|(k, _)| k.clone()).unwrap();
+    (out, run)
+}
+
+/// `gnn-train train` on `data` with the training settings `train` (M = 1), in scratch folder
+/// `name`; whether it succeeded, and stdout + stderr.
+fn cli_train(name: &str, data: &std::path::Path, train: &str) -> (bool, String) {
+    let dir = scratch(name);
+    let cfg = dir.join("cfg.toml");
+    std::fs::write(&cfg, tiny_config(1, train)).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_gnn-train"))
+        .args(["train", "--data", data.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--out", dir.join("m.gnn").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let t = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+    assert!(!t.contains("panicked"), "{t}");
+    (o.status.success(), t)
+}
+
+const QUICK: &str = "epochs = 2\nbatch_graphs = 2\nlr = 3e-3\nseed = 3\nthreads = 1";
+
+#[test]
+fn gnn_train_refuses_a_run_file_that_does_not_match_the_manifest() {
+    let (out, run) = data_copy("training_tampered", 11);
+    let f = out.join("runs").join(&run).join("run.safetensors");
+    let mut b = std::fs::read(&f).unwrap();
+    let k = b.len() - 5;
+    b[k] ^= 0x01; // one bit of a value: the file still reads, with another number in it
+    std::fs::write(&f, &b).unwrap();
+    let (ok, t) = cli_train("training_tampered_cli", &out, QUICK);
+    assert!(!ok, "{t}");
+    assert!(t.contains(&format!("run {run}: {} does not match the data set's manifest", f.display())), "{t}");
+    assert!(!t.contains("train: epoch"), "refused before training: {t}");
+}
+
+/// Sets element 0 of tensor `name` of a run file to NaN and records the new file in the
+/// manifest, as if the generator had written it so.
+fn plant_nan(out: &std::path::Path, run: &str, name: &str) {
+    use safetensors::tensor::{SafeTensors, TensorView};
+    use sha2::{Digest, Sha256};
+    let rel = format!("runs/{run}/run.safetensors");
+    let f = out.join(&rel);
+    let bytes = std::fs::read(&f).unwrap();
+    let st = SafeTensors::deserialize(&bytes).unwrap();
+    let meta = SafeTensors::read_metadata(&bytes).unwrap().1.metadata().clone();
+    let mut owned: Vec<(String, safetensors::Dtype, Vec<usize>, Vec<u8>)> = st.tensors().into_iter().map(|(n, v)| (n, v.dtype(), v.shape().to_vec(), v.data().to_vec())).collect();
+    let t = owned.iter_mut().find(|t| t.0 == name).unwrap();
+    t.3[..8].copy_from_slice(&f64::NAN.to_le_bytes());
+    let views: Vec<(String, TensorView)> = owned.iter().map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).unwrap())).collect();
+    let new = safetensors::serialize(views, meta).unwrap();
+    std::fs::write(&f, &new).unwrap();
+    let mp = out.join("manifest.json");
+    let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&mp).unwrap()).unwrap();
+    let sha: String = Sha256::digest(&new).iter().map(|b| format!("{b:02x}")).collect();
+    m["runs"][run]["files"][&rel] = serde_json::json!({"sha256": sha, "bytes": new.len()});
+    std::fs::write(&mp, serde_json::to_string(&m).unwrap()).unwrap();
+}
+
+#[test]
+fn gnn_train_refuses_non_finite_data_naming_the_run() {
+    let (out, run) = data_copy("training_nan", 11);
+    plant_nan(&out, &run, "snap/force");
+    let (ok, t) = cli_train("training_nan_cli", &out, QUICK);
+    assert!(!ok, "{t}");
+    assert!(t.contains(&format!("run {run}: ")) && t.contains("tensor snap/force holds a non-finite value NaN at index [0, 0, 0]"), "{t}");
+    assert!(!t.contains("train: epoch"), "refused before training: {t}");
+}
+
+#[test]
+fn gnn_train_stops_on_a_non_finite_loss_naming_the_epoch() {
+    // a learning rate that blows the weights up: the loss turns non-finite within an epoch or two
+    let (ok, t) = cli_train("training_nan_loss", data(), "epochs = 5\nbatch_graphs = 2\nlr = 1e30\nseed = 3\nthreads = 1");
+    assert!(!ok, "{t}");
+    let line = t.lines().find(|l| l.starts_with("gnn-train: ERROR: epoch ")).unwrap_or_else(|| panic!("no error naming the epoch: {t}"));
+    assert!(line.contains(" loss ") && (line.contains(" is NaN") || line.contains(" is inf") || line.contains(" is -inf")) && line.contains("training stopped"), "{line}");
+    assert!(!t.contains("cannot read model file"), "{t}");
+}
+
+#[test]
+fn zero_epochs_is_a_configuration_error() {
+    let (ok, t) = cli_train("training_zero_epochs", data(), &QUICK.replace("epochs = 2", "epochs = 0"));
+    assert!(!ok, "{t}");
+    assert!(t.contains("cfg.toml: train.epochs = 0: at least one epoch is needed"), "{t}");
+    assert!(!t.contains("cannot read model file"), "{t}");
+}

@@ -55,18 +55,23 @@ fn to_array<T: Copy, const N: usize>(path: &Path, name: &str, shape: &[usize], d
 }
 
 impl RunData {
-    /// Reads a run file; refuses files of another format or version, truncated files and
-    /// tensors of unexpected types.
+    /// Reads a run file; refuses files of another format or version, truncated files, tensors of
+    /// unexpected types and non-finite values.
     pub fn open(path: &Path) -> Result<RunData> {
-        let bytes = match std::fs::read(path) {
-            Ok(b) => b,
-            Err(e) => return file_err(path, format!("cannot read: {e}")),
-        };
-        let st = match SafeTensors::deserialize(&bytes) {
+        match std::fs::read(path) {
+            Ok(b) => RunData::from_bytes(path, &b),
+            Err(e) => file_err(path, format!("cannot read: {e}")),
+        }
+    }
+
+    /// As [`RunData::open`], from the bytes of the file at `path` (read once, for example to
+    /// check them against a manifest first).
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> Result<RunData> {
+        let st = match SafeTensors::deserialize(bytes) {
             Ok(s) => s,
             Err(e) => return file_err(path, format!("not a valid safetensors file: {e}")),
         };
-        let raw: HashMap<String, String> = match SafeTensors::read_metadata(&bytes) {
+        let raw: HashMap<String, String> = match SafeTensors::read_metadata(bytes) {
             Ok((_, m)) => m.metadata().clone().unwrap_or_default(),
             Err(e) => return file_err(path, format!("unreadable metadata: {e}")),
         };
@@ -131,6 +136,14 @@ impl RunData {
         let n = self.atoms() as i64;
         if self.i64("edge/index")?.iter().any(|&i| i < 0 || i >= n) {
             return file_err(path, "edge/index refers to atoms outside the run");
+        }
+        // a NaN or an infinity would train a NaN loss: refused with the tensor and the index
+        for name in self.names() {
+            if let Some(Tensor::F64(a)) = self.tensors.get(name) {
+                if let Some((k, v)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
+                    return file_err(path, format!("tensor {name} holds a non-finite value {v} at index {:?}", ndarray::Dimension::slice(&k)));
+                }
+            }
         }
         Ok(())
     }

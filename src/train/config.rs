@@ -101,10 +101,19 @@ impl Config {
         if c.model.dtype != "f32" && c.model.dtype != "f64" {
             return Err(format!("model.dtype = '{}' must be f32 or f64", c.model.dtype));
         }
-        if c.train.batch_graphs == 0 || !(c.train.lr > 0.0) {
-            return Err("train.batch_graphs must be >= 1 and train.lr > 0".into());
+        if c.train.batch_graphs == 0 || !(c.train.lr > 0.0 && c.train.lr.is_finite()) {
+            return Err("train.batch_graphs must be >= 1 and train.lr > 0 (finite)".into());
         }
         let t = &c.train;
+        if t.epochs == 0 {
+            return Err("train.epochs = 0: at least one epoch is needed to write a model".into());
+        }
+        if !(t.lr_decay > 0.0 && t.lr_decay.is_finite()) || !(t.noise >= 0.0 && t.noise.is_finite()) || !(t.tangential_weight >= 0.0 && t.tangential_weight.is_finite()) {
+            return Err(format!("train.lr_decay = {} must be > 0, train.noise = {} and train.tangential_weight = {} >= 0 (all finite)", t.lr_decay, t.noise, t.tangential_weight));
+        }
+        if !(t.max_minutes > 0.0) || t.threads < 0 {
+            return Err(format!("train.max_minutes = {} must be > 0 and train.threads = {} >= 0", t.max_minutes, t.threads));
+        }
         if !(t.force_weight >= 0.0) || !(t.rollout_weight >= 0.0) || !(t.rollout_decay > 0.0 && t.rollout_decay <= 1.0) {
             return Err("train.force_weight and train.rollout_weight must be >= 0, train.rollout_decay in (0, 1]".into());
         }

@@ -36,12 +36,30 @@ fn sha256_hex(bytes: &[u8]) -> String {
 
 pub use crate::contact::model::analytic_model;
 
-/// Loads the runs of `dir` (a `scripts/generate` output) that match `select`.
+/// A run file to read and, from a data set, what its manifest records of it: (bytes, sha256).
+struct RunFile {
+    name: String,
+    path: std::path::PathBuf,
+    recorded: Option<(u64, String)>,
+}
+
+/// Loads the runs of `dir` (a `scripts/generate` output) that match `select`. Every run file is
+/// checked against the size and sha256 that the manifest records for it before it is read.
 pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
-    let man_bytes = std::fs::read(dir.join("manifest.json")).map_err(|e| format!("{}: {e}", dir.join("manifest.json").display()))?;
-    let manifest: serde_json::Value = serde_json::from_slice(&man_bytes).map_err(|e| format!("manifest.json: {e}"))?;
-    let names: Vec<String> = manifest["runs"].as_object().ok_or("manifest.json has no runs")?.keys().cloned().collect();
-    let files: Vec<(String, std::path::PathBuf)> = names.into_iter().map(|n| (n.clone(), dir.join("runs").join(&n).join("run.safetensors"))).collect();
+    let man_path = dir.join("manifest.json");
+    let man_bytes = std::fs::read(&man_path).map_err(|e| format!("{}: {e}", man_path.display()))?;
+    let manifest: serde_json::Value = serde_json::from_slice(&man_bytes).map_err(|e| format!("{}: not a readable manifest: {e}", man_path.display()))?;
+    let runs = manifest["runs"].as_object().ok_or_else(|| format!("{}: no table of runs", man_path.display()))?;
+    let mut files = vec![];
+    for (n, rec) in runs {
+        let rel = format!("runs/{n}/run.safetensors");
+        let f = &rec["files"][&rel];
+        let recorded = match (f["bytes"].as_u64(), f["sha256"].as_str()) {
+            (Some(b), Some(h)) => (b, h.to_string()),
+            _ => return Err(format!("run {n}: {} records no size and sha256 of {rel}", man_path.display())),
+        };
+        files.push(RunFile { name: n.clone(), path: dir.join(&rel), recorded: Some(recorded) });
+    }
     let what = dir.display().to_string();
     load_files(&files, select, &what, sha256_hex(&man_bytes))
 }
@@ -49,14 +67,32 @@ pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
 /// Loads one run file (for example a converted run of `scripts/report`) as a data set of one run.
 pub fn load_run(path: &Path, select: &Select) -> Result<DataSet, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    load_files(&[(path.display().to_string(), path.to_path_buf())], select, &path.display().to_string(), sha256_hex(&bytes))
+    load_files(&[RunFile { name: path.display().to_string(), path: path.to_path_buf(), recorded: None }], select, &path.display().to_string(), sha256_hex(&bytes))
 }
 
-fn load_files(files: &[(String, std::path::PathBuf)], select: &Select, what: &str, manifest_sha256: String) -> Result<DataSet, String> {
+/// Reads a run file, checked against what the manifest records of it.
+fn read_run(f: &RunFile) -> Result<RunData, String> {
+    let bytes = std::fs::read(&f.path).map_err(|e| format!("run {}: {}: cannot read: {e}", f.name, f.path.display()))?;
+    if let Some((size, sha)) = &f.recorded {
+        let got = sha256_hex(&bytes);
+        if bytes.len() as u64 != *size || got != *sha {
+            return Err(format!(
+                "run {}: {} does not match the data set's manifest ({} bytes, sha256 {got}; recorded {size} bytes, sha256 {sha}): \
+                 the file changed after it was made (scripts/generate --verify lists the changed files; a rerun of scripts/generate makes the run again)",
+                f.name,
+                f.path.display(),
+                bytes.len()
+            ));
+        }
+    }
+    RunData::from_bytes(&f.path, &bytes).map_err(|e| format!("run {}: {e}", f.name))
+}
+
+fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: String) -> Result<DataSet, String> {
     let (mut runs, mut analytic, mut dt) = (Vec::new(), None::<String>, None);
-    for (name, path) in files {
-        let name = name.clone();
-        let run = RunData::open(path).map_err(|e| e.to_string())?;
+    for f in files {
+        let name = f.name.clone();
+        let run = read_run(f)?;
         let p = &run.meta.params;
         if run.meta.dim != select.dim || p["model"] != select.model.as_str() || run.meta.friction != select.friction {
             continue;

@@ -251,9 +251,10 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
 
 /// One epoch of Adam steps: the force loss on the training graphs in `order` and, with a
 /// rollout weight, the rollout loss of the next rollout batches. Returns the mean loss and the
-/// mean rollout terms k = 1..K.
+/// mean rollout terms k = 1..K; stops at the first batch whose loss is not finite (before its
+/// step), with a message naming the epoch and the batch.
 #[allow(clippy::too_many_arguments)]
-fn train_epoch(epoch: usize, order: &[usize], sp: &Splits, rollouts: Option<&Rollouts>, net: &TchNet, opt: &mut nn::Optimizer, st: &Stats, cfg: &Config, kind: Kind) -> (f64, Vec<f64>) {
+fn train_epoch(epoch: usize, order: &[usize], sp: &Splits, rollouts: Option<&Rollouts>, net: &TchNet, opt: &mut nn::Optimizer, st: &Stats, cfg: &Config, kind: Kind) -> Result<(f64, Vec<f64>), String> {
     let friction = cfg.select.friction;
     let (fw, rw, rk, decay) = loss_weights(&cfg.train);
     let (mut tl, mut nb) = (0.0, 0);
@@ -280,11 +281,15 @@ fn train_epoch(epoch: usize, order: &[usize], sp: &Splits, rollouts: Option<&Rol
             }
             loss = loss.to_kind(Kind::Double) + lr * rw;
         }
+        let value = loss.double_value(&[]);
+        if !value.is_finite() {
+            return Err(format!("epoch {epoch}: the training loss of batch {} of {steps} is {value}", step + 1));
+        }
         opt.backward_step(&loss);
-        tl += loss.double_value(&[]);
+        tl += value;
         nb += 1;
     }
-    (tl / nb as f64, roll_terms)
+    Ok((tl / nb as f64, roll_terms))
 }
 
 /// The validation loss: the force loss of the validation batches and the rollout loss of the
@@ -367,8 +372,16 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
         shuffle(&mut order, &mut rng);
         let lr = cfg.train.lr * cfg.train.lr_decay.powi(epoch as i32 - 1);
         opt.set_lr(lr);
-        let (tl, roll_terms) = train_epoch(epoch, &order, &sp, rollouts.as_ref(), &net, &mut opt, &st, cfg, kind);
+        // a non-finite loss stops training: the weights would be NaN from this step on
+        let stopped = |why: String| {
+            let kept = if best_epoch > 0 { format!("; the best model so far (epoch {best_epoch}) is in {}", out.display()) } else { String::new() };
+            format!("{why}: training stopped (lower train.lr, or check the data){kept}")
+        };
+        let (tl, roll_terms) = train_epoch(epoch, &order, &sp, rollouts.as_ref(), &net, &mut opt, &st, cfg, kind).map_err(stopped)?;
         let vl = validation_loss(&val_batches, rollouts.as_ref(), &net, &st, cfg, kind);
+        if !vl.is_finite() {
+            return Err(stopped(format!("epoch {epoch}: the validation loss is {vl}")));
+        }
         history.push((tl, vl));
         let el = t0.elapsed().as_secs_f64();
         let mark = if vl < best { "*" } else { " " };
