@@ -296,3 +296,23 @@ fn the_network_on_a_receptive_field_gives_the_whole_graphs_outputs() {
         }
     }
 }
+
+#[test]
+fn model_files_are_written_with_the_mode_of_ordinary_files() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = scratch("model_file_mode");
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o7777;
+    // what the umask gives a file created the ordinary way (0644 under the usual 022)
+    let reference = d.join("reference");
+    std::fs::File::create(&reference).unwrap();
+    let p = d.join("m.gnn");
+    save_model(&p, &parts(1, "f32")).unwrap();
+    assert_eq!(format!("{:o}", mode(&p)), format!("{:o}", mode(&reference)), "save_model");
+    // rewritten in place (metrics, accuracy floor): the same mode, atomically, still a model
+    let metrics = BTreeMap::from([("x".to_string(), 1.0)]);
+    lammps_gnn::model::file::update_metrics(&p, &metrics).unwrap();
+    assert_eq!(format!("{:o}", mode(&p)), format!("{:o}", mode(&reference)), "update_metrics");
+    assert_eq!(Model::load(&p).unwrap().meta.metrics["x"], 1.0);
+    let left: Vec<_> = std::fs::read_dir(&d).unwrap().flatten().map(|e| e.file_name()).filter(|n| n != "m.gnn" && n != "reference").collect();
+    assert!(left.is_empty(), "no temporary file left: {left:?}");
+}

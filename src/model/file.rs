@@ -141,7 +141,32 @@ fn digest(meta_json: &str, entries: &BTreeMap<String, (Dtype, Vec<usize>, Vec<u8
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Writes a model file (to `path.partial`, then renamed: never a half-written model).
+/// Serialises `views` and `meta` and writes them to `path` atomically: to `path.partial`
+/// (created as `File::create` creates files, mode 0666 less the umask, so others can read a model
+/// as they read any file; safetensors's own writer makes a 0600 temporary file), synced, then
+/// renamed over `path`: never a half-written model.
+fn write_atomic(path: &Path, views: Vec<(String, TensorView)>, meta: HashMap<String, String>) -> Result<()> {
+    use std::io::Write;
+    let bytes = match safetensors::serialize(views, Some(meta)) {
+        Ok(b) => b,
+        Err(e) => return file_err(path, format!("cannot write: {e}")),
+    };
+    let tmp = path.with_extension("partial");
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(&bytes)?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return file_err(path, format!("cannot write: {e}"));
+    }
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        return file_err(path, format!("cannot rename the written file into place: {e}"));
+    }
+    Ok(())
+}
+
+/// Writes a model file (atomically, see [`write_atomic`]).
 pub fn save_model(path: &Path, parts: &ModelParts) -> Result<()> {
     let mut entries: BTreeMap<String, (Dtype, Vec<usize>, Vec<u8>)> = BTreeMap::new();
     let f32w = parts.meta.dtype == "f32";
@@ -167,14 +192,7 @@ pub fn save_model(path: &Path, parts: &ModelParts) -> Result<()> {
         .iter()
         .map(|(k, (dt, shape, bytes))| (k.clone(), TensorView::new(*dt, shape.clone(), bytes).expect("consistent tensor")))
         .collect();
-    let tmp = path.with_extension("partial");
-    if let Err(e) = safetensors::serialize_to_file(views, Some(meta), &tmp) {
-        return file_err(path, format!("cannot write: {e}"));
-    }
-    if let Err(e) = std::fs::rename(&tmp, path) {
-        return file_err(path, format!("cannot rename the written file into place: {e}"));
-    }
-    Ok(())
+    write_atomic(path, views, meta)
 }
 
 fn values<T: Real>(dt: Dtype, bytes: &[u8]) -> Option<Vec<T>> {
@@ -318,9 +336,5 @@ fn update_meta(path: &Path, edit: impl FnOnce(&mut ModelMeta)) -> Result<()> {
     md.insert("weights_sha256".into(), digest(&meta_json, &entries));
     md.insert("meta".into(), meta_json);
     let views: Vec<(String, TensorView)> = st.tensors().into_iter().collect();
-    let tmp = path.with_extension("partial");
-    if let Err(e) = safetensors::serialize_to_file(views, Some(md), &tmp) {
-        return file_err(path, format!("cannot write: {e}"));
-    }
-    std::fs::rename(&tmp, path).or_else(|e| file_err(path, format!("cannot rename into place: {e}")))
+    write_atomic(path, views, md)
 }
