@@ -84,3 +84,60 @@ fn report_refuses_a_missing_model_file_naming_it() {
     refused(&b, 2, &format!("--models {}: no such file", typo.display()), "--models a.gnn typo.gnn");
     assert!(!out.exists(), "refused before any run");
 }
+
+#[cfg(feature = "train")]
+fn gnn_train(args: &[&str]) -> Bounded {
+    run_bounded(Command::new(env!("CARGO_BIN_EXE_gnn-train")).args(args), LIMIT)
+}
+
+#[cfg(feature = "train")]
+#[test]
+fn gnn_train_without_arguments_prints_its_usage() {
+    let b = gnn_train(&[]);
+    refused(&b, 2, "gnn-train: ERROR: no command given", "no arguments");
+    let help = gnn_train(&["--help"]);
+    assert_eq!(help.code, Some(0), "{}", help.output);
+    // every subcommand and the options that its source reads
+    let src = std::fs::read_to_string(root().join("src/bin/gnn_train.rs")).unwrap();
+    for cmd in ["train", "eval", "calibrate", "bench"] {
+        assert!(b.output.contains(&format!("gnn-train {cmd} ")), "usage lists {cmd}:\n{}", b.output);
+        assert!(src.contains(&format!("\"{cmd}\" =>")), "{cmd} is a command of the source");
+    }
+    let read: std::collections::BTreeSet<&str> = src.match_indices("args, \"--").map(|(k, _)| {
+        let rest = &src[k + 7..];
+        &rest[..rest.find('"').unwrap()]
+    }).collect();
+    assert!(read.len() >= 9, "{read:?}");
+    for flag in read {
+        assert!(b.output.contains(&format!("      {flag} ")), "the usage explains {flag}:\n{}", b.output);
+    }
+    assert!(help.output.trim() == b.output.trim_start_matches("gnn-train: ERROR: no command given").trim(), "--help prints the same usage");
+}
+
+#[cfg(feature = "train")]
+#[test]
+fn gnn_train_refuses_bad_arguments_naming_them() {
+    let dir = scratch("cli_gnn_train");
+    let file = dir.join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    let ds = dir.join("ds"); // looks like a data set to the argument checks
+    std::fs::create_dir_all(&ds).unwrap();
+    std::fs::write(ds.join("manifest.json"), "{}").unwrap();
+    let (d, f, ds) = (dir.to_str().unwrap(), file.to_str().unwrap(), ds.to_str().unwrap());
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (vec!["frobnicate"], "unknown command \"frobnicate\"".into()),
+        (vec!["train", "--data", "/nonexistent", "--config", f, "--out", "m.gnn"], "train: --data /nonexistent: no such folder".into()),
+        (vec!["train", "--data", d, "--config", f, "--out", "m.gnn"], format!("train: --data {d}: no manifest.json")),
+        (vec!["train", "--config", f], "train: missing --data DIR".into()),
+        (vec!["train", "--data"], "train: --data needs a value".into()),
+        (vec!["eval", "--model", f, "--colour", "red"], "eval: unknown option \"--colour\"".into()),
+        (vec!["eval", "--model", f, "--run", f, "--split", "val"], "eval: --split goes with --data".into()),
+        (vec!["eval", "--model", f, "--run", f, "--out", f], format!("eval: --out {f}: exists and is not a folder")),
+        (vec!["bench", "--model", f, "--data", ds, "--runs", "0"], "bench: --runs 0: not a whole number >= 1".into()),
+        (vec!["calibrate", "--model", f, "--model", f], "calibrate: --model given twice".into()),
+        (vec!["calibrate", "--model", "/nonexistent.gnn", "--data", ds], "calibrate: --model /nonexistent.gnn: no such file".into()),
+    ];
+    for (args, msg) in cases {
+        refused(&gnn_train(&args), 2, &msg, &format!("{args:?}"));
+    }
+}

@@ -8,6 +8,10 @@
 //!                   lammps_gnn::eval::accuracy on the val split, written into the model file;
 //!                   `train` does this itself)
 //!   gnn-train bench --model MODEL.gnn --data DIR [--runs 5]
+//!
+//! `gnn-train --help` prints the usage made from [`COMMANDS`], which also drives the argument
+//! checks: every option is checked (known, given once, with a value, the value usable) before any
+//! work starts; a bad argument exits with code 2 and a message naming it.
 
 use lammps_gnn::dataset::graph::{batch_labelled, LabelledGraph};
 use lammps_gnn::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL};
@@ -25,12 +29,216 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-fn arg(args: &[String], key: &str) -> Option<String> {
-    args.iter().position(|a| a == key).and_then(|k| args.get(k + 1).cloned())
+/// What an option's value must be; checked before any work starts.
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    /// An existing data set folder (with manifest.json).
+    DataSet,
+    /// An existing readable file.
+    File,
+    /// A model file to write: not a folder, its folder made if missing.
+    NewFile,
+    /// A folder to write into: not a file, made if missing.
+    OutDir,
+    /// One of the listed words.
+    Word(&'static [&'static str]),
+    /// A whole number >= 1.
+    Count,
+    /// A finite number > 0.
+    Positive,
 }
 
-fn need(args: &[String], key: &str) -> Result<String, String> {
-    arg(args, key).ok_or_else(|| format!("missing {key}"))
+struct Opt {
+    flag: &'static str,
+    value: &'static str,
+    kind: Kind,
+    required: bool,
+    help: &'static str,
+}
+
+struct Cmd {
+    name: &'static str,
+    help: &'static str,
+    opts: &'static [Opt],
+}
+
+const fn opt(flag: &'static str, value: &'static str, kind: Kind, required: bool, help: &'static str) -> Opt {
+    Opt { flag, value, kind, required, help }
+}
+
+const SPLITS: &[&str] = &["test", "val", "train"];
+
+/// The subcommands and their options: the usage text and the argument checks are made from it.
+const COMMANDS: &[Cmd] = &[
+    Cmd {
+        name: "train",
+        help: "train a model on a scripts/generate data set (the best by validation loss is written, with its accuracy floor)",
+        opts: &[
+            opt("--data", "DIR", Kind::DataSet, true, "data set folder (scripts/generate --out)"),
+            opt("--config", "FILE", Kind::File, true, "training configuration (TOML, scripts/configs/*.toml)"),
+            opt("--out", "MODEL.gnn", Kind::NewFile, true, "model file to write"),
+            opt("--init", "MODEL.gnn", Kind::File, false, "start from this model's weights and normalisation"),
+        ],
+    },
+    Cmd {
+        name: "eval",
+        help: "a model's figures on a split of a data set, or on every snapshot of one run file",
+        opts: &[
+            opt("--model", "MODEL.gnn", Kind::File, true, "model file"),
+            opt("--data", "DIR", Kind::DataSet, false, "data set folder (or --run)"),
+            opt("--run", "RUN.safetensors", Kind::File, false, "one converted run (or --data)"),
+            opt("--split", "test|val|train", Kind::Word(SPLITS), false, "split of --data (default test)"),
+            opt("--out", "DIR", Kind::OutDir, false, "write parity.csv, parity.png and metrics.json there"),
+        ],
+    },
+    Cmd {
+        name: "calibrate",
+        help: "measure a model's accuracy floor on the val split and store it in the model file (train does this itself)",
+        opts: &[
+            opt("--model", "MODEL.gnn", Kind::File, true, "model file (rewritten with the floor)"),
+            opt("--data", "DIR", Kind::DataSet, true, "data set folder"),
+            opt("--tol", "X", Kind::Positive, false, "relative force error of the floor's bins (default 0.1)"),
+        ],
+    },
+    Cmd {
+        name: "bench",
+        help: "native inference speed: FLOPs, GFLOP/s with 1 and 2 threads, a GEMM probe of the same shapes",
+        opts: &[
+            opt("--model", "MODEL.gnn", Kind::File, true, "model file"),
+            opt("--data", "DIR", Kind::DataSet, true, "data set folder (its first 8 snapshots are the batch)"),
+            opt("--runs", "N", Kind::Count, false, "timed repetitions (default 5)"),
+        ],
+    },
+];
+
+fn usage() -> String {
+    let mut u = String::from("usage: gnn-train COMMAND [OPTIONS]   (gnn-train --help: this text)\n\ncommands:\n");
+    for c in COMMANDS {
+        let line: Vec<String> = c.opts.iter().map(|o| if o.required { format!("{} {}", o.flag, o.value) } else { format!("[{} {}]", o.flag, o.value) }).collect();
+        u += &format!("\n  gnn-train {} {}\n      {}\n", c.name, line.join(" "), c.help);
+        for o in c.opts {
+            u += &format!("      {:<28} {}{}\n", format!("{} {}", o.flag, o.value), o.help, if o.required { " (required)" } else { "" });
+        }
+    }
+    u
+}
+
+/// A command line that cannot be used: the message names the argument.
+struct Usage(String);
+
+/// The options of `args` (after the command) for `cmd`, every value checked: unknown, repeated
+/// or value-less options, stray words and bad values are refused before any work starts.
+fn parse(cmd: &Cmd, args: &[String]) -> Result<BTreeMap<&'static str, String>, Usage> {
+    let bad = |m: String| Usage(format!("{}: {m}", cmd.name));
+    let mut got: BTreeMap<&'static str, String> = BTreeMap::new();
+    let mut k = 0;
+    while k < args.len() {
+        let a = &args[k];
+        let Some(o) = cmd.opts.iter().find(|o| o.flag == a.as_str()) else {
+            let known: Vec<&str> = cmd.opts.iter().map(|o| o.flag).collect();
+            return Err(bad(if a.starts_with('-') { format!("unknown option {a:?} (options: {})", known.join(" ")) } else { format!("unexpected argument {a:?} (options: {})", known.join(" ")) }));
+        };
+        let v = match args.get(k + 1) {
+            Some(v) if !v.starts_with("--") && !v.is_empty() => v.clone(),
+            _ => return Err(bad(format!("{} needs a value ({})", o.flag, o.value))),
+        };
+        if got.insert(o.flag, v).is_some() {
+            return Err(bad(format!("{} given twice", o.flag)));
+        }
+        k += 2;
+    }
+    for o in cmd.opts {
+        if o.required && !got.contains_key(o.flag) {
+            return Err(bad(format!("missing {} {}", o.flag, o.value)));
+        }
+    }
+    if cmd.name == "eval" {
+        if got.contains_key("--run") == got.contains_key("--data") {
+            return Err(bad("give either --data DIR or --run RUN.safetensors".into()));
+        }
+        if got.contains_key("--run") && got.contains_key("--split") {
+            return Err(bad("--split goes with --data, not with --run".into()));
+        }
+    }
+    for o in cmd.opts {
+        if let Some(v) = got.get(o.flag) {
+            check_value(o, v).map_err(|m| bad(format!("{} {v}: {m}", o.flag)))?;
+        }
+    }
+    Ok(got)
+}
+
+fn check_value(o: &Opt, v: &str) -> Result<(), String> {
+    let p = Path::new(v);
+    match o.kind {
+        Kind::DataSet => {
+            if !p.is_dir() {
+                return Err(if p.exists() { "not a folder".into() } else { "no such folder".into() });
+            }
+            if !p.join("manifest.json").is_file() {
+                return Err("no manifest.json: not a scripts/generate data set".into());
+            }
+        }
+        Kind::File => {
+            if !p.exists() {
+                return Err("no such file".into());
+            }
+            if !p.is_file() {
+                return Err("not a regular file".into());
+            }
+            std::fs::File::open(p).map_err(|e| format!("cannot read: {e}"))?;
+        }
+        Kind::NewFile => {
+            if p.is_dir() {
+                return Err("is a folder, not a file name".into());
+            }
+            let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            writable_dir(dir)?;
+        }
+        Kind::OutDir => {
+            if p.exists() && !p.is_dir() {
+                return Err("exists and is not a folder".into());
+            }
+            writable_dir(p)?;
+        }
+        Kind::Word(words) => {
+            if !words.contains(&v) {
+                return Err(format!("must be one of {}", words.join(", ")));
+            }
+        }
+        Kind::Count => {
+            if !matches!(v.parse::<usize>(), Ok(n) if n >= 1) {
+                return Err("not a whole number >= 1".into());
+            }
+        }
+        Kind::Positive => {
+            if !matches!(v.parse::<f64>(), Ok(x) if x > 0.0 && x.is_finite()) {
+                return Err("not a finite number > 0".into());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Makes `dir` (and its parents) if missing and checks that a file can be written in it.
+fn writable_dir(dir: &Path) -> Result<(), String> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!("{} is not a folder", dir.display()));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot make the folder {}: {e}", dir.display()))?;
+    let probe = dir.join(format!(".gnn-train-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| format!("cannot write in {}: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// A checked option's value.
+fn arg(o: &BTreeMap<&'static str, String>, key: &str) -> Option<String> {
+    o.get(key).cloned()
+}
+
+fn need(o: &BTreeMap<&'static str, String>, key: &str) -> Result<String, String> {
+    arg(o, key).ok_or_else(|| format!("missing {key}"))
 }
 
 fn code_version() -> String {
@@ -157,8 +365,7 @@ fn bench<T: Real>(model: &Model, net: &Network<T>, g: &lammps_gnn::model::Graph,
     Ok(())
 }
 
-fn run(args: &[String]) -> Result<(), String> {
-    let cmd = args.first().map(String::as_str).unwrap_or("");
+fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
     match cmd {
         "train" => {
             let data_dir = PathBuf::from(need(args, "--data")?);
@@ -166,6 +373,10 @@ fn run(args: &[String]) -> Result<(), String> {
             let out = PathBuf::from(need(args, "--out")?);
             let text = std::fs::read_to_string(&cfg_path).map_err(|e| format!("{cfg_path}: {e}"))?;
             let cfg = Config::parse(&text).map_err(|e| format!("{cfg_path}: {e}"))?;
+            let init = match arg(args, "--init") {
+                Some(p) => Some(Model::load(Path::new(&p)).map_err(|e| format!("--init {p}: {e}"))?),
+                None => None,
+            };
             let t0 = Instant::now();
             let data = load(&data_dir, &cfg.select)?;
             let sp = split(&data, &cfg)?;
@@ -180,10 +391,6 @@ fn run(args: &[String]) -> Result<(), String> {
                 cfg.model.latent,
                 cfg.model.depth
             );
-            let init = match arg(args, "--init") {
-                Some(p) => Some(Model::load(Path::new(&p)).map_err(|e| e.to_string())?),
-                None => None,
-            };
             let rep = train(&data, &cfg, &text, &out, &code_version(), init.as_ref(), &mut |l| println!("train: {l}"))?;
             let model = Model::load(&out).map_err(|e| e.to_string())?;
             let mut m = BTreeMap::new();
@@ -264,7 +471,7 @@ fn run(args: &[String]) -> Result<(), String> {
             let model = Model::load(&PathBuf::from(need(args, "--model")?)).map_err(|e| e.to_string())?;
             let cfg = Config::parse(&model.meta.train_config)?;
             let data = load(&PathBuf::from(need(args, "--data")?), &cfg.select)?;
-            let runs: usize = arg(args, "--runs").and_then(|s| s.parse().ok()).unwrap_or(5);
+            let runs: usize = arg(args, "--runs").map_or(Ok(5), |s| s.parse().map_err(|_| format!("--runs {s}: not a whole number")))?;
             let all: Vec<&LabelledGraph> = data.runs.iter().flat_map(|r| r.graphs.iter()).take(8).collect();
             let g = batch_labelled(&all).graph;
             match &model.net {
@@ -272,14 +479,38 @@ fn run(args: &[String]) -> Result<(), String> {
                 Weights::F64(net) => bench(&model, net, &g, runs),
             }
         }
-        _ => Err("usage: gnn-train train|eval|calibrate|bench ... (see the source header)".into()),
+        other => unreachable!("command {other} parsed"),
     }
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if let Err(e) = run(&args) {
-        eprintln!("gnn-train: ERROR: {e}");
-        std::process::exit(1);
+    let first = args.first().map(String::as_str);
+    if matches!(first, Some("-h" | "--help" | "help")) {
+        print!("{}", usage());
+        return;
+    }
+    let fail = |msg: String, code: i32| -> ! {
+        eprintln!("gnn-train: ERROR: {msg}");
+        std::process::exit(code)
+    };
+    let Some(cmd) = COMMANDS.iter().find(|c| Some(c.name) == first) else {
+        let what = match first {
+            None => "no command given".to_string(),
+            Some(c) => format!("unknown command {c:?}"),
+        };
+        eprint!("gnn-train: ERROR: {what}\n\n{}", usage());
+        std::process::exit(2);
+    };
+    if args[1..].iter().any(|a| a == "-h" || a == "--help") {
+        print!("{}", usage());
+        return;
+    }
+    let opts = match parse(cmd, &args[1..]) {
+        Ok(o) => o,
+        Err(Usage(m)) => fail(format!("{m} (gnn-train --help: the usage)"), 2),
+    };
+    if let Err(e) = run(cmd.name, &opts) {
+        fail(e, 1);
     }
 }
