@@ -28,6 +28,13 @@ class Once(argparse.Action):
         setattr(namespace, self.dest, values)
 
 
+def path(text: str) -> Path:
+    """argparse type: a path, not empty (an empty one would mean the current folder)."""
+    if not text:
+        raise argparse.ArgumentTypeError("'' is not a path")
+    return Path(text)
+
+
 def whole(low: int = 1):
     """argparse type: an integer >= low."""
 

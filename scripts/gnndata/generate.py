@@ -31,7 +31,7 @@ import sys
 import time
 from pathlib import Path
 
-from .cli import ArgError, Once, backstop, input_folder, output_folder, whole
+from .cli import ArgError, Once, backstop, input_folder, output_folder, path, whole
 from .convert import sha256
 from .procs import dies_with_this_process, program_env
 from .sweep import SweepError, compression_steps, load
@@ -190,19 +190,22 @@ def verify(out: Path) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/generate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("sweep", nargs="?", default=str(ROOT / "lammps-inputs/sweeps/default.toml"))
-    ap.add_argument("--out", type=Path, help="data set folder (default build/datasets/<sweep name>)", action=Once)
+    ap.add_argument("--out", type=path, help="data set folder (default build/datasets/<sweep name>)", action=Once)
     ap.add_argument("--jobs", type=whole(1), default=os.cpu_count() or 1, help="runs at a time (at least 1; default: the cores)", action=Once)
     ap.add_argument("--verify", action="store_true", help="check every file against the manifest and exit")
     ap.add_argument("--drop-raw", action="store_true", help="delete the LAMMPS dumps once converted and checked")
     a = ap.parse_args(argv)
 
+    if not a.sweep:
+        say("ERROR: bad sweep file '': not a file name")
+        return 2
     try:
         sweep = load(a.sweep)
     except SweepError as e:
         say(f"ERROR: bad sweep file: {e}")
         return 2
     except OSError as e:
-        say(f"ERROR: bad sweep file: {a.sweep}: cannot read it: {e.strerror or e}")
+        say(f"ERROR: bad sweep file {a.sweep!r}: cannot read it: {e.strerror or e}")
         return 2
     out = (a.out or ROOT / "build" / "datasets" / sweep.name).resolve()
     try:

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import ArgError, Once, backstop, input_file, number, output_folder, whole
+from .cli import ArgError, Once, backstop, input_file, number, output_folder, path, whole
 from .procs import run_lmp
 from .results import fmt, update_readme
 from .validate import stress_deviation
@@ -161,14 +161,14 @@ def model_files(given: list[Path] | None) -> list[Path]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--models", type=Path, nargs="*", action=Once)
+    ap.add_argument("--models", type=path, nargs="*", action=Once)
     ap.add_argument("--n", type=whole(2), default=1000, action=Once)
     ap.add_argument("--strain", type=number(0, 1), default=0.004, action=Once)
     ap.add_argument("--repeats", type=whole(1), default=3, action=Once)
     ap.add_argument("--scale", type=scale_factors, default="1,4,20", action=Once)
     ap.add_argument("--scale-steps", type=whole(1), default=150, action=Once)
     ap.add_argument("--scale-repeats", type=whole(1), default=2, action=Once)
-    ap.add_argument("--out", type=Path, default=ROOT / "build" / "report", action=Once)
+    ap.add_argument("--out", type=path, default=ROOT / "build" / "report", action=Once)
     a = ap.parse_args(argv)
     t_start = time.perf_counter()
     # the arguments given first, then what is looked for without them (build/models/)
