@@ -1,10 +1,14 @@
 //! Property-test fuzzing (bounded, runs in CI) of what reads outside input: the model-file
-//! loader, the data-set reader, and the C ABI's argument checks. Whatever the bytes or
-//! arguments, the answer is a value or an error message: never a panic, never a crash; a mutated
-//! model file that still loads is the original model, and the C ABI's size checks answer for a
-//! valid model.
+//! loader, the data-set reader, the C ABI's argument checks, and the command lines
+//! (`scripts/generate`, `scripts/report`, `gnn-train`). Whatever the bytes or arguments, the
+//! answer is a value or an error message: never a panic, never a crash; a mutated model file that
+//! still loads is the original model, and the C ABI's size checks answer for a valid model. A
+//! command line with an argument it cannot use ends within 30 s with a non-zero exit and a message
+//! naming an argument, never a traceback or a panic.
 //! `scripts/fuzz --minutes 10` runs the same properties for a fixed time outside CI.
 
+mod common;
+use common::{root, run_bounded};
 use lammps_gnn::dataset::RunData;
 use lammps_gnn::ffi::*;
 use lammps_gnn::model::envelope::Envelope;
@@ -19,7 +23,9 @@ use std::collections::BTreeMap;
 use std::ffi::CString;
 use std::panic::catch_unwind;
 use std::path::PathBuf;
+use std::process::Command;
 use std::sync::OnceLock;
+use std::time::Duration;
 
 fn dir() -> PathBuf {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/lammps-tests/fuzz");
@@ -207,5 +213,144 @@ proptest! {
             }
             gnn_free(h);
         }
+    }
+}
+
+/// Cases per command-line property: a tenth of [`cases`] (each case starts a process).
+fn cli_cases() -> u32 {
+    (cases() / 10).max(1)
+}
+
+/// Files and folders the command-line cases point at: (an existing file, a folder without a
+/// manifest, a folder that looks like a data set to the argument checks, a fresh folder name, a
+/// path that neither exists nor can be made: it goes through the file). Every path is in the
+/// scratch folder, or /proc/x.
+fn cli_paths() -> &'static [String; 5] {
+    static P: OnceLock<[String; 5]> = OnceLock::new();
+    P.get_or_init(|| {
+        let d = dir().join("cli");
+        std::fs::create_dir_all(d.join("empty")).unwrap();
+        std::fs::create_dir_all(d.join("dataset")).unwrap();
+        std::fs::write(d.join("dataset/manifest.json"), "{}").unwrap();
+        std::fs::write(d.join("a_file.gnn"), "not a model").unwrap();
+        let s = |p: PathBuf| p.display().to_string();
+        [s(d.join("a_file.gnn")), s(d.join("empty")), s(d.join("dataset")), s(d.join("fresh")), s(d.join("a_file.gnn/x.toml"))]
+    })
+}
+
+/// One argument or option of a case: a word from `good` (which may or may not be usable) or a
+/// value from a list of values that no option takes.
+fn cli_word(good: &'static [&'static str]) -> impl Strategy<Value = String> {
+    let p = cli_paths();
+    let paths = vec![p[0].clone(), p[1].clone(), p[2].clone(), format!("{}/{}", p[3], std::process::id()), p[4].clone(), "/proc/x".into()];
+    prop_oneof![
+        prop::sample::select(good).prop_map(String::from),
+        prop::sample::select(vec!["0", "-1", "2", "nan", "inf", "1e999", "x", "", "3.5", "1,3"]).prop_map(String::from),
+        prop::sample::select(paths),
+    ]
+}
+
+/// Runs a command line; the properties every case must have.
+fn cli_case(cmd: &mut Command, args: &[String]) -> Result<(), TestCaseError> {
+    let b = run_bounded(cmd.args(args), Duration::from_secs(30));
+    let shown = format!("{args:?}:\n{}", b.output);
+    prop_assert!(!b.timed_out, "still running after 30 s (killed): {}", shown);
+    prop_assert!(b.code.is_some() && b.code != Some(0), "exit {:?}: {}", b.code, shown);
+    prop_assert!(!b.output.contains("Traceback") && !b.output.contains("panicked"), "{}", shown);
+    // the message names an argument: one of the words given is a word of the output (quotes,
+    // colons and brackets around it aside; an empty one is named as '')
+    let words: std::collections::HashSet<&str> = b.output.split_whitespace().map(|w| w.trim_matches(|c: char| "'\"`:,;()[]{}".contains(c))).collect();
+    let named = args.iter().any(|a| if a.is_empty() { b.output.contains("''") } else { words.contains(a.as_str()) });
+    prop_assert!(named, "no argument named: {}", shown);
+    Ok(())
+}
+
+/// Inserts `bad` (words that make the command line unusable) at `at` among `words`. A bad item
+/// of one word is unusable in every place (as an option's value too); one of several words
+/// starts with its option, which no option takes as its value.
+fn with_bad(mut words: Vec<String>, bad: Vec<String>, at: prop::sample::Index) -> Vec<String> {
+    let k = at.index(words.len() + 1);
+    for (j, w) in bad.into_iter().enumerate() {
+        words.insert(k + j, w);
+    }
+    words
+}
+
+/// What makes a generate command line unusable, whatever else it holds.
+fn generate_bad() -> impl Strategy<Value = Vec<String>> {
+    let p = cli_paths();
+    prop_oneof![
+        prop::sample::select(vec!["0", "-1", "x", "nan", "1e999", ""]).prop_map(|v| vec!["--jobs".to_string(), v.to_string()]),
+        prop::sample::select(vec![p[0].clone(), p[4].clone(), "/proc/x".to_string()]).prop_map(|v| vec!["--out".to_string(), v]),
+        prop::sample::select(vec![p[0].clone(), p[4].clone(), "/proc/x".to_string()]).prop_map(|v| vec![v]), // no sweep, no folder
+        Just(vec!["--frobnicate".to_string()]),
+    ]
+}
+
+/// What makes a report command line unusable.
+fn report_bad() -> impl Strategy<Value = Vec<String>> {
+    let p = cli_paths();
+    prop_oneof![
+        Just(vec!["--models".to_string(), p[4].replace("x.toml", "typo.gnn")]),
+        prop::sample::select(vec!["1", "0", "-3", "x"]).prop_map(|v| vec!["--n".to_string(), v.to_string()]),
+        prop::sample::select(vec!["0", "1", "2", "nan", "-0.1"]).prop_map(|v| vec!["--strain".to_string(), v.to_string()]),
+        prop::sample::select(vec!["3", "1,x", "", "0"]).prop_map(|v| vec!["--scale".to_string(), v.to_string()]),
+        prop::sample::select(vec!["--repeats", "--scale-steps", "--scale-repeats"]).prop_map(|f| vec![f.to_string(), "0".to_string()]),
+        prop::sample::select(vec![p[0].clone(), p[4].clone(), "/proc/x".to_string()]).prop_map(|v| vec!["--out".to_string(), v]),
+        Just(vec!["--frobnicate".to_string()]),
+        Just(vec![p[4].clone()]), // a stray word: no model, no folder, no number
+    ]
+}
+
+/// What makes a gnn-train command line unusable (after the command word).
+#[cfg(feature = "train")]
+fn gnn_train_bad() -> impl Strategy<Value = Vec<String>> {
+    let p = cli_paths();
+    prop_oneof![
+        prop::sample::select(vec!["--model", "--config", "--init", "--run"]).prop_map(move |f| vec![f.to_string(), p[4].clone()]),
+        prop::sample::select(vec!["0", "-1", "x", ""]).prop_map(|v| vec!["--runs".to_string(), v.to_string()]),
+        prop::sample::select(vec!["0", "-1", "nan", "inf"]).prop_map(|v| vec!["--tol".to_string(), v.to_string()]),
+        Just(vec!["--split".to_string(), "everything".to_string()]),
+        Just(vec!["--data".to_string(), p[1].clone()]),
+        Just(vec!["--frobnicate".to_string()]),
+        Just(vec![p[4].clone()]), // a stray word: no file, no folder, no number
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(cli_cases()))]
+
+    #[test]
+    fn cli_generate_refuses_unusable_arguments(
+        words in prop::collection::vec(cli_word(&["--out", "--jobs", "--verify", "--drop-raw", "1", "2", "tests/data/tiny_sweep.toml"]), 0..6),
+        bad in generate_bad(), at in any::<prop::sample::Index>(),
+    ) {
+        let args = with_bad(words, bad, at);
+        cli_case(Command::new(root().join("scripts/generate")).current_dir(root()), &args)?;
+    }
+
+    #[test]
+    fn cli_report_refuses_unusable_arguments(
+        words in prop::collection::vec(cli_word(&["--models", "--n", "--strain", "--repeats", "--scale", "--scale-steps", "--scale-repeats", "--out", "1", "100", "0.001"]), 0..6),
+        bad in report_bad(), at in any::<prop::sample::Index>(),
+    ) {
+        let args = with_bad(words, bad, at);
+        cli_case(Command::new(root().join("scripts/report")).current_dir(root()), &args)?;
+    }
+}
+
+#[cfg(feature = "train")]
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(cli_cases()))]
+
+    #[test]
+    fn cli_gnn_train_refuses_unusable_arguments(
+        command in prop::sample::select(vec!["train", "eval", "calibrate", "bench"]),
+        words in prop::collection::vec(cli_word(&["--data", "--config", "--out", "--init", "--model", "--run", "--split", "--tol", "--runs", "val", "3"]), 0..6),
+        bad in gnn_train_bad(), at in any::<prop::sample::Index>(),
+    ) {
+        let mut args = vec![command.to_string()];
+        args.extend(with_bad(words, bad, at));
+        cli_case(&mut Command::new(env!("CARGO_BIN_EXE_gnn-train")), &args)?;
     }
 }
