@@ -316,3 +316,36 @@ fn model_files_are_written_with_the_mode_of_ordinary_files() {
     let left: Vec<_> = std::fs::read_dir(&d).unwrap().flatten().map(|e| e.file_name()).filter(|n| n != "m.gnn" && n != "reference").collect();
     assert!(left.is_empty(), "no temporary file left: {left:?}");
 }
+
+#[test]
+fn the_per_contact_batch_gives_the_forces_of_the_graph_prediction() {
+    // pair gnn runs a per-contact model on a batch filled contact by contact (normalised as it
+    // goes, buffers kept from call to call); its forces must be those of Model::predict on the
+    // same contacts, bit for bit, in both element types, serial or parallel, over several
+    // chunks of the network and after a larger call (stale buffer contents must not leak in)
+    use lammps_gnn::model::batch::ContactBatch;
+    use lammps_gnn::model::graph::batch;
+    let dir = scratch("model_file_batch");
+    let graphs: Vec<Graph> = (0..5).map(|s| lattice_graph(20 + s)).collect();
+    let big = batch(&graphs.iter().collect::<Vec<_>>());
+    assert!(big.edge_i.len() > 1024, "{} contacts: more than one chunk", big.edge_i.len());
+    for dtype in ["f64", "f32"] {
+        let model = Model::load(&saved(&dir, 0, dtype)).unwrap();
+        let mut b = ContactBatch::default();
+        for (g, parallel) in [(&big, true), (&graphs[0], false), (&big, false), (&graphs[1], true)] {
+            let want = model.predict(g);
+            b.clear();
+            for k in 0..g.edge_i.len() {
+                assert_eq!(b.push(&model, g.edge_x.row(k).as_slice().unwrap()), k);
+            }
+            b.run(&model, parallel);
+            for k in 0..g.edge_i.len() {
+                let (f, t) = b.force(&model, k, &g.frames[k]);
+                assert_eq!(f.to_bits(), want.fn_total[k].to_bits(), "{dtype}, parallel {parallel}: contact {k} normal force");
+                for d in 0..3 {
+                    assert_eq!(t[d].to_bits(), want.ft[k][d].to_bits(), "{dtype}, parallel {parallel}: contact {k} tangential force");
+                }
+            }
+        }
+    }
+}

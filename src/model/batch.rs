@@ -84,7 +84,8 @@ impl ContactBatch {
     /// (F_ntot [force], F_t on i [force]).
     pub fn force(&self, model: &Model, row: usize, frame: &EdgeFrame) -> (f64, Vec3) {
         let n_out = model.meta.arch.out;
-        let mut y = [0.0; 8];
+        // 1 or 3 outputs: a model file's output names are checked against features.rs at load
+        let mut y = [0.0; 3];
         for (k, v) in y[..n_out].iter_mut().enumerate() {
             let raw = match &model.net {
                 Weights::F32(_) => self.f32.output(row, k, n_out),
