@@ -21,7 +21,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 6;
+pub const GNN_API_VERSION: c_int = 7;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -419,8 +419,11 @@ pub extern "C" fn gnn_single_extra() -> c_int {
 
 /// One pair (i, j) for LAMMPS `Pair::single()`: writes F_ntot/r to `fforce` and
 /// `gnn_single_extra()` values to `extra` (layout in `src/pair/single.rs`: pair granular's 12,
-/// then the tangential history). Like pair granular's single(), it resets the history of a
-/// sliding contact onto the Coulomb limit.
+/// the tangential history, and 1 for a learned force, 0 for an analytic one). With a learned
+/// model the values are those of the force the last force call applied to the pair (learned or
+/// fallback), and a call with another neighbour list than that call's is refused; without one,
+/// like pair granular's single(), the pair is computed again and the history of a sliding
+/// contact is reset onto the Coulomb limit.
 ///
 /// # Safety
 /// As `gnn_compute`; `extra` must hold `gnn_single_extra()` doubles.

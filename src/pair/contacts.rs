@@ -13,8 +13,35 @@ use crate::history::ContactHistory;
 pub struct StepStats {
     /// Neighbour pairs examined.
     pub pairs: u64,
-    /// Pairs in contact.
+    /// Pairs in contact, each counted once: with `newton off` a contact between an owned atom
+    /// and a ghost is listed by both owners (on one rank for a periodic image, or on two ranks),
+    /// and counts for the one of lower atom ID.
     pub contacts: u64,
+}
+
+/// Where a contact sits in the neighbour list, and whether it is the one listing of it that
+/// counts (see [`StepStats::contacts`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ListSlot {
+    /// Entry of i in the list (`ilist[ii] == i`) and index of j among its neighbours.
+    pub ii: u32,
+    pub jj: u32,
+    pub counted: bool,
+}
+
+/// Whether the listing (i, j) of a contact is the one that counts: always with `newton on`
+/// (each pair is listed once), else when j is owned or i has the lower atom ID (the position
+/// decides between two images of one atom).
+///
+/// # Safety
+/// As [`pair_model`].
+#[inline(always)]
+unsafe fn counted(atoms: &AtomArrays, newton_pair: bool, i: usize, j: usize) -> bool {
+    if newton_pair || j < atoms.nlocal {
+        return true;
+    }
+    let (ti, tj) = (*atoms.tag.get_unchecked(i), *atoms.tag.get_unchecked(j));
+    ti < tj || (ti == tj && atoms.x.get_unchecked(i) < atoms.x.get_unchecked(j))
 }
 
 /// One touching pair of the list as its analytic model computes it.
@@ -60,14 +87,14 @@ pub(crate) unsafe fn analytic_contact<'m>(model: &'m ContactModel, sep: &Separat
 /// Walks every pair of the half list of `call` (after syncing `history` with it): pairs excluded by
 /// special bonds or without a model are skipped, pairs that do not touch have their history
 /// zeroed, and every touching pair is evaluated by its analytic model and handed to `visit`
-/// with its history as stored after this step's update and the output arrays (checked to have
-/// one row per atom).
+/// with its history as stored after this step's update, its place in the list and the output
+/// arrays (checked to have one row per atom).
 ///
 /// # Safety
 /// `list.firstneigh[i]` must point to `list.numneigh[i]` valid neighbour indices below the
 /// length of the atom arrays, for every `i` in `list.ilist`.
 #[inline(always)]
-pub unsafe fn for_each_contact<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], &mut StepOutputs)) -> StepStats {
+pub unsafe fn for_each_contact<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], ListSlot, &mut StepOutputs)) -> StepStats {
     let ForceCall { atoms, list, step } = call;
     let hlen = history.len_per_contact();
     history.sync(list.build, &list.shape(), atoms.tag);
@@ -96,9 +123,10 @@ pub unsafe fn for_each_contact<'m>(table: &'m TypePairTable, history: &mut Conta
                 }
                 continue;
             }
-            stats.contacts += 1;
+            let counted = counted(atoms, step.newton_pair, i, j);
+            stats.contacts += counted as u64;
             let c = analytic_contact(model, &sep, atoms, i, j, factor_lj, &mut hist[..model.history_len()], step.history_update, step.dt);
-            visit(&c, hist, out);
+            visit(&c, hist, ListSlot { ii: ii as u32, jj: jj as u32, counted }, out);
         }
     }
     stats

@@ -15,7 +15,7 @@ use crate::history::ContactHistory;
 /// length of the atom arrays, for every `i` in `list.ilist`.
 pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let (nlocal, step) = (call.atoms.nlocal, &call.step);
-    for_each_contact(table, history, call, out, |c, _, out| {
+    for_each_contact(table, history, call, out, |c, _, _, out| {
         accumulate(c.i, c.j, nlocal, c.factor_lj, &c.forces, &c.g.dx, step, out);
     })
 }

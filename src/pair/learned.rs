@@ -12,7 +12,7 @@
 
 use super::accumulate::accumulate;
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{for_each_contact, StepStats};
+use super::contacts::{for_each_contact, ListSlot, StepStats};
 use super::table::TypePairTable;
 use crate::contact::vec3::*;
 use crate::contact::{ContactForces, ContactGeometry};
@@ -82,6 +82,52 @@ pub struct LearnedScratch {
     pred: Vec<(f64, Vec3)>,
     /// Run the per-contact network on this thread (a pool of one thread: no hand-over).
     pub serial: bool,
+    /// The force each contact of the last call was given, in list order, and the (list build,
+    /// nlocal, nall) of that call: what `single()` reports ([`LearnedScratch::applied`]).
+    applied: Vec<Applied>,
+    applied_for: Option<(i64, usize, usize)>,
+}
+
+/// The force one contact was given in a force call: F_ntot and F_t on i, the branch vector
+/// x_i - x_j and 1/r, and whether it was the network's (else the analytic fallback).
+#[derive(Clone, Copy, Debug)]
+pub struct Applied {
+    pub ii: u32,
+    pub jj: u32,
+    pub i: usize,
+    pub j: usize,
+    pub fn_total: f64,
+    pub ft: Vec3,
+    pub dx: Vec3,
+    pub rinv: f64,
+    pub learned: bool,
+}
+
+impl LearnedScratch {
+    /// The force that the last force call gave to the pair at list entry `ii`, neighbour `jj`
+    /// (atoms i and j): `Ok(None)` when that call found the pair not touching (or excluded); an
+    /// error when the record is of another neighbour list or other atoms than (`build`,
+    /// `nlocal`, `nall`).
+    pub fn applied(&self, build: i64, nlocal: usize, nall: usize, ii: usize, jj: usize, i: usize, j: usize) -> Result<Option<&Applied>, String> {
+        match self.applied_for {
+            Some(k) if k == (build, nlocal, nall) => {}
+            Some(_) => return Err("the neighbour list or the atoms have changed since the last force call, whose learned and fallback forces single() reports".into()),
+            None => return Err("no force call has run yet with this model: single() reports the forces of the last force call".into()),
+        }
+        let key = (ii as u32, jj as u32);
+        let Ok(k) = self.applied.binary_search_by(|a| (a.ii, a.jj).cmp(&key)) else { return Ok(None) };
+        let a = &self.applied[k];
+        if (a.i, a.j) != (i, j) {
+            return Err(format!("list entry ({ii}, {jj}) held the pair ({}, {}) in the last force call, not ({i}, {j})", a.i, a.j));
+        }
+        Ok(Some(a))
+    }
+
+    /// Forgets the record of the last force call (a model loaded again, say).
+    pub fn forget_applied(&mut self) {
+        self.applied.clear();
+        self.applied_for = None;
+    }
 }
 
 /// The graph node of every atom of this call, rebuilt only when the neighbour list was:
@@ -124,6 +170,8 @@ struct Contact {
     /// Row in the per-contact batch (M = 0), or 0 (M > 0); [`NOT_ELIGIBLE`] when the contact
     /// may not take a learned force.
     row: u32,
+    /// Its place in the list and whether this listing counts in the statistics.
+    slot: ListSlot,
 }
 
 impl Contact {
@@ -155,6 +203,7 @@ pub unsafe fn compute_learned(
     predict(model, single_rank, scratch, call);
     stats.inference_seconds = t0.elapsed().as_secs_f64();
     trust_and_accumulate(scratch, model, trust, call.atoms.nlocal, &call.step, out, &mut stats);
+    scratch.applied_for = Some((call.list.build, call.atoms.nlocal, call.atoms.x.len()));
     stats
 }
 
@@ -172,7 +221,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
     contacts.clear();
     batch.clear();
     edge_x.clear();
-    for_each_contact(table, history, call, out, |c, hist, _| {
+    for_each_contact(table, history, call, out, |c, hist, slot, _| {
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
         // hold (x, v, stored history) and from which the analytic force follows exactly
@@ -189,7 +238,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         if !per_contact {
             edge_x.extend_from_slice(raw);
         }
-        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), frame, row });
+        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), frame, row, slot });
     })
 }
 
@@ -222,40 +271,47 @@ fn predict(model: &Model, single_rank: bool, scratch: &mut LearnedScratch, call:
 /// Phase 3: each contact takes its learned force unless it is untrusted (not eligible, a
 /// non-finite prediction, above the Coulomb bound, above `max_ratio` times the analytic force),
 /// then its force goes into LAMMPS's arrays.
-unsafe fn trust_and_accumulate(scratch: &LearnedScratch, model: &Model, trust: &TrustSettings, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
+unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
-    for (k, c) in scratch.contacts.iter().enumerate() {
+    let LearnedScratch { contacts, batch, pred, applied, .. } = scratch;
+    let (batch, pred) = (&*batch, &*pred);
+    applied.clear();
+    for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
             (false, _) => (f64::NAN, [f64::NAN; 3]),
-            (true, true) => scratch.batch.force(model, c.row as usize, &c.frame),
-            (true, false) => scratch.pred[k],
+            (true, true) => batch.force(model, c.row as usize, &c.frame),
+            (true, false) => pred[k],
         };
         let learned = ContactForces::from_normal_tangential(fnl, ftl, &c.g);
+        // a contact listed twice (newton off) counts once
+        let n = c.slot.counted as u64;
         let mut trusted = true;
         if !c.eligible() {
-            stats.outside_envelope += 1;
+            stats.outside_envelope += n;
             trusted = false;
         } else if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
-            stats.non_finite += 1;
+            stats.non_finite += n;
             trusted = false;
         } else if friction && len3(&ftl) > (1.0 + trust.coulomb_tol) * c.mu * fnl.abs() + 1e-300 {
-            stats.coulomb += 1;
+            stats.coulomb += n;
             trusted = false;
         } else if len3(&learned.force) > trust.max_ratio * len3(&c.analytic.force).max(1e-300) {
-            stats.too_large += 1;
+            stats.too_large += n;
             trusted = false;
         }
         if !trusted {
-            stats.fallback += 1;
-        } else if trust.shadow {
+            stats.fallback += n;
+        } else if trust.shadow && c.slot.counted {
             let d = len3(&sub3(&learned.force, &c.analytic.force)) / len3(&c.analytic.force).max(1e-300);
             dev_sum += d;
             dev_n += 1;
             stats.shadow_max = stats.shadow_max.max(d);
         }
-        accumulate(c.i, c.j, nlocal, c.factor_lj, if trusted { &learned } else { &c.analytic }, &c.g.dx, step, out);
+        let f = if trusted { &learned } else { &c.analytic };
+        accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.g.dx, step, out);
+        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, dx: c.g.dx, rinv: c.g.rinv, learned: trusted });
     }
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;

@@ -11,23 +11,38 @@
 //! | 9     | twisting torque (0: no twisting model)                        |
 //! | 10-12 | branch vector x_i - x_j [length]                              |
 //! | 13-15 | tangential history xi (spring displacement [length], 0 if none) |
+//! | 16    | 1: the force is the learned model's, 0: the analytic model's   |
 //!
+//! With a learned model the values are those of the force that the last force call applied
+//! to the pair (the network's where it was trusted, the analytic fallback where not), recorded
+//! by the force loop ([`crate::pair::learned::LearnedScratch::applied`]); compute pair/local
+//! calls single() after the force call of its step, with the neighbour list of that call. The
+//! history is the stored value, left as it is.
 //! pair granular's `force` output is F_ntot (elastic plus damping normal force, positive when
 //! repulsive) and `fx fy fz` its vector F_ntot n on i. The history is the stored value that the
 //! force was computed with (no increment: single() never advances time). As in pair granular,
 //! a contact found sliding has its history reset onto the Coulomb limit by single() too (the
 //! tangential models do that even without a history update), so that a deck with
-//! `compute pair/local` follows the same trajectory with either pair style.
+//! `compute pair/local` follows the same trajectory with either pair style. (pair granular's
+//! single() computes the force again from the velocities of the moment, which after the
+//! integrator's second half-step are not those of the force call: with `pair_style gnn none`
+//! pair gnn does the same, to agree with it bit for bit.)
 
 use super::atoms::{AtomArrays, NeighborList, NEIGHMASK};
 use super::contacts::{analytic_contact, pair_model, AnalyticContact};
+use super::learned::LearnedScratch;
 use super::table::TypePairTable;
+use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
 
 /// Number of extra values of [`single_pair`].
-pub const SINGLE_EXTRA: usize = 15;
+pub const SINGLE_EXTRA: usize = 16;
 /// Index (0-based) of the first history value among the extra values.
 pub const SINGLE_HISTORY_AT: usize = 12;
+/// Index (0-based) of the learned-or-analytic flag among the extra values.
+pub const SINGLE_LEARNED_AT: usize = 15;
+/// Most history values reported.
+const SINGLE_HISTORY_MAX: usize = SINGLE_LEARNED_AT - SINGLE_HISTORY_AT;
 
 /// Result of one pair: `fforce` = F_ntot / r (LAMMPS convention) and the extra values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,7 +84,7 @@ pub unsafe fn single_pair(
 
     // Stored history of the pair, found through the list entry of i.
     let hlen = model.history_len();
-    let mut hist = [0.0f64; SINGLE_EXTRA - SINGLE_HISTORY_AT];
+    let mut hist = [0.0f64; SINGLE_HISTORY_MAX];
     let mut slot = None;
     if hlen > 0 {
         // the force call of this step has normally synced the slots already; sync() itself
@@ -111,4 +126,52 @@ fn find_entry(ilist: &[i32], i: usize, hint: &mut usize) -> Option<usize> {
     let ii = ilist.iter().position(|&v| v as usize == i)?;
     *hint = ii;
     Some(ii)
+}
+
+/// The pair (i, j) as the last force call of a learned model applied it (see the module
+/// documentation): the recorded F_ntot / r, F_t, branch vector and learned flag, the stored
+/// history. A pair that call found not touching gives zeros, as [`single_pair`] does; a record
+/// of another neighbour list or other atoms is refused.
+///
+/// # Safety
+/// As [`single_pair`].
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn single_applied(
+    table: &TypePairTable,
+    history: &ContactHistory,
+    record: &LearnedScratch,
+    atoms: &AtomArrays,
+    list: &NeighborList,
+    i: usize,
+    j: usize,
+    factor_lj: f64,
+    hint: &mut usize,
+) -> Result<SinglePair> {
+    let mut out = SinglePair { fforce: 0.0, extra: [0.0; SINGLE_EXTRA] };
+    let nall = atoms.x.len();
+    assert!(i < nall && j < nall, "single: atom index beyond nall");
+    if factor_lj == 0.0 || pair_model(table, atoms, i, j).is_none() {
+        return Ok(out);
+    }
+    let refuse = |why: String| Err(GnnError::State(format!("compute pair/local with a learned model: {why}")));
+    let Some(ii) = find_entry(list.ilist, i, hint) else { return refuse(format!("atom {i} is not in the neighbour list")) };
+    let Some(jj) = list.neighbors(i).iter().position(|&jr| (jr & NEIGHMASK) as usize == j) else {
+        return refuse(format!("the pair ({i}, {j}) is not in the neighbour list"));
+    };
+    let a = match record.applied(list.build, atoms.nlocal, nall, ii, jj, i, j) {
+        Ok(Some(a)) => a,
+        Ok(None) => return Ok(out),
+        Err(why) => return refuse(why),
+    };
+    out.fforce = a.fn_total * a.rinv;
+    out.extra[..3].copy_from_slice(&a.ft);
+    out.extra[3] = (a.ft[0] * a.ft[0] + a.ft[1] * a.ft[1] + a.ft[2] * a.ft[2]).sqrt();
+    out.extra[9..12].copy_from_slice(&a.dx);
+    let hlen = history.len_per_contact().min(SINGLE_HISTORY_MAX);
+    if hlen > 0 && history.synced_build() == Some(list.build) {
+        let stride = history.len_per_contact();
+        out.extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + hlen].copy_from_slice(&history.row(ii)[jj * stride..jj * stride + hlen]);
+    }
+    out.extra[SINGLE_LEARNED_AT] = a.learned as u8 as f64;
+    Ok(out)
 }

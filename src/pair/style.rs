@@ -6,6 +6,7 @@
 use super::atoms::{first_non_finite, AtomArrays, ForceCall, NeighborList, StepOutputs};
 use super::learned::{compute_learned, LearnedScratch, LearnedStats, TrustSettings};
 use super::options::{self, OptionKind, StyleSettings, Threads};
+use super::single::single_applied;
 use super::{compute_analytic, single_pair, stable_timestep, SinglePair, StableTimestep, TypePairTable};
 use crate::contact::parse::parse_pair_coeff;
 use crate::contact::spec::ContactSpec;
@@ -269,13 +270,17 @@ impl PairStyle {
         }
     }
 
-    /// One pair (i, j) for LAMMPS `Pair::single()` (see `single.rs`).
+    /// One pair (i, j) for LAMMPS `Pair::single()` (see `single.rs`): with a learned model, as
+    /// the last force call applied it.
     ///
     /// # Safety
     /// As [`super::compute_analytic`]; `i` and `j` below the length of the atom arrays.
     pub unsafe fn single(&mut self, atoms: &AtomArrays, list: &NeighborList, i: usize, j: usize, factor_lj: f64, dt: f64) -> Result<SinglePair> {
         let table = initialized_table(&self.table, self.initialized, "gnn_single")?;
-        Ok(single_pair(table, &mut self.history, atoms, list, i, j, factor_lj, dt, &mut self.single_hint))
+        match &self.learned {
+            Some(l) => single_applied(table, &self.history, &l.scratch, atoms, list, i, j, factor_lj, &mut self.single_hint),
+            None => Ok(single_pair(table, &mut self.history, atoms, list, i, j, factor_lj, dt, &mut self.single_hint)),
+        }
     }
 
     /// Every contact of the list, with the learned model if one is loaded (on `nprocs` MPI

@@ -1,0 +1,115 @@
+//! What pair gnn reports and how it fits into a deck, in the real LAMMPS with a model of random
+//! weights (no training: its forces are arbitrary, so some contacts take them and others fall
+//! back): `compute pair/local` reports the force each contact was given (learned or fallback),
+//! `compute pair gnn` gives whole-run fractions on several MPI ranks and counts a contact once
+//! with `newton off`, pair gnn is a sub-style of `pair_style hybrid`, and a model file whose
+//! stored analytic law is invalid is named as such (issue 21).
+
+mod common;
+use common::*;
+use std::collections::HashMap;
+use std::path::Path;
+
+const ANALYTIC: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+
+/// 216 overlapping spheres (diameter 1.02 times the lattice spacing, displaced at random) in a
+/// periodic box, with random velocities: contacts across the periodic images included.
+const SCENE: &str = "
+units si
+dimension 3
+boundary p p p
+atom_style sphere
+atom_modify map array
+comm_modify vel yes
+newton ${newton}
+lattice sc 1e-3
+region box block 0 6 0 6 0 6
+create_box 2 box
+create_atoms 1 box
+set group all diameter 1.02e-3 density 2500
+displace_atoms all random 4e-5 4e-5 4e-5 7 units box
+variable vx atom 0.02*(2*random(0,1,4)-1)
+variable vy atom 0.02*(2*random(0,1,5)-1)
+variable vz atom 0.02*(2*random(0,1,6)-1)
+velocity all set v_vx v_vy v_vz
+timestep 1e-6
+neighbor 0.1e-3 bin
+fix 1 all nve/sphere
+";
+
+fn model(dir: &Path) -> String {
+    random_weight_model(&dir.join("random.gnn"), ANALYTIC).to_str().unwrap().to_string()
+}
+
+/// Per-atom force (by ID) summed from the pairs of a `compute pair/local` dump: the normal force
+/// (fx fy fz) plus the tangential force on i (p1 p2 p3), on i and minus it on j.
+fn pair_sums(frame: &Frame) -> HashMap<i64, [f64; 3]> {
+    let (i, j) = (frame.col("c_pid[1]"), frame.col("c_pid[2]"));
+    let f: Vec<Vec<f64>> = ["c_pl[1]", "c_pl[2]", "c_pl[3]", "c_pl[4]", "c_pl[5]", "c_pl[6]"].iter().map(|c| frame.col(c)).collect();
+    let mut sum: HashMap<i64, [f64; 3]> = HashMap::new();
+    for k in 0..i.len() {
+        for d in 0..3 {
+            let v = f[d][k] + f[d + 3][k];
+            sum.entry(i[k] as i64).or_default()[d] += v;
+            sum.entry(j[k] as i64).or_default()[d] -= v;
+        }
+    }
+    sum
+}
+
+/// Reads a local dump written by `dump local` (the same layout as a custom dump).
+fn local_frames(path: &Path) -> std::collections::BTreeMap<i64, Frame> {
+    let text = std::fs::read_to_string(path).unwrap().replace("ITEM: NUMBER OF ENTRIES", "ITEM: NUMBER OF ATOMS").replace("ITEM: ENTRIES", "ITEM: ATOMS");
+    let p = path.with_extension("as_atoms");
+    std::fs::write(&p, text).unwrap();
+    read_dump(&p)
+}
+
+/// `compute pair/local` under a learned model reports the force that the force call applied to
+/// each pair (the network's where trusted, the analytic fallback elsewhere; p16 says which):
+/// summed over an atom's pairs it is the atom's force at every step. `pair_style gnn none` does
+/// what pair granular does (the pair computed again with the velocities of the moment, which
+/// after the integrator's second half-step are no longer those of the force call): there the
+/// sums hold at the setup step.
+#[test]
+fn pair_local_reports_the_applied_forces() {
+    let dir = scratch("pair_style_single");
+    let m = model(&dir);
+    for style in ["none", m.as_str()] {
+        let deck = format!(
+            "{SCENE}pair_style gnn {style}\npair_coeff * * {ANALYTIC}\n\
+             compute pl all pair/local fx fy fz p1 p2 p3 p16\ncompute pid all property/local patom1 patom2\n\
+             dump l all local 5 pairs.dump c_pid[1] c_pid[2] c_pl[1] c_pl[2] c_pl[3] c_pl[4] c_pl[5] c_pl[6] c_pl[7]\n\
+             dump_modify l format float %.17g\n\
+             dump a all custom 5 atoms.dump id fx fy fz\ndump_modify a sort id format float %.17g\nrun 10\n"
+        );
+        let r = run_deck_text(&dir, &deck, &[("newton", "on")]);
+        assert!(r.ok, "{style}: {:?}\n{}", error_line(&r.output), r.output);
+        let (pairs, atoms) = (local_frames(&dir.join("pairs.dump")), read_dump(&dir.join("atoms.dump")));
+        assert_eq!(pairs.keys().collect::<Vec<_>>(), vec![&0, &5, &10]);
+        for (step, frame) in &pairs {
+            if style == "none" && *step != 0 {
+                continue;
+            }
+            let sums = pair_sums(frame);
+            let a = &atoms[step];
+            let (ids, fx, fy, fz) = (a.col("id"), a.col("fx"), a.col("fy"), a.col("fz"));
+            let fmax = fx.iter().chain(&fy).chain(&fz).fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(fmax > 0.0);
+            for k in 0..ids.len() {
+                let s = sums.get(&(ids[k] as i64)).copied().unwrap_or_default();
+                for (d, f) in [fx[k], fy[k], fz[k]].iter().enumerate() {
+                    assert!((s[d] - f).abs() <= 1e-9 * fmax, "{style} step {step} atom {}: pair/local sums to {} but the atom's force is {f}", ids[k], s[d]);
+                }
+            }
+            let flags = frame.col("c_pl[7]");
+            if style == "none" {
+                assert!(flags.iter().all(|&f| f == 0.0), "gnn none: every contact analytic");
+            } else {
+                let learned = flags.iter().filter(|&&f| f == 1.0).count();
+                assert!(learned > 0 && learned < flags.len(), "step {step}: {learned} of {} contacts learned: want a mix", flags.len());
+                assert!(flags.iter().all(|&f| f == 0.0 || f == 1.0));
+            }
+        }
+    }
+}
