@@ -423,32 +423,59 @@ void PairGNN::compute(int eflag, int vflag)
   if (rc != GNN_OK) error->one(FLERR, "Pair gnn compute at step {}: {}", update->ntimestep, gnn_last_error(handle));
   history_bytes = (double) stats.history_bytes;
 
-  pvector[0] = (double) stats.contacts;
-  if (learned) {
-    const double c = (double) stats.contacts, fb = (double) stats.fallback;
-    total_contacts += c;
-    total_fallback += fb;
-    total_inference += stats.inference_seconds;
+  // compute pair sums pvector over the ranks: the counts are summed as they are, while the
+  // fractions, the shadow mean and maximum are made here from the counts of all ranks, and rank
+  // 0 alone holds them (the other ranks hold 0), so that the sum is the value of the whole run.
+  // A contact listed twice with newton off is counted once by the library.
+  if (!learned) {
+    pvector[0] = (double) stats.contacts;
+    return;
+  }
+  enum { C, FB, ENV, NF, COUL, BIG, SHADOW_SUM, TIME, N };
+  double mine[N], all[N];
+  mine[C] = (double) stats.contacts;
+  mine[FB] = (double) stats.fallback;
+  mine[ENV] = (double) stats.outside_envelope;
+  mine[NF] = (double) stats.non_finite;
+  mine[COUL] = (double) stats.coulomb;
+  mine[BIG] = (double) stats.too_large;
+  // the shadow mean is over the trusted contacts, contacts - fallback
+  mine[SHADOW_SUM] = stats.shadow_mean * (mine[C] - mine[FB]);
+  mine[TIME] = stats.inference_seconds;
+  double shadow_max = stats.shadow_max;
+  if (comm->nprocs > 1) {
+    MPI_Allreduce(mine, all, N, MPI_DOUBLE, MPI_SUM, world);
+    MPI_Allreduce(&stats.shadow_max, &shadow_max, 1, MPI_DOUBLE, MPI_MAX, world);
+  } else {
+    for (int k = 0; k < N; k++) all[k] = mine[k];
+  }
+  const double c = all[C], fb = all[FB];
+  total_contacts += c;
+  total_fallback += fb;
+  total_inference += all[TIME];
+  for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
+  if (comm->me == 0) {
     pvector[0] = c;
     pvector[1] = fb;
     pvector[2] = c > 0.0 ? fb / c : 0.0;
     pvector[3] = total_contacts > 0.0 ? total_fallback / total_contacts : 0.0;
-    pvector[4] = stats.inference_seconds;
+    pvector[4] = all[TIME];
     pvector[5] = total_inference;
-    pvector[6] = stats.shadow_mean;
-    pvector[7] = stats.shadow_max;
-    pvector[8] = (double) stats.outside_envelope;
-    pvector[9] = (double) stats.non_finite;
-    pvector[10] = (double) stats.coulomb;
-    pvector[11] = (double) stats.too_large;
-    if (!warned && c > 0.0 && fb / c > warn_fraction) {
-      warned = true;
+    pvector[6] = c - fb > 0.0 ? all[SHADOW_SUM] / (c - fb) : 0.0;
+    pvector[7] = shadow_max;
+    pvector[8] = all[ENV];
+    pvector[9] = all[NF];
+    pvector[10] = all[COUL];
+    pvector[11] = all[BIG];
+  }
+  if (!warned && c > 0.0 && fb / c > warn_fraction) {
+    warned = true;
+    if (comm->me == 0)
       error->warning(FLERR, "Pair gnn: {:.1f}% of {} contacts fell back to the analytic model at step "
                             "{} (envelope {}, non-finite {}, Coulomb {}, too large {}); the run is "
                             "leaving what the model was trained on (warned once)",
-                     100.0 * fb / c, stats.contacts, update->ntimestep, stats.outside_envelope,
-                     stats.non_finite, stats.coulomb, stats.too_large);
-    }
+                     100.0 * fb / c, (long long) c, update->ntimestep, (long long) all[ENV],
+                     (long long) all[NF], (long long) all[COUL], (long long) all[BIG]);
   }
 }
 

@@ -113,3 +113,41 @@ fn pair_local_reports_the_applied_forces() {
         }
     }
 }
+
+/// `compute pair gnn` on several MPI ranks gives the fractions of the whole run (compute pair
+/// sums the pair style's vector over the ranks: the fractions are made from the summed counts),
+/// and counts each contact once with `newton off` (a contact with a ghost is listed by both
+/// owners, across a periodic image on one rank or across two ranks): the same counts on 1 and
+/// 2 ranks, newton on and off.
+#[test]
+fn compute_pair_gnn_counts_each_contact_once_on_any_ranks() {
+    let dir = scratch("pair_style_stats");
+    // tangential history is refused on several ranks: a history-free law
+    let nohist = ANALYTIC.replace("mindlin NULL 1.0 0.5", "linear_nohistory 1.0 0.5");
+    let m = random_weight_model(&dir.join("nohist.gnn"), &nohist).to_str().unwrap().to_string();
+    let deck = format!(
+        "{SCENE}pair_style gnn {m}\ncompute pg all pair gnn\n\
+         thermo_style custom step c_pg[1] c_pg[2] c_pg[3] c_pg[4]\nthermo_modify format float %.17g\nthermo 5\nrun 10\n"
+    );
+    std::fs::write(dir.join("in.stats"), &deck).unwrap();
+    let mut first = vec![];
+    for (ranks, newton) in [(1, "on"), (1, "off"), (2, "on"), (2, "off")] {
+        let r = run_lammps_ranks(ranks, &dir, &dir.join("in.stats"), &[("newton", newton)]);
+        assert!(r.ok, "{ranks} ranks, newton {newton}: {:?}\n{}", error_line(&r.output), r.output);
+        let (_, rows) = thermo(&r.output);
+        assert_eq!(rows.len(), 3, "{}", r.output);
+        for row in &rows {
+            let (c, fb, frac, total) = (row[1], row[2], row[3], row[4]);
+            assert!(c > 0.0 && fb > 0.0 && fb < c, "{ranks} ranks, newton {newton}: {fb} of {c} contacts fell back: want a mix");
+            assert_eq!(frac, fb / c, "{ranks} ranks, newton {newton}: the step's fraction is fallback / contacts");
+            assert!((0.0..=1.0).contains(&total), "{ranks} ranks, newton {newton}: cumulative fraction {total}");
+        }
+        first.push(((ranks, newton), rows[0][1], rows[0][2]));
+    }
+    // the same contacts; the fallback may differ by a contact or two at a trust bound, which a
+    // contact listed as (j, i) instead of (i, j) can cross by a round-off of the network
+    for w in &first[1..] {
+        assert_eq!(w.1, first[0].1, "contacts at the start: {:?} against {:?}", w, first[0]);
+        assert!((w.2 - first[0].2).abs() <= 0.01 * w.1, "fallback at the start: {:?} against {:?}", w, first[0]);
+    }
+}
