@@ -224,6 +224,16 @@ int gnn_pair_coeff(struct gnn_handle *h,
 int gnn_init(struct gnn_handle *h);
 
 /*
+ As [`gnn_init`], for pair gnn as a sub-style of `pair_style hybrid`: a type pair without
+ pair_coeff that cannot be mixed is left to the other sub-styles (no model, its contacts
+ skipped) instead of being an error.
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_init_sub_style(struct gnn_handle *h);
+
+/*
  History values per contact (0: the models keep no history), -1 for a null handle. Valid
  after [`gnn_init`].
 

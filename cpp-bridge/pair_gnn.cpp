@@ -193,7 +193,10 @@ void PairGNN::init_style()
   if (comm->ghost_velocity == 0)
     error->all(FLERR, "Pair gnn requires ghost atoms store velocity: add 'comm_modify vel yes'");
 
-  check(gnn_init(handle), "init");
+  // as a sub-style of pair_style hybrid, the type pairs without a pair gnn coefficient are
+  // another sub-style's (pair hybrid checks that every pair has one)
+  const bool sub_style = force->pair != this;
+  check(sub_style ? gnn_init_sub_style(handle) : gnn_init(handle), "init");
   history_len = gnn_history_len(handle);
   if (history_len > 0) {
     if (!atom->tag_enable)

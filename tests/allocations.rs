@@ -164,7 +164,7 @@ fn steady_force_calls_allocate_nothing() {
     // pair gnn none
     let lattice = Lattice::new(4);
     let mut style = analytic_style();
-    style.init().unwrap();
+    style.init(false).unwrap();
     let (counts, contacts, _) = lattice.allocations_per_call(&mut style, 5);
     assert!(contacts > 100, "a packed lattice");
     assert!(counts[0] > 0, "the first call lays out the history: {counts:?}");
@@ -184,7 +184,7 @@ fn steady_force_calls_allocate_nothing() {
         style.load_model(&path).unwrap();
         style.set_option("threads", threads as f64).unwrap();
         style.set_option("margin", 0.0).unwrap();
-        style.init().unwrap();
+        style.init(false).unwrap();
         let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10);
         assert!(contacts > 1024, "more contacts than one chunk: {contacts}");
         assert!(fallback > 0 && fallback < contacts, "some contacts fall back, not all: {fallback} of {contacts}");

@@ -387,7 +387,7 @@ fn force_loop_on_pair(xj: Vec3, vi: Vec3, wi: Vec3, hist: Vec3) -> ForceLoopResu
     let spec = parse_pair_coeff(&HISTORY_LAW.split_whitespace().collect::<Vec<_>>()).unwrap();
     let mut table = TypePairTable::new(1);
     table.set(1, 1, 1, 1, &spec).unwrap();
-    table.init().unwrap();
+    table.init(false).unwrap();
     assert_eq!(table.history_len(), 3);
     let (x, v, omega) = ([[0.0; 3], xj], [vi, [0.0; 3]], [wi, [0.0; 3]]);
     let (radius, rmass, type_, tag, mask) = ([0.5e-3, 0.7e-3], [1.3e-6, 3.6e-6], [1, 1], [1, 2], [0, 0]);

@@ -151,3 +151,30 @@ fn compute_pair_gnn_counts_each_contact_once_on_any_ranks() {
         assert!((w.2 - first[0].2).abs() <= 0.01 * w.1, "fallback at the start: {:?} against {:?}", w, first[0]);
     }
 }
+
+/// `pair_style hybrid granular gnn none` with pair gnn on type pair 2 2 runs (pair gnn's table
+/// leaves the pairs of the other sub-style without a model instead of refusing them as
+/// unmixable), and gives the forces of pair granular on every pair.
+#[test]
+fn pair_gnn_is_a_sub_style_of_hybrid() {
+    let dir = scratch("pair_style_hybrid");
+    let two = SCENE.replace("fix 1 all nve/sphere", "set type 1 type/fraction 2 0.5 9\nfix 1 all nve/sphere");
+    let tail = "run 10\nwrite_dump all custom ${out}.dump id fx fy fz modify sort id format float %.17g\n";
+    let granular = format!("{two}pair_style granular\npair_coeff * * {ANALYTIC}\n{tail}");
+    let hybrid = format!(
+        "{two}pair_style hybrid granular gnn none\npair_coeff 1 1 granular {ANALYTIC}\npair_coeff 1 2 granular {ANALYTIC}\n\
+         pair_coeff 2 2 gnn {ANALYTIC}\n{tail}"
+    );
+    let mut f = vec![];
+    for (name, deck) in [("granular", &granular), ("hybrid", &hybrid)] {
+        let r = run_deck_text(&dir, deck, &[("newton", "on"), ("out", name)]);
+        assert!(r.ok, "{name}: {:?}\n{}", error_line(&r.output), r.output);
+        f.push(read_dump(&dir.join(format!("{name}.dump"))).into_values().next().unwrap());
+    }
+    let fmax = ["fx", "fy", "fz"].iter().flat_map(|c| f[0].col(c)).fold(0.0f64, |m, v| m.max(v.abs()));
+    for c in ["fx", "fy", "fz"] {
+        for (a, b) in f[0].col(c).iter().zip(f[1].col(c)) {
+            assert!((a - b).abs() <= 1e-12 * fmax, "{c}: pair granular {a}, hybrid granular + gnn none {b}");
+        }
+    }
+}

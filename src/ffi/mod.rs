@@ -184,7 +184,18 @@ pub unsafe extern "C" fn gnn_pair_coeff(h: *mut GnnHandle, ilo: c_int, ihi: c_in
 /// `h` must be a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn gnn_init(h: *mut GnnHandle) -> c_int {
-    guarded(h, |s| s.init())
+    guarded(h, |s| s.init(false))
+}
+
+/// As [`gnn_init`], for pair gnn as a sub-style of `pair_style hybrid`: a type pair without
+/// pair_coeff that cannot be mixed is left to the other sub-styles (no model, its contacts
+/// skipped) instead of being an error.
+///
+/// # Safety
+/// `h` must be a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_init_sub_style(h: *mut GnnHandle) -> c_int {
+    guarded(h, |s| s.init(true))
 }
 
 /// History values per contact (0: the models keep no history), -1 for a null handle. Valid

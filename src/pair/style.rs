@@ -101,10 +101,12 @@ impl PairStyle {
         Ok(())
     }
 
-    /// Resolves all type pairs (mixing the unset ones) and sets up the history storage.
-    pub fn init(&mut self) -> Result<()> {
+    /// Resolves all type pairs (mixing the unset ones) and sets up the history storage. As a
+    /// sub-style of `pair_style hybrid`, pairs without pair_coeff that cannot be mixed are
+    /// another sub-style's (see [`TypePairTable::init`]).
+    pub fn init(&mut self, sub_style: bool) -> Result<()> {
         let Some(table) = self.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_init") };
-        table.init()?;
+        table.init(sub_style)?;
         let len = table.history_len();
         if len != self.history.len_per_contact() {
             self.history = ContactHistory::new(len);

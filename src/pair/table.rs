@@ -56,14 +56,25 @@ impl TypePairTable {
         Ok(count)
     }
 
-    /// Resolves every pair: explicit ones as given, others mixed from (i, i) and (j, j).
-    pub fn init(&mut self) -> Result<()> {
+    /// Resolves every pair: explicit ones as given, others mixed from (i, i) and (j, j). As a
+    /// sub-style of `pair_style hybrid` (`sub_style`), a pair with no pair_coeff that cannot be
+    /// mixed belongs to another sub-style and is left without a model (hybrid itself checks that
+    /// every pair has a style); otherwise it is an error.
+    pub fn init(&mut self, sub_style: bool) -> Result<()> {
         for i in 1..=self.ntypes {
             for j in i..=self.ntypes {
-                let spec = match &self.explicit[self.idx(i, j)] {
+                let (k1, k2) = (self.idx(i, j), self.idx(j, i));
+                let spec = match &self.explicit[k1] {
                     Some(s) => s.clone(),
                     None => {
                         let (Some(a), Some(b)) = (&self.explicit[self.idx(i, i)], &self.explicit[self.idx(j, j)]) else {
+                            if sub_style {
+                                self.models[k1] = None;
+                                self.models[k2] = None;
+                                self.resolved[k1] = None;
+                                self.resolved[k2] = None;
+                                continue;
+                            }
                             return Err(GnnError::Mixing(format!(
                                 "all pair coeffs are not set: type pair {i} {j} has no pair_coeff and cannot be mixed \
                                  (types {i} and {j} each need one)"
@@ -73,7 +84,6 @@ impl TypePairTable {
                     }
                 };
                 let model = ContactModel::from_spec(&spec)?;
-                let (k1, k2) = (self.idx(i, j), self.idx(j, i));
                 self.models[k1] = Some(model.clone());
                 self.models[k2] = Some(model);
                 self.resolved[k1] = Some(spec.clone());
