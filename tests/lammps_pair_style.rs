@@ -178,3 +178,20 @@ fn pair_gnn_is_a_sub_style_of_hybrid() {
         }
     }
 }
+
+/// A model file whose stored analytic law (the default fallback) is invalid is named as the
+/// culprit: the deck has no pair_coeff, so the error is not a pair_coeff error (the law is
+/// checked when the model is loaded, `PairStyle::load_model`, before the plugin hands it to
+/// pair_coeff).
+#[test]
+fn an_invalid_stored_law_is_the_model_files() {
+    let dir = scratch("pair_style_bad_law");
+    let bad = ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.5 0.7");
+    let m = random_weight_model(&dir.join("bad_law.gnn"), &bad).to_str().unwrap().to_string();
+    let r = run_deck_text(&dir, &format!("{SCENE}pair_style gnn {m}\nrun 0\n"), &[("newton", "on")]);
+    assert!(!r.ok);
+    let e = error_line(&r.output).unwrap();
+    assert!(!e.contains("pair_coeff"), "{e}");
+    assert!(e.starts_with(&format!("ERROR: Pair gnn model: {m}: the model's analytic model '{bad}' is not valid")), "{e}");
+    assert!(e.contains("Poisson's ratio nu = 0.7"), "{e}");
+}
