@@ -20,17 +20,37 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Allocations of this thread (const-initialised: reading it allocates nothing).
+    static THREAD_ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count() {
+    ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// Whose allocations a force call is charged with.
+#[derive(Clone, Copy, PartialEq)]
+enum Counted {
+    /// The calling thread's only: the call runs there (pair gnn none, a per-contact model on
+    /// one thread), and an idle worker of some pool or the test harness may allocate meanwhile.
+    Caller,
+    /// Every thread's: the call runs on a pool's threads.
+    All,
+}
+
 // SAFETY: every call is forwarded to the system allocator; only a counter is added.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.alloc(layout)
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.realloc(ptr, layout, new_size)
     }
 }
@@ -122,8 +142,8 @@ impl Lattice {
     }
 
     /// Allocations of each of `calls` force calls of `style` on the lattice (one list build),
-    /// and the counts of the last call (pairs in contact, fallbacks).
-    fn allocations_per_call(&self, style: &mut PairStyle, calls: usize) -> (Vec<usize>, u64, u64) {
+    /// counted as `counted` says, and the counts of the last call (pairs in contact, fallbacks).
+    fn allocations_per_call(&self, style: &mut PairStyle, calls: usize, counted: Counted) -> (Vec<usize>, u64, u64) {
         let na = self.x.len();
         let ilist: Vec<i32> = (0..na as i32).collect();
         let numneigh: Vec<i32> = self.neigh.iter().map(|l| l.len() as i32).collect();
@@ -136,10 +156,14 @@ impl Lattice {
             let step = StepSettings { dt: 1e-7, history_update: call > 0, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
             let fc = ForceCall { atoms, list, step };
             let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let read = || match counted {
+                Counted::Caller => THREAD_ALLOCATIONS.with(|c| c.get()),
+                Counted::All => ALLOCATIONS.load(Ordering::Relaxed),
+            };
+            let before = read();
             // SAFETY: firstneigh points to numneigh valid indices below na for every atom.
             let r = unsafe { style.compute(&fc, 1, &mut out) }.unwrap();
-            counts.push(ALLOCATIONS.load(Ordering::Relaxed) - before);
+            counts.push(read() - before);
             assert_eq!(r.stats.walk.contacts, numneigh.iter().sum::<i32>() as u64, "every listed pair touches");
             (contacts, fallback) = (r.stats.walk.contacts, r.stats.fallback);
         }
@@ -165,7 +189,7 @@ fn steady_force_calls_allocate_nothing() {
     let lattice = Lattice::new(4);
     let mut style = analytic_style();
     style.init(false).unwrap();
-    let (counts, contacts, _) = lattice.allocations_per_call(&mut style, 5);
+    let (counts, contacts, _) = lattice.allocations_per_call(&mut style, 5, Counted::Caller);
     assert!(contacts > 100, "a packed lattice");
     assert!(counts[0] > 0, "the first call lays out the history: {counts:?}");
     assert_eq!(&counts[1..], &[0, 0, 0, 0], "pair gnn none: allocations per force call after the first: {counts:?}");
@@ -185,7 +209,9 @@ fn steady_force_calls_allocate_nothing() {
         style.set_option("threads", threads as f64).unwrap();
         style.set_option("margin", 0.0).unwrap();
         style.init(false).unwrap();
-        let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10);
+        // on one thread the model runs on the calling thread; on two, on the pool's threads
+        let counted = if threads == 1 { Counted::Caller } else { Counted::All };
+        let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted);
         assert!(contacts > 1024, "more contacts than one chunk: {contacts}");
         assert!(fallback > 0 && fallback < contacts, "some contacts fall back, not all: {fallback} of {contacts}");
         assert!(counts[0] > 0, "{threads} threads: the first call sizes the buffers: {counts:?}");
