@@ -3,14 +3,13 @@
 //! model's buffers), a force call of pair gnn none and of a per-contact learned model allocates
 //! nothing.
 
+mod common;
+
 use lammps_gnn::contact::vec3::Vec3;
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
-use lammps_gnn::model::file::{save_model, ModelMeta, ModelParts};
+use lammps_gnn::model::file::save_model;
 use lammps_gnn::model::network::Architecture;
-use lammps_gnn::model::normalization::{Normalizer, OutputScale};
 use ndarray::Array1;
-use std::collections::BTreeMap;
 use lammps_gnn::pair::style::PairStyle;
 use lammps_gnn::pair::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -66,47 +65,10 @@ const HERTZ: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangen
 /// layers go through matrixmultiply's GEMM, which allocates its packing buffers).
 fn per_contact_model(path: &std::path::Path, dtype: &str) {
     let arch = Architecture { latent: 16, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
-    let mut state = 12345u64;
-    let mut rnd = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((state >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.8
-    };
-    let weights = arch.weight_shapes().into_iter().map(|(n, s)| {
-        let len = s.iter().product();
-        let v = if n.ends_with("norm.weight") { vec![1.0; len] } else { (0..len).map(|_| rnd()).collect() };
-        (n, s, v)
-    }).collect();
-    let meta = ModelMeta {
-        arch,
-        dtype: dtype.into(),
-        dim: 3,
-        units: "si".into(),
-        friction: true,
-        edge_features: EDGE_FEATURES_FRICTION.iter().map(|s| s.to_string()).collect(),
-        node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
-        outputs: OUTPUTS_FRICTION.iter().map(|s| s.to_string()).collect(),
-        basis_eps: [1e-3, 1e-3],
-        analytic: HERTZ.into(),
-        dt: 1e-7,
-        integrator: "velocity Verlet (fix nve/sphere)".into(),
-        rollout: None,
-        accuracy_floor: None,
-        noise: 0.0,
-        dataset_manifest_sha256: "0".repeat(64),
-        code_version: "test".into(),
-        train_config: String::new(),
-        metrics: BTreeMap::new(),
-    };
-    let (mut min, max) = (Array1::from_elem(6, -1e9), Array1::from_elem(6, 1e9));
-    min[1] = 0.0;
-    let parts = ModelParts {
-        meta,
-        weights,
-        edge_norm: Normalizer { mean: Array1::zeros(6), std: Array1::from_elem(6, 0.01) },
-        node_norm: Normalizer { mean: Array1::zeros(2), std: Array1::ones(2) },
-        out: OutputScale { shift: Array1::zeros(3), scale: Array1::from_elem(3, 1e-3) },
-        envelope: Envelope { min, max },
-    };
+    let mut parts = common::random_weight_parts(arch, dtype, HERTZ);
+    parts.meta.dt = 1e-7;
+    parts.envelope = Envelope { min: Array1::from_elem(6, -1e9), max: Array1::from_elem(6, 1e9) };
+    parts.envelope.min[1] = 0.0;
     save_model(path, &parts).unwrap();
 }
 

@@ -237,18 +237,15 @@ pub fn processes_working_in(dir: &Path) -> Vec<(u32, String)> {
     v
 }
 
-/// A model file with deterministic pseudo-random weights (no training; per-contact, f64, 3D,
-/// units si, frictional) whose stored analytic law (the default fallback) is `analytic`: its
-/// forces are arbitrary but of the analytic forces' magnitude, so that some contacts take them
-/// and others fall back.
-pub fn random_weight_model(path: &Path, analytic: &str) -> PathBuf {
+/// The parts of a model with deterministic pseudo-random weights (no training; 3D, units si,
+/// frictional) of architecture `arch` in `dtype`, whose stored analytic law (the default
+/// fallback) is `analytic`; envelope [-1, 1] on every feature.
+pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype: &str, analytic: &str) -> lammps_gnn::model::file::ModelParts {
     use lammps_gnn::model::envelope::Envelope;
     use lammps_gnn::model::features::{EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
-    use lammps_gnn::model::file::{save_model, ModelMeta, ModelParts};
-    use lammps_gnn::model::network::Architecture;
+    use lammps_gnn::model::file::{ModelMeta, ModelParts};
     use lammps_gnn::model::normalization::{Normalizer, OutputScale};
     use ndarray::Array1;
-    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
     let mut state = 12345u64;
     let mut rnd = move || {
         state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -265,7 +262,7 @@ pub fn random_weight_model(path: &Path, analytic: &str) -> PathBuf {
         .collect();
     let meta = ModelMeta {
         arch,
-        dtype: "f64".into(),
+        dtype: dtype.into(),
         dim: 3,
         units: "si".into(),
         friction: true,
@@ -284,14 +281,23 @@ pub fn random_weight_model(path: &Path, analytic: &str) -> PathBuf {
         train_config: String::new(),
         metrics: BTreeMap::new(),
     };
-    let parts = ModelParts {
+    ModelParts {
         meta,
         weights,
         edge_norm: Normalizer { mean: Array1::zeros(6), std: Array1::from_elem(6, 0.01) },
         node_norm: Normalizer { mean: Array1::zeros(2), std: Array1::ones(2) },
         out: OutputScale { shift: Array1::zeros(3), scale: Array1::from_elem(3, 1e-3) },
         envelope: Envelope { min: Array1::from_elem(6, -1.0), max: Array1::from_elem(6, 1.0) },
-    };
-    save_model(path, &parts).unwrap();
+    }
+}
+
+/// A model file of [`random_weight_parts`] (per-contact, latent 8, depth 2, f64): its forces are
+/// arbitrary but of the analytic forces' magnitude, so that some contacts take them and others
+/// fall back.
+pub fn random_weight_model(path: &Path, analytic: &str) -> PathBuf {
+    use lammps_gnn::model::network::Architecture;
+    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
+    let parts = random_weight_parts(arch, "f64", analytic);
+    lammps_gnn::model::file::save_model(path, &parts).unwrap();
     path.to_path_buf()
 }
