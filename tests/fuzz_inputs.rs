@@ -62,6 +62,7 @@ fn model_bytes() -> &'static Vec<u8> {
             code_version: String::new(),
             train_config: String::new(),
             metrics: BTreeMap::new(),
+            trained_ranges: BTreeMap::new(),
         };
         let parts = ModelParts {
             meta,

@@ -60,6 +60,7 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
         code_version: "test".into(),
         train_config: String::new(),
         metrics: BTreeMap::new(),
+        trained_ranges: BTreeMap::new(),
     };
     ModelParts {
         meta,

@@ -6,6 +6,10 @@
   the ids of compute property/local and the values of compute pair/local are in the same order).
 - fd_accel_rel_rms: window accelerations from second differences of positions against
   force/mass, RMS of the difference over the RMS of force/mass (reported).
+- traj_virial_max_rel: at the first frame of each strided trajectory (a snapshot step), the
+  recorded virial pressure tensor (sum of stress/atom) against P_ab = sum_c b_a f_b / V (LAMMPS
+  order: branch x_i - x_j first, force on i second; not symmetric with friction) from the
+  snapshot's contacts, the largest component difference over the largest component.
 - fd_accel_max_roundoff: the largest difference in units of the round-off of a second difference,
   eps max|x| / dt^2 (eps = 2.2e-16): velocity Verlet makes the relation exact, so what is left
   must be round-off of the positions (a few units), not an O(dt) error.
@@ -21,7 +25,11 @@ LIMITS = {
     "force_sum_max_rel": 1e-8,
     "branch_max_rel": 1e-9,
     "fd_accel_max_roundoff": 16.0,
+    "traj_virial_max_rel": 1e-9,
 }
+
+# (a, b) of the pressure components xx yy zz xy xz yz
+VOIGT = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
 
 class CheckError(ValueError):
@@ -70,7 +78,28 @@ def check_tensors(t: dict, dim: int, dt: float) -> dict:
         u = t["win/pos"] + t["win/image"] * (t["win/box_hi"] - t["win/box_lo"])[:, None, :]
         roundoff = np.finfo(np.float64).eps * float(np.max(np.abs(u))) / dt**2
         out["fd_accel_max_roundoff"] = float(np.max(np.abs(diff))) / roundoff
+    if "traj/step" in t:
+        out["traj_virial_max_rel"] = traj_virial(t, fc, dim)
     return out
+
+
+def traj_virial(t: dict, fc: np.ndarray, dim: int) -> float:
+    worst = 0.0
+    off = t["traj/offset"]
+    snaps = t["snap/step"].tolist()
+    for a in off[:-1]:
+        s = snaps.index(int(t["traj/step"][a]))
+        e0, e1 = t["edge/offset"][s], t["edge/offset"][s + 1]
+        b, f = t["edge/branch"][e0:e1], fc[e0:e1]
+        vol = float(np.prod(t["traj/box_hi"][a] - t["traj/box_lo"][a]))
+        want = np.array([float(np.sum(b[:, i] * f[:, j])) / vol if i < dim and j < dim else 0.0 for i, j in VOIGT])
+        got = t["traj/pressure"][a].copy()
+        if dim == 2:  # stress/atom's z components are zero in 2D
+            got[[2, 4, 5]] = 0.0
+        scale = float(np.max(np.abs(want)))
+        if scale > 0:
+            worst = max(worst, float(np.max(np.abs(got - want))) / scale)
+    return worst
 
 
 def verify(figures: dict) -> None:

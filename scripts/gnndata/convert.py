@@ -17,6 +17,12 @@ S snapshots, N atoms, E contacts over all snapshots, W window frames):
     win/step [W], win/box_lo, win/box_hi, win/pos, win/image, win/vel, win/force (+ omega, torque)
     win/accel_fd [W-2,N,d]: second differences of positions of frames 1..W-2 (m/s^2)
     series/data [R,7]: step time strain s_axial s_lateral coordination ke
+    traj/offset [T+1] int64 (frames of trajectory t: offset[t]..offset[t+1]), traj/stride (int64,
+    steps between frames), traj/step [F], traj/box_lo, traj/box_hi, traj/pos, traj/image,
+    traj/vel, traj/force (+ omega, torque) as the window, and traj/pressure [F,6] (Pa: the
+    virial pressure tensor xx yy zz xy xz yz, positive in compression, -sum of stress/atom / V;
+    V is the area in 2D). The text dump of the trajectories is removed once converted (the
+    tensors hold its values exactly; its sha256 stays in the metadata).
 
 Forces on i from contact e: fn_vec + ft; on j the opposite. Snapshot forces belong to the same
 state as the contacts (compress.in recomputes them with `run 0`); window forces are the ones the
@@ -78,6 +84,26 @@ def fd_accelerations(pos, image, lo, hi, dt: float) -> np.ndarray:
 
 def minimum_image(d: np.ndarray, L: np.ndarray) -> np.ndarray:
     return d - L * np.round(d / L)
+
+
+def traj_tensors(t: dict, fr, stride: int, tlen: int, dim: int, frames_tensors) -> None:
+    """The trajectory tensors (module doc) of the frames `fr` of the .traj.dump; checks that each
+    trajectory has tlen/stride + 1 frames, stride steps apart, and starts at a snapshot."""
+    steps = fr.steps
+    cuts = [0] + [k + 1 for k in np.nonzero(np.diff(steps) != stride)[0]] + [len(steps)]
+    want = tlen // stride + 1
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b - a != want:
+            raise ValueError(f"trajectory from step {steps[a]}: {b - a} frames, {want} expected (tlen {tlen}, tstride {stride})")
+        if steps[a] not in set(t["snap/step"].tolist()):
+            raise ValueError(f"trajectory from step {steps[a]}: no snapshot at its first frame")
+    frames_tensors(fr, "traj")
+    t["traj/offset"] = np.array(cuts, dtype=np.int64)
+    t["traj/stride"] = np.array(stride, dtype=np.int64)
+    L = fr.box_hi[:, :dim] - fr.box_lo[:, :dim]
+    vol = np.prod(L, axis=1)
+    s = np.stack([fr.columns[n].sum(axis=1) for n in ("sxx", "syy", "szz", "sxy", "sxz", "syz")], axis=-1)
+    t["traj/pressure"] = -s / vol[:, None]
 
 
 def log_facts(log: Path) -> dict:
@@ -161,6 +187,9 @@ def convert_run(run_dir: Path, prefix: str, params: dict, out: Path) -> dict:
         if np.any(np.diff(win.steps) != 1):
             raise ValueError(f"{run_dir}: window frames are not consecutive steps: {win.steps}")
         t["win/accel_fd"] = fd_accelerations(t["win/pos"], t["win/image"], t["win/box_lo"], t["win/box_hi"], dt)
+    tpath = run_dir / f"{prefix}.traj.dump"
+    if tpath.exists():
+        traj_tensors(t, read_atoms(tpath, cols["traj"]), int(params["tstride"]), int(params["tlen"]), dim, frames_tensors)
     series = np.loadtxt(run_dir / f"{prefix}.series", comments="#", ndmin=2)
     t["series/data"] = series
 
@@ -192,5 +221,6 @@ def convert_run(run_dir: Path, prefix: str, params: dict, out: Path) -> dict:
         "atoms": int(len(ids)),
         "contacts": int(loc.offsets[-1]),
         "window_frames": int(len(t.get("win/step", []))),
+        "trajectory_frames": int(len(t.get("traj/step", []))),
         "checks": figures,
     }

@@ -20,7 +20,7 @@ from .convert import convert_run
 from .procs import run_lmp
 
 PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax")
-COMPRESS_VARS = ("dim", "rate", "strain", "K", "K0", "n0", "nseries", "wpos", "wlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
+COMPRESS_VARS = ("dim", "rate", "strain", "K", "K0", "n0", "nseries", "wpos", "wlen", "tstride", "tlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
 
 
 def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> None:
@@ -50,6 +50,8 @@ def main(argv=None) -> int:
         t0 = time.time()
         summary = convert_run(d, "run", p, d / "run.safetensors")
         checks.verify(summary["checks"])
+        # the converted tensors hold the trajectories exactly (hundreds of MB of text)
+        (d / "run.traj.dump").unlink(missing_ok=True)
         times["convert_s"] = time.time() - t0
     except Exception as e:  # reported to the parent through stderr and the exit code
         print(f"ERROR: {type(e).__name__}: {e}", file=sys.stderr)

@@ -64,6 +64,8 @@ PARAMS: dict[str, Param] = {
     "nseries": Param(int, 100, "rows of the stress-strain time series"),
     "wlen": Param(int, 10, "steps of the dense window (0: none)"),
     "wpos": Param(float, 0.5, "position of the dense window as a fraction of the run"),
+    "tstride": Param(int, 10, "steps between the frames of the strided trajectories (the finest coarse stride)"),
+    "tlen": Param(int, 0, "steps of each of the three strided trajectories (start, middle, end; 0: none)"),
 }
 
 MODELS = ("hertz_cr", "hooke_lh")
@@ -147,11 +149,17 @@ def _check(where: str, p: dict) -> None:
         bad("K0", "K0 must be >= 1 and n0 >= 0")
     if p["wlen"] < 0:
         bad("wlen", "must be 0 or positive")
+    if p["tstride"] < 1:
+        bad("tstride", "must be at least 1")
+    if p["tlen"] < 0 or p["tlen"] % p["tstride"]:
+        bad("tlen", f"must be 0 or a positive multiple of tstride = {p['tstride']}")
     if p["seed"] < 1:
         bad("seed", "must be a positive integer (LAMMPS random seeds)")
     nsteps = compression_steps(p)
-    if nsteps - p["wlen"] - p["n0"] * p["K0"] < p["K"]:
-        bad("K", f"leaves no snapshot: the compression has {nsteps} steps ({p['wlen']} of them in the window)")
+    traj = 3 * (p["tlen"] + p["tstride"]) if p["tlen"] else 0
+    if nsteps - p["wlen"] - p["n0"] * p["K0"] - traj < p["K"]:
+        bad("K", f"leaves no snapshot: the compression has {nsteps} steps ({p['wlen']} of them in the window, "
+                 f"up to {traj} in the trajectories)")
 
 
 def run_name(index: int, p: dict) -> str:

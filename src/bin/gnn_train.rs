@@ -101,6 +101,11 @@ const COMMANDS: &[Cmd] = &[
         ],
     },
     Cmd {
+        name: "describe",
+        help: "what a model needs and knows, as JSON: dimension, units, timestep and coarse stride, features and their trained ranges, material and scene ranges, fallback law, test figures",
+        opts: &[opt("--model", "MODEL.gnn", Kind::File, true, "model file")],
+    },
+    Cmd {
         name: "bench",
         help: "native inference speed: FLOPs, GFLOP/s with 1 and 2 threads, a GEMM probe of the same shapes",
         opts: &[
@@ -476,6 +481,12 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
             println!("calibrate: {}: {}", model_path.display(), serde_json::to_string(&f).unwrap());
             Ok(())
         }
+        "describe" => {
+            let path = PathBuf::from(need(args, "--model")?);
+            let model = Model::load(&path).map_err(|e| e.to_string())?;
+            println!("{}", serde_json::to_string_pretty(&describe(&path, &model)).unwrap());
+            Ok(())
+        }
         "bench" => {
             let model = Model::load(&PathBuf::from(need(args, "--model")?)).map_err(|e| e.to_string())?;
             let cfg = Config::parse(&model.meta.train_config)?;
@@ -490,6 +501,45 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
         }
         other => unreachable!("command {other} parsed"),
     }
+}
+
+/// The JSON of `gnn-train describe`.
+fn describe(path: &Path, model: &Model) -> serde_json::Value {
+    use serde_json::json;
+    let m = &model.meta;
+    let ranges = |names: &[String], min: &ndarray::Array1<f64>, max: &ndarray::Array1<f64>| -> serde_json::Map<String, serde_json::Value> {
+        names.iter().enumerate().map(|(k, n)| (n.clone(), json!([min[k], max[k]]))).collect()
+    };
+    let (dt_min, dt_max) = m.rollout.map_or((m.dt, m.dt), |r| (r.dt_min, r.dt_max));
+    let tests: serde_json::Map<String, serde_json::Value> = m.metrics.iter().filter(|(k, _)| k.starts_with("test_") || k.starts_with("val_")).map(|(k, v)| (k.clone(), json!(v))).collect();
+    json!({
+        "file": path.display().to_string(),
+        "dimension": m.dim,
+        "units": m.units,
+        "dtype": m.dtype,
+        "architecture": {"latent": m.arch.latent, "depth": m.arch.depth, "message_passing": m.arch.message_passing},
+        "friction": m.friction,
+        "timestep": {
+            "min": dt_min, "max": dt_max,
+            "note": if m.is_coarse() { "pair gnn refuses any other timestep" } else if m.rollout.is_some() { "trained with rollouts: pair gnn refuses any other timestep" } else { "the training runs' timestep; other timesteps run (the model sees positions and velocities, not the step)" },
+        },
+        "stride": m.stride(),
+        "coarse": m.is_coarse(),
+        "training_data_timestep": m.dt,
+        "integrator": m.integrator,
+        "edge_features": m.edge_features,
+        "node_features": m.node_features,
+        "outputs": m.outputs,
+        "feature_ranges": ranges(&m.edge_features, &model.envelope.min, &model.envelope.max),
+        "trained_ranges": m.trained_ranges,
+        "fallback_law": m.analytic,
+        "fallback": if m.is_coarse() { "none at this timestep: untrusted contacts take the network's force clamped into the envelope (see pair gnn's doc)" } else { "the analytic law (pair granular's forces)" },
+        "accuracy_floor": m.accuracy_floor,
+        "input_noise": m.noise,
+        "dataset_manifest_sha256": m.dataset_manifest_sha256,
+        "code_version": m.code_version,
+        "figures": tests,
+    })
 }
 
 fn main() {

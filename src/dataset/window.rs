@@ -49,12 +49,25 @@ pub struct ForceCall {
     /// Tangential history of each pair after this call (the value its force used), zero for a
     /// pair that does not touch; [pairs] [m].
     pub history: Vec<Vec3>,
+    /// Recorded virial pressure tensor of the frame (xx yy zz xy xz yz, positive in
+    /// compression, LAMMPS order: branch x_i - x_j first, force on i second) [pressure]; only
+    /// the strided trajectories record it.
+    pub pressure: Option<[f64; 6]>,
     /// Recorded per-atom force and torque of the call.
     pub force: Vec<Vec3>,
     pub torque: Vec<Vec3>,
     /// The same from the run's analytic model along the reconstructed states.
     pub analytic_force: Vec<Vec3>,
     pub analytic_torque: Vec<Vec3>,
+}
+
+/// Which recorded frames make a window: the tensor prefix (`win` or `traj`), the frame rows,
+/// the timestep between them, and whether they are coarse steps (see `Window::coarse_from_run`).
+struct Frames {
+    key: &'static str,
+    index: Vec<usize>,
+    dt: f64,
+    coarse: bool,
 }
 
 /// A run's window, reconstructed.
@@ -126,36 +139,83 @@ impl Window {
     /// Reconstructs the window of `run`; `model` is the run's analytic model (it advances the
     /// history). Fails for a run without a window.
     pub fn from_run(run: &RunData, model: &ContactModel) -> Result<Window> {
+        if !run.has("win/pos") {
+            return Err(GnnError::File { path: "win/*".into(), msg: "the run has no window (wlen = 0)".into() });
+        }
+        let nw = run.i64("win/step")?.len();
+        Self::from_frames(run, model, &Frames { key: "win", index: (0..nw).collect(), dt: run.meta.dt, coarse: false })
+    }
+
+    /// The strided trajectories of `run` (`traj/*`, see scripts/gnndata/convert.py) as windows of
+    /// coarse steps of `stride` run steps (a multiple of the recorded `traj/stride`): one window
+    /// per trajectory, its calls `stride` steps apart, dt = stride * the run's dt. The half-step
+    /// velocity of coarse call n is (x_int(n) - u(n-1)) / dt as for the dense window (the mean
+    /// velocity over the coarse step); its angular velocity the mean of the recorded ones at the
+    /// two ends; the history advances with the analytic model at the coarse dt, as the pair
+    /// style's analytic pass does in a coarse run. Empty for a run without trajectories.
+    pub fn coarse_from_run(run: &RunData, model: &ContactModel, stride: usize) -> Result<Vec<Window>> {
+        if !run.has("traj/pos") {
+            return Ok(vec![]);
+        }
+        let err = |m: String| GnnError::File { path: "traj/*".into(), msg: m };
+        let rec = run.i64("traj/stride")?.iter().next().copied().unwrap_or(0) as usize;
+        if stride == 0 || rec == 0 || stride % rec != 0 {
+            return Err(err(format!("stride {stride} is not a multiple of the recorded trajectory stride {rec}")));
+        }
+        let m = stride / rec;
+        let off: Vec<usize> = run.i64("traj/offset")?.iter().map(|&o| o as usize).collect();
+        let mut out = vec![];
+        for t in 0..off.len().saturating_sub(1) {
+            let index: Vec<usize> = (off[t]..off[t + 1]).step_by(m).collect();
+            if index.len() < 3 {
+                return Err(err(format!("trajectory {t} has {} frames at stride {stride}: at least 3 are needed", index.len())));
+            }
+            out.push(Self::from_frames(run, model, &Frames { key: "traj", index, dt: run.meta.dt * stride as f64, coarse: true })?);
+        }
+        Ok(out)
+    }
+
+    /// Second differences of the calls' positions, (v(n+1/2) - v(n-1/2)) / dt for the calls
+    /// n = 1..W-2 [W-2][N]: for the dense window exactly the recorded `win/accel_fd`.
+    pub fn accelerations(&self) -> Vec<Vec<Vec3>> {
+        (1..self.frames().saturating_sub(1))
+            .map(|n| self.calls[n + 1].v.iter().zip(&self.calls[n].v).map(|(a, b)| scale3(1.0 / self.dt, &sub3(a, b))).collect())
+            .collect()
+    }
+
+    fn from_frames(run: &RunData, model: &ContactModel, frames: &Frames) -> Result<Window> {
+        let key = frames.key;
         let err = |m: String| GnnError::File {
-            path: "win/*".into(),
+            path: format!("{key}/*"),
             msg: m,
         };
-        if !run.has("win/pos") {
-            return Err(err("the run has no window (wlen = 0)".into()));
-        }
         let d = run.meta.dim;
-        let dt = run.meta.dt;
+        let dt = frames.dt;
         let friction = run.meta.friction;
-        let pos = run.f64("win/pos")?;
-        let image = run.i32("win/image")?;
-        let vel = run.f64("win/vel")?;
-        let frc = run.f64("win/force")?;
-        let lo = run.f64("win/box_lo")?;
-        let hi = run.f64("win/box_hi")?;
-        let steps = run.i64("win/step")?;
+        let pos = run.f64(&format!("{key}/pos"))?;
+        let image = run.i32(&format!("{key}/image"))?;
+        let vel = run.f64(&format!("{key}/vel"))?;
+        let frc = run.f64(&format!("{key}/force"))?;
+        let lo = run.f64(&format!("{key}/box_lo"))?;
+        let hi = run.f64(&format!("{key}/box_hi"))?;
+        let all_steps = run.i64(&format!("{key}/step"))?;
         let (omg, trq) = if friction {
-            (Some(run.f64("win/omega")?), Some(run.f64("win/torque")?))
+            (Some(run.f64(&format!("{key}/omega"))?), Some(run.f64(&format!("{key}/torque"))?))
         } else {
             (None, None)
         };
+        let fi = &frames.index;
+        let press_key = format!("{key}/pressure");
+        let press = if run.has(&press_key) { Some(run.f64(&press_key)?) } else { None };
+        let steps: Vec<i64> = fi.iter().map(|&f| all_steps[f]).collect();
         let radius: Vec<f64> = run.f64("node/radius")?.iter().copied().collect();
         let mass: Vec<f64> = run.f64("node/mass")?.iter().copied().collect();
-        let (nw, n) = (pos.shape()[0], pos.shape()[1]);
+        let (nw, n) = (fi.len(), pos.shape()[1]);
         if nw < 3 {
             return Err(err(format!("window of {nw} frames: at least 3 are needed")));
         }
-        let box_lo: Vec<Vec3> = (0..nw).map(|w| vec_of(&lo, &[w], d)).collect();
-        let box_hi: Vec<Vec3> = (0..nw).map(|w| vec_of(&hi, &[w], d)).collect();
+        let box_lo: Vec<Vec3> = (0..nw).map(|w| vec_of(&lo, &[fi[w]], d)).collect();
+        let box_hi: Vec<Vec3> = (0..nw).map(|w| vec_of(&hi, &[fi[w]], d)).collect();
         let lens: Vec<Vec3> = (0..nw)
             .map(|w| {
                 [0, 1, 2].map(|k| {
@@ -173,10 +233,10 @@ impl Window {
                 let l = blen(w);
                 (0..n)
                     .map(|a| {
-                        let p = vec_of(&pos, &[w, a], d);
+                        let p = vec_of(&pos, &[fi[w], a], d);
                         [0, 1, 2].map(|k| {
                             if k < d {
-                                p[k] + image[[w, a, k]] as f64 * l[k]
+                                p[k] + image[[fi[w], a, k]] as f64 * l[k]
                             } else {
                                 0.0
                             }
@@ -188,7 +248,7 @@ impl Window {
         let zero = vec![[0.0; 3]; n];
         let rot = |a: &Option<ndarray::ArrayViewD<f64>>, w: usize| -> Vec<Vec3> {
             match a {
-                Some(a) => (0..n).map(|k| rot_of(a, w, k, d)).collect(),
+                Some(a) => (0..n).map(|k| rot_of(a, fi[w], k, d)).collect(),
                 None => zero.clone(),
             }
         };
@@ -216,6 +276,8 @@ impl Window {
             snap_hist.insert((idx[[e, 0]] as u32, idx[[e, 1]] as u32), h);
         }
         let l0 = blen(0);
+        // a coarse window spans many more steps: candidates within 10% of contact
+        let margin = if frames.coarse { 1.10 } else { 1.05 };
         let mut pairs = Vec::new();
         let mut hist0 = Vec::new();
         for i in 0..n {
@@ -227,7 +289,7 @@ impl Window {
                     dx[k] += img[k] * l0[k];
                 }
                 let rs = radius[i] + radius[j];
-                if lensq3(&dx) < (1.05 * rs) * (1.05 * rs) {
+                if lensq3(&dx) < (margin * rs) * (margin * rs) {
                     let (a, b) = (i as u32, j as u32);
                     if let Some(h) = snap_hist.get(&(b, a)) {
                         pairs.push(WindowPair {
@@ -275,7 +337,7 @@ impl Window {
             let (x, v, omega, box_len, upd) = if f == 0 {
                 (
                     w.u[0].clone(),
-                    (0..n).map(|a| vec_of(&vel, &[0, a], d)).collect::<Vec<_>>(),
+                    (0..n).map(|a| vec_of(&vel, &[fi[0], a], d)).collect::<Vec<_>>(),
                     rot(&omg, 0),
                     blen(0),
                     false,
@@ -297,17 +359,22 @@ impl Window {
                     .map(|a| scale3(1.0 / dt, &sub3(&x[a], &w.u[f - 1][a])))
                     .collect();
                 let (o, t) = (rot(&omg, f - 1), rot(&trq, f - 1));
-                let om = (0..n)
-                    .map(|a| {
-                        add3(
-                            &o[a],
-                            &scale3(
-                                0.5 * dt / (SPHERE_INERTIA * w.mass[a] * w.radius[a] * w.radius[a]),
-                                &t[a],
-                            ),
-                        )
-                    })
-                    .collect();
+                let om = if frames.coarse {
+                    let o1 = rot(&omg, f);
+                    (0..n).map(|a| scale3(0.5, &add3(&o[a], &o1[a]))).collect()
+                } else {
+                    (0..n)
+                        .map(|a| {
+                            add3(
+                                &o[a],
+                                &scale3(
+                                    0.5 * dt / (SPHERE_INERTIA * w.mass[a] * w.radius[a] * w.radius[a]),
+                                    &t[a],
+                                ),
+                            )
+                        })
+                        .collect()
+                };
                 (x, v, om, blen(f - 1), true)
             };
             let mut call = ForceCall {
@@ -318,7 +385,8 @@ impl Window {
                 box_len,
                 history_update: upd,
                 history: vec![],
-                force: (0..n).map(|a| vec_of(&frc, &[f, a], d)).collect(),
+                pressure: press.as_ref().map(|p| [0, 1, 2, 3, 4, 5].map(|c| p[[fi[f], c]])),
+                force: (0..n).map(|a| vec_of(&frc, &[fi[f], a], d)).collect(),
                 torque: rot(&trq, f),
                 analytic_force: vec![],
                 analytic_torque: vec![],

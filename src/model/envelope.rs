@@ -43,6 +43,20 @@ impl Envelope {
         })
     }
 
+    /// Moves a feature row onto the nearest point of the envelope widened by `margin` times
+    /// each range (a non-finite feature stays as it is).
+    #[inline]
+    pub fn clamp(&self, x: &mut [f64], margin: f64) {
+        for (v, (&lo, &hi)) in x.iter_mut().zip(self.min.iter().zip(self.max.iter())) {
+            let w = margin * (hi - lo);
+            if *v < lo - w {
+                *v = lo - w;
+            } else if *v > hi + w {
+                *v = hi + w;
+            }
+        }
+    }
+
     /// The first feature outside (index), for diagnostics.
     pub fn first_outside(&self, x: ArrayView1<f64>, margin: f64) -> Option<usize> {
         (0..x.len()).find(|&k| {

@@ -48,6 +48,14 @@ pub struct RolloutTraining {
     /// Smallest and largest timestep of the training windows [time].
     pub dt_min: f64,
     pub dt_max: f64,
+    /// Coarse stride s: the model steps s timesteps of its training runs at once (dt_min and
+    /// dt_max are then s times theirs); 1 for a model of the runs' own timestep.
+    #[serde(default = "one")]
+    pub stride: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// What the model is and where it came from (stored as JSON in the file's metadata).
@@ -86,6 +94,24 @@ pub struct ModelMeta {
     /// Figures for people (losses, test and validation errors, timings); nothing in pair gnn
     /// reads them.
     pub metrics: BTreeMap<String, f64>,
+    /// The [min, max] of the training runs' material and scene parameters (E [Pa], nu, e, mu,
+    /// rmin, rmax [m], density [kg/m^3], rate [1/s], strain, pE) and of delta/R over the
+    /// training contacts; empty in files written before it was recorded.
+    #[serde(default)]
+    pub trained_ranges: BTreeMap<String, [f64; 2]>,
+}
+
+impl ModelMeta {
+    /// The coarse stride: how many timesteps of its training runs one step of the model
+    /// spans (1: a model of the runs' own timestep).
+    pub fn stride(&self) -> usize {
+        self.rollout.map_or(1, |r| r.stride)
+    }
+
+    /// Whether the model is a coarse-step model (stride > 1).
+    pub fn is_coarse(&self) -> bool {
+        self.stride() > 1
+    }
 }
 
 /// Weights of either element type.

@@ -6,6 +6,18 @@
 //! `margin`) or an overlap below the model's accuracy floor, a non-finite prediction, a tangential force above (1 + coulomb_tol) mu |F_n|, or a
 //! force above `max_ratio` times the analytic one.
 //!
+//! A coarse-step model (stride s > 1, trained to step s timesteps of DEM at once) runs at a
+//! timestep where the analytic law is not stable, so its contacts never fall back to it:
+//! - a contact outside the envelope (widened by `margin`) takes the network's force at the
+//!   nearest point of the envelope (its features clamped), counted as outside the envelope;
+//! - a tangential force above (1 + coulomb_tol) mu |F_n| is scaled down onto that bound,
+//!   counted as Coulomb;
+//! - a non-finite prediction gives no force, counted as non-finite;
+//! - `max_ratio` does not apply (the force of a coarse step is the mean over the step, which
+//!   the instantaneous analytic force does not bound).
+//! All three count as fallback in `compute pair gnn` (contacts that did not take the network's
+//! own prediction).
+//!
 //! The graph: nodes are particles; on one MPI rank a ghost atom is mapped to the owned atom with
 //! its ID (periodic images are the same particle), so the node features and messages are those
 //! of the periodic contact network; on several ranks a ghost is its own node.
@@ -172,6 +184,8 @@ struct Contact {
     row: u32,
     /// Its place in the list and whether this listing counts in the statistics.
     slot: ListSlot,
+    /// A coarse model's contact whose features were clamped into the envelope.
+    clamped: bool,
 }
 
 impl Contact {
@@ -215,7 +229,9 @@ pub unsafe fn compute_learned(
 unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, model: &Model, trust: &TrustSettings, scratch: &mut LearnedScratch, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
-    let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
+    let coarse = model.meta.is_coarse();
+    // a coarse model has no floor (its forces are no instantaneous contact forces)
+    let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let nf = n_edge_features(friction);
     let LearnedScratch { contacts, batch, edge_x, .. } = scratch;
     contacts.clear();
@@ -229,7 +245,13 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         let mut raw = [0.0; 6];
         let raw = &mut raw[..nf];
         let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
-        let eligible = model.envelope.contains(ArrayView1::from(&raw[..]), trust.margin) && raw[EDGE_DELTA_OVER_R] >= floor;
+        let inside = model.envelope.contains(ArrayView1::from(&raw[..]), trust.margin) && raw[EDGE_DELTA_OVER_R] >= floor;
+        // a coarse model's contact outside the envelope takes the force of its nearest point
+        let clamped = coarse && !inside;
+        if clamped {
+            model.envelope.clamp(raw, trust.margin);
+        }
+        let eligible = inside || coarse;
         let row = match (eligible, per_contact) {
             (false, _) => NOT_ELIGIBLE,
             (true, true) => batch.push(model, raw) as u32,
@@ -238,7 +260,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         if !per_contact {
             edge_x.extend_from_slice(raw);
         }
-        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), frame, row, slot });
+        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), frame, row, slot, clamped });
     })
 }
 
@@ -274,6 +296,7 @@ fn predict(model: &Model, single_rank: bool, scratch: &mut LearnedScratch, call:
 unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
+    let coarse = model.meta.is_coarse();
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
     let LearnedScratch { contacts, batch, pred, applied, .. } = scratch;
     let (batch, pred) = (&*batch, &*pred);
@@ -287,6 +310,12 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
         let learned = ContactForces::from_normal_tangential(fnl, ftl, &c.g);
         // a contact listed twice (newton off) counts once
         let n = c.slot.counted as u64;
+        if coarse {
+            let (f, own) = coarse_force(c, fnl, ftl, learned, friction, trust, n, stats);
+            accumulate(c.i, c.j, nlocal, c.factor_lj, &f, &c.g.dx, step, out);
+            applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, dx: c.g.dx, rinv: c.g.rinv, learned: own });
+            continue;
+        }
         let mut trusted = true;
         if !c.eligible() {
             stats.outside_envelope += n;
@@ -316,4 +345,34 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;
     }
+}
+
+/// The force of a coarse model's contact (module doc) and whether it is the network's own
+/// prediction; counts the rest in `stats`.
+#[allow(clippy::too_many_arguments)]
+fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, friction: bool, trust: &TrustSettings, n: u64, stats: &mut LearnedStats) -> (ContactForces, bool) {
+    let mut own = true;
+    if c.clamped {
+        stats.outside_envelope += n;
+        own = false;
+    }
+    let f = if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
+        stats.non_finite += n;
+        own = false;
+        ContactForces::from_normal_tangential(0.0, [0.0; 3], &c.g)
+    } else {
+        let bound = (1.0 + trust.coulomb_tol) * c.mu * fnl.abs();
+        let ft = len3(&ftl);
+        if friction && ft > bound + 1e-300 {
+            stats.coulomb += n;
+            own = false;
+            ContactForces::from_normal_tangential(fnl, scale3(bound / ft, &ftl), &c.g)
+        } else {
+            learned
+        }
+    };
+    if !own {
+        stats.fallback += n;
+    }
+    (f, own)
 }

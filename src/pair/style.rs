@@ -250,6 +250,12 @@ impl PairStyle {
             let (lo, hi) = (r.dt_min, r.dt_max);
             if dt < lo * (1.0 - 1e-6) || dt > hi * (1.0 + 1e-6) {
                 let range = if lo == hi { format!("timestep {lo}") } else { format!("timesteps {lo} to {hi}") };
+                if r.stride > 1 {
+                    return Err(GnnError::Coeff(format!(
+                        "the model is a coarse-step model of stride {} (one step spans {} timesteps of its training runs): it runs at {range}; this run uses {dt}",
+                        r.stride, r.stride
+                    )));
+                }
                 return Err(GnnError::Coeff(format!("the model was trained with rollouts at {range}; this run uses {dt}")));
             }
         }

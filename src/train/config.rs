@@ -11,11 +11,15 @@ pub struct Select {
     pub model: String,
     /// Frictional runs (true) or frictionless runs (false).
     pub friction: bool,
+    /// Coarse stride s: with s > 1 the rollout loss trains a coarse-step model on the runs'
+    /// strided trajectories at dt = s times the runs' timestep (`tlen` > 0 in the sweep; s a
+    /// multiple of its `tstride`); 1: the dense window at the runs' timestep.
+    pub stride: usize,
 }
 
 impl Default for Select {
     fn default() -> Self {
-        Select { dim: 3, model: "hertz_cr".into(), friction: true }
+        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1 }
     }
 }
 
@@ -75,11 +79,15 @@ pub struct TrainCfg {
     pub rollout_decay: f64,
     /// Rollout samples (window, start step) per optimiser step.
     pub rollout_batch: usize,
+    /// Weight of the stress loss of the coarse rollouts: the virial pressure of the predicted
+    /// forces against the recorded one (see `crate::train::rollout::rollout_loss`; needs
+    /// select.stride > 1, whose trajectories record the pressure).
+    pub stress_weight: f64,
 }
 
 impl Default for TrainCfg {
     fn default() -> Self {
-        TrainCfg { epochs: 40, batch_graphs: 4, lr: 2e-3, lr_decay: 0.95, noise: 0.01, tangential_weight: 1.0, patience: 8, seed: 1, max_minutes: 14.0, threads: 0, force_weight: 1.0, rollout_steps: 0, rollout_weight: 0.1, rollout_decay: 0.5, rollout_batch: 2 }
+        TrainCfg { epochs: 40, batch_graphs: 4, lr: 2e-3, lr_decay: 0.95, noise: 0.01, tangential_weight: 1.0, patience: 8, seed: 1, max_minutes: 14.0, threads: 0, force_weight: 1.0, rollout_steps: 0, rollout_weight: 0.1, rollout_decay: 0.5, rollout_batch: 2, stress_weight: 0.0 }
     }
 }
 
@@ -95,6 +103,12 @@ pub struct Config {
 impl Config {
     pub fn parse(text: &str) -> Result<Config, String> {
         let c: Config = toml::from_str(text).map_err(|e| e.to_string())?;
+        if c.select.stride == 0 {
+            return Err("select.stride must be at least 1 (1: the runs' own timestep)".into());
+        }
+        if c.select.stride > 1 && c.train.rollout_steps == 0 {
+            return Err(format!("select.stride = {} trains a coarse-step model: it needs the rollout loss (train.rollout_steps >= 1)", c.select.stride));
+        }
         if c.model.latent == 0 || c.model.depth == 0 {
             return Err("model.latent and model.depth must be at least 1".into());
         }
@@ -116,6 +130,12 @@ impl Config {
         }
         if !(t.force_weight >= 0.0) || !(t.rollout_weight >= 0.0) || !(t.rollout_decay > 0.0 && t.rollout_decay <= 1.0) {
             return Err("train.force_weight and train.rollout_weight must be >= 0, train.rollout_decay in (0, 1]".into());
+        }
+        if !(t.stress_weight >= 0.0 && t.stress_weight.is_finite()) {
+            return Err(format!("train.stress_weight = {} must be finite and >= 0", t.stress_weight));
+        }
+        if t.stress_weight > 0.0 && c.select.stride <= 1 {
+            return Err("train.stress_weight > 0 needs select.stride > 1 (only the strided trajectories record the pressure)".into());
         }
         if t.rollout_steps > 0 && t.rollout_batch == 0 {
             return Err("train.rollout_batch must be >= 1".into());

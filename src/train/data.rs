@@ -17,6 +17,11 @@ pub struct RunGraphs {
     pub model: ContactModel,
     /// The dense window of consecutive steps and its recorded accelerations [W-2][N], if any.
     pub window: Option<(Window, Vec<Vec<Vec3>>)>,
+    /// With `select.stride` > 1: one coarse window per strided trajectory (see
+    /// `Window::coarse_from_run`) and its second differences of positions.
+    pub coarse: Vec<(Window, Vec<Vec<Vec3>>)>,
+    /// The run's sweep parameters (scripts/gnndata/sweep.py: E, nu, e, mu, rmin, rmax, ...).
+    pub params: serde_json::Value,
 }
 
 /// The selected runs of a data set and what they share.
@@ -114,7 +119,15 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
         } else {
             None
         };
-        runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs, model, window });
+        let coarse = if select.stride > 1 {
+            Window::coarse_from_run(&run, &model, select.stride).map_err(|e| format!("run {name}: {e}"))?.into_iter().map(|w| {
+                let a = w.accelerations();
+                (w, a)
+            }).collect()
+        } else {
+            vec![]
+        };
+        runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs, model, window, coarse, params: p.clone() });
     }
     if runs.is_empty() {
         return Err(format!("no run in {what} matches dim {} model {} friction {}", select.dim, select.model, select.friction));

@@ -12,6 +12,7 @@ use super::net::{index_tensor, tensor1, tensor2, TchNet};
 use super::rollout::{rollout_loss, sigma_a, RolloutBatch};
 use super::stats::{stats, Stats};
 use crate::dataset::graph::{batch_labelled, LabelledGraph};
+use crate::dataset::window::Window;
 use crate::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
 use crate::model::features::{edge_feature_names, n_outputs, output_names, tangential_basis, NODE_FEATURES};
 use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
@@ -45,7 +46,7 @@ pub fn split<'a>(data: &'a DataSet, cfg: &Config) -> Result<Splits<'a>, String> 
             (&mut s.train, &mut s.train_windows)
         };
         dst.extend(r.graphs.iter());
-        if r.window.is_some() {
+        if !rollout_windows(r, cfg.select.stride).is_empty() {
             wdst.push(k);
         }
     }
@@ -127,13 +128,25 @@ fn shuffle<T>(v: &mut [T], rng: &mut u64) {
     }
 }
 
-/// The rollout batches of the windows of `runs`: every start call n0 >= 1 with n0 + k inside the
+/// The windows the rollout loss of a run uses: with `stride` 1 its dense window, with a
+/// coarse stride its strided trajectories (`RunGraphs::coarse`); each with its second
+/// differences of positions.
+pub fn rollout_windows(r: &super::data::RunGraphs, stride: usize) -> Vec<&(Window, Vec<Vec<[f64; 3]>>)> {
+    if stride > 1 {
+        r.coarse.iter().collect()
+    } else {
+        r.window.iter().collect()
+    }
+}
+
+/// The rollout batches of the windows of `runs`: every start call n0 >= 1 with n0 + k inside a
 /// window, `per_batch` samples per batch, in a seeded shuffled order.
-pub fn rollout_batches(data: &DataSet, runs: &[usize], k: usize, per_batch: usize, sig: f64, seed: u64) -> Vec<RolloutBatch> {
-    let mut samples: Vec<(usize, usize)> = vec![];
+pub fn rollout_batches(data: &DataSet, runs: &[usize], stride: usize, k: usize, per_batch: usize, sig: f64, seed: u64) -> Vec<RolloutBatch> {
+    let mut samples: Vec<(usize, &Window, usize)> = vec![];
     for &r in runs {
-        let (w, _) = data.runs[r].window.as_ref().expect("run with a window");
-        samples.extend((1..w.frames().saturating_sub(k)).map(|n0| (r, n0)));
+        for (w, _) in rollout_windows(&data.runs[r], stride) {
+            samples.extend((1..w.frames().saturating_sub(k)).map(|n0| (r, w, n0)));
+        }
     }
     let mut rng = seed ^ 0xD1B5_4A32_D192_ED03;
     shuffle(&mut samples, &mut rng);
@@ -141,8 +154,8 @@ pub fn rollout_batches(data: &DataSet, runs: &[usize], k: usize, per_batch: usiz
     samples
         .chunks(per_batch)
         .map(|c| {
-            let s: Vec<_> = c.iter().map(|&(r, n0)| (&data.runs[r].window.as_ref().unwrap().0, n0)).collect();
-            let ids: Vec<usize> = c.iter().map(|&(r, _)| r).collect();
+            let s: Vec<_> = c.iter().map(|&(_, w, n0)| (w, n0)).collect();
+            let ids: Vec<usize> = c.iter().map(|&(r, _, _)| r).collect();
             RolloutBatch::new(&s, k, sig, &fs, &ids)
         })
         .collect()
@@ -171,6 +184,9 @@ fn weights_of(vs: &nn::VarStore, arch: &Architecture) -> Vec<(String, Vec<usize>
         .collect()
 }
 
+/// Validation rollout batches evaluated per epoch (a coarse trajectory gives about a hundred).
+const MAX_VAL_ROLLOUT_BATCHES: usize = 16;
+
 /// The rollout loss's batches, when `train.rollout_steps` > 0.
 struct Rollouts {
     train: Vec<RolloutBatch>,
@@ -181,24 +197,34 @@ struct Rollouts {
 }
 
 impl Rollouts {
-    fn prepare(data: &DataSet, sp: &Splits, tc: &TrainCfg, log: &mut dyn FnMut(&str)) -> Result<Option<Rollouts>, String> {
+    fn prepare(data: &DataSet, sp: &Splits, tc: &TrainCfg, stride: usize, log: &mut dyn FnMut(&str)) -> Result<Option<Rollouts>, String> {
         let rk = tc.rollout_steps;
         if rk == 0 {
             return Ok(None);
         }
         if sp.train_windows.is_empty() || sp.val_windows.is_empty() {
-            return Err("train.rollout_steps > 0 needs runs with a window (wlen > 0) in the training and in the validation split".into());
+            return Err(if stride > 1 {
+                format!("select.stride = {stride} needs runs with strided trajectories (tlen > 0 in the sweep) in the training and in the validation split")
+            } else {
+                "train.rollout_steps > 0 needs runs with a window (wlen > 0) in the training and in the validation split".into()
+            });
         }
-        let window = |r: usize| data.runs[r].window.as_ref().expect("a run with a window");
-        let accels: Vec<_> = sp.train_windows.iter().map(|&r| &window(r).1).collect();
+        let windows = |r: usize| rollout_windows(&data.runs[r], stride);
+        let accels: Vec<_> = sp.train_windows.iter().flat_map(|&r| windows(r)).map(|w| &w.1).collect();
         let sig = sigma_a(&accels);
-        let train = rollout_batches(data, &sp.train_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
-        let val = rollout_batches(data, &sp.val_windows, rk, tc.rollout_batch, sig, tc.seed as u64);
+        let train = rollout_batches(data, &sp.train_windows, stride, rk, tc.rollout_batch, sig, tc.seed as u64);
+        let mut val = rollout_batches(data, &sp.val_windows, stride, rk, tc.rollout_batch, sig, tc.seed as u64);
+        // the validation loss of every epoch evaluates at most this many (shuffled) batches
+        val.truncate(MAX_VAL_ROLLOUT_BATCHES);
         if train.is_empty() || val.is_empty() {
-            return Err(format!("train.rollout_steps = {rk} does not fit in the windows (wlen too short)"));
+            return Err(if stride > 1 {
+                format!("train.rollout_steps = {rk} coarse steps of stride {stride} do not fit in the trajectories (tlen too short)")
+            } else {
+                format!("train.rollout_steps = {rk} does not fit in the windows (wlen too short)")
+            });
         }
-        log(&format!("rollout loss: K = {rk}, {} training and {} validation batches, sigma_a = {sig:.4e} m/s^2", train.len(), val.len()));
-        let dts: Vec<f64> = sp.train_windows.iter().map(|&r| window(r).0.dt).collect();
+        log(&format!("rollout loss: K = {rk}, stride {stride}, {} training and {} validation batches, sigma_a = {sig:.4e} m/s^2", train.len(), val.len()));
+        let dts: Vec<f64> = sp.train_windows.iter().flat_map(|&r| windows(r)).map(|w| w.0.dt).collect();
         let dt_range = (dts.iter().copied().fold(f64::INFINITY, f64::min), dts.iter().copied().fold(0.0, f64::max));
         Ok(Some(Rollouts { train, val, sigma_a: sig, dt_range }))
     }
@@ -220,6 +246,24 @@ fn architecture(cfg: &Config) -> Architecture {
         node_in: NODE_FEATURES.len(),
         out: n_outputs(friction),
     }
+}
+
+/// Sweep parameters whose range over the training runs a model records.
+pub const RANGE_PARAMS: [&str; 10] = ["E", "nu", "e", "mu", "rmin", "rmax", "density", "rate", "strain", "pE"];
+
+/// The ranges of [`RANGE_PARAMS`] over the training runs (not the validation or test seeds)
+/// and delta/R over the training contacts' envelope.
+fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, [f64; 2]> {
+    let mut out = BTreeMap::new();
+    let held = |seed: i64| cfg.split.val_seeds.contains(&seed) || cfg.split.test_seeds.contains(&seed);
+    for key in RANGE_PARAMS {
+        let vals: Vec<f64> = data.runs.iter().filter(|r| !held(r.seed)).filter_map(|r| r.params[key].as_f64()).collect();
+        if !vals.is_empty() {
+            out.insert(key.to_string(), [vals.iter().copied().fold(f64::INFINITY, f64::min), vals.iter().copied().fold(f64::NEG_INFINITY, f64::max)]);
+        }
+    }
+    out.insert("delta_over_r".into(), [st.envelope.min[crate::model::features::EDGE_DELTA_OVER_R], st.envelope.max[crate::model::features::EDGE_DELTA_OVER_R]]);
+    out
 }
 
 /// Everything a model file says about itself besides its weights and statistics.
@@ -244,6 +288,7 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
         noise: cfg.train.noise,
         dataset_manifest_sha256: data.manifest_sha256.clone(),
         code_version: code_version.to_string(),
+        trained_ranges: trained_ranges(cfg, data, st),
         train_config: cfg_text.to_string(),
         metrics,
     }
@@ -275,7 +320,7 @@ fn train_epoch(epoch: usize, order: &[usize], sp: &Splits, rollouts: Option<&Rol
         }
         if rw > 0.0 {
             let rb = &roll_train[(step + (epoch - 1) * steps) % roll_train.len()];
-            let (lr, terms) = rollout_loss(net, rb, st, friction, kind, decay);
+            let (lr, terms) = rollout_loss(net, rb, st, friction, kind, decay, cfg.train.stress_weight);
             for (a, t) in roll_terms.iter_mut().zip(terms) {
                 *a += t / steps as f64;
             }
@@ -308,7 +353,7 @@ fn validation_loss(val_batches: &[Batch], rollouts: Option<&Rollouts>, net: &Tch
             / val_batches.len() as f64
             * fw;
         let roll = match rollouts {
-            Some(r) if rw > 0.0 => rw * r.val.iter().map(|b| rollout_loss(net, b, st, friction, kind, decay).0.double_value(&[])).sum::<f64>() / r.val.len() as f64,
+            Some(r) if rw > 0.0 => rw * r.val.iter().map(|b| rollout_loss(net, b, st, friction, kind, decay, cfg.train.stress_weight).0.double_value(&[])).sum::<f64>() / r.val.len() as f64,
             _ => 0.0,
         };
         force + roll
@@ -359,9 +404,9 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     };
     let mut opt = nn::Adam::default().build(&vs, cfg.train.lr).map_err(|e| e.to_string())?;
     let val_batches: Vec<Batch> = sp.val.chunks(cfg.train.batch_graphs).map(|c| make_batch(c, &st, kind)).collect();
-    let rollouts = Rollouts::prepare(data, &sp, &cfg.train, log)?;
+    let rollouts = Rollouts::prepare(data, &sp, &cfg.train, cfg.select.stride, log)?;
     let (_, rw, rk, _) = loss_weights(&cfg.train);
-    let rollout_meta = rollouts.as_ref().filter(|_| rw > 0.0).map(|r| RolloutTraining { steps: rk, sigma_a: r.sigma_a, dt_min: r.dt_range.0, dt_max: r.dt_range.1 });
+    let rollout_meta = rollouts.as_ref().filter(|_| rw > 0.0).map(|r| RolloutTraining { steps: rk, sigma_a: r.sigma_a, dt_min: r.dt_range.0, dt_max: r.dt_range.1, stride: cfg.select.stride });
     let mut rng = cfg.train.seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
     let mut order: Vec<usize> = (0..sp.train.len()).collect();
     let (mut best, mut best_epoch, mut since) = (f64::INFINITY, 0, 0);
@@ -413,7 +458,11 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
             break;
         }
     }
-    if !sp.val.is_empty() && out.exists() {
+    if cfg.select.stride > 1 {
+        // the floor compares with the recorded instantaneous contact forces; a coarse model's
+        // forces are the mean force over a coarse step instead
+        log("coarse-step model: no accuracy floor (its forces are the impulse of a coarse step over dt, not instantaneous contact forces)");
+    } else if !sp.val.is_empty() && out.exists() {
         store_floor(out, &sp.val, log)?;
     }
     Ok(Report {

@@ -47,6 +47,13 @@ pub struct RolloutBatch {
     /// dt per node [N,1] and the loss divisors dt^2 sigma_a k(k+1)/2 per node, per step [N,1].
     dt: Tensor,
     scale: Vec<Tensor>,
+    /// Sample of each candidate pair (int64 [P]) and the number of samples.
+    sample: Tensor,
+    samples: i64,
+    /// With recorded pressures (strided trajectories), per step: the recorded virial pressure
+    /// tensor of each sample [S,6], its volume [S,1] and the pressure scale [S,1] (the mean of
+    /// the recorded normal components, at least 1e-12 of the largest).
+    pressure: Option<Vec<(Tensor, Tensor, Tensor)>>,
 }
 
 fn t2(v: &[[f64; 3]]) -> Tensor {
@@ -86,6 +93,9 @@ impl RolloutBatch {
         let mut target = vec![vec![]; k];
         let mut scale = vec![vec![]; k];
         let mut dts = vec![];
+        let mut psample = vec![];
+        let has_p = samples.iter().all(|(w, n0)| (0..k).all(|st| w.calls[n0 + st].pressure.is_some()));
+        let mut press: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = vec![(vec![], vec![], vec![]); k];
         let mut off = 0i64;
         for (s, &(w, n0)) in samples.iter().enumerate() {
             assert!(n0 >= 1 && n0 + k < w.frames(), "rollout sample beyond the window");
@@ -102,6 +112,7 @@ impl RolloutBatch {
             }
             for p in &w.pairs {
                 let (i, j) = (p.i as usize, p.j as usize);
+                psample.push(s as i64);
                 pi.push(off + i as i64);
                 pj.push(off + j as i64);
                 let (ri, rj) = (w.radius[i], w.radius[j]);
@@ -133,6 +144,17 @@ impl RolloutBatch {
                     scale[step].push(cdiv);
                 }
                 target[step].extend_from_slice(&w.calls[n + 1].x);
+                if has_p {
+                    // the pressure of the state the forces of call n see
+                    let pr = w.calls[n].pressure.expect("recorded pressure");
+                    let l = c.box_len;
+                    let vol = (0..w.dim).map(|dd| l[dd]).product::<f64>();
+                    let mean = (pr[0] + pr[1] + if w.dim == 3 { pr[2] } else { 0.0 }) / w.dim as f64;
+                    let big = pr.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+                    press[step].0.extend_from_slice(&pr);
+                    press[step].1.push(vol);
+                    press[step].2.push(mean.abs().max(1e-12 * big).max(f64::MIN_POSITIVE));
+                }
             }
             off += nn as i64;
         }
@@ -158,6 +180,9 @@ impl RolloutBatch {
             target: target.iter().map(|v| t2(v)).collect(),
             dt: col(&dts),
             scale: scale.iter().map(|v| col(v)).collect(),
+            sample: Tensor::from_slice(&psample),
+            samples: samples.len() as i64,
+            pressure: has_p.then(|| press.iter().map(|(p, v, sc)| (Tensor::from_slice(p).view([-1, 6]), col(v), col(sc))).collect()),
         }
     }
 }
@@ -166,8 +191,9 @@ fn norm_rows(a: &Tensor) -> Tensor {
     (a.square().sum_dim_intlist(1, true, Kind::Double) + 1e-300).sqrt()
 }
 
-/// Per-atom force and torque of the network in state (x, v, w) at step `k` of the batch [N,3].
-fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind, k: usize, x: &Tensor, v: &Tensor, w: &Tensor) -> (Tensor, Tensor) {
+/// Per-atom force and torque of the network in state (x, v, w) at step `k` of the batch [N,3],
+/// and the virial sum_c b_a f_b of each sample (components xx yy zz xy xz yz) [S,6].
+fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind, k: usize, x: &Tensor, v: &Tensor, w: &Tensor) -> (Tensor, Tensor, Tensor) {
     let dx_all = x.index_select(0, &b.pi) - x.index_select(0, &b.pj) + &b.shift[k];
     let r_all = norm_rows(&dx_all);
     let radsum = &b.radi + &b.radj;
@@ -221,33 +247,55 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
         fvec = fvec + ft;
     }
     let force = Tensor::zeros(nn3, (Kind::Double, x.device())).index_add(0, &pi, &fvec).index_add(0, &pj, &(-&fvec));
-    (force, torque)
+    let comp = |a: i64, c: i64| dx.select(1, a).unsqueeze(1) * fvec.select(1, c).unsqueeze(1);
+    let per_pair = Tensor::cat(&[comp(0, 0), comp(1, 1), comp(2, 2), comp(0, 1), comp(0, 2), comp(1, 2)], 1);
+    let virial = Tensor::zeros([b.samples, 6], (Kind::Double, x.device())).index_add(0, &sel_sample(b, &touch), &per_pair);
+    (force, torque, virial)
+}
+
+fn sel_sample(b: &RolloutBatch, touch: &Tensor) -> Tensor {
+    b.sample.index_select(0, touch)
 }
 
 /// Predicted positions of the K steps, [N,3] each.
 pub fn rollout(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind) -> Vec<Tensor> {
+    rollout_with_virial(net, b, st, friction, kind).into_iter().map(|(x, _)| x).collect()
+}
+
+/// Predicted positions of the K steps [N,3] and the virial of the forces that moved them to
+/// there (step k's forces, at the positions of step k - 1) [S,6].
+fn rollout_with_virial(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind) -> Vec<(Tensor, Tensor)> {
     let (mut x, mut v, mut w) = (b.x0.shallow_clone(), b.v0.shallow_clone(), b.w0.shallow_clone());
     let mut out = Vec::with_capacity(b.k);
     for k in 0..b.k {
-        let (f, t) = forces(net, b, st, friction, kind, k, &x, &v, &w);
+        let (f, t, vir) = forces(net, b, st, friction, kind, k, &x, &v, &w);
         v = &v + &b.dt * &b.inv_mass * f;
         w = &w + &b.dt * &b.inv_inertia * t;
         x = &b.remap_a[k] + &b.remap_b[k] * &x + &b.dt * &v;
-        out.push(x.shallow_clone());
+        out.push((x.shallow_clone(), vir));
     }
     out
 }
 
-/// The multi-step loss of a batch (module doc) and its per-step terms.
-pub fn rollout_loss(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind, decay: f64) -> (Tensor, Vec<f64>) {
-    let xs = rollout(net, b, st, friction, kind);
+/// The multi-step loss of a batch (module doc) and its per-step terms; with `stress_weight` > 0
+/// and recorded pressures (coarse windows), plus stress_weight times the mean over steps and
+/// samples of |P_hat - P|^2 / p^2 over the six components, P_hat = sum_c b (x) f / V of the
+/// forces each step applies, P the recorded virial pressure of the same state, p its mean
+/// normal component (so that `compute pressure` in a coarse run gives DEM's stress).
+pub fn rollout_loss(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind, decay: f64, stress_weight: f64) -> (Tensor, Vec<f64>) {
+    let xs = rollout_with_virial(net, b, st, friction, kind);
     let (mut total, mut wsum, mut terms) = (Tensor::from(0.0f64), 0.0, vec![]);
-    for (k, x) in xs.iter().enumerate() {
+    let mut stress = Tensor::from(0.0f64);
+    for (k, (x, vir)) in xs.iter().enumerate() {
         let e = ((x - &b.target[k]) / &b.scale[k]).square().sum_dim_intlist(1, false, Kind::Double).mean(Kind::Double);
         let lam = decay.powi(k as i32);
         terms.push(e.double_value(&[]));
         total = total + e * lam;
         wsum += lam;
+        if let (Some(p), true) = (&b.pressure, stress_weight > 0.0) {
+            let (rec, vol, scale) = &p[k];
+            stress = stress + ((vir / vol - rec) / scale).square().sum_dim_intlist(1, false, Kind::Double).mean(Kind::Double) / b.k as f64;
+        }
     }
-    (total / wsum, terms)
+    (total / wsum + stress * stress_weight, terms)
 }

@@ -280,6 +280,7 @@ pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype
         code_version: "test".into(),
         train_config: String::new(),
         metrics: BTreeMap::new(),
+        trained_ranges: BTreeMap::new(),
     };
     ModelParts {
         meta,
