@@ -296,6 +296,80 @@ fn records_hold_only_what_the_model_needs() {
 }
 
 #[test]
+fn strided_trajectories_are_recorded_checked_and_make_coarse_windows() {
+    use lammps_gnn::contact::model::analytic_model;
+    use lammps_gnn::dataset::window::Window;
+    let dirs = run_dirs(tiny());
+    for d in &dirs {
+        let run = RunData::open(&d.join("run.safetensors")).unwrap();
+        let seed = run.meta.params["seed"].as_i64().unwrap();
+        let tlen = run.meta.params["tlen"].as_i64().unwrap();
+        assert_eq!(run.has("traj/pos"), tlen > 0, "seed {seed}: trajectories recorded exactly when tlen > 0");
+        assert!(!d.join("run.traj.dump").exists(), "seed {seed}: the converted text dump is removed");
+        if tlen == 0 {
+            continue;
+        }
+        let stride = run.i64("traj/stride").unwrap().iter().next().copied().unwrap();
+        assert_eq!(stride, 10);
+        let off = run.i64("traj/offset").unwrap().iter().copied().collect::<Vec<i64>>();
+        let steps = run.i64("traj/step").unwrap().iter().copied().collect::<Vec<i64>>();
+        let snaps = run.i64("snap/step").unwrap().iter().copied().collect::<Vec<i64>>();
+        assert_eq!(off.len(), 4, "seed {seed}: three trajectories (start, middle, end)");
+        for t in 0..3 {
+            let (a, b) = (off[t] as usize, off[t + 1] as usize);
+            assert_eq!(b - a, (tlen / stride + 1) as usize, "seed {seed}: trajectory {t} has tlen/tstride + 1 frames");
+            assert!(steps[a..b].windows(2).all(|w| w[1] - w[0] == stride) && steps[a] % stride == 0);
+            assert!(snaps.contains(&steps[a]), "seed {seed}: a snapshot at the first frame (the history)");
+            if t > 0 {
+                assert!(steps[a] > steps[off[t] as usize - 1] + stride, "trajectories are apart");
+            }
+        }
+        // the recorded virial pressure of each trajectory's first frame against the contacts of
+        // the snapshot at the same step, recomputed here: P_ab = sum_c b_a f_b / V
+        let press = run.f64("traj/pressure").unwrap();
+        let (idx, br, fnv, ft) = (run.i64("edge/index").unwrap(), run.f64("edge/branch").unwrap(), run.f64("edge/fn_vec").unwrap(), run.f64("edge/ft").unwrap());
+        let (lo, hi) = (run.f64("traj/box_lo").unwrap(), run.f64("traj/box_hi").unwrap());
+        let _ = idx;
+        for t in 0..3 {
+            let a = off[t] as usize;
+            let s = snaps.iter().position(|&x| x == steps[a]).unwrap();
+            let vol: f64 = (0..3).map(|k| hi[[a, k]] - lo[[a, k]]).product();
+            let voigt = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+            let want: Vec<f64> = voigt.iter().map(|&(i, j)| run.edges(s).map(|e| br[[e, i]] * (fnv[[e, j]] + ft[[e, j]])).sum::<f64>() / vol).collect();
+            let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (c, w) in want.iter().enumerate() {
+                assert!((press[[a, c]] - w).abs() <= 1e-9 * scale, "seed {seed} trajectory {t} component {c}: {} against {w}", press[[a, c]]);
+            }
+            assert!(want[2] > 0.0, "compressed along z: positive zz pressure");
+        }
+        // coarse windows: one per trajectory; at stride 20 every second frame, dt 20 dt
+        let (_, model) = analytic_model(&run.meta.pair_coeff).unwrap();
+        let ws = Window::coarse_from_run(&run, &model, 20).unwrap();
+        assert_eq!(ws.len(), 3);
+        let pos = run.f64("traj/pos").unwrap();
+        let img = run.i32("traj/image").unwrap();
+        for (t, w) in ws.iter().enumerate() {
+            assert_eq!(w.frames(), (tlen / 20 + 1) as usize);
+            assert!((w.dt - 20.0 * run.meta.dt).abs() <= 1e-15 * w.dt);
+            for (f, c) in w.calls.iter().enumerate() {
+                assert_eq!(c.step, steps[off[t] as usize + 2 * f]);
+                assert!(c.pressure.is_some());
+                assert_eq!(c.history_update, f > 0);
+            }
+            // dumped unwrapped positions of frame f are w.u[f]
+            let r = off[t] as usize + 2;
+            let l = hi[[r, 0]] - lo[[r, 0]];
+            assert_eq!(w.u[1][7][0], pos[[r, 7, 0]] + img[[r, 7, 0]] as f64 * l);
+            // the half-step velocity of call 1 spans the coarse step
+            let v = (w.calls[1].x[7][2] - w.u[0][7][2]) / w.dt;
+            assert!((w.calls[1].v[7][2] - v).abs() <= 1e-12 * v.abs().max(1e-30));
+        }
+        assert!(Window::coarse_from_run(&run, &model, 15).unwrap_err().to_string().contains("not a multiple of the recorded trajectory stride 10"));
+    }
+    assert!(dirs.iter().any(|d| RunData::open(&d.join("run.safetensors")).unwrap().has("traj/pos")), "the tiny sweep records trajectories");
+}
+
+#[test]
 fn converter_matches_the_raw_dumps_read_by_mdanalysis() {
     // the Python check reads every raw dump with MDAnalysis (and the contact dumps as text) and
     // compares them with the safetensors file, value by value

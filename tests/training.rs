@@ -265,3 +265,70 @@ fn zero_epochs_is_a_configuration_error() {
     assert!(t.contains("cfg.toml: train.epochs = 0: at least one epoch is needed"), "{t}");
     assert!(!t.contains("cannot read model file"), "{t}");
 }
+
+/// A coarse-step model (stride 20: one step spans 20 timesteps of the tiny runs) trained on the
+/// strided trajectories with the rollout and stress losses: the file says what it is, `gnn-train
+/// describe` prints it, and pair gnn runs it at its timestep only.
+#[test]
+fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
+    let text = tiny_config(0, "epochs = 3\nbatch_graphs = 2\nlr = 3e-3\npatience = 50\nseed = 5\nthreads = 1\nforce_weight = 0.1\nrollout_steps = 3\nrollout_weight = 1.0\nrollout_decay = 0.8\nrollout_batch = 2\nstress_weight = 1.0")
+        .replace("friction = true\n", "friction = true\nstride = 20\n");
+    let cfg = Config::parse(&text).unwrap();
+    let set = load(data(), &cfg.select).unwrap();
+    let dir = scratch("training_coarse");
+    let out = dir.join("coarse.gnn");
+    let mut lines = vec![];
+    train(&set, &cfg, &text, &out, "test", None, &mut |l| lines.push(l.to_string())).unwrap();
+    assert!(lines.iter().any(|l| l.contains("rollout loss: K = 3, stride 20")), "{lines:?}");
+    assert!(lines.iter().any(|l| l.contains("coarse-step model: no accuracy floor")), "{lines:?}");
+    let model = Model::load(&out).unwrap();
+    let r = model.meta.rollout.unwrap();
+    assert_eq!((model.meta.stride(), r.steps), (20, 3));
+    assert!((r.dt_min - 20.0 * set.dt).abs() <= 1e-12 * r.dt_min && r.dt_max == r.dt_min, "the coarse timestep {} is 20 x {}", r.dt_min, set.dt);
+    assert!(model.meta.accuracy_floor.is_none());
+    for k in ["E", "nu", "e", "mu", "rmin", "rmax", "density", "rate", "delta_over_r"] {
+        let [lo, hi] = model.meta.trained_ranges[k];
+        assert!(lo <= hi && lo.is_finite(), "{k}: {lo} {hi}");
+    }
+    assert_eq!(model.meta.trained_ranges["mu"], [0.5, 0.5], "the tiny training run has mu 0.5");
+
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_gnn-train"));
+    let o = Command::new(&bin).args(["describe", "--model", out.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((d["coarse"].as_bool(), d["stride"].as_u64(), d["dimension"].as_u64()), (Some(true), Some(20), Some(3)));
+    assert_eq!(d["timestep"]["min"].as_f64(), Some(r.dt_min));
+    assert_eq!(d["edge_features"].as_array().unwrap().len(), model.meta.edge_features.len());
+    assert!(d["feature_ranges"]["delta_over_r"][1].as_f64().unwrap() > 0.0 && d["trained_ranges"]["E"][0].as_f64() == Some(1e7));
+    assert!(d["fallback_law"].as_str().unwrap().starts_with("hertz/material"));
+
+    // pair gnn: refused at the runs' own timestep (0.1 T_R), runs at 20 times it
+    let runs = data().join("runs");
+    let packing = std::fs::read_dir(&runs).unwrap().map(|e| e.unwrap().path()).find(|p| {
+        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p.join("result.json")).unwrap()).unwrap();
+        r["params"]["seed"] == 11
+    }).unwrap().join("packing.data");
+    let decks = root().join("lammps-inputs/uniaxial");
+    let vars = |frac: &str, strain: &str| -> Vec<(String, String)> {
+        [("packing", packing.to_str().unwrap()), ("decks", decks.to_str().unwrap()), ("dtfrac", frac), ("strain", strain), ("K", "1000000000"),
+         ("n0", "0"), ("pstyle", "gnn"), ("gnnmodel", out.to_str().unwrap()), ("gnnstats", "1"), ("out", "c")]
+            .iter().map(|(a, b)| (a.to_string(), b.to_string())).collect()
+    };
+    let call = |v: Vec<(String, String)>| {
+        let refs: Vec<(&str, &str)> = v.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+        run_lammps(&dir, &decks.join("compress.in"), &refs)
+    };
+    let fine = call(vars("0.1", "1e-4"));
+    assert!(!fine.ok, "{}", fine.output);
+    let e = error_line(&fine.output).unwrap();
+    assert!(e.contains("coarse-step model of stride 20") && e.contains(&format!("{}", r.dt_min).chars().take(6).collect::<String>()), "{e}");
+    // 30 coarse steps at 2 T_R (strain = steps x rate x dt)
+    let strain = format!("{:e}", 30.0 * r.dt_min);
+    let coarse = call(vars("2.0", &strain));
+    assert!(coarse.ok, "{}", coarse.output);
+    assert!(coarse.output.contains("compress: 30 steps"), "{}", coarse.output);
+    let stats: Vec<Vec<f64>> = std::fs::read_to_string(dir.join("c.gnnstats")).unwrap().lines().filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
+    let last = stats.last().unwrap();
+    assert!(last[1] > 0.0 && last[2] <= last[1], "contacts {} and fallback {} counted", last[1], last[2]);
+}

@@ -65,3 +65,25 @@ impl Envelope {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+
+    #[test]
+    fn clamp_moves_a_row_onto_the_nearest_point_of_the_widened_envelope() {
+        let e = Envelope { min: array![0.0, -1.0], max: array![1.0, 1.0] };
+        // margin 0.1: [-0.1, 1.1] and [-1.2, 1.2]
+        let mut x = [2.0, -5.0];
+        e.clamp(&mut x, 0.1);
+        assert_eq!(x, [1.1, -1.2]);
+        assert!(e.contains(ArrayView1::from(&x[..]), 0.1 + 1e-12));
+        let mut inside = [0.5, 0.3];
+        e.clamp(&mut inside, 0.1);
+        assert_eq!(inside, [0.5, 0.3], "a row inside is left as it is");
+        let mut nan = [f64::NAN, 0.0];
+        e.clamp(&mut nan, 0.0);
+        assert!(nan[0].is_nan(), "a non-finite feature stays non-finite (the contact is then refused)");
+    }
+}

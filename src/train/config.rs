@@ -146,3 +146,23 @@ impl Config {
         Ok(c)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(select: &str, train: &str) -> Result<Config, String> {
+        Config::parse(&format!("[select]\n{select}\n[train]\n{train}\n"))
+    }
+
+    #[test]
+    fn a_coarse_stride_needs_the_rollout_loss_and_the_stress_loss_needs_a_stride() {
+        assert!(parse("stride = 0", "").unwrap_err().contains("select.stride must be at least 1"));
+        assert!(parse("stride = 10", "").unwrap_err().contains("needs the rollout loss"));
+        let c = parse("stride = 10", "rollout_steps = 10\nstress_weight = 1.0").unwrap();
+        assert_eq!((c.select.stride, c.train.stress_weight), (10, 1.0));
+        assert!(parse("", "stress_weight = 1.0").unwrap_err().contains("needs select.stride > 1"));
+        assert!(parse("stride = 10", "rollout_steps = 10\nstress_weight = -1").unwrap_err().contains("stress_weight = -1"));
+        assert_eq!(parse("", "").unwrap().select.stride, 1, "default: the runs' own timestep");
+    }
+}
