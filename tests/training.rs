@@ -331,4 +331,26 @@ fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
         .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
     let last = stats.last().unwrap();
     assert!(last[1] > 0.0 && last[2] <= last[1], "contacts {} and fallback {} counted", last[1], last[2]);
+
+    // a closed periodic box at the coarse timestep, particles given random velocities: one
+    // force per contact (+f on i, -f on j, clamped or capped included) keeps the total momentum
+    let deck = format!(
+        "units si\ndimension 3\nboundary p p p\natom_style sphere\natom_modify map array\ncomm_modify vel yes\nnewton on\nread_data {}\n\
+         pair_style gnn {}\ntimestep {:.17e}\nneighbor 0.4e-3 bin\nneigh_modify delay 0 every 1 check yes\n\
+         velocity all create 1e12 4 loop geom\nfix nve all nve/sphere\n\
+         variable mvx atom mass*vx\nvariable mvy atom mass*vy\nvariable mvz atom mass*vz\nvariable am atom mass*sqrt(vx*vx+vy*vy+vz*vz)\n\
+         compute p all reduce sum v_mvx v_mvy v_mvz v_am\ncompute pg all pair gnn\n\
+         thermo_style custom step c_p[1] c_p[2] c_p[3] c_p[4] c_pg[1] c_pg[2]\nthermo_modify format float %.17g\nthermo 50\nrun 200\n",
+        packing.display(), out.display(), r.dt_min
+    );
+    let free = run_deck_text(&dir, &deck, &[]);
+    assert!(free.ok, "{}", free.output);
+    let (cols, rows) = thermo(&free.output);
+    assert_eq!(cols[1], "c_p[1]", "{cols:?}");
+    let (first, lastrow) = (&rows[0], rows.last().unwrap());
+    assert!(lastrow[5] > 0.0, "contacts in the free run: {lastrow:?}");
+    for k in 1..4 {
+        let drift = (lastrow[k] - first[k]).abs();
+        assert!(drift <= 1e-12 * first[4], "momentum component {k}: drift {drift:e} of sum m|v| = {:e} over 200 coarse steps", first[4]);
+    }
 }
