@@ -474,8 +474,9 @@ void PairGNN::compute(int eflag, int vflag)
   if (!warned && c > 0.0 && fb / c > warn_fraction) {
     warned = true;
     if (comm->me == 0)
-      error->warning(FLERR, "Pair gnn: {:.1f}% of {} contacts fell back to the analytic model at step "
-                            "{} (envelope {}, non-finite {}, Coulomb {}, too large {}); the run is "
+      error->warning(FLERR, "Pair gnn: {:.1f}% of {} contacts fell back at step {} (envelope {}, "
+                            "non-finite {}, Coulomb {}, too large {}: the analytic force, or for a "
+                            "coarse-step model the clamped or capped network force); the run is "
                             "leaving what the model was trained on (warned once)",
                      100.0 * fb / c, (long long) c, update->ntimestep, (long long) all[ENV],
                      (long long) all[NF], (long long) all[COUL], (long long) all[BIG]);
