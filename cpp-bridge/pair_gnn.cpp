@@ -119,8 +119,8 @@ void PairGNN::allocate()
 void PairGNN::settings(int narg, char **arg)
 {
   if (narg < 1)
-    error->all(FLERR, "Illegal pair_style gnn command: expected 'pair_style gnn none' or "
-                      "'pair_style gnn <model file> [keyword value ...]'");
+    error->all(FLERR, "Illegal pair_style gnn command: expected 'pair_style gnn none [cutoff] [keyword value ...]' or "
+                      "'pair_style gnn <model file> [cutoff] [keyword value ...]'");
   // a pair_style gnn given again starts from no model and default keywords (the coefficients
   // stay, as LAMMPS keeps them for a re-specified pair style)
   check(gnn_begin_settings(handle), "pair_style");
@@ -131,8 +131,15 @@ void PairGNN::settings(int narg, char **arg)
   learned = model_file != "none";
   if (learned) check(gnn_load_model(handle, model_file.c_str()), "model");
 
+  // pair granular's optional global cutoff, `pair_style granular 1.5`: `pair_style gnn none 1.5`
+  // (or MODEL 1.5) is the keyword cutoff 1.5
+  int first = 1;
+  if (narg > 1 && utils::is_double(arg[1])) {
+    check(gnn_set_option(handle, "cutoff", utils::numeric(FLERR, arg[1], false, lmp)), "pair_style");
+    first = 2;
+  }
   // the keywords, their kinds and ranges are the library's (src/pair/options.rs)
-  for (int iarg = 1; iarg < narg; iarg += 2) {
+  for (int iarg = first; iarg < narg; iarg += 2) {
     const std::string key = arg[iarg];
     if (iarg + 1 >= narg)
       error->all(FLERR, "Illegal pair_style gnn command: keyword {} needs a value", key);

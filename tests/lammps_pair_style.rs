@@ -195,3 +195,32 @@ fn an_invalid_stored_law_is_the_model_files() {
     assert!(e.starts_with(&format!("ERROR: Pair gnn model: {m}: the model's analytic model '{bad}' is not valid")), "{e}");
     assert!(e.contains("Poisson's ratio nu = 0.7"), "{e}");
 }
+
+/// pair granular's optional global cutoff, `pair_style granular 1.5e-3`, is taken by pair gnn in
+/// the same place (`pair_style gnn none 1.5e-3`): the same neighbour cutoff, the same forces
+/// (issue 19).
+#[test]
+fn a_global_cutoff_after_the_model_is_pair_granulars() {
+    let dir = scratch("pair_style_cutoff");
+    let tail = "run 10\nwrite_dump all custom ${out}.dump id fx fy fz modify sort id format float %.17g\n";
+    let mut f = vec![];
+    let mut cut = vec![];
+    for (name, style) in [("granular", "granular 1.5e-3"), ("gnn", "gnn none 1.5e-3")] {
+        let deck = format!("{SCENE}pair_style {style}\npair_coeff * * {ANALYTIC}\n{tail}");
+        let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", name)]);
+        assert!(r.ok, "{name}: {:?}\n{}", error_line(&r.output), r.output);
+        let line = r.output.lines().find(|l| l.contains("master list distance cutoff")).unwrap_or_else(|| panic!("{}", r.output)).to_string();
+        cut.push(line);
+        f.push(read_dump(&dir.join(format!("{name}.dump"))).into_values().next().unwrap());
+    }
+    assert_eq!(cut[0], cut[1]);
+    assert!(cut[0].contains("0.0016"), "cutoff 1.5e-3 plus the skin 0.1e-3: {}", cut[0]);
+    for c in ["fx", "fy", "fz"] {
+        assert_eq!(f[0].col(c), f[1].col(c), "{c}: bit for bit");
+    }
+    // a bad number in that place is still a keyword error naming it
+    let r = run_deck_text(&dir, &format!("{SCENE}pair_style gnn none -1\npair_coeff * * {ANALYTIC}\nrun 0\n"), &[("newton", "on"), ("out", "bad")]);
+    assert!(!r.ok);
+    let e = error_line(&r.output).unwrap();
+    assert!(e.contains("cutoff") && e.contains("-1"), "{e}");
+}
