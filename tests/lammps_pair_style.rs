@@ -224,3 +224,41 @@ fn a_global_cutoff_after_the_model_is_pair_granulars() {
     let e = error_line(&r.output).unwrap();
     assert!(e.contains("cutoff") && e.contains("-1"), "{e}");
 }
+
+/// A deck whose coefficients lie outside the ranges the model was trained on (the network does
+/// not take e, mu or nu as inputs) is told so at init, naming the type pairs, coefficients and
+/// ranges, and those pairs never take a learned force: with every pair outside, the forces are
+/// pair granular's bit for bit; inside, some contacts take learned forces (issue 18).
+#[test]
+fn coefficients_outside_the_trained_ranges_are_named_and_fall_back() {
+    use lammps_gnn::model::network::Architecture;
+    let dir = scratch("pair_style_ranges");
+    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
+    let mut parts = random_weight_parts(arch, "f64", ANALYTIC);
+    parts.meta.trained_ranges = [("E", [1e7, 1e7]), ("nu", [0.3, 0.3]), ("e", [0.5, 0.5]), ("mu", [0.5, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let m = dir.join("ranged.gnn");
+    lammps_gnn::model::file::save_model(&m, &parts).unwrap();
+    let tail = "compute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2]\nthermo_modify format float %.17g\nthermo 5\nrun 10\n\
+                write_dump all custom ${out}.dump id fx fy fz modify sort id format float %.17g\n";
+    let e09 = ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.9 0.3");
+    let run = |name: &str, style: &str, coeff: &str| {
+        let deck = format!("{SCENE}pair_style {style}\npair_coeff * * {coeff}\n{}", if style == "granular" { tail.replace("compute pg all pair gnn\n", "").replace("c_pg[1] c_pg[2]", "pe") } else { tail.to_string() });
+        let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", name)]);
+        assert!(r.ok, "{name}: {:?}\n{}", error_line(&r.output), r.output);
+        r
+    };
+    let inside = run("inside", &format!("gnn {}", m.display()), ANALYTIC);
+    assert!(!inside.output.contains("outside the ranges"), "{}", inside.output);
+    let (_, rows) = thermo(&inside.output);
+    assert!(rows.iter().any(|r| r[2] < r[1]), "inside the ranges some contacts take learned forces: {rows:?}");
+    let outside = run("outside", &format!("gnn {}", m.display()), &e09);
+    let w = outside.output.lines().find(|l| l.contains("outside the ranges")).unwrap_or_else(|| panic!("no warning:\n{}", outside.output)).to_string();
+    assert!(w.starts_with("WARNING: Pair gnn:") && w.contains("1-1: e = 0.9 (trained 0.5 to 0.5)") && w.contains("fall back"), "{w}");
+    let (_, rows) = thermo(&outside.output);
+    assert!(rows.iter().all(|r| r[2] == r[1] && r[1] > 0.0), "every contact falls back: {rows:?}");
+    run("granular", "granular", &e09);
+    let (a, b) = (read_dump(&dir.join("outside.dump")).into_values().next().unwrap(), read_dump(&dir.join("granular.dump")).into_values().next().unwrap());
+    for c in ["fx", "fy", "fz"] {
+        assert_eq!(a.col(c), b.col(c), "{c}: pair gnn with every pair outside the ranges is pair granular");
+    }
+}

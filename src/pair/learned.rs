@@ -3,7 +3,8 @@
 //! move between the two at any step), then all contacts go through the network at once, and each
 //! contact takes the learned force unless it is untrusted, in which case it keeps the analytic
 //! one (the fallback). Untrusted means: a feature outside the training envelope (widened by
-//! `margin`) or an overlap below the model's accuracy floor, a non-finite prediction, a tangential force above (1 + coulomb_tol) mu |F_n|, or a
+//! `margin`) or an overlap below the model's accuracy floor, a type pair whose material lies outside the
+//! model's trained ranges (`super::ranges`), a non-finite prediction, a tangential force above (1 + coulomb_tol) mu |F_n|, or a
 //! force above `max_ratio` times the analytic one.
 //!
 //! A coarse-step model (stride s > 1, trained to step s timesteps of DEM at once) runs at a
@@ -98,6 +99,9 @@ pub struct LearnedScratch {
     /// nlocal, nall) of that call: what `single()` reports ([`LearnedScratch::applied`]).
     applied: Vec<Applied>,
     applied_for: Option<(i64, usize, usize)>,
+    /// Per type pair (i * (ntypes + 1) + j): outside the model's trained material ranges, so
+    /// never a learned force (`super::ranges`; empty: none); set at init.
+    pub untrusted_types: Vec<bool>,
 }
 
 /// The force one contact was given in a force call: F_ntot and F_t on i, the branch vector
@@ -233,7 +237,10 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
     // a coarse model has no floor (its forces are no instantaneous contact forces)
     let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let nf = n_edge_features(friction);
-    let LearnedScratch { contacts, batch, edge_x, .. } = scratch;
+    let LearnedScratch { contacts, batch, edge_x, untrusted_types, .. } = scratch;
+    let untrusted_types = &*untrusted_types;
+    let stride = (untrusted_types.len() as f64).sqrt() as usize;
+    let type_ = call.atoms.type_;
     contacts.clear();
     batch.clear();
     edge_x.clear();
@@ -245,7 +252,8 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         let mut raw = [0.0; 6];
         let raw = &mut raw[..nf];
         let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
-        let inside = model.envelope.contains(ArrayView1::from(&raw[..]), trust.margin) && raw[EDGE_DELTA_OVER_R] >= floor;
+        let material_ok = untrusted_types.is_empty() || !untrusted_types[type_[c.i] as usize * stride + type_[c.j] as usize];
+        let inside = material_ok && model.envelope.contains(ArrayView1::from(&raw[..]), trust.margin) && raw[EDGE_DELTA_OVER_R] >= floor;
         // a coarse model's contact outside the envelope takes the force of its nearest point
         let clamped = coarse && !inside;
         if clamped {

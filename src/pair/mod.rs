@@ -10,6 +10,7 @@ pub mod contacts;
 pub mod kernel;
 pub mod learned;
 pub mod options;
+pub mod ranges;
 pub mod single;
 pub mod style;
 pub mod table;

@@ -6,6 +6,7 @@
 use super::atoms::{first_non_finite, AtomArrays, ForceCall, NeighborList, StepOutputs};
 use super::learned::{compute_learned, LearnedScratch, LearnedStats, TrustSettings};
 use super::options::{self, OptionKind, StyleSettings, Threads};
+use super::ranges;
 use super::single::single_applied;
 use super::{compute_analytic, single_pair, stable_timestep, SinglePair, StableTimestep, TypePairTable};
 use crate::contact::parse::parse_pair_coeff;
@@ -22,6 +23,8 @@ struct Learned {
     training: ContactSpec,
     pool: Option<rayon::ThreadPool>,
     scratch: LearnedScratch,
+    /// The warning of the type pairs outside the trained ranges, made at init.
+    outside_ranges: Option<String>,
 }
 
 /// Counts of one force call (what `compute pair gnn` shows).
@@ -107,6 +110,13 @@ impl PairStyle {
     pub fn init(&mut self, sub_style: bool) -> Result<()> {
         let Some(table) = self.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_init") };
         table.init(sub_style)?;
+        if let Some(l) = self.learned.as_mut() {
+            // type pairs whose material lies outside the model's trained ranges never take a
+            // learned force (`super::ranges`)
+            let outside = ranges::outside_trained_ranges(table, &l.model.meta.trained_ranges);
+            l.scratch.untrusted_types = ranges::untrusted_type_pairs(table.ntypes(), &outside);
+            l.outside_ranges = ranges::describe(&outside, l.model.meta.is_coarse());
+        }
         let len = table.history_len();
         if len != self.history.len_per_contact() {
             self.history = ContactHistory::new(len);
@@ -165,7 +175,7 @@ impl PairStyle {
             msg: format!("the model's analytic model '{}' is not valid: {e}", model.meta.analytic),
         })?;
         let threads = std::env::var("OMP_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1);
-        self.learned = Some(Learned { model, training, pool: pool(threads)?, scratch: LearnedScratch::default() });
+        self.learned = Some(Learned { model, training, pool: pool(threads)?, scratch: LearnedScratch::default(), outside_ranges: None });
         Ok(())
     }
 
@@ -180,17 +190,23 @@ impl PairStyle {
 
     /// Why the fallback's sub-models are not those the loaded model was trained on (the type
     /// pairs and slots that differ), or None when they are the same or no model is loaded.
+    /// With the type pairs whose coefficients lie outside the model's trained ranges (after
+    /// init), which never take learned forces.
     pub fn fallback_mismatch(&self) -> Option<String> {
         let (l, table) = (self.learned.as_ref()?, self.table.as_ref()?);
         let diff = table.sub_models_differing_from(&l.training);
-        (!diff.is_empty()).then(|| {
+        let slots = (!diff.is_empty()).then(|| {
             format!(
                 "the fallback differs from the model the learned forces were trained on ({}): {}; \
                  contacts that take learned forces follow the training model",
                 l.model.meta.analytic,
                 diff.join("; ")
             )
-        })
+        });
+        match (slots, l.outside_ranges.clone()) {
+            (Some(a), Some(b)) => Some(format!("{a}. {b}")),
+            (a, b) => a.or(b),
+        }
     }
 
     /// A one-line description of the loaded model.

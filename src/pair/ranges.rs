@@ -1,0 +1,108 @@
+//! The material coefficients of a deck against the ranges a model was trained on
+//! (`ModelMeta::trained_ranges`). The network does not take E, nu, e or mu as inputs (E and the
+//! radii are scaled out by the features; nu, e and mu are those of its training data), so a type
+//! pair whose coefficients lie outside the trained ranges would get learned forces of another
+//! material: such a pair never takes a learned force (it falls back, counted as outside the
+//! envelope), and init warns naming the type pairs, coefficients and ranges.
+
+use super::table::TypePairTable;
+use crate::contact::damping::DampingModel;
+use crate::contact::ContactModel;
+use std::collections::BTreeMap;
+
+/// Relative tolerance of the comparison (the ranges are those of the training runs' decks).
+const TOL: f64 = 1e-9;
+
+/// The coefficients of `m` that a trained range can speak for: E and nu of hertz/material, the
+/// restitution coefficient of the tsuji and coeff_restitution damping, mu.
+fn coefficients(m: &ContactModel) -> Vec<(&'static str, f64)> {
+    let mut c = vec![];
+    if let Some((e, nu)) = m.normal.material() {
+        c.push(("E", e));
+        c.push(("nu", nu));
+    }
+    if matches!(m.damping, DampingModel::Tsuji { .. } | DampingModel::CoeffRestitution { .. }) {
+        c.push(("e", m.normal.damp()));
+    }
+    c.push(("mu", m.tangential.mu()));
+    c
+}
+
+/// The type pairs (i <= j, 1-based) of `table` with a coefficient outside `ranges`, and for each
+/// the coefficients and their ranges, e.g. `e = 0.9 (trained 0.5 to 0.5)`. A coefficient without
+/// a recorded range is not compared.
+pub fn outside_trained_ranges(table: &TypePairTable, ranges: &BTreeMap<String, [f64; 2]>) -> Vec<(usize, usize, Vec<String>)> {
+    let n = table.ntypes();
+    let mut out = vec![];
+    for i in 1..=n {
+        for j in i..=n {
+            let Some(m) = table.model(i, j) else { continue };
+            let bad: Vec<String> = coefficients(m)
+                .into_iter()
+                .filter_map(|(k, v)| {
+                    let [lo, hi] = *ranges.get(k)?;
+                    let w = TOL * lo.abs().max(hi.abs());
+                    (!(v >= lo - w && v <= hi + w)).then(|| format!("{k} = {v} (trained {lo} to {hi})"))
+                })
+                .collect();
+            if !bad.is_empty() {
+                out.push((i, j, bad));
+            }
+        }
+    }
+    out
+}
+
+/// Per type pair (index i * (ntypes + 1) + j, both orders): whether it is outside.
+pub fn untrusted_type_pairs(ntypes: usize, outside: &[(usize, usize, Vec<String>)]) -> Vec<bool> {
+    let mut v = vec![false; (ntypes + 1) * (ntypes + 1)];
+    for &(i, j, _) in outside {
+        v[i * (ntypes + 1) + j] = true;
+        v[j * (ntypes + 1) + i] = true;
+    }
+    v
+}
+
+/// The warning text, or None when every pair is inside.
+pub fn describe(outside: &[(usize, usize, Vec<String>)], coarse: bool) -> Option<String> {
+    (!outside.is_empty()).then(|| {
+        let pairs: Vec<String> = outside.iter().map(|(i, j, b)| format!("{i}-{j}: {}", b.join(", "))).collect();
+        let what = if coarse { "take the clamped network force (a coarse-step model has no analytic fallback at its timestep)" } else { "fall back to the analytic law" };
+        format!("type pairs with coefficients outside the ranges the model was trained on {what}: {}", pairs.join("; "))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::parse::parse_pair_coeff;
+
+    fn table(coeffs: &[(usize, usize, &str)]) -> TypePairTable {
+        let mut t = TypePairTable::new(2);
+        for &(i, j, c) in coeffs {
+            let words: Vec<&str> = c.split_whitespace().collect();
+            t.set(i, i, j, j, &parse_pair_coeff(&words).unwrap()).unwrap();
+        }
+        t.init(false).unwrap();
+        t
+    }
+
+    #[test]
+    fn a_pair_outside_a_trained_range_is_named_with_its_coefficient_and_range() {
+        let ranges: BTreeMap<String, [f64; 2]> = [("E", [1e7, 1e7]), ("nu", [0.3, 0.3]), ("e", [0.5, 0.5]), ("mu", [0.1, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        let law = |e: f64, mu: f64| format!("hertz/material 1e7 {e} 0.3 damping coeff_restitution tangential mindlin NULL 1.0 {mu}");
+        let (a, b) = (law(0.5, 0.5), law(0.9, 0.3));
+        let t = table(&[(1, 1, a.as_str()), (2, 2, b.as_str()), (1, 2, a.as_str())]);
+        let out = outside_trained_ranges(&t, &ranges);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!((out[0].0, out[0].1), (2, 2));
+        assert_eq!(out[0].2, vec!["e = 0.9 (trained 0.5 to 0.5)".to_string()], "mu 0.3 lies inside [0.1, 0.5]");
+        let u = untrusted_type_pairs(2, &out);
+        assert!(u[2 * 3 + 2] && !u[3 + 1] && !u[3 + 2] && !u[2 * 3 + 1]);
+        let msg = describe(&out, false).unwrap();
+        assert!(msg.contains("2-2: e = 0.9 (trained 0.5 to 0.5)") && msg.contains("fall back"), "{msg}");
+        // no ranges recorded (a file written before they were): nothing is compared
+        assert!(outside_trained_ranges(&t, &BTreeMap::new()).is_empty());
+        assert!(describe(&[], false).is_none());
+    }
+}
