@@ -301,6 +301,13 @@ fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
     assert_eq!(d["edge_features"].as_array().unwrap().len(), model.meta.edge_features.len());
     assert!(d["feature_ranges"]["delta_over_r"][1].as_f64().unwrap() > 0.0 && d["trained_ranges"]["E"][0].as_f64() == Some(1e7));
     assert!(d["fallback_law"].as_str().unwrap().starts_with("hertz/material"));
+    // its figures are those of its own steps on the coarse windows
+    let o = Command::new(&bin).args(["eval", "--model", out.to_str().unwrap(), "--data", data().to_str().unwrap(), "--split", "val"]).output().unwrap();
+    let t = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{t}{}", String::from_utf8_lossy(&o.stderr));
+    let ev: serde_json::Value = serde_json::from_str(&t[t.find('{').unwrap()..]).unwrap();
+    let e3 = ev["coarse_rollout3_max_error_diameters"].as_f64().unwrap_or_else(|| panic!("{t}"));
+    assert!(e3 > 0.0 && e3.is_finite() && ev.get("rollout4_rel").is_none(), "{t}");
 
     // pair gnn: refused at the runs' own timestep (0.1 T_R), runs at 20 times it
     let runs = data().join("runs");

@@ -17,6 +17,7 @@ use lammps_gnn::dataset::graph::{batch_labelled, LabelledGraph};
 use lammps_gnn::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL};
 use lammps_gnn::eval::metrics::evaluate;
 use lammps_gnn::eval::rollout::window_errors;
+use lammps_gnn::train::fit::rollout_windows;
 use lammps_gnn::model::file::store_accuracy_floor;
 use lammps_gnn::model::file::Weights;
 use lammps_gnn::model::kernels::gemm_probe;
@@ -277,19 +278,25 @@ fn figures(model: &Model, graphs: &[&LabelledGraph], data: &DataSet, windows: &[
     m.insert("native_vs_tch_max_rel".into(), worst / scale);
     let inside: usize = graphs.iter().map(|g| model.inside_envelope(&g.graph, 0.0).iter().filter(|&&b| b).count()).sum();
     m.insert("inside_envelope_fraction".into(), inside as f64 / m["contacts"]);
-    if !windows.is_empty() {
-        let (mut acc, mut worst, mut rel) = (0.0f64, 0.0f64, 0.0f64);
-        for &r in windows {
-            let run = &data.runs[r];
-            let (w, a) = run.window.as_ref().unwrap();
-            let e = window_errors(model, w, a, EVAL_ROLLOUT_STEPS, &|reff| run.model.normal.force_scale(reff));
+    // a coarse model on its coarse windows, K of its own steps; else the dense window, 4 steps
+    let stride = model.meta.stride();
+    let (prefix, k) = if model.meta.is_coarse() { ("coarse_", model.meta.rollout.map_or(EVAL_ROLLOUT_STEPS, |r| r.steps)) } else { ("", EVAL_ROLLOUT_STEPS) };
+    let mut any = false;
+    let (mut acc, mut worst, mut rel) = (0.0f64, 0.0f64, 0.0f64);
+    for &r in windows {
+        let run = &data.runs[r];
+        for (w, a) in rollout_windows(run, stride) {
+            let e = window_errors(model, w, a, k, &|reff| run.model.normal.force_scale(reff));
             acc = acc.max(e.accel_rel_rmse);
             worst = worst.max(e.rollout_max_diam);
             rel = rel.max(e.rollout_rel);
+            any = true;
         }
-        m.insert("window_accel_rel_rmse".into(), acc);
-        m.insert(format!("rollout{EVAL_ROLLOUT_STEPS}_max_error_diameters"), worst);
-        m.insert(format!("rollout{EVAL_ROLLOUT_STEPS}_rel"), rel);
+    }
+    if any {
+        m.insert(format!("{prefix}window_accel_rel_rmse"), acc);
+        m.insert(format!("{prefix}rollout{k}_max_error_diameters"), worst);
+        m.insert(format!("{prefix}rollout{k}_rel"), rel);
     }
     m
 }
