@@ -309,6 +309,29 @@ fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
     let e3 = ev["coarse_rollout3_max_error_diameters"].as_f64().unwrap_or_else(|| panic!("{t}"));
     assert!(e3 > 0.0 && e3.is_finite() && ev.get("rollout4_rel").is_none(), "{t}");
 
+    // the training rollout caps the tangential force as pair gnn does at the coarse timestep:
+    // a bound far above changes nothing, mu = 0 removes the tangential forces
+    {
+        use lammps_gnn::train::fit::tch_net_of;
+        use lammps_gnn::train::rollout::{rollout, RolloutBatch};
+        use lammps_gnn::train::stats::Stats;
+        let run = set.runs.iter().find(|r| r.seed == 11).unwrap();
+        let w = &run.coarse[1].0;
+        let fs = |_: usize, reff: f64| run.model.normal.force_scale(reff);
+        let (_vs, net, kind) = tch_net_of(&model);
+        let st = Stats::of_model(&model);
+        let go = |cap: Option<f64>| -> Vec<f64> {
+            let b = RolloutBatch::new(&[(w, 1)], 3, 1.0, &fs, &[0]);
+            let b = match cap { Some(mu) => b.with_coulomb_cap(&[mu], 0.0), None => b };
+            let xs = tch::no_grad(|| rollout(&net, &b, &st, true, kind));
+            Vec::<f64>::try_from(&xs[2].flatten(0, -1)).unwrap()
+        };
+        let (free, loose, none) = (go(None), go(Some(1e12)), go(Some(0.0)));
+        assert_eq!(free, loose, "a bound no force reaches changes nothing");
+        let moved = free.iter().zip(&none).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max);
+        assert!(moved > 0.0, "mu = 0 removes the tangential forces, which moved the particles");
+    }
+
     // pair gnn: refused at the runs' own timestep (0.1 T_R), runs at 20 times it
     let runs = data().join("runs");
     let packing = std::fs::read_dir(&runs).unwrap().map(|e| e.unwrap().path()).find(|p| {

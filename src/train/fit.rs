@@ -18,6 +18,7 @@ use crate::model::features::{edge_feature_names, n_outputs, output_names, tangen
 use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
 use crate::model::network::Architecture;
 use crate::model::Model;
+use crate::pair::learned::TrustSettings;
 use ndarray::Array2;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -156,7 +157,14 @@ pub fn rollout_batches(data: &DataSet, runs: &[usize], stride: usize, k: usize, 
         .map(|c| {
             let s: Vec<_> = c.iter().map(|&(_, w, n0)| (w, n0)).collect();
             let ids: Vec<usize> = c.iter().map(|&(r, _, _)| r).collect();
-            RolloutBatch::new(&s, k, sig, &fs, &ids)
+            let b = RolloutBatch::new(&s, k, sig, &fs, &ids);
+            if stride > 1 {
+                // a coarse model's tangential force is capped in LAMMPS: roll out the same
+                let mu: Vec<f64> = ids.iter().map(|&r| data.runs[r].model.tangential.mu()).collect();
+                b.with_coulomb_cap(&mu, TrustSettings::default().coulomb_tol)
+            } else {
+                b
+            }
         })
         .collect()
 }

@@ -54,6 +54,9 @@ pub struct RolloutBatch {
     /// tensor of each sample [S,6], its volume [S,1] and the pressure scale [S,1] (the mean of
     /// the recorded normal components, at least 1e-12 of the largest).
     pressure: Option<Vec<(Tensor, Tensor, Tensor)>>,
+    /// With friction, for a coarse model: the Coulomb bound (1 + tol) mu of each pair [P,1],
+    /// onto which the tangential force is scaled as the pair style does at a coarse timestep.
+    coulomb: Option<Tensor>,
 }
 
 fn t2(v: &[[f64; 3]]) -> Tensor {
@@ -183,7 +186,18 @@ impl RolloutBatch {
             sample: Tensor::from_slice(&psample),
             samples: samples.len() as i64,
             pressure: has_p.then(|| press.iter().map(|(p, v, sc)| (Tensor::from_slice(p).view([-1, 6]), col(v), col(sc))).collect()),
+            coulomb: None,
         }
+    }
+
+    /// The tangential force of every step scaled onto (1 + `tol`) mu |F_n|, `mu[s]` the friction
+    /// coefficient of sample s: what `pair_style gnn` does to a coarse model's contact above the
+    /// Coulomb bound (`coulomb_tol`), so that training rolls out what LAMMPS will run.
+    pub fn with_coulomb_cap(mut self, mu: &[f64], tol: f64) -> RolloutBatch {
+        assert_eq!(mu.len() as i64, self.samples, "one friction coefficient per sample");
+        let m: Vec<f64> = mu.iter().map(|m| m * (1.0 + tol)).collect();
+        self.coulomb = Some(Tensor::from_slice(&m).index_select(0, &self.sample).unsqueeze(1));
+        self
     }
 }
 
@@ -233,7 +247,8 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
     };
     let o = net.forward(&norm(&ex, &st.edge), &norm(&nx, &st.node), &pi, &pj).to_kind(Kind::Double);
     let y0 = o.select(1, 0).unsqueeze(1) * st.out.scale[0] + st.out.shift[0];
-    let mut fvec = &fs * y0 * &n;
+    let fnl = &fs * y0;
+    let mut fvec = &fnl * &n;
     let nn3 = [nn, 3];
     let mut torque = Tensor::zeros(nn3, (Kind::Double, x.device()));
     if friction {
@@ -241,7 +256,13 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
         let bv = &vtn / (norm_rows(&vtn) + st.basis_eps[1]);
         let c1 = o.select(1, 1).unsqueeze(1) * st.out.scale[1];
         let c2 = o.select(1, 2).unsqueeze(1) * st.out.scale[2];
-        let ft = &fs * (c1 * bxi + c2 * bv);
+        let mut ft = &fs * (c1 * bxi + c2 * bv);
+        if let Some(cap) = &b.coulomb {
+            // onto the bound, as the pair style: |F_t| <= (1 + tol) mu |F_n|
+            let bound = cap.index_select(0, &touch) * fnl.abs();
+            let mag = norm_rows(&ft);
+            ft = &ft * (&bound / &mag).clamp_max(1.0);
+        }
         let tq = -n.linalg_cross(&ft, 1);
         torque = torque.index_add(0, &pi, &(torque_lever(radi.shallow_clone(), delta.shallow_clone()) * &tq)).index_add(0, &pj, &(torque_lever(radj.shallow_clone(), delta.shallow_clone()) * &tq));
         fvec = fvec + ft;
