@@ -315,6 +315,7 @@ fn strided_trajectories_are_recorded_checked_and_make_coarse_windows() {
         let steps = run.i64("traj/step").unwrap().iter().copied().collect::<Vec<i64>>();
         let snaps = run.i64("snap/step").unwrap().iter().copied().collect::<Vec<i64>>();
         assert_eq!(off.len(), 4, "seed {seed}: three trajectories (start, middle, end)");
+        assert!(snaps.windows(2).all(|w| w[1] > w[0]), "seed {seed}: one snapshot per step: {snaps:?}");
         for t in 0..3 {
             let (a, b) = (off[t] as usize, off[t + 1] as usize);
             assert_eq!(b - a, (tlen / stride + 1) as usize, "seed {seed}: trajectory {t} has tlen/tstride + 1 frames");
