@@ -19,6 +19,15 @@ fn data() -> &'static PathBuf {
     DIR.get_or_init(tiny_training_data)
 }
 
+/// Held by every test that trains in this process: `train` seeds torch's global random number
+/// generator (and sets its thread count), so two trainings at once in one process draw from one
+/// stream and neither is reproducible.
+static IN_PROCESS_TRAINING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn training_lock() -> std::sync::MutexGuard<'static, ()> {
+    IN_PROCESS_TRAINING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// M = 1, 12 epochs.
 fn config() -> String {
     tiny_config(1, "epochs = 12\nbatch_graphs = 2\nlr = 3e-3\npatience = 50\nseed = 7\nthreads = 1")
@@ -26,6 +35,7 @@ fn config() -> String {
 
 #[test]
 fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
+    let _one_at_a_time = training_lock();
     let text = config();
     let cfg = Config::parse(&text).unwrap();
     let set = load(data(), &cfg.select).unwrap();
@@ -60,6 +70,7 @@ fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
 
 #[test]
 fn training_is_reproducible_with_a_seed() {
+    let _one_at_a_time = training_lock();
     let text = config().replace("epochs = 12", "epochs = 2");
     let cfg = Config::parse(&text).unwrap();
     let set = load(data(), &cfg.select).unwrap();
@@ -131,6 +142,7 @@ fn rollout_config() -> String {
 
 #[test]
 fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
+    let _one_at_a_time = training_lock();
     use lammps_gnn::eval::rollout::{rollout, window_errors};
     use lammps_gnn::train::fit::tch_rollout;
     let text = rollout_config();
@@ -271,6 +283,7 @@ fn zero_epochs_is_a_configuration_error() {
 /// describe` prints it, and pair gnn runs it at its timestep only.
 #[test]
 fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
+    let _one_at_a_time = training_lock();
     let text = tiny_config(0, "epochs = 3\nbatch_graphs = 2\nlr = 3e-3\npatience = 50\nseed = 5\nthreads = 1\nforce_weight = 0.1\nrollout_steps = 3\nrollout_weight = 1.0\nrollout_decay = 0.8\nrollout_batch = 2\nstress_weight = 1.0")
         .replace("friction = true\n", "friction = true\nstride = 20\n");
     let cfg = Config::parse(&text).unwrap();
