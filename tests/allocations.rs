@@ -1,7 +1,7 @@
 //! Allocations of a force call in the steady state, counted by a global allocator: after the
 //! first call on a neighbour list (which lays out the contact history and sizes the learned
-//! model's buffers), a force call of pair gnn none and of a per-contact learned model allocates
-//! nothing.
+//! model's buffers), a force call of pair gnn none, of a per-contact learned model and of a
+//! message-passing one (M = 1, 2) allocates nothing.
 
 mod common;
 
@@ -64,7 +64,12 @@ const HERTZ: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangen
 /// envelope admits the separating contacts only (v_n >= 0), in `dtype` (f32: an f64 model's
 /// layers go through matrixmultiply's GEMM, which allocates its packing buffers).
 fn per_contact_model(path: &std::path::Path, dtype: &str) {
-    let arch = Architecture { latent: 16, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
+    model_with_message_passing(path, dtype, 0);
+}
+
+/// As [`per_contact_model`], with `m` message-passing steps.
+fn model_with_message_passing(path: &std::path::Path, dtype: &str, m: usize) {
+    let arch = Architecture { latent: 16, depth: 2, message_passing: m, edge_in: 6, node_in: 2, out: 3 };
     let mut parts = common::random_weight_parts(arch, dtype, HERTZ);
     parts.meta.dt = 1e-7;
     parts.envelope = Envelope { min: Array1::from_elem(6, -1e9), max: Array1::from_elem(6, 1e9) };
@@ -179,5 +184,25 @@ fn steady_force_calls_allocate_nothing() {
         assert!(counts[0] > 0, "{threads} threads: the first call sizes the buffers: {counts:?}");
         assert!(counts[1..].iter().all(|&c| c == 0), "per-contact model, {threads} threads: allocations per force call after the first: {counts:?}");
         styles.push(style);
+    }
+
+    // message-passing models (M = 1 and 2, f32): the graph, its receptive field and the
+    // network's buffers are kept from call to call
+    for m in [1, 2] {
+        for threads in [1, 2] {
+            let path = dir.join(format!("m{m}_f32.gnn"));
+            model_with_message_passing(&path, "f32", m);
+            let mut style = analytic_style();
+            style.load_model(&path).unwrap();
+            style.set_option("threads", threads as f64).unwrap();
+            style.set_option("margin", 0.0).unwrap();
+            style.init(false).unwrap();
+            let counted = if threads == 1 { Counted::Caller } else { Counted::All };
+            let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted);
+            assert!(fallback > 0 && fallback < contacts, "M = {m}: some contacts fall back, not all: {fallback} of {contacts}");
+            assert!(counts[0] > 0, "M = {m}, {threads} threads: the first call sizes the buffers: {counts:?}");
+            assert!(counts[1..].iter().all(|&c| c == 0), "M = {m}, {threads} threads: allocations per force call after the first: {counts:?}");
+            styles.push(style);
+        }
     }
 }

@@ -349,3 +349,57 @@ fn the_per_contact_batch_gives_the_forces_of_the_graph_prediction() {
         }
     }
 }
+
+#[test]
+fn the_graph_batch_gives_the_forces_of_the_receptive_field_prediction() {
+    // pair gnn runs a message-passing model on a graph filled contact by contact, in buffers
+    // kept from call to call, on the receptive field of the needed contacts with the last edge
+    // update and the decoder on those alone; its forces must be those of Model::predict_needed
+    // bit for bit: both element types, M = 1 to 3, serial or parallel, over several chunks of
+    // the network, with senders, after larger calls (stale buffer contents must not leak in)
+    use lammps_gnn::model::graph::batch;
+    use lammps_gnn::model::graph_batch::GraphBatch;
+    let dir = scratch("model_file_graph_batch");
+    let graphs: Vec<Graph> = (0..5).map(|s| lattice_graph(40 + s)).collect();
+    let big = batch(&graphs.iter().collect::<Vec<_>>());
+    assert!(big.edge_i.len() > 1024, "{} contacts: more than one chunk", big.edge_i.len());
+    // half of the edges of the big graph send no messages (a contact listed twice)
+    let mut sent = big.clone();
+    let mut u = uniform(99);
+    let flags: Vec<bool> = (0..sent.edge_i.len()).map(|_| u() < 0.5).collect();
+    let radius = vec![5e-4; sent.n_nodes];
+    sent.node_x = node_features(sent.n_nodes, &sent.edge_i, &sent.edge_j, &radius, Some(&flags));
+    sent.agg = Some(flags);
+    let cases = [(&big, 1.0, true), (&graphs[0], 0.2, false), (&big, 0.7, false), (&sent, 0.9, true), (&sent, 0.05, false), (&big, 0.0, true), (&graphs[1], 0.5, true)];
+    for m in [1, 2, 3] {
+        for dtype in ["f64", "f32"] {
+            let model = Model::load(&saved(&dir, m, dtype)).unwrap();
+            let mut b = GraphBatch::default();
+            for (case, &(g, fraction, parallel)) in cases.iter().enumerate() {
+                let ne = g.edge_i.len();
+                let mut u = uniform(case as u64 + 7);
+                let needed: Vec<bool> = (0..ne).map(|_| u() < fraction).collect();
+                let want = model.predict_needed(g, &needed);
+                b.clear();
+                for k in 0..ne {
+                    let sends = g.agg.as_ref().is_none_or(|a| a[k]);
+                    assert_eq!(b.push(g.edge_x.row(k).as_slice().unwrap(), g.edge_i[k], g.edge_j[k], sends, needed[k]), k);
+                }
+                b.run(&model, g.n_nodes, &vec![5e-4; g.n_nodes], parallel);
+                for k in 0..ne {
+                    let got = b.force(&model, k, &g.frames[k]);
+                    match (got, want[k]) {
+                        (None, None) => {}
+                        (Some((f, t)), Some((fw, tw))) => {
+                            assert_eq!(f.to_bits(), fw.to_bits(), "M = {m} {dtype}, case {case}: contact {k} normal force {f} against {fw}");
+                            for d in 0..3 {
+                                assert_eq!(t[d].to_bits(), tw[d].to_bits(), "M = {m} {dtype}, case {case}: contact {k} tangential force");
+                            }
+                        }
+                        (got, want) => panic!("M = {m} {dtype}, case {case}: contact {k}: {got:?} against {want:?}"),
+                    }
+                }
+            }
+        }
+    }
+}

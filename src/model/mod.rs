@@ -10,6 +10,7 @@ pub mod envelope;
 pub mod features;
 pub mod file;
 pub mod graph;
+pub mod graph_batch;
 pub mod infer;
 pub mod kernels;
 pub mod network;

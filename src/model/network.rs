@@ -256,6 +256,91 @@ impl<T> Default for EdgePassBuffers<T> {
     }
 }
 
+/// Buffers of a message-passing forward pass ([`Network::forward_graph_into`]), kept from one
+/// call to the next.
+#[derive(Debug)]
+pub struct GraphPassBuffers<T> {
+    /// Edge latents [edges, H] and node latents [nodes, H].
+    e: Vec<T>,
+    v: Vec<T>,
+    /// Inputs of an edge update [rows, 3H] and of a node update [nodes, 2H], and an update's output.
+    inp: Vec<T>,
+    upd: Vec<T>,
+    /// The decoded edges' latents after the last edge update [decoded, H].
+    last: Vec<T>,
+    /// Mean of the edge latents at each node [nodes, H] and the node's number of senders.
+    agg: Vec<T>,
+    deg: Vec<u32>,
+    /// Normalised outputs [decoded, out].
+    pub out: Vec<T>,
+    hidden: Vec<[Vec<T>; 2]>,
+}
+
+impl<T> Default for GraphPassBuffers<T> {
+    fn default() -> Self {
+        GraphPassBuffers { e: Vec::new(), v: Vec::new(), inp: Vec::new(), upd: Vec::new(), last: Vec::new(), agg: Vec::new(), deg: Vec::new(), out: Vec::new(), hidden: Vec::new() }
+    }
+}
+
+/// Grows `v` to hold `n` values without allocating (its contents stay).
+pub fn grow<T>(v: &mut Vec<T>, n: usize) {
+    if v.capacity() < n {
+        v.reserve(n - v.len());
+    }
+}
+
+impl<T> GraphPassBuffers<T> {
+    /// Grows every buffer to hold a pass of `arch` over `ne` edges and `nn` nodes, so that a
+    /// pass over as many or fewer allocates nothing (the receptive field of a call varies in
+    /// size from one call to the next; the whole graph bounds it).
+    pub fn reserve(&mut self, arch: &Architecture, ne: usize, nn: usize) {
+        let h = arch.latent;
+        grow(&mut self.e, ne * h);
+        grow(&mut self.v, nn * h);
+        grow(&mut self.inp, (ne * 3 * h).max(nn * 2 * h));
+        grow(&mut self.upd, ne.max(nn) * h);
+        grow(&mut self.last, ne * h);
+        grow(&mut self.agg, nn * h);
+        grow(&mut self.deg, nn);
+        grow(&mut self.out, ne * arch.out);
+        let rows = ne.max(nn);
+        let chunks = rows.div_ceil(CHUNK).max(1);
+        if self.hidden.len() < chunks {
+            self.hidden.resize_with(chunks, Default::default);
+        }
+        for pair in &mut self.hidden[..chunks] {
+            for b in pair {
+                grow(b, rows.min(CHUNK) * h);
+            }
+        }
+    }
+}
+
+/// Fills `inp` [rows, 3H] with [e, v_i + v_j, v_i * v_j] for the edges `rows` (None: all of
+/// `ne`), in parallel chunks when `parallel`.
+#[allow(clippy::too_many_arguments)]
+fn edge_inputs<T: Real>(inp: &mut Vec<T>, e: &[T], v: &[T], h: usize, ei: &[u32], ej: &[u32], rows: Option<&[u32]>, ne: usize, parallel: bool) {
+    let n = rows.map_or(ne, |r| r.len());
+    inp.resize(n * 3 * h, T::zero());
+    let fill = |r: usize, row: &mut [T]| {
+        let k = rows.map_or(r, |rs| rs[r] as usize);
+        let (a, b) = (ei[k] as usize * h, ej[k] as usize * h);
+        let (vi, vj) = (&v[a..a + h], &v[b..b + h]);
+        row[..h].copy_from_slice(&e[k * h..(k + 1) * h]);
+        for c in 0..h {
+            row[h + c] = vi[c] + vj[c];
+            row[2 * h + c] = vi[c] * vj[c];
+        }
+    };
+    if parallel && n > CHUNK {
+        inp[..n * 3 * h].par_chunks_mut(3 * h).enumerate().for_each(|(r, row)| fill(r, row));
+    } else {
+        for (r, row) in inp[..n * 3 * h].chunks_exact_mut(3 * h).enumerate() {
+            fill(r, row);
+        }
+    }
+}
+
 /// The network with its weights.
 #[derive(Clone, Debug)]
 pub struct Network<T> {
@@ -297,6 +382,83 @@ impl<T: Real> Network<T> {
         let (enc, dec) = (&self.mlps[0], &self.mlps[1]);
         enc.forward_into(x, rows, &mut buf.latent, &mut buf.hidden, parallel);
         dec.forward_into(&buf.latent, rows, &mut buf.out, &mut buf.hidden, parallel);
+    }
+
+    /// Forward pass of a message-passing network (M > 0), the numbers of [`Network::forward`]
+    /// without allocating once `buf` has grown to the size of a call: normalised edge features
+    /// `edge_x` [ne, edge_in], node features `node_x` [nn, node_in], the edges' nodes and which
+    /// edges send messages (`senders`, one flag per edge). Only the edges `decode` (ascending
+    /// indices; None: all) go through the last edge update and the decoder, and no work is done
+    /// whose result nothing reads (the last step's aggregation and node update); their
+    /// normalised outputs [decoded, out] are left in `buf.out`. `parallel`: as
+    /// [`Mlp::forward_into`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn forward_graph_into(&self, edge_x: &[T], ne: usize, node_x: &[T], nn: usize, ei: &[u32], ej: &[u32], senders: &[bool], decode: Option<&[u32]>, buf: &mut GraphPassBuffers<T>, parallel: bool) {
+        let m = self.arch.message_passing;
+        assert!(m > 0, "a graph pass needs message passing");
+        assert!(ei.len() >= ne && ej.len() >= ne && senders.len() >= ne, "one node pair and sender flag per edge");
+        let h = self.arch.latent;
+        let GraphPassBuffers { e, v, inp, upd, last, agg, deg, out, hidden } = buf;
+        let mut it = self.mlps.iter();
+        it.next().expect("edge encoder").forward_into(edge_x, ne, e, hidden, parallel);
+        it.next().expect("node encoder").forward_into(node_x, nn, v, hidden, parallel);
+        for step in 0..m {
+            let (phi_e, phi_v) = (it.next().expect("edge update"), it.next().expect("node update"));
+            if step + 1 == m {
+                // the last edge update feeds only the decoder: on the decoded edges alone
+                let nd = decode.map_or(ne, |d| d.len());
+                edge_inputs(inp, e, v, h, ei, ej, decode, ne, parallel);
+                phi_e.forward_into(inp, nd, upd, hidden, parallel);
+                last.resize(nd * h, T::zero());
+                for r in 0..nd {
+                    let k = decode.map_or(r, |d| d[r] as usize);
+                    for c in 0..h {
+                        last[r * h + c] = e[k * h + c] + upd[r * h + c];
+                    }
+                }
+                break;
+            }
+            edge_inputs(inp, e, v, h, ei, ej, None, ne, parallel);
+            phi_e.forward_into(inp, ne, upd, hidden, parallel);
+            for (x, &u) in e[..ne * h].iter_mut().zip(&upd[..ne * h]) {
+                *x = *x + u;
+            }
+            agg.clear();
+            agg.resize(nn * h, T::zero());
+            deg.clear();
+            deg.resize(nn, 0);
+            for k in 0..ne {
+                if !senders[k] {
+                    continue;
+                }
+                let row = &e[k * h..(k + 1) * h];
+                for a in [ei[k] as usize, ej[k] as usize] {
+                    deg[a] += 1;
+                    for (d, &x) in agg[a * h..(a + 1) * h].iter_mut().zip(row) {
+                        *d = *d + x;
+                    }
+                }
+            }
+            for (a, row) in agg.chunks_exact_mut(h).enumerate() {
+                if deg[a] > 1 {
+                    let inv = T::one() / T::from(deg[a]).unwrap();
+                    for x in row {
+                        *x = *x * inv;
+                    }
+                }
+            }
+            inp.resize(nn * 2 * h, T::zero());
+            for (a, row) in inp[..nn * 2 * h].chunks_exact_mut(2 * h).enumerate() {
+                row[..h].copy_from_slice(&v[a * h..(a + 1) * h]);
+                row[h..].copy_from_slice(&agg[a * h..(a + 1) * h]);
+            }
+            phi_v.forward_into(inp, nn, upd, hidden, parallel);
+            for (x, &u) in v[..nn * h].iter_mut().zip(&upd[..nn * h]) {
+                *x = *x + u;
+            }
+        }
+        let nd = decode.map_or(ne, |d| d.len());
+        it.next().expect("decoder").forward_into(last, nd, out, hidden, parallel);
     }
 
     /// Forward pass: normalised edge features [E, edge_in], node features [N, node_in] and the

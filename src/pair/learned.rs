@@ -18,10 +18,10 @@ use crate::contact::vec3::*;
 use crate::contact::{ContactForces, ContactGeometry};
 use crate::history::ContactHistory;
 use crate::model::batch::ContactBatch;
+use crate::model::graph_batch::GraphBatch;
 use crate::model::features::{edge_features, n_edge_features, EdgeFrame, EDGE_DELTA_OVER_R};
-use crate::model::graph::{node_features, Graph};
 use crate::model::Model;
-use ndarray::{Array2, ArrayView1};
+use ndarray::ArrayView1;
 use rustc_hash::FxHashMap;
 use std::time::Instant;
 
@@ -65,7 +65,7 @@ pub struct LearnedStats {
 }
 
 /// What the learned loop keeps from one force call to the next: the ghost-to-node map and the
-/// buffers of every phase, so that a steady call of a per-contact model allocates nothing.
+/// buffers of every phase, so that a steady call allocates nothing.
 #[derive(Debug, Default)]
 pub struct LearnedScratch {
     /// The graph node of every atom (on one rank a ghost is the owned atom with its ID), and the
@@ -76,10 +76,8 @@ pub struct LearnedScratch {
     contacts: Vec<Contact>,
     /// Per-contact model (M = 0): the eligible contacts' normalised features and the network.
     batch: ContactBatch,
-    /// Message passing (M > 0): every contact's raw edge features [contacts, edge_in], and the
-    /// predicted (F_ntot, F_t) of each contact (NaN where none was needed).
-    edge_x: Vec<f64>,
-    pred: Vec<(f64, Vec3)>,
+    /// Message passing (M > 0): the contact graph, its receptive field and the network.
+    graph: GraphBatch,
     /// Run the per-contact network on this thread (a pool of one thread: no hand-over).
     pub serial: bool,
     /// The force each contact of the last call was given, in list order, and the (list build,
@@ -197,10 +195,10 @@ pub unsafe fn compute_learned(
     call: &ForceCall,
     out: &mut StepOutputs,
 ) -> LearnedStats {
-    let walk = analytic_pass(table, history, model, trust, scratch, call, out);
+    let walk = analytic_pass(table, history, model, trust, single_rank, scratch, call, out);
     let mut stats = LearnedStats { walk, ..Default::default() };
     let t0 = Instant::now();
-    predict(model, single_rank, scratch, call);
+    predict(model, scratch, call);
     stats.inference_seconds = t0.elapsed().as_secs_f64();
     trust_and_accumulate(scratch, model, trust, call.atoms.nlocal, &call.step, out, &mut stats);
     scratch.applied_for = Some((call.list.build, call.atoms.nlocal, call.atoms.x.len()));
@@ -212,15 +210,21 @@ pub unsafe fn compute_learned(
 /// features and whether it may take a learned force: inside the envelope widened by the margin
 /// and, with `load_floor`, at or above the model's accuracy floor. A per-contact model's
 /// eligible contacts go into the batch as they are found.
-unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, model: &Model, trust: &TrustSettings, scratch: &mut LearnedScratch, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+#[allow(clippy::too_many_arguments)]
+unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, model: &Model, trust: &TrustSettings, single_rank: bool, scratch: &mut LearnedScratch, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let nf = n_edge_features(friction);
-    let LearnedScratch { contacts, batch, edge_x, .. } = scratch;
+    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, .. } = scratch;
     contacts.clear();
     batch.clear();
-    edge_x.clear();
+    graph.clear();
+    let atoms = &call.atoms;
+    let node_of: &[u32] = if per_contact { &[] } else { nodes_of_atoms(node_of, node_of_for, atoms, call.list.build, single_rank) };
+    // newton off lists a contact across a periodic boundary twice (once from each owner): on one
+    // rank it sends its messages once
+    let once = !call.step.newton_pair && single_rank;
     for_each_contact(table, history, call, out, |c, hist, slot, _| {
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
@@ -236,7 +240,8 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
             (true, false) => 0,
         };
         if !per_contact {
-            edge_x.extend_from_slice(raw);
+            let sends = !once || c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j];
+            graph.push(raw, node_of[c.i], node_of[c.j], sends, eligible);
         }
         contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), frame, row, slot });
     })
@@ -245,27 +250,12 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
 /// Phase 2: the network. A per-contact model runs on its batch; a message-passing one on the
 /// contact graph (nodes are particles; on one rank a ghost is the owned atom with its ID),
 /// restricted to the receptive field of the eligible contacts.
-fn predict(model: &Model, single_rank: bool, scratch: &mut LearnedScratch, call: &ForceCall) {
+fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall) {
     if model.meta.arch.message_passing == 0 {
         scratch.batch.run(model, !scratch.serial);
-        return;
+    } else {
+        scratch.graph.run(model, call.atoms.x.len(), call.atoms.radius, !scratch.serial);
     }
-    let (atoms, step) = (&call.atoms, &call.step);
-    let LearnedScratch { node_of, node_of_for, contacts, edge_x, pred, .. } = scratch;
-    let node_of = nodes_of_atoms(node_of, node_of_for, atoms, call.list.build, single_rank);
-    let ne = contacts.len();
-    let ei: Vec<u32> = contacts.iter().map(|c| node_of[c.i]).collect();
-    let ej: Vec<u32> = contacts.iter().map(|c| node_of[c.j]).collect();
-    // newton off lists a contact across a periodic boundary twice (once from each owner):
-    // it sends its messages once
-    let agg: Option<Vec<bool>> = (!step.newton_pair && single_rank).then(|| contacts.iter().map(|c| c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j]).collect());
-    let nall = atoms.x.len();
-    let node_x = node_features(nall, &ei, &ej, atoms.radius, agg.as_deref());
-    let edge_x = Array2::from_shape_vec((ne, n_edge_features(model.meta.friction)), edge_x.clone()).expect("one row of features per contact");
-    let graph = Graph { n_nodes: nall, edge_i: ei, edge_j: ej, edge_x, node_x, frames: contacts.iter().map(|c| c.frame).collect(), agg };
-    let eligible: Vec<bool> = contacts.iter().map(Contact::eligible).collect();
-    pred.clear();
-    pred.extend(model.predict_needed(&graph, &eligible).into_iter().map(|p| p.unwrap_or((f64::NAN, [f64::NAN; 3]))));
 }
 
 /// Phase 3: each contact takes its learned force unless it is untrusted (not eligible, a
@@ -275,14 +265,14 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
-    let LearnedScratch { contacts, batch, pred, applied, .. } = scratch;
-    let (batch, pred) = (&*batch, &*pred);
+    let LearnedScratch { contacts, batch, graph, applied, .. } = scratch;
+    let (batch, graph) = (&*batch, &*graph);
     applied.clear();
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
             (false, _) => (f64::NAN, [f64::NAN; 3]),
             (true, true) => batch.force(model, c.row as usize, &c.frame),
-            (true, false) => pred[k],
+            (true, false) => graph.force(model, k, &c.frame).unwrap_or((f64::NAN, [f64::NAN; 3])),
         };
         let learned = ContactForces::from_normal_tangential(fnl, ftl, &c.g);
         // a contact listed twice (newton off) counts once

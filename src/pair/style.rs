@@ -303,9 +303,9 @@ impl PairStyle {
             Some(l) => {
                 let trust = self.trust;
                 let (model, scratch) = (&l.model, &mut l.scratch);
-                // a per-contact model on one thread runs on the calling thread: the same work
-                // without handing it to the pool's thread and back every step
-                scratch.serial = model.meta.arch.message_passing == 0 && l.pool.as_ref().is_some_and(|p| p.current_num_threads() == 1);
+                // on one thread the model runs on the calling thread: the same work without
+                // handing it to the pool's thread and back every step
+                scratch.serial = l.pool.as_ref().is_some_and(|p| p.current_num_threads() == 1);
                 let serial = scratch.serial;
                 let mut run = || compute_learned(table, history, model, &trust, nprocs <= 1, scratch, call, out);
                 match &l.pool {
