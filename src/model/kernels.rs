@@ -14,11 +14,12 @@ use super::network::Real;
 pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, wt: &[T], b: &[T], y: &mut [T], silu: bool) {
     let n = b.len();
     assert!(x.len() >= rows * k && wt.len() == n * k && y.len() >= rows * n, "dense layer buffer sizes");
+    // a kernel starts its accumulators from the bias itself
+    if T::dense_kernel(x, rows, k, wt, b, n, y, silu) {
+        return;
+    }
     for row in y[..rows * n].chunks_exact_mut(n) {
         row.copy_from_slice(b);
-    }
-    if T::dense_kernel(x, rows, k, wt, n, y, silu) {
-        return;
     }
     // y = 1 (x W^T) + 1 y
     // SAFETY: the sizes are checked above; strides describe row-major x, y and W^T.
@@ -55,18 +56,19 @@ pub fn gemm_probe<T: Real>(rows: usize, k: usize, n: usize, chunk: usize, reps: 
 /// Rows per register block of the f32 kernel.
 const MR: usize = 4;
 
-/// y[MR rows, NB columns] += x[MR rows, k] W^T[k, NB columns], the accumulators in registers
+/// y[MR rows, NB columns] = b[NB] + x[MR rows, k] W^T[k, NB columns], the accumulators in registers
+/// (started from the bias)
 /// (MR x NB / 16 zmm), one broadcast of x and NB / 16 loads of W^T per step of k, then SiLU on
 /// the accumulators when `SILU`. Row strides: x `k`, W^T and y `n`.
 ///
 /// # Safety
 /// The pointers must hold these blocks.
 #[inline(always)]
-unsafe fn block_f32<const ROWS: usize, const NB: usize, const SILU: bool>(x: *const f32, k: usize, wt: *const f32, n: usize, y: *mut f32) {
+unsafe fn block_f32<const ROWS: usize, const NB: usize, const SILU: bool>(x: *const f32, k: usize, wt: *const f32, b: *const f32, n: usize, y: *mut f32) {
     let mut acc = [[0f32; NB]; ROWS];
-    for (r, a) in acc.iter_mut().enumerate() {
+    for a in acc.iter_mut() {
         for (c, v) in a.iter_mut().enumerate() {
-            *v = *y.add(r * n + c);
+            *v = *b.add(c);
         }
     }
     for q in 0..k {
@@ -91,34 +93,34 @@ unsafe fn block_f32<const ROWS: usize, const NB: usize, const SILU: bool>(x: *co
 }
 
 #[inline(always)]
-unsafe fn columns_f32<const NB: usize, const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: *const f32, n: usize, y: *mut f32) {
+unsafe fn columns_f32<const NB: usize, const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: *const f32, b: *const f32, n: usize, y: *mut f32) {
     let mut r = 0;
     while r + MR <= rows {
-        block_f32::<MR, NB, SILU>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
+        block_f32::<MR, NB, SILU>(x.as_ptr().add(r * k), k, wt, b, n, y.add(r * n));
         r += MR;
     }
     while r < rows {
-        block_f32::<1, NB, SILU>(x.as_ptr().add(r * k), k, wt, n, y.add(r * n));
+        block_f32::<1, NB, SILU>(x.as_ptr().add(r * k), k, wt, b, n, y.add(r * n));
         r += 1;
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-unsafe fn dense_f32_avx512<const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32]) {
+unsafe fn dense_f32_avx512<const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], n: usize, y: &mut [f32]) {
     // column blocks of 64, 32 or 16 (n is a multiple of 16)
     let mut c0 = 0;
     while c0 < n {
-        let (w, yc) = (wt.as_ptr().add(c0), y.as_mut_ptr().add(c0));
+        let (w, bc, yc) = (wt.as_ptr().add(c0), b.as_ptr().add(c0), y.as_mut_ptr().add(c0));
         let nb = match n - c0 {
             left if left >= 64 => 64,
             left if left >= 32 => 32,
             _ => 16,
         };
         match nb {
-            64 => columns_f32::<64, SILU>(x, rows, k, w, n, yc),
-            32 => columns_f32::<32, SILU>(x, rows, k, w, n, yc),
-            _ => columns_f32::<16, SILU>(x, rows, k, w, n, yc),
+            64 => columns_f32::<64, SILU>(x, rows, k, w, bc, n, yc),
+            32 => columns_f32::<32, SILU>(x, rows, k, w, bc, n, yc),
+            _ => columns_f32::<16, SILU>(x, rows, k, w, bc, n, yc),
         }
         c0 += nb;
     }
@@ -126,38 +128,39 @@ unsafe fn dense_f32_avx512<const SILU: bool>(x: &[f32], rows: usize, k: usize, w
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: &[f32], y: &mut [f32], silu: bool) {
+unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], y: &mut [f32], silu: bool) {
     if silu {
-        columns_f32::<NB, true>(x, rows, k, wt.as_ptr(), NB, y.as_mut_ptr())
+        columns_f32::<NB, true>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
     } else {
-        columns_f32::<NB, false>(x, rows, k, wt.as_ptr(), NB, y.as_mut_ptr())
+        columns_f32::<NB, false>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
     }
 }
 
-/// y += x W^T for f32 on a CPU with AVX-512, when n is a multiple of 16 (the latent widths) or
+/// y = b + x W^T for f32 on a CPU with AVX-512, when n is a multiple of 16 (the latent widths) or
 /// 1 to 4 (the decoder's outputs): no packing (W^T is laid out at load, x is read in place),
 /// no allocation. Returns false otherwise (the caller then uses the GEMM). Each output is the
-/// FMA chain over k in order; SiLU follows on the accumulators when `silu`.
-pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
+/// FMA chain over k in order from the bias; SiLU follows on the accumulators when `silu`.
+#[allow(clippy::too_many_arguments)]
+pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         if (n.is_multiple_of(16) || n <= 4) && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
-            assert!(x.len() >= rows * k && wt.len() == k * n && y.len() >= rows * n, "dense kernel buffer sizes");
+            assert!(x.len() >= rows * k && wt.len() == k * n && b.len() == n && y.len() >= rows * n, "dense kernel buffer sizes");
             // SAFETY: the CPU has AVX-512F and FMA; the sizes are checked.
             unsafe {
                 match n {
-                    1 => dense_f32_narrow_avx512::<1>(x, rows, k, wt, y, silu),
-                    2 => dense_f32_narrow_avx512::<2>(x, rows, k, wt, y, silu),
-                    3 => dense_f32_narrow_avx512::<3>(x, rows, k, wt, y, silu),
-                    4 => dense_f32_narrow_avx512::<4>(x, rows, k, wt, y, silu),
-                    _ if silu => dense_f32_avx512::<true>(x, rows, k, wt, n, y),
-                    _ => dense_f32_avx512::<false>(x, rows, k, wt, n, y),
+                    1 => dense_f32_narrow_avx512::<1>(x, rows, k, wt, b, y, silu),
+                    2 => dense_f32_narrow_avx512::<2>(x, rows, k, wt, b, y, silu),
+                    3 => dense_f32_narrow_avx512::<3>(x, rows, k, wt, b, y, silu),
+                    4 => dense_f32_narrow_avx512::<4>(x, rows, k, wt, b, y, silu),
+                    _ if silu => dense_f32_avx512::<true>(x, rows, k, wt, b, n, y),
+                    _ => dense_f32_avx512::<false>(x, rows, k, wt, b, n, y),
                 }
             }
             return true;
         }
     }
-    let _ = (x, rows, k, wt, n, y, silu);
+    let _ = (x, rows, k, wt, b, n, y, silu);
     false
 }
 
@@ -404,10 +407,11 @@ mod tests {
         let x: Vec<f32> = (0..rows * k).map(|i| ((i * 37 % 101) as f32 - 50.0) * 0.03).collect();
         let w: Vec<f32> = (0..n * k).map(|i| ((i * 13 % 29) as f32 - 14.0) * 0.05).collect();
         let b: Vec<f32> = (0..n).map(|i| i as f32 * 0.1 - 1.0).collect();
-        let mut y = vec![0f32; rows * n];
+        // the outputs' old contents must not leak in (a kernel starts from the bias)
+        let mut y = vec![f32::NAN; rows * n];
         let wt: Vec<f32> = (0..k * n).map(|i| w[(i % n) * k + i / n]).collect();
         dense(&x, rows, k, &wt, &b, &mut y, false);
-        let mut fused = vec![0f32; rows * n];
+        let mut fused = vec![f32::NAN; rows * n];
         dense(&x, rows, k, &wt, &b, &mut fused, true);
         let mut separate = y.clone();
         silu_f32(&mut separate);

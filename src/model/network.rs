@@ -28,10 +28,11 @@ pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::
     unsafe fn gemm(m: usize, k: usize, n: usize, a: *const Self, rsa: isize, csa: isize, b: *const Self, rsb: isize, csb: isize, c: *mut Self, rsc: isize, csc: isize);
     /// SiLU in place.
     fn silu(y: &mut [Self]);
-    /// y += x W^T by a kernel of this element type for the shape, if it has one (false: none,
-    /// y untouched); `wt` is W^T [k, n].
+    /// y = b + x W^T by a kernel of this element type for the shape, if it has one (false:
+    /// none, y untouched); `wt` is W^T [k, n], `b` the bias [n].
     /// With `silu`, SiLU follows on the outputs.
-    fn dense_kernel(_x: &[Self], _rows: usize, _k: usize, _wt: &[Self], _n: usize, _y: &mut [Self], _silu: bool) -> bool {
+    #[allow(clippy::too_many_arguments)]
+    fn dense_kernel(_x: &[Self], _rows: usize, _k: usize, _wt: &[Self], _b: &[Self], _n: usize, _y: &mut [Self], _silu: bool) -> bool {
         false
     }
 }
@@ -42,8 +43,8 @@ impl Real for f32 {
     fn silu(y: &mut [f32]) {
         kernels::silu_f32(y)
     }
-    fn dense_kernel(x: &[f32], rows: usize, k: usize, wt: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
-        kernels::dense_f32(x, rows, k, wt, n, y, silu)
+    fn dense_kernel(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
+        kernels::dense_f32(x, rows, k, wt, b, n, y, silu)
     }
 }
 impl Real for f64 {
