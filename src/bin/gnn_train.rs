@@ -20,7 +20,7 @@ use lammps_gnn::eval::rollout::window_errors;
 use lammps_gnn::model::file::store_accuracy_floor;
 use lammps_gnn::model::file::Weights;
 use lammps_gnn::model::kernels::gemm_probe;
-use lammps_gnn::model::network::{EdgePassBuffers, Network, Real, CHUNK};
+use lammps_gnn::model::network::{EdgePassBuffers, GraphPassBuffers, Network, Real, CHUNK};
 use lammps_gnn::model::Model;
 use lammps_gnn::train::data::{load, load_run, DataSet};
 use lammps_gnn::train::fit::{split, tch_forward, train};
@@ -349,12 +349,19 @@ fn bench<T: Real>(model: &Model, net: &Network<T>, g: &lammps_gnn::model::Graph,
         // calling thread for one thread
         let mut bufs = EdgePassBuffers::default();
         let xs = ex.as_standard_layout();
+        // a message-passing network as pair gnn runs it: the graph pass in kept buffers, every
+        // contact decoded (the whole graph is the receptive field)
+        let mut gbufs = GraphPassBuffers::default();
+        let nxs = nx.as_standard_layout();
+        let senders: Vec<bool> = g.agg.clone().unwrap_or_else(|| vec![true; ne]);
         let t_net = median_seconds(runs, || {
             if a.message_passing == 0 {
                 pool.install(|| net.forward_edges_into(xs.as_slice().expect("standard layout"), ne, &mut bufs, threads > 1));
                 std::hint::black_box(&bufs.out);
             } else {
-                pool.install(|| std::hint::black_box(net.forward(ex.view(), nx.view(), &g.edge_i, &g.edge_j, g.agg.as_deref())));
+                let (xe, xn) = (xs.as_slice().expect("standard layout"), nxs.as_slice().expect("standard layout"));
+                pool.install(|| net.forward_graph_into(xe, ne, xn, nn, &g.edge_i, &g.edge_j, &senders, None, &mut gbufs, threads > 1));
+                std::hint::black_box(&gbufs.out);
             }
         });
         let t_pred = median_seconds(runs, || {

@@ -53,7 +53,11 @@ pub fn gemm_probe<T: Real>(rows: usize, k: usize, n: usize, chunk: usize, reps: 
     times[times.len() / 2]
 }
 
-/// Rows per register block of the f32 kernel.
+/// Rows of the small register block of the f32 kernel (the remainder after the big blocks,
+/// and the narrow outputs). The big blocks (`BIG` rows of the column block) keep as many
+/// accumulators (rows x NB / 16 zmm) as fit with one step's loads of W^T in AVX-512's 32
+/// registers, so that enough independent FMA chains hide the FMA latency at the narrow widths
+/// too (4 rows of 16 columns are only 4 chains): 6 rows of 64 columns, 12 of 32, 24 of 16.
 const MR: usize = 4;
 
 /// y[MR rows, NB columns] = b[NB] + x[MR rows, k] W^T[k, NB columns], the accumulators in registers
@@ -93,8 +97,12 @@ unsafe fn block_f32<const ROWS: usize, const NB: usize, const SILU: bool>(x: *co
 }
 
 #[inline(always)]
-unsafe fn columns_f32<const NB: usize, const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: *const f32, b: *const f32, n: usize, y: *mut f32) {
+unsafe fn columns_f32<const NB: usize, const BIG: usize, const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: *const f32, b: *const f32, n: usize, y: *mut f32) {
     let mut r = 0;
+    while r + BIG <= rows {
+        block_f32::<BIG, NB, SILU>(x.as_ptr().add(r * k), k, wt, b, n, y.add(r * n));
+        r += BIG;
+    }
     while r + MR <= rows {
         block_f32::<MR, NB, SILU>(x.as_ptr().add(r * k), k, wt, b, n, y.add(r * n));
         r += MR;
@@ -118,9 +126,9 @@ unsafe fn dense_f32_avx512<const SILU: bool>(x: &[f32], rows: usize, k: usize, w
             _ => 16,
         };
         match nb {
-            64 => columns_f32::<64, SILU>(x, rows, k, w, bc, n, yc),
-            32 => columns_f32::<32, SILU>(x, rows, k, w, bc, n, yc),
-            _ => columns_f32::<16, SILU>(x, rows, k, w, bc, n, yc),
+            64 => columns_f32::<64, 6, SILU>(x, rows, k, w, bc, n, yc),
+            32 => columns_f32::<32, 12, SILU>(x, rows, k, w, bc, n, yc),
+            _ => columns_f32::<16, 24, SILU>(x, rows, k, w, bc, n, yc),
         }
         c0 += nb;
     }
@@ -130,9 +138,9 @@ unsafe fn dense_f32_avx512<const SILU: bool>(x: &[f32], rows: usize, k: usize, w
 #[target_feature(enable = "avx512f,fma")]
 unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], y: &mut [f32], silu: bool) {
     if silu {
-        columns_f32::<NB, true>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
+        columns_f32::<NB, MR, true>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
     } else {
-        columns_f32::<NB, false>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
+        columns_f32::<NB, MR, false>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
     }
 }
 
