@@ -81,8 +81,6 @@ pub struct ContactGeometry {
     /// full radii as levers), or with the levers R - delta/2 (LIGGGHTS's contact point) when
     /// [`GeometryNeeds::contact_point_lever`] is set.
     pub vtr: Vec3,
-    /// |vtr|.
-    pub vrel: f64,
     /// Contact radius a = sqrt(delta R_eff) [length], or 0 when no sub-model needs it.
     pub contact_radius: f64,
     /// Effective mass [mass].
@@ -90,6 +88,15 @@ pub struct ContactGeometry {
     /// Radii of i and j [length] (lever arms of the torques).
     pub radi: f64,
     pub radj: f64,
+}
+
+impl ContactGeometry {
+    /// |vtr|, computed where a sub-model reads it (linear_nohistory alone: the history models
+    /// never do, so their contacts skip its square root).
+    #[inline(always)]
+    pub fn vrel(&self) -> f64 {
+        len3(&self.vtr)
+    }
 }
 
 /// What the sub-models of a contact model need from the geometry beyond LAMMPS's minimum
@@ -123,8 +130,7 @@ pub fn contact_geometry(s: &PairState, sep: &Separation, needs: GeometryNeeds) -
     let (li, lj) = if needs.contact_point_lever { (super::torque_lever(s.radi, delta), super::torque_lever(s.radj, delta)) } else { (s.radi, s.radj) };
     let wr = add3(&scale3(li, &s.omegai), &scale3(lj, &s.omegaj));
     let vtr = sub3(&vt, &cross3(&wr, &nx));
-    let vrel = len3(&vtr);
 
     let contact_radius = if needs.contact_radius { dr.sqrt() } else { 0.0 };
-    ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, vnnr, vtr, vrel, contact_radius, meff: s.meff, radi: s.radi, radj: s.radj }
+    ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, vnnr, vtr, contact_radius, meff: s.meff, radi: s.radi, radj: s.radj }
 }

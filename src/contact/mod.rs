@@ -42,6 +42,14 @@ pub struct ContactForces {
 /// the setup force call of a run; `dt` is the timestep.
 #[inline(always)]
 pub fn evaluate(model: &ContactModel, g: &ContactGeometry, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
+    let (damp_prefactor, fntot) = normal_part(model, g);
+    tangential_part(model, g, damp_prefactor, fntot, history, history_update, dt)
+}
+
+/// The first part of [`evaluate`]: the damping coefficient eta_n and the total normal force
+/// F_n,tot (elastic + damping, clamped with limit_damping).
+#[inline(always)]
+pub fn normal_part(model: &ContactModel, g: &ContactGeometry) -> (f64, f64) {
     let fne = model.normal.force(g.delta, g.contact_radius);
     let damp_prefactor = model.damping.prefactor(g.meff, g.contact_radius, fne, g.delta);
     let fdamp = -damp_prefactor * g.vnnr;
@@ -49,6 +57,13 @@ pub fn evaluate(model: &ContactModel, g: &ContactGeometry, history: &mut [f64], 
     if model.limit_damping && fntot < 0.0 {
         fntot = 0.0;
     }
+    (damp_prefactor, fntot)
+}
+
+/// The rest of [`evaluate`] from [`normal_part`]'s results: the tangential force (which
+/// advances the history) and the contact's force and torques.
+#[inline(always)]
+pub fn tangential_part(model: &ContactModel, g: &ContactGeometry, damp_prefactor: f64, fntot: f64, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
     let input = TangentialInput { geom: g, damp_prefactor, fncrit: fntot.abs(), dt, history_update };
     let ft = model.tangential.force(&input, history);
     ContactForces::from_normal_tangential(fntot, ft, g)

@@ -85,8 +85,9 @@ impl TangentialModel {
                 let g = input.geom;
                 let damp = xt * input.damp_prefactor;
                 let fscrit = mu * input.fncrit;
-                let fsmag = damp * g.vrel;
-                let ft = if g.vrel != 0.0 { fscrit.min_lammps(fsmag) / g.vrel } else { 0.0 };
+                let vrel = g.vrel();
+                let fsmag = damp * vrel;
+                let ft = if vrel != 0.0 { fscrit.min_lammps(fsmag) / vrel } else { 0.0 };
                 scale3(-ft, &g.vtr)
             }
             TangentialModel::LinearHistory { k, xt, mu } => spring_dashpot_force(k, xt, mu, input, history),

@@ -154,6 +154,12 @@ pub(crate) unsafe fn effective_mass(atoms: &AtomArrays, i: usize, j: usize) -> f
 /// The first owned atom whose position, velocity or angular velocity has a non-finite
 /// component: (atom ID, which quantity, its value). LAMMPS itself runs on with NaN thermo.
 pub fn first_non_finite(atoms: &AtomArrays) -> Option<(i32, &'static str, Vec3)> {
+    let n = atoms.nlocal;
+    // every call checks every owned atom: first a branch-free pass (it vectorises), the search
+    // for the atom only when it finds something
+    if !any_non_finite(&atoms.x[..n]) && !any_non_finite(&atoms.v[..n]) && !any_non_finite(&atoms.omega[..n]) {
+        return None;
+    }
     let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
     (0..atoms.nlocal).find_map(|a| {
         [("position", &atoms.x[a]), ("velocity", &atoms.v[a]), ("angular velocity", &atoms.omega[a])]
@@ -161,6 +167,16 @@ pub fn first_non_finite(atoms: &AtomArrays) -> Option<(i32, &'static str, Vec3)>
             .find(|(_, v)| !finite(v))
             .map(|(what, v)| (atoms.tag[a], what, *v))
     })
+}
+
+/// Whether some component is NaN or infinite, that is has every exponent bit set: the masked
+/// exponent plus one exponent unit carries into the sign bit exactly then. OR-ed over all
+/// values, without a branch.
+fn any_non_finite(v: &[Vec3]) -> bool {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    const ONE: u64 = 0x0010_0000_0000_0000;
+    let carry = v.as_flattened().iter().fold(0u64, |acc, x| acc | ((x.to_bits() & EXP) + ONE));
+    carry >> 63 != 0
 }
 
 #[cfg(test)]
@@ -185,5 +201,13 @@ mod tests {
         v[1][0] = f64::NAN;
         let (id, what, value) = check(&v, &w, 3).unwrap();
         assert!(id == 20 && what == "velocity" && value[0].is_nan());
+        // every kind of non-finite value and none of the finite extremes
+        for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(any_non_finite(&[[0.0, 1.0, 2.0], [3.0, bad, 4.0]]), "{bad}");
+        }
+        for good in [f64::MAX, f64::MIN, f64::MIN_POSITIVE, 1e-310, -0.0, 0.0, 1.0] {
+            assert!(!any_non_finite(&[[good; 3], [1.0; 3]]), "{good}");
+        }
+        assert!(!any_non_finite(&[]));
     }
 }

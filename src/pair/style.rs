@@ -266,6 +266,12 @@ impl PairStyle {
     /// Refuses atom types outside the table (checked before any kernel indexes with them).
     pub fn check_types(&self, type_: &[i32]) -> Result<()> {
         let n = self.table.as_ref().map_or(0, |t| t.ntypes());
+        // a branch-free pass (it vectorises) over every atom of every call; the search for the
+        // message only when it fails. t - 1 as u32 wraps for t < 1.
+        let bound = n.min(u32::MAX as usize) as u32;
+        if !type_.iter().fold(false, |bad, &t| bad | ((t as u32).wrapping_sub(1) >= bound)) {
+            return Ok(());
+        }
         match type_.iter().find(|&&t| t < 1 || t as usize > n) {
             Some(bad) => abi(format!("atom type {bad} outside 1..{n}")),
             None => Ok(()),
