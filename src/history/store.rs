@@ -122,6 +122,14 @@ impl ContactHistory {
         &mut self.values[a * self.len..b * self.len]
     }
 
+    /// The start slot of every list entry (inum + 1 of them; empty when no history is stored)
+    /// and all values, `len_per_contact` per slot: entry `ii`'s neighbour `jj` holds
+    /// `values[(offsets[ii] + jj) * len..][..len]`.
+    #[inline(always)]
+    pub fn slots_mut(&mut self) -> (&[usize], &mut [f64]) {
+        (&self.offsets, &mut self.values)
+    }
+
     /// Read-only view of [`ContactHistory::row_mut`].
     pub fn row(&self, ii: usize) -> &[f64] {
         if self.len == 0 {

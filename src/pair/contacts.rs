@@ -36,7 +36,7 @@ pub struct ListSlot {
 /// # Safety
 /// As [`pair_model`].
 #[inline(always)]
-unsafe fn counted(atoms: &AtomArrays, newton_pair: bool, i: usize, j: usize) -> bool {
+pub(crate) unsafe fn counted(atoms: &AtomArrays, newton_pair: bool, i: usize, j: usize) -> bool {
     if newton_pair || j < atoms.nlocal {
         return true;
     }

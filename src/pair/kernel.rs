@@ -1,12 +1,64 @@
 //! The force loop of `pair_style gnn none`: every contact of the half neighbour list computed by
 //! the analytic model of its type pair, accumulated into LAMMPS's force, torque and virial arrays
 //! in the same order as `PairGranular::compute`, so that results agree to the last bit.
+//!
+//! The loop runs in blocks of [`BLOCK`] touching contacts and in stages: the walk over the list
+//! (which pairs touch), then the block's contact geometries, then its normal forces, then the
+//! tangential forces (which advance the history) and the accumulation, contact by contact in
+//! list order. Each contact's arithmetic is that of [`crate::contact::evaluate`] and the forces
+//! are added in the same order, so the numbers are those of one contact after the other; but
+//! each stage is a short loop over independent contacts without the walk's unpredictable
+//! branches (touching or not), so that the CPU overlaps the chains of square roots and
+//! divisions of several contacts instead of waiting for each in turn (and losing the work in
+//! flight at every mispredicted branch).
 
 use super::accumulate::accumulate;
-use super::atoms::{ForceCall, StepOutputs};
-use super::contacts::{for_each_contact, StepStats};
+use super::atoms::{assert_equal_lengths, neighbor_entry, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
+use super::contacts::{counted, pair_model, StepStats};
 use super::table::TypePairTable;
+use crate::contact::{contact_geometry, normal_part, tangential_part, ContactGeometry, ContactModel, Separation};
 use crate::history::ContactHistory;
+use std::mem::MaybeUninit;
+
+/// Touching contacts per block.
+pub const BLOCK: usize = 32;
+
+/// A touching contact found by the walk.
+#[derive(Clone, Copy)]
+struct Found<'m> {
+    i: usize,
+    j: usize,
+    factor_lj: f64,
+    model: &'m ContactModel,
+    sep: Separation,
+    /// Start of its history values in the store (0 without history).
+    hist: usize,
+}
+
+/// The stages of `found[..n]`: geometry, normal forces, then tangential forces and
+/// accumulation.
+///
+/// # Safety
+/// The first `n` entries of `found` must have been written; as [`compute_analytic`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<ContactGeometry>; BLOCK], normal: &mut [(f64, f64); BLOCK], n: usize, values: &mut [f64], atoms: &AtomArrays, step: &StepSettings, out: &mut StepOutputs) {
+    // SAFETY (all three loops): the first n entries of `found` were written by the walk, those
+    // of `geom` by the first loop.
+    for (f, g) in found[..n].iter().zip(&mut geom[..n]) {
+        let f = f.assume_init_ref();
+        g.write(contact_geometry(&pair_state(atoms, f.i, f.j), &f.sep, f.model.geometry));
+    }
+    for ((f, g), nf) in found[..n].iter().zip(&geom[..n]).zip(&mut normal[..n]) {
+        *nf = normal_part(f.assume_init_ref().model, g.assume_init_ref());
+    }
+    for ((f, g), &(damp, fntot)) in found[..n].iter().zip(&geom[..n]).zip(&normal[..n]) {
+        let (f, g) = (f.assume_init_ref(), g.assume_init_ref());
+        let hist = &mut values[f.hist..f.hist + f.model.history_len()];
+        let forces = tangential_part(f.model, g, damp, fntot, hist, step.history_update, step.dt);
+        accumulate(f.i, f.j, atoms.nlocal, f.factor_lj, &forces, &g.dx, step, out);
+    }
+}
 
 /// Computes all contacts with the analytic models of their type pairs.
 ///
@@ -14,8 +66,157 @@ use crate::history::ContactHistory;
 /// `list.firstneigh[i]` must point to `list.numneigh[i]` valid neighbour indices below the
 /// length of the atom arrays, for every `i` in `list.ilist`.
 pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
-    let (nlocal, step) = (call.atoms.nlocal, &call.step);
-    for_each_contact(table, history, call, out, |c, _, _, out| {
-        accumulate(c.i, c.j, nlocal, c.factor_lj, &c.forces, &c.g.dx, step, out);
-    })
+    let ForceCall { atoms, list, step } = call;
+    let hlen = history.len_per_contact();
+    history.sync(list.build, &list.shape(), atoms.tag);
+    let nall = atoms.x.len();
+    assert_equal_lengths(atoms, out);
+    let (offsets, values) = history.slots_mut();
+    let mut stats = StepStats::default();
+    let mut found: [MaybeUninit<Found>; BLOCK] = [const { MaybeUninit::uninit() }; BLOCK];
+    let mut geom: [MaybeUninit<ContactGeometry>; BLOCK] = [const { MaybeUninit::uninit() }; BLOCK];
+    let mut normal = [(0.0, 0.0); BLOCK];
+    let mut n = 0;
+    for (ii, &i) in list.ilist.iter().enumerate() {
+        let i = i as usize;
+        assert!(i < nall, "list atom {i} beyond nall {nall}");
+        // the history of entry ii: slots offsets[ii].. (none stored when hlen == 0)
+        let neighbors = list.neighbors(i);
+        let h0 = if hlen > 0 {
+            assert!(offsets[ii + 1] - offsets[ii] == neighbors.len(), "history row {ii} matches the list");
+            offsets[ii] * hlen
+        } else {
+            0
+        };
+        for (jj, &jraw) in neighbors.iter().enumerate() {
+            stats.pairs += 1;
+            let (j, factor_lj) = neighbor_entry(jraw, &step.special_lj);
+            if factor_lj == 0.0 {
+                continue;
+            }
+            // One range check for all per-atom arrays of j (checked equal in length above).
+            assert!(j < nall, "neighbour index {j} beyond nall {nall}");
+            let Some((model, sep)) = pair_model(table, atoms, i, j) else { continue };
+            let hist = h0 + jj * hlen;
+            if !sep.touching() {
+                for h in values[hist..hist + hlen].iter_mut() {
+                    if *h != 0.0 {
+                        *h = 0.0;
+                    }
+                }
+                continue;
+            }
+            stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
+            found[n].write(Found { i, j, factor_lj, model, sep, hist });
+            n += 1;
+            if n == BLOCK {
+                flush(&found, &mut geom, &mut normal, n, values, atoms, step, out);
+                n = 0;
+            }
+        }
+    }
+    flush(&found, &mut geom, &mut normal, n, values, atoms, step, out);
+    stats
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::parse::parse_pair_coeff;
+    use crate::contact::vec3::Vec3;
+    use crate::pair::accumulate::accumulate;
+    use crate::pair::contacts::for_each_contact;
+    use crate::pair::{NeighborList, StepSettings};
+
+    /// The loop of one contact after the other (what the blocks and stages must reproduce).
+    unsafe fn one_by_one(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+        let (nlocal, step) = (call.atoms.nlocal, &call.step);
+        for_each_contact(table, history, call, out, |c, _, _, out| accumulate(c.i, c.j, nlocal, c.factor_lj, &c.forces, &c.g.dx, step, out))
+    }
+
+    #[test]
+    fn blocks_and_stages_give_the_forces_of_one_contact_after_the_other() {
+        // a jittered lattice of two types (three type pairs, each model its own history
+        // length), many blocks of contacts and pairs that do not touch, special-bond weights,
+        // over several calls (the history advances, contacts open and close), newton on and off
+        let mut state = 7u64;
+        let mut u = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) as f64 / (1u64 << 31) as f64
+        };
+        let n = 7;
+        let mut x: Vec<Vec3> = Vec::new();
+        for p in 0..n * n * n {
+            let (i, j, k) = (p % n, (p / n) % n, p / (n * n));
+            x.push([i as f64 * 0.97e-3 + 3e-5 * u(), j as f64 * 0.97e-3 + 3e-5 * u(), k as f64 * 0.97e-3 + 3e-5 * u()]);
+        }
+        let na = x.len();
+        let radius: Vec<f64> = (0..na).map(|_| 0.5e-3 * (0.9 + 0.2 * u())).collect();
+        let v: Vec<Vec3> = (0..na).map(|_| [0.05 * (u() - 0.5), 0.05 * (u() - 0.5), 0.05 * (u() - 0.5)]).collect();
+        let omega: Vec<Vec3> = (0..na).map(|_| [50.0 * (u() - 0.5), 50.0 * (u() - 0.5), 50.0 * (u() - 0.5)]).collect();
+        let rmass: Vec<f64> = radius.iter().map(|r| 2500.0 * 4.19 * r * r * r).collect();
+        let type_: Vec<i32> = (0..na).map(|a| 1 + (a % 3 == 0) as i32).collect();
+        let (tag, mask): (Vec<i32>, Vec<i32>) = ((1..=na as i32).collect(), (0..na as i32).map(|a| (a % 11 == 0) as i32 * 4).collect());
+        // neighbours within the skin; every 13th entry carries a special-bond kind
+        let neigh: Vec<Vec<i32>> = (0..na)
+            .map(|a| {
+                ((a + 1)..na)
+                    .filter(|&b| (0..3).map(|d| (x[a][d] - x[b][d]).powi(2)).sum::<f64>() < (radius[a] + radius[b] + 1e-4).powi(2))
+                    .map(|b| b as i32 | if (a + b) % 13 == 0 { 1 << 30 } else { 0 })
+                    .collect()
+            })
+            .collect();
+        let mut table = TypePairTable::new(2);
+        for (t, c) in [(1, "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5"), (2, "hooke 300 1e4 damping mass_velocity tangential linear_nohistory 0.5 0.4")] {
+            table.set(t, t, t, t, &parse_pair_coeff(&c.split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
+        }
+        table.set(1, 1, 2, 2, &parse_pair_coeff(&"hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji".split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
+        table.init(false).unwrap();
+        let ilist: Vec<i32> = (0..na as i32).collect();
+        let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
+        let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
+        for newton_pair in [true, false] {
+            let (mut ha, mut hb) = (ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len()));
+            let mut xs = x.clone();
+            let (mut contacts, mut pairs) = (0, 0);
+            for call in 0..6 {
+                let atoms = AtomArrays { nlocal: na, x: &xs, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 4, mass_rigid: None };
+                let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+                let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
+                let fc = ForceCall { atoms, list, step };
+                let run = |f: unsafe fn(&TypePairTable, &mut ContactHistory, &ForceCall, &mut StepOutputs) -> StepStats, h: &mut ContactHistory| {
+                    let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
+                    let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va) };
+                    // SAFETY: firstneigh points to numneigh valid indices below na.
+                    let s = unsafe { f(&table, h, &fc, &mut out) };
+                    (s, fo, t, vir, va)
+                };
+                let (sa, fa, ta, va, vaa) = run(compute_analytic, &mut ha);
+                let (sb, fb, tb, vb, vab) = run(one_by_one, &mut hb);
+                assert_eq!(sa, sb, "call {call}: counts");
+                // bit for bit, naming the first value that differs
+                let same = |a: &[f64], b: &[f64], what: &str| {
+                    assert_eq!(a.len(), b.len());
+                    if let Some(k) = (0..a.len()).find(|&k| a[k].to_bits() != b[k].to_bits()) {
+                        panic!("newton {newton_pair}, call {call}: {what} value {k}: {:e} against {:e} one contact after the other", a[k], b[k]);
+                    }
+                };
+                same(fa.as_flattened(), fb.as_flattened(), "force");
+                same(ta.as_flattened(), tb.as_flattened(), "torque");
+                same(&va, &vb, "virial");
+                same(vaa.as_flattened(), vab.as_flattened(), "per-atom virial");
+                for ii in 0..na {
+                    same(ha.row(ii), hb.row(ii), &format!("history of list entry {ii}"));
+                }
+                (contacts, pairs) = (sa.contacts, sa.pairs);
+                // the spheres move: contacts open, close and slide
+                for (p, vel) in xs.iter_mut().zip(&v) {
+                    for d in 0..3 {
+                        p[d] += 2e-3 * vel[d];
+                    }
+                }
+            }
+            assert!(contacts as usize > 8 * BLOCK && (contacts as f64) < 0.9 * pairs as f64, "{contacts} contacts of {pairs} pairs");
+        }
+    }
 }
