@@ -17,6 +17,7 @@ use lammps_gnn::dataset::graph::{batch_labelled, LabelledGraph};
 use lammps_gnn::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL};
 use lammps_gnn::eval::metrics::evaluate;
 use lammps_gnn::eval::rollout::window_errors;
+use lammps_gnn::train::fit::rollout_windows;
 use lammps_gnn::model::file::store_accuracy_floor;
 use lammps_gnn::model::file::Weights;
 use lammps_gnn::model::kernels::gemm_probe;
@@ -99,6 +100,11 @@ const COMMANDS: &[Cmd] = &[
             opt("--data", "DIR", Kind::DataSet, true, "data set folder"),
             opt("--tol", "X", Kind::Positive, false, "relative force error of the floor's bins (default 0.1)"),
         ],
+    },
+    Cmd {
+        name: "describe",
+        help: "what a model needs and knows, as JSON: dimension, units, timestep and coarse stride, features and their trained ranges, material and scene ranges, fallback law, test figures",
+        opts: &[opt("--model", "MODEL.gnn", Kind::File, true, "model file")],
     },
     Cmd {
         name: "bench",
@@ -272,19 +278,25 @@ fn figures(model: &Model, graphs: &[&LabelledGraph], data: &DataSet, windows: &[
     m.insert("native_vs_tch_max_rel".into(), worst / scale);
     let inside: usize = graphs.iter().map(|g| model.inside_envelope(&g.graph, 0.0).iter().filter(|&&b| b).count()).sum();
     m.insert("inside_envelope_fraction".into(), inside as f64 / m["contacts"]);
-    if !windows.is_empty() {
-        let (mut acc, mut worst, mut rel) = (0.0f64, 0.0f64, 0.0f64);
-        for &r in windows {
-            let run = &data.runs[r];
-            let (w, a) = run.window.as_ref().unwrap();
-            let e = window_errors(model, w, a, EVAL_ROLLOUT_STEPS, &|reff| run.model.normal.force_scale(reff));
+    // a coarse model on its coarse windows, K of its own steps; else the dense window, 4 steps
+    let stride = model.meta.stride();
+    let (prefix, k) = if model.meta.is_coarse() { ("coarse_", model.meta.rollout.map_or(EVAL_ROLLOUT_STEPS, |r| r.steps)) } else { ("", EVAL_ROLLOUT_STEPS) };
+    let mut any = false;
+    let (mut acc, mut worst, mut rel) = (0.0f64, 0.0f64, 0.0f64);
+    for &r in windows {
+        let run = &data.runs[r];
+        for (w, a) in rollout_windows(run, stride) {
+            let e = window_errors(model, w, a, k, &|reff| run.model.normal.force_scale(reff));
             acc = acc.max(e.accel_rel_rmse);
             worst = worst.max(e.rollout_max_diam);
             rel = rel.max(e.rollout_rel);
+            any = true;
         }
-        m.insert("window_accel_rel_rmse".into(), acc);
-        m.insert(format!("rollout{EVAL_ROLLOUT_STEPS}_max_error_diameters"), worst);
-        m.insert(format!("rollout{EVAL_ROLLOUT_STEPS}_rel"), rel);
+    }
+    if any {
+        m.insert(format!("{prefix}window_accel_rel_rmse"), acc);
+        m.insert(format!("{prefix}rollout{k}_max_error_diameters"), worst);
+        m.insert(format!("{prefix}rollout{k}_rel"), rel);
     }
     m
 }
@@ -483,6 +495,12 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
             println!("calibrate: {}: {}", model_path.display(), serde_json::to_string(&f).unwrap());
             Ok(())
         }
+        "describe" => {
+            let path = PathBuf::from(need(args, "--model")?);
+            let model = Model::load(&path).map_err(|e| e.to_string())?;
+            println!("{}", serde_json::to_string_pretty(&describe(&path, &model)).unwrap());
+            Ok(())
+        }
         "bench" => {
             let model = Model::load(&PathBuf::from(need(args, "--model")?)).map_err(|e| e.to_string())?;
             let cfg = Config::parse(&model.meta.train_config)?;
@@ -497,6 +515,45 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
         }
         other => unreachable!("command {other} parsed"),
     }
+}
+
+/// The JSON of `gnn-train describe`.
+fn describe(path: &Path, model: &Model) -> serde_json::Value {
+    use serde_json::json;
+    let m = &model.meta;
+    let ranges = |names: &[String], min: &ndarray::Array1<f64>, max: &ndarray::Array1<f64>| -> serde_json::Map<String, serde_json::Value> {
+        names.iter().enumerate().map(|(k, n)| (n.clone(), json!([min[k], max[k]]))).collect()
+    };
+    let (dt_min, dt_max) = m.rollout.map_or((m.dt, m.dt), |r| (r.dt_min, r.dt_max));
+    let tests: serde_json::Map<String, serde_json::Value> = m.metrics.iter().filter(|(k, _)| k.starts_with("test_") || k.starts_with("val_")).map(|(k, v)| (k.clone(), json!(v))).collect();
+    json!({
+        "file": path.display().to_string(),
+        "dimension": m.dim,
+        "units": m.units,
+        "dtype": m.dtype,
+        "architecture": {"latent": m.arch.latent, "depth": m.arch.depth, "message_passing": m.arch.message_passing},
+        "friction": m.friction,
+        "timestep": {
+            "min": dt_min, "max": dt_max,
+            "note": if m.is_coarse() { "pair gnn refuses any other timestep" } else if m.rollout.is_some() { "trained with rollouts: pair gnn refuses any other timestep" } else { "the training runs' timestep; other timesteps run (the model sees positions and velocities, not the step)" },
+        },
+        "stride": m.stride(),
+        "coarse": m.is_coarse(),
+        "training_data_timestep": m.dt,
+        "integrator": m.integrator,
+        "edge_features": m.edge_features,
+        "node_features": m.node_features,
+        "outputs": m.outputs,
+        "feature_ranges": ranges(&m.edge_features, &model.envelope.min, &model.envelope.max),
+        "trained_ranges": m.trained_ranges,
+        "fallback_law": m.analytic,
+        "fallback": if m.is_coarse() { "none at this timestep: untrusted contacts take the network's force clamped into the envelope (see pair gnn's doc)" } else { "the analytic law (pair granular's forces)" },
+        "accuracy_floor": m.accuracy_floor,
+        "input_noise": m.noise,
+        "dataset_manifest_sha256": m.dataset_manifest_sha256,
+        "code_version": m.code_version,
+        "figures": tests,
+    })
 }
 
 fn main() {

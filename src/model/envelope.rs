@@ -43,11 +43,47 @@ impl Envelope {
         })
     }
 
+    /// Moves a feature row onto the nearest point of the envelope widened by `margin` times
+    /// each range (a non-finite feature stays as it is).
+    #[inline]
+    pub fn clamp(&self, x: &mut [f64], margin: f64) {
+        for (v, (&lo, &hi)) in x.iter_mut().zip(self.min.iter().zip(self.max.iter())) {
+            let w = margin * (hi - lo);
+            if *v < lo - w {
+                *v = lo - w;
+            } else if *v > hi + w {
+                *v = hi + w;
+            }
+        }
+    }
+
     /// The first feature outside (index), for diagnostics.
     pub fn first_outside(&self, x: ArrayView1<f64>, margin: f64) -> Option<usize> {
         (0..x.len()).find(|&k| {
             let w = margin * (self.max[k] - self.min[k]);
             !(x[k].is_finite() && x[k] >= self.min[k] - w && x[k] <= self.max[k] + w)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+
+    #[test]
+    fn clamp_moves_a_row_onto_the_nearest_point_of_the_widened_envelope() {
+        let e = Envelope { min: array![0.0, -1.0], max: array![1.0, 1.0] };
+        // margin 0.1: [-0.1, 1.1] and [-1.2, 1.2]
+        let mut x = [2.0, -5.0];
+        e.clamp(&mut x, 0.1);
+        assert_eq!(x, [1.1, -1.2]);
+        assert!(e.contains(ArrayView1::from(&x[..]), 0.1 + 1e-12));
+        let mut inside = [0.5, 0.3];
+        e.clamp(&mut inside, 0.1);
+        assert_eq!(inside, [0.5, 0.3], "a row inside is left as it is");
+        let mut nan = [f64::NAN, 0.0];
+        e.clamp(&mut nan, 0.0);
+        assert!(nan[0].is_nan(), "a non-finite feature stays non-finite (the contact is then refused)");
     }
 }
