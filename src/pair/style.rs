@@ -288,6 +288,12 @@ impl PairStyle {
     /// Refuses atom types outside the table (checked before any kernel indexes with them).
     pub fn check_types(&self, type_: &[i32]) -> Result<()> {
         let n = self.table.as_ref().map_or(0, |t| t.ntypes());
+        // a branch-free pass (it vectorises) over every atom of every call; the search for the
+        // message only when it fails. t - 1 as u32 wraps for t < 1.
+        let bound = n.min(u32::MAX as usize) as u32;
+        if !type_.iter().fold(false, |bad, &t| bad | ((t as u32).wrapping_sub(1) >= bound)) {
+            return Ok(());
+        }
         match type_.iter().find(|&&t| t < 1 || t as usize > n) {
             Some(bad) => abi(format!("atom type {bad} outside 1..{n}")),
             None => Ok(()),
@@ -325,9 +331,9 @@ impl PairStyle {
             Some(l) => {
                 let trust = self.trust;
                 let (model, scratch) = (&l.model, &mut l.scratch);
-                // a per-contact model on one thread runs on the calling thread: the same work
-                // without handing it to the pool's thread and back every step
-                scratch.serial = model.meta.arch.message_passing == 0 && l.pool.as_ref().is_some_and(|p| p.current_num_threads() == 1);
+                // on one thread the model runs on the calling thread: the same work without
+                // handing it to the pool's thread and back every step
+                scratch.serial = l.pool.as_ref().is_some_and(|p| p.current_num_threads() == 1);
                 let serial = scratch.serial;
                 let mut run = || compute_learned(table, history, model, &trust, nprocs <= 1, scratch, call, out);
                 match &l.pool {
