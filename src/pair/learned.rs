@@ -100,6 +100,10 @@ pub struct LearnedScratch {
     /// Per type pair (i * (ntypes + 1) + j): outside the model's trained material ranges, so
     /// never a learned force (`super::ranges`; empty: none); set at init.
     pub untrusted_types: Vec<bool>,
+    /// The force of each contact of the call and whether it is learned, before accumulation;
+    /// with newton off, the counted listing of each (tag_i, tag_j) contact with a ghost.
+    finals: Vec<(ContactForces, bool)>,
+    twin_of: FxHashMap<(i32, i32), u32>,
 }
 
 /// The force one contact was given in a force call: F_ntot and F_t on i, the branch vector
@@ -218,7 +222,7 @@ pub unsafe fn compute_learned(
     let t0 = Instant::now();
     predict(model, scratch, call);
     stats.inference_seconds = t0.elapsed().as_secs_f64();
-    trust_and_accumulate(scratch, model, trust, call.atoms.nlocal, &call.step, out, &mut stats);
+    trust_and_accumulate(scratch, model, trust, call.atoms.nlocal, call.atoms.tag, single_rank, &call.step, out, &mut stats);
     scratch.applied_for = Some((call.list.build, call.atoms.nlocal, call.atoms.x.len()));
     stats
 }
@@ -291,14 +295,16 @@ fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall) {
 /// Phase 3: each contact takes its learned force unless it is untrusted (not eligible, a
 /// non-finite prediction, above the Coulomb bound, above `max_ratio` times the analytic force),
 /// then its force goes into LAMMPS's arrays.
-unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
+#[allow(clippy::too_many_arguments)]
+unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, nlocal: usize, tag: &[i32], single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let coarse = model.meta.is_coarse();
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
-    let LearnedScratch { contacts, batch, graph, applied, .. } = scratch;
+    let LearnedScratch { contacts, batch, graph, applied, finals, twin_of, .. } = scratch;
     let (batch, graph) = (&*batch, &*graph);
     applied.clear();
+    finals.clear();
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
             (false, _) => (f64::NAN, [f64::NAN; 3]),
@@ -310,8 +316,7 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
         let n = c.slot.counted as u64;
         if coarse {
             let (f, own) = coarse_force(c, fnl, ftl, learned, friction, trust, n, stats);
-            accumulate(c.i, c.j, nlocal, c.factor_lj, &f, &c.g.dx, step, out);
-            applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, dx: c.g.dx, rinv: c.g.rinv, learned: own });
+            finals.push((f, own));
             continue;
         }
         let mut trusted = true;
@@ -336,9 +341,36 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
             dev_n += 1;
             stats.shadow_max = stats.shadow_max.max(d);
         }
-        let f = if trusted { &learned } else { &c.analytic };
+        finals.push((if trusted { learned } else { c.analytic }, trusted));
+    }
+    // newton off on one rank lists a contact across a periodic boundary twice, from each of its
+    // atoms, with ghost coordinates that differ from the owned ones by round-off: the network
+    // (f32) can give the two listings forces an ulp apart, and then momentum is not conserved.
+    // The listing that does not count takes the mirrored force of the one that does.
+    if !step.newton_pair && single_rank {
+        twin_of.clear();
+        for (k, c) in contacts.iter().enumerate() {
+            if c.j >= nlocal && c.slot.counted {
+                twin_of.insert((tag[c.i], tag[c.j]), k as u32);
+            }
+        }
+        for (k, c) in contacts.iter().enumerate() {
+            if c.j < nlocal || c.slot.counted {
+                continue;
+            }
+            let Some(&t) = twin_of.get(&(tag[c.j], tag[c.i])) else { continue };
+            let twin = &contacts[t as usize];
+            // the same contact, not another periodic image of the pair
+            if len3(&add3(&twin.g.dx, &c.g.dx)) > 1e-9 * len3(&c.g.dx) {
+                continue;
+            }
+            let (f, own) = finals[t as usize];
+            finals[k] = (ContactForces { force: scale3(-1.0, &f.force), torque_i: f.torque_j, torque_j: f.torque_i, fn_total: f.fn_total, ft: scale3(-1.0, &f.ft) }, own);
+        }
+    }
+    for (c, (f, own)) in contacts.iter().zip(finals.iter()) {
         accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.g.dx, step, out);
-        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, dx: c.g.dx, rinv: c.g.rinv, learned: trusted });
+        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, dx: c.g.dx, rinv: c.g.rinv, learned: *own });
     }
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;
