@@ -70,6 +70,35 @@ pub(crate) unsafe fn pair_model<'m>(table: &'m TypePairTable, atoms: &AtomArrays
     Some((model, sep))
 }
 
+/// The list entry `jraw` of atom i, as both force loops read it: j, its special-bond weight,
+/// the analytic model of the pair and the separation; None when special bonds exclude the pair
+/// or its type pair has no model. `nall` is the length of the per-atom arrays (checked equal).
+///
+/// # Safety
+/// As [`pair_model`] for `i`.
+#[inline(always)]
+pub(crate) unsafe fn listed_pair<'m>(table: &'m TypePairTable, atoms: &AtomArrays, special_lj: &[f64; 4], nall: usize, i: usize, jraw: i32) -> Option<(usize, f64, &'m ContactModel, Separation)> {
+    let (j, factor_lj) = neighbor_entry(jraw, special_lj);
+    if factor_lj == 0.0 {
+        return None;
+    }
+    // One range check for all per-atom arrays of j (checked equal in length by the caller).
+    assert!(j < nall, "neighbour index {j} beyond nall {nall}");
+    let (model, sep) = pair_model(table, atoms, i, j)?;
+    Some((j, factor_lj, model, sep))
+}
+
+/// Forgets the history of a pair that does not touch (writing only where it is not zero, so
+/// that the storage of pairs that never touched stays untouched).
+#[inline(always)]
+pub(crate) fn clear_history(hist: &mut [f64]) {
+    for h in hist.iter_mut() {
+        if *h != 0.0 {
+            *h = 0.0;
+        }
+    }
+}
+
 /// The analytic force of the touching pair (i, j) with separation `sep`, advancing `history` (the
 /// model's [`ContactModel::history_len`] values) when `step.history_update`.
 ///
@@ -107,20 +136,10 @@ pub unsafe fn for_each_contact<'m>(table: &'m TypePairTable, history: &mut Conta
         let hrow = history.row_mut(ii);
         for (jj, &jraw) in list.neighbors(i).iter().enumerate() {
             stats.pairs += 1;
-            let (j, factor_lj) = neighbor_entry(jraw, &step.special_lj);
-            if factor_lj == 0.0 {
-                continue;
-            }
-            // One range check for all per-atom arrays of j (checked equal in length above).
-            assert!(j < nall, "neighbour index {j} beyond nall {nall}");
-            let Some((model, sep)) = pair_model(table, atoms, i, j) else { continue };
+            let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
             let hist = &mut hrow[jj * hlen..(jj + 1) * hlen];
             if !sep.touching() {
-                for h in hist.iter_mut() {
-                    if *h != 0.0 {
-                        *h = 0.0;
-                    }
-                }
+                clear_history(hist);
                 continue;
             }
             let counted = counted(atoms, step.newton_pair, i, j);

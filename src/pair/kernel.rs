@@ -13,8 +13,8 @@
 //! flight at every mispredicted branch).
 
 use super::accumulate::accumulate;
-use super::atoms::{assert_equal_lengths, neighbor_entry, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{counted, pair_model, StepStats};
+use super::atoms::{assert_equal_lengths, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
+use super::contacts::{clear_history, counted, listed_pair, StepStats};
 use super::table::TypePairTable;
 use crate::contact::{contact_geometry, normal_part, tangential_part, ContactGeometry, ContactModel, Separation};
 use crate::history::ContactHistory;
@@ -90,20 +90,10 @@ pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHisto
         };
         for (jj, &jraw) in neighbors.iter().enumerate() {
             stats.pairs += 1;
-            let (j, factor_lj) = neighbor_entry(jraw, &step.special_lj);
-            if factor_lj == 0.0 {
-                continue;
-            }
-            // One range check for all per-atom arrays of j (checked equal in length above).
-            assert!(j < nall, "neighbour index {j} beyond nall {nall}");
-            let Some((model, sep)) = pair_model(table, atoms, i, j) else { continue };
+            let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
             let hist = h0 + jj * hlen;
             if !sep.touching() {
-                for h in values[hist..hist + hlen].iter_mut() {
-                    if *h != 0.0 {
-                        *h = 0.0;
-                    }
-                }
+                clear_history(&mut values[hist..hist + hlen]);
                 continue;
             }
             stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
