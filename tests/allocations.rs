@@ -148,6 +148,23 @@ fn analytic_style() -> PairStyle {
 
 /// One test, so that no other test's threads (a pool's workers ending, say) allocate while a
 /// call is counted; every pair style lives to the end.
+/// The analytic style with the model at `path` on `threads` inference threads and envelope
+/// margin 0 (so that the approaching contacts of the lattice fall back), initialised.
+fn learned_style(path: &std::path::Path, threads: usize) -> PairStyle {
+    let mut style = analytic_style();
+    style.load_model(path).unwrap();
+    style.set_option("threads", threads as f64).unwrap();
+    style.set_option("margin", 0.0).unwrap();
+    style.init(false).unwrap();
+    style
+}
+
+/// Whose allocations a call is charged with: on one thread the model runs on the calling
+/// thread; on two, on the pool's threads too.
+fn counted_for(threads: usize) -> Counted {
+    if threads == 1 { Counted::Caller } else { Counted::All }
+}
+
 #[test]
 fn steady_force_calls_allocate_nothing() {
     let mut styles = Vec::new();
@@ -171,14 +188,8 @@ fn steady_force_calls_allocate_nothing() {
     for threads in [1, 2] {
         let path = dir.join("m0_f32.gnn");
         per_contact_model(&path, "f32");
-        let mut style = analytic_style();
-        style.load_model(&path).unwrap();
-        style.set_option("threads", threads as f64).unwrap();
-        style.set_option("margin", 0.0).unwrap();
-        style.init(false).unwrap();
-        // on one thread the model runs on the calling thread; on two, on the pool's threads
-        let counted = if threads == 1 { Counted::Caller } else { Counted::All };
-        let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted);
+        let mut style = learned_style(&path, threads);
+        let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted_for(threads));
         assert!(contacts > 1024, "more contacts than one chunk: {contacts}");
         assert!(fallback > 0 && fallback < contacts, "some contacts fall back, not all: {fallback} of {contacts}");
         assert!(counts[0] > 0, "{threads} threads: the first call sizes the buffers: {counts:?}");
@@ -192,13 +203,8 @@ fn steady_force_calls_allocate_nothing() {
         for threads in [1, 2] {
             let path = dir.join(format!("m{m}_f32.gnn"));
             model_with_message_passing(&path, "f32", m);
-            let mut style = analytic_style();
-            style.load_model(&path).unwrap();
-            style.set_option("threads", threads as f64).unwrap();
-            style.set_option("margin", 0.0).unwrap();
-            style.init(false).unwrap();
-            let counted = if threads == 1 { Counted::Caller } else { Counted::All };
-            let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted);
+            let mut style = learned_style(&path, threads);
+            let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted_for(threads));
             assert!(fallback > 0 && fallback < contacts, "M = {m}: some contacts fall back, not all: {fallback} of {contacts}");
             assert!(counts[0] > 0, "M = {m}, {threads} threads: the first call sizes the buffers: {counts:?}");
             assert!(counts[1..].iter().all(|&c| c == 0), "M = {m}, {threads} threads: allocations per force call after the first: {counts:?}");

@@ -318,6 +318,15 @@ fn model_files_are_written_with_the_mode_of_ordinary_files() {
     assert!(left.is_empty(), "no temporary file left: {left:?}");
 }
 
+/// Five lattice graphs (seeds `seed0`..) and all of them as one graph of more than one chunk of
+/// the network (1024 rows).
+fn lattice_graphs_and_batch(seed0: u64) -> (Vec<Graph>, Graph) {
+    let graphs: Vec<Graph> = (0..5).map(|s| lattice_graph(seed0 + s)).collect();
+    let big = lammps_gnn::model::graph::batch(&graphs.iter().collect::<Vec<_>>());
+    assert!(big.edge_i.len() > 1024, "{} contacts: more than one chunk", big.edge_i.len());
+    (graphs, big)
+}
+
 #[test]
 fn the_per_contact_batch_gives_the_forces_of_the_graph_prediction() {
     // pair gnn runs a per-contact model on a batch filled contact by contact (normalised as it
@@ -325,11 +334,8 @@ fn the_per_contact_batch_gives_the_forces_of_the_graph_prediction() {
     // same contacts, bit for bit, in both element types, serial or parallel, over several
     // chunks of the network and after a larger call (stale buffer contents must not leak in)
     use lammps_gnn::model::batch::ContactBatch;
-    use lammps_gnn::model::graph::batch;
     let dir = scratch("model_file_batch");
-    let graphs: Vec<Graph> = (0..5).map(|s| lattice_graph(20 + s)).collect();
-    let big = batch(&graphs.iter().collect::<Vec<_>>());
-    assert!(big.edge_i.len() > 1024, "{} contacts: more than one chunk", big.edge_i.len());
+    let (graphs, big) = lattice_graphs_and_batch(20);
     for dtype in ["f64", "f32"] {
         let model = Model::load(&saved(&dir, 0, dtype)).unwrap();
         let mut b = ContactBatch::default();
@@ -358,12 +364,9 @@ fn the_graph_batch_gives_the_forces_of_the_receptive_field_prediction() {
     // update and the decoder on those alone; its forces must be those of Model::predict_needed
     // bit for bit: both element types, M = 1 to 3, serial or parallel, over several chunks of
     // the network, with senders, after larger calls (stale buffer contents must not leak in)
-    use lammps_gnn::model::graph::batch;
     use lammps_gnn::model::graph_batch::GraphBatch;
     let dir = scratch("model_file_graph_batch");
-    let graphs: Vec<Graph> = (0..5).map(|s| lattice_graph(40 + s)).collect();
-    let big = batch(&graphs.iter().collect::<Vec<_>>());
-    assert!(big.edge_i.len() > 1024, "{} contacts: more than one chunk", big.edge_i.len());
+    let (graphs, big) = lattice_graphs_and_batch(40);
     // half of the edges of the big graph send no messages (a contact listed twice)
     let mut sent = big.clone();
     let mut u = uniform(99);
