@@ -26,6 +26,7 @@
 use super::accumulate::accumulate;
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{for_each_contact, ListSlot, StepStats};
+use super::ranges::TypePairMask;
 use super::table::TypePairTable;
 use crate::contact::vec3::*;
 use crate::contact::{ContactForces, ContactGeometry};
@@ -97,9 +98,9 @@ pub struct LearnedScratch {
     /// nlocal, nall) of that call: what `single()` reports ([`LearnedScratch::applied`]).
     applied: Vec<Applied>,
     applied_for: Option<(i64, usize, usize)>,
-    /// Per type pair (i * (ntypes + 1) + j): outside the model's trained material ranges, so
-    /// never a learned force (`super::ranges`; empty: none); set at init.
-    pub untrusted_types: Vec<bool>,
+    /// The type pairs outside the model's trained material ranges, so never a learned force
+    /// (`super::ranges`); set at init.
+    pub untrusted_types: TypePairMask,
     /// The force of each contact of the call and whether it is learned, before accumulation;
     /// with newton off, the counted listing of each (tag_i, tag_j) contact with a ghost.
     finals: Vec<(ContactForces, bool)>,
@@ -242,7 +243,6 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
     let nf = n_edge_features(friction);
     let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, .. } = scratch;
     let untrusted_types = &*untrusted_types;
-    let stride = (untrusted_types.len() as f64).sqrt() as usize;
     let type_ = call.atoms.type_;
     contacts.clear();
     batch.clear();
@@ -260,7 +260,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         let mut raw = [0.0; 6];
         let raw = &mut raw[..nf];
         let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
-        let material_ok = untrusted_types.is_empty() || !untrusted_types[type_[c.i] as usize * stride + type_[c.j] as usize];
+        let material_ok = !untrusted_types.contains(type_[c.i] as usize, type_[c.j] as usize);
         let inside = material_ok && model.envelope.contains(ArrayView1::from(&raw[..]), trust.margin) && raw[EDGE_DELTA_OVER_R] >= floor;
         // a coarse model's contact outside the envelope takes the force of its nearest point
         let clamped = coarse && !inside;

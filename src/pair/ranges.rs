@@ -53,14 +53,35 @@ pub fn outside_trained_ranges(table: &TypePairTable, ranges: &BTreeMap<String, [
     out
 }
 
-/// Per type pair (index i * (ntypes + 1) + j, both orders): whether it is outside.
-pub fn untrusted_type_pairs(ntypes: usize, outside: &[(usize, usize, Vec<String>)]) -> Vec<bool> {
-    let mut v = vec![false; (ntypes + 1) * (ntypes + 1)];
-    for &(i, j, _) in outside {
-        v[i * (ntypes + 1) + j] = true;
-        v[j * (ntypes + 1) + i] = true;
+/// The type pairs (both orders) that never take a learned force; empty by default (none).
+#[derive(Clone, Debug, Default)]
+pub struct TypePairMask {
+    /// ntypes + 1 (types are 1-based), and one flag per (i, j) at i * side + j.
+    side: usize,
+    outside: Vec<bool>,
+}
+
+impl TypePairMask {
+    /// The mask of the pairs in `outside` (from [`outside_trained_ranges`]); no storage when
+    /// there are none.
+    pub fn new(ntypes: usize, outside: &[(usize, usize, Vec<String>)]) -> TypePairMask {
+        if outside.is_empty() {
+            return TypePairMask::default();
+        }
+        let side = ntypes + 1;
+        let mut v = vec![false; side * side];
+        for &(i, j, _) in outside {
+            v[i * side + j] = true;
+            v[j * side + i] = true;
+        }
+        TypePairMask { side, outside: v }
     }
-    v
+
+    /// Whether types (i, j) are outside (1-based).
+    #[inline(always)]
+    pub fn contains(&self, i: usize, j: usize) -> bool {
+        !self.outside.is_empty() && self.outside[i * self.side + j]
+    }
 }
 
 /// The warning text, or None when every pair is inside.
@@ -97,8 +118,9 @@ mod tests {
         assert_eq!(out.len(), 1, "{out:?}");
         assert_eq!((out[0].0, out[0].1), (2, 2));
         assert_eq!(out[0].2, vec!["e = 0.9 (trained 0.5 to 0.5)".to_string()], "mu 0.3 lies inside [0.1, 0.5]");
-        let u = untrusted_type_pairs(2, &out);
-        assert!(u[2 * 3 + 2] && !u[3 + 1] && !u[3 + 2] && !u[2 * 3 + 1]);
+        let u = TypePairMask::new(2, &out);
+        assert!(u.contains(2, 2) && !u.contains(1, 1) && !u.contains(1, 2) && !u.contains(2, 1));
+        assert!(!TypePairMask::new(2, &[]).contains(2, 2));
         let msg = describe(&out, false).unwrap();
         assert!(msg.contains("2-2: e = 0.9 (trained 0.5 to 0.5)") && msg.contains("fall back"), "{msg}");
         // no ranges recorded (a file written before they were): nothing is compared

@@ -114,7 +114,7 @@ impl PairStyle {
             // type pairs whose material lies outside the model's trained ranges never take a
             // learned force (`super::ranges`)
             let outside = ranges::outside_trained_ranges(table, &l.model.meta.trained_ranges);
-            l.scratch.untrusted_types = ranges::untrusted_type_pairs(table.ntypes(), &outside);
+            l.scratch.untrusted_types = ranges::TypePairMask::new(table.ntypes(), &outside);
             l.outside_ranges = ranges::describe(&outside, l.model.meta.is_coarse());
         }
         let len = table.history_len();

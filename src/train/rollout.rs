@@ -270,12 +270,8 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
     let force = Tensor::zeros(nn3, (Kind::Double, x.device())).index_add(0, &pi, &fvec).index_add(0, &pj, &(-&fvec));
     let comp = |a: i64, c: i64| dx.select(1, a).unsqueeze(1) * fvec.select(1, c).unsqueeze(1);
     let per_pair = Tensor::cat(&[comp(0, 0), comp(1, 1), comp(2, 2), comp(0, 1), comp(0, 2), comp(1, 2)], 1);
-    let virial = Tensor::zeros([b.samples, 6], (Kind::Double, x.device())).index_add(0, &sel_sample(b, &touch), &per_pair);
+    let virial = Tensor::zeros([b.samples, 6], (Kind::Double, x.device())).index_add(0, &b.sample.index_select(0, &touch), &per_pair);
     (force, torque, virial)
-}
-
-fn sel_sample(b: &RolloutBatch, touch: &Tensor) -> Tensor {
-    b.sample.index_select(0, touch)
 }
 
 /// Predicted positions of the K steps, [N,3] each.
