@@ -82,16 +82,21 @@ def curve_deviation(ref: np.ndarray, test: np.ndarray) -> dict:
             "coordination_max_abs": float(np.max(np.abs(t[:, 5] - r[:, 5]))), "finite": s["finite"]}
 
 
+def last_positions(fr) -> tuple[np.ndarray, float]:
+    """Unwrapped positions of the last frame of per-atom dump frames `fr` (rows sorted by id),
+    and the mean diameter."""
+    c = fr.columns
+    L = fr.box_hi[-1] - fr.box_lo[-1]
+    pos = np.stack([c[k][-1] + c[i][-1] * L[n] for n, (k, i) in enumerate([("x", "ix"), ("y", "iy"), ("z", "iz")])], axis=-1)
+    return pos, float(2 * c["radius"][-1].mean())
+
+
 def final_positions(d: Path, tag: str) -> tuple[np.ndarray, float]:
     """Unwrapped positions of the last snapshot of a recorded run (rows sorted by id), and the
     mean diameter."""
     from .dumps import read_atoms, read_columns_file
 
-    fr = read_atoms(d / f"{tag}.atoms.dump", read_columns_file(d / f"{tag}.columns")["atoms"])
-    c = fr.columns
-    L = fr.box_hi[-1] - fr.box_lo[-1]
-    pos = np.stack([c[k][-1] + c[i][-1] * L[n] for n, (k, i) in enumerate([("x", "ix"), ("y", "iy"), ("z", "iz")])], axis=-1)
-    return pos, float(2 * c["radius"][-1].mean())
+    return last_positions(read_atoms(d / f"{tag}.atoms.dump", read_columns_file(d / f"{tag}.columns")["atoms"]))
 
 
 def make_packings(out: Path, n: int, factors: list[int], seed: int = SEED) -> dict[int, Path]:

@@ -74,10 +74,15 @@ MODELS = ("hertz_cr", "hooke_lh")
 DIM_DEFAULTS = {"phi0": (0.15, 0.3), "phistart": (0.5, 0.75), "phimax": (0.74, 0.9)}
 
 
-def rayleigh_timestep(p: dict) -> float:
-    """The decks' timestep: 0.1 of the Rayleigh time of the smallest particle [s]."""
+def rayleigh_time(p: dict) -> float:
+    """The Rayleigh time T_R of the smallest particle, as compress.in computes it [s]."""
     g = p["E"] / (2 * (1 + p["nu"]))
-    return 0.1 * math.pi * p["rmin"] * math.sqrt(p["density"] / g) / (0.1631 * p["nu"] + 0.8766)
+    return math.pi * p["rmin"] * math.sqrt(p["density"] / g) / (0.1631 * p["nu"] + 0.8766)
+
+
+def rayleigh_timestep(p: dict) -> float:
+    """The decks' default timestep (dtfrac 0.1): 0.1 T_R of the smallest particle [s]."""
+    return 0.1 * rayleigh_time(p)
 
 
 def compression_steps(p: dict) -> int:

@@ -38,18 +38,15 @@ import numpy as np
 
 from .cli import ArgError, Once, backstop, input_file, number, output_folder, path, whole
 from .procs import run_lmp
+from .report import last_positions
+from .sweep import rayleigh_time
+from .validate import series
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "uniaxial"
 GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
 MATERIAL = {"model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500}
 RATE = 1.0
-
-
-def rayleigh_time(rmin: float) -> float:
-    """T_R of the smallest particle, as compress.in computes it [s]."""
-    g = MATERIAL["E"] / (2 * (1 + MATERIAL["nu"]))
-    return math.pi * rmin * math.sqrt(MATERIAL["density"] / g) / (0.1631 * MATERIAL["nu"] + 0.8766)
 
 
 def ladder(text: str) -> list[float]:
@@ -67,10 +64,6 @@ def describe(model: Path) -> dict:
     if r.returncode != 0:
         raise ArgError(f"--models {model}: {r.stderr.strip()}")
     return json.loads(r.stdout)
-
-
-def series(p: Path) -> np.ndarray:
-    return np.loadtxt(p, comments="#", ndmin=2)
 
 
 def curve_errors(ref: np.ndarray, test: np.ndarray) -> dict:
@@ -96,9 +89,7 @@ def end_state(d: Path, tag: str) -> tuple[np.ndarray, np.ndarray, float, dict]:
 
     cols = read_columns_file(d / f"{tag}.columns")
     fr = read_atoms(d / f"{tag}.atoms.dump", cols["atoms"])
-    c = fr.columns
-    L = fr.box_hi[-1] - fr.box_lo[-1]
-    pos = np.stack([c[k][-1] + c[i][-1] * L[n] for n, (k, i) in enumerate([("x", "ix"), ("y", "iy"), ("z", "iz")])], axis=-1)
+    pos, diam = last_positions(fr)
     loc = read_local(d / f"{tag}.contacts.dump", len(cols["contacts"]))
     rows = loc.rows[loc.offsets[-2]:loc.offsets[-1]]
     names = cols["contacts"]
@@ -111,7 +102,7 @@ def end_state(d: Path, tag: str) -> tuple[np.ndarray, np.ndarray, float, dict]:
     np.maximum.at(pmax, jj, fn)
     pmax[np.isinf(pmax)] = np.nan
     npm = pmax / fn.mean() if len(fn) else pmax
-    return pos, npm, float(2 * c["radius"][-1].mean()), {"contacts": int(len(fn))}
+    return pos, npm, diam, {"contacts": int(len(fn))}
 
 
 def run_style(d: Path, log: str, vars_: dict) -> dict:
@@ -148,7 +139,7 @@ def main(argv=None) -> int:
         raise ArgError(f"{GNN_TRAIN} missing (it describes the models): run scripts/setup.sh")
     out = output_folder("--out", a.out.resolve())
     t_start = time.perf_counter()
-    tr = rayleigh_time(a.rmin)
+    tr = rayleigh_time({**MATERIAL, "rmin": a.rmin})
     styles = []  # (name, dtfrac, extra vars, model)
     for f in a.ladder:
         styles.append((f"granular {f:g} T_R", f, {"pstyle": "granular"}, None))
@@ -186,10 +177,12 @@ def main(argv=None) -> int:
     for name, frac, extra, _ in styles:
         recs[name] = rec_run(name, frac, extra)
     frac = max(a.ladder)
+    at = len(a.ladder)  # after the ladder's rows, in increasing order
     while recs[f"granular {frac:g} T_R"][1]["ok"] and frac < 64:
         frac *= 2
         name = f"granular {frac:g} T_R"
-        styles.insert(len(a.ladder) + (0.1 not in a.ladder), (name, frac, {"pstyle": "granular"}, None))
+        styles.insert(at, (name, frac, {"pstyle": "granular"}, None))
+        at += 1
         recs[name] = rec_run(name, frac, {"pstyle": "granular"})
     print(f"timestep_report: recorded runs done ({time.perf_counter() - t_start:.0f} s)", flush=True)
 
