@@ -167,6 +167,10 @@ fn counted_for(threads: usize) -> Counted {
 
 #[test]
 fn steady_force_calls_allocate_nothing() {
+    // a model's pool follows OMP_NUM_THREADS until the threads keyword says otherwise; a pool
+    // replaced after load must not leave threads ending during the counted calls
+    // SAFETY: set before this test's (the binary's only test) threads start.
+    unsafe { std::env::set_var("OMP_NUM_THREADS", "3") };
     let mut styles = Vec::new();
 
     // pair gnn none

@@ -21,7 +21,11 @@ struct Learned {
     model: Model,
     /// The analytic model its training data came from (`meta.analytic`, parsed).
     training: ContactSpec,
-    pool: Option<rayon::ThreadPool>,
+    /// Threads the network runs on: OMP_NUM_THREADS at load, then the `threads` keyword.
+    threads: Threads,
+    /// The pool built for `threads` at init, and the request it was built for (built there, not
+    /// at each keyword, so that no replaced pool's threads are still ending during a run).
+    pool: Option<(Threads, Option<rayon::ThreadPool>)>,
     scratch: LearnedScratch,
     /// The warning of the type pairs outside the trained ranges, made at init.
     outside_ranges: Option<String>,
@@ -116,6 +120,9 @@ impl PairStyle {
             let outside = ranges::outside_trained_ranges(table, &l.model.meta.trained_ranges);
             l.scratch.untrusted_types = ranges::TypePairMask::new(table.ntypes(), &outside);
             l.outside_ranges = ranges::describe(&outside, l.model.meta.is_coarse());
+            if l.pool.as_ref().is_none_or(|(built_for, _)| *built_for != l.threads) {
+                l.pool = Some((l.threads, pool(l.threads)?));
+            }
         }
         let len = table.history_len();
         if len != self.history.len_per_contact() {
@@ -175,7 +182,7 @@ impl PairStyle {
             msg: format!("the model's analytic model '{}' is not valid: {e}", model.meta.analytic),
         })?;
         let threads = std::env::var("OMP_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1);
-        self.learned = Some(Learned { model, training, pool: pool(threads)?, scratch: LearnedScratch::default(), outside_ranges: None });
+        self.learned = Some(Learned { model, training, threads, pool: None, scratch: LearnedScratch::default(), outside_ranges: None });
         Ok(())
     }
 
@@ -240,8 +247,9 @@ impl PairStyle {
         let mut threads = None;
         options::apply(o, value, &mut self.trust, &mut self.settings, &mut threads)?;
         if o.name == "threads" {
-            let p = pool(threads)?;
-            self.learned.as_mut().expect("threads needs a model (options::lookup)").pool = p;
+            self.learned.as_mut().expect("threads needs a model (options::lookup)").threads = threads;
+            // the pool is built for the new count at the next init
+            self.initialized = false;
         }
         Ok(())
     }
@@ -333,10 +341,11 @@ impl PairStyle {
                 let (model, scratch) = (&l.model, &mut l.scratch);
                 // on one thread the model runs on the calling thread: the same work without
                 // handing it to the pool's thread and back every step
-                scratch.serial = l.pool.as_ref().is_some_and(|p| p.current_num_threads() == 1);
+                let pool = l.pool.as_ref().and_then(|(_, p)| p.as_ref());
+                scratch.serial = pool.is_some_and(|p| p.current_num_threads() == 1);
                 let serial = scratch.serial;
                 let mut run = || compute_learned(table, history, model, &trust, nprocs <= 1, scratch, call, out);
-                match &l.pool {
+                match pool {
                     Some(_) if serial => run(),
                     // the calling thread waits inside install, so LAMMPS's arrays stay valid
                     Some(p) => {
