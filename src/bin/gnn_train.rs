@@ -103,8 +103,11 @@ const COMMANDS: &[Cmd] = &[
     },
     Cmd {
         name: "describe",
-        help: "what a model needs and knows, as JSON: dimension, units, timestep and coarse stride, features and their trained ranges, material and scene ranges, fallback law, test figures",
-        opts: &[opt("--model", "MODEL.gnn", Kind::File, true, "model file")],
+        help: "what a model needs and knows, as JSON: dimension, units, timestep and coarse stride, features and their trained ranges, material and scene ranges, fallback law, training configuration, test figures",
+        opts: &[
+            opt("--model", "MODEL.gnn", Kind::File, true, "model file"),
+            opt("--card", "CARD.json", Kind::NewFile, false, "also write it as the model's card (the file named without its folder), atomically"),
+        ],
     },
     Cmd {
         name: "bench",
@@ -498,7 +501,16 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
         "describe" => {
             let path = PathBuf::from(need(args, "--model")?);
             let model = Model::load(&path).map_err(|e| e.to_string())?;
-            println!("{}", serde_json::to_string_pretty(&describe(&path, &model)).unwrap());
+            let d = describe(&path, &model)?;
+            if let Some(card) = arg(args, "--card") {
+                // a card travels with its model: the file by name, not by this machine's path
+                let mut c = d.clone();
+                c["file"] = serde_json::json!(path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned()));
+                write_text_atomic(Path::new(&card), &(serde_json::to_string_pretty(&c).unwrap() + "\n"))?;
+            }
+            // a closed pipe (describe | head) ends the output, not the program with a panic
+            use std::io::Write;
+            let _ = writeln!(std::io::stdout().lock(), "{}", serde_json::to_string_pretty(&d).unwrap());
             Ok(())
         }
         "bench" => {
@@ -517,17 +529,38 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
     }
 }
 
-/// The JSON of `gnn-train describe`.
-fn describe(path: &Path, model: &Model) -> serde_json::Value {
+/// Writes `text` to `path` through `path.partial`, synced and renamed: never half a file.
+fn write_text_atomic(path: &Path, text: &str) -> Result<(), String> {
+    use std::io::Write;
+    let tmp = path.with_extension("partial");
+    std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(text.as_bytes())?;
+            f.sync_all()
+        })
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            format!("{}: cannot write: {e}", path.display())
+        })
+}
+
+/// The JSON of `gnn-train describe` (with the sha256 of the model file's bytes, which ties a
+/// card to its model).
+fn describe(path: &Path, model: &Model) -> Result<serde_json::Value, String> {
     use serde_json::json;
+    use sha2::{Digest, Sha256};
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let file_sha256: String = Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
     let m = &model.meta;
     let ranges = |names: &[String], min: &ndarray::Array1<f64>, max: &ndarray::Array1<f64>| -> serde_json::Map<String, serde_json::Value> {
         names.iter().enumerate().map(|(k, n)| (n.clone(), json!([min[k], max[k]]))).collect()
     };
     let (dt_min, dt_max) = m.rollout.map_or((m.dt, m.dt), |r| (r.dt_min, r.dt_max));
     let tests: serde_json::Map<String, serde_json::Value> = m.metrics.iter().filter(|(k, _)| k.starts_with("test_") || k.starts_with("val_")).map(|(k, v)| (k.clone(), json!(v))).collect();
-    json!({
+    Ok(json!({
         "file": path.display().to_string(),
+        "model_file_sha256": file_sha256,
         "dimension": m.dim,
         "units": m.units,
         "dtype": m.dtype,
@@ -552,8 +585,9 @@ fn describe(path: &Path, model: &Model) -> serde_json::Value {
         "input_noise": m.noise,
         "dataset_manifest_sha256": m.dataset_manifest_sha256,
         "code_version": m.code_version,
+        "training_config": m.train_config,
         "figures": tests,
-    })
+    }))
 }
 
 fn main() {
