@@ -26,7 +26,7 @@ root = Path(__file__).resolve().parents[2]
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--model", default=str(root / "lammps-inputs/models/m0.gnn"))
 ap.add_argument("--settle", type=int, default=40000)
-ap.add_argument("--compress", type=int, default=8000)
+ap.add_argument("--compress", type=int, default=20000)
 ap.add_argument("--plugin", default=str(root / "build/plugin/gnnplugin.so"))
 a = ap.parse_args()
 for what, path in (("plugin", a.plugin), ("model", a.model)):

@@ -54,7 +54,7 @@ pub fn run_lammps_ranks(ranks: usize, dir: &Path, deck: &Path, vars: &[(&str, &s
     for (k, v) in vars {
         cmd.arg("-var").arg(k).arg(v);
     }
-    cmd.env("LAMMPS_PLUGIN_PATH", plugin_dir()).env("OMP_NUM_THREADS", "1");
+    cmd.env("LAMMPS_PLUGIN_PATH", plugin_dir()).env("OMP_NUM_THREADS", "1").env("GNN_ROOT", root());
     let out = cmd.output().expect("lmp runs");
     let mut output = String::from_utf8_lossy(&out.stdout).into_owned();
     output.push_str(&String::from_utf8_lossy(&out.stderr));
