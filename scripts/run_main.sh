@@ -104,7 +104,7 @@ if [ "$mode" = retrain ]; then
   data="$root/build/datasets/default"
   phase $n "the default training data set (scripts/generate, resumable)" 200
   "$root/scripts/generate" "$root/lammps-inputs/sweeps/default.toml" --out "$data"
-  phase $n "the shipped models retrained on it (build/models)" 180
+  phase $n "the shipped models retrained on it (build/models: m0 about 150 s, default about 660 s)" 840
   mkdir -p "$root/build/models"
   for card in "$shipped"/*.card.json; do
     m="$(basename "$card" .card.json)"
