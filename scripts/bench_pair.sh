@@ -3,7 +3,7 @@
 # interleaved, several runs each. Prints the pair time per atom-step of each (median) and
 # their ratio. Timings are only compared within one invocation (same machine, same load).
 #
-#   scripts/bench_pair.sh [--runs N] [--steps N] [--model hertz_cr|hertz_tsuji|hooke_mv|all]
+#   scripts/bench_pair.sh [--runs N] [--steps N] [--model hertz_cr|hertz_tsuji|hooke_mv|hertz_roll|all]
 #                         [--dim 3|2] [--ncell N] [--threads N]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -30,9 +30,13 @@ C11[hertz_cr]="hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential m
 C22[hertz_cr]="hertz/material 2e7 0.6 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4"
 C11[hertz_tsuji]="hertz/material 1e7 0.5 0.3 damping tsuji tangential mindlin NULL 1.0 0.5"
 C22[hertz_tsuji]="hertz/material 2e7 0.6 0.25 damping tsuji tangential mindlin NULL 1.0 0.4"
+# hertz_cr with rolling resistance and twisting (rolling sds k_roll gamma_roll mu_roll; twisting
+# marshall takes the tangential model's coefficients)
+C11[hertz_roll]="${C11[hertz_cr]} rolling sds 1e3 50 0.1 twisting marshall"
+C22[hertz_roll]="${C22[hertz_cr]} rolling sds 2e3 60 0.15 twisting marshall"
 C11[hooke_mv]="hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5"
 C22[hooke_mv]="hooke 400 1.2e4 damping mass_velocity tangential linear_history 110 0.5 0.4"
-if [ "$model" = all ]; then models="hertz_cr hertz_tsuji hooke_mv"; else models="$model"; fi
+if [ "$model" = all ]; then models="hertz_cr hertz_tsuji hooke_mv hertz_roll"; else models="$model"; fi
 
 for m in $models; do
   [ -n "${C11[$m]:-}" ] || { echo "bench_pair: unknown model $m" >&2; exit 2; }
