@@ -33,7 +33,23 @@ fn mix_slot(slot: Slot, a: &SubModelSpec, b: &SubModelSpec) -> SubModelSpec {
 }
 
 /// Mixes the specs of types `itype` (`a`) and `jtype` (`b`).
+///
+/// A classic law mixes only with the same law (kind and coefficients), which the pair then
+/// takes: the classic pair styles have one set of coefficients, and no rule of theirs says how
+/// two would combine.
 pub fn mix_specs(itype: usize, jtype: usize, a: &ContactSpec, b: &ContactSpec) -> Result<ContactSpec> {
+    if a.classic.is_some() || b.classic.is_some() {
+        if a.classic.as_ref().map(|c| c.resolve()) == b.classic.as_ref().map(|c| c.resolve()) {
+            return Ok(ContactSpec { mixed: true, ..a.clone() });
+        }
+        let name = |s: &ContactSpec| s.classic.as_ref().map_or_else(|| "a pair granular model".to_string(), |c| format!("'{}'", c.to_args()));
+        return Err(GnnError::Mixing(format!(
+            "types {itype} and {jtype} have different laws ({} vs {}); a classic law mixes only with the same law: \
+             set pair_coeff {itype} {jtype} explicitly",
+            name(a),
+            name(b)
+        )));
+    }
     for slot in Slot::ALL {
         let (sa, sb) = (a.slot(slot), b.slot(slot));
         if sa.name != sb.name {
@@ -58,5 +74,6 @@ pub fn mix_specs(itype: usize, jtype: usize, a: &ContactSpec, b: &ContactSpec) -
             (x, y) => x.or(y),
         },
         mixed: true,
+        classic: None,
     })
 }

@@ -2,7 +2,10 @@
 //!
 //! A contact model is a set of slots (normal, damping, tangential, rolling, twisting), each
 //! filled by a named sub-model with LAMMPS's keywords. [`evaluate`] computes one contact.
+//! A model may instead be one of the classic laws of LAMMPS's `gran/*` pair styles
+//! ([`classic`]), which [`evaluate_pair`] computes in their own arithmetic.
 
+pub mod classic;
 pub mod damping;
 pub mod geometry;
 pub mod mixing;
@@ -44,6 +47,18 @@ pub struct ContactForces {
 pub fn evaluate(model: &ContactModel, g: &ContactGeometry, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
     let (damp_prefactor, fntot) = normal_part(model, g);
     tangential_part(model, g, damp_prefactor, fntot, history, history_update, dt)
+}
+
+/// The force and torques of a touching pair with state `s`, separation `sep` and geometry `g`
+/// (of `s` and `sep`): the classic law's ([`classic::ClassicLaw::contact`]) for a classic
+/// model, else [`evaluate`]'s.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_pair(model: &ContactModel, s: &PairState, sep: &Separation, g: &ContactGeometry, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
+    match &model.classic {
+        Some(law) => law.contact(s, sep, history, history_update, dt),
+        None => evaluate(model, g, history, history_update, dt),
+    }
 }
 
 /// The first part of [`evaluate`]: the damping coefficient eta_n and the total normal force

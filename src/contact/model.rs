@@ -1,6 +1,7 @@
 //! A resolved contact model of one type pair: one sub-model per slot, ready to evaluate, built
 //! by the rows of [`super::registry::SUB_MODELS`] that the spec names.
 
+use super::classic::ClassicLaw;
 use super::damping::DampingModel;
 use super::geometry::GeometryNeeds;
 use super::normal::NormalModel;
@@ -25,6 +26,10 @@ pub struct ContactModel {
     pub geometry: GeometryNeeds,
     /// History values per contact, summed over the slots' rows.
     history_len: usize,
+    /// A classic law (`classic/hooke` ...), which then computes the forces in its own
+    /// arithmetic ([`ClassicLaw::contact`]); the slots hold its nearest pair granular model, for
+    /// what reads them (stable timestep, force scale, friction coefficient).
+    pub classic: Option<ClassicLaw>,
 }
 
 /// The row of the sub-model that `spec` names in `slot`.
@@ -65,6 +70,7 @@ impl ContactModel {
             limit_damping: spec.limit_damping,
             geometry,
             history_len: rows.iter().map(|r| r.history_len).sum(),
+            classic: spec.classic.as_ref().map(|c| c.resolve()),
         })
     }
 

@@ -2,7 +2,12 @@
 //! [rolling ...] [twisting ...] [limit_damping] [cutoff X]`, the syntax of LAMMPS
 //! `pair granular`. The sub-models, their coefficients and their range checks are the rows of
 //! [`super::registry::SUB_MODELS`]; each coefficient is checked where it is read.
+//!
+//! A line may instead name a whole classic law, `classic/hooke`, `classic/hooke/history` or
+//! `classic/hertz/history` with the arguments of LAMMPS's `gran/*` pair styles
+//! ([`super::classic`]).
 
+use super::classic::{self, parse_classic, ClassicKind};
 use super::registry::{is_unsupported, keywords, lookup, nullable_coefficients};
 use super::spec::{Coeff, ContactSpec, Slot, SubModelSpec};
 use crate::error::{coeff_err, Result};
@@ -61,7 +66,10 @@ fn none_spec() -> SubModelSpec {
 /// Parses the arguments of a pair_coeff line after the two type ranges.
 pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
     if args.is_empty() {
-        return coeff_err(format!("missing normal model (valid: {})", keywords(Slot::Normal)));
+        return coeff_err(format!("missing normal model (valid: {}; or a classic law: {})", keywords(Slot::Normal), classic::keywords()));
+    }
+    if let Some(kind) = ClassicKind::from_keyword(args[0]) {
+        return parse_classic_line(kind, args);
     }
     let mut iarg = 0;
     let normal = parse_sub_model(Slot::Normal, args, &mut iarg)?;
@@ -122,9 +130,28 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
         limit_damping,
         cutoff,
         mixed: false,
+        classic: None,
     };
     validate(&spec)?;
     Ok(spec)
+}
+
+/// A classic law's line (validated by [`parse_classic`]); its slots hold the nearest pair
+/// granular model.
+fn parse_classic_line(kind: ClassicKind, args: &[&str]) -> Result<ContactSpec> {
+    let c = parse_classic(kind, args)?;
+    let [normal, damping, tangential] = c.slot_equivalents();
+    Ok(ContactSpec {
+        normal,
+        damping,
+        tangential,
+        rolling: none_spec(),
+        twisting: none_spec(),
+        limit_damping: c.limit_damping,
+        cutoff: None,
+        mixed: false,
+        classic: Some(c),
+    })
 }
 
 /// Checks every coefficient against its valid range: each slot's row checks what it reads, in

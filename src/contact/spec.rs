@@ -1,6 +1,8 @@
 //! What a `pair_coeff` line says: the sub-model chosen for each slot with its raw coefficients,
 //! before mixing and resolution. Mixing works on specs, as LAMMPS mixes raw coefficients.
 
+use super::classic::ClassicSpec;
+
 /// A raw coefficient: a number, or `NULL` (allowed only where LAMMPS allows it: mindlin k_t).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Coeff {
@@ -64,6 +66,9 @@ pub struct ContactSpec {
     pub cutoff: Option<f64>,
     /// True when `normal` holds mixed coefficients (hertz/material then stores E* itself).
     pub mixed: bool,
+    /// A classic law (`classic/hooke` ...), which computes the forces; the slots then hold
+    /// its nearest pair granular model ([`ClassicSpec::slot_equivalents`]) for what reads them.
+    pub classic: Option<ClassicSpec>,
 }
 
 impl ContactSpec {
@@ -79,6 +84,9 @@ impl ContactSpec {
 
     /// The specification as a `pair_coeff` argument string (for logs and model files).
     pub fn to_args(&self) -> String {
+        if let Some(c) = &self.classic {
+            return c.to_args();
+        }
         let mut out = Vec::new();
         for slot in Slot::ALL {
             let s = self.slot(slot);

@@ -103,7 +103,8 @@ pub unsafe fn single_pair(
 
     let mut work = hist;
     let AnalyticContact { g, forces: c, .. } = analytic_contact(model, &sep, atoms, i, j, factor_lj, &mut work[..hlen], false, dt);
-    if let Some((ii, at)) = slot {
+    // the classic styles' single() leaves the history as it is
+    if let (Some((ii, at)), None) = (slot, &model.classic) {
         history.row_mut(ii)[at..at + hlen].copy_from_slice(&work[..hlen]);
     }
 

@@ -66,6 +66,27 @@ fn initialized_table<'t>(table: &'t Option<TypePairTable>, initialized: bool, ca
     }
 }
 
+/// Refuses `classic/hertz/history` in the unit styles where LAMMPS's gran/hertz/history
+/// converts kn and kt from pressure units (`force->nktv2p` != 1: real, metal, electron); the
+/// others (lj, si, cgs, micro, nano) need no conversion.
+fn classic_units(table: &TypePairTable, units: &str) -> Result<()> {
+    use crate::contact::classic::ClassicKind;
+    if matches!(units, "lj" | "si" | "cgs" | "micro" | "nano") {
+        return Ok(());
+    }
+    for i in 1..=table.ntypes() {
+        for j in i..=table.ntypes() {
+            if table.model(i, j).and_then(|m| m.classic).is_some_and(|c| c.kind == ClassicKind::HertzHistory) {
+                return Err(GnnError::Coeff(format!(
+                    "types {i} {j}: classic/hertz/history in units {units} is not supported (gran/hertz/history converts kn and kt \
+                     by nktv2p there); use units lj, si, cgs, micro or nano"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A pool of `threads` threads (None: rayon's global pool), returned once every thread runs: a
 /// worker lays out its task queue when it starts, which would otherwise fall into some later
 /// force call.
@@ -262,6 +283,9 @@ impl PairStyle {
     /// Checks the loaded model against the run: dimension, units, and the timestep of a model
     /// trained with a rollout loss. Succeeds without a model.
     pub fn check_run(&self, dimension: usize, units: &str, dt: f64) -> Result<()> {
+        if let Some(t) = &self.table {
+            classic_units(t, units)?;
+        }
         let Some(l) = &self.learned else { return Ok(()) };
         let meta = &l.model.meta;
         if dimension != meta.dim {
