@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 7
+#define GNN_API_VERSION 8
 
 /*
  Status of a call: success.
@@ -241,6 +241,17 @@ int gnn_init_sub_style(struct gnn_handle *h);
  `h` must be a live handle.
  */
 int gnn_history_len(const struct gnn_handle *h);
+
+/*
+ 1 when the global virial is LAMMPS's sum of F . r over owned and ghost atoms rather than
+ the pair-by-pair tally (every type pair is `classic/hooke`, no learned model: LAMMPS's
+ gran/hooke computes it that way with newton on), 0 otherwise or for a null handle. Valid
+ after [`gnn_init`].
+
+ # Safety
+ `h` must be a live handle or null.
+ */
+int gnn_virial_fdotr(const struct gnn_handle *h);
 
 /*
  Contacts that hold non-zero history (a scan of the storage: call it when needed, not per

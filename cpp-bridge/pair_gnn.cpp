@@ -205,6 +205,9 @@ void PairGNN::init_style()
   const bool sub_style = force->pair != this;
   check(sub_style ? gnn_init_sub_style(handle) : gnn_init(handle), "init");
   history_len = gnn_history_len(handle);
+  // the global virial as gran/hooke computes it, from F . r, when every type pair is
+  // classic/hooke (as a sub-style, pair hybrid decides)
+  no_virial_fdotr_compute = (!sub_style && gnn_virial_fdotr(handle)) ? 0 : 1;
   if (history_len > 0) {
     if (!atom->tag_enable)
       error->all(FLERR, "Pair gnn with a history model requires atom IDs (atom_modify id yes)");
@@ -432,6 +435,7 @@ void PairGNN::compute(int eflag, int vflag)
   int rc = gnn_compute(handle, &atoms, &nl, &step, &out, &stats);
   if (rc != GNN_OK) error->one(FLERR, "Pair gnn compute at step {}: {}", update->ntimestep, gnn_last_error(handle));
   history_bytes = (double) stats.history_bytes;
+  if (vflag_fdotr) virial_fdotr_compute();
 
   // compute pair sums pvector over the ranks: the counts are summed as they are, while the
   // fractions, the shadow mean and maximum are made here from the counts of all ranks, and rank

@@ -114,6 +114,7 @@ fn compare(name: &str, deck: &str, vars_ref: &[(&str, String)], vars_gnn: &[(&st
         for k in 1..x.len() {
             let tol = if k >= 3 { 1e-10 * scale } else { 1e-10 * x[k].abs() };
             assert!((x[k] - y[k]).abs() <= tol, "{name}: thermo {} {} vs {}", ha[k], x[k], y[k]);
+            assert!(x[k] == y[k], "{name}: thermo {} {} vs {}: not bit for bit the same", ha[k], x[k], y[k]);
         }
     }
     worst
@@ -201,4 +202,113 @@ fn classic_hooke_pour_freeze_rigid() {
 #[test]
 fn classic_hertz_history_pour_freeze_rigid() {
     pour("pour_hertz_history", HERTZ_HISTORY, HERTZ_HISTORY, &[]);
+}
+
+/// The top-level entries of one of LAMMPS's force-style test files (tests/data/lammps-unittest):
+/// `key: value`, or `key: |` and the indented lines after it.
+fn unittest_yaml(name: &str) -> std::collections::HashMap<String, String> {
+    let path = root().join("tests/data/lammps-unittest").join(name);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut out = std::collections::HashMap::new();
+    let mut key: Option<String> = None;
+    for line in text.lines() {
+        if line.starts_with(' ') {
+            let k = key.as_ref().expect("an indented line belongs to a key");
+            let v: &mut String = out.get_mut(k).unwrap();
+            v.push_str(line.trim());
+            v.push('\n');
+        } else if let Some((k, v)) = line.split_once(':') {
+            let v = v.trim();
+            let block = v.starts_with('|');
+            out.insert(k.to_string(), if block || v == "\"\"" { String::new() } else { v.to_string() });
+            key = Some(k.to_string());
+        }
+    }
+    out
+}
+
+/// Rows "id fx fy fz" of a yaml force block, by id.
+fn yaml_forces(block: &str) -> std::collections::BTreeMap<i64, [f64; 3]> {
+    block
+        .lines()
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            (v[0] as i64, [v[1], v[2], v[3]])
+        })
+        .collect()
+}
+
+/// Largest relative difference of `got` from `want`, value by value (as the test harness's
+/// EXPECT_FP_LE_WITH_EPS).
+fn rel_err(got: &[f64], want: &[f64]) -> f64 {
+    assert_eq!(got.len(), want.len());
+    got.iter().zip(want).map(|(a, b)| if *b == 0.0 { a.abs() } else { (a - b).abs() / b.abs() }).fold(0.0, f64::max)
+}
+
+/// Runs the system of LAMMPS's unit test `file` as its harness does (test_pair_style.cpp: the
+/// pre_commands, in.empty, the pair style, post_commands, `run 0 post no`; then `fix 1 all nve`
+/// and `run 4 post no`) with the classic pair style and with pair gnn none and the classic law;
+/// compares both with the file's forces and stress (pair virial) at its epsilon (run forces at
+/// 5 epsilon, as the harness) and with each other bit for bit.
+fn unittest(file: &str) {
+    let y = unittest_yaml(file);
+    let eps: f64 = y["epsilon"].parse().unwrap();
+    let style = &y["pair_style"];
+    let (law, args) = style.split_once(' ').unwrap();
+    let law = law.strip_prefix("gran/").expect("a classic granular pair style");
+    assert_eq!(y["pair_coeff"].trim(), "* *");
+    let mut results = Vec::new();
+    for (label, style_line, coeff) in [("ref", style.clone(), String::new()), ("gnn", "gnn none".to_string(), format!("classic/{law} {args}"))] {
+        // the virial of the pair style as the pressure of `compute pressure NULL virial` times
+        // the volume (units lj: nktv2p = 1; no fix contributes a virial)
+        let deck = format!(
+            "variable newton_pair index on\n{pre}\
+             variable newton_pair index on\nvariable newton_bond index on\nneigh_modify delay 2 every 2 check no\n\
+             timestep 0.0001\nnewton ${{newton_pair}} ${{newton_bond}}\n\
+             pair_style {style_line}\npair_coeff * * {coeff}\npair_modify table 0\npair_modify table/disp 0\n{post}\
+             compute pv all pressure NULL virial\n\
+             variable w1 equal c_pv[1]*vol\nvariable w2 equal c_pv[2]*vol\nvariable w3 equal c_pv[3]*vol\n\
+             variable w4 equal c_pv[4]*vol\nvariable w5 equal c_pv[5]*vol\nvariable w6 equal c_pv[6]*vol\n\
+             thermo_style custom step v_w1 v_w2 v_w3 v_w4 v_w5 v_w6\nthermo_modify format float %.17g\n\
+             dump d all custom 1 init.dump id fx fy fz\ndump_modify d sort id format float %.17g\n\
+             run 0 post no\nundump d\n\
+             fix 1 all nve\ndump d2 all custom 4 run.dump id fx fy fz\ndump_modify d2 sort id format float %.17g\n\
+             run 4 post no\n",
+            pre = y["pre_commands"],
+            post = y["post_commands"],
+        );
+        let dir = scratch(&format!("classic-unittest-{}-{label}", law.replace('/', "_")));
+        let run = run_deck_text(&dir, &deck, &[]);
+        assert!(run.ok, "{file} {label}: {:?}\n{}", error_line(&run.output), run.output);
+        let (_, rows) = thermo(&run.output);
+        assert_eq!(rows.len(), 3, "{file} {label}: thermo of run 0 and of run 4 (steps 0 and 4)");
+        let init = read_dump(&dir.join("init.dump")).remove(&0).unwrap();
+        let last = read_dump(&dir.join("run.dump")).remove(&4).unwrap();
+        results.push((label, init, last, rows[0][1..].to_vec(), rows[2][1..].to_vec()));
+    }
+    for (label, init, last, init_stress, run_stress) in &results {
+        let flat = |f: &Frame| ["fx", "fy", "fz"].iter().map(|c| f.col(c)).collect::<Vec<_>>();
+        let by_atom = |cols: Vec<Vec<f64>>| (0..cols[0].len()).flat_map(|k| [cols[0][k], cols[1][k], cols[2][k]]).collect::<Vec<f64>>();
+        let want = |key: &str| yaml_forces(&y[key]).values().flatten().copied().collect::<Vec<f64>>();
+        let stress = |key: &str| y[key].split_whitespace().map(|x| x.parse().unwrap()).collect::<Vec<f64>>();
+        assert_eq!(init.col("id"), (1..=init.rows.len()).map(|i| i as f64).collect::<Vec<_>>());
+        let fi = rel_err(&by_atom(flat(init)), &want("init_forces"));
+        let si = rel_err(init_stress, &stress("init_stress"));
+        let fr = rel_err(&by_atom(flat(last)), &want("run_forces"));
+        let sr = rel_err(run_stress, &stress("run_stress"));
+        eprintln!("{file} {label}: largest relative error: init_forces {fi:e}, init_stress {si:e}, run_forces {fr:e}, run_stress {sr:e} (epsilon {eps:e})");
+        assert!(fi <= eps && si <= eps && fr <= 5.0 * eps && sr <= eps, "{file} {label}: beyond the file's epsilon {eps:e}");
+    }
+    let (r, g) = (&results[0], &results[1]);
+    for c in ["fx", "fy", "fz"] {
+        assert!(r.1.col(c) == g.1.col(c) && r.2.col(c) == g.2.col(c), "{file}: pair gnn none and {style}: {c} not bit for bit the same");
+    }
+    assert!(r.3 == g.3 && r.4 == g.4, "{file}: the virial is not bit for bit the same");
+}
+
+#[test]
+fn classic_laws_meet_lammps_unit_test_references() {
+    for file in ["atomic-pair-gran_hooke.yaml", "atomic-pair-gran_hooke_history.yaml", "atomic-pair-gran_hertz_history.yaml"] {
+        unittest(file);
+    }
 }

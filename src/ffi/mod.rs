@@ -21,7 +21,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 7;
+pub const GNN_API_VERSION: c_int = 8;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -206,6 +206,18 @@ pub unsafe extern "C" fn gnn_init_sub_style(h: *mut GnnHandle) -> c_int {
 #[no_mangle]
 pub unsafe extern "C" fn gnn_history_len(h: *const GnnHandle) -> c_int {
     h.as_ref().map(|s| s.style.history_len() as c_int).unwrap_or(-1)
+}
+
+/// 1 when the global virial is LAMMPS's sum of F . r over owned and ghost atoms rather than
+/// the pair-by-pair tally (every type pair is `classic/hooke`, no learned model: LAMMPS's
+/// gran/hooke computes it that way with newton on), 0 otherwise or for a null handle. Valid
+/// after [`gnn_init`].
+///
+/// # Safety
+/// `h` must be a live handle or null.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_virial_fdotr(h: *const GnnHandle) -> c_int {
+    h.as_ref().map_or(0, |s| s.style.virial_fdotr() as c_int)
 }
 
 /// Contacts that hold non-zero history (a scan of the storage: call it when needed, not per

@@ -158,6 +158,18 @@ impl PairStyle {
         initialized_table(&self.table, self.initialized, call).map(|_| ())
     }
 
+    /// Whether LAMMPS should compute the global virial as the sum of F . r (`virial_fdotr_compute`)
+    /// instead of the tally pair by pair: when every type pair's model is `classic/hooke` and no
+    /// learned model is loaded, as LAMMPS's gran/hooke does (with newton on), so that the virial
+    /// agrees bit for bit. False before [`PairStyle::init`].
+    pub fn virial_fdotr(&self) -> bool {
+        use crate::contact::classic::ClassicKind;
+        let Ok(table) = initialized_table(&self.table, self.initialized, "virial_fdotr") else { return false };
+        self.learned.is_none()
+            && table.dense().iter().flatten().next().is_some()
+            && table.dense().iter().flatten().all(|m| m.classic.is_some_and(|c| c.kind == ClassicKind::Hooke))
+    }
+
     /// Contacts that hold non-zero history (a scan of the storage: on request, not per step).
     pub fn history_contacts(&self) -> usize {
         self.history.active_contacts()
