@@ -206,3 +206,60 @@ fn plugin_load_by_path_works_without_the_plugin_path() {
     assert!(out.status.success(), "{s}");
     assert!(s.contains("Loading plugin: learned (GNN) granular contact model"), "{s}");
 }
+
+#[test]
+fn classic_laws_name_bad_arguments() {
+    let r = run("classic_count", Deck { coeff: "classic/hooke 300 NULL 1e4 NULL 0.5", coeff2: "classic/hooke 300 NULL 1e4 NULL 0.5", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: classic/hooke needs 6 or 7 arguments (kn kt gamma_n gamma_t xmu dampflag [limit_damping]), got 5");
+    let c = "classic/hooke/history 300 NULL 1e4 NULL 0.5 2";
+    let r = run("classic_dampflag", Deck { coeff: c, coeff2: c, ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: classic/hooke/history: dampflag = '2' must be 0 or 1");
+    let c = "classic/hertz/history -1e8 NULL 2e7 NULL 0.5 1";
+    let r = run("classic_negative", Deck { coeff: c, coeff2: c, ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: classic/hertz/history: kn = -100000000 must be >= 0");
+    let c = "classic/hooke 300 NULL 1e4 -5 0.5 1";
+    let r = run("classic_negative_gammat", Deck { coeff: c, coeff2: c, ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: classic/hooke: gamma_t = -5 must be >= 0");
+    let c = "classic/hooke 300 NULL 1e4 NULL 0.5 1 tangential linear_history 85 0.5 0.5";
+    let r = run("classic_slots", Deck { coeff: c, coeff2: c, ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn pair_coeff: classic/hooke is a whole contact model: 'tangential' cannot follow it (it takes kn kt gamma_n gamma_t xmu dampflag [limit_damping] only)",
+    );
+}
+
+#[test]
+fn classic_laws_mix_only_with_the_same_law() {
+    let c = "classic/hooke/history 300 NULL 1e4 NULL 0.5 1";
+    let r = run("classic_mix_granular", Deck { coeff: c, ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn init: types 1 and 2 have different laws ('classic/hooke/history 300 NULL 10000 NULL 0.5 1' vs a pair granular model); \
+         a classic law mixes only with the same law: set pair_coeff 1 2 explicitly",
+    );
+    let r = run("classic_mix_other", Deck { coeff: c, coeff2: "classic/hooke/history 400 NULL 1e4 NULL 0.5 1", ..Default::default() });
+    assert_error(&r, "ERROR: Pair gnn init: types 1 and 2 have different laws ('classic/hooke/history 300 NULL 10000 NULL 0.5 1' vs 'classic/hooke/history 400 NULL 10000 NULL 0.5 1')");
+    // the same law mixes into itself, and an explicit pair_coeff 1 2 may set any law
+    let r = run("classic_mix_same", Deck { coeff: c, coeff2: c, ..Default::default() });
+    assert!(r.ok, "{}", r.output);
+    assert!(r.output.contains("pair gnn: types 1 2: classic/hooke/history 300 NULL 10000 NULL 0.5 1 (mixed)"), "{}", r.output);
+    let text = deck_text(&Deck { coeff: c, coeff2: GOOD, ..Default::default() }).replace("{COMM}", "").replace(
+        "comm_modify vel yes",
+        "pair_coeff 1 2 classic/hertz/history 1e8 NULL 2e7 NULL 0.5 1\ncomm_modify vel yes",
+    );
+    let r = run_deck_text(&scratch("classic_explicit"), &text, &[]);
+    assert!(r.ok, "{}", r.output);
+    assert!(r.output.contains("pair gnn: types 1 2: classic/hertz/history 100000000 NULL 20000000 NULL 0.5 1\n"), "{}", r.output);
+}
+
+#[test]
+fn classic_hertz_needs_units_without_pressure_conversion() {
+    let c = "classic/hertz/history 1e8 NULL 2e7 NULL 0.5 1";
+    let text = deck_text(&Deck { coeff: c, coeff2: c, ..Default::default() }).replace("units si", "units metal");
+    let r = run_deck_text(&scratch("classic_units"), &text, &[]);
+    assert_error(
+        &r,
+        "ERROR: Pair gnn model: types 1 1: classic/hertz/history in units metal is not supported (gran/hertz/history converts kn and kt by nktv2p there); \
+         use units lj, si, cgs, micro or nano",
+    );
+}

@@ -135,6 +135,9 @@ const ARGS: &str = "kn kt gamma_n gamma_t xmu dampflag [limit_damping]";
 pub fn parse_classic(kind: ClassicKind, args: &[&str]) -> Result<ClassicSpec> {
     let name = kind.keyword();
     let given = args.len() - 1;
+    if let Some(kw) = args.iter().skip(1).find(|w| matches!(**w, "damping" | "tangential" | "rolling" | "twisting" | "cutoff")) {
+        return coeff_err(format!("{name} is a whole contact model: '{kw}' cannot follow it (it takes {ARGS} only)"));
+    }
     if !(given == 6 || given == 7) {
         return coeff_err(format!("{name} needs 6 or 7 arguments ({ARGS}), got {given}"));
     }
@@ -385,5 +388,24 @@ mod tests {
         assert_eq!(e("classic/hertz/history 700 NULL 50 NULL 2e4 1"), "classic/hertz/history: xmu = 20000 must be in [0, 10000]");
         assert_eq!(e("classic/hooke 700 NULL 50 NULL 0.5 1 sticky"), "classic/hooke: unknown keyword 'sticky' after dampflag (valid: limit_damping)");
         assert_eq!(e("classic/hooke 700 x 50 NULL 0.5 1"), "classic/hooke: kt = 'x' is not a number");
+        assert_eq!(
+            e("classic/hooke 700 NULL 50 NULL 0.5 1 tangential linear_history 1 1 1"),
+            "classic/hooke is a whole contact model: 'tangential' cannot follow it (it takes kn kt gamma_n gamma_t xmu dampflag [limit_damping] only)"
+        );
+    }
+
+    #[test]
+    fn only_the_same_law_mixes() {
+        use crate::contact::mixing::mix_specs;
+        use crate::contact::parse::parse_pair_coeff;
+        let spec = |l: &str| parse_pair_coeff(&l.split_whitespace().collect::<Vec<_>>()).unwrap();
+        let a = spec("classic/hooke/history 700 NULL 50 NULL 0.5 1");
+        // the same law, NULL or its value: mixes into itself
+        let m = mix_specs(1, 2, &a, &spec("classic/hooke/history 700 200 50 25 0.5 1")).unwrap();
+        assert!(m.mixed && m.classic == a.classic);
+        for other in ["classic/hooke/history 700 NULL 50 NULL 0.6 1", "classic/hooke 700 NULL 50 NULL 0.5 1", "hooke 700 50 damping mass_velocity tangential linear_history 200 0.5 0.5"] {
+            let e = mix_specs(1, 2, &a, &spec(other)).unwrap_err().to_string();
+            assert!(e.contains("set pair_coeff 1 2 explicitly"), "{other}: {e}");
+        }
     }
 }
