@@ -6,8 +6,9 @@
 //!   periodic box shrunk by fix deform, re-neighbouring), 3D newton on and off, and 2D;
 //! - a pour of two particle types onto a frozen bed (fix freeze) with a rigid clump (fix rigid:
 //!   contacts take the body's mass) and a fix wall/gran floor (lammps-inputs/parity/in.classic_pour);
-//! - the system of LAMMPS's unit test atomic-pair-gran_hooke_history.yaml, against its reference
-//!   forces and stress.
+//! - the systems of LAMMPS's unit tests atomic-pair-gran_hooke, gran_hooke_history and
+//!   gran_hertz_history (tests/data/lammps-unittest), against their reference forces and stress;
+//! - three spheres with a bond and special-bond weights 0 and 0.3.
 //!
 //! Bar: forces, torques and per-atom virial at step 0, and positions (velocities, spins where
 //! dumped), forces, torques and virial after 2000 steps agree to a relative 1e-10; the pressure
@@ -310,5 +311,58 @@ fn unittest(file: &str) {
 fn classic_laws_meet_lammps_unit_test_references() {
     for file in ["atomic-pair-gran_hooke.yaml", "atomic-pair-gran_hooke_history.yaml", "atomic-pair-gran_hertz_history.yaml"] {
         unittest(file);
+    }
+}
+
+/// Three touching spheres, 1 and 2 bonded (bond_style zero), special-bond weight `w` on the
+/// bonded pair; 1 spins.
+const SPECIAL: &str = "
+units si
+atom_style hybrid sphere bond
+atom_modify map array
+boundary f f f
+region box block -5e-3 5e-3 -5e-3 5e-3 -5e-3 5e-3 units box
+create_box 1 box bond/types 1 extra/bond/per/atom 2 extra/special/per/atom 4
+create_atoms 1 single 0 0 0 units box
+create_atoms 1 single 0.95e-3 0.1e-3 0 units box
+create_atoms 1 single -0.9e-3 0.2e-3 0.1e-3 units box
+set group all diameter 1e-3 density 2500
+velocity all set 0 0 0
+set atom 1 omega 10 0 5
+bond_style zero
+bond_coeff 1
+create_bonds single/bond 1 1 2
+special_bonds lj ${w} 1 1
+pair_style ${style}
+pair_coeff * * ${coeff}
+comm_modify vel yes
+fix 1 all nve/sphere
+timestep 1e-6
+dump d all custom 5 run.dump id fx fy fz tqx tqy tqz
+dump_modify d sort id format float %.17g
+run 10
+";
+
+#[test]
+fn classic_laws_weight_special_bonds_as_the_classic_styles() {
+    for law in [HOOKE, HOOKE_HISTORY, HERTZ_HISTORY] {
+        for w in ["0.0", "0.3"] {
+            let mut dumps = Vec::new();
+            for (label, style, coeff) in [("ref", format!("gran/{law}"), String::new()), ("gnn", "gnn none".to_string(), format!("classic/{law}"))] {
+                let dir = scratch(&format!("classic-special-{}-{w}-{label}", law.split(' ').next().unwrap().replace('/', "_")));
+                let r = run_deck_text(&dir, SPECIAL, &[("w", w), ("style", &style), ("coeff", &coeff)]);
+                assert!(r.ok, "{law} w {w} {label}: {:?}\n{}", error_line(&r.output), r.output);
+                dumps.push(read_dump(&dir.join("run.dump")));
+            }
+            for (step, a) in &dumps[0] {
+                let b = &dumps[1][step];
+                for c in ["fx", "fy", "fz", "tqx", "tqy", "tqz"] {
+                    assert!(a.col(c) == b.col(c), "{law}, special weight {w}, step {step}: {c} {:?} vs {:?}", a.col(c), b.col(c));
+                }
+            }
+            // the bonded pair is excluded (w = 0) or weighted: atom 2 touches only atom 1
+            let f2 = dumps[0][&0].col("fx")[1];
+            assert!((w == "0.0") == (f2 == 0.0), "{law}, w {w}: force on atom 2 {f2}");
+        }
     }
 }

@@ -31,7 +31,9 @@
 //!   xi = (F_c/|F_t|)(xi + m_eff gamma_t v_tr / kt) - m_eff gamma_t v_tr / kt (for hertz
 //!   too: kt, not p kt); xi is not integrated nor projected during the setup force call of a
 //!   run, but the Coulomb reset applies there too;
-//! - F_i = ccel dx + F_t; torques -R_i (dx x F_t)/r on i and -R_j (dx x F_t)/r on j.
+//! - F_i = ccel dx + F_t; torques -R_i (dx x F_t)/r on i and -R_j (dx x F_t)/r on j;
+//!   a special-bond weight w scales F_i and (dx x F_t)/r before the radii multiply it (a pair
+//!   of weight 0 is skipped, its history untouched).
 //!
 //! Type pairs: LAMMPS's classic styles have one global set of coefficients; here each
 //! `pair_coeff` line sets its own type pairs' law. A type pair without its own line mixes only
@@ -272,8 +274,13 @@ fn kinematics(s: &PairState, sep: &Separation) -> Kinematics {
 impl ClassicLaw {
     /// The force and torques of a touching pair (state `s`, separation `sep`), advancing the
     /// shear displacement `history` (3 values for the history laws) when `history_update`.
+    /// `factor_lj` is the special-bond weight, applied to the force and torques as the classic
+    /// styles apply it (the torque as R (w tor), not w (R tor)): pass 1 to get the unweighted
+    /// contact ([`ContactForces`]'s convention), or the pair's weight and accumulate with 1.
+    /// `fn_total` and `ft` are unweighted.
     #[inline(always)]
-    pub fn contact(&self, s: &PairState, sep: &Separation, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
+    #[allow(clippy::too_many_arguments)]
+    pub fn contact(&self, s: &PairState, sep: &Separation, factor_lj: f64, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
         let k = kinematics(s, sep);
         let radsum = sep.radsum;
         let damp = self.gamman_damping(&k);
@@ -296,8 +303,9 @@ impl ClassicLaw {
             ClassicKind::HertzHistory => self.shear_friction(&k, fn_coulomb, Some(polyhertz), history, history_update, dt),
         };
         let dx = &k.dx;
-        let force = [dx[0] * ccel + fs[0], dx[1] * ccel + fs[1], dx[2] * ccel + fs[2]];
+        let force = [(dx[0] * ccel + fs[0]) * factor_lj, (dx[1] * ccel + fs[1]) * factor_lj, (dx[2] * ccel + fs[2]) * factor_lj];
         let tor = [k.rinv * (dx[1] * fs[2] - dx[2] * fs[1]), k.rinv * (dx[2] * fs[0] - dx[0] * fs[2]), k.rinv * (dx[0] * fs[1] - dx[1] * fs[0])];
+        let tor = [tor[0] * factor_lj, tor[1] * factor_lj, tor[2] * factor_lj];
         // LAMMPS subtracts R tor from the torques; the accumulation adds these
         let torque_i = [-(s.radi * tor[0]), -(s.radi * tor[1]), -(s.radi * tor[2])];
         let torque_j = [-(s.radj * tor[0]), -(s.radj * tor[1]), -(s.radj * tor[2])];

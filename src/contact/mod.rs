@@ -56,7 +56,7 @@ pub fn evaluate(model: &ContactModel, g: &ContactGeometry, history: &mut [f64], 
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_pair(model: &ContactModel, s: &PairState, sep: &Separation, g: &ContactGeometry, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
     match &model.classic {
-        Some(law) => law.contact(s, sep, history, history_update, dt),
+        Some(law) => law.contact(s, sep, 1.0, history, history_update, dt),
         None => evaluate(model, g, history, history_update, dt),
     }
 }

@@ -55,12 +55,18 @@ unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<Con
     for ((f, g), &(damp, fntot)) in found[..n].iter().zip(&geom[..n]).zip(&normal[..n]) {
         let (f, g) = (f.assume_init_ref(), g.assume_init_ref());
         let hist = &mut values[f.hist..f.hist + f.model.history_len()];
-        let forces = match &f.model.classic {
-            // a classic law computes the whole contact in its own arithmetic
-            Some(law) => law.contact(&pair_state(atoms, f.i, f.j), &f.sep, hist, step.history_update, step.dt),
-            None => tangential_part(f.model, g, damp, fntot, hist, step.history_update, step.dt),
-        };
-        accumulate(f.i, f.j, atoms.nlocal, f.factor_lj, &forces, &g.dx, step, out);
+        match &f.model.classic {
+            // a classic law computes the whole contact in its own arithmetic, special-bond
+            // weight included
+            Some(law) => {
+                let forces = law.contact(&pair_state(atoms, f.i, f.j), &f.sep, f.factor_lj, hist, step.history_update, step.dt);
+                accumulate(f.i, f.j, atoms.nlocal, 1.0, &forces, &g.dx, step, out);
+            }
+            None => {
+                let forces = tangential_part(f.model, g, damp, fntot, hist, step.history_update, step.dt);
+                accumulate(f.i, f.j, atoms.nlocal, f.factor_lj, &forces, &g.dx, step, out);
+            }
+        }
     }
 }
 
