@@ -79,7 +79,11 @@ impl ClassicKind {
 
     /// The LAMMPS pair style it reproduces.
     pub fn lammps_style(self) -> &'static str {
-        &self.keyword()["classic/".len()..]
+        match self {
+            ClassicKind::Hooke => "gran/hooke",
+            ClassicKind::HookeHistory => "gran/hooke/history",
+            ClassicKind::HertzHistory => "gran/hertz/history",
+        }
     }
 
     /// The kind of a pair_coeff keyword.
@@ -400,6 +404,24 @@ mod tests {
             e("classic/hooke 700 NULL 50 NULL 0.5 1 tangential linear_history 1 1 1"),
             "classic/hooke is a whole contact model: 'tangential' cannot follow it (it takes kn kt gamma_n gamma_t xmu dampflag [limit_damping] only)"
         );
+    }
+
+    #[test]
+    fn a_classic_fallback_is_named_as_a_whole_against_a_learned_models_training_law() {
+        use crate::contact::parse::parse_pair_coeff;
+        use crate::pair::TypePairTable;
+        let spec = |l: &str| parse_pair_coeff(&l.split_whitespace().collect::<Vec<_>>()).unwrap();
+        let training = spec("hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5");
+        let mut table = TypePairTable::new(2);
+        table.set(1, 1, 1, 2, &spec("classic/hooke/history 300 85 1e4 NULL 0.5 1")).unwrap();
+        table.set(2, 2, 2, 2, &training).unwrap();
+        table.init(false).unwrap();
+        // the slots of classic/hooke/history are those of the training law, yet the law is not
+        assert_eq!(
+            table.sub_models_differing_from(&training),
+            ["types 1 1: the classic law classic/hooke/history (of gran/hooke/history)", "types 1 2: the classic law classic/hooke/history (of gran/hooke/history)"]
+        );
+        assert_eq!(table.history_len(), 3);
     }
 
     #[test]

@@ -122,6 +122,11 @@ impl TypePairTable {
         for i in 1..=self.ntypes {
             for j in i..=self.ntypes {
                 let Some(spec) = self.spec(i, j) else { continue };
+                // a classic law differs as a whole (its slots only approximate it)
+                if let Some(c) = spec.classic.as_ref().filter(|_| spec.classic != training.classic) {
+                    out.push(format!("types {i} {j}: the classic law {} (of {})", c.kind.keyword(), c.kind.lammps_style()));
+                    continue;
+                }
                 let diff: Vec<String> = Slot::ALL
                     .iter()
                     .filter(|&&slot| spec.slot(slot).name != training.slot(slot).name)
