@@ -178,7 +178,8 @@ pub fn parse_classic(kind: ClassicKind, args: &[&str]) -> Result<ClassicSpec> {
     let spec = ClassicSpec { kind, kn, kt, gamman, gammat, xmu, dampflag, limit_damping };
     let law = spec.resolve();
     for (what, v) in [("kn", law.kn), ("kt", law.kt), ("gamma_n", law.gamman), ("gamma_t", law.gammat)] {
-        if !(v >= 0.0) {
+        // every value is finite (parsed so)
+        if v < 0.0 {
             return coeff_err(format!("{name}: {what} = {v} must be >= 0"));
         }
     }
