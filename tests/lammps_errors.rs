@@ -138,9 +138,52 @@ fn unknown_keyword() {
 fn unknown_and_unsupported_models() {
     let r = run("unknown_model", Deck { coeff: "hertz/plastic 1e7 0.5 tangential linear_nohistory 0 0", ..Default::default() });
     assert_error(&r, "ERROR: Pair gnn pair_coeff: unknown normal model 'hertz/plastic' (valid: hooke, hertz, hertz/material)");
-    let c = "hertz/material 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5 rolling sds 1e3 0 0.1";
+    let c = "hertz/material 1e7 0.5 0.3 damping mdr tangential mindlin NULL 1.0 0.5";
     let r = run("unsupported", Deck { coeff: c, ..Default::default() });
-    assert_error(&r, "ERROR: Pair gnn pair_coeff: rolling model 'sds' is not supported by pair gnn yet (supported: none)");
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: damping model 'mdr' is not supported by pair gnn yet (supported: ");
+}
+
+#[test]
+fn rolling_and_twisting_coefficients_are_counted_and_checked() {
+    let base = GOOD;
+    let cases = [
+        ("rolling sds 1e3 0.1", "sds rolling model needs 3 coefficients (k_roll, gamma_roll, mu_roll), got 2"),
+        ("rolling sds -1e3 0.1 0.1", "sds rolling model: k_roll = -1000 must be >= 0"),
+        ("rolling sds 1e3 -0.1 0.1", "sds rolling model: gamma_roll = -0.1 must be >= 0"),
+        ("rolling sds 1e3 0.1 -0.1", "sds rolling model: mu_roll = -0.1 must be >= 0"),
+        ("rolling sds 1e3 0.1 x", "sds: mu_roll = 'x' is not a number"),
+        ("twisting sds 1e-5 1e-10", "sds twisting model needs 3 coefficients (k_twist, gamma_twist, mu_twist), got 2"),
+        ("twisting sds -1e-5 1e-10 1e-5", "sds twisting model: k_twist = -0.00001 must be >= 0"),
+        ("twisting sds 1e-5 1e-10 -1e-5", "sds twisting model: mu_twist = -0.00001 must be >= 0"),
+        ("rolling bristles 1 2 3", "unknown rolling model 'bristles' (valid: none, sds)"),
+        ("twisting sds 1e-5 1e-10 1e-5 twisting spring", "unknown twisting model 'spring' (valid: none, marshall, sds)"),
+    ];
+    for (k, (extra, message)) in cases.iter().enumerate() {
+        let c = format!("{base} {extra}");
+        let r = run(&format!("roll_twist_{k}"), Deck { coeff: &c, ..Default::default() });
+        assert_error(&r, &format!("ERROR: Pair gnn pair_coeff: {message}"));
+    }
+    // the rolling slot must name the same model on both types for the pair 1 2 to be mixed
+    let c = format!("{base} rolling sds 1e3 0.1 0.1");
+    let r = run("roll_mixing", Deck { coeff: &c, ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn init: granular models of types 1 and 2 differ in the rolling slot (sds vs none) and cannot be mixed: set pair_coeff 1 2 explicitly",
+    );
+}
+
+#[test]
+fn mindlin_variants_check_their_coefficients() {
+    let cases = [
+        ("hooke 1000 0.5 tangential mindlin_rescale NULL 1.0 0.5", "mindlin_rescale tangential model with k_t = NULL needs a normal model with material properties (hertz/material), not hooke"),
+        ("hooke 1000 0.5 tangential mindlin/force -1e6 1.0 0.5", "mindlin/force tangential model: k_t = -1000000 must be >= 0"),
+        ("hooke 1000 0.5 tangential mindlin_rescale/force 1e6 -1.0 0.5", "mindlin_rescale/force tangential model: x_gamma_t = -1 must be >= 0"),
+        ("hooke 1000 0.5 tangential mindlin_rescale 1e6 1.0", "mindlin_rescale tangential model needs 3 coefficients (k_t, x_gamma_t, mu), got 2"),
+    ];
+    for (k, (c, message)) in cases.iter().enumerate() {
+        let r = run(&format!("mindlin_variant_{k}"), Deck { coeff: c, ..Default::default() });
+        assert_error(&r, &format!("ERROR: Pair gnn pair_coeff: {message}"));
+    }
 }
 
 #[test]

@@ -3,7 +3,9 @@
 //! (mixed coefficients) compressed in a periodic box (ghost atoms, re-neighbouring).
 //!
 //! Bar (issue 2): per-atom forces and torques agree to a relative 1e-10 on the first step,
-//! positions to 1e-8 of a diameter after 2000 steps, and the pressure is the same.
+//! positions to 1e-8 of a diameter after 2000 steps, and the pressure is the same. Issue 20 adds
+//! the rolling (sds) and twisting (marshall, sds) models and the tangential variants
+//! mindlin_rescale, mindlin/force and mindlin_rescale/force, with spinning spheres.
 
 mod common;
 use common::*;
@@ -21,6 +23,27 @@ const HERTZ_TSUJI: (&str, &str) = (
 const HOOKE_MV: (&str, &str) = (
     "hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5",
     "hooke 400 1.2e4 damping mass_velocity tangential linear_history 110 0.5 0.4",
+);
+
+/// The spheres start spinning (angular velocities of about 20 rad/s, surface speeds like the
+/// translational ones), so that the rolling and twisting models act from the first step.
+const SPIN: (&str, &str) = ("spin", "20");
+
+const ROLL_MARSHALL: (&str, &str) = (
+    "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5 rolling sds 1e3 0.01 0.1 twisting marshall",
+    "hertz/material 2e7 0.6 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4 rolling sds 2e3 0.02 0.2 twisting marshall",
+);
+const RESCALE_TWIST_SDS: (&str, &str) = (
+    "hertz/material 1e7 0.5 0.3 damping viscoelastic tangential mindlin_rescale NULL 1.0 0.5 twisting sds 1e-5 1e-10 1e-5",
+    "hertz/material 2e7 0.6 0.25 damping viscoelastic tangential mindlin_rescale NULL 1.0 0.4 twisting sds 2e-5 2e-10 2e-5",
+);
+const HOOKE_MINDLIN_FORCE: (&str, &str) = (
+    "hooke 300 1e4 damping mass_velocity tangential mindlin/force 2e6 0.5 0.5 rolling sds 1e3 0.01 0.1",
+    "hooke 400 1.2e4 damping mass_velocity tangential mindlin/force 3e6 0.5 0.4 rolling sds 2e3 0.02 0.2",
+);
+const RESCALE_FORCE: (&str, &str) = (
+    "hertz/material 1e7 0.5 0.3 damping tsuji tangential mindlin_rescale/force NULL 1.0 0.5 rolling sds 1e3 0.01 0.1 twisting sds 1e-5 1e-10 1e-5",
+    "hertz/material 2e7 0.6 0.25 damping tsuji tangential mindlin_rescale/force NULL 1.0 0.4 rolling sds 2e3 0.02 0.2 twisting sds 2e-5 2e-10 2e-5",
 );
 
 /// Largest per-atom relative difference of the vector columns `cols`, relative to each atom's
@@ -134,4 +157,49 @@ fn hertz_material_tsuji_mindlin_2d() {
 #[test]
 fn hooke_mass_velocity_linear_history_2d() {
     compare("hooke_mv_2d", HOOKE_MV, &[("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn rolling_sds_twisting_marshall_3d() {
+    compare("roll_marshall_3d", ROLL_MARSHALL, &[SPIN], 4000);
+}
+
+#[test]
+fn rolling_sds_twisting_marshall_3d_newton_off() {
+    compare("roll_marshall_3d_newton_off", ROLL_MARSHALL, &[SPIN, ("newton", "off")], 4000);
+}
+
+#[test]
+fn rolling_sds_twisting_marshall_2d() {
+    compare("roll_marshall_2d", ROLL_MARSHALL, &[SPIN, ("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn mindlin_rescale_twisting_sds_3d() {
+    compare("rescale_twist_sds_3d", RESCALE_TWIST_SDS, &[SPIN], 4000);
+}
+
+#[test]
+fn mindlin_rescale_twisting_sds_3d_newton_off() {
+    compare("rescale_twist_sds_3d_newton_off", RESCALE_TWIST_SDS, &[SPIN, ("newton", "off")], 4000);
+}
+
+#[test]
+fn hooke_mindlin_force_rolling_sds_3d() {
+    compare("hooke_mindlin_force_3d", HOOKE_MINDLIN_FORCE, &[SPIN], 4000);
+}
+
+#[test]
+fn hooke_mindlin_force_rolling_sds_2d() {
+    compare("hooke_mindlin_force_2d", HOOKE_MINDLIN_FORCE, &[SPIN, ("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn mindlin_rescale_force_rolling_twisting_sds_3d() {
+    compare("rescale_force_3d", RESCALE_FORCE, &[SPIN], 4000);
+}
+
+#[test]
+fn mindlin_rescale_force_rolling_twisting_sds_3d_newton_off() {
+    compare("rescale_force_3d_newton_off", RESCALE_FORCE, &[SPIN, ("newton", "off")], 4000);
 }

@@ -314,7 +314,7 @@ impl ClassicLaw {
         // LAMMPS subtracts R tor from the torques; the accumulation adds these
         let torque_i = [-(s.radi * tor[0]), -(s.radi * tor[1]), -(s.radi * tor[2])];
         let torque_j = [-(s.radj * tor[0]), -(s.radj * tor[1]), -(s.radj * tor[2])];
-        ContactForces { force, torque_i, torque_j, fn_total: ccel * k.r, ft: fs }
+        ContactForces { force, torque_i, torque_j, fn_total: ccel * k.r, ft: fs, fr: [0.0; 3], twist: 0.0 }
     }
 
     /// The normal damping term of ccel, m_eff gamma_n (v_r . dx) / r^2 [force/length] (ccel

@@ -83,6 +83,9 @@ pub struct ContactGeometry {
     pub vtr: Vec3,
     /// Contact radius a = sqrt(delta R_eff) [length], or 0 when no sub-model needs it.
     pub contact_radius: f64,
+    /// Relative angular velocity omega_i - omega_j [1/time], or 0 when no sub-model needs it
+    /// (the rolling and twisting models: [`GeometryNeeds::relative_rotation`]).
+    pub relrot: Vec3,
     /// Effective mass [mass].
     pub meff: f64,
     /// Radii of i and j [length] (lever arms of the torques).
@@ -100,7 +103,7 @@ impl ContactGeometry {
 }
 
 /// What the sub-models of a contact model need from the geometry beyond LAMMPS's minimum
-/// (`GeometryNeeds::default()`: no contact radius, full-radius levers).
+/// (`GeometryNeeds::default()`: no contact radius, full-radius levers, no relative rotation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct GeometryNeeds {
     /// Some sub-model reads the contact radius `a` (hertz, viscoelastic damping, mindlin);
@@ -110,6 +113,8 @@ pub struct GeometryNeeds {
     /// R_i - delta/2 and R_j - delta/2 (LIGGGHTS 3.8, `mindlin/liggghts`), instead of LAMMPS's
     /// full radii.
     pub contact_point_lever: bool,
+    /// A rolling or twisting model reads the relative angular velocity omega_i - omega_j.
+    pub relative_rotation: bool,
 }
 
 /// Computes the contact geometry of two touching spheres, with what `needs` asks for.
@@ -132,5 +137,6 @@ pub fn contact_geometry(s: &PairState, sep: &Separation, needs: GeometryNeeds) -
     let vtr = sub3(&vt, &cross3(&wr, &nx));
 
     let contact_radius = if needs.contact_radius { dr.sqrt() } else { 0.0 };
-    ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, vnnr, vtr, contact_radius, meff: s.meff, radi: s.radi, radj: s.radj }
+    let relrot = if needs.relative_rotation { sub3(&s.omegai, &s.omegaj) } else { [0.0; 3] };
+    ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, vnnr, vtr, contact_radius, relrot, meff: s.meff, radi: s.radi, radj: s.radj }
 }

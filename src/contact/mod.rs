@@ -22,6 +22,7 @@ pub mod vec3;
 pub use geometry::{contact_geometry, separation, ContactGeometry, GeometryNeeds, PairState, Separation};
 pub use model::ContactModel;
 
+use spec::Slot;
 use tangential::TangentialInput;
 use vec3::*;
 
@@ -37,6 +38,10 @@ pub struct ContactForces {
     pub fn_total: f64,
     /// Tangential force on i [force].
     pub ft: Vec3,
+    /// Rolling pseudo-force F_r [force] and twisting torque M_t about n [force length] of the
+    /// rolling and twisting models (0 without them); their torques are in `torque_i`, `torque_j`.
+    pub fr: Vec3,
+    pub twist: f64,
 }
 
 /// Computes the force and torques of a touching contact, updating its `history` in place.
@@ -75,13 +80,28 @@ pub fn normal_part(model: &ContactModel, g: &ContactGeometry) -> (f64, f64) {
     (damp_prefactor, fntot)
 }
 
-/// The rest of [`evaluate`] from [`normal_part`]'s results: the tangential force (which
-/// advances the history) and the contact's force and torques.
+/// The rest of [`evaluate`] from [`normal_part`]'s results: the tangential force, the rolling
+/// and twisting resistance (each advancing its history) and the contact's force and torques.
 #[inline(always)]
 pub fn tangential_part(model: &ContactModel, g: &ContactGeometry, damp_prefactor: f64, fntot: f64, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
-    let input = TangentialInput { geom: g, damp_prefactor, fncrit: fntot.abs(), dt, history_update };
-    let ft = model.tangential.force(&input, history);
-    ContactForces::from_normal_tangential(fntot, ft, g)
+    let fncrit = fntot.abs();
+    let input = TangentialInput { geom: g, damp_prefactor, fncrit, dt, history_update };
+    let layout = model.history_layout();
+    let ft = model.tangential.force(&input, &mut history[layout.start(Slot::Tangential)..]);
+    let forces = ContactForces::from_normal_tangential(fntot, ft, g);
+    if !has_resistance(model) {
+        return forces;
+    }
+    let fr = model.rolling.force(g, fncrit, &mut history[layout.start(Slot::Rolling)..], history_update, dt);
+    let twist = model.twisting.torque(g, damp_prefactor, fncrit, &mut history[layout.start(Slot::Twisting)..], history_update, dt);
+    forces.with_resistance(fr, twist, g)
+}
+
+/// Whether the model has a rolling or twisting sub-model (their velocities need the relative
+/// rotation; a model without either skips them).
+#[inline(always)]
+fn has_resistance(model: &ContactModel) -> bool {
+    model.geometry.relative_rotation
 }
 
 impl ContactForces {
@@ -90,7 +110,34 @@ impl ContactForces {
     #[inline(always)]
     pub fn from_normal_tangential(fn_total: f64, ft: Vec3, g: &ContactGeometry) -> ContactForces {
         let (torque_i, torque_j) = contact_torques(&g.nx, &ft, g.radi, g.radj, g.delta);
-        ContactForces { force: add3(&scale3(fn_total, &g.nx), &ft), torque_i, torque_j, fn_total, ft }
+        ContactForces { force: add3(&scale3(fn_total, &g.nx), &ft), torque_i, torque_j, fn_total, ft, fr: [0.0; 3], twist: 0.0 }
+    }
+
+    /// These forces with the torques of a rolling pseudo-force `fr` (R_eff n x F_r on i, its
+    /// negative on j) and then of a twisting torque `twist` (M_t n on i, its negative on j)
+    /// added, each when given, in pair granular's order.
+    #[inline(always)]
+    pub fn with_resistance(mut self, fr: Option<Vec3>, twist: Option<f64>, g: &ContactGeometry) -> ContactForces {
+        if let Some(fr) = fr {
+            let t = rolling::rolling_torque(g.reff, &g.nx, &fr);
+            self.torque_i = add3(&self.torque_i, &t);
+            self.torque_j = sub3(&self.torque_j, &t);
+            self.fr = fr;
+        }
+        if let Some(m) = twist {
+            let t = scale3(m, &g.nx);
+            self.torque_i = add3(&self.torque_i, &t);
+            self.torque_j = sub3(&self.torque_j, &t);
+            self.twist = m;
+        }
+        self
+    }
+
+    /// The rolling pseudo-force and twisting torque of these forces, each when `model` has the
+    /// sub-model: what [`ContactForces::with_resistance`] adds to another force of the contact.
+    #[inline(always)]
+    pub fn resistance(&self, model: &ContactModel) -> (Option<Vec3>, Option<f64>) {
+        ((model.rolling != rolling::RollingModel::None).then_some(self.fr), (model.twisting != twisting::TwistingModel::None).then_some(self.twist))
     }
 }
 

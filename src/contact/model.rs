@@ -24,12 +24,41 @@ pub struct ContactModel {
     /// What the slots need from the geometry: the contact radius a = sqrt(R_eff delta), the
     /// contact-point lever of LIGGGHTS's friction law.
     pub geometry: GeometryNeeds,
-    /// History values per contact, summed over the slots' rows.
-    history_len: usize,
+    /// Where each slot's history starts among the contact's values, and their number.
+    layout: HistoryLayout,
     /// A classic law (`classic/hooke` ...), which then computes the forces in its own
     /// arithmetic ([`ClassicLaw::contact`]); the slots hold its nearest pair granular model, for
     /// what reads them (stable timestep, force scale, friction coefficient).
     pub classic: Option<ClassicLaw>,
+}
+
+/// The history of one contact: each slot's values in slot order (normal, damping, tangential,
+/// rolling, twisting), as LAMMPS lays them out (`history_index` of each sub-model).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HistoryLayout {
+    /// First value of each slot, in [`Slot::ALL`] order.
+    pub at: [usize; 5],
+    /// Values per contact.
+    pub len: usize,
+}
+
+impl HistoryLayout {
+    /// Each slot right after the previous one, with `lens[k]` values for slot `k`.
+    pub fn packed(lens: [usize; 5]) -> HistoryLayout {
+        let mut at = [0; 5];
+        let mut len = 0;
+        for (a, n) in at.iter_mut().zip(lens) {
+            *a = len;
+            len += n;
+        }
+        HistoryLayout { at, len }
+    }
+
+    /// First value of `slot`.
+    #[inline(always)]
+    pub fn start(&self, slot: Slot) -> usize {
+        self.at[slot as usize]
+    }
 }
 
 /// The row of the sub-model that `spec` names in `slot`.
@@ -55,11 +84,12 @@ impl ContactModel {
         let r = row(spec, Slot::Rolling)?;
         let rolling = match r.resolve { Resolve::Rolling(build) => build(&spec.rolling.coeffs), _ => mismatch() };
         let w = row(spec, Slot::Twisting)?;
-        let twisting = match w.resolve { Resolve::Twisting(build) => build(&spec.twisting.coeffs), _ => mismatch() };
+        let twisting = match w.resolve { Resolve::Twisting(build) => build(&spec.twisting.coeffs, &tangential), _ => mismatch() };
         let rows = [n, d, t, r, w];
         let geometry = GeometryNeeds {
             contact_radius: rows.iter().any(|r| r.needs.contact_radius),
             contact_point_lever: rows.iter().any(|r| r.needs.contact_point_lever),
+            relative_rotation: rows.iter().any(|r| r.needs.relative_rotation),
         };
         Ok(ContactModel {
             normal,
@@ -69,7 +99,7 @@ impl ContactModel {
             twisting,
             limit_damping: spec.limit_damping,
             geometry,
-            history_len: rows.iter().map(|r| r.history_len).sum(),
+            layout: HistoryLayout::packed(rows.map(|r| r.history_len)),
             classic: spec.classic.as_ref().map(|c| c.resolve()),
         })
     }
@@ -77,7 +107,37 @@ impl ContactModel {
     /// History values per contact that this model uses.
     #[inline(always)]
     pub fn history_len(&self) -> usize {
-        self.history_len
+        self.layout.len
+    }
+
+    /// Where each slot's history lies among the contact's values.
+    #[inline(always)]
+    pub fn history_layout(&self) -> &HistoryLayout {
+        &self.layout
+    }
+
+    /// Places the slots' history at `layout` (the table's, common to all type pairs, so that a
+    /// value's meaning does not depend on the type pair, as in LAMMPS); every slot of this model
+    /// must fit before the next slot's start.
+    pub fn set_history_layout(&mut self, layout: HistoryLayout) {
+        let own = self.layout;
+        for k in 0..5 {
+            let n = if k < 4 { own.at[k + 1] - own.at[k] } else { own.len - own.at[k] };
+            let room = if k < 4 { layout.at[k + 1] - layout.at[k] } else { layout.len - layout.at[k] };
+            assert!(n <= room, "slot {k}: {n} history values do not fit in {room}");
+        }
+        self.layout = layout;
+    }
+
+    /// The history values (indices in this model's layout) that keep their sign when a contact's
+    /// history passes from the listing (i, j) to (j, i) (LAMMPS's `transfer_history_factor`
+    /// +1): the previous contact radius of the `_rescale` tangential models. All others are
+    /// negated.
+    pub fn history_kept_sign(&self) -> Option<usize> {
+        match self.tangential {
+            TangentialModel::MindlinRescale { .. } | TangentialModel::MindlinRescaleForce { .. } => Some(self.layout.start(Slot::Tangential) + 3),
+            _ => None,
+        }
     }
 }
 

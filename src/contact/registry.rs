@@ -10,10 +10,10 @@
 use super::damping::{self, DampingModel};
 use super::geometry::GeometryNeeds;
 use super::normal::{self, NormalModel};
-use super::rolling::RollingModel;
+use super::rolling::{self, RollingModel};
 use super::spec::{Coeff, ContactSpec, Slot};
 use super::tangential::{self, TangentialModel};
-use super::twisting::TwistingModel;
+use super::twisting::{self, TwistingModel};
 use crate::error::Result;
 
 /// How the coefficients of two types' sub-models mix into those of the pair (LAMMPS
@@ -42,8 +42,9 @@ pub enum Resolve {
     Tangential(fn(&SubModelInfo, &[Coeff], &NormalModel) -> Result<TangentialModel>),
     /// From the rolling coefficients.
     Rolling(fn(&[Coeff]) -> RollingModel),
-    /// From the twisting coefficients.
-    Twisting(fn(&[Coeff]) -> TwistingModel),
+    /// From the twisting coefficients and the resolved tangential model (whose stiffness,
+    /// damping ratio and friction coefficient marshall takes).
+    Twisting(fn(&[Coeff], &TangentialModel) -> TwistingModel),
 }
 
 /// What one sub-model declares.
@@ -82,11 +83,15 @@ impl SubModelInfo {
 }
 
 /// Needs nothing beyond LAMMPS's minimum.
-const PLAIN: GeometryNeeds = GeometryNeeds { contact_radius: false, contact_point_lever: false };
+const PLAIN: GeometryNeeds = GeometryNeeds { contact_radius: false, contact_point_lever: false, relative_rotation: false };
 /// Reads the contact radius a = sqrt(R_eff delta).
-const RADIUS: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: false };
+const RADIUS: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: false, relative_rotation: false };
 /// Reads the contact radius and takes the relative velocity at the contact point (LIGGGHTS).
-const RADIUS_AND_LEVER: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: true };
+const RADIUS_AND_LEVER: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: true, relative_rotation: false };
+/// Reads the relative angular velocity (rolling and twisting models).
+const ROTATION: GeometryNeeds = GeometryNeeds { contact_radius: false, contact_point_lever: false, relative_rotation: true };
+/// Reads the relative angular velocity and the contact radius (marshall twisting).
+const ROTATION_AND_RADIUS: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: false, relative_rotation: true };
 
 /// No coefficient to check.
 fn no_checks(_: &SubModelInfo, _: &ContactSpec) -> Result<()> {
@@ -101,9 +106,10 @@ const fn damping_row(keyword: &'static str, needs: GeometryNeeds, validate: fn(&
     SubModelInfo { keyword, coeffs: &[], null_allowed: None, history_len: 0, needs, mix: Mix::Geometric, validate, resolve: Resolve::Damping(build) }
 }
 
-/// A friction model with history (k_t, x_gamma_t, mu): xi, 3 values.
-const fn friction_row(keyword: &'static str, null_allowed: Option<usize>, needs: GeometryNeeds, build: fn(&SubModelInfo, &[Coeff], &NormalModel) -> Result<TangentialModel>) -> SubModelInfo {
-    SubModelInfo { keyword, coeffs: FRICTION, null_allowed, history_len: 3, needs, mix: Mix::Geometric, validate: tangential::validate, resolve: Resolve::Tangential(build) }
+/// A friction model with history (k_t, x_gamma_t, mu): xi (or the elastic force), 3 values, and
+/// the previous contact radius for the `_rescale` models.
+const fn friction_row(keyword: &'static str, null_allowed: Option<usize>, history_len: usize, needs: GeometryNeeds, build: fn(&SubModelInfo, &[Coeff], &NormalModel) -> Result<TangentialModel>) -> SubModelInfo {
+    SubModelInfo { keyword, coeffs: FRICTION, null_allowed, history_len, needs, mix: Mix::Geometric, validate: tangential::validate, resolve: Resolve::Tangential(build) }
 }
 
 /// Every sub-model pair gnn implements, by slot in LAMMPS's order; within a slot, the order of
@@ -123,13 +129,23 @@ pub const SUB_MODELS: &[SubModelInfo] = &[
     damping_row("coeff_restitution", PLAIN, damping::validate_restitution, damping::resolve_coeff_restitution),
     SubModelInfo { keyword: "linear_nohistory", coeffs: &["x_gamma_t", "mu"], null_allowed: None, history_len: 0, needs: PLAIN, mix: Mix::Geometric,
         validate: tangential::validate, resolve: Resolve::Tangential(tangential::resolve_linear_nohistory) },
-    friction_row("linear_history", None, PLAIN, tangential::resolve_linear_history),
-    friction_row("mindlin", Some(0), RADIUS, tangential::resolve_mindlin),
-    friction_row("mindlin/liggghts", Some(0), RADIUS_AND_LEVER, tangential::resolve_mindlin_liggghts),
+    friction_row("linear_history", None, 3, PLAIN, tangential::resolve_linear_history),
+    friction_row("mindlin", Some(0), 3, RADIUS, tangential::resolve_mindlin),
+    friction_row("mindlin_rescale", Some(0), 4, RADIUS, tangential::resolve_mindlin_rescale),
+    friction_row("mindlin/force", Some(0), 3, RADIUS, tangential::resolve_mindlin_force),
+    friction_row("mindlin_rescale/force", Some(0), 4, RADIUS, tangential::resolve_mindlin_rescale_force),
+    friction_row("mindlin/liggghts", Some(0), 3, RADIUS_AND_LEVER, tangential::resolve_mindlin_liggghts),
     SubModelInfo { keyword: "none", coeffs: &[], null_allowed: None, history_len: 0, needs: PLAIN, mix: Mix::Geometric,
         validate: no_checks, resolve: Resolve::Rolling(|_| RollingModel::None) },
+    SubModelInfo { keyword: "sds", coeffs: &["k_roll", "gamma_roll", "mu_roll"], null_allowed: None, history_len: 3, needs: ROTATION,
+        mix: Mix::Geometric, validate: rolling::validate_nonnegative, resolve: Resolve::Rolling(rolling::resolve_sds) },
     SubModelInfo { keyword: "none", coeffs: &[], null_allowed: None, history_len: 0, needs: PLAIN, mix: Mix::Geometric,
-        validate: no_checks, resolve: Resolve::Twisting(|_| TwistingModel::None) },
+        validate: no_checks, resolve: Resolve::Twisting(|_, _| TwistingModel::None) },
+    // LAMMPS reserves 3 history values for the twist angle and reads the first
+    SubModelInfo { keyword: "marshall", coeffs: &[], null_allowed: None, history_len: 1, needs: ROTATION_AND_RADIUS, mix: Mix::Geometric,
+        validate: no_checks, resolve: Resolve::Twisting(twisting::resolve_marshall) },
+    SubModelInfo { keyword: "sds", coeffs: &["k_twist", "gamma_twist", "mu_twist"], null_allowed: None, history_len: 1, needs: ROTATION,
+        mix: Mix::Geometric, validate: rolling::validate_nonnegative, resolve: Resolve::Twisting(twisting::resolve_sds) },
 ];
 
 /// Sub-models that LAMMPS has but pair gnn does not implement yet (refused with a clear
@@ -137,9 +153,9 @@ pub const SUB_MODELS: &[SubModelInfo] = &[
 pub const UNSUPPORTED: &[(Slot, &[&str])] = &[
     (Slot::Normal, &["dmt", "jkr", "mdr", "none"]),
     (Slot::Damping, &["mdr", "none"]),
-    (Slot::Tangential, &["mindlin_rescale", "mindlin/force", "mindlin_rescale/force", "linear_history_static", "mindlin_static", "none"]),
-    (Slot::Rolling, &["sds"]),
-    (Slot::Twisting, &["marshall", "sds"]),
+    (Slot::Tangential, &["linear_history_static", "mindlin_static", "none"]),
+    (Slot::Rolling, &[]),
+    (Slot::Twisting, &[]),
 ];
 
 /// The sub-models of `slot`, in table order.
@@ -162,8 +178,8 @@ pub fn keywords(slot: Slot) -> String {
     supported(slot).map(|r| r.keyword).collect::<Vec<_>>().join(", ")
 }
 
-/// The coefficients that may be `NULL`, for messages: "mindlin's and mindlin/liggghts's k_t"
-/// (keywords sharing a coefficient name are listed before it once).
+/// The coefficients that may be `NULL`, for messages: "mindlin's, mindlin/force's and
+/// mindlin/liggghts's k_t" (keywords sharing a coefficient name are listed before it once).
 pub fn nullable_coefficients() -> String {
     let mut groups: Vec<(Vec<String>, &str)> = Vec::new();
     for r in SUB_MODELS {
@@ -173,7 +189,15 @@ pub fn nullable_coefficients() -> String {
             _ => groups.push((vec![format!("{}'s", r.keyword)], r.coeffs[k])),
         }
     }
-    groups.iter().map(|(owners, name)| format!("{} {name}", owners.join(" and "))).collect::<Vec<_>>().join(" and ")
+    groups.iter().map(|(owners, name)| format!("{} {name}", and_list(owners))).collect::<Vec<_>>().join(" and ")
+}
+
+/// "a", "a and b", "a, b and c".
+fn and_list(items: &[String]) -> String {
+    match items.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+        _ => items.join(""),
+    }
 }
 
 /// The normal sub-models with material properties (E, nu), comma separated, for messages.
@@ -291,7 +315,7 @@ mod tests {
                 assert!(modulus < row.coeffs.len() && poisson < row.coeffs.len(), "{}", row.keyword);
             }
         }
-        assert_eq!(nullable_coefficients(), "mindlin's and mindlin/liggghts's k_t");
+        assert_eq!(nullable_coefficients(), "mindlin's, mindlin_rescale's, mindlin/force's, mindlin_rescale/force's and mindlin/liggghts's k_t");
         assert_eq!(material_normal_models(), "hertz/material");
     }
 }

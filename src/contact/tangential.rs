@@ -1,5 +1,6 @@
 //! Tangential (friction) sub-models: LAMMPS keywords `linear_nohistory`, `linear_history`,
-//! `mindlin` (gran_sub_mod_tangential.cpp, 22 Jul 2025), and `mindlin/liggghts`, the
+//! `mindlin`, `mindlin_rescale`, `mindlin/force`, `mindlin_rescale/force`
+//! (gran_sub_mod_tangential.cpp, 22 Jul 2025), and `mindlin/liggghts`, the
 //! tangential law of LIGGGHTS 3.8's `gran model hertz tangential history`, which pair granular
 //! does not have.
 //!
@@ -7,6 +8,12 @@
 //! of the contact owner i), rotate it into the current tangent plane (Luding 2008, eq. 17),
 //! integrate it with the relative tangential velocity (Thornton et al. 2013, eq. 18), and
 //! cap the force at the Coulomb limit mu |F_n|, resetting xi to the capped elastic part.
+//!
+//! The Mindlin variants (Mindlin & Deresiewicz 1953; Thornton et al. 2013): `/force` keeps the
+//! elastic tangential force itself as history, advanced by -k_t a dt v_t (Thornton et al., eq.
+//! 18), instead of the displacement; `_rescale` keeps a fourth value, the contact radius a of
+//! the previous step, and on unloading (a smaller than it) scales the history by a/a_prev before
+//! anything else (Thornton et al., section 2.2), also in a call without a history update.
 //!
 //! `mindlin/liggghts` has the same stiffness k_t a and damping x_gamma_t eta_n, and differs in
 //! three steps (LIGGGHTS `tangential_model_history.h` and its contact kinematics): the relative
@@ -37,6 +44,14 @@ pub enum TangentialModel {
     /// `mindlin k_t x_gamma_t mu`: as linear_history with stiffness k_t a (Mindlin 1949);
     /// `k_t` = 8 G* when given as NULL.
     Mindlin { k: f64, xt: f64, mu: f64 },
+    /// `mindlin_rescale k_t x_gamma_t mu`: mindlin whose history (4 values: xi and the previous
+    /// contact radius) shrinks with the contact radius on unloading.
+    MindlinRescale { k: f64, xt: f64, mu: f64 },
+    /// `mindlin/force k_t x_gamma_t mu`: mindlin with the elastic force as history.
+    MindlinForce { k: f64, xt: f64, mu: f64 },
+    /// `mindlin_rescale/force k_t x_gamma_t mu`: both (4 values: the force and the previous
+    /// contact radius).
+    MindlinRescaleForce { k: f64, xt: f64, mu: f64 },
     /// `mindlin/liggghts k_t x_gamma_t mu`: the Mindlin stiffness and damping with LIGGGHTS's
     /// projection and Coulomb cap (module docs); `k_t` = 8 G* when NULL.
     MindlinLiggghts { k: f64, xt: f64, mu: f64 },
@@ -63,7 +78,37 @@ impl TangentialModel {
             TangentialModel::LinearNoHistory { .. } => "linear_nohistory",
             TangentialModel::LinearHistory { .. } => "linear_history",
             TangentialModel::Mindlin { .. } => "mindlin",
+            TangentialModel::MindlinRescale { .. } => "mindlin_rescale",
+            TangentialModel::MindlinForce { .. } => "mindlin/force",
+            TangentialModel::MindlinRescaleForce { .. } => "mindlin_rescale/force",
             TangentialModel::MindlinLiggghts { .. } => "mindlin/liggghts",
+        }
+    }
+
+    /// The stiffness coefficient k_t (0 for linear_nohistory), as LAMMPS's `get_k` (read by the
+    /// marshall twisting model).
+    pub fn stiffness(&self) -> f64 {
+        match *self {
+            TangentialModel::LinearNoHistory { .. } => 0.0,
+            TangentialModel::LinearHistory { k, .. }
+            | TangentialModel::Mindlin { k, .. }
+            | TangentialModel::MindlinRescale { k, .. }
+            | TangentialModel::MindlinForce { k, .. }
+            | TangentialModel::MindlinRescaleForce { k, .. }
+            | TangentialModel::MindlinLiggghts { k, .. } => k,
+        }
+    }
+
+    /// The damping ratio x_gamma_t (eta_t = x_gamma_t eta_n).
+    pub fn damping_ratio(&self) -> f64 {
+        match *self {
+            TangentialModel::LinearNoHistory { xt, .. }
+            | TangentialModel::LinearHistory { xt, .. }
+            | TangentialModel::Mindlin { xt, .. }
+            | TangentialModel::MindlinRescale { xt, .. }
+            | TangentialModel::MindlinForce { xt, .. }
+            | TangentialModel::MindlinRescaleForce { xt, .. }
+            | TangentialModel::MindlinLiggghts { xt, .. } => xt,
         }
     }
 
@@ -73,6 +118,9 @@ impl TangentialModel {
             TangentialModel::LinearNoHistory { mu, .. }
             | TangentialModel::LinearHistory { mu, .. }
             | TangentialModel::Mindlin { mu, .. }
+            | TangentialModel::MindlinRescale { mu, .. }
+            | TangentialModel::MindlinForce { mu, .. }
+            | TangentialModel::MindlinRescaleForce { mu, .. }
             | TangentialModel::MindlinLiggghts { mu, .. } => mu,
         }
     }
@@ -90,9 +138,18 @@ impl TangentialModel {
                 let ft = if vrel != 0.0 { fscrit.min_lammps(fsmag) / vrel } else { 0.0 };
                 scale3(-ft, &g.vtr)
             }
-            TangentialModel::LinearHistory { k, xt, mu } => spring_dashpot_force(k, xt, mu, input, history),
+            TangentialModel::LinearHistory { k, xt, mu } => spring_dashpot_force::<false, false>(k, xt, mu, input, history),
             TangentialModel::Mindlin { k, xt, mu } => {
-                spring_dashpot_force(k * input.geom.contact_radius, xt, mu, input, history)
+                spring_dashpot_force::<false, false>(k * input.geom.contact_radius, xt, mu, input, history)
+            }
+            TangentialModel::MindlinRescale { k, xt, mu } => {
+                spring_dashpot_force::<false, true>(k * input.geom.contact_radius, xt, mu, input, history)
+            }
+            TangentialModel::MindlinForce { k, xt, mu } => {
+                spring_dashpot_force::<true, false>(k * input.geom.contact_radius, xt, mu, input, history)
+            }
+            TangentialModel::MindlinRescaleForce { k, xt, mu } => {
+                spring_dashpot_force::<true, true>(k * input.geom.contact_radius, xt, mu, input, history)
             }
             TangentialModel::MindlinLiggghts { k, xt, mu } => {
                 liggghts_spring_dashpot_force(k * input.geom.contact_radius, xt, mu, input, history)
@@ -142,6 +199,21 @@ pub(super) fn resolve_mindlin(row: &SubModelInfo, c: &[Coeff], normal: &NormalMo
     Ok(TangentialModel::Mindlin { k: mindlin_stiffness(row, c[0], normal)?, xt: c[1].value(), mu: c[2].value() })
 }
 
+/// `mindlin_rescale k_t x_gamma_t mu`.
+pub(super) fn resolve_mindlin_rescale(row: &SubModelInfo, c: &[Coeff], normal: &NormalModel) -> Result<TangentialModel> {
+    Ok(TangentialModel::MindlinRescale { k: mindlin_stiffness(row, c[0], normal)?, xt: c[1].value(), mu: c[2].value() })
+}
+
+/// `mindlin/force k_t x_gamma_t mu`.
+pub(super) fn resolve_mindlin_force(row: &SubModelInfo, c: &[Coeff], normal: &NormalModel) -> Result<TangentialModel> {
+    Ok(TangentialModel::MindlinForce { k: mindlin_stiffness(row, c[0], normal)?, xt: c[1].value(), mu: c[2].value() })
+}
+
+/// `mindlin_rescale/force k_t x_gamma_t mu`.
+pub(super) fn resolve_mindlin_rescale_force(row: &SubModelInfo, c: &[Coeff], normal: &NormalModel) -> Result<TangentialModel> {
+    Ok(TangentialModel::MindlinRescaleForce { k: mindlin_stiffness(row, c[0], normal)?, xt: c[1].value(), mu: c[2].value() })
+}
+
 /// `mindlin/liggghts k_t x_gamma_t mu`.
 pub(super) fn resolve_mindlin_liggghts(row: &SubModelInfo, c: &[Coeff], normal: &NormalModel) -> Result<TangentialModel> {
     Ok(TangentialModel::MindlinLiggghts { k: mindlin_stiffness(row, c[0], normal)?, xt: c[1].value(), mu: c[2].value() })
@@ -166,24 +238,35 @@ fn mindlin_stiffness(row: &SubModelInfo, k: Coeff, normal: &NormalModel) -> Resu
     }
 }
 
-/// The shared history model of linear_history (stiffness k_t) and mindlin (stiffness k_t a).
+/// The shared history model of linear_history (stiffness `k` = k_t) and the Mindlin models
+/// (`k` = k_t a): with `FORCE` the history is the elastic force (advanced by -k dt v_t) instead of
+/// the displacement xi; with `RESCALE` its fourth value is the previous contact radius, by whose
+/// ratio to the current one the history shrinks on unloading (module docs).
 #[inline(always)]
-fn spring_dashpot_force(k: f64, xt: f64, mu: f64, input: &TangentialInput, history: &mut [f64]) -> Vec3 {
+fn spring_dashpot_force<const FORCE: bool, const RESCALE: bool>(k: f64, xt: f64, mu: f64, input: &TangentialInput, history: &mut [f64]) -> Vec3 {
     let g = input.geom;
     let damp = xt * input.damp_prefactor;
     let fscrit = input.fncrit * mu;
     let mut xi: Vec3 = [history[0], history[1], history[2]];
 
+    if RESCALE && g.contact_radius < history[3] {
+        xi = scale3(g.contact_radius / history[3], &xi);
+    }
     if input.history_update {
         let rsht = dot3(&xi, &g.nx);
-        if rsht.abs() * k > FRAME_EPS * fscrit {
+        // the force history is compared with F_scrit directly, the displacement through k
+        let projection = if FORCE { rsht.abs() } else { rsht.abs() * k };
+        if projection > FRAME_EPS * fscrit {
             xi = rotate_rescale(&xi, &g.nx);
         }
-        xi = add3(&xi, &scale3(input.dt, &g.vtr));
+        xi = add3(&xi, &if FORCE { scale3(-k * input.dt, &g.vtr) } else { scale3(input.dt, &g.vtr) });
+        if RESCALE {
+            history[3] = g.contact_radius;
+        }
     }
 
     let fdamp = scale3(-damp, &g.vtr);
-    let mut fs = add3(&scale3(-k, &xi), &fdamp);
+    let mut fs = add3(&if FORCE { xi } else { scale3(-k, &xi) }, &fdamp);
 
     let magfs = len3(&fs);
     if magfs > fscrit {
@@ -191,7 +274,8 @@ fn spring_dashpot_force(k: f64, xt: f64, mu: f64, input: &TangentialInput, histo
         if shrmag != 0.0 {
             // F_scrit (1/|F_t|), not F_scrit/|F_t|: the wheel's order (checked bit for bit).
             fs = scale3(fscrit * (1.0 / magfs), &fs);
-            xi = scale3(-1.0 / k, &sub3(&fs, &fdamp));
+            let elastic = sub3(&fs, &fdamp);
+            xi = if FORCE { elastic } else { scale3(-1.0 / k, &elastic) };
         } else {
             fs = [0.0; 3];
         }

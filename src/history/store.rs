@@ -13,6 +13,9 @@ pub struct ContactHistory {
     values: Vec<f64>,
     /// Neighbour-list build counter that the slots correspond to.
     build: Option<i64>,
+    /// The values that keep their sign when a pair's history passes from (i, j) to (j, i)
+    /// (empty: all are negated).
+    kept_sign: Vec<bool>,
 }
 
 /// The shape of a neighbour list, as far as the history needs it.
@@ -30,6 +33,20 @@ const NEIGHMASK: i32 = 0x1FFF_FFFF;
 impl ContactHistory {
     pub fn new(len: usize) -> Self {
         ContactHistory { len, ..Default::default() }
+    }
+
+    /// Storage of `len` values per contact of which those marked in `kept_sign` (length `len`)
+    /// keep their sign at a transfer from (i, j) to (j, i), the others being negated (LAMMPS's
+    /// `transfer_history_factor`).
+    pub fn with_kept_signs(len: usize, kept_sign: Vec<bool>) -> Self {
+        assert_eq!(kept_sign.len(), len, "one sign flag per history value");
+        let kept_sign = if kept_sign.iter().any(|&k| k) { kept_sign } else { Vec::new() };
+        ContactHistory { len, kept_sign, ..Default::default() }
+    }
+
+    /// The sign flags of [`ContactHistory::with_kept_signs`] (empty: all negated).
+    pub fn kept_signs(&self) -> &[bool] {
+        &self.kept_sign
     }
 
     /// Values per contact.
@@ -95,8 +112,8 @@ impl ContactHistory {
                     if let Some(&s) = old.get(&key) {
                         dst.copy_from_slice(&self.values[s * self.len..(s + 1) * self.len]);
                     } else if let Some(&s) = old.get(&(key.1, key.0)) {
-                        for (d, v) in dst.iter_mut().zip(&self.values[s * self.len..(s + 1) * self.len]) {
-                            *d = -*v;
+                        for (k, (d, v)) in dst.iter_mut().zip(&self.values[s * self.len..(s + 1) * self.len]).enumerate() {
+                            *d = if self.kept_sign.get(k) == Some(&true) { *v } else { -*v };
                         }
                     }
                 }

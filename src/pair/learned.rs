@@ -184,6 +184,9 @@ struct Contact {
     /// The analytic force (the fallback) and the friction coefficient of the pair's model.
     analytic: ContactForces,
     mu: f64,
+    /// The analytic rolling pseudo-force and twisting torque, when the pair's model has those
+    /// sub-models: added to the learned force too (the network predicts neither).
+    resistance: (Option<Vec3>, Option<f64>),
     /// The frame in which the network's outputs become a force.
     frame: EdgeFrame,
     /// Row in the per-contact batch (M = 0), or 0 (M > 0); [`NOT_ELIGIBLE`] when the contact
@@ -277,7 +280,8 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
             let sends = !once || c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j];
             graph.push(raw, node_of[c.i], node_of[c.j], sends, eligible);
         }
-        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), frame, row, slot, clamped });
+        let resistance = c.forces.resistance(c.model);
+        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), resistance, frame, row, slot, clamped });
     })
 }
 
@@ -311,7 +315,7 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
             (true, true) => batch.force(model, c.row as usize, &c.frame),
             (true, false) => graph.force(model, k, &c.frame).unwrap_or((f64::NAN, [f64::NAN; 3])),
         };
-        let learned = ContactForces::from_normal_tangential(fnl, ftl, &c.g);
+        let learned = with_resistance(c, ContactForces::from_normal_tangential(fnl, ftl, &c.g));
         // a contact listed twice (newton off) counts once
         let n = c.slot.counted as u64;
         if coarse {
@@ -365,7 +369,9 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
                 continue;
             }
             let (f, own) = finals[t as usize];
-            finals[k] = (ContactForces { force: scale3(-1.0, &f.force), torque_i: f.torque_j, torque_j: f.torque_i, fn_total: f.fn_total, ft: scale3(-1.0, &f.ft) }, own);
+            // (j, i) has the opposite normal and relative rotation: the same F_r and M_t
+            let mirrored = ContactForces { force: scale3(-1.0, &f.force), torque_i: f.torque_j, torque_j: f.torque_i, fn_total: f.fn_total, ft: scale3(-1.0, &f.ft), fr: f.fr, twist: f.twist };
+            finals[k] = (mirrored, own);
         }
     }
     for (c, (f, own)) in contacts.iter().zip(finals.iter()) {
@@ -375,6 +381,17 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;
     }
+}
+
+/// `forces` (a learned normal and tangential force of contact `c`) with the rolling and twisting
+/// torques of the analytic law added. The network predicts neither, so every contact takes
+/// them from the fallback law, computed with the analytic normal force: the rolling and twisting
+/// histories advance with the analytic law in the analytic pass (as the data sets record them),
+/// and their slip resets use its |F_n|, so that torques and histories stay consistent; the
+/// learned |F_n| would cap a history that the analytic |F_n| had reset.
+#[inline(always)]
+fn with_resistance(c: &Contact, forces: ContactForces) -> ContactForces {
+    forces.with_resistance(c.resistance.0, c.resistance.1, &c.g)
 }
 
 /// The force of a coarse model's contact (module doc) and whether it is the network's own
@@ -389,14 +406,14 @@ fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, fricti
     let f = if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
         stats.non_finite += n;
         own = false;
-        ContactForces::from_normal_tangential(0.0, [0.0; 3], &c.g)
+        with_resistance(c, ContactForces::from_normal_tangential(0.0, [0.0; 3], &c.g))
     } else {
         let bound = (1.0 + trust.coulomb_tol) * c.mu * fnl.abs();
         let ft = len3(&ftl);
         if friction && ft > bound + 1e-300 {
             stats.coulomb += n;
             own = false;
-            ContactForces::from_normal_tangential(fnl, scale3(bound / ft, &ftl), &c.g)
+            with_resistance(c, ContactForces::from_normal_tangential(fnl, scale3(bound / ft, &ftl), &c.g))
         } else {
             learned
         }

@@ -7,8 +7,8 @@
 //! |-------|--------------------------------------------------------------|
 //! | 1-3   | tangential force on i, F_t [force]                            |
 //! | 4     | \|F_t\|                                                      |
-//! | 5-8   | rolling force and its norm (0: no rolling model)              |
-//! | 9     | twisting torque (0: no twisting model)                        |
+//! | 5-8   | rolling pseudo-force F_r and its norm (0: no rolling model)   |
+//! | 9     | twisting torque M_t (0: no twisting model)                    |
 //! | 10-12 | branch vector x_i - x_j [length]                              |
 //! | 13-15 | tangential history xi (spring displacement [length], 0 if none) |
 //! | 16    | 1: the force is the learned model's, 0: the analytic model's   |
@@ -41,8 +41,11 @@ pub const SINGLE_EXTRA: usize = 16;
 pub const SINGLE_HISTORY_AT: usize = 12;
 /// Index (0-based) of the learned-or-analytic flag among the extra values.
 pub const SINGLE_LEARNED_AT: usize = 15;
-/// Most history values reported.
+/// Most history values reported (the tangential ones come first).
 const SINGLE_HISTORY_MAX: usize = SINGLE_LEARNED_AT - SINGLE_HISTORY_AT;
+/// Most history values of one contact (the longest of every slot: 4 tangential, 3 rolling and
+/// 1 twisting today).
+const HISTORY_MAX: usize = 16;
 
 /// Result of one pair: `fforce` = F_ntot / r (LAMMPS convention) and the extra values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,7 +87,8 @@ pub unsafe fn single_pair(
 
     // Stored history of the pair, found through the list entry of i.
     let hlen = model.history_len();
-    let mut hist = [0.0f64; SINGLE_HISTORY_MAX];
+    assert!(hlen <= HISTORY_MAX, "single: {hlen} history values per contact, at most {HISTORY_MAX} supported");
+    let mut hist = [0.0f64; HISTORY_MAX];
     let mut slot = None;
     if hlen > 0 {
         // the force call of this step has normally synced the slots already; sync() itself
@@ -111,8 +115,12 @@ pub unsafe fn single_pair(
     let mut extra = [0.0; SINGLE_EXTRA];
     extra[..3].copy_from_slice(&c.ft);
     extra[3] = (c.ft[0] * c.ft[0] + c.ft[1] * c.ft[1] + c.ft[2] * c.ft[2]).sqrt();
+    extra[4..7].copy_from_slice(&c.fr);
+    extra[7] = (c.fr[0] * c.fr[0] + c.fr[1] * c.fr[1] + c.fr[2] * c.fr[2]).sqrt();
+    extra[8] = c.twist;
     extra[9..12].copy_from_slice(&g.dx);
-    extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + hlen].copy_from_slice(&hist[..hlen]);
+    let shown = hlen.min(SINGLE_HISTORY_MAX);
+    extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + shown].copy_from_slice(&hist[..shown]);
     SinglePair { fforce: c.fn_total * g.rinv, extra }
 }
 

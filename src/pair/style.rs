@@ -145,9 +145,10 @@ impl PairStyle {
                 l.pool = Some((l.threads, pool(l.threads)?));
             }
         }
-        let len = table.history_len();
-        if len != self.history.len_per_contact() {
-            self.history = ContactHistory::new(len);
+        let (len, kept) = (table.history_len(), table.history_kept_signs());
+        let kept_now = if kept.iter().any(|&k| k) { &kept[..] } else { &[] };
+        if len != self.history.len_per_contact() || kept_now != self.history.kept_signs() {
+            self.history = ContactHistory::with_kept_signs(len, kept);
         }
         self.initialized = true;
         Ok(())

@@ -3,6 +3,7 @@
 
 use crate::contact::mixing::mix_specs;
 use crate::contact::spec::{ContactSpec, Slot};
+use crate::contact::model::HistoryLayout;
 use crate::contact::ContactModel;
 use crate::error::{GnnError, Result};
 
@@ -90,7 +91,26 @@ impl TypePairTable {
                 self.resolved[k2] = Some(spec);
             }
         }
+        self.align_history();
         Ok(())
+    }
+
+    /// Gives every model the same history layout, each slot as long as its longest among the
+    /// type pairs (as `PairGranular::init_style` lays the history out), so that a history value
+    /// means the same for every type pair (its sign at a transfer depends on it).
+    fn align_history(&mut self) {
+        let mut lens = [0usize; 5];
+        for m in self.models.iter().flatten() {
+            let l = m.history_layout();
+            for k in 0..5 {
+                let end = if k < 4 { l.at[k + 1] } else { l.len };
+                lens[k] = lens[k].max(end - l.at[k]);
+            }
+        }
+        let layout = HistoryLayout::packed(lens);
+        for m in self.models.iter_mut().flatten() {
+            m.set_history_layout(layout);
+        }
     }
 
     /// The resolved model of types (i, j); `None` before [`TypePairTable::init`].
@@ -107,6 +127,17 @@ impl TypePairTable {
     /// Largest history length over all pairs (0: no history storage at all).
     pub fn history_len(&self) -> usize {
         self.models.iter().flatten().map(|m| m.history_len()).max().unwrap_or(0)
+    }
+
+    /// Which of the [`TypePairTable::history_len`] values of a contact keep their sign when its
+    /// history passes from the listing (i, j) to (j, i) ([`ContactModel::history_kept_sign`];
+    /// the others are negated). Valid after [`TypePairTable::init`].
+    pub fn history_kept_signs(&self) -> Vec<bool> {
+        let mut keep = vec![false; self.history_len()];
+        for k in self.models.iter().flatten().filter_map(|m| m.history_kept_sign()) {
+            keep[k] = true;
+        }
+        keep
     }
 
     /// Dense table of resolved models for the kernel, index `i * (ntypes + 1) + j`.
