@@ -5,7 +5,7 @@
 //! is conserved to round-off; newton on and off agree; a scene far outside the envelope falls
 //! back completely and then equals pair granular exactly; a 3D model refuses a 2D run and other
 //! units; the model's analytic model is the default fallback; contacts below the model's accuracy
-//! floor fall back.
+//! floor fall back; the fallback law's rolling and twisting torques are added to learned contacts.
 #![cfg(feature = "train")]
 
 mod common;
@@ -325,4 +325,63 @@ fn pair_style_gnn_none_after_a_model_runs_the_analytic_models() {
     for c in ["fx", "fy", "fz"] {
         assert_eq!(switched.col(c), none.col(c), "{c}: pair gnn none after a model is pair gnn none");
     }
+}
+
+/// The packing with spinning spheres, one force call (`run 0`) of `pair_style ${pstyle}` with
+/// `pair_coeff * * ${coeff}`, the torques dumped to `${out}.dump`; with pair gnn, compute pair
+/// gnn's contacts and fallback on the thermo line.
+const SPINNING: &str = "
+units si
+dimension 3
+boundary p p p
+atom_style sphere
+atom_modify map array
+comm_modify vel yes
+read_data packing.data
+pair_style ${pstyle}
+pair_coeff * * ${coeff}
+variable wx atom 50*(2*random(0,1,7)-1)
+variable wy atom 50*(2*random(0,1,8)-1)
+variable wz atom 50*(2*random(0,1,9)-1)
+set group all omega v_wx v_wy v_wz
+timestep 3e-6
+neighbor 0.4e-3 bin
+fix 1 all nve/sphere
+if \"${gnn} == 1\" then \"compute pg all pair gnn\" \"thermo_style custom step c_pg[1] c_pg[2]\"
+run 0
+write_dump all custom ${out}.dump id tqx tqy tqz modify sort id format float %.17g
+";
+
+#[test]
+fn learned_contacts_take_the_rolling_and_twisting_torques_of_the_fallback_law() {
+    // the torque that rolling sds and twisting sds add is the analytic law's on every contact:
+    // pair gnn's torque with them minus without them equals pair granular's difference, learned
+    // contacts included (a learned contact without them would miss its share)
+    let dir = scratch("learned_rolling");
+    packing(&dir);
+    let m = model_without_floor();
+    let law = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    let resist = format!("{law} rolling sds 1e3 0.01 0.1 twisting sds 1e-5 1e-10 1e-5");
+    let mut torques = vec![];
+    for (style, gnn) in [("granular", "0"), (&format!("gnn {m}")[..], "1")] {
+        for (tag, coeff) in [("plain", law), ("resist", &resist[..])] {
+            let out = format!("{}_{tag}", if gnn == "1" { "gnn" } else { "granular" });
+            let r = run_deck_text(&dir, SPINNING, &[("pstyle", style), ("coeff", coeff), ("gnn", gnn), ("out", &out)]);
+            assert!(r.ok, "{style} {tag}: {:?}\n{}", error_line(&r.output), r.output);
+            if gnn == "1" {
+                let (_, rows) = thermo(&r.output);
+                let (contacts, fallback) = (rows[0][1], rows[0][2]);
+                assert!(contacts > 100.0 && fallback < 0.5 * contacts, "{tag}: {fallback} of {contacts} contacts fell back: the test needs learned ones");
+            }
+            torques.push(read_dump(&dir.join(format!("{out}.dump"))).into_values().next().unwrap());
+        }
+    }
+    let cols = ["tqx", "tqy", "tqz"];
+    let diff = |a: &Frame, b: &Frame| -> Vec<Vec<f64>> { cols.iter().map(|c| a.col(c).iter().zip(b.col(c)).map(|(x, y)| x - y).collect()).collect() };
+    let (analytic, learned) = (diff(&torques[1], &torques[0]), diff(&torques[3], &torques[2]));
+    let scale = analytic.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(scale > 0.0, "rolling and twisting add torque");
+    let worst = analytic.iter().flatten().zip(learned.iter().flatten()).map(|(a, l)| (a - l).abs()).fold(0.0f64, f64::max);
+    eprintln!("rolling + twisting torque of the learned run against pair granular's: max difference {:e} of {scale:e}", worst);
+    assert!(worst <= 1e-9 * scale, "the learned run's rolling and twisting torques differ from the fallback law's by {worst:e} (of {scale:e})");
 }
