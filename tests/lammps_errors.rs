@@ -130,7 +130,7 @@ fn unknown_keyword() {
     let r = run("keyword", Deck { coeff: c, ..Default::default() });
     assert_error(
         &r,
-        "ERROR: Pair gnn pair_coeff: unknown keyword 'stickiness' (valid: damping, tangential, rolling, twisting, limit_damping, cutoff)",
+        "ERROR: Pair gnn pair_coeff: unknown keyword 'stickiness' (valid: damping, tangential, rolling, twisting, limit_damping, synchronized_verlet, cutoff)",
     );
 }
 
@@ -179,6 +179,9 @@ fn mindlin_variants_check_their_coefficients() {
         ("hooke 1000 0.5 tangential mindlin/force -1e6 1.0 0.5", "mindlin/force tangential model: k_t = -1000000 must be >= 0"),
         ("hooke 1000 0.5 tangential mindlin_rescale/force 1e6 -1.0 0.5", "mindlin_rescale/force tangential model: x_gamma_t = -1 must be >= 0"),
         ("hooke 1000 0.5 tangential mindlin_rescale 1e6 1.0", "mindlin_rescale tangential model needs 3 coefficients (k_t, x_gamma_t, mu), got 2"),
+        // as pair granular: "Cannot use synchronized verlet with a non-synchronized tangential model"
+        ("hooke 1000 0.5 tangential linear_nohistory 0.5 0.5 synchronized_verlet", "synchronized_verlet needs a tangential model with history that supports it (linear_history, mindlin, mindlin_rescale, mindlin/force, mindlin_rescale/force), not linear_nohistory"),
+        ("hooke 1000 0.5 tangential mindlin/liggghts 1e6 1.0 0.5 synchronized_verlet", "synchronized_verlet needs a tangential model with history that supports it (linear_history, mindlin, mindlin_rescale, mindlin/force, mindlin_rescale/force), not mindlin/liggghts"),
     ];
     for (k, (c, message)) in cases.iter().enumerate() {
         let r = run(&format!("mindlin_variant_{k}"), Deck { coeff: c, ..Default::default() });

@@ -46,6 +46,12 @@ const RESCALE_FORCE: (&str, &str) = (
     "hertz/material 2e7 0.6 0.25 damping tsuji tangential mindlin_rescale/force NULL 1.0 0.4 rolling sds 2e3 0.02 0.2 twisting sds 2e-5 2e-10 2e-5",
 );
 
+/// The pair_coeff lines `c` with `synchronized_verlet` (the mixed pair 1 2 stays without it, as
+/// pair granular mixes it).
+fn synchronized(c: (&str, &str)) -> (String, String) {
+    (format!("{} synchronized_verlet", c.0), format!("{} synchronized_verlet", c.1))
+}
+
 /// Largest per-atom relative difference of the vector columns `cols`, relative to each atom's
 /// own magnitude (floored at 1e-12 of the largest magnitude, for atoms with no contact).
 fn max_rel_diff(a: &Frame, b: &Frame, cols: [&str; 3]) -> f64 {
@@ -202,4 +208,34 @@ fn mindlin_rescale_force_rolling_twisting_sds_3d() {
 #[test]
 fn mindlin_rescale_force_rolling_twisting_sds_3d_newton_off() {
     compare("rescale_force_3d_newton_off", RESCALE_FORCE, &[SPIN, ("newton", "off")], 4000);
+}
+
+#[test]
+fn synchronized_verlet_rolling_marshall_3d() {
+    let c = synchronized(ROLL_MARSHALL);
+    compare("sync_roll_marshall_3d", (&c.0, &c.1), &[SPIN], 4000);
+}
+
+#[test]
+fn synchronized_verlet_rolling_marshall_3d_newton_off() {
+    let c = synchronized(ROLL_MARSHALL);
+    compare("sync_roll_marshall_3d_newton_off", (&c.0, &c.1), &[SPIN, ("newton", "off")], 4000);
+}
+
+#[test]
+fn synchronized_verlet_rolling_marshall_2d() {
+    let c = synchronized(ROLL_MARSHALL);
+    compare("sync_roll_marshall_2d", (&c.0, &c.1), &[SPIN, ("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn synchronized_verlet_hooke_linear_history_3d() {
+    let c = synchronized(HOOKE_MV);
+    compare("sync_hooke_mv_3d", (&c.0, &c.1), &[SPIN], 4000);
+}
+
+#[test]
+fn synchronized_verlet_mindlin_rescale_force_3d() {
+    let c = synchronized(RESCALE_FORCE);
+    compare("sync_rescale_force_3d", (&c.0, &c.1), &[SPIN], 4000);
 }

@@ -73,8 +73,12 @@ pub struct ContactGeometry {
     pub reff: f64,
     /// delta R_eff [length^2].
     pub dr: f64,
-    /// Unit normal from j to i.
+    /// Unit normal from j to i: that of the positions, or of the half step (x_i - x_j -
+    /// dt/2 (v_i - v_j), normalised) with [`GeometryNeeds::half_step_normal`].
     pub nx: Vec3,
+    /// The unit normal of the positions, dx/r (LAMMPS's `nx_unrotated`; equal to `nx` unless
+    /// synchronized): the history models' second projection.
+    pub nx_full: Vec3,
     /// Normal relative velocity (v_i - v_j) . n [length/time]; negative while approaching.
     pub vnnr: f64,
     /// Relative tangential velocity at the contact, v_t - (R_i w_i + R_j w_j) x n (LAMMPS's
@@ -115,19 +119,33 @@ pub struct GeometryNeeds {
     pub contact_point_lever: bool,
     /// A rolling or twisting model reads the relative angular velocity omega_i - omega_j.
     pub relative_rotation: bool,
+    /// `synchronized_verlet` (Vyas et al. 2025, Comput. Phys. Commun. 109524): the normal is that
+    /// of the half step, x_i - x_j - dt/2 (v_i - v_j) normalised, for the normal force, the
+    /// relative velocities, the torques and the first history projection; the history models
+    /// project a second time onto the normal of the positions (`ContactGeometry::nx_full`).
+    pub half_step_normal: bool,
 }
 
-/// Computes the contact geometry of two touching spheres, with what `needs` asks for.
+/// Computes the contact geometry of two touching spheres, with what `needs` asks for, outside a
+/// force call (no timestep: a half-step normal is the full-step one).
 #[inline(always)]
 pub fn contact_geometry(s: &PairState, sep: &Separation, needs: GeometryNeeds) -> ContactGeometry {
+    contact_geometry_step(s, sep, GeometryNeeds { half_step_normal: false, ..needs }, 0.0)
+}
+
+/// Computes the contact geometry of two touching spheres in a force call of timestep `dt`, with
+/// what `needs` asks for.
+#[inline(always)]
+pub fn contact_geometry_step(s: &PairState, sep: &Separation, needs: GeometryNeeds, dt: f64) -> ContactGeometry {
     let reff = s.radi * s.radj / sep.radsum;
     let r = sep.rsq.sqrt();
     let rinv = 1.0 / r;
     let delta = sep.radsum - r;
     let dr = delta * reff;
-    let nx = scale3(rinv, &sep.dx);
+    let nx_full = scale3(rinv, &sep.dx);
 
     let vr = sub3(&s.vi, &s.vj);
+    let nx = if needs.half_step_normal { half_step_normal(&sep.dx, &vr, dt) } else { nx_full };
     let vnnr = dot3(&vr, &nx);
     let vn = scale3(vnnr, &nx);
     let vt = sub3(&vr, &vn);
@@ -138,5 +156,14 @@ pub fn contact_geometry(s: &PairState, sep: &Separation, needs: GeometryNeeds) -
 
     let contact_radius = if needs.contact_radius { dr.sqrt() } else { 0.0 };
     let relrot = if needs.relative_rotation { sub3(&s.omegai, &s.omegaj) } else { [0.0; 3] };
-    ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, vnnr, vtr, contact_radius, relrot, meff: s.meff, radi: s.radi, radj: s.radj }
+    ContactGeometry { dx: sep.dx, r, rinv, delta, reff, dr, nx, nx_full, vnnr, vtr, contact_radius, relrot, meff: s.meff, radi: s.radi, radj: s.radj }
+}
+
+/// The unit normal of the half step, x_i - x_j - (dt/2)(v_i - v_j) normalised (LAMMPS's
+/// `norm3`: times the reciprocal of the length), for branch vector `dx` and relative velocity
+/// `vr` (Vyas et al. 2025).
+#[inline(always)]
+pub fn half_step_normal(dx: &Vec3, vr: &Vec3, dt: f64) -> Vec3 {
+    let h = sub3(dx, &scale3(0.5 * dt, vr));
+    scale3(1.0 / len3(&h), &h)
 }

@@ -69,6 +69,9 @@ pub fn mix_specs(itype: usize, jtype: usize, a: &ContactSpec, b: &ContactSpec) -
         rolling: mix_slot(Slot::Rolling, &a.rolling, &b.rolling),
         twisting: mix_slot(Slot::Twisting, &a.twisting, &b.twisting),
         limit_damping: a.limit_damping || b.limit_damping,
+        // pair granular's mixing leaves it off, even when both types have it (the wheel's
+        // GranularModel::mix_coeffs)
+        synchronized_verlet: false,
         cutoff: match (a.cutoff, b.cutoff) {
             (Some(x), Some(y)) => Some(x.max(y)),
             (x, y) => x.or(y),

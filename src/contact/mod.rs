@@ -19,7 +19,7 @@ pub mod tangential;
 pub mod twisting;
 pub mod vec3;
 
-pub use geometry::{contact_geometry, separation, ContactGeometry, GeometryNeeds, PairState, Separation};
+pub use geometry::{contact_geometry, contact_geometry_step, separation, ContactGeometry, GeometryNeeds, PairState, Separation};
 pub use model::ContactModel;
 
 use spec::Slot;
@@ -85,14 +85,14 @@ pub fn normal_part(model: &ContactModel, g: &ContactGeometry) -> (f64, f64) {
 #[inline(always)]
 pub fn tangential_part(model: &ContactModel, g: &ContactGeometry, damp_prefactor: f64, fntot: f64, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
     let fncrit = fntot.abs();
-    let input = TangentialInput { geom: g, damp_prefactor, fncrit, dt, history_update };
+    let input = TangentialInput { geom: g, damp_prefactor, fncrit, dt, history_update, synchronized: model.synchronized_verlet };
     let layout = model.history_layout();
     let ft = model.tangential.force(&input, &mut history[layout.start(Slot::Tangential)..]);
     let forces = ContactForces::from_normal_tangential(fntot, ft, g);
     if !has_resistance(model) {
         return forces;
     }
-    let fr = model.rolling.force(g, fncrit, &mut history[layout.start(Slot::Rolling)..], history_update, dt);
+    let fr = model.rolling.force(g, fncrit, &mut history[layout.start(Slot::Rolling)..], history_update, model.synchronized_verlet, dt);
     let twist = model.twisting.torque(g, damp_prefactor, fncrit, &mut history[layout.start(Slot::Twisting)..], history_update, dt);
     forces.with_resistance(fr, twist, g)
 }

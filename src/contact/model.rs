@@ -21,6 +21,9 @@ pub struct ContactModel {
     pub rolling: RollingModel,
     pub twisting: TwistingModel,
     pub limit_damping: bool,
+    /// `synchronized_verlet`: the history models project their history a second time, onto the
+    /// full-step normal.
+    pub synchronized_verlet: bool,
     /// What the slots need from the geometry: the contact radius a = sqrt(R_eff delta), the
     /// contact-point lever of LIGGGHTS's friction law.
     pub geometry: GeometryNeeds,
@@ -90,6 +93,7 @@ impl ContactModel {
             contact_radius: rows.iter().any(|r| r.needs.contact_radius),
             contact_point_lever: rows.iter().any(|r| r.needs.contact_point_lever),
             relative_rotation: rows.iter().any(|r| r.needs.relative_rotation),
+            half_step_normal: spec.synchronized_verlet,
         };
         Ok(ContactModel {
             normal,
@@ -98,6 +102,7 @@ impl ContactModel {
             rolling,
             twisting,
             limit_damping: spec.limit_damping,
+            synchronized_verlet: spec.synchronized_verlet,
             geometry,
             layout: HistoryLayout::packed(rows.map(|r| r.history_len)),
             classic: spec.classic.as_ref().map(|c| c.resolve()),

@@ -1,5 +1,5 @@
 //! Parsing and validation of `pair_coeff I J <normal> ... [damping ...] [tangential ...]
-//! [rolling ...] [twisting ...] [limit_damping] [cutoff X]`, the syntax of LAMMPS
+//! [rolling ...] [twisting ...] [limit_damping] [synchronized_verlet] [cutoff X]`, the syntax of LAMMPS
 //! `pair granular`. The sub-models, their coefficients and their range checks are the rows of
 //! [`super::registry::SUB_MODELS`]; each coefficient is checked where it is read.
 //!
@@ -10,6 +10,7 @@
 use super::classic::{self, parse_classic, ClassicKind};
 use super::registry::{is_unsupported, keywords, lookup, nullable_coefficients};
 use super::spec::{Coeff, ContactSpec, Slot, SubModelSpec};
+use super::tangential;
 use crate::error::{coeff_err, Result};
 
 /// Parses a number as LAMMPS's `utils::numeric` would accept it, refusing non-finite values.
@@ -78,6 +79,7 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
     let mut rolling = None;
     let mut twisting = None;
     let mut limit_damping = false;
+    let mut synchronized_verlet = false;
     let mut cutoff = None;
     while iarg < args.len() {
         let kw = args[iarg];
@@ -91,6 +93,10 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
                 limit_damping = true;
                 continue;
             }
+            "synchronized_verlet" => {
+                synchronized_verlet = true;
+                continue;
+            }
             "cutoff" => {
                 let Some(&s) = args.get(iarg) else { return coeff_err("cutoff keyword needs a value") };
                 let c = parse_number("cutoff", "value", s)?;
@@ -102,10 +108,9 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
                 continue;
             }
             "heat" => return coeff_err("heat models are not supported by pair gnn"),
-            "synchronized_verlet" => return coeff_err("synchronized_verlet is not supported by pair gnn"),
             other => {
                 return coeff_err(format!(
-                    "unknown keyword '{other}' (valid: damping, tangential, rolling, twisting, limit_damping, cutoff)"
+                    "unknown keyword '{other}' (valid: damping, tangential, rolling, twisting, limit_damping, synchronized_verlet, cutoff)"
                 ))
             }
         };
@@ -128,11 +133,19 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
         rolling: rolling.unwrap_or_else(none_spec),
         twisting: twisting.unwrap_or_else(none_spec),
         limit_damping,
+        synchronized_verlet,
         cutoff,
         mixed: false,
         classic: None,
     };
     validate(&spec)?;
+    if spec.synchronized_verlet && !tangential::SYNCHRONIZED.contains(&spec.tangential.name.as_str()) {
+        return coeff_err(format!(
+            "synchronized_verlet needs a tangential model with history that supports it ({}), not {}",
+            tangential::SYNCHRONIZED.join(", "),
+            spec.tangential.name
+        ));
+    }
     Ok(spec)
 }
 
@@ -148,6 +161,7 @@ fn parse_classic_line(kind: ClassicKind, args: &[&str]) -> Result<ContactSpec> {
         rolling: none_spec(),
         twisting: none_spec(),
         limit_damping: c.limit_damping,
+        synchronized_verlet: false,
         cutoff: None,
         mixed: false,
         classic: Some(c),

@@ -83,15 +83,15 @@ impl SubModelInfo {
 }
 
 /// Needs nothing beyond LAMMPS's minimum.
-const PLAIN: GeometryNeeds = GeometryNeeds { contact_radius: false, contact_point_lever: false, relative_rotation: false };
+const PLAIN: GeometryNeeds = GeometryNeeds { contact_radius: false, contact_point_lever: false, relative_rotation: false, half_step_normal: false };
 /// Reads the contact radius a = sqrt(R_eff delta).
-const RADIUS: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: false, relative_rotation: false };
+const RADIUS: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: false, relative_rotation: false, half_step_normal: false };
 /// Reads the contact radius and takes the relative velocity at the contact point (LIGGGHTS).
-const RADIUS_AND_LEVER: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: true, relative_rotation: false };
+const RADIUS_AND_LEVER: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: true, relative_rotation: false, half_step_normal: false };
 /// Reads the relative angular velocity (rolling and twisting models).
-const ROTATION: GeometryNeeds = GeometryNeeds { contact_radius: false, contact_point_lever: false, relative_rotation: true };
+const ROTATION: GeometryNeeds = GeometryNeeds { contact_radius: false, contact_point_lever: false, relative_rotation: true, half_step_normal: false };
 /// Reads the relative angular velocity and the contact radius (marshall twisting).
-const ROTATION_AND_RADIUS: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: false, relative_rotation: true };
+const ROTATION_AND_RADIUS: GeometryNeeds = GeometryNeeds { contact_radius: true, contact_point_lever: false, relative_rotation: true, half_step_normal: false };
 
 /// No coefficient to check.
 fn no_checks(_: &SubModelInfo, _: &ContactSpec) -> Result<()> {

@@ -41,12 +41,13 @@ impl RollingModel {
 
     /// The rolling pseudo-force F_r [force] of a contact with |F_n,tot| `fncrit` (None without a
     /// rolling model), advancing the rolling displacement `history` (3 values) when
-    /// `history_update`.
+    /// `history_update` (and projecting it a second time, onto the full-step normal, when
+    /// `synchronized`).
     #[inline(always)]
-    pub fn force(&self, g: &ContactGeometry, fncrit: f64, history: &mut [f64], history_update: bool, dt: f64) -> Option<Vec3> {
+    pub fn force(&self, g: &ContactGeometry, fncrit: f64, history: &mut [f64], history_update: bool, synchronized: bool, dt: f64) -> Option<Vec3> {
         match *self {
             RollingModel::None => None,
-            RollingModel::Sds { k, gamma, mu } => Some(sds_rolling_force(k, gamma, mu, g, fncrit, history, history_update, dt)),
+            RollingModel::Sds { k, gamma, mu } => Some(sds_rolling_force(k, gamma, mu, g, fncrit, history, history_update, synchronized, dt)),
         }
     }
 }
@@ -68,7 +69,7 @@ pub fn rolling_torque(reff: f64, n: &Vec3, fr: &Vec3) -> Vec3 {
 /// `mu`; `history` holds xi_r [length], written back only when `history_update`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn sds_rolling_force(k: f64, gamma: f64, mu: f64, g: &ContactGeometry, fncrit: f64, history: &mut [f64], history_update: bool, dt: f64) -> Vec3 {
+fn sds_rolling_force(k: f64, gamma: f64, mu: f64, g: &ContactGeometry, fncrit: f64, history: &mut [f64], history_update: bool, synchronized: bool, dt: f64) -> Vec3 {
     let frcrit = mu * fncrit;
     let vrl = rolling_velocity(g.reff, &g.relrot, &g.nx);
     let mut xi: Vec3 = [history[0], history[1], history[2]];
@@ -77,6 +78,9 @@ fn sds_rolling_force(k: f64, gamma: f64, mu: f64, g: &ContactGeometry, fncrit: f
             xi = rotate_rescale(&xi, &g.nx);
         }
         xi = add3(&xi, &scale3(dt, &vrl));
+        if synchronized && dot3(&xi, &g.nx_full).abs() * k > FRAME_EPS * frcrit {
+            xi = rotate_rescale(&xi, &g.nx_full);
+        }
     }
     let mut fr = add3(&scale3(-k, &xi), &scale3(-gamma, &vrl));
     let magfr = len3(&fr);

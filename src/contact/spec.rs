@@ -62,6 +62,9 @@ pub struct ContactSpec {
     pub twisting: SubModelSpec,
     /// `limit_damping`: clamp the total normal force at zero (no attraction from damping).
     pub limit_damping: bool,
+    /// `synchronized_verlet`: the normal of the half step (Vyas et al. 2025, Comput. Phys.
+    /// Commun. 109524), [`super::geometry::GeometryNeeds::half_step_normal`].
+    pub synchronized_verlet: bool,
     /// Per-pair `cutoff` keyword value, if given.
     pub cutoff: Option<f64>,
     /// True when `normal` holds mixed coefficients (hertz/material then stores E* itself).
@@ -103,6 +106,9 @@ impl ContactSpec {
         }
         if self.limit_damping {
             out.push("limit_damping".into());
+        }
+        if self.synchronized_verlet {
+            out.push("synchronized_verlet".into());
         }
         if let Some(c) = self.cutoff {
             out.push(format!("cutoff {c}"));

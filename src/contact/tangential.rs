@@ -69,7 +69,14 @@ pub struct TangentialInput<'g> {
     pub dt: f64,
     /// False during the setup force call of a run (history is not integrated then).
     pub history_update: bool,
+    /// `synchronized_verlet`: after its increment the history is projected a second time, onto
+    /// the full-step normal, and where that rotates it the damping takes the relative velocity
+    /// rotated likewise.
+    pub synchronized: bool,
 }
+
+/// The tangential models that support `synchronized_verlet` (LAMMPS's `allow_synchronization`).
+pub const SYNCHRONIZED: &[&str] = &["linear_history", "mindlin", "mindlin_rescale", "mindlin/force", "mindlin_rescale/force"];
 
 impl TangentialModel {
     /// The LAMMPS keyword of this sub-model.
@@ -249,6 +256,8 @@ fn spring_dashpot_force<const FORCE: bool, const RESCALE: bool>(k: f64, xt: f64,
     let fscrit = input.fncrit * mu;
     let mut xi: Vec3 = [history[0], history[1], history[2]];
 
+    // synchronized: the second projection rotated the history (its damping follows)
+    let mut rotated_onto_full = false;
     if RESCALE && g.contact_radius < history[3] {
         xi = scale3(g.contact_radius / history[3], &xi);
     }
@@ -263,10 +272,20 @@ fn spring_dashpot_force<const FORCE: bool, const RESCALE: bool>(k: f64, xt: f64,
         if RESCALE {
             history[3] = g.contact_radius;
         }
+        if input.synchronized {
+            let rsht = dot3(&xi, &g.nx_full);
+            let projection = if FORCE { rsht.abs() } else { rsht.abs() * k };
+            rotated_onto_full = projection > FRAME_EPS * fscrit;
+            if rotated_onto_full {
+                xi = rotate_rescale(&xi, &g.nx_full);
+            }
+        }
     }
 
+    // the damping force; the slip reset below takes it of the unrotated velocity
     let fdamp = scale3(-damp, &g.vtr);
-    let mut fs = add3(&if FORCE { xi } else { scale3(-k, &xi) }, &fdamp);
+    let fdamp_applied = if rotated_onto_full { scale3(-damp, &rotate_rescale(&g.vtr, &g.nx_full)) } else { fdamp };
+    let mut fs = add3(&if FORCE { xi } else { scale3(-k, &xi) }, &fdamp_applied);
 
     let magfs = len3(&fs);
     if magfs > fscrit {

@@ -5,7 +5,7 @@
 
 use super::atoms::{assert_equal_lengths, neighbor_entry, pair_state, AtomArrays, ForceCall, StepOutputs};
 use super::table::TypePairTable;
-use crate::contact::{contact_geometry, evaluate_pair, separation, ContactForces, ContactGeometry, ContactModel, Separation};
+use crate::contact::{contact_geometry_step, evaluate_pair, separation, ContactForces, ContactGeometry, ContactModel, Separation};
 use crate::history::ContactHistory;
 
 /// Counts of one walk.
@@ -108,7 +108,7 @@ pub(crate) fn clear_history(hist: &mut [f64]) {
 #[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn analytic_contact<'m>(model: &'m ContactModel, sep: &Separation, atoms: &AtomArrays, i: usize, j: usize, factor_lj: f64, history: &mut [f64], history_update: bool, dt: f64) -> AnalyticContact<'m> {
     let state = pair_state(atoms, i, j);
-    let g = contact_geometry(&state, sep, model.geometry);
+    let g = contact_geometry_step(&state, sep, model.geometry, dt);
     let forces = evaluate_pair(model, &state, sep, &g, history, history_update, dt);
     AnalyticContact { i, j, factor_lj, model, g, forces }
 }

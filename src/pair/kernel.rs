@@ -16,7 +16,7 @@ use super::accumulate::accumulate;
 use super::atoms::{assert_equal_lengths, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{clear_history, counted, listed_pair, StepStats};
 use super::table::TypePairTable;
-use crate::contact::{contact_geometry, normal_part, tangential_part, ContactGeometry, ContactModel, Separation};
+use crate::contact::{contact_geometry_step, normal_part, tangential_part, ContactGeometry, ContactModel, Separation};
 use crate::history::ContactHistory;
 use std::mem::MaybeUninit;
 
@@ -47,7 +47,7 @@ unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<Con
     // of `geom` by the first loop.
     for (f, g) in found[..n].iter().zip(&mut geom[..n]) {
         let f = f.assume_init_ref();
-        g.write(contact_geometry(&pair_state(atoms, f.i, f.j), &f.sep, f.model.geometry));
+        g.write(contact_geometry_step(&pair_state(atoms, f.i, f.j), &f.sep, f.model.geometry, step.dt));
     }
     for ((f, g), nf) in found[..n].iter().zip(&geom[..n]).zip(&mut normal[..n]) {
         *nf = normal_part(f.assume_init_ref().model, g.assume_init_ref());
