@@ -239,3 +239,65 @@ fn synchronized_verlet_mindlin_rescale_force_3d() {
     let c = synchronized(RESCALE_FORCE);
     compare("sync_rescale_force_3d", (&c.0, &c.1), &[SPIN], 4000);
 }
+
+/// A small spinning packing (as the dense deck, 4 ncell^3 spheres) run for `${nsteps}` steps,
+/// then compute pair/local's pair granular values (force, p1-p12) dumped.
+const PAIR_LOCAL: &str = "
+units si
+atom_style sphere
+atom_modify map array
+boundary p p p
+lattice fcc 1.41421356237e-3
+region box block 0 4 0 4 0 4
+create_box 2 box
+create_atoms 1 box
+set type 1 type/fraction 2 0.4 7
+variable d atom 1.0e-3*(0.9+0.2*random(0,1,7))
+set group all diameter v_d
+set group all density 2500
+displace_atoms all random 2e-5 2e-5 2e-5 7
+variable vx atom 0.01*normal(0,1,8)
+variable vy atom 0.01*normal(0,1,9)
+variable vz atom 0.01*normal(0,1,10)
+velocity all set v_vx v_vy v_vz
+variable wx atom 20*normal(0,1,11)
+variable wy atom 20*normal(0,1,12)
+variable wz atom 20*normal(0,1,13)
+set group all omega v_wx v_wy v_wz
+pair_style ${style}
+pair_coeff 1 1 ${c11}
+pair_coeff 2 2 ${c22}
+comm_modify vel yes
+neighbor 1e-4 bin
+timestep 2e-6
+fix 1 all nve/sphere
+run ${nsteps}
+compute pl all pair/local force p1 p2 p3 p4 p5 p6 p7 p8 p9 p10 p11 p12
+compute pid all property/local patom1 patom2
+dump d all local 1 pairs.dump c_pid[1] c_pid[2] c_pl[*]
+dump_modify d format float %.17g
+run 0
+";
+
+#[test]
+fn pair_local_reports_the_rolling_force_and_twisting_torque_of_pair_granular() {
+    // p5-p8: rolling pseudo-force and its norm, p9: twisting torque, after 200 steps (so that
+    // the rolling and twisting histories are loaded)
+    let c = RESCALE_FORCE;
+    let mut dumps = vec![];
+    for style in ["granular", "gnn none"] {
+        let dir = scratch(&format!("pair_local_rolling_{}", style.replace(' ', "_")));
+        let r = run_deck_text(&dir, PAIR_LOCAL, &[("style", style), ("c11", c.0), ("c22", c.1), ("nsteps", "200")]);
+        assert!(r.ok, "{style}: {:?}\n{}", error_line(&r.output), r.output);
+        dumps.push(std::fs::read_to_string(dir.join("pairs.dump")).unwrap());
+    }
+    let rows = |s: &str| -> Vec<Vec<f64>> {
+        let mut v: Vec<Vec<f64>> = s.lines().skip(9).map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        v
+    };
+    let (g, n) = (rows(&dumps[0]), rows(&dumps[1]));
+    assert!(g.len() > 50, "{} contacts", g.len());
+    assert!(g.iter().any(|r| r[2 + 8] != 0.0) && g.iter().any(|r| r[2 + 9] != 0.0), "rolling force and twisting torque reported");
+    assert_eq!(g, n, "compute pair/local rows identical to pair granular's");
+}

@@ -117,6 +117,9 @@ pub struct Applied {
     pub j: usize,
     pub fn_total: f64,
     pub ft: Vec3,
+    /// The rolling pseudo-force and twisting torque (the analytic law's; 0 without them).
+    pub fr: Vec3,
+    pub twist: f64,
     pub dx: Vec3,
     pub rinv: f64,
     pub learned: bool,
@@ -376,7 +379,7 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
     }
     for (c, (f, own)) in contacts.iter().zip(finals.iter()) {
         accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.g.dx, step, out);
-        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, dx: c.g.dx, rinv: c.g.rinv, learned: *own });
+        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.g.dx, rinv: c.g.rinv, learned: *own });
     }
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;

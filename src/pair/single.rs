@@ -175,6 +175,9 @@ pub unsafe fn single_applied(
     out.fforce = a.fn_total * a.rinv;
     out.extra[..3].copy_from_slice(&a.ft);
     out.extra[3] = (a.ft[0] * a.ft[0] + a.ft[1] * a.ft[1] + a.ft[2] * a.ft[2]).sqrt();
+    out.extra[4..7].copy_from_slice(&a.fr);
+    out.extra[7] = (a.fr[0] * a.fr[0] + a.fr[1] * a.fr[1] + a.fr[2] * a.fr[2]).sqrt();
+    out.extra[8] = a.twist;
     out.extra[9..12].copy_from_slice(&a.dx);
     let hlen = history.len_per_contact().min(SINGLE_HISTORY_MAX);
     if hlen > 0 && history.synced_build() == Some(list.build) {
