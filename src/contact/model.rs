@@ -62,6 +62,11 @@ impl HistoryLayout {
     pub fn start(&self, slot: Slot) -> usize {
         self.at[slot as usize]
     }
+
+    /// Number of values of the `k`-th slot (in [`Slot::ALL`] order).
+    pub fn slot_len(&self, k: usize) -> usize {
+        if k + 1 < self.at.len() { self.at[k + 1] - self.at[k] } else { self.len - self.at[k] }
+    }
 }
 
 /// The row of the sub-model that `spec` names in `slot`.
@@ -125,10 +130,8 @@ impl ContactModel {
     /// value's meaning does not depend on the type pair, as in LAMMPS); every slot of this model
     /// must fit before the next slot's start.
     pub fn set_history_layout(&mut self, layout: HistoryLayout) {
-        let own = self.layout;
-        for k in 0..5 {
-            let n = if k < 4 { own.at[k + 1] - own.at[k] } else { own.len - own.at[k] };
-            let room = if k < 4 { layout.at[k + 1] - layout.at[k] } else { layout.len - layout.at[k] };
+        for k in 0..Slot::ALL.len() {
+            let (n, room) = (self.layout.slot_len(k), layout.slot_len(k));
             assert!(n <= room, "slot {k}: {n} history values do not fit in {room}");
         }
         self.layout = layout;

@@ -102,9 +102,8 @@ impl TypePairTable {
         let mut lens = [0usize; 5];
         for m in self.models.iter().flatten() {
             let l = m.history_layout();
-            for k in 0..5 {
-                let end = if k < 4 { l.at[k + 1] } else { l.len };
-                lens[k] = lens[k].max(end - l.at[k]);
+            for (k, n) in lens.iter_mut().enumerate() {
+                *n = (*n).max(l.slot_len(k));
             }
         }
         let layout = HistoryLayout::packed(lens);
