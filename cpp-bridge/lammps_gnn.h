@@ -271,6 +271,22 @@ int64_t gnn_history_contacts(const struct gnn_handle *h);
 int gnn_pair_cutoff(struct gnn_handle *h, int i, int j, double *cutoff);
 
 /*
+ The distance beyond touching [length] up to which a contact of types (i, j) between
+ particles of radii `radi` and `radj` stays in contact, after [`gnn_init`]: the JKR pull-off
+ distance (pair granular's `pulloff_distance`, which widens the neighbour cutoff), or -1 when
+ the pair's model has no contact beyond touching (every normal model but jkr).
+
+ # Safety
+ `h` must be a live handle and `distance` a valid pointer.
+ */
+int gnn_pulloff_distance(struct gnn_handle *h,
+                         int i,
+                         int j,
+                         double radi,
+                         double radj,
+                         double *distance);
+
+/*
  Writes a one-line description of the model of types (i, j) (pair_coeff syntax) into `buf`
  (`len` bytes, NUL-terminated, truncated if needed).
 

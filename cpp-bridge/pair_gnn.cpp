@@ -213,7 +213,8 @@ void PairGNN::init_style()
       error->all(FLERR, "Pair gnn with a history model requires atom IDs (atom_modify id yes)");
     if (comm->nprocs > 1)
       error->all(FLERR, "Pair gnn: tangential history across several MPI ranks is not supported "
-                        "yet; run on one rank or use tangential linear_nohistory");
+                        "yet; run on one rank or use tangential linear_nohistory (and a normal "
+                        "model other than jkr, whose contacts keep a flag in their history)");
   }
 
   check(gnn_check_run(handle, domain->dimension, update->unit_style, update->dt), "model");
@@ -332,7 +333,21 @@ double PairGNN::init_one(int i, int j)
   bool known = (maxrad_dynamic[i] > 0.0 && maxrad_dynamic[j] > 0.0) ||
       (maxrad_dynamic[i] > 0.0 && maxrad_frozen[j] > 0.0) ||
       (maxrad_frozen[i] > 0.0 && maxrad_dynamic[j] > 0.0);
-  if (known) return maxrad_dynamic[i] + maxrad_dynamic[j];
+  if (known) {
+    // a model in contact beyond touching (jkr) widens it by the pull-off distance of the
+    // largest particles, dynamic or frozen, as pair granular does
+    double cutoff = maxrad_dynamic[i] + maxrad_dynamic[j];
+    double pulloff = 0.0;
+    check(gnn_pulloff_distance(handle, i, j, maxrad_dynamic[i], maxrad_dynamic[j], &pulloff), "init");
+    if (pulloff >= 0.0) {
+      cutoff += pulloff;
+      check(gnn_pulloff_distance(handle, i, j, maxrad_frozen[i], maxrad_dynamic[j], &pulloff), "init");
+      cutoff = MAX(cutoff, maxrad_frozen[i] + maxrad_dynamic[j] + pulloff);
+      check(gnn_pulloff_distance(handle, i, j, maxrad_dynamic[i], maxrad_frozen[j], &pulloff), "init");
+      cutoff = MAX(cutoff, maxrad_dynamic[i] + maxrad_frozen[j] + pulloff);
+    }
+    return cutoff;
+  }
 
   // no particle of type i or j exists yet: use the largest contact distance of any type
   double cutmax = 0.0;

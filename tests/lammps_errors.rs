@@ -137,7 +137,7 @@ fn unknown_keyword() {
 #[test]
 fn unknown_and_unsupported_models() {
     let r = run("unknown_model", Deck { coeff: "hertz/plastic 1e7 0.5 tangential linear_nohistory 0 0", ..Default::default() });
-    assert_error(&r, "ERROR: Pair gnn pair_coeff: unknown normal model 'hertz/plastic' (valid: hooke, hertz, hertz/material)");
+    assert_error(&r, "ERROR: Pair gnn pair_coeff: unknown normal model 'hertz/plastic' (valid: hooke, hertz, hertz/material, dmt, jkr)");
     let c = "hertz/material 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5 rolling sds 1e3 0 0.1";
     let r = run("unsupported", Deck { coeff: c, ..Default::default() });
     assert_error(&r, "ERROR: Pair gnn pair_coeff: rolling model 'sds' is not supported by pair gnn yet (supported: none)");
@@ -156,8 +156,28 @@ fn mindlin_null_needs_material_properties() {
     let r = run("mindlin_null", Deck { coeff: "hooke 1000 0.5 tangential mindlin NULL 1.0 0.5", ..Default::default() });
     assert_error(
         &r,
-        "ERROR: Pair gnn pair_coeff: mindlin tangential model with k_t = NULL needs a normal model with material properties (hertz/material), not hooke",
+        "ERROR: Pair gnn pair_coeff: mindlin tangential model with k_t = NULL needs a normal model with material properties (hertz/material, dmt, jkr), not hooke",
     );
+}
+
+#[test]
+fn cohesive_normal_models_name_their_bad_coefficients() {
+    let cases = [
+        ("jkr_short", "jkr 1e7 0.5 0.3", "jkr normal model needs 4 coefficients (Young's modulus E, damping coefficient, Poisson's ratio nu, cohesion gamma), got 3"),
+        ("dmt_short", "dmt 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5", "dmt: cohesion gamma = 'tangential' is not a number"),
+        ("jkr_gamma", "jkr 1e7 0.5 0.3 -0.1 tangential mindlin NULL 1.0 0.5", "jkr normal model: cohesion gamma = -0.1 must be >= 0"),
+        ("dmt_modulus", "dmt -1e7 0.5 0.3 0.1 tangential mindlin NULL 1.0 0.5", "dmt normal model: Young's modulus E = -10000000 must be > 0"),
+        ("jkr_poisson", "jkr 1e7 0.5 0.7 0.1 tangential mindlin NULL 1.0 0.5", "jkr normal model: Poisson's ratio nu = 0.7 must be in (-1, 0.5]"),
+        ("jkr_damping", "jkr 1e7 -0.5 0.3 0.1 tangential mindlin NULL 1.0 0.5", "jkr normal model: damping coefficient = -0.5 must be >= 0"),
+        // pair granular refuses these with a cohesive normal model (allow_cohesion, limit_damping)
+        ("jkr_tsuji", "jkr 1e7 0.5 0.3 0.1 damping tsuji tangential mindlin NULL 1.0 0.5", "tsuji damping cannot be used with a cohesive normal model (jkr)"),
+        ("dmt_cr", "dmt 1e7 0.5 0.3 0.1 damping coeff_restitution tangential mindlin NULL 1.0 0.5", "coeff_restitution damping cannot be used with a cohesive normal model (dmt)"),
+        ("jkr_limit", "jkr 1e7 0.5 0.3 0.1 tangential mindlin NULL 1.0 0.5 limit_damping", "limit_damping cannot be used with a cohesive normal model (jkr)"),
+    ];
+    for (name, c, msg) in cases {
+        let r = run(name, Deck { coeff: c, ..Default::default() });
+        assert_error(&r, &format!("ERROR: Pair gnn pair_coeff: {msg}"));
+    }
 }
 
 #[test]

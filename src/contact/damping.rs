@@ -7,7 +7,7 @@
 //! Validation and resolution here; the declarations in [`super::registry::SUB_MODELS`].
 
 use super::normal::NormalModel;
-use super::registry::SubModelInfo;
+use super::registry::{self, SubModelInfo};
 use super::spec::ContactSpec;
 use crate::error::{coeff_err, Result};
 use std::f64::consts::PI;
@@ -110,8 +110,13 @@ pub(super) fn validate_coefficient(_: &SubModelInfo, spec: &ContactSpec) -> Resu
 }
 
 /// Checks that the damping coefficient, a restitution coefficient e for tsuji and
-/// coeff_restitution, is in (0, 1].
+/// coeff_restitution, is in (0, 1], and that the normal model is not cohesive (LAMMPS's
+/// `allow_cohesion = 0` of these two: their damping reads sqrt(m_eff F_ne/delta), which an
+/// adhesive F_ne makes meaningless).
 pub(super) fn validate_restitution(row: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
+    if registry::cohesive_normal(spec) {
+        return coeff_err(format!("{} damping cannot be used with a cohesive normal model ({})", row.keyword, spec.normal.name));
+    }
     let damp = damping_coefficient(spec);
     if !(damp > 0.0 && damp <= 1.0) {
         return coeff_err(format!(

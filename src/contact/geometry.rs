@@ -42,13 +42,16 @@ pub struct Separation {
     pub rsq: f64,
     /// `R_i + R_j`.
     pub radsum: f64,
+    /// `R_i` and `R_j` (a JKR contact's test beyond touching reads R_eff).
+    pub radi: f64,
+    pub radj: f64,
 }
 
 /// `x_i - x_j` and the squared distance; the spheres touch when `rsq < radsum^2` (strict).
 #[inline(always)]
 pub fn separation(xi: &Vec3, xj: &Vec3, radi: f64, radj: f64) -> Separation {
     let dx = sub3(xi, xj);
-    Separation { dx, rsq: lensq3(&dx), radsum: radi + radj }
+    Separation { dx, rsq: lensq3(&dx), radsum: radi + radj, radi, radj }
 }
 
 impl Separation {

@@ -39,14 +39,15 @@ pub struct ContactForces {
     pub ft: Vec3,
 }
 
-/// Computes the force and torques of a touching contact, updating its `history` in place.
+/// Computes the force and torques of a contact (touching, or for JKR in contact beyond
+/// touching), updating its `history` in place.
 ///
-/// `history` holds [`ContactModel::history_len`] values; `history_update` is false during
+/// `history` holds the model's [`ContactModel::history_len`] values; `history_update` is false during
 /// the setup force call of a run; `dt` is the timestep.
 #[inline(always)]
 pub fn evaluate(model: &ContactModel, g: &ContactGeometry, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
-    let (damp_prefactor, fntot) = normal_part(model, g);
-    tangential_part(model, g, damp_prefactor, fntot, history, history_update, dt)
+    let n = normal_part(model, g);
+    tangential_part(model, g, &n, history, history_update, dt)
 }
 
 /// The force and torques of a touching pair with state `s`, separation `sep` and geometry `g`
@@ -61,27 +62,39 @@ pub fn evaluate_pair(model: &ContactModel, s: &PairState, sep: &Separation, g: &
     }
 }
 
-/// The first part of [`evaluate`]: the damping coefficient eta_n and the total normal force
-/// F_n,tot (elastic + damping, clamped with limit_damping).
+/// The normal part of a contact, what [`normal_part`] gives [`tangential_part`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NormalPart {
+    /// The damping coefficient eta_n [mass/time].
+    pub damp_prefactor: f64,
+    /// The total normal force F_n,tot (elastic + damping, clamped with limit_damping) [force].
+    pub fn_total: f64,
+    /// The normal force that bounds friction, F_n,crit [force] (|F_n,tot|, or for a cohesive
+    /// model |F_ne + 2 F_pulloff|).
+    pub fn_crit: f64,
+}
+
+/// The first part of [`evaluate`]: the damping coefficient eta_n, the total normal force
+/// F_n,tot (elastic + damping, clamped with limit_damping) and the friction bound F_n,crit.
 #[inline(always)]
-pub fn normal_part(model: &ContactModel, g: &ContactGeometry) -> (f64, f64) {
-    let fne = model.normal.force(g.delta, g.contact_radius);
+pub fn normal_part(model: &ContactModel, g: &ContactGeometry) -> NormalPart {
+    let fne = model.normal.force(g.delta, g.contact_radius, g.reff);
     let damp_prefactor = model.damping.prefactor(g.meff, g.contact_radius, fne, g.delta);
     let fdamp = -damp_prefactor * g.vnnr;
-    let mut fntot = fne + fdamp;
-    if model.limit_damping && fntot < 0.0 {
-        fntot = 0.0;
+    let mut fn_total = fne + fdamp;
+    if model.limit_damping && fn_total < 0.0 {
+        fn_total = 0.0;
     }
-    (damp_prefactor, fntot)
+    NormalPart { damp_prefactor, fn_total, fn_crit: model.normal.critical_force(fne, fn_total, g.reff) }
 }
 
 /// The rest of [`evaluate`] from [`normal_part`]'s results: the tangential force (which
-/// advances the history) and the contact's force and torques.
+/// advances the tangential slot's history) and the contact's force and torques.
 #[inline(always)]
-pub fn tangential_part(model: &ContactModel, g: &ContactGeometry, damp_prefactor: f64, fntot: f64, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
-    let input = TangentialInput { geom: g, damp_prefactor, fncrit: fntot.abs(), dt, history_update };
-    let ft = model.tangential.force(&input, history);
-    ContactForces::from_normal_tangential(fntot, ft, g)
+pub fn tangential_part(model: &ContactModel, g: &ContactGeometry, n: &NormalPart, history: &mut [f64], history_update: bool, dt: f64) -> ContactForces {
+    let input = TangentialInput { geom: g, damp_prefactor: n.damp_prefactor, fncrit: n.fn_crit, dt, history_update };
+    let ft = model.tangential.force(&input, model.slot_history(spec::Slot::Tangential, history));
+    ContactForces::from_normal_tangential(n.fn_total, ft, g)
 }
 
 impl ContactForces {

@@ -3,7 +3,7 @@
 
 use super::classic::ClassicLaw;
 use super::damping::DampingModel;
-use super::geometry::GeometryNeeds;
+use super::geometry::{contact_geometry, ContactGeometry, GeometryNeeds, PairState, Separation};
 use super::normal::NormalModel;
 use super::registry::{lookup, Resolve, SubModelInfo};
 use super::rolling::RollingModel;
@@ -30,6 +30,9 @@ pub struct ContactModel {
     /// arithmetic ([`ClassicLaw::contact`]); the slots hold its nearest pair granular model, for
     /// what reads them (stable timestep, force scale, friction coefficient).
     pub classic: Option<ClassicLaw>,
+    /// Where each slot's history values start, in slot order (LAMMPS's `history_index`): slot k
+    /// holds `history[history_at[k]..history_at[k + 1]]`.
+    history_at: [usize; 6],
 }
 
 /// The row of the sub-model that `spec` names in `slot`.
@@ -57,6 +60,12 @@ impl ContactModel {
         let w = row(spec, Slot::Twisting)?;
         let twisting = match w.resolve { Resolve::Twisting(build) => build(&spec.twisting.coeffs), _ => mismatch() };
         let rows = [n, d, t, r, w];
+        let mut history_at = [0; 6];
+        for (k, r) in rows.iter().enumerate() {
+            history_at[k + 1] = history_at[k] + r.history_len;
+        }
+        // a model in contact beyond touching keeps its flag as its normal slot's history
+        debug_assert_eq!(normal.beyond_contact(), n.history_len == 1);
         let geometry = GeometryNeeds {
             contact_radius: rows.iter().any(|r| r.needs.contact_radius),
             contact_point_lever: rows.iter().any(|r| r.needs.contact_point_lever),
@@ -69,7 +78,8 @@ impl ContactModel {
             twisting,
             limit_damping: spec.limit_damping,
             geometry,
-            history_len: rows.iter().map(|r| r.history_len).sum(),
+            history_len: history_at[5],
+            history_at,
             classic: spec.classic.as_ref().map(|c| c.resolve()),
         })
     }
@@ -78,6 +88,53 @@ impl ContactModel {
     #[inline(always)]
     pub fn history_len(&self) -> usize {
         self.history_len
+    }
+
+    /// The history values of `slot` among the contact's `history` (this model's
+    /// [`ContactModel::history_len`] values or more).
+    #[inline(always)]
+    pub fn slot_history<'h>(&self, slot: Slot, history: &'h mut [f64]) -> &'h mut [f64] {
+        let k = slot as usize;
+        &mut history[self.history_at[k]..self.history_at[k + 1]]
+    }
+
+    /// Read-only [`ContactModel::slot_history`].
+    #[inline(always)]
+    pub fn slot_history_ref<'h>(&self, slot: Slot, history: &'h [f64]) -> &'h [f64] {
+        let k = slot as usize;
+        &history[self.history_at[k]..self.history_at[k + 1]]
+    }
+
+    /// Whether the pair of separation `sep` and stored `history` is in contact: overlapping, or
+    /// for a model in contact beyond touching (JKR) whose flag says the pair was in contact at
+    /// the previous call, closer than the pull-off distance. A model without that flag reads no
+    /// history (`history` may then be empty).
+    #[inline(always)]
+    pub fn in_contact(&self, sep: &Separation, history: &[f64]) -> bool {
+        if !self.normal.beyond_contact() {
+            return sep.touching();
+        }
+        self.normal.touches(sep, history[self.history_at[0]] != 0.0)
+    }
+
+    /// Records in `history` that the pair is in contact at this call (the flag that
+    /// [`ContactModel::in_contact`] reads at the next one; nothing for other models).
+    #[inline(always)]
+    pub fn mark_in_contact(&self, history: &mut [f64]) {
+        if self.normal.beyond_contact() {
+            history[self.history_at[0]] = 1.0;
+        }
+    }
+
+    /// The geometry of a contact, with the contact radius the normal model defines (JKR's
+    /// differs from sqrt(delta R_eff)).
+    #[inline(always)]
+    pub fn contact_geometry(&self, s: &PairState, sep: &Separation) -> ContactGeometry {
+        let mut g = contact_geometry(s, sep, self.geometry);
+        if let NormalModel::Jkr { .. } = self.normal {
+            g.contact_radius = self.normal.contact_radius(g.reff, g.dr);
+        }
+        g
     }
 }
 

@@ -33,8 +33,10 @@ pub enum Mix {
 pub enum Resolve {
     /// From the spec (its normal coefficients, and `mixed` for hertz/material's E*).
     /// `material`: the model carries Young's modulus and Poisson's ratio, from which a `NULL`
-    /// tangential stiffness is computed ([`NormalModel::material`] is `Some`).
-    Normal { build: fn(&ContactSpec) -> NormalModel, material: bool },
+    /// tangential stiffness is computed ([`NormalModel::material`] is `Some`). `cohesive`: the
+    /// model is adhesive (LAMMPS's `cohesive_flag`: dmt, jkr), which some damping models and
+    /// `limit_damping` refuse.
+    Normal { build: fn(&ContactSpec) -> NormalModel, material: bool, cohesive: bool },
     /// From the resolved normal model (its second coefficient), as `GranSubModDamping*::init`.
     Damping(fn(&NormalModel) -> DampingModel),
     /// From this row, the tangential coefficients and the resolved normal model (whose E and nu
@@ -95,6 +97,7 @@ fn no_checks(_: &SubModelInfo, _: &ContactSpec) -> Result<()> {
 
 const SPRING: &[&str] = &["k_n", "damping coefficient"];
 const FRICTION: &[&str] = &["k_t", "x_gamma_t", "mu"];
+const COHESIVE: &[&str] = &["Young's modulus E", "damping coefficient", "Poisson's ratio nu", "cohesion gamma"];
 
 /// Damping sub-models take no coefficients (they read the normal model's second one).
 const fn damping_row(keyword: &'static str, needs: GeometryNeeds, validate: fn(&SubModelInfo, &ContactSpec) -> Result<()>, build: fn(&NormalModel) -> DampingModel) -> SubModelInfo {
@@ -110,12 +113,18 @@ const fn friction_row(keyword: &'static str, null_allowed: Option<usize>, needs:
 /// the "valid:" lists of messages.
 pub const SUB_MODELS: &[SubModelInfo] = &[
     SubModelInfo { keyword: "hooke", coeffs: SPRING, null_allowed: None, history_len: 0, needs: PLAIN, mix: Mix::Geometric,
-        validate: normal::validate_spring, resolve: Resolve::Normal { build: normal::resolve_hooke, material: false } },
+        validate: normal::validate_spring, resolve: Resolve::Normal { build: normal::resolve_hooke, material: false, cohesive: false } },
     SubModelInfo { keyword: "hertz", coeffs: SPRING, null_allowed: None, history_len: 0, needs: RADIUS, mix: Mix::Geometric,
-        validate: normal::validate_spring, resolve: Resolve::Normal { build: normal::resolve_hertz, material: false } },
+        validate: normal::validate_spring, resolve: Resolve::Normal { build: normal::resolve_hertz, material: false, cohesive: false } },
     SubModelInfo { keyword: "hertz/material", coeffs: &["Young's modulus E", "damping coefficient", "Poisson's ratio nu"], null_allowed: None,
         history_len: 0, needs: RADIUS, mix: Mix::EffectiveModulus { modulus: 0, poisson: 2 },
-        validate: normal::validate_material, resolve: Resolve::Normal { build: normal::resolve_hertz_material, material: true } },
+        validate: normal::validate_material, resolve: Resolve::Normal { build: normal::resolve_hertz_material, material: true, cohesive: false } },
+    // the cohesion (LAMMPS's gamma) mixes geometrically; JKR's one history value is its flag of
+    // being in contact beyond touching
+    SubModelInfo { keyword: "dmt", coeffs: COHESIVE, null_allowed: None, history_len: 0, needs: RADIUS, mix: Mix::EffectiveModulus { modulus: 0, poisson: 2 },
+        validate: normal::validate_cohesive, resolve: Resolve::Normal { build: normal::resolve_dmt, material: true, cohesive: true } },
+    SubModelInfo { keyword: "jkr", coeffs: COHESIVE, null_allowed: None, history_len: 1, needs: RADIUS, mix: Mix::EffectiveModulus { modulus: 0, poisson: 2 },
+        validate: normal::validate_cohesive, resolve: Resolve::Normal { build: normal::resolve_jkr, material: true, cohesive: true } },
     damping_row("velocity", PLAIN, damping::validate_coefficient, damping::resolve_velocity),
     damping_row("mass_velocity", PLAIN, damping::validate_coefficient, damping::resolve_mass_velocity),
     damping_row("viscoelastic", RADIUS, damping::validate_coefficient, damping::resolve_viscoelastic),
@@ -135,7 +144,7 @@ pub const SUB_MODELS: &[SubModelInfo] = &[
 /// Sub-models that LAMMPS has but pair gnn does not implement yet (refused with a clear
 /// message); `none` in a slot that needs a model is refused as not allowed.
 pub const UNSUPPORTED: &[(Slot, &[&str])] = &[
-    (Slot::Normal, &["dmt", "jkr", "mdr", "none"]),
+    (Slot::Normal, &["mdr", "none"]),
     (Slot::Damping, &["mdr", "none"]),
     (Slot::Tangential, &["mindlin_rescale", "mindlin/force", "mindlin_rescale/force", "linear_history_static", "mindlin_static", "none"]),
     (Slot::Rolling, &["sds"]),
@@ -188,6 +197,16 @@ pub fn material_normal_models() -> String {
 /// Whether `row` is a normal sub-model with material properties (E, nu).
 pub fn has_material(row: &SubModelInfo) -> bool {
     matches!(row.resolve, Resolve::Normal { material: true, .. })
+}
+
+/// Whether `row` is a cohesive normal sub-model (dmt, jkr).
+pub fn is_cohesive(row: &SubModelInfo) -> bool {
+    matches!(row.resolve, Resolve::Normal { cohesive: true, .. })
+}
+
+/// Whether the normal sub-model a spec names is cohesive.
+pub fn cohesive_normal(spec: &ContactSpec) -> bool {
+    lookup(Slot::Normal, &spec.normal.name).is_some_and(is_cohesive)
 }
 
 #[cfg(test)]
@@ -292,6 +311,6 @@ mod tests {
             }
         }
         assert_eq!(nullable_coefficients(), "mindlin's and mindlin/liggghts's k_t");
-        assert_eq!(material_normal_models(), "hertz/material");
+        assert_eq!(material_normal_models(), "hertz/material, dmt, jkr");
     }
 }

@@ -18,7 +18,7 @@
 
 use super::RunData;
 use crate::contact::vec3::*;
-use crate::contact::{contact_geometry, evaluate, separation, ContactModel, PairState};
+use crate::contact::{evaluate, separation, ContactModel, PairState};
 use crate::error::{GnnError, Result};
 use std::collections::HashMap;
 
@@ -189,6 +189,10 @@ impl Window {
             path: format!("{key}/*"),
             msg: m,
         };
+        if model.normal.beyond_contact() {
+            // its contacts' flag of being in contact beyond touching is not recorded in the runs
+            return Err(err(format!("the {} normal model (in contact beyond touching) is not supported in training data", model.normal.name())));
+        }
         let d = run.meta.dim;
         let dt = frames.dt;
         let friction = run.meta.friction;
@@ -402,7 +406,7 @@ impl Window {
                     h[k] = [0.0; 3];
                     continue;
                 }
-                let g = contact_geometry(&st, &sep, model.geometry);
+                let g = model.contact_geometry(&st, &sep);
                 let mut buf = vec![0.0; hl];
                 if hl > 0 {
                     buf[..3].copy_from_slice(&h[k]);

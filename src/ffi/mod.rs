@@ -243,6 +243,22 @@ pub unsafe extern "C" fn gnn_pair_cutoff(h: *mut GnnHandle, i: c_int, j: c_int, 
     })
 }
 
+/// The distance beyond touching [length] up to which a contact of types (i, j) between
+/// particles of radii `radi` and `radj` stays in contact, after [`gnn_init`]: the JKR pull-off
+/// distance (pair granular's `pulloff_distance`, which widens the neighbour cutoff), or -1 when
+/// the pair's model has no contact beyond touching (every normal model but jkr).
+///
+/// # Safety
+/// `h` must be a live handle and `distance` a valid pointer.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_pulloff_distance(h: *mut GnnHandle, i: c_int, j: c_int, radi: f64, radj: f64, distance: *mut f64) -> c_int {
+    guarded(h, |s| {
+        let Some(d) = distance.as_mut() else { return abi("null distance pointer") };
+        *d = s.pulloff_distance(index(i), index(j), radi, radj)?.unwrap_or(-1.0);
+        Ok(())
+    })
+}
+
 /// Writes a one-line description of the model of types (i, j) (pair_coeff syntax) into `buf`
 /// (`len` bytes, NUL-terminated, truncated if needed).
 ///

@@ -5,7 +5,7 @@
 
 use super::atoms::{assert_equal_lengths, neighbor_entry, pair_state, AtomArrays, ForceCall, StepOutputs};
 use super::table::TypePairTable;
-use crate::contact::{contact_geometry, evaluate_pair, separation, ContactForces, ContactGeometry, ContactModel, Separation};
+use crate::contact::{evaluate_pair, separation, ContactForces, ContactGeometry, ContactModel, Separation};
 use crate::history::ContactHistory;
 
 /// Counts of one walk.
@@ -108,14 +108,14 @@ pub(crate) fn clear_history(hist: &mut [f64]) {
 #[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn analytic_contact<'m>(model: &'m ContactModel, sep: &Separation, atoms: &AtomArrays, i: usize, j: usize, factor_lj: f64, history: &mut [f64], history_update: bool, dt: f64) -> AnalyticContact<'m> {
     let state = pair_state(atoms, i, j);
-    let g = contact_geometry(&state, sep, model.geometry);
+    let g = model.contact_geometry(&state, sep);
     let forces = evaluate_pair(model, &state, sep, &g, history, history_update, dt);
     AnalyticContact { i, j, factor_lj, model, g, forces }
 }
 
 /// Walks every pair of the half list of `call` (after syncing `history` with it): pairs excluded by
-/// special bonds or without a model are skipped, pairs that do not touch have their history
-/// zeroed, and every touching pair is evaluated by its analytic model and handed to `visit`
+/// special bonds or without a model are skipped, pairs not in contact (not touching, or for JKR
+/// stretched beyond the pull-off distance) have their history zeroed, and every touching pair is evaluated by its analytic model and handed to `visit`
 /// with its history as stored after this step's update, its place in the list and the output
 /// arrays (checked to have one row per atom).
 ///
@@ -138,10 +138,11 @@ pub unsafe fn for_each_contact<'m>(table: &'m TypePairTable, history: &mut Conta
             stats.pairs += 1;
             let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
             let hist = &mut hrow[jj * hlen..(jj + 1) * hlen];
-            if !sep.touching() {
+            if !model.in_contact(&sep, hist) {
                 clear_history(hist);
                 continue;
             }
+            model.mark_in_contact(hist);
             let counted = counted(atoms, step.newton_pair, i, j);
             stats.contacts += counted as u64;
             let c = analytic_contact(model, &sep, atoms, i, j, factor_lj, &mut hist[..model.history_len()], step.history_update, step.dt);

@@ -16,7 +16,7 @@ use super::accumulate::accumulate;
 use super::atoms::{assert_equal_lengths, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{clear_history, counted, listed_pair, StepStats};
 use super::table::TypePairTable;
-use crate::contact::{contact_geometry, normal_part, tangential_part, ContactGeometry, ContactModel, Separation};
+use crate::contact::{normal_part, tangential_part, ContactGeometry, ContactModel, NormalPart, Separation};
 use crate::history::ContactHistory;
 use std::mem::MaybeUninit;
 
@@ -42,17 +42,17 @@ struct Found<'m> {
 /// The first `n` entries of `found` must have been written; as [`compute_analytic`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<ContactGeometry>; BLOCK], normal: &mut [(f64, f64); BLOCK], n: usize, values: &mut [f64], atoms: &AtomArrays, step: &StepSettings, out: &mut StepOutputs) {
+unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<ContactGeometry>; BLOCK], normal: &mut [NormalPart; BLOCK], n: usize, values: &mut [f64], atoms: &AtomArrays, step: &StepSettings, out: &mut StepOutputs) {
     // SAFETY (all three loops): the first n entries of `found` were written by the walk, those
     // of `geom` by the first loop.
     for (f, g) in found[..n].iter().zip(&mut geom[..n]) {
         let f = f.assume_init_ref();
-        g.write(contact_geometry(&pair_state(atoms, f.i, f.j), &f.sep, f.model.geometry));
+        g.write(f.model.contact_geometry(&pair_state(atoms, f.i, f.j), &f.sep));
     }
     for ((f, g), nf) in found[..n].iter().zip(&geom[..n]).zip(&mut normal[..n]) {
         *nf = normal_part(f.assume_init_ref().model, g.assume_init_ref());
     }
-    for ((f, g), &(damp, fntot)) in found[..n].iter().zip(&geom[..n]).zip(&normal[..n]) {
+    for ((f, g), nf) in found[..n].iter().zip(&geom[..n]).zip(&normal[..n]) {
         let (f, g) = (f.assume_init_ref(), g.assume_init_ref());
         let hist = &mut values[f.hist..f.hist + f.model.history_len()];
         match &f.model.classic {
@@ -63,7 +63,7 @@ unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<Con
                 accumulate(f.i, f.j, atoms.nlocal, 1.0, &forces, &g.dx, step, out);
             }
             None => {
-                let forces = tangential_part(f.model, g, damp, fntot, hist, step.history_update, step.dt);
+                let forces = tangential_part(f.model, g, nf, hist, step.history_update, step.dt);
                 accumulate(f.i, f.j, atoms.nlocal, f.factor_lj, &forces, &g.dx, step, out);
             }
         }
@@ -85,7 +85,7 @@ pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHisto
     let mut stats = StepStats::default();
     let mut found: [MaybeUninit<Found>; BLOCK] = [const { MaybeUninit::uninit() }; BLOCK];
     let mut geom: [MaybeUninit<ContactGeometry>; BLOCK] = [const { MaybeUninit::uninit() }; BLOCK];
-    let mut normal = [(0.0, 0.0); BLOCK];
+    let mut normal = [NormalPart::default(); BLOCK];
     let mut n = 0;
     for (ii, &i) in list.ilist.iter().enumerate() {
         let i = i as usize;
@@ -102,10 +102,12 @@ pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHisto
             stats.pairs += 1;
             let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
             let hist = h0 + jj * hlen;
-            if !sep.touching() {
-                clear_history(&mut values[hist..hist + hlen]);
+            let h = &mut values[hist..hist + hlen];
+            if !model.in_contact(&sep, h) {
+                clear_history(h);
                 continue;
             }
+            model.mark_in_contact(h);
             stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
             found[n].write(Found { i, j, factor_lj, model, sep, hist });
             n += 1;

@@ -28,6 +28,7 @@ use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{for_each_contact, ListSlot, StepStats};
 use super::ranges::TypePairMask;
 use super::table::TypePairTable;
+use crate::contact::spec::Slot;
 use crate::contact::vec3::*;
 use crate::contact::{ContactForces, ContactGeometry};
 use crate::history::ContactHistory;
@@ -256,7 +257,8 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
         // hold (x, v, stored history) and from which the analytic force follows exactly
-        let xi = if hist.len() >= 3 { [hist[0], hist[1], hist[2]] } else { [0.0; 3] };
+        let t = c.model.slot_history_ref(Slot::Tangential, hist);
+        let xi = if t.len() >= 3 { [t[0], t[1], t[2]] } else { [0.0; 3] };
         let mut raw = [0.0; 6];
         let raw = &mut raw[..nf];
         let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);

@@ -32,6 +32,7 @@ use super::atoms::{AtomArrays, NeighborList, NEIGHMASK};
 use super::contacts::{analytic_contact, pair_model, AnalyticContact};
 use super::learned::LearnedScratch;
 use super::table::TypePairTable;
+use crate::contact::spec::Slot;
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
 
@@ -41,8 +42,10 @@ pub const SINGLE_EXTRA: usize = 16;
 pub const SINGLE_HISTORY_AT: usize = 12;
 /// Index (0-based) of the learned-or-analytic flag among the extra values.
 pub const SINGLE_LEARNED_AT: usize = 15;
-/// Most history values reported.
+/// Most history values reported (the tangential slot's).
 const SINGLE_HISTORY_MAX: usize = SINGLE_LEARNED_AT - SINGLE_HISTORY_AT;
+/// Most history values of a contact that single() works on.
+const SINGLE_WORK_MAX: usize = 16;
 
 /// Result of one pair: `fforce` = F_ntot / r (LAMMPS convention) and the extra values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,13 +81,15 @@ pub unsafe fn single_pair(
         return zero;
     }
     let Some((model, sep)) = pair_model(table, atoms, i, j) else { return zero };
-    if !sep.touching() {
+    // only a model in contact beyond touching needs the stored history to tell
+    if !model.normal.beyond_contact() && !sep.touching() {
         return zero;
     }
 
     // Stored history of the pair, found through the list entry of i.
     let hlen = model.history_len();
-    let mut hist = [0.0f64; SINGLE_HISTORY_MAX];
+    assert!(hlen <= SINGLE_WORK_MAX, "single: {hlen} history values");
+    let mut hist = [0.0f64; SINGLE_WORK_MAX];
     let mut slot = None;
     if hlen > 0 {
         // the force call of this step has normally synced the slots already; sync() itself
@@ -100,6 +105,9 @@ pub unsafe fn single_pair(
             }
         }
     }
+    if !model.in_contact(&sep, &hist[..hlen]) {
+        return zero;
+    }
 
     let mut work = hist;
     let AnalyticContact { g, forces: c, .. } = analytic_contact(model, &sep, atoms, i, j, factor_lj, &mut work[..hlen], false, dt);
@@ -112,7 +120,9 @@ pub unsafe fn single_pair(
     extra[..3].copy_from_slice(&c.ft);
     extra[3] = (c.ft[0] * c.ft[0] + c.ft[1] * c.ft[1] + c.ft[2] * c.ft[2]).sqrt();
     extra[9..12].copy_from_slice(&g.dx);
-    extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + hlen].copy_from_slice(&hist[..hlen]);
+    let xi = model.slot_history_ref(Slot::Tangential, &hist[..hlen]);
+    let nxi = xi.len().min(SINGLE_HISTORY_MAX);
+    extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + nxi].copy_from_slice(&xi[..nxi]);
     SinglePair { fforce: c.fn_total * g.rinv, extra }
 }
 
@@ -151,9 +161,10 @@ pub unsafe fn single_applied(
     let mut out = SinglePair { fforce: 0.0, extra: [0.0; SINGLE_EXTRA] };
     let nall = atoms.x.len();
     assert!(i < nall && j < nall, "single: atom index beyond nall");
-    if factor_lj == 0.0 || pair_model(table, atoms, i, j).is_none() {
+    if factor_lj == 0.0 {
         return Ok(out);
     }
+    let Some((model, _)) = pair_model(table, atoms, i, j) else { return Ok(out) };
     let refuse = |why: String| Err(GnnError::State(format!("compute pair/local with a learned model: {why}")));
     let Some(ii) = find_entry(list.ilist, i, hint) else { return refuse(format!("atom {i} is not in the neighbour list")) };
     let Some(jj) = list.neighbors(i).iter().position(|&jr| (jr & NEIGHMASK) as usize == j) else {
@@ -168,10 +179,12 @@ pub unsafe fn single_applied(
     out.extra[..3].copy_from_slice(&a.ft);
     out.extra[3] = (a.ft[0] * a.ft[0] + a.ft[1] * a.ft[1] + a.ft[2] * a.ft[2]).sqrt();
     out.extra[9..12].copy_from_slice(&a.dx);
-    let hlen = history.len_per_contact().min(SINGLE_HISTORY_MAX);
+    let hlen = model.history_len();
     if hlen > 0 && history.synced_build() == Some(list.build) {
         let stride = history.len_per_contact();
-        out.extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + hlen].copy_from_slice(&history.row(ii)[jj * stride..jj * stride + hlen]);
+        let xi = model.slot_history_ref(Slot::Tangential, &history.row(ii)[jj * stride..jj * stride + hlen]);
+        let nxi = xi.len().min(SINGLE_HISTORY_MAX);
+        out.extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + nxi].copy_from_slice(&xi[..nxi]);
     }
     out.extra[SINGLE_LEARNED_AT] = a.learned as u8 as f64;
     Ok(out)

@@ -192,6 +192,15 @@ impl PairStyle {
         Ok(self.resolved_spec(i, j)?.cutoff)
     }
 
+    /// How far beyond touching [length] a contact of types (i, j) between particles of radii
+    /// `radi` and `radj` stays in contact: JKR's pull-off distance; None for a model without
+    /// contact beyond touching (all others; and a pair without a model: another sub-style's).
+    pub fn pulloff_distance(&self, i: usize, j: usize, radi: f64, radj: f64) -> Result<Option<f64>> {
+        self.resolved_spec(i, j)?;
+        let model = self.table.as_ref().and_then(|t| t.model(i, j)).filter(|m| m.normal.beyond_contact());
+        Ok(model.map(|m| m.normal.pulloff_distance(radi, radj)))
+    }
+
     /// The model of types (i, j) in pair_coeff syntax, "(mixed)" for a mixed pair.
     pub fn describe_pair(&self, i: usize, j: usize) -> Result<String> {
         let spec = self.resolved_spec(i, j)?;

@@ -73,7 +73,7 @@ pub fn particle_limit(model: &ContactModel, radius: f64, mass: f64) -> Option<(f
         return None;
     }
     match model.normal {
-        NormalModel::HertzMaterial { emod, poiss, .. } => {
+        NormalModel::HertzMaterial { emod, poiss, .. } | NormalModel::Dmt { emod, poiss, .. } | NormalModel::Jkr { emod, poiss, .. } => {
             let rho = mass / (4.0 / 3.0 * PI * radius.powi(3));
             Some((rayleigh_time(radius, rho, emod, poiss), LimitKind::Rayleigh))
         }
