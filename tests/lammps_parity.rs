@@ -4,6 +4,9 @@
 //!
 //! Bar (issue 2): per-atom forces and torques agree to a relative 1e-10 on the first step,
 //! positions to 1e-8 of a diameter after 2000 steps, and the pressure is the same.
+//!
+//! The cohesive models (issue 20) also run a pull-apart of isolated pairs
+//! (lammps-inputs/parity/in.jkr_pullapart), in which JKR contacts last beyond touching.
 
 mod common;
 use common::*;
@@ -21,6 +24,19 @@ const HERTZ_TSUJI: (&str, &str) = (
 const HOOKE_MV: (&str, &str) = (
     "hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5",
     "hooke 400 1.2e4 damping mass_velocity tangential linear_history 110 0.5 0.4",
+);
+
+const JKR_MINDLIN: (&str, &str) = (
+    "jkr 1e7 0.5 0.3 2.0 tangential mindlin NULL 1.0 0.5",
+    "jkr 2e7 0.6 0.25 1.0 tangential mindlin NULL 1.0 0.4",
+);
+const DMT_MINDLIN: (&str, &str) = (
+    "dmt 1e7 0.5 0.3 2.0 damping mass_velocity tangential mindlin NULL 1.0 0.5",
+    "dmt 2e7 0.6 0.25 1.0 damping mass_velocity tangential mindlin NULL 1.0 0.4",
+);
+const DMT_LINEAR: (&str, &str) = (
+    "dmt 1e7 0.005 0.3 2.0 damping velocity tangential linear_history 300 0.5 0.5",
+    "dmt 2e7 0.006 0.25 1.0 damping velocity tangential linear_history 400 0.5 0.4",
 );
 
 /// Largest per-atom relative difference of the vector columns `cols`, relative to each atom's
@@ -134,4 +150,105 @@ fn hertz_material_tsuji_mindlin_2d() {
 #[test]
 fn hooke_mass_velocity_linear_history_2d() {
     compare("hooke_mv_2d", HOOKE_MV, &[("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn jkr_mindlin_3d() {
+    compare("jkr_mindlin_3d", JKR_MINDLIN, &[], 4000);
+}
+
+#[test]
+fn jkr_mindlin_3d_newton_off() {
+    compare("jkr_mindlin_3d_newton_off", JKR_MINDLIN, &[("newton", "off")], 4000);
+}
+
+#[test]
+fn jkr_mindlin_2d() {
+    compare("jkr_mindlin_2d", JKR_MINDLIN, &[("dim", "2"), ("ncell", "16")], 2048);
+}
+
+#[test]
+fn dmt_mindlin_3d() {
+    compare("dmt_mindlin_3d", DMT_MINDLIN, &[], 4000);
+}
+
+#[test]
+fn dmt_linear_history_3d_newton_off() {
+    compare("dmt_linear_history_3d_newton_off", DMT_LINEAR, &[("newton", "off")], 4000);
+}
+
+#[test]
+fn dmt_linear_history_2d() {
+    compare("dmt_linear_history_2d", DMT_LINEAR, &[("dim", "2"), ("ncell", "16")], 2048);
+}
+
+/// Per frame of a pull-apart dump (pairs k and k + n, isolated; periodic box): the frames in which
+/// pair k is stretched beyond touching (centre distance above R_i + R_j) and still carries a
+/// force, and the pairs that end apart without force.
+fn stretched_contacts(frames: &std::collections::BTreeMap<i64, Frame>, box_len: f64) -> (usize, usize) {
+    let mut stretched = 0;
+    let mut apart = 0;
+    for (step, f) in frames {
+        let n = f.rows.len() / 2;
+        let (x, y, z, r) = (f.col("x"), f.col("y"), f.col("z"), f.col("radius"));
+        let (fx, fy, fz) = (f.col("fx"), f.col("fy"), f.col("fz"));
+        for k in 0..n {
+            let d: Vec<f64> = [&x, &y, &z].iter().map(|c| c[k + n] - c[k]).map(|d| d - box_len * (d / box_len).round()).collect();
+            let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let force = (fx[k] * fx[k] + fy[k] * fy[k] + fz[k] * fz[k]).sqrt();
+            if dist > r[k] + r[k + n] && force > 0.0 {
+                stretched += 1;
+            }
+            if *step == *frames.keys().last().unwrap() && dist > r[k] + r[k + n] && force == 0.0 {
+                apart += 1;
+            }
+        }
+    }
+    (stretched, apart)
+}
+
+/// Pairs of JKR spheres pulled apart: contacts stretched beyond touching keep their tensile force
+/// until the pull-off distance (the flag of having been in contact, kept across steps and
+/// re-neighbouring), the fast pairs break, the slow ones stay bound; every frame's forces and
+/// torques agree with pair granular's to 1e-10 (they are the same to the last bit).
+fn pullapart(name: &str, extra: &[(&str, &str)]) {
+    let deck = root().join("lammps-inputs/parity/in.jkr_pullapart");
+    let mut dumps = Vec::new();
+    for style in ["granular", "gnn none"] {
+        let dir = scratch(&format!("{name}-{}", style.replace(' ', "_")));
+        let mut vars = vec![("style", style), ("out", "run")];
+        vars.extend_from_slice(extra);
+        let run = run_lammps(&dir, &deck, &vars);
+        assert!(run.ok, "{name} {style} failed: {:?}\n{}", error_line(&run.output), run.output);
+        let builds: u64 = run.output.lines().find_map(|l| l.strip_prefix("Neighbor list builds = ")).and_then(|s| s.trim().parse().ok()).expect("build count");
+        assert!(builds > 0, "{name}: the run must re-neighbour (the flags move with the history)");
+        dumps.push(read_dump(&dir.join("run.dump")));
+    }
+    let (a, b) = (&dumps[0], &dumps[1]);
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    let mut worst: f64 = 0.0;
+    for (step, fa) in a {
+        let fb = &b[step];
+        let f = max_rel_diff(fa, fb, ["fx", "fy", "fz"]);
+        let t = max_rel_diff(fa, fb, ["tqx", "tqy", "tqz"]);
+        assert!(f <= 1e-10 && t <= 1e-10, "{name} step {step}: forces {f:e}, torques {t:e}");
+        worst = worst.max(f).max(t);
+    }
+    let box_len = 4.0 * 5e-3;
+    let (sa, pa) = stretched_contacts(a, box_len);
+    let (sb, pb) = stretched_contacts(b, box_len);
+    eprintln!("{name}: {sa} stretched contact frames, {pa} of 64 pairs apart at the end; max relative difference {worst:e}");
+    assert_eq!((sa, pa), (sb, pb), "{name}: granular vs gnn none");
+    assert!(sa >= 50, "{name}: only {sa} frames with a contact stretched beyond touching");
+    assert!(pa > 0 && pa < 64, "{name}: {pa} of 64 pairs apart at the end: both outcomes are wanted");
+}
+
+#[test]
+fn jkr_pullapart_beyond_contact() {
+    pullapart("jkr_pullapart", &[]);
+}
+
+#[test]
+fn jkr_pullapart_beyond_contact_newton_off() {
+    pullapart("jkr_pullapart_newton_off", &[("newton", "off")]);
 }
