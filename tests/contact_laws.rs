@@ -441,3 +441,80 @@ fn liggghts_law_is_parsed_and_validated_as_mindlin() {
     let e = err("hertz/material 1e7 0.5 0.3 tangential mindlin/liggghts NULL -1 0.5");
     assert!(e.contains("mindlin/liggghts tangential model: x_gamma_t = -1 must be >= 0"), "{e}");
 }
+
+/// The normal force on i of a static pair along x at separation r - (R_i + R_j) = `-delta`
+/// (negative delta: stretched beyond touching), evaluated when the pair is in contact for a
+/// contact that was in contact at the previous call (its flag set); None when it is not.
+fn cohesive_normal_force(m: &ContactModel, radi: f64, radj: f64, delta: f64) -> Option<f64> {
+    let s = pair([0.0; 3], [-(radi + radj - delta), 0.0, 0.0], [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3], radi, radj, 1.0);
+    let sep = separation(&s.xi, &s.xj, s.radi, s.radj);
+    let mut h = vec![0.0; m.history_len()];
+    m.mark_in_contact(&mut h);
+    if !m.in_contact(&sep, &h) {
+        return None;
+    }
+    let g = m.contact_geometry(&s, &sep);
+    Some(evaluate(m, &g, &mut h, true, 1e-6).fn_total)
+}
+
+/// The minimum of `f` on [lo, hi] by golden-section search (f unimodal there), and its argument.
+fn golden_min(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> (f64, f64) {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    for _ in 0..200 {
+        if f1 < f2 {
+            hi = x2;
+            (x2, f2) = (x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            (x1, f1) = (x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    if f1 < f2 { (f1, x1) } else { (f2, x2) }
+}
+
+#[test]
+fn jkr_and_dmt_pull_off_forces_are_the_closed_forms() {
+    // The largest tensile force over all separations, found numerically, against
+    // JKR: (3/2) pi w R*, DMT: 2 pi w R*, with the work of adhesion w = 2 gamma (LAMMPS's
+    // cohesion coefficient gamma); R* = R_i R_j/(R_i + R_j).
+    use lammps_gnn::contact::normal::jkr_pulloff_distance;
+    use std::f64::consts::PI;
+    for (e, nu, gamma, ri, rj) in [(1e7, 0.3, 2.0, 0.5e-3, 0.45e-3), (7e10, 0.22, 0.05, 1e-3, 1e-3), (5e8, 0.45, 20.0, 2e-4, 3e-3)] {
+        let reff: f64 = ri * rj / (ri + rj);
+        let w = 2.0 * gamma;
+        let estar = e / (2.0 * (1.0 - nu * nu));
+        let dpull = jkr_pulloff_distance(reff, gamma, estar);
+        let jkr = model(&format!("jkr {e} 0.5 {nu} {gamma} tangential linear_nohistory 0 0"));
+        // tensile force over the stretched and the compressed range, from the pull-off distance
+        // to an overlap of 20 pull-off distances. LAMMPS's pull-off distance, cbrt(3 pi^2/16)
+        // cbrt(R* gamma^2/E*^2) = a_p^2/(3 R*), a_p the contact radius where dF/da = 0, is the
+        // stretch at which the JKR force is most tensile (the pull-off under load control): the
+        // contact breaks there, and
+        // the search finds the minimum at that end of the range
+        let f = |d: f64| cohesive_normal_force(&jkr, ri, rj, d).expect("in contact within the pull-off distance");
+        let (fmin, at) = golden_min(f, -(1.0 - 1e-7) * dpull, 20.0 * dpull);
+        let want = 1.5 * PI * w * reff;
+        let err = (-fmin - want).abs() / want;
+        eprintln!("jkr E {e} gamma {gamma}: max tensile force {:.12e} at delta {at:.4e} (pull-off distance {dpull:.4e}), closed form {want:.12e}, relative error {err:.2e}", -fmin);
+        assert!(err <= 1e-6, "jkr pull-off force {} vs {want}: {err:e}", -fmin);
+        // beyond the pull-off distance the contact is over, within it a contact holds on
+        assert!(cohesive_normal_force(&jkr, ri, rj, -1.0001 * dpull).is_none());
+        assert!(cohesive_normal_force(&jkr, ri, rj, -0.9999 * dpull).is_some_and(|f| f < 0.0));
+
+        let dmt = model(&format!("dmt {e} 0.5 {nu} {gamma} tangential linear_nohistory 0 0"));
+        // in contact only while overlapping: the tensile force is largest at first touch
+        assert!(cohesive_normal_force(&dmt, ri, rj, -1e-3 * reff).is_none(), "dmt has no contact beyond touching");
+        let f = |d: f64| cohesive_normal_force(&dmt, ri, rj, d).expect("overlapping");
+        let (fmin, _) = golden_min(f, 1e-300, 1e-2 * reff);
+        let want = 2.0 * PI * w * reff;
+        let err = (-fmin - want).abs() / want;
+        eprintln!("dmt E {e} gamma {gamma}: max tensile force {:.12e}, closed form {want:.12e}, relative error {err:.2e}", -fmin);
+        assert!(err <= 1e-6, "dmt pull-off force {} vs {want}: {err:e}", -fmin);
+    }
+}

@@ -168,57 +168,61 @@ mod tests {
                     .collect()
             })
             .collect();
-        let mut table = TypePairTable::new(2);
-        for (t, c) in [(1, "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5"), (2, "hooke 300 1e4 damping mass_velocity tangential linear_nohistory 0.5 0.4")] {
-            table.set(t, t, t, t, &parse_pair_coeff(&c.split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
-        }
-        table.set(1, 1, 2, 2, &parse_pair_coeff(&"hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji".split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
-        table.init(false).unwrap();
-        let ilist: Vec<i32> = (0..na as i32).collect();
-        let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
-        let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
-        for newton_pair in [true, false] {
-            let (mut ha, mut hb) = (ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len()));
-            let mut xs = x.clone();
-            let (mut contacts, mut pairs) = (0, 0);
-            for call in 0..6 {
-                let atoms = AtomArrays { nlocal: na, x: &xs, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 4, mass_rigid: None };
-                let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
-                let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
-                let fc = ForceCall { atoms, list, step };
-                let run = |f: unsafe fn(&TypePairTable, &mut ContactHistory, &ForceCall, &mut StepOutputs) -> StepStats, h: &mut ContactHistory| {
-                    let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
-                    let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va) };
-                    // SAFETY: firstneigh points to numneigh valid indices below na.
-                    let s = unsafe { f(&table, h, &fc, &mut out) };
-                    (s, fo, t, vir, va)
-                };
-                let (sa, fa, ta, va, vaa) = run(compute_analytic, &mut ha);
-                let (sb, fb, tb, vb, vab) = run(one_by_one, &mut hb);
-                assert_eq!(sa, sb, "call {call}: counts");
-                // bit for bit, naming the first value that differs
-                let same = |a: &[f64], b: &[f64], what: &str| {
-                    assert_eq!(a.len(), b.len());
-                    if let Some(k) = (0..a.len()).find(|&k| a[k].to_bits() != b[k].to_bits()) {
-                        panic!("newton {newton_pair}, call {call}: {what} value {k}: {:e} against {:e} one contact after the other", a[k], b[k]);
-                    }
-                };
-                same(fa.as_flattened(), fb.as_flattened(), "force");
-                same(ta.as_flattened(), tb.as_flattened(), "torque");
-                same(&va, &vb, "virial");
-                same(vaa.as_flattened(), vab.as_flattened(), "per-atom virial");
-                for ii in 0..na {
-                    same(ha.row(ii), hb.row(ii), &format!("history of list entry {ii}"));
-                }
-                (contacts, pairs) = (sa.contacts, sa.pairs);
-                // the spheres move: contacts open, close and slide
-                for (p, vel) in xs.iter_mut().zip(&v) {
-                    for d in 0..3 {
-                        p[d] += 2e-3 * vel[d];
-                    }
-                }
+        // the cross pair: tsuji damping, or JKR (contacts beyond touching, a flag before the
+        // tangential history, a longer history than the other pairs')
+        for cross in ["hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji", "jkr 1e7 0.5 0.3 20.0 tangential mindlin NULL 1.0 0.5"] {
+            let mut table = TypePairTable::new(2);
+            for (t, c) in [(1, "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5"), (2, "hooke 300 1e4 damping mass_velocity tangential linear_nohistory 0.5 0.4")] {
+                table.set(t, t, t, t, &parse_pair_coeff(&c.split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
             }
-            assert!(contacts as usize > 8 * BLOCK && (contacts as f64) < 0.9 * pairs as f64, "{contacts} contacts of {pairs} pairs");
+            table.set(1, 1, 2, 2, &parse_pair_coeff(&cross.split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
+            table.init(false).unwrap();
+            let ilist: Vec<i32> = (0..na as i32).collect();
+            let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
+            let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
+            for newton_pair in [true, false] {
+                let (mut ha, mut hb) = (ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len()));
+                let mut xs = x.clone();
+                let (mut contacts, mut pairs) = (0, 0);
+                for call in 0..6 {
+                    let atoms = AtomArrays { nlocal: na, x: &xs, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 4, mass_rigid: None };
+                    let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+                    let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
+                    let fc = ForceCall { atoms, list, step };
+                    let run = |f: unsafe fn(&TypePairTable, &mut ContactHistory, &ForceCall, &mut StepOutputs) -> StepStats, h: &mut ContactHistory| {
+                        let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
+                        let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va) };
+                        // SAFETY: firstneigh points to numneigh valid indices below na.
+                        let s = unsafe { f(&table, h, &fc, &mut out) };
+                        (s, fo, t, vir, va)
+                    };
+                    let (sa, fa, ta, va, vaa) = run(compute_analytic, &mut ha);
+                    let (sb, fb, tb, vb, vab) = run(one_by_one, &mut hb);
+                    assert_eq!(sa, sb, "call {call}: counts");
+                    // bit for bit, naming the first value that differs
+                    let same = |a: &[f64], b: &[f64], what: &str| {
+                        assert_eq!(a.len(), b.len());
+                        if let Some(k) = (0..a.len()).find(|&k| a[k].to_bits() != b[k].to_bits()) {
+                            panic!("newton {newton_pair}, call {call}: {what} value {k}: {:e} against {:e} one contact after the other", a[k], b[k]);
+                        }
+                    };
+                    same(fa.as_flattened(), fb.as_flattened(), "force");
+                    same(ta.as_flattened(), tb.as_flattened(), "torque");
+                    same(&va, &vb, "virial");
+                    same(vaa.as_flattened(), vab.as_flattened(), "per-atom virial");
+                    for ii in 0..na {
+                        same(ha.row(ii), hb.row(ii), &format!("history of list entry {ii}"));
+                    }
+                    (contacts, pairs) = (sa.contacts, sa.pairs);
+                    // the spheres move: contacts open, close and slide
+                    for (p, vel) in xs.iter_mut().zip(&v) {
+                        for d in 0..3 {
+                            p[d] += 2e-3 * vel[d];
+                        }
+                    }
+                }
+                assert!(contacts as usize > 8 * BLOCK && (contacts as f64) < 0.9 * pairs as f64, "{contacts} contacts of {pairs} pairs");
+            }
         }
     }
 }
