@@ -262,3 +262,33 @@ fn coefficients_outside_the_trained_ranges_are_named_and_fall_back() {
         assert_eq!(a.col(c), b.col(c), "{c}: pair gnn with every pair outside the ranges is pair granular");
     }
 }
+
+/// A learned model trained without cohesion never gives a JKR pair a learned force: in the
+/// cohesive pull-apart (contacts stretched beyond touching, tensile, broken) every contact falls
+/// back to the analytic law, init says why, and the forces are pair granular's to the last bit.
+#[test]
+fn jkr_pairs_under_a_model_trained_without_cohesion_fall_back_to_pair_granular() {
+    let deck = root().join("lammps-inputs/parity/in.jkr_pullapart");
+    let mut dumps = vec![];
+    for name in ["granular", "gnn"] {
+        let dir = scratch(&format!("pair_style_jkr_{name}"));
+        let style = if name == "gnn" { format!("gnn {}", model(&dir)) } else { "granular".into() };
+        // the cross pair set explicitly: the model file's fallback sets every pair, so a mixed
+        // one would stay hertz/material
+        let c12 = "jkr 1.5e7 0.55 0.28 1.5 tangential mindlin NULL 1.0 0.45";
+        let r = run_lammps(&dir, &deck, &[("style", &style), ("out", "run"), ("set12", "1"), ("c12", c12)]);
+        assert!(r.ok, "{name}: {}", r.output);
+        if name == "gnn" {
+            assert!(r.output.contains("1-2: jkr cohesion gamma = 1.5 (trained without cohesion)"), "init names the cohesive pairs: {}", r.output);
+            assert!(r.output.contains("WARNING: Pair gnn: 100.0% of"), "every contact fell back: {}", r.output);
+        }
+        dumps.push(read_dump(&dir.join("run.dump")));
+    }
+    assert_eq!(dumps[0].len(), dumps[1].len());
+    for (step, a) in &dumps[0] {
+        let b = &dumps[1][step];
+        for c in ["fx", "fy", "fz", "tqx", "tqy", "tqz", "x"] {
+            assert_eq!(a.col(c), b.col(c), "step {step}: {c}");
+        }
+    }
+}

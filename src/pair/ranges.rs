@@ -7,6 +7,7 @@
 
 use super::table::TypePairTable;
 use crate::contact::damping::DampingModel;
+use crate::contact::normal::NormalModel;
 use crate::contact::ContactModel;
 use std::collections::BTreeMap;
 
@@ -47,6 +48,27 @@ pub fn outside_trained_ranges(table: &TypePairTable, ranges: &BTreeMap<String, [
                 .collect();
             if !bad.is_empty() {
                 out.push((i, j, bad));
+            }
+        }
+    }
+    out
+}
+
+/// The type pairs (i <= j) of `table` whose normal model is cohesive (dmt, jkr) while the
+/// model's training data had no cohesion (`trained_cohesive` false), as
+/// [`outside_trained_ranges`] gives them: the network never saw adhesion (nor, for JKR, contacts
+/// beyond touching), so such a pair takes the analytic force.
+pub fn cohesive_outside_training(table: &TypePairTable, trained_cohesive: bool) -> Vec<(usize, usize, Vec<String>)> {
+    let n = table.ntypes();
+    let mut out = vec![];
+    if trained_cohesive {
+        return out;
+    }
+    for i in 1..=n {
+        for j in i..=n {
+            let Some(m) = table.model(i, j) else { continue };
+            if let NormalModel::Dmt { cohesion, .. } | NormalModel::Jkr { cohesion, .. } = m.normal {
+                out.push((i, j, vec![format!("{} cohesion gamma = {cohesion} (trained without cohesion)", m.normal.name())]));
             }
         }
     }
@@ -126,5 +148,18 @@ mod tests {
         // no ranges recorded (a file written before they were): nothing is compared
         assert!(outside_trained_ranges(&t, &BTreeMap::new()).is_empty());
         assert!(describe(&[], false).is_none());
+    }
+
+    #[test]
+    fn a_cohesive_pair_under_a_model_trained_without_cohesion_never_takes_a_learned_force() {
+        let hertz = "hertz/material 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5";
+        let jkr = "jkr 1e7 0.5 0.3 2.0 tangential mindlin NULL 1.0 0.5";
+        let t = table(&[(1, 1, hertz), (2, 2, jkr), (1, 2, hertz)]);
+        let out = cohesive_outside_training(&t, false);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!((out[0].0, out[0].1), (2, 2));
+        assert_eq!(out[0].2, vec!["jkr cohesion gamma = 2 (trained without cohesion)".to_string()]);
+        assert!(TypePairMask::new(2, &out).contains(2, 2));
+        assert!(cohesive_outside_training(&t, true).is_empty());
     }
 }

@@ -10,6 +10,7 @@ use super::ranges;
 use super::single::single_applied;
 use super::{compute_analytic, single_pair, stable_timestep, SinglePair, StableTimestep, TypePairTable};
 use crate::contact::parse::parse_pair_coeff;
+use crate::contact::registry;
 use crate::contact::spec::ContactSpec;
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
@@ -138,7 +139,15 @@ impl PairStyle {
         if let Some(l) = self.learned.as_mut() {
             // type pairs whose material lies outside the model's trained ranges never take a
             // learned force (`super::ranges`)
-            let outside = ranges::outside_trained_ranges(table, &l.model.meta.trained_ranges);
+            let mut outside = ranges::outside_trained_ranges(table, &l.model.meta.trained_ranges);
+            // a cohesive pair under a model trained without cohesion: likewise (and one pair's
+            // reasons together)
+            for (i, j, why) in ranges::cohesive_outside_training(table, registry::cohesive_normal(&l.training)) {
+                match outside.iter_mut().find(|(a, b, _)| (*a, *b) == (i, j)) {
+                    Some((_, _, w)) => w.extend(why),
+                    None => outside.push((i, j, why)),
+                }
+            }
             l.scratch.untrusted_types = ranges::TypePairMask::new(table.ntypes(), &outside);
             l.outside_ranges = ranges::describe(&outside, l.model.meta.is_coarse());
             if l.pool.as_ref().is_none_or(|(built_for, _)| *built_for != l.threads) {
