@@ -36,12 +36,26 @@ fn misuse_is_reported_not_fatal() {
         assert_ne!(gnn_compute(h, null(), null(), null(), null_mut(), null_mut()), 0);
         assert!(last_error(h).contains("null argument"));
         assert_ne!(gnn_pair_cutoff(h, 1, 1, null_mut()), 0);
+        // no contact beyond touching for hooke: -1; a null pointer or an unset pair is refused
+        let mut d = 0.0;
+        assert_eq!(gnn_pulloff_distance(h, 1, 1, 1e-3, 1e-3, &mut d), 0);
+        assert_eq!(d, -1.0);
+        assert_ne!(gnn_pulloff_distance(h, 1, 1, 1e-3, 1e-3, null_mut()), 0);
+        assert_ne!(gnn_pulloff_distance(h, 3, 3, 1e-3, 1e-3, &mut d), 0);
         assert_ne!(gnn_describe(h, 3, 3, null_mut(), 0), 0);
         // without a model there is nothing to differ from; a null buffer is refused
         let mut buf = [1 as std::ffi::c_char; 64];
         assert_eq!(gnn_fallback_mismatch(h, buf.as_mut_ptr(), 64), 0);
         assert_eq!(buf[0], 0, "empty text");
         assert_ne!(gnn_fallback_mismatch(h, null_mut(), 64), 0);
+        // JKR: cbrt(3 pi^2/16) cbrt(R* gamma^2/E*^2), E* = E/(2 (1 - nu^2)), R* = R/2
+        assert_eq!(coeff(h, "jkr 1e7 0.5 0.3 2.0 tangential linear_nohistory 0.5 0.5"), 0);
+        assert_eq!(gnn_init(h), 0);
+        assert_eq!(gnn_history_len(h), 1, "a JKR contact keeps its flag");
+        assert_eq!(gnn_pulloff_distance(h, 1, 1, 1e-3, 1e-3, &mut d), 0);
+        let estar = 1e7 / (2.0 * (1.0 - 0.09));
+        let want = 1.2277228507842888 * (0.5e-3 * 4.0 / (estar * estar) as f64).cbrt();
+        assert!((d - want).abs() <= 1e-14 * want, "{d} vs {want}");
         // a null handle is an error code, not a crash
         assert_ne!(gnn_init(null_mut()), 0);
         assert_eq!(gnn_history_len(null()), -1);

@@ -214,6 +214,7 @@ fn stretched_contacts(frames: &std::collections::BTreeMap<i64, Frame>, box_len: 
 fn pullapart(name: &str, extra: &[(&str, &str)]) {
     let deck = root().join("lammps-inputs/parity/in.jkr_pullapart");
     let mut dumps = Vec::new();
+    let mut cutoffs = Vec::new();
     for style in ["granular", "gnn none"] {
         let dir = scratch(&format!("{name}-{}", style.replace(' ', "_")));
         let mut vars = vec![("style", style), ("out", "run")];
@@ -222,8 +223,11 @@ fn pullapart(name: &str, extra: &[(&str, &str)]) {
         assert!(run.ok, "{name} {style} failed: {:?}\n{}", error_line(&run.output), run.output);
         let builds: u64 = run.output.lines().find_map(|l| l.strip_prefix("Neighbor list builds = ")).and_then(|s| s.trim().parse().ok()).expect("build count");
         assert!(builds > 0, "{name}: the run must re-neighbour (the flags move with the history)");
+        cutoffs.push(run.output.lines().find_map(|l| l.trim().strip_prefix("master list distance cutoff = ").map(String::from)).expect("neighbour cutoff"));
         dumps.push(read_dump(&dir.join("run.dump")));
     }
+    // the neighbour cutoff includes the pull-off distance as pair granular's init_one does
+    assert_eq!(cutoffs[0], cutoffs[1], "{name}: neighbour cutoff");
     let (a, b) = (&dumps[0], &dumps[1]);
     assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
     let mut worst: f64 = 0.0;
