@@ -233,7 +233,18 @@ void PairGNN::init_style()
       utils::logmesg(lmp, "pair gnn: model {}: {}\n", model_file, buf);
   }
 
-  neighbor->add_request(this, NeighConst::REQ_SIZE);
+  // a size list holds the pairs within R_i + R_j + skin; a model in contact beyond touching
+  // (jkr) needs the stretched pairs too, and pair granular then asks for a list by the type
+  // pairs' cutoffs (init_one: with the pull-off distance), as here
+  bool beyond_contact = false;
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) {
+      double pulloff = -1.0;
+      // a type pair of another sub-style of pair hybrid has no model (an error here)
+      if (gnn_pulloff_distance(handle, i, j, 1.0, 1.0, &pulloff) == GNN_OK && pulloff >= 0.0)
+        beyond_contact = true;
+    }
+  neighbor->add_request(this, beyond_contact ? NeighConst::REQ_DEFAULT : NeighConst::REQ_SIZE);
 
   if (comm->me == 0) {
     for (int i = 1; i <= atom->ntypes; i++)

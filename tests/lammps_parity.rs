@@ -215,9 +215,10 @@ fn pullapart(name: &str, extra: &[(&str, &str)]) {
     let deck = root().join("lammps-inputs/parity/in.jkr_pullapart");
     let mut dumps = Vec::new();
     let mut cutoffs = Vec::new();
+    let mut locals = Vec::new();
     for style in ["granular", "gnn none"] {
         let dir = scratch(&format!("{name}-{}", style.replace(' ', "_")));
-        let mut vars = vec![("style", style), ("out", "run")];
+        let mut vars = vec![("style", style), ("out", "run"), ("local", "1")];
         vars.extend_from_slice(extra);
         let run = run_lammps(&dir, &deck, &vars);
         assert!(run.ok, "{name} {style} failed: {:?}\n{}", error_line(&run.output), run.output);
@@ -225,9 +226,21 @@ fn pullapart(name: &str, extra: &[(&str, &str)]) {
         assert!(builds > 0, "{name}: the run must re-neighbour (the flags move with the history)");
         cutoffs.push(run.output.lines().find_map(|l| l.trim().strip_prefix("master list distance cutoff = ").map(String::from)).expect("neighbour cutoff"));
         dumps.push(read_dump(&dir.join("run.dump")));
+        locals.push(read_dump(&dir.join("run.local.dump")));
     }
     // the neighbour cutoff includes the pull-off distance as pair granular's init_one does
     assert_eq!(cutoffs[0], cutoffs[1], "{name}: neighbour cutoff");
+    // compute pair/local (single(), with the stored flags) lists the same pairs with the same
+    // values: the list is by type-pair cutoff, not by R_i + R_j + skin, as pair granular's with
+    // a model in contact beyond touching
+    assert_eq!(locals[0].keys().collect::<Vec<_>>(), locals[1].keys().collect::<Vec<_>>());
+    let mut local_tensile = 0;
+    for (step, la) in &locals[0] {
+        let lb = &locals[1][step];
+        assert_eq!(la.rows, lb.rows, "{name} step {step}: compute pair/local");
+        local_tensile += la.rows.iter().filter(|r| r[3] < 0.0).count();
+    }
+    assert!(local_tensile > 0, "{name}: compute pair/local saw no tensile contact");
     let (a, b) = (&dumps[0], &dumps[1]);
     assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
     let mut worst: f64 = 0.0;
