@@ -3,7 +3,7 @@
 
 use super::classic::ClassicLaw;
 use super::damping::DampingModel;
-use super::geometry::GeometryNeeds;
+use super::geometry::{contact_geometry, contact_geometry_step, ContactGeometry, GeometryNeeds, PairState, Separation};
 use super::normal::NormalModel;
 use super::registry::{lookup, Resolve, SubModelInfo};
 use super::rolling::RollingModel;
@@ -94,6 +94,8 @@ impl ContactModel {
         let w = row(spec, Slot::Twisting)?;
         let twisting = match w.resolve { Resolve::Twisting(build) => build(&spec.twisting.coeffs, &tangential), _ => mismatch() };
         let rows = [n, d, t, r, w];
+        // a model in contact beyond touching keeps its flag as its normal slot's history
+        debug_assert_eq!(normal.beyond_contact(), n.history_len == 1);
         let geometry = GeometryNeeds {
             contact_radius: rows.iter().any(|r| r.needs.contact_radius),
             contact_point_lever: rows.iter().any(|r| r.needs.contact_point_lever),
@@ -146,6 +148,66 @@ impl ContactModel {
             TangentialModel::MindlinRescale { .. } | TangentialModel::MindlinRescaleForce { .. } => Some(self.layout.start(Slot::Tangential) + 3),
             _ => None,
         }
+    }
+
+    /// The history values of `slot` among the contact's `history` (this model's
+    /// [`ContactModel::history_len`] values or more).
+    #[inline(always)]
+    pub fn slot_history<'h>(&self, slot: Slot, history: &'h mut [f64]) -> &'h mut [f64] {
+        let k = slot as usize;
+        let at = self.layout.at[k];
+        &mut history[at..at + self.layout.slot_len(k)]
+    }
+
+    /// Read-only [`ContactModel::slot_history`].
+    #[inline(always)]
+    pub fn slot_history_ref<'h>(&self, slot: Slot, history: &'h [f64]) -> &'h [f64] {
+        let k = slot as usize;
+        let at = self.layout.at[k];
+        &history[at..at + self.layout.slot_len(k)]
+    }
+
+    /// Whether the pair of separation `sep` and stored `history` is in contact: overlapping, or
+    /// for a model in contact beyond touching (JKR) whose flag says the pair was in contact at
+    /// the previous call, closer than the pull-off distance. A model without that flag reads no
+    /// history (`history` may then be empty).
+    #[inline(always)]
+    pub fn in_contact(&self, sep: &Separation, history: &[f64]) -> bool {
+        if !self.normal.beyond_contact() {
+            return sep.touching();
+        }
+        self.normal.touches(sep, history[self.layout.start(Slot::Normal)] != 0.0)
+    }
+
+    /// Records in `history` that the pair is in contact at this call (the flag that
+    /// [`ContactModel::in_contact`] reads at the next one; nothing for other models).
+    #[inline(always)]
+    pub fn mark_in_contact(&self, history: &mut [f64]) {
+        if self.normal.beyond_contact() {
+            history[self.layout.start(Slot::Normal)] = 1.0;
+        }
+    }
+
+    /// The geometry of a contact in a force call of timestep `dt` (the half-step normal of
+    /// synchronized_verlet reads it), with the contact radius the normal model defines (JKR's
+    /// differs from sqrt(delta R_eff)).
+    #[inline(always)]
+    pub fn contact_geometry_step(&self, s: &PairState, sep: &Separation, dt: f64) -> ContactGeometry {
+        let mut g = contact_geometry_step(s, sep, self.geometry, dt);
+        if let NormalModel::Jkr { .. } = self.normal {
+            g.contact_radius = self.normal.contact_radius(g.reff, g.dr);
+        }
+        g
+    }
+
+    /// [`ContactModel::contact_geometry_step`] outside a force call: the full-step normal.
+    #[inline(always)]
+    pub fn contact_geometry(&self, s: &PairState, sep: &Separation) -> ContactGeometry {
+        let mut g = contact_geometry(s, sep, self.geometry);
+        if let NormalModel::Jkr { .. } = self.normal {
+            g.contact_radius = self.normal.contact_radius(g.reff, g.dr);
+        }
+        g
     }
 }
 

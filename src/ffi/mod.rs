@@ -21,7 +21,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 8;
+pub const GNN_API_VERSION: c_int = 9;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -239,6 +239,22 @@ pub unsafe extern "C" fn gnn_pair_cutoff(h: *mut GnnHandle, i: c_int, j: c_int, 
     guarded(h, |s| {
         let Some(c) = cutoff.as_mut() else { return abi("null cutoff pointer") };
         *c = s.pair_cutoff(index(i), index(j))?.unwrap_or(-1.0);
+        Ok(())
+    })
+}
+
+/// The distance beyond touching [length] up to which a contact of types (i, j) between
+/// particles of radii `radi` and `radj` stays in contact, after [`gnn_init`]: the JKR pull-off
+/// distance (pair granular's `pulloff_distance`, which widens the neighbour cutoff), or -1 when
+/// the pair's model has no contact beyond touching (every normal model but jkr).
+///
+/// # Safety
+/// `h` must be a live handle and `distance` a valid pointer.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_pulloff_distance(h: *mut GnnHandle, i: c_int, j: c_int, radi: f64, radj: f64, distance: *mut f64) -> c_int {
+    guarded(h, |s| {
+        let Some(d) = distance.as_mut() else { return abi("null distance pointer") };
+        *d = s.pulloff_distance(index(i), index(j), radi, radj)?.unwrap_or(-1.0);
         Ok(())
     })
 }

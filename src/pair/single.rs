@@ -32,6 +32,7 @@ use super::atoms::{AtomArrays, NeighborList, NEIGHMASK};
 use super::contacts::{analytic_contact, pair_model, AnalyticContact};
 use super::learned::LearnedScratch;
 use super::table::TypePairTable;
+use crate::contact::spec::Slot;
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
 
@@ -41,10 +42,10 @@ pub const SINGLE_EXTRA: usize = 16;
 pub const SINGLE_HISTORY_AT: usize = 12;
 /// Index (0-based) of the learned-or-analytic flag among the extra values.
 pub const SINGLE_LEARNED_AT: usize = 15;
-/// Most history values reported (the tangential ones come first).
+/// Most history values reported (the tangential slot's first ones).
 const SINGLE_HISTORY_MAX: usize = SINGLE_LEARNED_AT - SINGLE_HISTORY_AT;
-/// Most history values of one contact (the longest of every slot: 4 tangential, 3 rolling and
-/// 1 twisting today).
+/// Most history values of one contact (the longest of every slot: 1 normal (JKR's flag), 4
+/// tangential, 3 rolling and 1 twisting today).
 const HISTORY_MAX: usize = 16;
 
 /// Result of one pair: `fforce` = F_ntot / r (LAMMPS convention) and the extra values.
@@ -81,7 +82,8 @@ pub unsafe fn single_pair(
         return zero;
     }
     let Some((model, sep)) = pair_model(table, atoms, i, j) else { return zero };
-    if !sep.touching() {
+    // only a model in contact beyond touching needs the stored history to tell
+    if !model.normal.beyond_contact() && !sep.touching() {
         return zero;
     }
 
@@ -104,6 +106,9 @@ pub unsafe fn single_pair(
             }
         }
     }
+    if !model.in_contact(&sep, &hist[..hlen]) {
+        return zero;
+    }
 
     let mut work = hist;
     let AnalyticContact { g, forces: c, .. } = analytic_contact(model, &sep, atoms, i, j, factor_lj, &mut work[..hlen], false, dt);
@@ -119,8 +124,9 @@ pub unsafe fn single_pair(
     extra[7] = (c.fr[0] * c.fr[0] + c.fr[1] * c.fr[1] + c.fr[2] * c.fr[2]).sqrt();
     extra[8] = c.twist;
     extra[9..12].copy_from_slice(&g.dx);
-    let shown = hlen.min(SINGLE_HISTORY_MAX);
-    extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + shown].copy_from_slice(&hist[..shown]);
+    let xi = model.slot_history_ref(Slot::Tangential, &hist[..hlen]);
+    let nxi = xi.len().min(SINGLE_HISTORY_MAX);
+    extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + nxi].copy_from_slice(&xi[..nxi]);
     SinglePair { fforce: c.fn_total * g.rinv, extra }
 }
 
@@ -159,9 +165,10 @@ pub unsafe fn single_applied(
     let mut out = SinglePair { fforce: 0.0, extra: [0.0; SINGLE_EXTRA] };
     let nall = atoms.x.len();
     assert!(i < nall && j < nall, "single: atom index beyond nall");
-    if factor_lj == 0.0 || pair_model(table, atoms, i, j).is_none() {
+    if factor_lj == 0.0 {
         return Ok(out);
     }
+    let Some((model, _)) = pair_model(table, atoms, i, j) else { return Ok(out) };
     let refuse = |why: String| Err(GnnError::State(format!("compute pair/local with a learned model: {why}")));
     let Some(ii) = find_entry(list.ilist, i, hint) else { return refuse(format!("atom {i} is not in the neighbour list")) };
     let Some(jj) = list.neighbors(i).iter().position(|&jr| (jr & NEIGHMASK) as usize == j) else {
@@ -179,10 +186,12 @@ pub unsafe fn single_applied(
     out.extra[7] = (a.fr[0] * a.fr[0] + a.fr[1] * a.fr[1] + a.fr[2] * a.fr[2]).sqrt();
     out.extra[8] = a.twist;
     out.extra[9..12].copy_from_slice(&a.dx);
-    let hlen = history.len_per_contact().min(SINGLE_HISTORY_MAX);
+    let hlen = model.history_len();
     if hlen > 0 && history.synced_build() == Some(list.build) {
         let stride = history.len_per_contact();
-        out.extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + hlen].copy_from_slice(&history.row(ii)[jj * stride..jj * stride + hlen]);
+        let xi = model.slot_history_ref(Slot::Tangential, &history.row(ii)[jj * stride..jj * stride + hlen]);
+        let nxi = xi.len().min(SINGLE_HISTORY_MAX);
+        out.extra[SINGLE_HISTORY_AT..SINGLE_HISTORY_AT + nxi].copy_from_slice(&xi[..nxi]);
     }
     out.extra[SINGLE_LEARNED_AT] = a.learned as u8 as f64;
     Ok(out)
