@@ -1,6 +1,7 @@
 """Checks retrained models against the cards of the shipped ones (lammps-inputs/models/NAME.card.json,
 written by `gnn-train describe --card`): the same training data (data-set manifest hash), the same
-training configuration, and the same test and validation figures, each within a relative
+training configuration, and the same test and validation figures (a different data-set manifest
+hash is noted: it also records the code version that generated or resumed the data), each within a relative
 tolerance (default 1e-3: the four digits a card is read at; training runs the same arithmetic on
 the same data with a fixed seed, so on one machine the figures agree exactly, and another CPU's
 libtorch kernels may change the last digits).
@@ -34,7 +35,12 @@ def describe(model: Path) -> dict:
 def compare(card: dict, now: dict, rel: float) -> list[str]:
     """The differences of a retrained model's description `now` from its shipped `card`."""
     bad = []
-    for k in ("dataset_manifest_sha256", "training_config", "architecture", "dimension", "dtype"):
+    # the manifest records the code version and plugin hash of the generating tree as well as the
+    # runs, so a resumed data set under newer code has another hash with the same data: noted,
+    # and the figures decide
+    if card.get("dataset_manifest_sha256") != now.get("dataset_manifest_sha256"):
+        print(f"cards:   note: data-set manifest differs (shipped {card.get('dataset_manifest_sha256', '')[:12]}, retrained {now.get('dataset_manifest_sha256', '')[:12]}): another code version or data")
+    for k in ("training_config", "architecture", "dimension", "dtype"):
         if card.get(k) != now.get(k):
             bad.append(f"{k} differs: shipped {card.get(k)!r:.80}, retrained {now.get(k)!r:.80}")
     for k, v in sorted(card["figures"].items()):
