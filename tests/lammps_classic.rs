@@ -27,22 +27,6 @@ const HOOKE_HISTORY_LIMIT: &str = "hooke/history 300 85 1e4 3e3 0.4 1 limit_damp
 const HERTZ_HISTORY: &str = "hertz/history 1e8 NULL 2e7 NULL 0.5 1";
 const HERTZ_HISTORY_NODAMP: &str = "hertz/history 1e8 3e7 2e7 NULL 0.3 0";
 
-/// Largest per-atom relative difference of the vector columns `cols`, relative to each atom's
-/// own magnitude (floored at 1e-12 of the largest magnitude, for atoms with no contact).
-fn max_rel_diff(a: &Frame, b: &Frame, cols: [&str; 3]) -> f64 {
-    let ca: Vec<Vec<f64>> = cols.iter().map(|c| a.col(c)).collect();
-    let cb: Vec<Vec<f64>> = cols.iter().map(|c| b.col(c)).collect();
-    let n = ca[0].len();
-    let mag = |k: usize| (ca[0][k].powi(2) + ca[1][k].powi(2) + ca[2][k].powi(2)).sqrt();
-    let global = (0..n).map(mag).fold(0.0, f64::max);
-    (0..n)
-        .map(|k| {
-            let d = ((ca[0][k] - cb[0][k]).powi(2) + (ca[1][k] - cb[1][k]).powi(2) + (ca[2][k] - cb[2][k]).powi(2)).sqrt();
-            d / mag(k).max(1e-12 * global).max(f64::MIN_POSITIVE)
-        })
-        .fold(0.0, f64::max)
-}
-
 /// Largest position difference in units of the smallest diameter.
 fn max_position_diff(a: &Frame, b: &Frame) -> f64 {
     let dmin = a.col("radius").iter().fold(f64::INFINITY, |m, r| m.min(2.0 * r));

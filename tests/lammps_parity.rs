@@ -78,22 +78,6 @@ const DMT_LINEAR: (&str, &str) = (
     "dmt 2e7 0.006 0.25 1.0 damping velocity tangential linear_history 400 0.5 0.4",
 );
 
-/// Largest per-atom relative difference of the vector columns `cols`, relative to each atom's
-/// own magnitude (floored at 1e-12 of the largest magnitude, for atoms with no contact).
-fn max_rel_diff(a: &Frame, b: &Frame, cols: [&str; 3]) -> f64 {
-    let ca: Vec<Vec<f64>> = cols.iter().map(|c| a.col(c)).collect();
-    let cb: Vec<Vec<f64>> = cols.iter().map(|c| b.col(c)).collect();
-    let n = ca[0].len();
-    let mag = |k: usize| (ca[0][k].powi(2) + ca[1][k].powi(2) + ca[2][k].powi(2)).sqrt();
-    let global = (0..n).map(mag).fold(0.0, f64::max);
-    (0..n)
-        .map(|k| {
-            let d = ((ca[0][k] - cb[0][k]).powi(2) + (ca[1][k] - cb[1][k]).powi(2) + (ca[2][k] - cb[2][k]).powi(2)).sqrt();
-            d / mag(k).max(1e-12 * global).max(f64::MIN_POSITIVE)
-        })
-        .fold(0.0, f64::max)
-}
-
 fn compare(name: &str, coeffs: (&str, &str), extra: &[(&str, &str)], natoms: usize) {
     let deck = root().join(DECK);
     let mut results = Vec::new();
