@@ -1,5 +1,7 @@
-// The plugin's one registry file: registers pair style gnn with LAMMPS.
+// The plugin's one registry file: registers pair style gnn, and the fix gnn/history that pair gnn
+// creates for its contact history, with LAMMPS.
 
+#include "fix_gnn_history.h"
 #include "lammpsplugin.h"
 #include "pair_gnn.h"
 
@@ -14,6 +16,11 @@ static Pair *pair_gnn_creator(LAMMPS *lmp)
   return new PairGNN(lmp);
 }
 
+static Fix *fix_gnn_history_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new FixGnnHistory(lmp, argc, argv);
+}
+
 extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
 {
   lammpsplugin_t plugin;
@@ -26,5 +33,11 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.author = "lammps-gnn developers";
   plugin.creator.v1 = (lammpsplugin_factory1 *) &pair_gnn_creator;
   plugin.handle = handle;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "fix";
+  plugin.name = "gnn/history";
+  plugin.info = "per-atom contact history of pair gnn (created by pair gnn)";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &fix_gnn_history_creator;
   (*register_plugin)(&plugin, lmp);
 }

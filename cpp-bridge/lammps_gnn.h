@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 9
+#define GNN_API_VERSION 10
 
 /*
  Status of a call: success.
@@ -51,6 +51,26 @@
 typedef struct gnn_handle gnn_handle;
 
 /*
+ A half neighbour list (LAMMPS `NeighList`).
+ */
+typedef struct GnnNeighList {
+  int inum;
+  const int *ilist;
+  /*
+   Indexed by atom index.
+   */
+  const int *numneigh;
+  /*
+   Indexed by atom index; entries carry the special-bond bits above bit 29.
+   */
+  const int *const *firstneigh;
+  /*
+   Changes whenever the list may have been rebuilt (equal values: same list, same order).
+   */
+  int64_t build;
+} GnnNeighList;
+
+/*
  Per-atom arrays for one force call; `nall` = owned + ghost atoms. Vectors are `nall` rows of 3.
  */
 typedef struct GnnAtoms {
@@ -79,26 +99,6 @@ typedef struct GnnAtoms {
    */
   const double *mass_rigid;
 } GnnAtoms;
-
-/*
- A half neighbour list (LAMMPS `NeighList`).
- */
-typedef struct GnnNeighList {
-  int inum;
-  const int *ilist;
-  /*
-   Indexed by atom index.
-   */
-  const int *numneigh;
-  /*
-   Indexed by atom index; entries carry the special-bond bits above bit 29.
-   */
-  const int *const *firstneigh;
-  /*
-   Changes whenever the list may have been rebuilt (equal values: same list, same order).
-   */
-  int64_t build;
-} GnnNeighList;
 
 /*
  Settings of one force call.
@@ -261,6 +261,51 @@ int gnn_virial_fdotr(const struct gnn_handle *h);
  `h` must be a live handle or null.
  */
 int64_t gnn_history_contacts(const struct gnn_handle *h);
+
+/*
+ The contacts that hold history, for the plugin's per-atom storage (`fix gnn/history`) before
+ atoms migrate, a restart file is written or a run ends. For each contact, in list order:
+ the atom indices `i[k]` (owned) and `j[k]` (owned or ghost) of its list entry, its
+ [`gnn_history_len`] values relative to i in `values_ij[k * len ..]` and the same history
+ passed to (j, i) in `values_ji[k * len ..]`. `count` receives the number of contacts; when it
+ exceeds `capacity` nothing is written and the caller calls again with larger buffers
+ (`capacity` 0 and null buffers ask for the count alone). `nall` is the number of atoms the
+ list may refer to. Refused when the stored history belongs to another list build than
+ `list->build`.
+
+ # Safety
+ The list's pointers must be valid; the buffers must hold `capacity` (times len) entries.
+ */
+int gnn_history_export(struct gnn_handle *h,
+                       const struct GnnNeighList *list,
+                       int nall,
+                       int64_t capacity,
+                       int *i,
+                       int *j,
+                       double *values_ij,
+                       double *values_ji,
+                       int64_t *count);
+
+/*
+ Fills the history of a freshly built neighbour list from the plugin's per-atom records
+ (`fix gnn/history` after a list build, as LAMMPS `fix neigh/history` does): list entry
+ (i, j) takes the values of atom i's record whose partner key equals `key[j]`, or zeros.
+ Atom i (owned) has `nrecords[i]` records at `records[i]`, each `1 + len` values: the
+ partner's key, then the history relative to i. `tag` (current atom IDs) and `key` (the ID
+ each atom had when the records were written) cover all `nall` atoms, owned and ghost. The
+ list's `build` is the one the next force calls will pass.
+
+ # Safety
+ The list's pointers must be valid; `nrecords` and `records` must cover every owned atom of
+ the list, and `records[i]` must hold `nrecords[i] * (1 + len)` values.
+ */
+int gnn_history_import(struct gnn_handle *h,
+                       const struct GnnNeighList *list,
+                       int nall,
+                       const int *tag,
+                       const int *key,
+                       const int *nrecords,
+                       const double *const *records);
 
 /*
  The per-pair `cutoff` keyword of types (i, j) after [`gnn_init`], or -1 if none was given.

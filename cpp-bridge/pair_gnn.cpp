@@ -2,6 +2,7 @@
 
 #include "pair_gnn.h"
 
+#include "fix_gnn_history.h"
 #include "lammps_gnn.h"
 
 #include "atom.h"
@@ -27,7 +28,7 @@ using namespace LAMMPS_NS;
 PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
 {
   single_enable = 1;    // compute pair/local: see gnn_single in lammps_gnn.h
-  restartinfo = 0;
+  restartinfo = 1;      // write_restart/read_restart: the pair_style and pair_coeff calls
   no_virial_fdotr_compute = 1;    // the library tallies the virial pair by pair
   centroidstressflag = CENTROID_NOTAVAIL;
   finitecutflag = 1;
@@ -43,6 +44,9 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   fix_rigid = nullptr;
   mass_rigid = nullptr;
   nmax = 0;
+  fix_history = nullptr;
+  list_built = false;
+  replaying = false;
 
   if (gnn_api_version() != GNN_API_VERSION)
     error->all(FLERR, "Pair gnn: library C ABI version {} does not match the plugin's {}",
@@ -65,12 +69,22 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   dt_warned = 0.0;
   total_contacts = total_fallback = 0.0;
   total_inference = 0.0;
+
+  // the placeholder of fix gnn/history (see pair_gnn.h); a second pair gnn (under pair hybrid)
+  // numbers its own
+  fix_history_id = "GNN_HISTORY";
+  for (int n = 2; modify->get_fix_by_id(fix_history_id) || modify->get_fix_by_id(fix_history_id + "_DUMMY"); n++)
+    fix_history_id = "GNN_HISTORY_" + std::to_string(n);
+  modify->add_fix(fix_history_id + "_DUMMY all DUMMY");
 }
 
 /* ---------------------------------------------------------------------- */
 
 PairGNN::~PairGNN()
 {
+  if (copymode) return;
+  if (modify->get_fix_by_id(fix_history_id)) modify->delete_fix(fix_history_id);
+  if (modify->get_fix_by_id(fix_history_id + "_DUMMY")) modify->delete_fix(fix_history_id + "_DUMMY");
   gnn_free(handle);
   delete[] svector;
   delete[] pvector;
@@ -121,6 +135,7 @@ void PairGNN::settings(int narg, char **arg)
   if (narg < 1)
     error->all(FLERR, "Illegal pair_style gnn command: expected 'pair_style gnn none [cutoff] [keyword value ...]' or "
                       "'pair_style gnn <model file> [cutoff] [keyword value ...]'");
+  record_call("pair_style", narg, arg);
   // a pair_style gnn given again starts from no model and default keywords (the coefficients
   // stay, as LAMMPS keeps them for a re-specified pair style)
   check(gnn_begin_settings(handle), "pair_style");
@@ -159,7 +174,10 @@ void PairGNN::settings(int narg, char **arg)
     std::vector<std::string> words = utils::split_words(std::string("* * ") + buf);
     std::vector<char *> argv;
     for (auto &w : words) argv.push_back(&w[0]);
+    const bool was = replaying;
+    replaying = true;    // replayed by the pair_style call itself
     coeff((int) argv.size(), argv.data());
+    replaying = was;
     if (comm->me == 0)
       utils::logmesg(lmp, "pair gnn: fallback from the model file (until pair_coeff replaces it): {}\n", buf);
   }
@@ -175,6 +193,7 @@ void PairGNN::coeff(int narg, char **arg)
     error->all(FLERR, "Incorrect args for pair coefficients: pair_coeff I J <normal model> ... "
                       "tangential <model> ... (the syntax of pair granular)");
   if (!allocated) allocate();
+  record_call("pair_coeff", narg, arg);
 
   int ilo, ihi, jlo, jhi;
   utils::bounds(FLERR, arg[0], 1, atom->ntypes, ilo, ihi, error);
@@ -205,17 +224,29 @@ void PairGNN::init_style()
   const bool sub_style = force->pair != this;
   check(sub_style ? gnn_init_sub_style(handle) : gnn_init(handle), "init");
   history_len = gnn_history_len(handle);
+  list_built = false;    // until fix gnn/history sees this run's first build
   // the global virial as gran/hooke computes it, from F . r, when every type pair is
   // classic/hooke (as a sub-style, pair hybrid decides)
   no_virial_fdotr_compute = (!sub_style && gnn_virial_fdotr(handle)) ? 0 : 1;
   if (history_len > 0) {
     if (!atom->tag_enable)
       error->all(FLERR, "Pair gnn with a history model requires atom IDs (atom_modify id yes)");
-    if (comm->nprocs > 1)
-      error->all(FLERR, "Pair gnn: tangential history across several MPI ranks is not supported "
-                        "yet; run on one rank or use tangential linear_nohistory (and a normal "
-                        "model other than jkr, whose contacts keep a flag in their history)");
+    // the history between list builds, with the atoms (fix gnn/history), in the placeholder's
+    // place; a fix of another length is replaced (its records are of other models)
+    if (!fix_history || fix_history->values_per_contact() != history_len) {
+      const std::string args = fmt::format("{} all gnn/history {}", fix_history_id, history_len);
+      Fix *f;
+      if (modify->get_fix_by_id(fix_history_id + "_DUMMY"))
+        f = modify->replace_fix(fix_history_id + "_DUMMY", args, 1);
+      else if (modify->get_fix_by_id(fix_history_id))
+        f = modify->replace_fix(fix_history_id, args, 1);
+      else
+        f = modify->add_fix(args, 1);
+      fix_history = dynamic_cast<FixGnnHistory *>(f);
+      if (!fix_history) error->all(FLERR, "Pair gnn: could not create fix gnn/history");
+    }
   }
+  if (fix_history) fix_history->attach(history_len > 0 ? this : nullptr);
 
   check(gnn_check_run(handle, domain->dimension, update->unit_style, update->dt), "model");
   if (learned && comm->me == 0) {
@@ -390,11 +421,151 @@ void PairGNN::fill_inputs(GnnAtoms &atoms, GnnNeighList &nl)
   atoms.freeze_groupbit = freeze_group_bit;
   atoms.mass_rigid = fix_rigid ? mass_rigid : nullptr;
 
+  fill_list(nl);
+}
+
+void PairGNN::fill_list(GnnNeighList &nl)
+{
   nl.inum = list->inum;
   nl.ilist = list->ilist;
   nl.numneigh = list->numneigh;
   nl.firstneigh = list->firstneigh;
   nl.build = list_generation;
+}
+
+/* ----------------------------------------------------------------------
+   fix gnn/history: the contacts that hold history (false: no list built yet)
+------------------------------------------------------------------------- */
+
+bool PairGNN::history_export(int nall, std::vector<int> &i, std::vector<int> &j, std::vector<double> &values_ij,
+                             std::vector<double> &values_ji)
+{
+  i.clear();
+  j.clear();
+  values_ij.clear();
+  values_ji.clear();
+  if (!list || !list_built || history_len == 0) return false;
+  GnnNeighList nl;
+  fill_list(nl);
+  int64_t count = 0;
+  if (gnn_history_export(handle, &nl, nall, 0, nullptr, nullptr, nullptr, nullptr, &count) != GNN_OK)
+    error->one(FLERR, "Pair gnn contact history at step {}: {}", update->ntimestep, gnn_last_error(handle));
+  if (count == 0) return true;
+  i.resize(count);
+  j.resize(count);
+  values_ij.resize(count * history_len);
+  values_ji.resize(count * history_len);
+  if (gnn_history_export(handle, &nl, nall, count, i.data(), j.data(), values_ij.data(), values_ji.data(), &count) !=
+      GNN_OK)
+    error->one(FLERR, "Pair gnn contact history at step {}: {}", update->ntimestep, gnn_last_error(handle));
+  return true;
+}
+
+/* ----------------------------------------------------------------------
+   fix gnn/history: a list was built; its pairs take their history from the per-atom records
+------------------------------------------------------------------------- */
+
+void PairGNN::history_import(int nall, const int *key, const int *nrecords, const double *const *records)
+{
+  if (!list) return;
+  list_generation++;
+  list_built = true;
+  GnnNeighList nl;
+  fill_list(nl);
+  if (gnn_history_import(handle, &nl, nall, atom->tag, key, nrecords, records) != GNN_OK)
+    error->one(FLERR, "Pair gnn contact history at step {}: {}", update->ntimestep, gnn_last_error(handle));
+}
+
+/* ----------------------------------------------------------------------
+   the calls restart files replay
+------------------------------------------------------------------------- */
+
+void PairGNN::record_call(const char *what, int narg, char **arg)
+{
+  if (replaying) return;
+  std::vector<std::string> call{what};
+  for (int k = 0; k < narg; k++) call.emplace_back(arg[k]);
+  restart_calls.push_back(std::move(call));
+}
+
+/* ----------------------------------------------------------------------
+   restart file: every pair_style and pair_coeff call of this style (proc 0 writes)
+------------------------------------------------------------------------- */
+
+void PairGNN::write_restart(FILE *fp)
+{
+  const int ncalls = (int) restart_calls.size();
+  fwrite(&ncalls, sizeof(int), 1, fp);
+  for (const auto &call : restart_calls) {
+    const int nwords = (int) call.size();
+    fwrite(&nwords, sizeof(int), 1, fp);
+    for (const auto &w : call) {
+      const int n = (int) w.size();
+      fwrite(&n, sizeof(int), 1, fp);
+      fwrite(w.data(), 1, n, fp);
+    }
+  }
+}
+
+void PairGNN::read_restart(FILE *fp)
+{
+  // proc 0 reads, every rank gets the words
+  std::vector<char> bytes;
+  if (comm->me == 0) {
+    int ncalls = 0;
+    utils::sfread(FLERR, &ncalls, sizeof(int), 1, fp, nullptr, error);
+    std::string packed;
+    auto put = [&](int v) { packed.append((const char *) &v, sizeof(int)); };
+    put(ncalls);
+    for (int c = 0; c < ncalls; c++) {
+      int nwords = 0;
+      utils::sfread(FLERR, &nwords, sizeof(int), 1, fp, nullptr, error);
+      put(nwords);
+      for (int w = 0; w < nwords; w++) {
+        int n = 0;
+        utils::sfread(FLERR, &n, sizeof(int), 1, fp, nullptr, error);
+        if (n < 0 || n > (1 << 20)) error->one(FLERR, "Pair gnn read_restart: corrupt restart file");
+        std::string word(n, '\0');
+        if (n > 0) utils::sfread(FLERR, &word[0], 1, n, fp, nullptr, error);
+        put(n);
+        packed += word;
+      }
+    }
+    bytes.assign(packed.begin(), packed.end());
+  }
+  int nbytes = (int) bytes.size();
+  MPI_Bcast(&nbytes, 1, MPI_INT, 0, world);
+  bytes.resize(nbytes);
+  MPI_Bcast(bytes.data(), nbytes, MPI_CHAR, 0, world);
+
+  size_t at = 0;
+  auto get = [&]() {
+    int v;
+    std::memcpy(&v, bytes.data() + at, sizeof(int));
+    at += sizeof(int);
+    return v;
+  };
+  std::vector<std::vector<std::string>> calls(get());
+  for (auto &call : calls) {
+    call.resize(get());
+    for (auto &w : call) {
+      const int n = get();
+      w.assign(bytes.data() + at, n);
+      at += n;
+    }
+  }
+  // replay them in order, as the deck gave them
+  for (auto &call : calls) {
+    std::vector<char *> argv;
+    for (size_t k = 1; k < call.size(); k++) argv.push_back(&call[k][0]);
+    if (call[0] == "pair_style")
+      settings((int) argv.size(), argv.data());
+    else
+      coeff((int) argv.size(), argv.data());
+  }
+  if (comm->me == 0)
+    utils::logmesg(lmp, "pair gnn: restored from the restart file ({} pair_style and pair_coeff calls)\n",
+                   calls.size());
 }
 
 /* ----------------------------------------------------------------------
@@ -421,7 +592,9 @@ void PairGNN::compute(int eflag, int vflag)
   // A neighbour build resets neighbor->ago to 0 and only the next step's decide() raises it,
   // so ago == 0 here means the list may have changed since the last call (neighbor->ncalls is
   // no build identifier: every run's setup resets it to 0).
-  if (neighbor->ago == 0) list_generation++;
+  // With contact history, fix gnn/history counts the builds (it runs after each one, before
+  // this call).
+  if (neighbor->ago == 0 && !(fix_history && history_len > 0)) list_generation++;
 
   if (fix_rigid && neighbor->ago == 0) {
     int tmp;

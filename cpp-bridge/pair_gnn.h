@@ -8,6 +8,7 @@
 #include "pair.h"
 
 #include <string>
+#include <vector>
 
 struct gnn_handle;
 struct GnnAtoms;
@@ -29,6 +30,15 @@ class PairGNN : public Pair {
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
   double memory_usage() override;
+  void write_restart(FILE *) override;
+  void read_restart(FILE *) override;
+
+  // the contact history's per-atom side (fix gnn/history): the contacts that hold history, as
+  // list entries (i, j) and their values relative to i and to j; false when no list was built
+  bool history_export(int nall, std::vector<int> &i, std::vector<int> &j, std::vector<double> &values_ij,
+                      std::vector<double> &values_ji);
+  // a list was built: the history of its pairs from the per-atom records
+  void history_import(int nall, const int *key, const int *nrecords, const double *const *records);
 
  protected:
   gnn_handle *handle;
@@ -47,6 +57,18 @@ class PairGNN : public Pair {
   // particle radii per type, for the neighbour cutoff (as pair granular)
   double *onerad_dynamic, *onerad_frozen, *maxrad_dynamic, *maxrad_frozen;
 
+  // the contact history between list builds lives in a fix (fix gnn/history) that pair gnn
+  // creates: a placeholder from the constructor, so that it comes before the deck's fixes (as
+  // pair granular's), replaced at init when the models keep history
+  std::string fix_history_id;
+  class FixGnnHistory *fix_history;
+  bool list_built;    // a neighbour list was built since the style was initialised
+
+  // every pair_style and pair_coeff of this style, in order ("pair_style"/"pair_coeff" and the
+  // arguments), for restart files: read_restart replays them
+  std::vector<std::vector<std::string>> restart_calls;
+  bool replaying;    // settings()/coeff() called by read_restart, or coeff() by settings()
+
   int freeze_group_bit;
   class Fix *fix_rigid;
   double *mass_rigid;
@@ -54,6 +76,8 @@ class PairGNN : public Pair {
 
   void allocate();
   void fill_inputs(GnnAtoms &, GnnNeighList &);
+  void fill_list(GnnNeighList &);
+  void record_call(const char *, int, char **);
   void check(int rc, const char *what);
   void check_timestep();
 };

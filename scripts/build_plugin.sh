@@ -24,7 +24,7 @@ cp -f "$root/target/release/liblammps_gnn.so" "$out/liblammps_gnn.so.tmp"
 mv -f "$out/liblammps_gnn.so.tmp" "$out/liblammps_gnn.so"
 ${CXX:-g++} -std=c++17 -O2 -fPIC -shared -DLAMMPS_SMALLBIG "-DGNN_LAMMPS_VERSION=\"$version\"" \
   -I"$root/cpp-bridge" -I"$inc" -I"$mpi_inc" \
-  "$root/cpp-bridge/pair_gnn.cpp" "$root/cpp-bridge/gnn_plugin.cpp" \
+  "$root/cpp-bridge/pair_gnn.cpp" "$root/cpp-bridge/fix_gnn_history.cpp" "$root/cpp-bridge/gnn_plugin.cpp" \
   -L"$out" -llammps_gnn -Wl,-rpath,'$ORIGIN' -o "$out/gnnplugin.so.tmp"
 mv -f "$out/gnnplugin.so.tmp" "$out/gnnplugin.so"
 echo "build_plugin: $out/gnnplugin.so (LAMMPS $version headers)"

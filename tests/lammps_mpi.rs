@@ -1,6 +1,8 @@
-//! Several MPI ranks (the wheel's MPICH): a history-free model gives the same trajectory as
-//! pair granular; a history model is refused with a clear error instead of losing history
-//! when contacts migrate between ranks.
+//! Several MPI ranks (the wheel's MPICH): pair gnn none gives pair granular's trajectory on the
+//! same ranks, bit for bit, with history-free models and with tangential, rolling and twisting
+//! history, whose per-contact values move with their atoms between ranks (fix gnn/history,
+//! issue 19): a pour of two materials through the sub-domains onto a fix wall/gran floor, with the
+//! sub-domain boundary cutting the pile, and the dense compression on 2 and 4 ranks.
 
 mod common;
 use common::*;
@@ -28,15 +30,66 @@ fn two_ranks_history_free_model_matches_pair_granular() {
     }
 }
 
+/// Runs `deck` with pair granular and pair gnn none on `ranks` ranks and returns both runs' last
+/// dump frames and thermo rows.
+fn both_styles(name: &str, ranks: usize, deck: &str, vars: &[(&str, &str)]) -> Vec<(Frame, Vec<Vec<f64>>)> {
+    let mut out = Vec::new();
+    for style in ["granular", "gnn none"] {
+        let dir = scratch(&format!("{name}_{}", style.replace(' ', "_")));
+        let mut v = vec![("style", style), ("out", "run")];
+        v.extend_from_slice(vars);
+        let r = run_lammps_ranks(ranks, &dir, &root().join(deck), &v);
+        assert!(r.ok, "{name} {style}: {:?}\n{}", error_line(&r.output), r.output);
+        assert!(r.output.contains(&format!("on {ranks} procs")), "ran on {ranks} ranks");
+        let last = read_dump(&dir.join("run.dump")).into_iter().next_back().expect("a dump frame").1;
+        out.push((last, thermo(&r.output).1));
+    }
+    out
+}
+
+fn assert_same(name: &str, runs: &[(Frame, Vec<Vec<f64>>)]) {
+    let (a, b) = (&runs[0].0, &runs[1].0);
+    assert_eq!(a.col("id"), b.col("id"), "{name}: same atoms");
+    for c in ["x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "fx", "fy", "fz", "tqx", "tqy", "tqz", "c_sa[1]", "c_sa[3]", "c_sa[6]"] {
+        if a.cols.iter().any(|k| k == c) {
+            assert_eq!(a.col(c), b.col(c), "{name}: column {c}");
+        }
+    }
+    assert_eq!(runs[0].1, runs[1].1, "{name}: thermo rows");
+}
+
+/// Two materials poured from 3-23 mm onto a granular floor, 20000 steps, on 2 ranks split along x
+/// (the boundary at x = 3 mm cuts the pile, so contacts with history join atoms of both ranks
+/// and atoms cross it as the pile settles): every state, force, torque and stress of pair gnn
+/// none equals pair granular's, newton on and off. Without the history moving with its atoms the
+/// runs come apart (checked by sending no ghost records to their owners: the newton-on run
+/// failed).
 #[test]
-fn two_ranks_history_model_is_refused() {
-    let dir = scratch("mpi2_history");
-    let r = mpirun(&dir, &[("style", "gnn none"), ("nsteps", "10"), ("out", "run")]);
-    assert!(!r.ok);
-    let line = error_line(&r.output).unwrap_or_default();
-    assert!(
-        line.starts_with("ERROR: Pair gnn: tangential history across several MPI ranks is not supported yet"),
-        "{line}\n{}",
-        r.output
-    );
+fn two_ranks_pour_with_history_matches_pair_granular() {
+    for newton in ["on", "off"] {
+        let name = format!("mpi2_pour_{newton}");
+        let runs = both_styles(&name, 2, "lammps-inputs/parity/in.pour_two_materials", &[("newton", newton), ("procs", "2 1 1")]);
+        assert_eq!(runs[0].0.rows.len(), 200, "all 200 spheres poured");
+        let z = runs[0].0.col("z");
+        assert!(z.iter().cloned().fold(0.0, f64::max) < 0.012, "the pile has formed on the floor");
+        let x = runs[0].0.col("x");
+        assert!(x.iter().any(|&v| (v - 3e-3).abs() < 5e-4), "spheres sit at the sub-domain boundary");
+        assert_same(&name, &runs);
+    }
+}
+
+/// The dense compression with tangential, rolling and twisting history (hertz/material + mindlin
+/// + rolling sds + twisting marshall, two materials, spinning spheres) on 2 and 4 ranks (4 on
+/// this machine's 2 cores: oversubscribed, short).
+#[test]
+fn two_and_four_ranks_compression_with_history_matches_pair_granular() {
+    let c11 = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5 rolling sds 1e3 0.01 0.1 twisting marshall";
+    let c22 = "hertz/material 2e7 0.6 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4 rolling sds 2e3 0.02 0.2 twisting marshall";
+    for (ranks, newton) in [(2, "on"), (2, "off"), (4, "on")] {
+        let name = format!("mpi{ranks}_compress_{newton}");
+        let vars = [("newton", newton), ("ncell", "6"), ("nsteps", "1000"), ("spin", "20"), ("c11", c11), ("c22", c22)];
+        let runs = both_styles(&name, ranks, "lammps-inputs/parity/in.dense_compression", &vars);
+        assert_eq!(runs[0].0.rows.len(), 864);
+        assert_same(&name, &runs);
+    }
 }

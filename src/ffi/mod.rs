@@ -21,7 +21,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 9;
+pub const GNN_API_VERSION: c_int = 10;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -228,6 +228,110 @@ pub unsafe extern "C" fn gnn_virial_fdotr(h: *const GnnHandle) -> c_int {
 #[no_mangle]
 pub unsafe extern "C" fn gnn_history_contacts(h: *const GnnHandle) -> i64 {
     h.as_ref().map_or(-1, |s| s.style.history_contacts() as i64)
+}
+
+/// The neighbour list's shape alone (no atom arrays), checked as [`borrow_inputs`] checks it.
+unsafe fn borrow_list<'a>(l: &'a GnnNeighList, nall: usize) -> Result<NeighborList<'a>> {
+    if l.inum < 0 {
+        return abi(format!("inconsistent list size inum {}", l.inum));
+    }
+    let ilist = slice(l.ilist, l.inum as usize, "ilist")?;
+    if ilist.iter().any(|&i| i < 0 || i as usize >= nall) {
+        return abi(format!("ilist refers to an atom outside the {nall} atoms"));
+    }
+    let nrows = ilist.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+    Ok(NeighborList {
+        ilist,
+        numneigh: slice(l.numneigh, nrows, "numneigh")?,
+        firstneigh: slice(l.firstneigh, nrows, "firstneigh")?,
+        build: l.build,
+    })
+}
+
+/// The contacts that hold history, for the plugin's per-atom storage (`fix gnn/history`) before
+/// atoms migrate, a restart file is written or a run ends. For each contact, in list order:
+/// the atom indices `i[k]` (owned) and `j[k]` (owned or ghost) of its list entry, its
+/// [`gnn_history_len`] values relative to i in `values_ij[k * len ..]` and the same history
+/// passed to (j, i) in `values_ji[k * len ..]`. `count` receives the number of contacts; when it
+/// exceeds `capacity` nothing is written and the caller calls again with larger buffers
+/// (`capacity` 0 and null buffers ask for the count alone). `nall` is the number of atoms the
+/// list may refer to. Refused when the stored history belongs to another list build than
+/// `list->build`.
+///
+/// # Safety
+/// The list's pointers must be valid; the buffers must hold `capacity` (times len) entries.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_history_export(
+    h: *mut GnnHandle,
+    list: *const GnnNeighList,
+    nall: c_int,
+    capacity: i64,
+    i: *mut c_int,
+    j: *mut c_int,
+    values_ij: *mut f64,
+    values_ji: *mut f64,
+    count: *mut i64,
+) -> c_int {
+    guarded(h, |s| {
+        let (Some(l), Some(count)) = (list.as_ref(), count.as_mut()) else { return abi("null argument to gnn_history_export") };
+        let nl = borrow_list(l, index(nall))?;
+        let len = s.history_len();
+        let n = s.history_export(&nl, |_, _, _, _| {})?;
+        *count = n as i64;
+        if n as i64 > capacity || n == 0 {
+            return Ok(());
+        }
+        let (io, jo) = (slice_mut(i, n, "i")?, slice_mut(j, n, "j")?);
+        let (vij, vji) = (slice_mut(values_ij, n * len, "values_ij")?, slice_mut(values_ji, n * len, "values_ji")?);
+        let mut k = 0;
+        s.history_export(&nl, |a, b, v, back| {
+            io[k] = a as c_int;
+            jo[k] = b as c_int;
+            vij[k * len..(k + 1) * len].copy_from_slice(v);
+            vji[k * len..(k + 1) * len].copy_from_slice(back);
+            k += 1;
+        })?;
+        Ok(())
+    })
+}
+
+/// Fills the history of a freshly built neighbour list from the plugin's per-atom records
+/// (`fix gnn/history` after a list build, as LAMMPS `fix neigh/history` does): list entry
+/// (i, j) takes the values of atom i's record whose partner key equals `key[j]`, or zeros.
+/// Atom i (owned) has `nrecords[i]` records at `records[i]`, each `1 + len` values: the
+/// partner's key, then the history relative to i. `tag` (current atom IDs) and `key` (the ID
+/// each atom had when the records were written) cover all `nall` atoms, owned and ghost. The
+/// list's `build` is the one the next force calls will pass.
+///
+/// # Safety
+/// The list's pointers must be valid; `nrecords` and `records` must cover every owned atom of
+/// the list, and `records[i]` must hold `nrecords[i] * (1 + len)` values.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_history_import(
+    h: *mut GnnHandle,
+    list: *const GnnNeighList,
+    nall: c_int,
+    tag: *const c_int,
+    key: *const c_int,
+    nrecords: *const c_int,
+    records: *const *const f64,
+) -> c_int {
+    guarded(h, |s| {
+        let Some(l) = list.as_ref() else { return abi("null list in gnn_history_import") };
+        let n = index(nall);
+        let nl = borrow_list(l, n)?;
+        let (tag, key) = (slice(tag, n, "tag")?, slice(key, n, "key")?);
+        let nrows = nl.numneigh.len();
+        let (counts, recs) = (slice(nrecords, nrows, "nrecords")?, slice(records, nrows, "records")?);
+        let stride = 1 + s.history_len();
+        for &i in nl.ilist {
+            let i = i as usize;
+            if counts[i] < 0 || (counts[i] > 0 && recs[i].is_null()) {
+                return abi(format!("atom {i} has {} history records at a null pointer", counts[i]));
+            }
+        }
+        s.history_import(&nl, tag, key, |i| if counts[i] > 0 { std::slice::from_raw_parts(recs[i], counts[i] as usize * stride) } else { &[] })
+    })
 }
 
 /// The per-pair `cutoff` keyword of types (i, j) after [`gnn_init`], or -1 if none was given.

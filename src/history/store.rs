@@ -112,9 +112,7 @@ impl ContactHistory {
                     if let Some(&s) = old.get(&key) {
                         dst.copy_from_slice(&self.values[s * self.len..(s + 1) * self.len]);
                     } else if let Some(&s) = old.get(&(key.1, key.0)) {
-                        for (k, (d, v)) in dst.iter_mut().zip(&self.values[s * self.len..(s + 1) * self.len]).enumerate() {
-                            *d = if self.kept_sign.get(k) == Some(&true) { *v } else { -*v };
-                        }
+                        self.transferred(&self.values[s * self.len..(s + 1) * self.len], dst);
                     }
                 }
                 keys.push(key);
@@ -154,6 +152,100 @@ impl ContactHistory {
         }
         let (a, b) = (self.offsets[ii], self.offsets[ii + 1]);
         &self.values[a * self.len..b * self.len]
+    }
+
+    /// The values a contact's history takes when it passes from (i, j) to (j, i): those marked in
+    /// the sign flags keep their sign, the others are negated (`values` and `out` of length
+    /// `len_per_contact`).
+    pub fn transferred(&self, values: &[f64], out: &mut [f64]) {
+        for (k, (o, v)) in out.iter_mut().zip(values).enumerate() {
+            *o = if self.kept_sign.get(k) == Some(&true) { *v } else { -*v };
+        }
+    }
+
+    /// Whether the slots match this list: the list build they were last synced to, and its shape.
+    pub fn matches(&self, build: i64, list: &ListShape) -> bool {
+        let inum = list.ilist.len();
+        if self.build != Some(build) || self.offsets.len() != inum + 1 {
+            return false;
+        }
+        let total: usize = list.ilist.iter().map(|&i| list.numneigh[i as usize] as usize).sum();
+        self.offsets[inum] == total
+    }
+
+    /// The contacts that hold non-zero history, in list order, for per-atom storage between
+    /// list builds: calls `f(i, j, values)` with the atom indices of the list entry (i owned,
+    /// j owned or ghost) and its `len_per_contact` values. Returns the number of contacts.
+    /// The slots must match the list ([`ContactHistory::matches`]); nothing is reported
+    /// when no history is stored or the slots were never synced.
+    ///
+    /// # Safety
+    /// As [`ContactHistory::sync`].
+    pub unsafe fn for_each_stored(&self, list: &ListShape, mut f: impl FnMut(usize, usize, &[f64])) -> usize {
+        if self.len == 0 || self.offsets.is_empty() {
+            return 0;
+        }
+        let mut count = 0;
+        for (ii, &i) in list.ilist.iter().enumerate() {
+            let i = i as usize;
+            let n = list.numneigh[i] as usize;
+            let jlist = std::slice::from_raw_parts(list.firstneigh[i], n);
+            let base = self.offsets[ii];
+            for (jj, &jraw) in jlist.iter().enumerate() {
+                let h = &self.values[(base + jj) * self.len..(base + jj + 1) * self.len];
+                if h.iter().any(|&v| v != 0.0) {
+                    f(i, (jraw & NEIGHMASK) as usize, h);
+                    count += 1;
+                }
+            }
+        }
+        count
+    }
+
+    /// Fills the slots of a freshly built list from per-atom records, as LAMMPS `fix
+    /// neigh/history` does after a build: entry (i, j) takes the values of the record of i whose
+    /// partner key equals `key[j]`, or zeros. `records(i)` gives atom i's records, each `1 +
+    /// len_per_contact` values: the partner's key (its atom ID when the records were written),
+    /// then the history relative to i. `key` holds, per atom (owned and ghost), the ID the
+    /// records know it by, so that history survives renumbered atom IDs; `tag` the current
+    /// IDs, kept for [`ContactHistory::sync`]. Afterwards the slots match `build`.
+    ///
+    /// # Safety
+    /// As [`ContactHistory::sync`]; `key` and `tag` must cover every index in the list.
+    pub unsafe fn import<'r>(&mut self, build: i64, list: &ListShape, tag: &[i32], key: &[i32], records: impl Fn(usize) -> &'r [f64]) {
+        if self.len == 0 {
+            return;
+        }
+        let stride = 1 + self.len;
+        let inum = list.ilist.len();
+        let total: usize = list.ilist.iter().map(|&i| list.numneigh[i as usize] as usize).sum();
+        self.offsets.clear();
+        self.offsets.reserve(inum + 1);
+        self.keys.clear();
+        self.keys.reserve(total);
+        self.values.clear();
+        self.values.resize(total * self.len, 0.0);
+        let mut slot = 0;
+        for &i in list.ilist {
+            let i = i as usize;
+            self.offsets.push(slot);
+            let n = list.numneigh[i] as usize;
+            let jlist = std::slice::from_raw_parts(list.firstneigh[i], n);
+            let rec = records(i);
+            for &jraw in jlist {
+                let j = (jraw & NEIGHMASK) as usize;
+                if !rec.is_empty() {
+                    let want = key[j] as f64;
+                    if let Some(r) = rec.chunks_exact(stride).find(|r| r[0] == want) {
+                        self.values[slot * self.len..(slot + 1) * self.len].copy_from_slice(&r[1..]);
+                    }
+                }
+                self.keys.push((tag[i], tag[j]));
+                slot += 1;
+            }
+        }
+        self.offsets.push(slot);
+        self.build = Some(build);
     }
 
     /// Forgets everything (e.g. after the model table changed).

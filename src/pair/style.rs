@@ -190,6 +190,53 @@ impl PairStyle {
         self.history.len_per_contact()
     }
 
+    /// The contacts that hold history, for per-atom storage before atoms migrate or a run ends
+    /// (the plugin's `fix gnn/history`): calls `f(i, j, values_ij, values_ji)` with the list
+    /// entry's atom indices, the history relative to i, and the same history passed to (j, i)
+    /// (see [`ContactHistory::transferred`]). Returns the number of contacts. Refused when the
+    /// slots hold history of another list than this one, which would attach it to the wrong
+    /// pairs.
+    ///
+    /// # Safety
+    /// The list's pointers must be valid as in a force call.
+    pub unsafe fn history_export(&self, list: &NeighborList, mut f: impl FnMut(usize, usize, &[f64], &[f64])) -> Result<usize> {
+        let h = &self.history;
+        if h.len_per_contact() == 0 || h.synced_build().is_none() {
+            return Ok(0);
+        }
+        let shape = list.shape();
+        if !h.matches(list.build, &shape) {
+            return abi(format!(
+                "the contact history is aligned with neighbour list build {:?}, not with build {} it was asked for",
+                h.synced_build(),
+                list.build
+            ));
+        }
+        let mut back = vec![0.0; h.len_per_contact()];
+        Ok(h.for_each_stored(&shape, |i, j, v| {
+            h.transferred(v, &mut back);
+            f(i, j, v, &back);
+        }))
+    }
+
+    /// Fills the history of a freshly built list from per-atom records (the plugin's `fix
+    /// gnn/history` after a list build): see [`ContactHistory::import`]. `key` (one per atom,
+    /// owned and ghost) is the ID each atom had when the records were written.
+    ///
+    /// # Safety
+    /// As [`PairStyle::history_export`]; `records(i)` must be valid for every owned atom of the
+    /// list.
+    pub unsafe fn history_import<'r>(&mut self, list: &NeighborList, tag: &[i32], key: &[i32], records: impl Fn(usize) -> &'r [f64]) -> Result<()> {
+        let nall = list.ilist.iter().chain(list.ilist.iter().flat_map(|&i| list.neighbors(i as usize))).map(|&j| (j & 0x1FFF_FFFF) as usize).max();
+        if let Some(n) = nall {
+            if n >= tag.len() || n >= key.len() {
+                return abi(format!("the neighbour list refers to atom {n}, beyond the {} atoms given", tag.len().min(key.len())));
+            }
+        }
+        self.history.import(list.build, &list.shape(), tag, key, records);
+        Ok(())
+    }
+
     fn resolved_spec(&self, i: usize, j: usize) -> Result<&ContactSpec> {
         match self.table.as_ref().and_then(|t| t.spec(i, j)) {
             Some(s) => Ok(s),
