@@ -377,6 +377,16 @@ int gnn_fallback_mismatch(struct gnn_handle *h, char *buf, int len);
 int gnn_model_describe(struct gnn_handle *h, char *buf, int len);
 
 /*
+ Message-passing steps M of the loaded model (0: per contact), or -1 without a model or for a
+ null handle. A model with M >= 1 reads the neighbourhood of each contact, which on several MPI
+ ranks is cut at the sub-domain: a ghost atom is a node of its own.
+
+ # Safety
+ `h` must be a live handle or null.
+ */
+int gnn_model_message_passing(const struct gnn_handle *h);
+
+/*
  Starts a `pair_style gnn` command: forgets a loaded model and the keywords of an earlier one
  (the coefficients stay).
 

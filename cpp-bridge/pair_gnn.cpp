@@ -258,6 +258,11 @@ void PairGNN::init_style()
     }
   }
   check_timestep();
+  if (learned && comm->nprocs > 1 && gnn_model_message_passing(handle) > 0 && comm->me == 0)
+    error->warning(FLERR, "Pair gnn: the model passes messages over {} steps, and on several MPI ranks "
+                          "a contact's neighbourhood ends at the sub-domain (a ghost atom is a node of its "
+                          "own): its forces depend on the decomposition; per-contact models (M = 0) do not",
+                   gnn_model_message_passing(handle));
   if (learned && comm->me == 0) {
     char buf[1024];
     if (gnn_model_describe(handle, buf, sizeof(buf)) == GNN_OK)

@@ -93,3 +93,17 @@ fn two_and_four_ranks_compression_with_history_matches_pair_granular() {
         assert_same(&name, &runs);
     }
 }
+
+/// A message-passing model on several ranks is warned about at init (its forces depend on the
+/// decomposition); a per-contact model is not.
+#[test]
+fn message_passing_model_on_two_ranks_is_warned() {
+    for (model, warned) in [("default.gnn", true), ("m0.gnn", false)] {
+        let dir = scratch(&format!("mpi2_warn_{model}"));
+        let style = format!("gnn {}", root().join("lammps-inputs/models").join(model).display());
+        let r = run_lammps_ranks(2, &dir, &root().join("lammps-inputs/parity/in.dense_compression"), &[("style", &style), ("ncell", "4"), ("nsteps", "10"), ("out", "run")]);
+        assert!(r.ok, "{model}: {:?}\n{}", error_line(&r.output), r.output);
+        let has = r.output.contains("WARNING: Pair gnn: the model passes messages over 2 steps, and on several MPI ranks");
+        assert_eq!(has, warned, "{model}: warning shown {has}\n{}", r.output);
+    }
+}

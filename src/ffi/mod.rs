@@ -413,6 +413,17 @@ pub unsafe extern "C" fn gnn_model_describe(h: *mut GnnHandle, buf: *mut c_char,
     guarded(h, |s| copy_out(&s.describe_model()?, buf, len))
 }
 
+/// Message-passing steps M of the loaded model (0: per contact), or -1 without a model or for a
+/// null handle. A model with M >= 1 reads the neighbourhood of each contact, which on several MPI
+/// ranks is cut at the sub-domain: a ghost atom is a node of its own.
+///
+/// # Safety
+/// `h` must be a live handle or null.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_model_message_passing(h: *const GnnHandle) -> c_int {
+    h.as_ref().map_or(-1, |s| s.style.model_message_passing().map_or(-1, |m| m as c_int))
+}
+
 /// Starts a `pair_style gnn` command: forgets a loaded model and the keywords of an earlier one
 /// (the coefficients stay).
 ///

@@ -315,6 +315,11 @@ impl PairStyle {
         }
     }
 
+    /// Message-passing steps M of the loaded model (None without a model).
+    pub fn model_message_passing(&self) -> Option<usize> {
+        self.learned.as_ref().map(|l| l.model.meta.arch.message_passing)
+    }
+
     /// A one-line description of the loaded model.
     pub fn describe_model(&self) -> Result<String> {
         let m = &self.learned()?.model;
