@@ -289,20 +289,20 @@ int gnn_history_export(struct gnn_handle *h,
 /*
  Fills the history of a freshly built neighbour list from the plugin's per-atom records
  (`fix gnn/history` after a list build, as LAMMPS `fix neigh/history` does): list entry
- (i, j) takes the values of atom i's record whose partner key equals `key[j]`, or zeros.
- Atom i (owned) has `nrecords[i]` records at `records[i]`, each `1 + len` values: the
- partner's key, then the history relative to i. `tag` (current atom IDs) and `key` (the ID
- each atom had when the records were written) cover all `nall` atoms, owned and ghost. The
- list's `build` is the one the next force calls will pass.
+ (i, j) takes the values of atom i's record whose partner key equals `key[j]`, if the pair
+ touches at the build (or a model is in contact beyond touching), or zeros. Atom i (owned) has
+ `nrecords[i]` records at `records[i]`, each `1 + len` values: the partner's key, then the
+ history relative to i. `key` (the ID each atom had when the records were written) covers all
+ `atoms->nall` atoms, owned and ghost. The list's `build` is the one the next force calls will
+ pass.
 
  # Safety
- The list's pointers must be valid; `nrecords` and `records` must cover every owned atom of
- the list, and `records[i]` must hold `nrecords[i] * (1 + len)` values.
+ As [`gnn_compute`] for `atoms` and `list`; `nrecords` and `records` must cover every owned
+ atom of the list, and `records[i]` must hold `nrecords[i] * (1 + len)` values.
  */
 int gnn_history_import(struct gnn_handle *h,
+                       const struct GnnAtoms *atoms,
                        const struct GnnNeighList *list,
-                       int nall,
-                       const int *tag,
                        const int *key,
                        const int *nrecords,
                        const double *const *records);

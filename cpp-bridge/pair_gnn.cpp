@@ -475,9 +475,12 @@ void PairGNN::history_import(int nall, const int *key, const int *nrecords, cons
   if (!list) return;
   list_generation++;
   list_built = true;
+  GnnAtoms atoms;
   GnnNeighList nl;
-  fill_list(nl);
-  if (gnn_history_import(handle, &nl, nall, atom->tag, key, nrecords, records) != GNN_OK)
+  fill_inputs(atoms, nl);
+  atoms.mass_rigid = nullptr;    // not needed here, and sized at the next force call
+  if (atoms.nall != nall) error->one(FLERR, "Pair gnn contact history: {} atoms, the fix has {}", atoms.nall, nall);
+  if (gnn_history_import(handle, &atoms, &nl, key, nrecords, records) != GNN_OK)
     error->one(FLERR, "Pair gnn contact history at step {}: {}", update->ntimestep, gnn_last_error(handle));
 }
 

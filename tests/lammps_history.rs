@@ -120,3 +120,30 @@ fn restart_continues_the_run() {
         assert_same_runs(&format!("read_restart, respecify {respecify}"), &none, &dir, "run", "run");
     }
 }
+
+/// Diameters growing by fix adapt during a compression (lammps-inputs/parity/in.adapt_grow): every
+/// dumped value equals pair granular's, newton on and off. As LAMMPS's fix neigh/history, a pair
+/// keeps its history at a re-neighbouring only if it touches with the positions and radii of the
+/// build. Keeping it for every pair that had history instead made this fail (the thermo rows
+/// parted between steps 20 and 30 of a first version of this deck).
+#[test]
+fn growing_radii_follow_pair_granular() {
+    for newton in ["on", "off"] {
+        let mut runs = Vec::new();
+        for style in ["granular", "gnn none"] {
+            let dir = scratch(&format!("history_adapt_{newton}_{}", style.replace(' ', "_")));
+            let r = run_lammps(&dir, &root().join("lammps-inputs/parity/in.adapt_grow"), &[("style", style), ("newton", newton), ("out", "run")]);
+            assert!(r.ok, "{style}: {:?}\n{}", error_line(&r.output), r.output);
+            runs.push((read_dump(&dir.join("run.dump")), thermo(&r.output).1));
+        }
+        assert_eq!(runs[0].0.len(), 7, "frames every 100 steps");
+        for (step, a) in &runs[0].0 {
+            let b = &runs[1].0[step];
+            for (c, name) in a.cols.iter().enumerate() {
+                let same = a.rows.iter().zip(&b.rows).all(|(x, y)| x[c] == y[c]);
+                assert!(same, "newton {newton}, step {step}: column {name} differs");
+            }
+        }
+        assert_eq!(runs[0].1, runs[1].1, "newton {newton}: thermo rows");
+    }
+}

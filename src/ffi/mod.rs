@@ -297,30 +297,30 @@ pub unsafe extern "C" fn gnn_history_export(
 
 /// Fills the history of a freshly built neighbour list from the plugin's per-atom records
 /// (`fix gnn/history` after a list build, as LAMMPS `fix neigh/history` does): list entry
-/// (i, j) takes the values of atom i's record whose partner key equals `key[j]`, or zeros.
-/// Atom i (owned) has `nrecords[i]` records at `records[i]`, each `1 + len` values: the
-/// partner's key, then the history relative to i. `tag` (current atom IDs) and `key` (the ID
-/// each atom had when the records were written) cover all `nall` atoms, owned and ghost. The
-/// list's `build` is the one the next force calls will pass.
+/// (i, j) takes the values of atom i's record whose partner key equals `key[j]`, if the pair
+/// touches at the build (or a model is in contact beyond touching), or zeros. Atom i (owned) has
+/// `nrecords[i]` records at `records[i]`, each `1 + len` values: the partner's key, then the
+/// history relative to i. `key` (the ID each atom had when the records were written) covers all
+/// `atoms->nall` atoms, owned and ghost. The list's `build` is the one the next force calls will
+/// pass.
 ///
 /// # Safety
-/// The list's pointers must be valid; `nrecords` and `records` must cover every owned atom of
-/// the list, and `records[i]` must hold `nrecords[i] * (1 + len)` values.
+/// As [`gnn_compute`] for `atoms` and `list`; `nrecords` and `records` must cover every owned
+/// atom of the list, and `records[i]` must hold `nrecords[i] * (1 + len)` values.
 #[no_mangle]
 pub unsafe extern "C" fn gnn_history_import(
     h: *mut GnnHandle,
+    atoms: *const GnnAtoms,
     list: *const GnnNeighList,
-    nall: c_int,
-    tag: *const c_int,
     key: *const c_int,
     nrecords: *const c_int,
     records: *const *const f64,
 ) -> c_int {
     guarded(h, |s| {
-        let Some(l) = list.as_ref() else { return abi("null list in gnn_history_import") };
-        let n = index(nall);
-        let nl = borrow_list(l, n)?;
-        let (tag, key) = (slice(tag, n, "tag")?, slice(key, n, "key")?);
+        s.check_initialized("gnn_history_import")?;
+        let (Some(a), Some(l)) = (atoms.as_ref(), list.as_ref()) else { return abi("null argument to gnn_history_import") };
+        let (atoms_arr, nl) = borrow_inputs(s, a, l)?;
+        let key = slice(key, atoms_arr.x.len(), "key")?;
         let nrows = nl.numneigh.len();
         let (counts, recs) = (slice(nrecords, nrows, "nrecords")?, slice(records, nrows, "records")?);
         let stride = 1 + s.history_len();
@@ -330,7 +330,7 @@ pub unsafe extern "C" fn gnn_history_import(
                 return abi(format!("atom {i} has {} history records at a null pointer", counts[i]));
             }
         }
-        s.history_import(&nl, tag, key, |i| if counts[i] > 0 { std::slice::from_raw_parts(recs[i], counts[i] as usize * stride) } else { &[] })
+        s.history_import(&atoms_arr, &nl, key, |i| if counts[i] > 0 { std::slice::from_raw_parts(recs[i], counts[i] as usize * stride) } else { &[] })
     })
 }
 

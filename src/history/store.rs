@@ -208,11 +208,21 @@ impl ContactHistory {
     /// len_per_contact` values: the partner's key (its atom ID when the records were written),
     /// then the history relative to i. `key` holds, per atom (owned and ghost), the ID the
     /// records know it by, so that history survives renumbered atom IDs; `tag` the current
-    /// IDs, kept for [`ContactHistory::sync`]. Afterwards the slots match `build`.
+    /// IDs, kept for [`ContactHistory::sync`]. A pair whose record is found keeps it only if
+    /// `keep(i, j)` (LAMMPS keeps it for pairs that touch at the build, or for all pairs when a
+    /// model is in contact beyond touching). Afterwards the slots match `build`.
     ///
     /// # Safety
     /// As [`ContactHistory::sync`]; `key` and `tag` must cover every index in the list.
-    pub unsafe fn import<'r>(&mut self, build: i64, list: &ListShape, tag: &[i32], key: &[i32], records: impl Fn(usize) -> &'r [f64]) {
+    pub unsafe fn import<'r>(
+        &mut self,
+        build: i64,
+        list: &ListShape,
+        tag: &[i32],
+        key: &[i32],
+        records: impl Fn(usize) -> &'r [f64],
+        keep: impl Fn(usize, usize) -> bool,
+    ) {
         if self.len == 0 {
             return;
         }
@@ -237,7 +247,9 @@ impl ContactHistory {
                 if !rec.is_empty() {
                     let want = key[j] as f64;
                     if let Some(r) = rec.chunks_exact(stride).find(|r| r[0] == want) {
-                        self.values[slot * self.len..(slot + 1) * self.len].copy_from_slice(&r[1..]);
+                        if keep(i, j) {
+                            self.values[slot * self.len..(slot + 1) * self.len].copy_from_slice(&r[1..]);
+                        }
                     }
                 }
                 self.keys.push((tag[i], tag[j]));

@@ -221,19 +221,29 @@ impl PairStyle {
 
     /// Fills the history of a freshly built list from per-atom records (the plugin's `fix
     /// gnn/history` after a list build): see [`ContactHistory::import`]. `key` (one per atom,
-    /// owned and ghost) is the ID each atom had when the records were written.
+    /// owned and ghost) is the ID each atom had when the records were written. As LAMMPS's fix
+    /// neigh/history, a pair keeps its record only if it touches at the build (r^2 < (R_i +
+    /// R_j)^2 with the positions and radii of the build, in the neighbour builder's arithmetic),
+    /// unless a type pair's model is in contact beyond touching (JKR), which keeps all: so that a
+    /// radius grown since the last step (fix adapt) starts a reopened contact afresh, as there.
     ///
     /// # Safety
     /// As [`PairStyle::history_export`]; `records(i)` must be valid for every owned atom of the
     /// list.
-    pub unsafe fn history_import<'r>(&mut self, list: &NeighborList, tag: &[i32], key: &[i32], records: impl Fn(usize) -> &'r [f64]) -> Result<()> {
-        let nall = list.ilist.iter().chain(list.ilist.iter().flat_map(|&i| list.neighbors(i as usize))).map(|&j| (j & 0x1FFF_FFFF) as usize).max();
-        if let Some(n) = nall {
-            if n >= tag.len() || n >= key.len() {
-                return abi(format!("the neighbour list refers to atom {n}, beyond the {} atoms given", tag.len().min(key.len())));
-            }
+    pub unsafe fn history_import<'r>(&mut self, atoms: &AtomArrays, list: &NeighborList, key: &[i32], records: impl Fn(usize) -> &'r [f64]) -> Result<()> {
+        if key.len() < atoms.x.len() {
+            return abi(format!("{} atom keys for {} atoms", key.len(), atoms.x.len()));
         }
-        self.history.import(list.build, &list.shape(), tag, key, records);
+        let beyond = self.table.as_ref().is_some_and(|t| t.dense().iter().flatten().any(|m| m.normal.beyond_contact()));
+        let (x, radius) = (atoms.x, atoms.radius);
+        let touching = |i: usize, j: usize| {
+            let (xi, xj) = (x[i], x[j]);
+            let (dx, dy, dz) = (xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]);
+            let rsq = dx * dx + dy * dy + dz * dz;
+            let radsum = radius[i] + radius[j];
+            rsq < radsum * radsum
+        };
+        self.history.import(list.build, &list.shape(), atoms.tag, key, records, |i, j| beyond || touching(i, j));
         Ok(())
     }
 
