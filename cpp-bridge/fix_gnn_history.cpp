@@ -9,6 +9,7 @@
 #include "error.h"
 #include "force.h"
 #include "memory.h"
+#include "modify.h"
 #include "utils.h"
 
 #include <algorithm>
@@ -55,6 +56,15 @@ void FixGnnHistory::init()
 {
   if (!atom->tag_enable) error->all(FLERR, "Pair gnn contact history requires atom IDs");
   if (!pair) error->all(FLERR, "Fix gnn/history is created and used by pair gnn; it cannot be used on its own");
+  // a fix that migrates atoms in its pre_exchange (fix balance) before this one would move them
+  // away from the list entries whose history this one stores: pair gnn must come first, as pair
+  // granular must
+  for (const auto &f : modify->get_fix_list()) {
+    if (f == this) break;
+    if (f->pre_exchange_migrate)
+      error->all(FLERR, "Pair gnn with contact history must be defined before fix {} {}, which migrates atoms "
+                        "in pre_exchange: give pair_style gnn before that fix", f->id, f->style);
+  }
 }
 
 /* ----------------------------------------------------------------------

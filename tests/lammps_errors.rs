@@ -329,3 +329,22 @@ fn classic_hertz_needs_units_without_pressure_conversion() {
          use units lj, si, cgs, micro or nano",
     );
 }
+
+/// A fix that migrates atoms in its pre_exchange (fix balance) defined before pair gnn would move
+/// atoms away from the history's list entries before they are stored: refused, naming the fix,
+/// as LAMMPS refuses it for pair granular.
+#[test]
+fn history_model_after_fix_balance() {
+    let text = deck_text(&Deck::default()).replace("pair_style gnn none", "fix bal all balance 100 1.0 shift xyz 5 1.1\npair_style gnn none");
+    let r = run_deck_text(&scratch("after_balance"), &text, &[]);
+    assert_error(&r, "ERROR: Pair gnn with contact history must be defined before fix bal balance, which migrates atoms in pre_exchange");
+}
+
+/// Fix gnn/history is pair gnn's own: a deck that names it gets an error, not a fix that does
+/// nothing.
+#[test]
+fn fix_gnn_history_by_hand() {
+    let text = deck_text(&Deck::default()).replace("pair_style gnn none", "fix h all gnn/history 3\npair_style gnn none");
+    let r = run_deck_text(&scratch("fix_by_hand"), &text, &[]);
+    assert_error(&r, "ERROR: Fix gnn/history is created and used by pair gnn; it cannot be used on its own");
+}

@@ -147,3 +147,44 @@ fn growing_radii_follow_pair_granular() {
         assert_eq!(runs[0].1, runs[1].1, "newton {newton}: thermo rows");
     }
 }
+
+/// A rotating drum of region walls (lammps-inputs/parity/in.drum: fix pour of a hertz/material
+/// and a jkr + rolling sds + twisting marshall type, fix wall/gran/region side and floor, fix
+/// balance, then delete_atoms of the spheres above half height, a lid, sideways gravity and a
+/// rotating cylinder). pair gnn none equals pair granular without the deletion and with
+/// `compress no`, on 1 rank and on 2; with `compress yes` (which renumbers the atoms) it equals its
+/// own `compress no` run, where pair granular departs from it.
+#[test]
+fn rotating_drum_follows_pair_granular() {
+    let deck = root().join("lammps-inputs/parity/in.drum");
+    let run = |ranks: usize, style: &str, compress: &str| {
+        let dir = scratch(&format!("history_drum{ranks}_{}_{compress}", style.replace(' ', "_")));
+        let r = run_lammps_ranks(ranks, &dir, &deck, &[("style", style), ("compress", compress), ("out", "run")]);
+        assert!(r.ok, "drum {style} {compress} on {ranks}: {:?}\n{}", error_line(&r.output), r.output);
+        if compress != "skip" {
+            assert!(r.output.contains("Deleted 273 atoms, new total = 727"), "the deletion happened:\n{}", r.output);
+        }
+        (dir, thermo(&r.output).1)
+    };
+    for (ranks, compress) in [(1, "skip"), (1, "no"), (2, "no")] {
+        let (g, tg) = run(ranks, "granular", compress);
+        let (n, tn) = run(ranks, "gnn none", compress);
+        assert_eq!(tg, tn, "drum on {ranks} ranks, compress {compress}: thermo rows");
+        let (fg, fn_) = (read_dump(&g.join("run.dump")), read_dump(&n.join("run.dump")));
+        let (a, b) = (fg.values().next().unwrap(), fn_.values().next().unwrap());
+        assert_eq!(a.rows, b.rows, "drum on {ranks} ranks, compress {compress}: final state");
+    }
+    let (no, _) = run(1, "gnn none", "no");
+    let (yes, _) = run(1, "gnn none", "yes");
+    assert_same_final("drum, delete_atoms compress yes against no", &no, &yes);
+}
+
+/// The final dumps (`run.dump`) of two runs are equal, number for number, except the atom IDs.
+fn assert_same_final(what: &str, a: &Path, b: &Path) {
+    let (fa, fb) = (by_position(&a.join("run.dump")), by_position(&b.join("run.dump")));
+    assert_eq!(fa.rows.len(), fb.rows.len(), "{what}: atom count");
+    for (c, name) in fa.cols.iter().enumerate() {
+        let d = fa.rows.iter().zip(&fb.rows).map(|(x, y)| (x[c] - y[c]).abs()).fold(0.0, f64::max);
+        assert!(d == 0.0, "{what}: column {name} differs by {d:e}");
+    }
+}
