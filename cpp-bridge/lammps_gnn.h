@@ -377,6 +377,26 @@ int gnn_fallback_mismatch(struct gnn_handle *h, char *buf, int len);
 int gnn_model_describe(struct gnn_handle *h, char *buf, int len);
 
 /*
+ Declares how many MPI ranks share this node's cores (`MPI_COMM_TYPE_SHARED`): without the
+ `threads` keyword or OMP_NUM_THREADS, each rank's network then runs on its share of the cores
+ (at least one thread), so that ranks times threads do not oversubscribe them. Call before
+ [`gnn_init`].
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_set_node_ranks(struct gnn_handle *h, int ranks);
+
+/*
+ The threads the loaded model's network runs on after [`gnn_init`] (0: one per core, rayon's
+ default), -1 without a model or for a null handle.
+
+ # Safety
+ `h` must be a live handle or null.
+ */
+int gnn_network_threads(const struct gnn_handle *h);
+
+/*
  Message-passing steps M of the loaded model (0: per contact), or -1 without a model or for a
  null handle. A model with M >= 1 reads the neighbourhood of each contact, which on several MPI
  ranks is cut at the sub-domain: a ghost atom is a node of its own.

@@ -222,7 +222,19 @@ void PairGNN::init_style()
   // as a sub-style of pair_style hybrid, the type pairs without a pair gnn coefficient are
   // another sub-style's (pair hybrid checks that every pair has one)
   const bool sub_style = force->pair != this;
+  // the ranks that share this node's cores, for the network's default thread count
+  MPI_Comm node;
+  int node_ranks = 1;
+  MPI_Comm_split_type(world, MPI_COMM_TYPE_SHARED, comm->me, MPI_INFO_NULL, &node);
+  MPI_Comm_size(node, &node_ranks);
+  MPI_Comm_free(&node);
+  check(gnn_set_node_ranks(handle, node_ranks), "init");
   check(sub_style ? gnn_init_sub_style(handle) : gnn_init(handle), "init");
+  if (learned && comm->me == 0) {
+    const int threads = gnn_network_threads(handle);
+    utils::logmesg(lmp, "pair gnn: network threads per rank: {} ({} rank(s) on this node)\n",
+                   threads > 0 ? std::to_string(threads) : std::string("one per core"), node_ranks);
+  }
   history_len = gnn_history_len(handle);
   list_built = false;    // until fix gnn/history sees this run's first build
   // the global virial as gran/hooke computes it, from F . r, when every type pair is

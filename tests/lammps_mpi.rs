@@ -107,3 +107,33 @@ fn message_passing_model_on_two_ranks_is_warned() {
         assert_eq!(has, warned, "{model}: warning shown {has}\n{}", r.output);
     }
 }
+
+/// Without the `threads` keyword or OMP_NUM_THREADS, the ranks on a node share its cores: each
+/// rank's network runs on cores / ranks threads (at least 1), so that ranks times threads never
+/// exceed the cores by default. With one rank it keeps one thread per core.
+#[test]
+fn ranks_times_threads_do_not_oversubscribe_by_default() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for ranks in [1usize, 2] {
+        let dir = scratch(&format!("mpi_threads_{ranks}"));
+        let style = format!("gnn {}", root().join("lammps-inputs/models/m0.gnn").display());
+        let mut cmd = if ranks > 1 {
+            let mut c = std::process::Command::new(root().join(".venv/bin/mpirun"));
+            c.arg("-np").arg(ranks.to_string()).arg(lmp());
+            c
+        } else {
+            std::process::Command::new(lmp())
+        };
+        cmd.current_dir(&dir).arg("-in").arg(root().join("lammps-inputs/parity/in.dense_compression")).arg("-log").arg("log.lammps").arg("-nocite");
+        for (k, v) in [("style", style.as_str()), ("ncell", "4"), ("nsteps", "10"), ("out", "run")] {
+            cmd.arg("-var").arg(k).arg(v);
+        }
+        cmd.env("LAMMPS_PLUGIN_PATH", plugin_dir()).env_remove("OMP_NUM_THREADS").env("GNN_ROOT", root());
+        let out = cmd.output().expect("lmp runs");
+        let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success(), "{ranks} ranks: {:?}\n{text}", error_line(&text));
+        let line = text.lines().find(|l| l.starts_with("pair gnn: network threads per rank: ")).unwrap_or_else(|| panic!("no thread line:\n{text}"));
+        let want = if ranks == 1 { "one per core".to_string() } else { (cores / ranks).max(1).to_string() };
+        assert_eq!(line, format!("pair gnn: network threads per rank: {want} ({ranks} rank(s) on this node)"));
+    }
+}

@@ -413,6 +413,34 @@ pub unsafe extern "C" fn gnn_model_describe(h: *mut GnnHandle, buf: *mut c_char,
     guarded(h, |s| copy_out(&s.describe_model()?, buf, len))
 }
 
+/// Declares how many MPI ranks share this node's cores (`MPI_COMM_TYPE_SHARED`): without the
+/// `threads` keyword or OMP_NUM_THREADS, each rank's network then runs on its share of the cores
+/// (at least one thread), so that ranks times threads do not oversubscribe them. Call before
+/// [`gnn_init`].
+///
+/// # Safety
+/// `h` must be a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_set_node_ranks(h: *mut GnnHandle, ranks: c_int) -> c_int {
+    guarded(h, |s| {
+        if ranks < 1 {
+            return abi(format!("{ranks} ranks on this node"));
+        }
+        s.set_node_ranks(ranks as usize);
+        Ok(())
+    })
+}
+
+/// The threads the loaded model's network runs on after [`gnn_init`] (0: one per core, rayon's
+/// default), -1 without a model or for a null handle.
+///
+/// # Safety
+/// `h` must be a live handle or null.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_network_threads(h: *const GnnHandle) -> c_int {
+    h.as_ref().and_then(|s| s.style.network_threads()).map_or(-1, |t| t.map_or(0, |n| n as c_int))
+}
+
 /// Message-passing steps M of the loaded model (0: per contact), or -1 without a model or for a
 /// null handle. A model with M >= 1 reads the neighbourhood of each contact, which on several MPI
 /// ranks is cut at the sub-domain: a ghost atom is a node of its own.

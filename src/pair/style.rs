@@ -52,6 +52,8 @@ pub struct PairStyle {
     learned: Option<Learned>,
     trust: TrustSettings,
     settings: StyleSettings,
+    /// MPI ranks on this node (1 until the plugin says), which share its cores.
+    node_ranks: usize,
 }
 
 fn abi<T>(msg: impl Into<String>) -> Result<T> {
@@ -98,6 +100,18 @@ fn pool(threads: Threads) -> Result<Option<rayon::ThreadPool>> {
     Ok(Some(p))
 }
 
+/// The threads of the network's pool: the `threads` keyword or OMP_NUM_THREADS if given, else
+/// (None: rayon's pool of one thread per core) on one rank per node; with several ranks on a
+/// node, its cores shared among them (at least 1 each), so that ranks times threads do not
+/// oversubscribe the cores by default.
+pub fn default_threads(asked: Threads, node_ranks: usize) -> Threads {
+    match asked {
+        Some(n) => Some(n),
+        None if node_ranks > 1 => Some((options::cores() / node_ranks).max(1)),
+        None => None,
+    }
+}
+
 /// A closure run on a rayon pool while its caller blocks in `install` (it borrows LAMMPS's
 /// arrays through raw pointers, which are not `Send`).
 struct OnCallerBehalf<F>(F);
@@ -109,6 +123,17 @@ impl<R, F: FnOnce() -> R> OnCallerBehalf<F> {
 }
 
 impl PairStyle {
+    /// Declares how many MPI ranks share this node's cores (for the default thread count).
+    pub fn set_node_ranks(&mut self, n: usize) {
+        self.node_ranks = n.max(1);
+        self.initialized = false;
+    }
+
+    /// The threads the network runs on after [`PairStyle::init`] (None: one per core).
+    pub fn network_threads(&self) -> Option<Threads> {
+        self.learned.as_ref().and_then(|l| l.pool.as_ref().map(|(t, _)| *t))
+    }
+
     /// Declares the number of atom types (resets all coefficients and the history).
     pub fn set_ntypes(&mut self, ntypes: i64) -> Result<()> {
         if ntypes < 1 {
@@ -150,8 +175,9 @@ impl PairStyle {
             }
             l.scratch.untrusted_types = ranges::TypePairMask::new(table.ntypes(), &outside);
             l.outside_ranges = ranges::describe(&outside, l.model.meta.is_coarse());
-            if l.pool.as_ref().is_none_or(|(built_for, _)| *built_for != l.threads) {
-                l.pool = Some((l.threads, pool(l.threads)?));
+            let threads = default_threads(l.threads, self.node_ranks);
+            if l.pool.as_ref().is_none_or(|(built_for, _)| *built_for != threads) {
+                l.pool = Some((threads, pool(threads)?));
             }
         }
         let (len, kept) = (table.history_len(), table.history_kept_signs());
