@@ -101,6 +101,15 @@ typedef struct GnnAtoms {
 } GnnAtoms;
 
 /*
+ Communicates `width` values per atom of `data` [nall * width] through LAMMPS: forward copies
+ each owned atom's values to its ghosts (`comm->forward_comm`), reverse adds each ghost's values
+ into its owner's (`comm->reverse_comm`). `ctx` is the step's `comm_ctx`. Called by the library
+ during a message-passing model's pass on several ranks, on the thread that runs the network
+ while the plugin's compute waits.
+ */
+typedef void (*GnnCommFn)(void *ctx, double *data, int width);
+
+/*
  Settings of one force call.
  */
 typedef struct GnnStep {
@@ -117,6 +126,13 @@ typedef struct GnnStep {
    MPI ranks of the run (1: ghost atoms are mapped to their owned atoms in the graph).
    */
   int nprocs;
+  /*
+   On several ranks, the plugin's communication of per-atom values for a message-passing
+   model (see [`GnnCommFn`]); null on one rank or for a per-contact model.
+   */
+  void *comm_ctx;
+  GnnCommFn comm_forward;
+  GnnCommFn comm_reverse;
 } GnnStep;
 
 /*
@@ -472,6 +488,16 @@ int gnn_stable_timestep(struct gnn_handle *h,
                         double *dt_limit,
                         char *buf,
                         int len);
+
+/*
+ The widest per-atom exchange [values] the loaded model needs on several MPI ranks: its latent
+ width plus one for a message-passing model, 0 for a per-contact model or without a model (-1
+ for a null handle). The plugin sizes LAMMPS's communication buffers by it.
+
+ # Safety
+ `h` must be a live handle or null.
+ */
+int gnn_comm_width(const struct gnn_handle *h);
 
 /*
  Number of extra values `gnn_single` writes (compute pair/local p1 ... pN).

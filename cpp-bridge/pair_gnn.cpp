@@ -23,6 +23,17 @@
 
 using namespace LAMMPS_NS;
 
+// the library's GnnCommFn: ctx is the PairGNN whose compute runs the pass
+static void gnn_plugin_comm_forward(void *ctx, double *data, int width)
+{
+  static_cast<PairGNN *>(ctx)->communicate_values(data, width, false);
+}
+
+static void gnn_plugin_comm_reverse(void *ctx, double *data, int width)
+{
+  static_cast<PairGNN *>(ctx)->communicate_values(data, width, true);
+}
+
 /* ---------------------------------------------------------------------- */
 
 PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
@@ -47,6 +58,8 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   fix_history = nullptr;
   list_built = false;
   replaying = false;
+  comm_values = nullptr;
+  comm_values_width = 0;
 
   if (gnn_api_version() != GNN_API_VERSION)
     error->all(FLERR, "Pair gnn: library C ABI version {} does not match the plugin's {}",
@@ -260,6 +273,12 @@ void PairGNN::init_style()
   }
   if (fix_history) fix_history->attach(history_len > 0 ? this : nullptr);
 
+  // a message-passing model on several ranks exchanges per-atom values of its pass (up to its
+  // latent width + 1) through this pair's communication
+  const int width = comm->nprocs > 1 ? gnn_comm_width(handle) : 0;
+  comm_forward = MAX(1, width);
+  comm_reverse = width;
+
   check(gnn_check_run(handle, domain->dimension, update->unit_style, update->dt), "model");
   if (learned && comm->me == 0) {
     char buf[2048];
@@ -270,11 +289,6 @@ void PairGNN::init_style()
     }
   }
   check_timestep();
-  if (learned && comm->nprocs > 1 && gnn_model_message_passing(handle) > 0 && comm->me == 0)
-    error->warning(FLERR, "Pair gnn: the model passes messages over {} steps, and on several MPI ranks "
-                          "a contact's neighbourhood ends at the sub-domain (a ghost atom is a node of its "
-                          "own): its forces depend on the decomposition; per-contact models (M = 0) do not",
-                   gnn_model_message_passing(handle));
   if (learned && comm->me == 0) {
     char buf[1024];
     if (gnn_model_describe(handle, buf, sizeof(buf)) == GNN_OK)
@@ -643,6 +657,10 @@ void PairGNN::compute(int eflag, int vflag)
   step.vflag_global = vflag_global;
   step.vflag_atom = vflag_atom;
   step.nprocs = comm->nprocs;
+  const bool exchange = comm->nprocs > 1 && gnn_comm_width(handle) > 0;
+  step.comm_ctx = exchange ? this : nullptr;
+  step.comm_forward = exchange ? &gnn_plugin_comm_forward : nullptr;
+  step.comm_reverse = exchange ? &gnn_plugin_comm_reverse : nullptr;
 
   GnnOutputs out;
   out.f = have ? atom->f[0] : nullptr;
@@ -717,13 +735,54 @@ void PairGNN::compute(int eflag, int vflag)
 
 int PairGNN::pack_forward_comm(int n, int *list, double *buf, int /*pbc_flag*/, int * /*pbc*/)
 {
+  if (comm_values) {
+    const int w = comm_values_width;
+    for (int i = 0; i < n; i++) std::memcpy(buf + i * w, comm_values + (size_t) list[i] * w, w * sizeof(double));
+    return n * w;
+  }
   for (int i = 0; i < n; i++) buf[i] = mass_rigid[list[i]];
   return n;
 }
 
 void PairGNN::unpack_forward_comm(int n, int first, double *buf)
 {
+  if (comm_values) {
+    const int w = comm_values_width;
+    std::memcpy(comm_values + (size_t) first * w, buf, (size_t) n * w * sizeof(double));
+    return;
+  }
   for (int i = 0; i < n; i++) mass_rigid[first + i] = buf[i];
+}
+
+int PairGNN::pack_reverse_comm(int n, int first, double *buf)
+{
+  const int w = comm_values_width;
+  std::memcpy(buf, comm_values + (size_t) first * w, (size_t) n * w * sizeof(double));
+  return n * w;
+}
+
+void PairGNN::unpack_reverse_comm(int n, int *list, double *buf)
+{
+  const int w = comm_values_width;
+  for (int i = 0; i < n; i++)
+    for (int k = 0; k < w; k++) comm_values[(size_t) list[i] * w + k] += buf[i * w + k];
+}
+
+/* ----------------------------------------------------------------------
+   a message-passing model's pass on several ranks: forward (owners -> ghosts) or reverse
+   (ghosts summed into owners) communication of width values per atom
+------------------------------------------------------------------------- */
+
+void PairGNN::communicate_values(double *data, int width, bool reverse)
+{
+  comm_values = data;
+  comm_values_width = width;
+  if (reverse)
+    comm->reverse_comm(this, width);
+  else
+    comm->forward_comm(this, width);
+  comm_values = nullptr;
+  comm_values_width = 0;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -29,6 +29,11 @@ class PairGNN : public Pair {
   double single(int, int, int, int, double, double, double, double &) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
+  int pack_reverse_comm(int, int, double *) override;
+  void unpack_reverse_comm(int, int *, double *) override;
+
+  // a message-passing model's per-atom values during its pass on several ranks (GnnCommFn)
+  void communicate_values(double *data, int width, bool reverse);
   double memory_usage() override;
   void write_restart(FILE *) override;
   void read_restart(FILE *) override;
@@ -68,6 +73,10 @@ class PairGNN : public Pair {
   // arguments), for restart files: read_restart replays them
   std::vector<std::vector<std::string>> restart_calls;
   bool replaying;    // settings()/coeff() called by read_restart, or coeff() by settings()
+
+  // what pack/unpack_*_comm carry: the rigid-body masses, or a pass's values (width per atom)
+  double *comm_values;
+  int comm_values_width;
 
   int freeze_group_bit;
   class Fix *fix_rigid;

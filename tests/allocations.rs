@@ -129,7 +129,7 @@ impl Lattice {
             };
             let before = read();
             // SAFETY: firstneigh points to numneigh valid indices below na for every atom.
-            let r = unsafe { style.compute(&fc, 1, &mut out) }.unwrap();
+            let r = unsafe { style.compute(&fc, 1, &mut out, None) }.unwrap();
             counts.push(read() - before);
             assert_eq!(r.stats.walk.contacts, numneigh.iter().sum::<i32>() as u64, "every listed pair touches");
             (contacts, fallback) = (r.stats.walk.contacts, r.stats.fallback);

@@ -6,6 +6,7 @@
 
 mod common;
 use common::*;
+use std::path::PathBuf;
 
 fn mpirun(dir: &std::path::Path, vars: &[(&str, &str)]) -> LammpsRun {
     run_lammps_ranks(2, dir, &root().join("lammps-inputs/parity/in.dense_compression"), vars)
@@ -94,17 +95,17 @@ fn two_and_four_ranks_compression_with_history_matches_pair_granular() {
     }
 }
 
-/// A message-passing model on several ranks is warned about at init (its forces depend on the
-/// decomposition); a per-contact model is not.
+/// A message-passing model on several ranks runs without a warning about the decomposition
+/// (its steps are completed across ranks: see the next test), and logs its thread count.
 #[test]
-fn message_passing_model_on_two_ranks_is_warned() {
-    for (model, warned) in [("default.gnn", true), ("m0.gnn", false)] {
+fn message_passing_model_on_two_ranks_runs_unwarned() {
+    for model in ["default.gnn", "m0.gnn"] {
         let dir = scratch(&format!("mpi2_warn_{model}"));
         let style = format!("gnn {}", root().join("lammps-inputs/models").join(model).display());
         let r = run_lammps_ranks(2, &dir, &root().join("lammps-inputs/parity/in.dense_compression"), &[("style", &style), ("ncell", "4"), ("nsteps", "10"), ("out", "run")]);
         assert!(r.ok, "{model}: {:?}\n{}", error_line(&r.output), r.output);
-        let has = r.output.contains("WARNING: Pair gnn: the model passes messages over 2 steps, and on several MPI ranks");
-        assert_eq!(has, warned, "{model}: warning shown {has}\n{}", r.output);
+        assert!(!r.output.contains("decomposition"), "{model}: no decomposition warning\n{}", r.output);
+        assert!(r.output.contains("pair gnn: network threads per rank: 1 (2 rank(s) on this node)"), "{model}\n{}", r.output);
     }
 }
 
@@ -135,5 +136,52 @@ fn ranks_times_threads_do_not_oversubscribe_by_default() {
         let line = text.lines().find(|l| l.starts_with("pair gnn: network threads per rank: ")).unwrap_or_else(|| panic!("no thread line:\n{text}"));
         let want = if ranks == 1 { "one per core".to_string() } else { (cores / ranks).max(1).to_string() };
         assert_eq!(line, format!("pair gnn: network threads per rank: {want} ({ranks} rank(s) on this node)"));
+    }
+}
+
+/// Learned models give the same forces on 1, 2 and 4 ranks (issue 19), message-passing ones
+/// included: on several ranks the plugin completes each message-passing step across ranks
+/// (ghosts' message sums into their owners with newton on, owners' node values to their ghosts).
+/// lammps-inputs/parity/in.ranks is one packing on any decomposition (values from atom IDs
+/// assigned by position). Random-weight f64 models (M = 0, 1, 2; latent 8): forces and torques
+/// at the first step within 1e-10 of the largest force of the 1-rank run (summation order
+/// only). The shipped default (M = 2, f32): within 1e-6 (f32 summation order: 1-rank newton on
+/// against off differ by about 4e-8 too). Without the exchange (ghosts as nodes of their own) the
+/// M >= 1 models differ by about the force itself.
+#[test]
+fn learned_models_give_the_same_forces_on_1_2_and_4_ranks() {
+    use lammps_gnn::model::network::Architecture;
+    let law = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    let dir = scratch("mpi_learned_models");
+    let mut models: Vec<(String, PathBuf, f64)> = Vec::new();
+    for m in [0usize, 1, 2] {
+        let arch = Architecture { latent: 8, depth: 2, message_passing: m, edge_in: 6, node_in: 2, out: 3 };
+        let path = dir.join(format!("random_m{m}.gnn"));
+        lammps_gnn::model::file::save_model(&path, &random_weight_parts(arch, "f64", law)).unwrap();
+        models.push((format!("random f64 M = {m}"), path, 1e-10));
+    }
+    models.push(("shipped default (f32, M = 2)".into(), root().join("lammps-inputs/models/default.gnn"), 1e-6));
+    for (name, path, bound) in &models {
+        let style = format!("gnn {}", path.display());
+        let mut frames = Vec::new();
+        for (ranks, newton) in [(1, "on"), (2, "on"), (2, "off"), (4, "on")] {
+            let d = scratch(&format!("mpi_learned_{}_{ranks}_{newton}", path.file_stem().unwrap().to_string_lossy()));
+            let r = run_lammps_ranks(ranks, &d, &root().join("lammps-inputs/parity/in.ranks"), &[("style", &style), ("c11", law), ("newton", newton), ("stats", "yes"), ("out", "run")]);
+            assert!(r.ok, "{name} on {ranks}: {:?}\n{}", error_line(&r.output), r.output);
+            let (head, rows) = thermo(&r.output);
+            let k = head.iter().position(|h| h == "c_pg[3]").expect("fallback fraction column");
+            assert!(rows[0][k] < 0.9, "{name}: most contacts take the network's force (fallback {})", rows[0][k]);
+            frames.push((ranks, newton, read_dump(&d.join("run.dump")).remove(&0).expect("step 0")));
+        }
+        let reference = &frames[0].2;
+        let scale = ["fx", "fy", "fz"].iter().flat_map(|c| reference.col(c)).fold(0.0, |m: f64, v| m.max(v.abs()));
+        for (ranks, newton, f) in &frames[1..] {
+            assert_eq!(f.col("id"), reference.col("id"));
+            assert_eq!(f.col("x"), reference.col("x"), "the same packing");
+            for c in ["fx", "fy", "fz", "tqx", "tqy", "tqz"] {
+                let d = f.col(c).iter().zip(reference.col(c)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+                assert!(d <= *bound, "{name} on {ranks} ranks, newton {newton}: {c} differs by {d:e} of the largest force (bound {bound:e})");
+            }
+        }
     }
 }

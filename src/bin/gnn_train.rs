@@ -375,7 +375,7 @@ fn bench<T: Real>(model: &Model, net: &Network<T>, g: &lammps_gnn::model::Graph,
                 std::hint::black_box(&bufs.out);
             } else {
                 let (xe, xn) = (xs.as_slice().expect("standard layout"), nxs.as_slice().expect("standard layout"));
-                pool.install(|| net.forward_graph_into(xe, ne, xn, nn, &g.edge_i, &g.edge_j, &senders, None, &mut gbufs, threads > 1));
+                pool.install(|| net.forward_graph_into(xe, ne, xn, nn, &g.edge_i, &g.edge_j, &senders, None, &mut gbufs, threads > 1, None));
                 std::hint::black_box(&gbufs.out);
             }
         });

@@ -15,6 +15,7 @@ pub use types::*;
 use crate::contact::vec3::Vec3;
 use crate::error::{GnnError, Result};
 use crate::pair::options::OptionKind;
+use crate::model::network::NodeExchange;
 use crate::pair::style::PairStyle;
 use crate::pair::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings, SINGLE_EXTRA};
 use std::ffi::{c_char, c_int, CStr, CString};
@@ -593,6 +594,43 @@ unsafe fn borrow_inputs<'a>(s: &PairStyle, a: &'a GnnAtoms, l: &'a GnnNeighList)
     Ok((atoms_arr, nl))
 }
 
+/// The plugin's communication as a message-passing pass needs it ([`GnnCommFn`]).
+struct PluginExchange {
+    ctx: *mut std::ffi::c_void,
+    forward: unsafe extern "C" fn(*mut std::ffi::c_void, *mut f64, c_int),
+    reverse: unsafe extern "C" fn(*mut std::ffi::c_void, *mut f64, c_int),
+    nall: usize,
+    sum_ghosts: bool,
+}
+
+// The plugin's compute waits while the network runs, and only that thread calls these.
+unsafe impl Sync for PluginExchange {}
+
+impl NodeExchange for PluginExchange {
+    fn reverse_sum(&self, data: &mut [f64], width: usize) {
+        assert!(data.len() >= self.nall * width, "one row of values per atom");
+        unsafe { (self.reverse)(self.ctx, data.as_mut_ptr(), width as c_int) }
+    }
+    fn forward(&self, data: &mut [f64], width: usize) {
+        assert!(data.len() >= self.nall * width, "one row of values per atom");
+        unsafe { (self.forward)(self.ctx, data.as_mut_ptr(), width as c_int) }
+    }
+    fn sum_ghosts(&self) -> bool {
+        self.sum_ghosts
+    }
+}
+
+/// The widest per-atom exchange [values] the loaded model needs on several MPI ranks: its latent
+/// width plus one for a message-passing model, 0 for a per-contact model or without a model (-1
+/// for a null handle). The plugin sizes LAMMPS's communication buffers by it.
+///
+/// # Safety
+/// `h` must be a live handle or null.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_comm_width(h: *const GnnHandle) -> c_int {
+    h.as_ref().map_or(-1, |s| s.style.comm_width() as c_int)
+}
+
 /// Number of extra values `gnn_single` writes (compute pair/local p1 ... pN).
 #[no_mangle]
 pub extern "C" fn gnn_single_extra() -> c_int {
@@ -677,7 +715,11 @@ pub unsafe extern "C" fn gnn_compute(
             vatom: if settings.vflag_atom { Some(slice_mut(o.vatom as *mut [f64; 6], nall, "vatom")?) } else { None },
         };
         let call = ForceCall { atoms: atoms_arr, list: nl, step: settings };
-        let r = s.compute(&call, st.nprocs, &mut outputs)?;
+        let exchange = match (st.comm_forward, st.comm_reverse) {
+            (Some(forward), Some(reverse)) if st.nprocs > 1 => Some(PluginExchange { ctx: st.comm_ctx, forward, reverse, nall, sum_ghosts: st.newton_pair != 0 }),
+            _ => None,
+        };
+        let r = s.compute(&call, st.nprocs, &mut outputs, exchange.as_ref().map(|x| x as &(dyn NodeExchange + Sync)))?;
         if let Some(stats) = stats.as_mut() {
             let l = &r.stats;
             *stats = GnnStats {

@@ -1,7 +1,7 @@
 //! `#[repr(C)]` structs of the C ABI. Arrays are LAMMPS's own (contiguous `double **` storage
 //! passed as its first row), so nothing is copied.
 
-use std::ffi::c_int;
+use std::ffi::{c_int, c_void};
 
 /// Per-atom arrays for one force call; `nall` = owned + ghost atoms. Vectors are `nall` rows of 3.
 #[repr(C)]
@@ -49,7 +49,19 @@ pub struct GnnStep {
     pub vflag_atom: c_int,
     /// MPI ranks of the run (1: ghost atoms are mapped to their owned atoms in the graph).
     pub nprocs: c_int,
+    /// On several ranks, the plugin's communication of per-atom values for a message-passing
+    /// model (see [`GnnCommFn`]); null on one rank or for a per-contact model.
+    pub comm_ctx: *mut c_void,
+    pub comm_forward: GnnCommFn,
+    pub comm_reverse: GnnCommFn,
 }
+
+/// Communicates `width` values per atom of `data` [nall * width] through LAMMPS: forward copies
+/// each owned atom's values to its ghosts (`comm->forward_comm`), reverse adds each ghost's values
+/// into its owner's (`comm->reverse_comm`). `ctx` is the step's `comm_ctx`. Called by the library
+/// during a message-passing model's pass on several ranks, on the thread that runs the network
+/// while the plugin's compute waits.
+pub type GnnCommFn = Option<unsafe extern "C" fn(ctx: *mut c_void, data: *mut f64, width: c_int)>;
 
 /// Output arrays, accumulated into: `f`, `torque` (`nall` x 3), `virial` (6), `vatom`
 /// (`nall` x 6, may be null unless `vflag_atom`).

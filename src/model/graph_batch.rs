@@ -9,7 +9,7 @@
 
 use super::features::{edge_force, EdgeFrame};
 use super::file::{Model, Weights};
-use super::network::{grow, GraphPassBuffers, Network, Real};
+use super::network::{grow, GraphPassBuffers, Network, NodeExchange, Real};
 use crate::contact::vec3::Vec3;
 
 /// Not in the field / not decoded.
@@ -43,8 +43,8 @@ impl<T: Real> Rows<T> {
         self.pass.reserve(&net.arch, ne, nn);
     }
     #[allow(clippy::too_many_arguments)]
-    fn run(&mut self, net: &Network<T>, ne: usize, nn: usize, ei: &[u32], ej: &[u32], senders: &[bool], decode: Option<&[u32]>, parallel: bool) {
-        net.forward_graph_into(&self.ex, ne, &self.nx, nn, ei, ej, senders, decode, &mut self.pass, parallel);
+    fn run(&mut self, net: &Network<T>, ne: usize, nn: usize, ei: &[u32], ej: &[u32], senders: &[bool], decode: Option<&[u32]>, parallel: bool, exchange: Option<&dyn NodeExchange>) {
+        net.forward_graph_into(&self.ex, ne, &self.nx, nn, ei, ej, senders, decode, &mut self.pass, parallel, exchange);
     }
     fn output(&self, row: usize, k: usize, n_out: usize) -> f64 {
         self.pass.out[row * n_out + k].to_f64().expect("a float converts")
@@ -86,6 +86,8 @@ pub struct GraphBatch {
     row_of: Vec<u32>,
     f32: Rows<f32>,
     f64: Rows<f64>,
+    /// Node sums in f64 for a [`NodeExchange`] [nodes, 2].
+    comm: Vec<f64>,
 }
 
 impl GraphBatch {
@@ -122,11 +124,14 @@ impl GraphBatch {
 
     /// Runs the network on the receptive field of the needed contacts of a graph of `n_nodes`
     /// nodes with radii `radius` (indexed by node), on the current rayon pool when `parallel`
-    /// (else on this thread: the same numbers).
+    /// (else on this thread: the same numbers). On one MPI rank of several (`exchange`; nodes
+    /// are then the rank's atoms, owned then ghost), the whole graph of the rank is run, its node
+    /// sums and every step completed across ranks (see [`NodeExchange`]), so that the forces are
+    /// those of the whole contact network on any number of ranks.
     ///
     /// # Panics
     /// If the model is per-contact (M = 0: see `batch.rs`), or a node index is out of range.
-    pub fn run(&mut self, model: &Model, n_nodes: usize, radius: &[f64], parallel: bool) {
+    pub fn run(&mut self, model: &Model, n_nodes: usize, radius: &[f64], parallel: bool, exchange: Option<&dyn NodeExchange>) {
         let m = model.meta.arch.message_passing;
         assert!(m > 0, "the graph batch is for message-passing models");
         let ne = self.ei.len();
@@ -144,7 +149,10 @@ impl GraphBatch {
             Weights::F64(n) => self.f64.reserve(n, ne, n_nodes),
         }
         self.node_features(n_nodes, radius);
-        self.receptive_field(n_nodes, m, radius);
+        match exchange {
+            Some(x) => self.whole_graph(n_nodes, radius, x),
+            None => self.receptive_field(n_nodes, m, radius),
+        }
         let nf = self.raw.len() / ne;
         let (nsub, nn) = (self.field.len(), self.nodes.len());
         // M = 1: the field is the needed contacts, all decoded
@@ -152,11 +160,11 @@ impl GraphBatch {
         match &model.net {
             Weights::F32(n) => {
                 self.f32.fill(model, &self.raw, nf, &self.field, &self.node_x);
-                self.f32.run(n, nsub, nn, &self.sub_i, &self.sub_j, &self.sub_sends, decode, parallel);
+                self.f32.run(n, nsub, nn, &self.sub_i, &self.sub_j, &self.sub_sends, decode, parallel, exchange);
             }
             Weights::F64(n) => {
                 self.f64.fill(model, &self.raw, nf, &self.field, &self.node_x);
-                self.f64.run(n, nsub, nn, &self.sub_i, &self.sub_j, &self.sub_sends, decode, parallel);
+                self.f64.run(n, nsub, nn, &self.sub_i, &self.sub_j, &self.sub_sends, decode, parallel, exchange);
             }
         }
     }
@@ -219,6 +227,55 @@ impl GraphBatch {
             self.z[j] += 1.0;
             self.rsum[i] += radius[j];
             self.rsum[j] += radius[i];
+        }
+    }
+
+    /// The whole graph as the field, on one rank of several: every contact, every atom a node
+    /// (in its own numbering), the node sums completed across ranks before the features are made,
+    /// and the features of ghosts taken from their owners.
+    fn whole_graph(&mut self, n_nodes: usize, radius: &[f64], x: &dyn NodeExchange) {
+        let ne = self.ei.len();
+        if x.sum_ghosts() {
+            self.comm.clear();
+            for a in 0..n_nodes {
+                self.comm.push(self.z[a]);
+                self.comm.push(self.rsum[a]);
+            }
+            x.reverse_sum(&mut self.comm, 2);
+            for a in 0..n_nodes {
+                self.z[a] = self.comm[2 * a];
+                self.rsum[a] = self.comm[2 * a + 1];
+            }
+        }
+        self.comm.clear();
+        for a in 0..n_nodes {
+            let z = self.z[a];
+            // as graph::node_features: contacts / 6, radius over the neighbours' mean radius
+            let r = if z > 0.0 { radius[a] / (self.rsum[a] / z) } else { 1.0 };
+            self.comm.push(z / 6.0);
+            self.comm.push(r);
+        }
+        x.forward(&mut self.comm, 2);
+        self.nodes.clear();
+        self.node_x.clear();
+        for a in 0..n_nodes {
+            self.nodes.push(a as u32);
+            self.node_x.push([self.comm[2 * a], self.comm[2 * a + 1]]);
+        }
+        self.field.clear();
+        self.field.extend(0..ne as u32);
+        self.sub_i.clear();
+        self.sub_i.extend_from_slice(&self.ei);
+        self.sub_j.clear();
+        self.sub_j.extend_from_slice(&self.ej);
+        self.sub_sends.clear();
+        self.sub_sends.extend_from_slice(&self.sends);
+        self.decode.clear();
+        for k in 0..ne {
+            if self.needed[k] {
+                self.row_of[k] = self.decode.len() as u32;
+                self.decode.push(k as u32);
+            }
         }
     }
 

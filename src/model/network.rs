@@ -275,11 +275,28 @@ pub struct GraphPassBuffers<T> {
     /// Normalised outputs [decoded, out].
     pub out: Vec<T>,
     hidden: Vec<[Vec<T>; 2]>,
+    /// Node values in f64 for a [`NodeExchange`] [nodes, H + 1].
+    comm: Vec<f64>,
+}
+
+/// What a graph pass on one MPI rank of several needs between its steps, so that every node
+/// (atom) ends each step with the values of the whole graph: the contributions that contacts on
+/// this rank made to ghost atoms summed into their owners (LAMMPS's reverse communication), and the
+/// owners' values copied to their ghosts (forward communication). Nodes are the rank's atoms,
+/// owned then ghost; `data` holds `width` values per node.
+pub trait NodeExchange {
+    /// Adds each ghost's `width` values into its owner's (the ghosts' values are left partial).
+    fn reverse_sum(&self, data: &mut [f64], width: usize);
+    /// Copies each owner's `width` values to its ghosts.
+    fn forward(&self, data: &mut [f64], width: usize);
+    /// Whether a contact is listed on one rank only (newton on), so that ghosts' contributions
+    /// must be summed into their owners; with newton off each owner lists all its contacts.
+    fn sum_ghosts(&self) -> bool;
 }
 
 impl<T> Default for GraphPassBuffers<T> {
     fn default() -> Self {
-        GraphPassBuffers { e: Vec::new(), v: Vec::new(), inp: Vec::new(), upd: Vec::new(), last: Vec::new(), agg: Vec::new(), deg: Vec::new(), out: Vec::new(), hidden: Vec::new() }
+        GraphPassBuffers { e: Vec::new(), v: Vec::new(), inp: Vec::new(), upd: Vec::new(), last: Vec::new(), agg: Vec::new(), deg: Vec::new(), out: Vec::new(), hidden: Vec::new(), comm: Vec::new() }
     }
 }
 
@@ -392,14 +409,29 @@ impl<T: Real> Network<T> {
     /// indices; None: all) go through the last edge update and the decoder, and no work is done
     /// whose result nothing reads (the last step's aggregation and node update); their
     /// normalised outputs [decoded, out] are left in `buf.out`. `parallel`: as
-    /// [`Mlp::forward_into`].
+    /// [`Mlp::forward_into`]. On one rank of several, `exchange` completes each step's
+    /// aggregation and node update across ranks (see [`NodeExchange`]); the node features must
+    /// then already be those of the whole graph on every node.
     #[allow(clippy::too_many_arguments)]
-    pub fn forward_graph_into(&self, edge_x: &[T], ne: usize, node_x: &[T], nn: usize, ei: &[u32], ej: &[u32], senders: &[bool], decode: Option<&[u32]>, buf: &mut GraphPassBuffers<T>, parallel: bool) {
+    pub fn forward_graph_into(
+        &self,
+        edge_x: &[T],
+        ne: usize,
+        node_x: &[T],
+        nn: usize,
+        ei: &[u32],
+        ej: &[u32],
+        senders: &[bool],
+        decode: Option<&[u32]>,
+        buf: &mut GraphPassBuffers<T>,
+        parallel: bool,
+        exchange: Option<&dyn NodeExchange>,
+    ) {
         let m = self.arch.message_passing;
         assert!(m > 0, "a graph pass needs message passing");
         assert!(ei.len() >= ne && ej.len() >= ne && senders.len() >= ne, "one node pair and sender flag per edge");
         let h = self.arch.latent;
-        let GraphPassBuffers { e, v, inp, upd, last, agg, deg, out, hidden } = buf;
+        let GraphPassBuffers { e, v, inp, upd, last, agg, deg, out, hidden, comm } = buf;
         let mut it = self.mlps.iter();
         it.next().expect("edge encoder").forward_into(edge_x, ne, e, hidden, parallel);
         it.next().expect("node encoder").forward_into(node_x, nn, v, hidden, parallel);
@@ -440,6 +472,21 @@ impl<T: Real> Network<T> {
                     }
                 }
             }
+            // contacts on other ranks: their sums and counts from there (newton on)
+            if let Some(x) = exchange.filter(|x| x.sum_ghosts()) {
+                comm.clear();
+                for a in 0..nn {
+                    comm.extend(agg[a * h..(a + 1) * h].iter().map(|t| t.to_f64().expect("a float converts")));
+                    comm.push(deg[a] as f64);
+                }
+                x.reverse_sum(comm, h + 1);
+                for a in 0..nn {
+                    for c in 0..h {
+                        agg[a * h + c] = T::from(comm[a * (h + 1) + c]).expect("a float converts");
+                    }
+                    deg[a] = comm[a * (h + 1) + h] as u32;
+                }
+            }
             for (a, row) in agg.chunks_exact_mut(h).enumerate() {
                 if deg[a] > 1 {
                     let inv = T::one() / T::from(deg[a]).unwrap();
@@ -456,6 +503,15 @@ impl<T: Real> Network<T> {
             phi_v.forward_into(inp, nn, upd, hidden, parallel);
             for (x, &u) in v[..nn * h].iter_mut().zip(&upd[..nn * h]) {
                 *x = *x + u;
+            }
+            // a ghost's node takes its owner's update (its own saw only this rank's contacts)
+            if let Some(x) = exchange {
+                comm.clear();
+                comm.extend(v[..nn * h].iter().map(|t| t.to_f64().expect("a float converts")));
+                x.forward(comm, h);
+                for (d, &c) in v[..nn * h].iter_mut().zip(comm.iter()) {
+                    *d = T::from(c).expect("a float converts");
+                }
             }
         }
         let nd = decode.map_or(ne, |d| d.len());

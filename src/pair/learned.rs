@@ -21,7 +21,10 @@
 //!
 //! The graph: nodes are particles; on one MPI rank a ghost atom is mapped to the owned atom with
 //! its ID (periodic images are the same particle), so the node features and messages are those
-//! of the periodic contact network; on several ranks a ghost is its own node.
+//! of the periodic contact network. On several ranks every atom of the rank is a node, and the
+//! plugin's communication (a [`NodeExchange`]) completes each step across ranks: ghosts'
+//! contributions summed into their owners (newton on), owners' node values copied to their
+//! ghosts, so that the forces are those of the whole network on any number of ranks.
 
 use super::accumulate::accumulate;
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
@@ -35,6 +38,7 @@ use crate::history::ContactHistory;
 use crate::model::batch::ContactBatch;
 use crate::model::graph_batch::GraphBatch;
 use crate::model::features::{edge_features, n_edge_features, EdgeFrame, EDGE_DELTA_OVER_R};
+use crate::model::network::NodeExchange;
 use crate::model::Model;
 use ndarray::ArrayView1;
 use rustc_hash::FxHashMap;
@@ -224,11 +228,12 @@ pub unsafe fn compute_learned(
     scratch: &mut LearnedScratch,
     call: &ForceCall,
     out: &mut StepOutputs,
+    exchange: Option<&dyn NodeExchange>,
 ) -> LearnedStats {
     let walk = analytic_pass(table, history, model, trust, single_rank, scratch, call, out);
     let mut stats = LearnedStats { walk, ..Default::default() };
     let t0 = Instant::now();
-    predict(model, scratch, call);
+    predict(model, scratch, call, if single_rank { None } else { exchange });
     stats.inference_seconds = t0.elapsed().as_secs_f64();
     trust_and_accumulate(scratch, model, trust, call.atoms.nlocal, call.atoms.tag, single_rank, &call.step, out, &mut stats);
     scratch.applied_for = Some((call.list.build, call.atoms.nlocal, call.atoms.x.len()));
@@ -293,11 +298,11 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
 /// Phase 2: the network. A per-contact model runs on its batch; a message-passing one on the
 /// contact graph (nodes are particles; on one rank a ghost is the owned atom with its ID),
 /// restricted to the receptive field of the eligible contacts.
-fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall) {
+fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall, exchange: Option<&dyn NodeExchange>) {
     if model.meta.arch.message_passing == 0 {
         scratch.batch.run(model, !scratch.serial);
     } else {
-        scratch.graph.run(model, call.atoms.x.len(), call.atoms.radius, !scratch.serial);
+        scratch.graph.run(model, call.atoms.x.len(), call.atoms.radius, !scratch.serial, exchange);
     }
 }
 

@@ -14,6 +14,7 @@ use crate::contact::registry;
 use crate::contact::spec::ContactSpec;
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
+use crate::model::network::NodeExchange;
 use crate::model::Model;
 use std::path::Path;
 
@@ -351,6 +352,12 @@ impl PairStyle {
         }
     }
 
+    /// The widest per-atom exchange a message-passing model's pass needs on several ranks
+    /// (latent width + 1: a node's message sum and its count), 0 otherwise.
+    pub fn comm_width(&self) -> usize {
+        self.learned.as_ref().map_or(0, |l| if l.model.meta.arch.message_passing > 0 { l.model.meta.arch.latent + 1 } else { 0 })
+    }
+
     /// Message-passing steps M of the loaded model (None without a model).
     pub fn model_message_passing(&self) -> Option<usize> {
         self.learned.as_ref().map(|l| l.model.meta.arch.message_passing)
@@ -469,7 +476,7 @@ impl PairStyle {
     ///
     /// # Safety
     /// As [`super::compute_analytic`].
-    pub unsafe fn compute(&mut self, call: &ForceCall, nprocs: i32, out: &mut StepOutputs) -> Result<ComputeReport> {
+    pub unsafe fn compute(&mut self, call: &ForceCall, nprocs: i32, out: &mut StepOutputs, exchange: Option<&(dyn NodeExchange + Sync)>) -> Result<ComputeReport> {
         let table = initialized_table(&self.table, self.initialized, "gnn_compute")?;
         if let Some((id, what, v)) = first_non_finite(&call.atoms) {
             return Err(GnnError::State(format!(
@@ -487,7 +494,8 @@ impl PairStyle {
                 let pool = l.pool.as_ref().and_then(|(_, p)| p.as_ref());
                 scratch.serial = pool.is_some_and(|p| p.current_num_threads() == 1);
                 let serial = scratch.serial;
-                let mut run = || compute_learned(table, history, model, &trust, nprocs <= 1, scratch, call, out);
+                let exchange = exchange.map(|x| x as &dyn NodeExchange);
+                let mut run = || compute_learned(table, history, model, &trust, nprocs <= 1, scratch, call, out, exchange);
                 match pool {
                     Some(_) if serial => run(),
                     // the calling thread waits inside install, so LAMMPS's arrays stay valid
