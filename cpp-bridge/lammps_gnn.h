@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 9
+#define GNN_API_VERSION 10
 
 /*
  Status of a call: success.
@@ -78,6 +78,12 @@ typedef struct GnnAtoms {
    Rigid-body mass per atom (0 if not in a body), or null without a rigid fix.
    */
   const double *mass_rigid;
+  /*
+   Temperature per atom [temperature] (LAMMPS's `atom->temperature`, of `fix property/atom
+   temperature`), required when [`gnn_conducts_heat`](crate::ffi::gnn_conducts_heat) is 1;
+   may be null otherwise (it is then not read).
+   */
+  const double *temperature;
 } GnnAtoms;
 
 /*
@@ -121,13 +127,16 @@ typedef struct GnnStep {
 
 /*
  Output arrays, accumulated into: `f`, `torque` (`nall` x 3), `virial` (6), `vatom`
- (`nall` x 6, may be null unless `vflag_atom`).
+ (`nall` x 6, may be null unless `vflag_atom`), `heatflow` (`nall` [power]: LAMMPS's
+ `atom->heatflow`, of `fix property/atom heatflow`; required when `gnn_conducts_heat` is 1,
+ may be null otherwise).
  */
 typedef struct GnnOutputs {
   double *f;
   double *torque;
   double *virial;
   double *vatom;
+  double *heatflow;
 } GnnOutputs;
 
 /*
@@ -241,6 +250,16 @@ int gnn_init_sub_style(struct gnn_handle *h);
  `h` must be a live handle.
  */
 int gnn_history_len(const struct gnn_handle *h);
+
+/*
+ 1 when some type pair's model conducts heat (a `heat radius` or `heat area` sub-model): the
+ per-atom `temperature` ([`GnnAtoms`]) and `heatflow` ([`GnnOutputs`]) must then be passed to
+ every force call; 0 otherwise or for a null handle. Valid after [`gnn_init`].
+
+ # Safety
+ `h` must be a live handle or null.
+ */
+int gnn_conducts_heat(const struct gnn_handle *h);
 
 /*
  1 when the global virial is LAMMPS's sum of F . r over owned and ghost atoms rather than

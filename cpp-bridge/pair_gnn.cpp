@@ -36,6 +36,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   handle = nullptr;
   cutoff_global = -1.0;
   history_len = 0;
+  heat = false;
   history_bytes = 0.0;
   list_generation = 0;
   onerad_dynamic = onerad_frozen = maxrad_dynamic = maxrad_frozen = nullptr;
@@ -205,6 +206,19 @@ void PairGNN::init_style()
   const bool sub_style = force->pair != this;
   check(sub_style ? gnn_init_sub_style(handle) : gnn_init(handle), "init");
   history_len = gnn_history_len(handle);
+
+  // a heat model (heat radius, heat area) reads the per-atom temperature and accumulates into
+  // the per-atom heatflow, which fix property/atom temperature heatflow provides, as pair
+  // granular requires them (a model with only heat none needs neither)
+  heat = gnn_conducts_heat(handle) != 0;
+  if (heat) {
+    if (!atom->temperature_flag)
+      error->all(FLERR, "Pair gnn: heat conduction requires the per-atom temperature property: "
+                        "add 'fix ID all property/atom temperature heatflow' (and fix heat/flow)");
+    if (!atom->heatflow_flag)
+      error->all(FLERR, "Pair gnn: heat conduction requires the per-atom heatflow property: "
+                        "add 'fix ID all property/atom temperature heatflow' (and fix heat/flow)");
+  }
   // the global virial as gran/hooke computes it, from F . r, when every type pair is
   // classic/hooke (as a sub-style, pair hybrid decides)
   no_virial_fdotr_compute = (!sub_style && gnn_virial_fdotr(handle)) ? 0 : 1;
@@ -389,6 +403,7 @@ void PairGNN::fill_inputs(GnnAtoms &atoms, GnnNeighList &nl)
   atoms.mask = atom->mask;
   atoms.freeze_groupbit = freeze_group_bit;
   atoms.mass_rigid = fix_rigid ? mass_rigid : nullptr;
+  atoms.temperature = heat ? atom->temperature : nullptr;
 
   nl.inum = list->inum;
   nl.ilist = list->ilist;
@@ -456,6 +471,7 @@ void PairGNN::compute(int eflag, int vflag)
   out.torque = have ? atom->torque[0] : nullptr;
   out.virial = virial;
   out.vatom = (vflag_atom && vatom) ? vatom[0] : nullptr;
+  out.heatflow = heat ? atom->heatflow : nullptr;
 
   GnnStats stats;
   int rc = gnn_compute(handle, &atoms, &nl, &step, &out, &stats);

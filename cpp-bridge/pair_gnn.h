@@ -35,6 +35,7 @@ class PairGNN : public Pair {
   std::string model_file;    // "none": analytic models only
   double cutoff_global;      // -1: from particle radii
   int history_len;           // history values per contact (0: none stored)
+  bool heat;                 // some type pair conducts heat: pass temperature and heatflow
   double history_bytes;
   long long list_generation;
   bool learned;              // a model file is loaded

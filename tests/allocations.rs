@@ -118,11 +118,11 @@ impl Lattice {
         let (mut f, mut torque, mut virial) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6]);
         let (mut counts, mut contacts, mut fallback) = (vec![], 0, 0);
         for call in 0..calls {
-            let atoms = AtomArrays { nlocal: na, x: &self.x, v: &self.v, omega: &self.omega, radius: &self.radius, rmass: &self.rmass, type_: &self.type_, tag: &self.tag, mask: &self.mask, freeze_groupbit: 0, mass_rigid: None };
+            let atoms = AtomArrays { nlocal: na, x: &self.x, v: &self.v, omega: &self.omega, radius: &self.radius, rmass: &self.rmass, type_: &self.type_, tag: &self.tag, mask: &self.mask, freeze_groupbit: 0, mass_rigid: None, temperature: None };
             let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
             let step = StepSettings { dt: 1e-7, history_update: call > 0, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
             let fc = ForceCall { atoms, list, step };
-            let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
+            let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None, heatflow: None };
             let read = || match counted {
                 Counted::Caller => THREAD_ALLOCATIONS.with(|c| c.get()),
                 Counted::All => ALLOCATIONS.load(Ordering::Relaxed),

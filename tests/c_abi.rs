@@ -93,6 +93,7 @@ fn compute_on_two_touching_spheres() {
             mask: mask.as_ptr(),
             freeze_groupbit: 0,
             mass_rigid: null(),
+            temperature: null(),
         };
         let ilist = [0, 1];
         let numneigh = [1, 0];
@@ -104,7 +105,7 @@ fn compute_on_two_touching_spheres() {
         let mut f = [0.0; 6];
         let mut t = [0.0; 6];
         let mut virial = [0.0; 6];
-        let mut out = GnnOutputs { f: f.as_mut_ptr(), torque: t.as_mut_ptr(), virial: virial.as_mut_ptr(), vatom: null_mut() };
+        let mut out = GnnOutputs { f: f.as_mut_ptr(), torque: t.as_mut_ptr(), virial: virial.as_mut_ptr(), vatom: null_mut(), heatflow: null_mut() };
         let mut stats = GnnStats::default();
         assert_eq!(gnn_compute(h, &atoms, &list, &step, &mut out, &mut stats), 0, "{}", last_error(h));
         assert_eq!(stats.contacts, 1);

@@ -393,7 +393,7 @@ fn force_loop_on_pair(xj: Vec3, vi: Vec3, wi: Vec3, hist: Vec3) -> ForceLoopResu
     let (radius, rmass, type_, tag, mask) = ([0.5e-3, 0.7e-3], [1.3e-6, 3.6e-6], [1, 1], [1, 2], [0, 0]);
     let atoms = AtomArrays {
         nlocal: 2, x: &x, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask,
-        freeze_groupbit: 0, mass_rigid: None,
+        freeze_groupbit: 0, mass_rigid: None, temperature: None,
     };
     let (ilist, numneigh, neigh_of_0, neigh_of_1) = ([0], [1, 0], [1], Vec::<i32>::new());
     let firstneigh = [neigh_of_0.as_ptr(), neigh_of_1.as_ptr()];
@@ -405,7 +405,7 @@ fn force_loop_on_pair(xj: Vec3, vi: Vec3, wi: Vec3, hist: Vec3) -> ForceLoopResu
     history.row_mut(0).copy_from_slice(&hist);
     let step = StepSettings { dt: 1e-7, history_update: true, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
     let (mut f, mut torque, mut virial) = ([[0.0; 3]; 2], [[0.0; 3]; 2], [0.0; 6]);
-    let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
+    let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None, heatflow: None };
     // SAFETY: firstneigh points to numneigh valid indices below the two atoms.
     let call = ForceCall { atoms, list, step };
     let stats = unsafe { compute_analytic(&table, &mut history, &call, &mut out) };

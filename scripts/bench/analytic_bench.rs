@@ -34,11 +34,11 @@ fn main() {
     let mut times = Vec::new();
     let mut contacts = 0;
     for call in 0..400 {
-        let atoms = AtomArrays { nlocal: na, x: &x, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None };
+        let atoms = AtomArrays { nlocal: na, x: &x, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None, temperature: None };
         let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
         let step = StepSettings { dt: 1e-7, history_update: call > 0, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
         let fc = ForceCall { atoms, list, step };
-        let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None };
+        let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None, heatflow: None };
         let t = std::time::Instant::now();
         let r = unsafe { style.compute(&fc, 1, &mut out) }.unwrap();
         times.push(t.elapsed().as_secs_f64());

@@ -68,6 +68,7 @@ pub fn mix_specs(itype: usize, jtype: usize, a: &ContactSpec, b: &ContactSpec) -
         tangential: mix_slot(Slot::Tangential, &a.tangential, &b.tangential),
         rolling: mix_slot(Slot::Rolling, &a.rolling, &b.rolling),
         twisting: mix_slot(Slot::Twisting, &a.twisting, &b.twisting),
+        heat: mix_slot(Slot::Heat, &a.heat, &b.heat),
         limit_damping: a.limit_damping || b.limit_damping,
         // pair granular's mixing leaves it off, even when both types have it (the wheel's
         // GranularModel::mix_coeffs)

@@ -1,6 +1,6 @@
 //! Analytic granular contact models, faithful to LAMMPS `pair granular` (22 Jul 2025).
 //!
-//! A contact model is a set of slots (normal, damping, tangential, rolling, twisting), each
+//! A contact model is a set of slots (normal, damping, tangential, rolling, twisting, heat), each
 //! filled by a named sub-model with LAMMPS's keywords. [`evaluate`] computes one contact.
 //! A model may instead be one of the classic laws of LAMMPS's `gran/*` pair styles
 //! ([`classic`]), which [`evaluate_pair`] computes in their own arithmetic.
@@ -8,6 +8,7 @@
 pub mod classic;
 pub mod damping;
 pub mod geometry;
+pub mod heat;
 pub mod mixing;
 pub mod model;
 pub mod normal;

@@ -3,6 +3,7 @@
 
 use super::classic::ClassicLaw;
 use super::damping::DampingModel;
+use super::heat::HeatModel;
 use super::geometry::{contact_geometry, contact_geometry_step, ContactGeometry, GeometryNeeds, PairState, Separation};
 use super::normal::NormalModel;
 use super::registry::{lookup, Resolve, SubModelInfo};
@@ -20,6 +21,9 @@ pub struct ContactModel {
     pub tangential: TangentialModel,
     pub rolling: RollingModel,
     pub twisting: TwistingModel,
+    /// Heat conduction (no force: a heat flow, which the force loops accumulate when some type
+    /// pair conducts).
+    pub heat: HeatModel,
     pub limit_damping: bool,
     /// `synchronized_verlet`: the history models project their history a second time, onto the
     /// full-step normal.
@@ -36,19 +40,20 @@ pub struct ContactModel {
 }
 
 /// The history of one contact: each slot's values in slot order (normal, damping, tangential,
-/// rolling, twisting), as LAMMPS lays them out (`history_index` of each sub-model).
+/// rolling, twisting, heat; heat keeps none), as LAMMPS lays them out (`history_index` of each
+/// sub-model).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct HistoryLayout {
     /// First value of each slot, in [`Slot::ALL`] order.
-    pub at: [usize; 5],
+    pub at: [usize; 6],
     /// Values per contact.
     pub len: usize,
 }
 
 impl HistoryLayout {
     /// Each slot right after the previous one, with `lens[k]` values for slot `k`.
-    pub fn packed(lens: [usize; 5]) -> HistoryLayout {
-        let mut at = [0; 5];
+    pub fn packed(lens: [usize; 6]) -> HistoryLayout {
+        let mut at = [0; 6];
         let mut len = 0;
         for (a, n) in at.iter_mut().zip(lens) {
             *a = len;
@@ -93,7 +98,9 @@ impl ContactModel {
         let rolling = match r.resolve { Resolve::Rolling(build) => build(&spec.rolling.coeffs), _ => mismatch() };
         let w = row(spec, Slot::Twisting)?;
         let twisting = match w.resolve { Resolve::Twisting(build) => build(&spec.twisting.coeffs, &tangential), _ => mismatch() };
-        let rows = [n, d, t, r, w];
+        let h = row(spec, Slot::Heat)?;
+        let heat = match h.resolve { Resolve::Heat(build) => build(&spec.heat.coeffs), _ => mismatch() };
+        let rows = [n, d, t, r, w, h];
         // a model in contact beyond touching keeps its flag as its normal slot's history
         debug_assert_eq!(normal.beyond_contact(), n.history_len == 1);
         let geometry = GeometryNeeds {
@@ -108,6 +115,7 @@ impl ContactModel {
             tangential,
             rolling,
             twisting,
+            heat,
             limit_damping: spec.limit_damping,
             synchronized_verlet: spec.synchronized_verlet,
             geometry,

@@ -1,5 +1,5 @@
 //! Parsing and validation of `pair_coeff I J <normal> ... [damping ...] [tangential ...]
-//! [rolling ...] [twisting ...] [limit_damping] [synchronized_verlet] [cutoff X]`, the syntax of LAMMPS
+//! [rolling ...] [twisting ...] [heat ...] [limit_damping] [synchronized_verlet] [cutoff X]`, the syntax of LAMMPS
 //! `pair granular`. The sub-models, their coefficients and their range checks are the rows of
 //! [`super::registry::SUB_MODELS`]; each coefficient is checked where it is read.
 //!
@@ -78,6 +78,7 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
     let mut tangential = None;
     let mut rolling = None;
     let mut twisting = None;
+    let mut heat = None;
     let mut limit_damping = false;
     let mut synchronized_verlet = false;
     let mut cutoff = None;
@@ -89,6 +90,7 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
             "tangential" => &mut tangential,
             "rolling" => &mut rolling,
             "twisting" => &mut twisting,
+            "heat" => &mut heat,
             "limit_damping" => {
                 limit_damping = true;
                 continue;
@@ -107,10 +109,9 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
                 iarg += 1;
                 continue;
             }
-            "heat" => return coeff_err("heat models are not supported by pair gnn"),
             other => {
                 return coeff_err(format!(
-                    "unknown keyword '{other}' (valid: damping, tangential, rolling, twisting, limit_damping, synchronized_verlet, cutoff)"
+                    "unknown keyword '{other}' (valid: damping, tangential, rolling, twisting, heat, limit_damping, synchronized_verlet, cutoff)"
                 ))
             }
         };
@@ -118,7 +119,8 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
             "damping" => Slot::Damping,
             "tangential" => Slot::Tangential,
             "rolling" => Slot::Rolling,
-            _ => Slot::Twisting,
+            "twisting" => Slot::Twisting,
+            _ => Slot::Heat,
         };
         *target = Some(parse_sub_model(slot, args, &mut iarg)?);
     }
@@ -132,6 +134,7 @@ pub fn parse_pair_coeff(args: &[&str]) -> Result<ContactSpec> {
         tangential,
         rolling: rolling.unwrap_or_else(none_spec),
         twisting: twisting.unwrap_or_else(none_spec),
+        heat: heat.unwrap_or_else(none_spec),
         limit_damping,
         synchronized_verlet,
         cutoff,
@@ -160,6 +163,7 @@ fn parse_classic_line(kind: ClassicKind, args: &[&str]) -> Result<ContactSpec> {
         tangential,
         rolling: none_spec(),
         twisting: none_spec(),
+        heat: none_spec(),
         limit_damping: c.limit_damping,
         synchronized_verlet: false,
         cutoff: None,

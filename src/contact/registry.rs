@@ -9,6 +9,7 @@
 
 use super::damping::{self, DampingModel};
 use super::geometry::GeometryNeeds;
+use super::heat::{self, HeatModel};
 use super::normal::{self, NormalModel};
 use super::rolling::{self, RollingModel};
 use super::spec::{Coeff, ContactSpec, Slot};
@@ -47,6 +48,8 @@ pub enum Resolve {
     /// From the twisting coefficients and the resolved tangential model (whose stiffness,
     /// damping ratio and friction coefficient marshall takes).
     Twisting(fn(&[Coeff], &TangentialModel) -> TwistingModel),
+    /// From the heat coefficients.
+    Heat(fn(&[Coeff]) -> HeatModel),
 }
 
 /// What one sub-model declares.
@@ -80,6 +83,7 @@ impl SubModelInfo {
             Resolve::Tangential(_) => Slot::Tangential,
             Resolve::Rolling(_) => Slot::Rolling,
             Resolve::Twisting(_) => Slot::Twisting,
+            Resolve::Heat(_) => Slot::Heat,
         }
     }
 }
@@ -155,6 +159,13 @@ pub const SUB_MODELS: &[SubModelInfo] = &[
         validate: no_checks, resolve: Resolve::Twisting(twisting::resolve_marshall) },
     SubModelInfo { keyword: "sds", coeffs: &["k_twist", "gamma_twist", "mu_twist"], null_allowed: None, history_len: 1, needs: ROTATION,
         mix: Mix::Geometric, validate: rolling::validate_nonnegative, resolve: Resolve::Twisting(twisting::resolve_sds) },
+    SubModelInfo { keyword: "none", coeffs: &[], null_allowed: None, history_len: 0, needs: PLAIN, mix: Mix::Geometric,
+        validate: no_checks, resolve: Resolve::Heat(|_| HeatModel::None) },
+    // the heat models read the contact radius (LAMMPS's contact_radius_flag)
+    SubModelInfo { keyword: "radius", coeffs: &["conductivity"], null_allowed: None, history_len: 0, needs: RADIUS, mix: Mix::Geometric,
+        validate: rolling::validate_nonnegative, resolve: Resolve::Heat(heat::resolve_radius) },
+    SubModelInfo { keyword: "area", coeffs: &["heat transfer coefficient"], null_allowed: None, history_len: 0, needs: RADIUS, mix: Mix::Geometric,
+        validate: rolling::validate_nonnegative, resolve: Resolve::Heat(heat::resolve_area) },
 ];
 
 /// Sub-models that LAMMPS has but pair gnn does not implement yet (refused with a clear
@@ -165,6 +176,7 @@ pub const UNSUPPORTED: &[(Slot, &[&str])] = &[
     (Slot::Tangential, &["linear_history_static", "mindlin_static", "none"]),
     (Slot::Rolling, &[]),
     (Slot::Twisting, &[]),
+    (Slot::Heat, &[]),
 ];
 
 /// The sub-models of `slot`, in table order.
@@ -257,6 +269,7 @@ mod tests {
             "tangential linear_history 1e3 0.5 0.5".into(),
             "rolling none".into(),
             "twisting none".into(),
+            "heat none".into(),
         ];
         parts[Slot::ALL.iter().position(|&s| s == row.slot()).unwrap()] = sub_model_args(row, null, false);
         parts.join(" ")
@@ -285,6 +298,7 @@ mod tests {
                     Slot::Tangential => m.tangential.name(),
                     Slot::Rolling => m.rolling.name(),
                     Slot::Twisting => m.twisting.name(),
+                    Slot::Heat => m.heat.name(),
                 };
                 assert_eq!(name, row.keyword, "the resolved enum's name is the row's keyword");
                 if row.slot() == Slot::Normal {

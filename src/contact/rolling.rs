@@ -100,8 +100,9 @@ fn sds_rolling_force(k: f64, gamma: f64, mu: f64, g: &ContactGeometry, fncrit: f
     fr
 }
 
-/// Checks every coefficient of the rolling or twisting sub-model `row` (stiffness, damping,
-/// friction coefficient) >= 0, as `GranSubModRollingSDS` and `GranSubModTwistingSDS` do.
+/// Checks every coefficient of the rolling, twisting or heat sub-model `row` (stiffness, damping,
+/// friction coefficient; conductivity, heat transfer coefficient) >= 0, as
+/// `GranSubModRollingSDS`, `GranSubModTwistingSDS` and `GranSubModHeat{Radius,Area}` do.
 pub(super) fn validate_nonnegative(row: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
     let s = spec.slot(row.slot());
     for (coeff, what) in s.coeffs.iter().zip(row.coeffs) {

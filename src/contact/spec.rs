@@ -29,10 +29,12 @@ pub enum Slot {
     Tangential,
     Rolling,
     Twisting,
+    /// Heat conduction (LAMMPS's `heat` keyword): no force, a heat flow between the particles.
+    Heat,
 }
 
 impl Slot {
-    pub const ALL: [Slot; 5] = [Slot::Normal, Slot::Damping, Slot::Tangential, Slot::Rolling, Slot::Twisting];
+    pub const ALL: [Slot; 6] = [Slot::Normal, Slot::Damping, Slot::Tangential, Slot::Rolling, Slot::Twisting, Slot::Heat];
 
     pub fn keyword(self) -> &'static str {
         match self {
@@ -41,6 +43,7 @@ impl Slot {
             Slot::Tangential => "tangential",
             Slot::Rolling => "rolling",
             Slot::Twisting => "twisting",
+            Slot::Heat => "heat",
         }
     }
 }
@@ -60,6 +63,8 @@ pub struct ContactSpec {
     pub tangential: SubModelSpec,
     pub rolling: SubModelSpec,
     pub twisting: SubModelSpec,
+    /// Heat conduction between the particles (`none`, `radius`, `area`).
+    pub heat: SubModelSpec,
     /// `limit_damping`: clamp the total normal force at zero (no attraction from damping).
     pub limit_damping: bool,
     /// `synchronized_verlet`: the normal of the half step (Vyas et al. 2025, Comput. Phys.
@@ -82,6 +87,7 @@ impl ContactSpec {
             Slot::Tangential => &self.tangential,
             Slot::Rolling => &self.rolling,
             Slot::Twisting => &self.twisting,
+            Slot::Heat => &self.heat,
         }
     }
 
@@ -93,6 +99,10 @@ impl ContactSpec {
         let mut out = Vec::new();
         for slot in Slot::ALL {
             let s = self.slot(slot);
+            // heat is optional and new: a model without it reads as it did before
+            if slot == Slot::Heat && s.name == "none" {
+                continue;
+            }
             if slot != Slot::Normal {
                 out.push(slot.keyword().to_string());
             }

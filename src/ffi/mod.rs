@@ -21,7 +21,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 9;
+pub const GNN_API_VERSION: c_int = 10;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -206,6 +206,17 @@ pub unsafe extern "C" fn gnn_init_sub_style(h: *mut GnnHandle) -> c_int {
 #[no_mangle]
 pub unsafe extern "C" fn gnn_history_len(h: *const GnnHandle) -> c_int {
     h.as_ref().map(|s| s.style.history_len() as c_int).unwrap_or(-1)
+}
+
+/// 1 when some type pair's model conducts heat (a `heat radius` or `heat area` sub-model): the
+/// per-atom `temperature` ([`GnnAtoms`]) and `heatflow` ([`GnnOutputs`]) must then be passed to
+/// every force call; 0 otherwise or for a null handle. Valid after [`gnn_init`].
+///
+/// # Safety
+/// `h` must be a live handle or null.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_conducts_heat(h: *const GnnHandle) -> c_int {
+    catch_unwind(AssertUnwindSafe(|| h.as_ref().map_or(0, |s| s.style.conducts_heat() as c_int))).unwrap_or(0)
 }
 
 /// 1 when the global virial is LAMMPS's sum of F . r over owned and ghost atoms rather than
@@ -440,6 +451,7 @@ unsafe fn borrow_inputs<'a>(s: &PairStyle, a: &'a GnnAtoms, l: &'a GnnNeighList)
         mask: slice(a.mask, nall, "mask")?,
         freeze_groupbit: a.freeze_groupbit,
         mass_rigid: if a.mass_rigid.is_null() { None } else { Some(slice(a.mass_rigid, nall, "mass_rigid")?) },
+        temperature: if a.temperature.is_null() { None } else { Some(slice(a.temperature, nall, "temperature")?) },
     };
     let nl = NeighborList {
         ilist,
@@ -532,6 +544,7 @@ pub unsafe extern "C" fn gnn_compute(
             torque: slice_mut(o.torque as *mut Vec3, nall, "torque")?,
             virial,
             vatom: if settings.vflag_atom { Some(slice_mut(o.vatom as *mut [f64; 6], nall, "vatom")?) } else { None },
+            heatflow: if o.heatflow.is_null() { None } else { Some(slice_mut(o.heatflow, nall, "heatflow")?) },
         };
         let call = ForceCall { atoms: atoms_arr, list: nl, step: settings };
         let r = s.compute(&call, st.nprocs, &mut outputs)?;

@@ -22,6 +22,10 @@ pub struct GnnAtoms {
     pub freeze_groupbit: c_int,
     /// Rigid-body mass per atom (0 if not in a body), or null without a rigid fix.
     pub mass_rigid: *const f64,
+    /// Temperature per atom [temperature] (LAMMPS's `atom->temperature`, of `fix property/atom
+    /// temperature`), required when [`gnn_conducts_heat`](crate::ffi::gnn_conducts_heat) is 1;
+    /// may be null otherwise (it is then not read).
+    pub temperature: *const f64,
 }
 
 /// A half neighbour list (LAMMPS `NeighList`).
@@ -52,13 +56,16 @@ pub struct GnnStep {
 }
 
 /// Output arrays, accumulated into: `f`, `torque` (`nall` x 3), `virial` (6), `vatom`
-/// (`nall` x 6, may be null unless `vflag_atom`).
+/// (`nall` x 6, may be null unless `vflag_atom`), `heatflow` (`nall` [power]: LAMMPS's
+/// `atom->heatflow`, of `fix property/atom heatflow`; required when `gnn_conducts_heat` is 1,
+/// may be null otherwise).
 #[repr(C)]
 pub struct GnnOutputs {
     pub f: *mut f64,
     pub torque: *mut f64,
     pub virial: *mut f64,
     pub vatom: *mut f64,
+    pub heatflow: *mut f64,
 }
 
 /// Counts of one force call.

@@ -76,3 +76,17 @@ fn tally_virial(i: usize, j: usize, nlocal: usize, step: &StepSettings, f: Vec3,
         }
     }
 }
+
+/// Adds the heat flow `dq` [power] of contact (i, j) into i to i's heatflow and subtracts it from
+/// j's (j only with newton or when j is owned), as `PairGranular::compute` does: without the
+/// special-bond weight, which pair granular does not apply to heat.
+///
+/// # Safety
+/// `i` and `j` must be below the length of `heatflow`.
+#[inline(always)]
+pub(crate) unsafe fn accumulate_heat(i: usize, j: usize, nlocal: usize, dq: f64, newton_pair: bool, heatflow: &mut [f64]) {
+    *heatflow.get_unchecked_mut(i) += dq;
+    if newton_pair || j < nlocal {
+        *heatflow.get_unchecked_mut(j) -= dq;
+    }
+}

@@ -24,6 +24,9 @@ pub struct AtomArrays<'a> {
     pub freeze_groupbit: i32,
     /// Rigid-body masses (0 for atoms not in a body), `nall`, if a rigid fix exists.
     pub mass_rigid: Option<&'a [f64]>,
+    /// Temperature [temperature], `nall` (ghosts hold their owners' values, which `fix
+    /// heat/flow` communicates), when some type pair's model conducts heat.
+    pub temperature: Option<&'a [f64]>,
 }
 
 /// The half neighbour list of the pair style.
@@ -91,6 +94,10 @@ pub struct StepOutputs<'a> {
     pub virial: &'a mut [f64; 6],
     /// Per-atom virial, `nall` rows of 6, when `vflag_atom`.
     pub vatom: Option<&'a mut [[f64; 6]]>,
+    /// Heat flow into each atom [power], `nall`, when some type pair's model conducts heat
+    /// (LAMMPS's `heatflow`, which `fix heat/flow` zeroes before the force call and sums over
+    /// ghosts after it).
+    pub heatflow: Option<&'a mut [f64]>,
 }
 
 /// Panics (caught at the C ABI) unless every per-atom input and output array has `nall` rows;
@@ -101,7 +108,8 @@ pub(crate) fn assert_equal_lengths(atoms: &AtomArrays, out: &StepOutputs) {
         atoms.v.len() == nall && atoms.omega.len() == nall && atoms.radius.len() == nall && atoms.rmass.len() == nall
             && atoms.type_.len() == nall && atoms.mask.len() == nall && atoms.tag.len() == nall
             && out.f.len() == nall && out.torque.len() == nall && atoms.mass_rigid.map_or(true, |m| m.len() == nall)
-            && out.vatom.as_deref().map_or(true, |v| v.len() == nall),
+            && out.vatom.as_deref().map_or(true, |v| v.len() == nall)
+            && atoms.temperature.map_or(true, |t| t.len() == nall) && out.heatflow.as_deref().map_or(true, |h| h.len() == nall),
         "per-atom arrays of unequal length"
     );
 }
@@ -190,7 +198,7 @@ mod tests {
         let mut w = vec![[0.0; 3]; 3];
         let (radius, rmass, type_, tag, mask) = (vec![0.5; 3], vec![1.0; 3], vec![1; 3], vec![10, 20, 30], vec![0; 3]);
         let check = |v: &[Vec3], w: &[Vec3], nlocal| {
-            let atoms = AtomArrays { nlocal, x: &x, v, omega: w, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None };
+            let atoms = AtomArrays { nlocal, x: &x, v, omega: w, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None, temperature: None };
             first_non_finite(&atoms)
         };
         assert_eq!(check(&v, &w, 3), None);

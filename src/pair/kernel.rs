@@ -11,8 +11,12 @@
 //! branches (touching or not), so that the CPU overlaps the chains of square roots and
 //! divisions of several contacts instead of waiting for each in turn (and losing the work in
 //! flight at every mispredicted branch).
+//!
+//! When some type pair conducts heat (`heat radius` or `heat area`), the loop is compiled a
+//! second time with the heat flow of every contact added to LAMMPS's `heatflow`; a scene without
+//! heat runs the loop without any heat work.
 
-use super::accumulate::accumulate;
+use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{assert_equal_lengths, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{clear_history, counted, listed_pair, StepStats};
 use super::table::TypePairTable;
@@ -36,13 +40,14 @@ struct Found<'m> {
 }
 
 /// The stages of `found[..n]`: geometry, normal forces, then tangential forces and
-/// accumulation.
+/// accumulation (and with `HEAT` the heat flows, from the temperatures `temperature`).
 ///
 /// # Safety
-/// The first `n` entries of `found` must have been written; as [`compute_analytic`].
+/// The first `n` entries of `found` must have been written; as [`compute_analytic`]; with
+/// `HEAT`, `temperature` and `out.heatflow` hold `nall` values.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<ContactGeometry>; BLOCK], normal: &mut [NormalPart; BLOCK], n: usize, values: &mut [f64], atoms: &AtomArrays, step: &StepSettings, out: &mut StepOutputs) {
+unsafe fn flush<const HEAT: bool>(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<ContactGeometry>; BLOCK], normal: &mut [NormalPart; BLOCK], n: usize, values: &mut [f64], atoms: &AtomArrays, temperature: &[f64], step: &StepSettings, out: &mut StepOutputs) {
     // SAFETY (all three loops): the first n entries of `found` were written by the walk, those
     // of `geom` by the first loop.
     for (f, g) in found[..n].iter().zip(&mut geom[..n]) {
@@ -65,18 +70,40 @@ unsafe fn flush(found: &[MaybeUninit<Found>; BLOCK], geom: &mut [MaybeUninit<Con
             None => {
                 let forces = tangential_part(f.model, g, nf, hist, step.history_update, step.dt);
                 accumulate(f.i, f.j, atoms.nlocal, f.factor_lj, &forces, &g.dx, step, out);
+                if HEAT {
+                    let dq = f.model.heat.flow(g.contact_radius, *temperature.get_unchecked(f.i), *temperature.get_unchecked(f.j));
+                    if let Some(heatflow) = out.heatflow.as_deref_mut() {
+                        accumulate_heat(f.i, f.j, atoms.nlocal, dq, step.newton_pair, heatflow);
+                    }
+                }
             }
         }
     }
 }
 
-/// Computes all contacts with the analytic models of their type pairs.
+/// Computes all contacts with the analytic models of their type pairs (and their heat flows when
+/// some type pair conducts heat: the atoms must then carry the temperature and the outputs the
+/// heatflow).
 ///
 /// # Safety
 /// `list.firstneigh[i]` must point to `list.numneigh[i]` valid neighbour indices below the
 /// length of the atom arrays, for every `i` in `list.ilist`.
 pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    if table.conducts_heat() {
+        assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
+        compute_blocks::<true>(table, history, call, out)
+    } else {
+        compute_blocks::<false>(table, history, call, out)
+    }
+}
+
+/// [`compute_analytic`] with (`HEAT`) or without heat flows.
+///
+/// # Safety
+/// As [`compute_analytic`].
+unsafe fn compute_blocks<const HEAT: bool>(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let ForceCall { atoms, list, step } = call;
+    let temperature = if HEAT { atoms.temperature.unwrap_or(&[]) } else { &[] };
     let hlen = history.len_per_contact();
     history.sync(list.build, &list.shape(), atoms.tag);
     let nall = atoms.x.len();
@@ -112,12 +139,12 @@ pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHisto
             found[n].write(Found { i, j, factor_lj, model, sep, hist });
             n += 1;
             if n == BLOCK {
-                flush(&found, &mut geom, &mut normal, n, values, atoms, step, out);
+                flush::<HEAT>(&found, &mut geom, &mut normal, n, values, atoms, temperature, step, out);
                 n = 0;
             }
         }
     }
-    flush(&found, &mut geom, &mut normal, n, values, atoms, step, out);
+    flush::<HEAT>(&found, &mut geom, &mut normal, n, values, atoms, temperature, step, out);
     stats
 }
 
@@ -185,13 +212,13 @@ mod tests {
                 let mut xs = x.clone();
                 let (mut contacts, mut pairs) = (0, 0);
                 for call in 0..6 {
-                    let atoms = AtomArrays { nlocal: na, x: &xs, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 4, mass_rigid: None };
+                    let atoms = AtomArrays { nlocal: na, x: &xs, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 4, mass_rigid: None, temperature: None };
                     let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
                     let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
                     let fc = ForceCall { atoms, list, step };
                     let run = |f: unsafe fn(&TypePairTable, &mut ContactHistory, &ForceCall, &mut StepOutputs) -> StepStats, h: &mut ContactHistory| {
                         let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
-                        let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va) };
+                        let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
                         // SAFETY: firstneigh points to numneigh valid indices below na.
                         let s = unsafe { f(&table, h, &fc, &mut out) };
                         (s, fo, t, vir, va)

@@ -19,11 +19,15 @@
 //! All three count as fallback in `compute pair gnn` (contacts that did not take the network's
 //! own prediction).
 //!
+//! Heat conduction (a `heat` sub-model) is the fallback law's for every contact, learned or not:
+//! the network predicts no heat flow, and the analytic one depends on the geometry and the
+//! temperatures alone (not on the forces), so it is the same whichever force the contact takes.
+//!
 //! The graph: nodes are particles; on one MPI rank a ghost atom is mapped to the owned atom with
 //! its ID (periodic images are the same particle), so the node features and messages are those
 //! of the periodic contact network; on several ranks a ghost is its own node.
 
-use super::accumulate::accumulate;
+use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{for_each_contact, ListSlot, StepStats};
 use super::ranges::TypePairMask;
@@ -191,6 +195,8 @@ struct Contact {
     /// The analytic rolling pseudo-force and twisting torque, when the pair's model has those
     /// sub-models: added to the learned force too (the network predicts neither).
     resistance: (Option<Vec3>, Option<f64>),
+    /// The analytic heat flow into i [power] (0 unless some type pair conducts heat).
+    heat: f64,
     /// The frame in which the network's outputs become a force.
     frame: EdgeFrame,
     /// Row in the per-contact batch (M = 0), or 0 (M > 0); [`NOT_ELIGIBLE`] when the contact
@@ -225,6 +231,9 @@ pub unsafe fn compute_learned(
     call: &ForceCall,
     out: &mut StepOutputs,
 ) -> LearnedStats {
+    if table.conducts_heat() {
+        assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
+    }
     let walk = analytic_pass(table, history, model, trust, single_rank, scratch, call, out);
     let mut stats = LearnedStats { walk, ..Default::default() };
     let t0 = Instant::now();
@@ -259,6 +268,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
     // newton off lists a contact across a periodic boundary twice (once from each owner): on one
     // rank it sends its messages once
     let once = !call.step.newton_pair && single_rank;
+    let temperature = if table.conducts_heat() { atoms.temperature } else { None };
     for_each_contact(table, history, call, out, |c, hist, slot, _| {
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
@@ -286,7 +296,8 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
             graph.push(raw, node_of[c.i], node_of[c.j], sends, eligible);
         }
         let resistance = c.forces.resistance(c.model);
-        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), resistance, frame, row, slot, clamped });
+        let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
+        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped });
     })
 }
 
@@ -381,6 +392,9 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
     }
     for (c, (f, own)) in contacts.iter().zip(finals.iter()) {
         accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.g.dx, step, out);
+        if let Some(heatflow) = out.heatflow.as_deref_mut() {
+            accumulate_heat(c.i, c.j, nlocal, c.heat, step.newton_pair, heatflow);
+        }
         applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.g.dx, rinv: c.g.rinv, learned: *own });
     }
     if dev_n > 0 {

@@ -180,6 +180,12 @@ impl PairStyle {
             && table.dense().iter().flatten().all(|m| m.classic.is_some_and(|c| c.kind == ClassicKind::Hooke))
     }
 
+    /// Whether some type pair's model conducts heat (needs the per-atom temperature and
+    /// heatflow). False before [`PairStyle::init`].
+    pub fn conducts_heat(&self) -> bool {
+        initialized_table(&self.table, self.initialized, "conducts_heat").is_ok_and(|t| t.conducts_heat())
+    }
+
     /// Contacts that hold non-zero history (a scan of the storage: on request, not per step).
     pub fn history_contacts(&self) -> usize {
         self.history.active_contacts()
@@ -387,6 +393,13 @@ impl PairStyle {
             return Err(GnnError::State(format!(
                 "atom ID {id} has a non-finite {what} ({}, {}, {}): the run has become unstable (a time step too large for the stiffness?) or the input holds NaN",
                 v[0], v[1], v[2]
+            )));
+        }
+        if table.conducts_heat() && (call.atoms.temperature.is_none() || out.heatflow.is_none()) {
+            let (i, j) = table.first_conducting_pair().unwrap_or((0, 0));
+            return Err(GnnError::State(format!(
+                "the heat model of types {i} {j} needs the per-atom {} (fix property/atom temperature heatflow, with fix heat/flow)",
+                if call.atoms.temperature.is_none() { "temperature" } else { "heatflow" }
             )));
         }
         let history = &mut self.history;

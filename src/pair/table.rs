@@ -17,12 +17,14 @@ pub struct TypePairTable {
     models: Vec<Option<ContactModel>>,
     /// Resolved specs (explicit or mixed), symmetric.
     resolved: Vec<Option<ContactSpec>>,
+    /// Some type pair's model conducts heat (set by [`TypePairTable::init`]).
+    conducts_heat: bool,
 }
 
 impl TypePairTable {
     pub fn new(ntypes: usize) -> Self {
         let n = (ntypes + 1) * (ntypes + 1);
-        TypePairTable { ntypes, explicit: vec![None; n], models: vec![None; n], resolved: vec![None; n] }
+        TypePairTable { ntypes, explicit: vec![None; n], models: vec![None; n], resolved: vec![None; n], conducts_heat: false }
     }
 
     pub fn ntypes(&self) -> usize {
@@ -92,14 +94,28 @@ impl TypePairTable {
             }
         }
         self.align_history();
+        self.conducts_heat = self.models.iter().flatten().any(|m| m.heat.conducts());
         Ok(())
+    }
+
+    /// Whether some type pair's model conducts heat (a `heat radius` or `heat area` sub-model):
+    /// the force loops then need the per-atom temperature and heatflow, and accumulate the heat
+    /// flows; otherwise they do no heat work at all. Valid after [`TypePairTable::init`].
+    #[inline(always)]
+    pub fn conducts_heat(&self) -> bool {
+        self.conducts_heat
+    }
+
+    /// The first type pair (i <= j) whose model conducts heat, for messages.
+    pub fn first_conducting_pair(&self) -> Option<(usize, usize)> {
+        (1..=self.ntypes).flat_map(|i| (i..=self.ntypes).map(move |j| (i, j))).find(|&(i, j)| self.model(i, j).is_some_and(|m| m.heat.conducts()))
     }
 
     /// Gives every model the same history layout, each slot as long as its longest among the
     /// type pairs (as `PairGranular::init_style` lays the history out), so that a history value
     /// means the same for every type pair (its sign at a transfer depends on it).
     fn align_history(&mut self) {
-        let mut lens = [0usize; 5];
+        let mut lens = [0usize; Slot::ALL.len()];
         for m in self.models.iter().flatten() {
             let l = m.history_layout();
             for (k, n) in lens.iter_mut().enumerate() {
