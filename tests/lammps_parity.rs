@@ -8,6 +8,9 @@
 //! mindlin_rescale, mindlin/force and mindlin_rescale/force, with spinning spheres, and the
 //! cohesive models dmt and jkr, which also run a pull-apart of isolated pairs
 //! (lammps-inputs/parity/in.jkr_pullapart), in which JKR contacts last beyond touching.
+//! Heat conduction (`heat area`, `heat radius`) runs its own compression
+//! (lammps-inputs/parity/in.heat): temperatures, heat flows, forces and torques are the same to
+//! the last digit of %.17g.
 
 mod common;
 use common::*;
@@ -443,4 +446,100 @@ fn jkr_pullapart_beyond_contact() {
 #[test]
 fn jkr_pullapart_beyond_contact_newton_off() {
     pullapart("jkr_pullapart_newton_off", &[("newton", "off")]);
+}
+
+/// The heat deck: hertz/material + mindlin with `heat area` (heat transfer coefficients 1e4 and
+/// 2e4 W/(m^2 K): the mixed pair 1 2 takes sqrt(2) 1e4).
+const HEAT_AREA: (&str, &str) = (
+    "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5 heat area 1e4",
+    "hertz/material 2e7 0.6 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4 heat area 2e4",
+);
+/// `heat radius` (conductivities 1 and 2 W/(m K)).
+const HEAT_RADIUS: (&str, &str) = (
+    "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5 heat radius 1.0",
+    "hertz/material 2e7 0.6 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4 heat radius 2.0",
+);
+/// hooke, whose force does not read the contact radius: the heat model alone asks for it.
+const HEAT_RADIUS_HOOKE: (&str, &str) = (
+    "hooke 300 1e4 damping mass_velocity tangential linear_history 85 0.5 0.5 heat radius 1.0",
+    "hooke 400 1.2e4 damping mass_velocity tangential linear_history 110 0.5 0.4 heat radius 2.0",
+);
+/// jkr, whose contact radius is its own (not sqrt(delta R_eff)) and whose contacts last beyond
+/// touching.
+const HEAT_AREA_JKR: (&str, &str) = (
+    "jkr 1e7 0.5 0.3 2.0 tangential mindlin NULL 1.0 0.5 heat area 1e4",
+    "jkr 2e7 0.6 0.25 1.0 tangential mindlin NULL 1.0 0.4 heat area 2e4",
+);
+
+/// Runs lammps-inputs/parity/in.heat with pair granular and pair gnn none and requires every
+/// dumped value (positions, forces, torques, temperature, heatflow: 5 frames over 1000 steps) and
+/// every thermo value (pressure, the sum of the temperatures) to be the same, printed at %.17g;
+/// the temperatures must have changed (heat flowed) and both types (and so the mixed pair) be
+/// present.
+fn compare_heat(name: &str, coeffs: (&str, &str), extra: &[(&str, &str)]) {
+    let deck = root().join("lammps-inputs/parity/in.heat");
+    let mut runs = Vec::new();
+    for style in ["granular", "gnn none"] {
+        let dir = scratch(&format!("{name}-{}", style.replace(' ', "_")));
+        let mut vars = vec![("style", style), ("c11", coeffs.0), ("c22", coeffs.1), ("out", "run")];
+        vars.extend_from_slice(extra);
+        let run = run_lammps(&dir, &deck, &vars);
+        assert!(run.ok, "{name} {style} failed: {:?}\n{}", error_line(&run.output), run.output);
+        runs.push((read_dump(&dir.join("run.dump")), run));
+    }
+    let ((a, ra), (b, rb)) = (&runs[0], &runs[1]);
+    assert!(rb.output.contains("pair gnn, perpetual"), "the gnn run used pair gnn");
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    assert_eq!(a.len(), 5, "frames");
+    let (first, last) = (&a[&0], &a[a.keys().last().unwrap()]);
+    assert_eq!(first.cols, b[&0].cols);
+    let types = first.col("type");
+    assert!(types.contains(&1.0) && types.contains(&2.0), "both types");
+    let (t0, t1) = (first.col("c_heat[1]"), last.col("c_heat[1]"));
+    let dt_max = t0.iter().zip(&t1).fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+    let flowing = last.col("c_heat[2]").iter().filter(|q| **q != 0.0).count();
+    assert!(dt_max > 1.0 && flowing > t0.len() / 2, "{name}: the temperatures changed by at most {dt_max} K, {flowing} atoms with a heat flow");
+    for (step, fa) in a {
+        let fb = &b[step];
+        for (k, col) in fa.cols.iter().enumerate() {
+            let diff = fa.rows.iter().zip(&fb.rows).map(|(p, q)| (p[k] - q[k]).abs()).fold(0.0f64, f64::max);
+            let differing = fa.rows.iter().zip(&fb.rows).filter(|(p, q)| p[k].to_bits() != q[k].to_bits()).count();
+            assert!(differing == 0, "{name} step {step}: {col} differs for {differing} atoms (by up to {diff:e})");
+        }
+    }
+    let (ha, ta) = thermo(&ra.output);
+    let (hb, tb) = thermo(&rb.output);
+    assert_eq!((ha, ta.len()), (hb, tb.len()));
+    assert_eq!(ta, tb, "{name}: thermo (sum of temperatures, pressure)");
+    eprintln!("{name}: temperatures, heat flows, forces and torques identical (0 difference) over {} frames; temperatures changed by up to {dt_max:.3} K", a.len());
+}
+
+#[test]
+fn heat_area_3d() {
+    compare_heat("heat_area_3d", HEAT_AREA, &[]);
+}
+
+#[test]
+fn heat_area_3d_newton_off() {
+    compare_heat("heat_area_3d_newton_off", HEAT_AREA, &[("newton", "off")]);
+}
+
+#[test]
+fn heat_radius_3d() {
+    compare_heat("heat_radius_3d", HEAT_RADIUS, &[]);
+}
+
+#[test]
+fn heat_radius_3d_newton_off() {
+    compare_heat("heat_radius_3d_newton_off", HEAT_RADIUS, &[("newton", "off")]);
+}
+
+#[test]
+fn heat_radius_hooke_3d() {
+    compare_heat("heat_radius_hooke_3d", HEAT_RADIUS_HOOKE, &[]);
+}
+
+#[test]
+fn heat_area_jkr_3d_newton_off() {
+    compare_heat("heat_area_jkr_3d_newton_off", HEAT_AREA_JKR, &[("newton", "off")]);
 }
