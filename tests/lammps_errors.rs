@@ -130,7 +130,7 @@ fn unknown_keyword() {
     let r = run("keyword", Deck { coeff: c, ..Default::default() });
     assert_error(
         &r,
-        "ERROR: Pair gnn pair_coeff: unknown keyword 'stickiness' (valid: damping, tangential, rolling, twisting, limit_damping, synchronized_verlet, cutoff)",
+        "ERROR: Pair gnn pair_coeff: unknown keyword 'stickiness' (valid: damping, tangential, rolling, twisting, heat, limit_damping, synchronized_verlet, cutoff)",
     );
 }
 
@@ -170,6 +170,58 @@ fn rolling_and_twisting_coefficients_are_counted_and_checked() {
         &r,
         "ERROR: Pair gnn init: granular models of types 1 and 2 differ in the rolling slot (sds vs none) and cannot be mixed: set pair_coeff 1 2 explicitly",
     );
+}
+
+#[test]
+fn heat_models_count_and_check_their_coefficients() {
+    let cases = [
+        ("heat radius", "radius heat model needs 1 coefficients (conductivity), got 0"),
+        ("heat area", "area heat model needs 1 coefficients (heat transfer coefficient), got 0"),
+        ("heat radius -2", "radius heat model: conductivity = -2 must be >= 0"),
+        ("heat area -1e4", "area heat model: heat transfer coefficient = -10000 must be >= 0"),
+        ("heat area x", "area: heat transfer coefficient = 'x' is not a number"),
+        ("heat conduction 1", "unknown heat model 'conduction' (valid: none, radius, area)"),
+        ("heat", "missing heat model name after 'heat' (valid: none, radius, area)"),
+    ];
+    for (k, (extra, message)) in cases.iter().enumerate() {
+        let c = format!("{GOOD} {extra}");
+        let r = run(&format!("heat_coeff_{k}"), Deck { coeff: &c, coeff2: &c, ..Default::default() });
+        assert_error(&r, &format!("ERROR: Pair gnn pair_coeff: {message}"));
+    }
+    // the heat slot must name the same model on both types for the pair 1 2 to be mixed
+    let c = format!("{GOOD} heat area 1e4");
+    let r = run("heat_mixing", Deck { coeff: &c, ..Default::default() });
+    assert_error(
+        &r,
+        "ERROR: Pair gnn init: granular models of types 1 and 2 differ in the heat slot (area vs none) and cannot be mixed: set pair_coeff 1 2 explicitly",
+    );
+}
+
+/// The template deck with heat models on both types, `props` (a fix property/atom line or
+/// nothing) and fix heat/flow.
+fn heat_deck(heat: &str, props: &str) -> String {
+    let c = format!("{GOOD} {heat}");
+    deck_text(&Deck { coeff: &c, coeff2: &c, ..Default::default() })
+        .replace("timestep 1e-6", &format!("{props}\nfix conduct all heat/flow constant 1.0\ntimestep 1e-6"))
+}
+
+#[test]
+fn heat_needs_the_per_atom_temperature_and_heatflow() {
+    let need = |what: &str| {
+        format!("ERROR: Pair gnn: heat conduction requires the per-atom {what} property: add 'fix ID all property/atom temperature heatflow' (and fix heat/flow)")
+    };
+    for heat in ["heat radius 1.0", "heat area 1e4"] {
+        let r = run_deck_text(&scratch("heat_no_props"), &heat_deck(heat, ""), &[]);
+        assert_error(&r, &need("temperature"));
+        let r = run_deck_text(&scratch("heat_no_heatflow"), &heat_deck(heat, "fix props all property/atom temperature"), &[]);
+        assert_error(&r, &need("heatflow"));
+        let r = run_deck_text(&scratch("heat_props"), &heat_deck(heat, "fix props all property/atom temperature heatflow"), &[]);
+        assert!(r.ok, "{heat} with the per-atom properties runs:\n{}", r.output);
+    }
+    // heat none conducts nothing and needs neither (pair granular asks for them all the same)
+    let text = deck_text(&Deck { coeff: &format!("{GOOD} heat none"), coeff2: &format!("{GOOD} heat none"), ..Default::default() });
+    let r = run_deck_text(&scratch("heat_none"), &text, &[]);
+    assert!(r.ok, "heat none without the per-atom properties runs:\n{}", r.output);
 }
 
 #[test]
