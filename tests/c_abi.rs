@@ -127,3 +127,47 @@ fn compute_on_two_touching_spheres() {
         gnn_free(h);
     }
 }
+
+#[test]
+fn heat_flows_through_two_touching_spheres_and_needs_the_arrays() {
+    let h = gnn_new();
+    unsafe {
+        assert_eq!(gnn_set_ntypes(h, 1), 0);
+        assert_eq!(coeff(h, "hooke 1000 0 damping velocity tangential linear_nohistory 0 0.5"), 0);
+        assert_eq!(gnn_init(h), 0);
+        assert_eq!(gnn_conducts_heat(h), 0, "no heat model");
+        assert_eq!(coeff(h, "hooke 1000 0 damping velocity tangential linear_nohistory 0 0.5 heat radius 2.0"), 0);
+        assert_eq!(gnn_conducts_heat(h), 0, "not before init");
+        assert_eq!(gnn_init(h), 0);
+        assert_eq!(gnn_conducts_heat(h), 1);
+        assert_eq!(gnn_conducts_heat(null()), 0);
+        // overlap 0.1, R_eff 0.5: a = sqrt(delta R_eff); i at 300, j at 350
+        let x = [0.0, 0.0, 0.0, 1.9, 0.0, 0.0];
+        let zero = [0.0; 6];
+        let (radius, rmass, types, tags, mask) = ([1.0, 1.0], [1.0, 1.0], [1, 1], [1, 2], [1, 1]);
+        let temperature = [300.0, 350.0];
+        let atoms = GnnAtoms {
+            nlocal: 2, nall: 2, x: x.as_ptr(), v: zero.as_ptr(), omega: zero.as_ptr(), radius: radius.as_ptr(), rmass: rmass.as_ptr(),
+            type_: types.as_ptr(), tag: tags.as_ptr(), mask: mask.as_ptr(), freeze_groupbit: 0, mass_rigid: null(), temperature: temperature.as_ptr(),
+        };
+        let (ilist, numneigh, row0, row1) = ([0, 1], [1, 0], [1i32], [0i32; 0]);
+        let first = [row0.as_ptr(), row1.as_ptr()];
+        let list = GnnNeighList { inum: 2, ilist: ilist.as_ptr(), numneigh: numneigh.as_ptr(), firstneigh: first.as_ptr(), build: 1 };
+        let step = GnnStep { dt: 1e-3, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 0, vflag_atom: 0, nprocs: 1 };
+        let (mut f, mut t, mut virial, mut q) = ([0.0; 6], [0.0; 6], [0.0; 6], [1.0, 2.0]);
+        let mut out = GnnOutputs { f: f.as_mut_ptr(), torque: t.as_mut_ptr(), virial: virial.as_mut_ptr(), vatom: null_mut(), heatflow: q.as_mut_ptr() };
+        assert_eq!(gnn_compute(h, &atoms, &list, &step, &mut out, null_mut()), 0, "{}", last_error(h));
+        // Q = 2 k a (T_j - T_i) into i, accumulated into what was there; its negative into j
+        let a = ((2.0f64 - 1.9) * 0.5).sqrt();
+        let dq = 2.0 * 2.0 * a * (350.0 - 300.0);
+        assert_eq!(q, [1.0 + dq, 2.0 - dq]);
+        // without the temperature or the heatflow the call is refused, naming what is missing
+        let no_t = GnnAtoms { temperature: null(), ..atoms };
+        assert_ne!(gnn_compute(h, &no_t, &list, &step, &mut out, null_mut()), 0);
+        assert!(last_error(h).contains("the heat model of types 1 1 needs the per-atom temperature"), "{}", last_error(h));
+        let mut no_q = GnnOutputs { heatflow: null_mut(), ..out };
+        assert_ne!(gnn_compute(h, &atoms, &list, &step, &mut no_q, null_mut()), 0);
+        assert!(last_error(h).contains("needs the per-atom heatflow"), "{}", last_error(h));
+        gnn_free(h);
+    }
+}
