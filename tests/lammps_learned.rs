@@ -5,7 +5,8 @@
 //! is conserved to round-off; newton on and off agree; a scene far outside the envelope falls
 //! back completely and then equals pair granular exactly; a 3D model refuses a 2D run and other
 //! units; the model's analytic model is the default fallback; contacts below the model's accuracy
-//! floor fall back; the fallback law's rolling and twisting torques are added to learned contacts.
+//! floor fall back; the fallback law's rolling and twisting torques are added to learned contacts,
+//! and so is its heat flow (heat area, heat radius).
 #![cfg(feature = "train")]
 
 mod common;
@@ -384,4 +385,61 @@ fn learned_contacts_take_the_rolling_and_twisting_torques_of_the_fallback_law() 
     let worst = analytic.iter().flatten().zip(learned.iter().flatten()).map(|(a, l)| (a - l).abs()).fold(0.0f64, f64::max);
     eprintln!("rolling + twisting torque of the learned run against pair granular's: max difference {:e} of {scale:e}", worst);
     assert!(worst <= 1e-9 * scale, "the learned run's rolling and twisting torques differ from the fallback law's by {worst:e} (of {scale:e})");
+}
+
+/// The packing with a temperature per atom (300-400 K) and fix heat/flow, one force call
+/// (`run 0`); the temperature and heatflow dumped.
+const HEATED: &str = "
+units si
+dimension 3
+boundary p p p
+atom_style sphere
+atom_modify map array
+comm_modify vel yes
+read_data packing.data
+fix props all property/atom temperature heatflow
+variable T atom 300+100*random(0,1,7)
+set group all temperature v_T
+pair_style ${pstyle}
+pair_coeff * * ${coeff}
+timestep 3e-6
+neighbor 0.4e-3 bin
+fix 1 all nve/sphere
+fix 2 all heat/flow constant 1.0
+if \"${gnn} == 1\" then \"compute pg all pair gnn\" \"thermo_style custom step c_pg[1] c_pg[2]\"
+compute heat all property/atom temperature heatflow
+run 0
+write_dump all custom ${out}.dump id c_heat[1] c_heat[2] fx modify sort id format float %.17g
+";
+
+#[test]
+fn learned_contacts_take_the_heat_flow_of_the_fallback_law() {
+    // the network predicts no heat flow: every contact, learned or not, takes the analytic law's,
+    // which depends on the geometry and the temperatures alone, so that the heat flows of the
+    // first force call are pair granular's to the last bit while the forces are the network's
+    let dir = scratch("learned_heat");
+    packing(&dir);
+    let m = model_without_floor();
+    let law = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    for heat in ["heat area 1e4", "heat radius 2.0"] {
+        let coeff = format!("{law} {heat}");
+        let mut frames = vec![];
+        for (style, gnn) in [("granular", "0"), (&format!("gnn {m}")[..], "1")] {
+            let out = if gnn == "1" { "gnn" } else { "granular" };
+            let r = run_deck_text(&dir, HEATED, &[("pstyle", style), ("coeff", &coeff), ("gnn", gnn), ("out", out)]);
+            assert!(r.ok, "{style} {heat}: {:?}\n{}", error_line(&r.output), r.output);
+            if gnn == "1" {
+                let (_, rows) = thermo(&r.output);
+                let (contacts, fallback) = (rows[0][1], rows[0][2]);
+                assert!(contacts > 100.0 && fallback < 0.5 * contacts, "{heat}: {fallback} of {contacts} contacts fell back: the test needs learned ones");
+            }
+            frames.push(read_dump(&dir.join(format!("{out}.dump"))).into_values().next().unwrap());
+        }
+        let (g, l) = (&frames[0], &frames[1]);
+        let (qg, ql) = (g.col("c_heat[2]"), l.col("c_heat[2]"));
+        assert!(qg.iter().filter(|q| **q != 0.0).count() > qg.len() / 2, "{heat}: heat flows");
+        assert_eq!(qg, ql, "{heat}: the learned run's heat flows are the fallback law's");
+        assert_ne!(g.col("fx"), l.col("fx"), "{heat}: the forces are the network's");
+        eprintln!("{heat}: heat flows of the learned run identical to pair granular's over {} atoms", qg.len());
+    }
 }
