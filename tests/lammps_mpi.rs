@@ -40,3 +40,36 @@ fn two_ranks_history_model_is_refused() {
         r.output
     );
 }
+
+#[test]
+fn two_ranks_heat_conduction_matches_pair_granular() {
+    // the ghosts' temperatures come from fix heat/flow's forward communication, their heat flows
+    // (newton on) go back to the owners by its reverse communication
+    let c11 = "hooke 300 1e4 damping mass_velocity tangential linear_nohistory 0.5 0.5 heat radius 1.0";
+    let c22 = "hooke 400 1.2e4 damping mass_velocity tangential linear_nohistory 0.5 0.4 heat area 2e4";
+    let c22_radius = "hooke 400 1.2e4 damping mass_velocity tangential linear_nohistory 0.5 0.4 heat radius 2.0";
+    for (newton, c22) in [("on", c22_radius), ("off", c22_radius), ("on", c22)] {
+        let mut frames = Vec::new();
+        for style in ["granular", "gnn none"] {
+            let dir = scratch(&format!("mpi2_heat_{newton}_{}", style.replace(' ', "_")));
+            let vars = [("style", style), ("c11", c11), ("c22", c22), ("newton", newton), ("nsteps", "500"), ("out", "run")];
+            let r = run_lammps_ranks(2, &dir, &root().join("lammps-inputs/parity/in.heat"), &vars);
+            if c22 != c22_radius {
+                // heat radius and heat area cannot be mixed for the pair 1 2, in either style
+                assert!(!r.ok && error_line(&r.output).is_some(), "{style}: mixing radius with area is refused\n{}", r.output);
+                continue;
+            }
+            assert!(r.ok, "{style}: {:?}\n{}", error_line(&r.output), r.output);
+            assert!(r.output.contains("on 2 procs"), "ran on two ranks");
+            frames.push(read_dump(&dir.join("run.dump")));
+        }
+        if frames.is_empty() {
+            continue;
+        }
+        for step in [0, 250, 500] {
+            for c in ["x", "y", "z", "fx", "fy", "fz", "c_heat[1]", "c_heat[2]"] {
+                assert_eq!(frames[0][&step].col(c), frames[1][&step].col(c), "newton {newton} step {step} column {c}");
+            }
+        }
+    }
+}
