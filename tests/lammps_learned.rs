@@ -432,6 +432,8 @@ fn learned_contacts_take_the_heat_flow_of_the_fallback_law() {
                 let (_, rows) = thermo(&r.output);
                 let (contacts, fallback) = (rows[0][1], rows[0][2]);
                 assert!(contacts > 100.0 && fallback < 0.5 * contacts, "{heat}: {fallback} of {contacts} contacts fell back: the test needs learned ones");
+                // a heat model the training did not have is no mismatch of the learned forces
+                assert!(!r.output.contains("the fallback differs from the model"), "{heat}: no fallback-mismatch warning for heat\n{}", r.output);
             }
             frames.push(read_dump(&dir.join(format!("{out}.dump"))).into_values().next().unwrap());
         }

@@ -160,9 +160,10 @@ impl TypePairTable {
         &self.models
     }
 
-    /// The type pairs whose resolved sub-models (by slot keyword) differ from `training`'s, the
-    /// analytic model a learned model's data came from, as one sentence per differing pair
-    /// (empty: none differ). Valid after [`TypePairTable::init`].
+    /// The type pairs whose resolved sub-models (by slot keyword; the heat slot aside, which is
+    /// no force) differ from `training`'s, the analytic model a learned model's data came from,
+    /// as one sentence per differing pair (empty: none differ). Valid after
+    /// [`TypePairTable::init`].
     pub fn sub_models_differing_from(&self, training: &ContactSpec) -> Vec<String> {
         let mut out = Vec::new();
         for i in 1..=self.ntypes {
@@ -173,9 +174,10 @@ impl TypePairTable {
                     out.push(format!("types {i} {j}: the classic law {} (of {})", c.kind.keyword(), c.kind.lammps_style()));
                     continue;
                 }
+                // heat is no force: every contact takes the fallback's heat flow, learned or not
                 let diff: Vec<String> = Slot::ALL
                     .iter()
-                    .filter(|&&slot| spec.slot(slot).name != training.slot(slot).name)
+                    .filter(|&&slot| slot != Slot::Heat && spec.slot(slot).name != training.slot(slot).name)
                     .map(|&slot| format!("{} {} (trained on {})", slot.keyword(), spec.slot(slot).name, training.slot(slot).name))
                     .collect();
                 if !diff.is_empty() {
