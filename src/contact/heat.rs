@@ -10,8 +10,9 @@
 //! - `radius k_s`: Q = 2 k_s a (T_j - T_i), k_s the conductivity [power/(length temperature)]
 //!   (conduction through a circular contact spot of radius a);
 //! - `area h_s`: Q = h_s pi a^2 (T_j - T_i), h_s the heat transfer coefficient
-//!   [power/(area temperature)] through the contact area pi a^2;
-//! both as the LAMMPS documentation of `pair_style granular` (section "heat") states them.
+//!   [power/(area temperature)] through the contact area pi a^2.
+//!
+//! Both are as the LAMMPS documentation of `pair_style granular` (section "heat") states them.
 //!
 //! The products are taken in LAMMPS's order, so that the flows agree to the last bit.
 
