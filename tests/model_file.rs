@@ -389,7 +389,7 @@ fn the_graph_batch_gives_the_forces_of_the_receptive_field_prediction() {
                     let sends = g.agg.as_ref().is_none_or(|a| a[k]);
                     assert_eq!(b.push(g.edge_x.row(k).as_slice().unwrap(), g.edge_i[k], g.edge_j[k], sends, needed[k]), k);
                 }
-                b.run(&model, g.n_nodes, &vec![5e-4; g.n_nodes], parallel);
+                b.run(&model, g.n_nodes, &vec![5e-4; g.n_nodes], parallel, None);
                 for k in 0..ne {
                     let got = b.force(&model, k, &g.frames[k]);
                     match (got, want[k]) {

@@ -40,7 +40,7 @@ fn main() {
         let fc = ForceCall { atoms, list, step };
         let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None, heatflow: None };
         let t = std::time::Instant::now();
-        let r = unsafe { style.compute(&fc, 1, &mut out) }.unwrap();
+        let r = unsafe { style.compute(&fc, 1, &mut out, None) }.unwrap();
         times.push(t.elapsed().as_secs_f64());
         contacts = r.stats.walk.contacts;
     }
