@@ -543,3 +543,49 @@ fn heat_radius_hooke_3d() {
 fn heat_area_jkr_3d_newton_off() {
     compare_heat("heat_area_jkr_3d_newton_off", HEAT_AREA_JKR, &[("newton", "off")]);
 }
+
+/// Two materials poured from 3-23 mm into a box onto a `fix wall/gran` floor
+/// (lammps-inputs/parity/in.pour_two_materials, 200 spheres, 20000 steps): pair gnn none equals
+/// pair granular in every dumped value and thermo row for the cohesive sub-models with rolling and
+/// twisting resistance, and for a cohesive mixture with an explicit cross pair.
+#[test]
+fn pour_into_a_box_new_sub_models() {
+    let deck = root().join("lammps-inputs/parity/in.pour_two_materials");
+    let cases: [(&str, &str, &str, &str); 3] = [
+        (
+            "jkr_roll_marshall",
+            "jkr 1e7 0.5 0.3 2.0 tangential mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.3 twisting marshall",
+            "jkr 2e7 0.6 0.25 1.0 tangential mindlin NULL 1.0 0.4 rolling sds 2e3 50 0.3 twisting marshall",
+            "",
+        ),
+        (
+            "dmt_rescale_force_twist_sds",
+            "dmt 1e7 0.5 0.3 2.0 tangential mindlin_rescale/force NULL 1.0 0.5 twisting sds 1e-5 1e-10 1e-5",
+            "dmt 2e7 0.6 0.25 1.0 tangential mindlin_rescale/force NULL 1.0 0.4 twisting sds 1e-5 1e-10 1e-5",
+            "",
+        ),
+        (
+            "jkr_dmt_mixture",
+            "jkr 1e7 0.5 0.3 2.0 tangential mindlin NULL 1.0 0.5",
+            "dmt 2e7 0.6 0.25 1.0 tangential mindlin NULL 1.0 0.4",
+            "dmt 1.5e7 0.55 0.28 1.4 tangential mindlin NULL 1.0 0.45",
+        ),
+    ];
+    for (name, c11, c22, c12) in cases {
+        let mut runs = Vec::new();
+        for style in ["granular", "gnn none"] {
+            let dir = scratch(&format!("pour_box_{name}_{}", style.replace(' ', "_")));
+            let mix = if c12.is_empty() { "0" } else { "1" };
+            let r = run_lammps(&dir, &deck, &[("style", style), ("c11", c11), ("c22", c22), ("mix12", mix), ("c12", c12), ("out", "run")]);
+            assert!(r.ok, "{name} {style}: {:?}\n{}", error_line(&r.output), r.output);
+            runs.push((read_dump(&dir.join("run.dump")), thermo(&r.output).1));
+        }
+        let (a, b) = (&runs[0].0[&20000], &runs[1].0[&20000]);
+        assert_eq!(a.rows.len(), 200, "{name}: all spheres poured");
+        assert_eq!(a.cols, b.cols);
+        for (c, col) in a.cols.iter().enumerate() {
+            assert!(a.rows.iter().zip(&b.rows).all(|(x, y)| x[c] == y[c]), "{name}: column {col} differs");
+        }
+        assert_eq!(runs[0].1, runs[1].1, "{name}: thermo rows");
+    }
+}

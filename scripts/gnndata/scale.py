@@ -4,11 +4,13 @@ learned model, on the dense compression (lammps-inputs/parity/in.dense_compressi
 4 ncell^3 spheres of 0.9-1.1 mm, about half of the neighbour pairs overlapping, compressed along z).
 
     scripts/scale [--ncell 6 14 29 40] [--model lammps-inputs/models/m0.gnn] [--repeats 3]
-                  [--strong-ncell 29] [--out build/scale]
+                  [--strong-ncell 29] [--steps N] [--out build/scale]
 
 Each size runs the styles interleaved, `repeats` times, one thread per rank; figures are medians.
 The pair time per atom-step is LAMMPS's Pair row of the timing breakdown over steps x atoms; the
-step count falls with the size (5 x 10^6 atom-steps, 20 to 2000 steps). Peak memory is the
+step count falls with the size (5 x 10^6 atom-steps, 20 to 2000 steps), or is `--steps` for
+all: a learned model's cost follows the share of contacts its envelope admits, which grows as the
+packing is compressed, so sizes are compared at the same state with `--steps`. Peak memory is the
 process's maximum resident set (wait4), and per particle the growth between the two largest sizes
 divided by the growth in particles (the fixed cost of the process cancels). Strong scaling: the
 loop time per step on 1 and 2 ranks at one size, efficiency T1 / (2 T2). The machine's cores
@@ -75,10 +77,11 @@ def main() -> None:
     ap.add_argument("--model", type=Path, default=ROOT / "lammps-inputs/models/m0.gnn")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--strong-ncell", type=int, default=29)
+    ap.add_argument("--steps", type=int, default=0, help="the same step count for every size (0: 5 x 10^6 atom-steps, 20 to 2000)")
     ap.add_argument("--out", type=Path, default=ROOT / "build/scale")
     a = ap.parse_args()
-    if a.repeats < 1 or any(n < 2 for n in a.ncell) or a.strong_ncell < 2:
-        ap.error("--repeats must be >= 1 and every ncell >= 2")
+    if a.repeats < 1 or any(n < 2 for n in a.ncell) or a.strong_ncell < 2 or a.steps < 0:
+        ap.error("--repeats must be >= 1, every ncell >= 2 and --steps >= 0")
     if not a.model.exists():
         ap.error(f"--model {a.model}: no such file")
     out = a.out.resolve()
@@ -87,7 +90,7 @@ def main() -> None:
 
     def measure(ncell: int, ranks: int) -> dict:
         n = 4 * ncell**3
-        steps = int(min(2000, max(20, 5e6 / n)))
+        steps = a.steps if a.steps > 0 else int(min(2000, max(20, 5e6 / n)))
         res: dict[str, list[dict]] = {name: [] for name, _, _ in sty}
         for r in range(a.repeats):
             for name, v, env in sty:
