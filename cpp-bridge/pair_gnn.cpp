@@ -672,7 +672,8 @@ void PairGNN::compute(int eflag, int vflag)
   step.vflag_global = vflag_global;
   step.vflag_atom = vflag_atom;
   step.nprocs = comm->nprocs;
-  const bool exchange = comm->nprocs > 1 && gnn_comm_width(handle) > 0;
+  // init_style sized the pass's reverse communication (0: no message-passing model on several ranks)
+  const bool exchange = comm_reverse > 0;
   step.comm_ctx = exchange ? this : nullptr;
   step.comm_forward = exchange ? &gnn_plugin_comm_forward : nullptr;
   step.comm_reverse = exchange ? &gnn_plugin_comm_reverse : nullptr;

@@ -242,16 +242,19 @@ pub unsafe extern "C" fn gnn_history_contacts(h: *const GnnHandle) -> i64 {
     h.as_ref().map_or(-1, |s| s.style.history_contacts() as i64)
 }
 
-/// The neighbour list's shape alone (no atom arrays), checked as [`borrow_inputs`] checks it.
+/// The neighbour list of `nall` atoms, its entries checked ([`borrow_inputs`] borrows it so).
 unsafe fn borrow_list<'a>(l: &'a GnnNeighList, nall: usize) -> Result<NeighborList<'a>> {
     if l.inum < 0 {
         return abi(format!("inconsistent list size inum {}", l.inum));
     }
     let ilist = slice(l.ilist, l.inum as usize, "ilist")?;
-    if ilist.iter().any(|&i| i < 0 || i as usize >= nall) {
-        return abi(format!("ilist refers to an atom outside the {nall} atoms"));
+    if ilist.iter().any(|&i| i < 0) {
+        return abi("ilist holds a negative atom index");
     }
     let nrows = ilist.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
+    if nrows > nall {
+        return abi("ilist refers to atoms beyond nall");
+    }
     Ok(NeighborList {
         ilist,
         numneigh: slice(l.numneigh, nrows, "numneigh")?,
@@ -573,14 +576,7 @@ unsafe fn borrow_inputs<'a>(s: &PairStyle, a: &'a GnnAtoms, l: &'a GnnNeighList)
         return abi(format!("inconsistent sizes nlocal {} nall {} inum {}", a.nlocal, a.nall, l.inum));
     }
     let nall = a.nall as usize;
-    let ilist = slice(l.ilist, l.inum as usize, "ilist")?;
-    if ilist.iter().any(|&i| i < 0) {
-        return abi("ilist holds a negative atom index");
-    }
-    let nrows = ilist.iter().map(|&i| i as usize + 1).max().unwrap_or(0);
-    if nrows > nall {
-        return abi("ilist refers to atoms beyond nall");
-    }
+    let nl = borrow_list(l, nall)?;
     let type_ = slice(a.type_, nall, "type")?;
     s.check_types(type_)?;
     let atoms_arr = AtomArrays {
@@ -596,12 +592,6 @@ unsafe fn borrow_inputs<'a>(s: &PairStyle, a: &'a GnnAtoms, l: &'a GnnNeighList)
         freeze_groupbit: a.freeze_groupbit,
         mass_rigid: if a.mass_rigid.is_null() { None } else { Some(slice(a.mass_rigid, nall, "mass_rigid")?) },
         temperature: if a.temperature.is_null() { None } else { Some(slice(a.temperature, nall, "temperature")?) },
-    };
-    let nl = NeighborList {
-        ilist,
-        numneigh: slice(l.numneigh, nrows, "numneigh")?,
-        firstneigh: slice(l.firstneigh, nrows, "firstneigh")?,
-        build: l.build,
     };
     Ok((atoms_arr, nl))
 }

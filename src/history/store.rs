@@ -82,11 +82,11 @@ impl ContactHistory {
         if self.len == 0 {
             return;
         }
-        let inum = list.ilist.len();
-        let total: usize = list.ilist.iter().map(|&i| list.numneigh[i as usize] as usize).sum();
-        if self.build == Some(build) && self.offsets.len() == inum + 1 && self.offsets[inum] == total {
+        if self.matches(build, list) {
             return;
         }
+        let inum = list.ilist.len();
+        let total: usize = list.ilist.iter().map(|&i| list.numneigh[i as usize] as usize).sum();
         // Old contacts with non-zero history, keyed by their ordered atom IDs.
         let mut old: FxHashMap<(i32, i32), usize> = FxHashMap::default();
         for (s, key) in self.keys.iter().enumerate() {
