@@ -78,13 +78,15 @@ def program_env(exe: str, env: dict | None = None) -> tuple[str, dict]:
 
 
 def run_lmp(deck: Path, cwd: Path, log: str, vars_: dict, env: dict | None = None, nocite: bool = False,
-            exe: str = "lmp", args: tuple[str, ...] = ()) -> dict:
+            exe: str = "lmp", args: tuple[str, ...] = (), ranks: int = 1) -> dict:
     """Runs `lmp -in deck` in `cwd` with `-var` for each of `vars_`, one OpenMP thread, as a child
     that dies with this process. Returns its wall time [s] and peak resident memory [MB] (the
-    child's own rusage); raises RuntimeError with LAMMPS's last `ERROR` line on failure. `exe`
-    runs another code with LAMMPS's command line (liggghts), `args` are added to it."""
+    child's own rusage; with `ranks` > 1, under the wheel's mpirun, the largest of the processes
+    it waited for); raises RuntimeError with LAMMPS's last `ERROR` line on failure. `exe` runs
+    another code with LAMMPS's command line (liggghts), `args` are added to it."""
     binary, full_env = program_env(exe, {"OMP_NUM_THREADS": "1", **(env or {})})
-    cmd = [binary, "-in", str(deck), "-log", log, "-screen", "none", *args] + (["-nocite"] if nocite else [])
+    mpirun = [str(Path(__file__).resolve().parents[2] / ".venv/bin/mpirun"), "-np", str(ranks)] if ranks > 1 else []
+    cmd = [*mpirun, binary, "-in", str(deck), "-log", log, "-screen", "none", *args] + (["-nocite"] if nocite else [])
     for k, v in vars_.items():
         cmd += ["-var", k, str(v)]
     with tempfile.TemporaryFile() as out:

@@ -24,12 +24,10 @@ import json
 import os
 import platform
 import statistics
-import subprocess
-import tempfile
 import time
 from pathlib import Path
 
-from .procs import dies_with_this_process, program_env
+from .procs import run_lmp
 from .report import timing
 from .results import publish
 
@@ -38,23 +36,10 @@ DECK = ROOT / "lammps-inputs/parity/in.dense_compression"
 
 
 def run(ranks: int, cwd: Path, vars_: dict, env: dict) -> dict:
-    """One run of the deck on `ranks` ranks: its timing breakdown and peak resident memory [MB]
-    (of the largest rank: wait4 of mpirun reports the largest of the processes it waited for)."""
-    lmp, full_env = program_env("lmp", {"OMP_NUM_THREADS": "1", **env})
-    cmd = [lmp] if ranks == 1 else [str(ROOT / ".venv/bin/mpirun"), "-np", str(ranks), lmp]
-    cmd += ["-in", str(DECK), "-log", "log.lammps", "-screen", "none", "-nocite"]
-    for k, v in vars_.items():
-        cmd += ["-var", k, str(v)]
-    with tempfile.TemporaryFile() as out:
-        t0 = time.perf_counter()
-        p = subprocess.Popen(cmd, cwd=cwd, stdout=out, stderr=subprocess.STDOUT, preexec_fn=dies_with_this_process(), env=full_env)
-        _, status, ru = os.wait4(p.pid, 0)
-        wall = time.perf_counter() - t0
-        if os.waitstatus_to_exitcode(status) != 0:
-            out.seek(0)
-            raise RuntimeError(f"lmp failed in {cwd}: {out.read().decode(errors='replace')[-800:]}")
-    t = timing(cwd / "log.lammps")
-    return {**t, "wall": wall, "maxrss_mb": ru.ru_maxrss / 1024.0}
+    """One run of the deck on `ranks` ranks: its timing breakdown, wall time and peak resident
+    memory [MB] (`procs.run_lmp`)."""
+    res = run_lmp(DECK, cwd, "log.lammps", vars_, env=env, nocite=True, ranks=ranks)
+    return {**timing(cwd / "log.lammps"), **res}
 
 
 def styles(model: Path) -> list[tuple[str, dict, dict]]:
