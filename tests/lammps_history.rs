@@ -68,12 +68,7 @@ fn ops(test: &str, style: &str, op: &str) -> PathBuf {
 fn assert_same_runs(what: &str, a: &Path, b: &Path, pa: &str, pb: &str) {
     for k in ["0", "1"] {
         let (fa, fb) = (by_position(&a.join(format!("{pa}.{k}.dump"))), by_position(&b.join(format!("{pb}.{k}.dump"))));
-        assert_eq!(fa.cols, fb.cols);
-        assert_eq!(fa.rows.len(), fb.rows.len(), "{what}: atom count");
-        for (c, name) in fa.cols.iter().enumerate() {
-            let d = fa.rows.iter().zip(&fb.rows).map(|(x, y)| (x[c] - y[c]).abs()).fold(0.0, f64::max);
-            assert!(d == 0.0, "{what}: dump {k}, column {name} differs by {d:e}");
-        }
+        assert_frames_equal(&format!("{what}: dump {k}"), &fa, &fb);
     }
 }
 
@@ -138,11 +133,7 @@ fn growing_radii_follow_pair_granular() {
         }
         assert_eq!(runs[0].0.len(), 7, "frames every 100 steps");
         for (step, a) in &runs[0].0 {
-            let b = &runs[1].0[step];
-            for (c, name) in a.cols.iter().enumerate() {
-                let same = a.rows.iter().zip(&b.rows).all(|(x, y)| x[c] == y[c]);
-                assert!(same, "newton {newton}, step {step}: column {name} differs");
-            }
+            assert_frames_equal(&format!("newton {newton}, step {step}"), a, &runs[1].0[step]);
         }
         assert_eq!(runs[0].1, runs[1].1, "newton {newton}: thermo rows");
     }
@@ -172,19 +163,11 @@ fn rotating_drum_follows_pair_granular() {
         assert_eq!(tg, tn, "drum on {ranks} ranks, compress {compress}: thermo rows");
         let (fg, fn_) = (read_dump(&g.join("run.dump")), read_dump(&n.join("run.dump")));
         let (a, b) = (fg.values().next().unwrap(), fn_.values().next().unwrap());
-        assert_eq!(a.rows, b.rows, "drum on {ranks} ranks, compress {compress}: final state");
+        assert_frames_equal(&format!("drum on {ranks} ranks, compress {compress}: final state"), a, b);
     }
+    // the final dumps, number for number, except the atom IDs (compress yes renumbers them)
     let (no, _) = run(1, "gnn none", "no");
     let (yes, _) = run(1, "gnn none", "yes");
-    assert_same_final("drum, delete_atoms compress yes against no", &no, &yes);
-}
-
-/// The final dumps (`run.dump`) of two runs are equal, number for number, except the atom IDs.
-fn assert_same_final(what: &str, a: &Path, b: &Path) {
-    let (fa, fb) = (by_position(&a.join("run.dump")), by_position(&b.join("run.dump")));
-    assert_eq!(fa.rows.len(), fb.rows.len(), "{what}: atom count");
-    for (c, name) in fa.cols.iter().enumerate() {
-        let d = fa.rows.iter().zip(&fb.rows).map(|(x, y)| (x[c] - y[c]).abs()).fold(0.0, f64::max);
-        assert!(d == 0.0, "{what}: column {name} differs by {d:e}");
-    }
+    let (fno, fyes) = (by_position(&no.join("run.dump")), by_position(&yes.join("run.dump")));
+    assert_frames_equal("drum, delete_atoms compress yes against no", &fno, &fyes);
 }

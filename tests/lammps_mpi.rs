@@ -49,13 +49,7 @@ fn both_styles(name: &str, ranks: usize, deck: &str, vars: &[(&str, &str)]) -> V
 }
 
 fn assert_same(name: &str, runs: &[(Frame, Vec<Vec<f64>>)]) {
-    let (a, b) = (&runs[0].0, &runs[1].0);
-    assert_eq!(a.col("id"), b.col("id"), "{name}: same atoms");
-    for c in ["x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "fx", "fy", "fz", "tqx", "tqy", "tqz", "c_sa[1]", "c_sa[3]", "c_sa[6]"] {
-        if a.cols.iter().any(|k| k == c) {
-            assert_eq!(a.col(c), b.col(c), "{name}: column {c}");
-        }
-    }
+    assert_frames_equal(name, &runs[0].0, &runs[1].0);
     assert_eq!(runs[0].1, runs[1].1, "{name}: thermo rows");
 }
 
@@ -118,21 +112,11 @@ fn ranks_times_threads_do_not_oversubscribe_by_default() {
     for ranks in [1usize, 2] {
         let dir = scratch(&format!("mpi_threads_{ranks}"));
         let style = format!("gnn {}", root().join("lammps-inputs/models/m0.gnn").display());
-        let mut cmd = if ranks > 1 {
-            let mut c = std::process::Command::new(root().join(".venv/bin/mpirun"));
-            c.arg("-np").arg(ranks.to_string()).arg(lmp());
-            c
-        } else {
-            std::process::Command::new(lmp())
-        };
-        cmd.current_dir(&dir).arg("-in").arg(root().join("lammps-inputs/parity/in.dense_compression")).arg("-log").arg("log.lammps").arg("-nocite");
-        for (k, v) in [("style", style.as_str()), ("ncell", "4"), ("nsteps", "10"), ("out", "run")] {
-            cmd.arg("-var").arg(k).arg(v);
-        }
-        cmd.env("LAMMPS_PLUGIN_PATH", plugin_dir()).env_remove("OMP_NUM_THREADS").env("GNN_ROOT", root());
-        let out = cmd.output().expect("lmp runs");
-        let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-        assert!(out.status.success(), "{ranks} ranks: {:?}\n{text}", error_line(&text));
+        let deck = root().join("lammps-inputs/parity/in.dense_compression");
+        let mut cmd = lammps_command(ranks, &dir, &deck, &[("style", style.as_str()), ("ncell", "4"), ("nsteps", "10"), ("out", "run")]);
+        let r = output_of(cmd.env_remove("OMP_NUM_THREADS"));
+        let text = r.output;
+        assert!(r.ok, "{ranks} ranks: {:?}\n{text}", error_line(&text));
         let line = text.lines().find(|l| l.starts_with("pair gnn: network threads per rank: ")).unwrap_or_else(|| panic!("no thread line:\n{text}"));
         let want = if ranks == 1 { "one per core".to_string() } else { (cores / ranks).max(1).to_string() };
         assert_eq!(line, format!("pair gnn: network threads per rank: {want} ({ranks} rank(s) on this node)"));

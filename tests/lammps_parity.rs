@@ -582,10 +582,7 @@ fn pour_into_a_box_new_sub_models() {
         }
         let (a, b) = (&runs[0].0[&20000], &runs[1].0[&20000]);
         assert_eq!(a.rows.len(), 200, "{name}: all spheres poured");
-        assert_eq!(a.cols, b.cols);
-        for (c, col) in a.cols.iter().enumerate() {
-            assert!(a.rows.iter().zip(&b.rows).all(|(x, y)| x[c] == y[c]), "{name}: column {col} differs");
-        }
+        assert_frames_equal(name, a, b);
         assert_eq!(runs[0].1, runs[1].1, "{name}: thermo rows");
     }
 }

@@ -41,8 +41,9 @@ pub fn run_lammps(dir: &Path, deck: &Path, vars: &[(&str, &str)]) -> LammpsRun {
     run_lammps_ranks(1, dir, deck, vars)
 }
 
-/// As [`run_lammps`], on `ranks` MPI ranks (the wheel's mpirun) when `ranks > 1`.
-pub fn run_lammps_ranks(ranks: usize, dir: &Path, deck: &Path, vars: &[(&str, &str)]) -> LammpsRun {
+/// The command that runs `deck` in `dir` with `-var` for each of `vars`, on `ranks` MPI ranks
+/// (the wheel's mpirun) when `ranks > 1`, with the plugin, one OpenMP thread and GNN_ROOT set.
+pub fn lammps_command(ranks: usize, dir: &Path, deck: &Path, vars: &[(&str, &str)]) -> Command {
     let mut cmd = if ranks > 1 {
         let mut c = Command::new(root().join(".venv/bin/mpirun"));
         c.arg("-np").arg(ranks.to_string()).arg(lmp());
@@ -55,6 +56,16 @@ pub fn run_lammps_ranks(ranks: usize, dir: &Path, deck: &Path, vars: &[(&str, &s
         cmd.arg("-var").arg(k).arg(v);
     }
     cmd.env("LAMMPS_PLUGIN_PATH", plugin_dir()).env("OMP_NUM_THREADS", "1").env("GNN_ROOT", root());
+    cmd
+}
+
+/// As [`run_lammps`], on `ranks` MPI ranks (the wheel's mpirun) when `ranks > 1`.
+pub fn run_lammps_ranks(ranks: usize, dir: &Path, deck: &Path, vars: &[(&str, &str)]) -> LammpsRun {
+    output_of(&mut lammps_command(ranks, dir, deck, vars))
+}
+
+/// Runs `cmd`: whether it succeeded, and its stdout followed by its stderr.
+pub fn output_of(cmd: &mut Command) -> LammpsRun {
     let out = cmd.output().expect("lmp runs");
     let mut output = String::from_utf8_lossy(&out.stdout).into_owned();
     output.push_str(&String::from_utf8_lossy(&out.stderr));
@@ -95,6 +106,17 @@ pub fn max_rel_diff(a: &Frame, b: &Frame, cols: [&str; 3]) -> f64 {
             d / mag(k).max(1e-12 * global).max(f64::MIN_POSITIVE)
         })
         .fold(0.0, f64::max)
+}
+
+/// Asserts that two dump frames have the same columns and every value equal, naming the first
+/// column that differs.
+pub fn assert_frames_equal(what: &str, a: &Frame, b: &Frame) {
+    assert_eq!(a.cols, b.cols, "{what}: columns");
+    assert_eq!(a.rows.len(), b.rows.len(), "{what}: atom count");
+    for (c, name) in a.cols.iter().enumerate() {
+        let d = a.rows.iter().zip(&b.rows).map(|(x, y)| if x[c] == y[c] { 0.0 } else { (x[c] - y[c]).abs().max(f64::MIN_POSITIVE) }).fold(0.0, f64::max);
+        assert!(d == 0.0, "{what}: column {name} differs by {d:e}");
+    }
 }
 
 /// Reads every frame of a text custom dump, keyed by timestep.
