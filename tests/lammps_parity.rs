@@ -586,3 +586,40 @@ fn pour_into_a_box_new_sub_models() {
         assert_eq!(runs[0].1, runs[1].1, "{name}: thermo rows");
     }
 }
+
+/// The combination of the issue on the pour: type 1 1 jkr + mindlin + rolling sds + twisting
+/// marshall, types 2 2 and 1 2 dmt + mindlin_rescale/force + twisting sds. pair granular lays the
+/// history out in slots as long as each slot's longest over the type pairs, so the 2-2 and 1-2
+/// contacts have an unused rolling slot before their twisting value; its
+/// `PairGranular::transfer_history` then walks such a model's own (packed) `size_history` and
+/// factors, and leaves the aligned twisting value of the partner's copy unwritten. pair granular's
+/// run therefore changes when those pairs get an inert `rolling sds 0 0 0` (zero torque, the same
+/// physics), which makes the two layouts coincide. pair gnn none must give that layout-independent
+/// run: with the inert rolling, the same as pair granular bit for bit, and without it, the same as
+/// with it.
+#[test]
+fn pour_mixed_history_layouts() {
+    let deck = root().join("lammps-inputs/parity/in.pour_two_materials");
+    let c11 = "jkr 1e7 0.5 0.3 2.0 tangential mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.3 twisting marshall";
+    let c22 = "dmt 2e7 0.6 0.25 1.0 tangential mindlin_rescale/force NULL 1.0 0.4 twisting sds 1e-5 1e-10 1e-5";
+    let c22_inert = "dmt 2e7 0.6 0.25 1.0 tangential mindlin_rescale/force NULL 1.0 0.4 rolling sds 0 0 0 twisting sds 1e-5 1e-10 1e-5";
+    let run = |style: &str, c22: &str, tag: &str| {
+        let dir = scratch(&format!("pour_layouts_{tag}"));
+        let r = run_lammps(&dir, &deck, &[("style", style), ("c11", c11), ("c22", c22), ("mix12", "1"), ("c12", c22), ("out", "run")]);
+        assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
+        (read_dump(&dir.join("run.dump")), thermo(&r.output).1)
+    };
+    let granular_inert = run("granular", c22_inert, "granular_inert");
+    let gnn_inert = run("gnn none", c22_inert, "gnn_inert");
+    let gnn = run("gnn none", c22, "gnn");
+    let (a, b, c) = (&granular_inert.0[&20000], &gnn_inert.0[&20000], &gnn.0[&20000]);
+    assert_eq!(a.rows.len(), 200, "all spheres poured");
+    assert_frames_equal("inert rolling: pair granular against pair gnn none", a, b);
+    assert_eq!(granular_inert.1, gnn_inert.1, "inert rolling: thermo rows");
+    assert_frames_equal("pair gnn none with and without the inert rolling", b, c);
+    assert_eq!(gnn_inert.1, gnn.1, "pair gnn none with and without the inert rolling: thermo rows");
+    // for the record (not asserted: it is LAMMPS's behaviour, which a later LAMMPS may fix)
+    let granular = run("granular", c22, "granular");
+    let f = &granular.0[&20000];
+    eprintln!("pair granular with and without the inert rolling: largest relative force difference {:.3e}", max_rel_diff(f, a, ["fx", "fy", "fz"]));
+}
