@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 11
+#define GNN_API_VERSION 12
 
 /*
  Status of a call: success.
@@ -184,6 +184,18 @@ typedef struct GnnStats {
    */
   double shadow_mean;
   double shadow_max;
+  /*
+   Contacts in a blend band this call (part learned, part analytic; counted in `contacts`,
+   not in `fallback`).
+   */
+  int64_t blended;
+  /*
+   Work of this call [energy] of the applied forces relative to the analytic law's, over the
+   contacts in a blend band and over the fully learned contacts (dt times the power of
+   F_applied - F_analytic at the call's velocities; positive: energy put in).
+   */
+  double blend_work;
+  double learned_work;
 } GnnStats;
 
 #ifdef __cplusplus

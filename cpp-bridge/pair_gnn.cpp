@@ -72,9 +72,11 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
 
   // compute ID all pair gnn: contacts, fallback, fallback fraction (step), cumulative fallback
   // fraction, inference time (step, s), cumulative inference time (s), shadow mean and max
-  // relative deviation (step), and why contacts fell back (step): outside the envelope,
-  // non-finite prediction, above the Coulomb bound, above max_ratio times the analytic force
-  nextra = 12;
+  // relative deviation (step), why contacts fell back (step): outside the envelope,
+  // non-finite prediction, above the Coulomb bound, above max_ratio times the analytic force;
+  // then contacts in a blend band (step), and the cumulative work [energy] of the forces
+  // relative to the analytic law's over the contacts in a band and over the fully learned ones
+  nextra = 15;
   pvector = new double[nextra];
   for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
   learned = false;
@@ -82,7 +84,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   warned = false;
   dt_warned = 0.0;
   total_contacts = total_fallback = 0.0;
-  total_inference = 0.0;
+  total_inference = total_blend_work = total_learned_work = 0.0;
 
   // the placeholder of fix gnn/history (see pair_gnn.h); a second pair gnn (under pair hybrid)
   // numbers its own
@@ -155,6 +157,7 @@ void PairGNN::settings(int narg, char **arg)
   check(gnn_begin_settings(handle), "pair_style");
   for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
   total_contacts = total_fallback = total_inference = 0.0;
+  total_blend_work = total_learned_work = 0.0;
   warned = false;
   model_file = arg[0];
   learned = model_file != "none";
@@ -699,7 +702,7 @@ void PairGNN::compute(int eflag, int vflag)
     pvector[0] = (double) stats.contacts;
     return;
   }
-  enum { C, FB, ENV, NF, COUL, BIG, SHADOW_SUM, TIME, N };
+  enum { C, FB, ENV, NF, COUL, BIG, SHADOW_SUM, TIME, BLENDED, BLEND_WORK, LEARNED_WORK, N };
   double mine[N], all[N];
   mine[C] = (double) stats.contacts;
   mine[FB] = (double) stats.fallback;
@@ -710,6 +713,9 @@ void PairGNN::compute(int eflag, int vflag)
   // the shadow mean is over the trusted contacts, contacts - fallback
   mine[SHADOW_SUM] = stats.shadow_mean * (mine[C] - mine[FB]);
   mine[TIME] = stats.inference_seconds;
+  mine[BLENDED] = (double) stats.blended;
+  mine[BLEND_WORK] = stats.blend_work;
+  mine[LEARNED_WORK] = stats.learned_work;
   double shadow_max = stats.shadow_max;
   if (comm->nprocs > 1) {
     MPI_Allreduce(mine, all, N, MPI_DOUBLE, MPI_SUM, world);
@@ -721,6 +727,8 @@ void PairGNN::compute(int eflag, int vflag)
   total_contacts += c;
   total_fallback += fb;
   total_inference += all[TIME];
+  total_blend_work += all[BLEND_WORK];
+  total_learned_work += all[LEARNED_WORK];
   for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
   if (comm->me == 0) {
     pvector[0] = c;
@@ -735,6 +743,9 @@ void PairGNN::compute(int eflag, int vflag)
     pvector[9] = all[NF];
     pvector[10] = all[COUL];
     pvector[11] = all[BIG];
+    pvector[12] = all[BLENDED];
+    pvector[13] = total_blend_work;
+    pvector[14] = total_learned_work;
   }
   if (!warned && c > 0.0 && fb / c > warn_fraction) {
     warned = true;

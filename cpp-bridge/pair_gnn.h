@@ -58,7 +58,7 @@ class PairGNN : public Pair {
   bool warned;
   double dt_warned;          // the timestep of the last stable-limit warning (0: none)
   std::string fallback_warned;  // the last fallback-mismatch warning (given once per text)
-  double total_contacts, total_fallback, total_inference;    // changes whenever the neighbour list may have been rebuilt
+  double total_contacts, total_fallback, total_inference, total_blend_work, total_learned_work;    // changes whenever the neighbour list may have been rebuilt
 
   // particle radii per type, for the neighbour cutoff (as pair granular)
   double *onerad_dynamic, *onerad_frozen, *maxrad_dynamic, *maxrad_frozen;

@@ -63,6 +63,7 @@ fn model_bytes() -> &'static Vec<u8> {
             train_config: String::new(),
             metrics: BTreeMap::new(),
             trained_ranges: BTreeMap::new(),
+            blend: None,
         };
         let parts = ModelParts {
             meta,

@@ -61,6 +61,7 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
         train_config: String::new(),
         metrics: BTreeMap::new(),
         trained_ranges: BTreeMap::new(),
+        blend: None,
     };
     ModelParts {
         meta,

@@ -148,6 +148,23 @@ impl ContactForces {
         self
     }
 
+    /// w times these forces plus (1 - w) times `other` (force, torques, F_n,tot and F_t), with
+    /// the rolling pseudo-force and twisting torque of `other` (the learned and analytic forces
+    /// of a contact carry the same ones): the force of a contact part-way through a blend band.
+    #[inline(always)]
+    pub fn blended_with(&self, other: &ContactForces, w: f64) -> ContactForces {
+        let lerp3 = |a: &Vec3, b: &Vec3| add3(&scale3(w, a), &scale3(1.0 - w, b));
+        ContactForces {
+            force: lerp3(&self.force, &other.force),
+            torque_i: lerp3(&self.torque_i, &other.torque_i),
+            torque_j: lerp3(&self.torque_j, &other.torque_j),
+            fn_total: w * self.fn_total + (1.0 - w) * other.fn_total,
+            ft: lerp3(&self.ft, &other.ft),
+            fr: other.fr,
+            twist: other.twist,
+        }
+    }
+
     /// The rolling pseudo-force and twisting torque of these forces, each when `model` has the
     /// sub-model: what [`ContactForces::with_resistance`] adds to another force of the contact.
     #[inline(always)]

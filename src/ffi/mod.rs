@@ -22,7 +22,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 11;
+pub const GNN_API_VERSION: c_int = 12;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -736,6 +736,9 @@ pub unsafe extern "C" fn gnn_compute(
                 inference_seconds: l.inference_seconds,
                 shadow_mean: l.shadow_mean,
                 shadow_max: l.shadow_max,
+                blended: l.blended as i64,
+                blend_work: l.blend_work,
+                learned_work: l.learned_work,
                 history_bytes: r.history_bytes as i64,
             };
         }

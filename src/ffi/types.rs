@@ -101,4 +101,12 @@ pub struct GnnStats {
     /// force over the contacts that used the learned force.
     pub shadow_mean: f64,
     pub shadow_max: f64,
+    /// Contacts in a blend band this call (part learned, part analytic; counted in `contacts`,
+    /// not in `fallback`).
+    pub blended: i64,
+    /// Work of this call [energy] of the applied forces relative to the analytic law's, over the
+    /// contacts in a blend band and over the fully learned contacts (dt times the power of
+    /// F_applied - F_analytic at the call's velocities; positive: energy put in).
+    pub blend_work: f64,
+    pub learned_work: f64,
 }

@@ -43,6 +43,41 @@ impl Envelope {
         })
     }
 
+    /// The trust weight of a feature row in [0, 1]: 0 outside the envelope widened by `margin`
+    /// times each range (and for a non-finite feature), 1 further inside than `band` times each
+    /// range from that widened edge, and [`smoothstep`] of the distance in between, multiplied
+    /// over the features. A continuous function of the row (with a continuous slope), so that a
+    /// force blended with it has no jump at the envelope; `band` 0 gives the hard edge of
+    /// [`Envelope::contains`] (1 inside, 0 outside).
+    #[inline]
+    pub fn weight(&self, x: ArrayView1<f64>, margin: f64, band: f64) -> f64 {
+        if band <= 0.0 {
+            return if self.contains(x, margin) { 1.0 } else { 0.0 };
+        }
+        let mut w = 1.0;
+        for (&v, (&lo, &hi)) in x.iter().zip(self.min.iter().zip(self.max.iter())) {
+            let r = hi - lo;
+            if !v.is_finite() {
+                return 0.0;
+            }
+            if r <= 0.0 {
+                // a feature the training never varied: the hard edge of `contains`
+                if !(v >= lo && v <= hi) {
+                    return 0.0;
+                }
+                continue;
+            }
+            let depth = (v - (lo - margin * r)).min((hi + margin * r) - v) / (band * r);
+            if depth < 1.0 {
+                w *= smoothstep(depth);
+                if w == 0.0 {
+                    return 0.0;
+                }
+            }
+        }
+        w
+    }
+
     /// Moves a feature row onto the nearest point of the envelope widened by `margin` times
     /// each range (a non-finite feature stays as it is).
     #[inline]
@@ -66,10 +101,49 @@ impl Envelope {
     }
 }
 
+/// The cubic smoothstep t^2 (3 - 2 t) of t clamped to [0, 1]: 0 at and below 0, 1 at and above
+/// 1, with zero slope at both ends.
+#[inline(always)]
+pub fn smoothstep(t: f64) -> f64 {
+    if !(t > 0.0) {
+        0.0
+    } else if t >= 1.0 {
+        1.0
+    } else {
+        t * t * (3.0 - 2.0 * t)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use ndarray::array;
+
+    #[test]
+    fn the_weight_ramps_continuously_from_the_widened_edge_inwards() {
+        let e = Envelope { min: array![0.0, -1.0], max: array![1.0, 1.0] };
+        let w = |a: f64, band: f64| e.weight(ArrayView1::from(&[a, 0.0][..]), 0.1, band);
+        // margin 0.1: the widened edge of the first feature at -0.1 and 1.1; band 0.2: weight 1
+        // from 0.1 to 0.9
+        assert_eq!(w(-0.1, 0.2), 0.0);
+        assert_eq!(w(-0.2, 0.2), 0.0);
+        assert_eq!(w(0.1, 0.2), 1.0);
+        assert_eq!(w(0.5, 0.2), 1.0);
+        assert_eq!(w(1.1, 0.2), 0.0);
+        assert!((w(0.0, 0.2) - 0.5).abs() < 1e-12, "half way through the band: {}", w(0.0, 0.2));
+        // continuous: no step between neighbouring points anywhere across the band
+        let mut prev = w(-0.15, 0.2);
+        for k in 1..=3000 {
+            let a = -0.15 + k as f64 * 1e-4;
+            let cur = w(a, 0.2);
+            assert!((cur - prev).abs() < 2e-3, "jump of {} at {a}", cur - prev);
+            prev = cur;
+        }
+        // band 0 is the hard edge of contains()
+        assert_eq!(w(1.05, 0.0), 1.0);
+        assert_eq!(w(1.15, 0.0), 0.0);
+        assert_eq!(e.weight(ArrayView1::from(&[f64::NAN, 0.0][..]), 0.1, 0.2), 0.0);
+    }
 
     #[test]
     fn clamp_moves_a_row_onto_the_nearest_point_of_the_widened_envelope() {

@@ -37,6 +37,28 @@ pub struct AccuracyFloor {
     pub val_below_fraction: f64,
 }
 
+/// The bands over which pair gnn blends a contact's learned force into the analytic one
+/// (`crate::pair::learned`), so that the force is a continuous function of the state where a
+/// contact leaves what the model is trusted on: the weight of the learned force is 1 well inside,
+/// 0 outside, and a smoothstep in between. Files without it get [`BlendBands::default`]; the
+/// pair_style keywords `blend` and `blend_floor` override it (0: the hard switch).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct BlendBands {
+    /// Width of the envelope band, as a fraction of each feature's range, inwards from the
+    /// envelope widened by the `margin` keyword: the weight is 0 at that widened edge and 1 this
+    /// far inside it.
+    pub envelope: f64,
+    /// Width of the floor band, as a fraction of the accuracy floor: the weight is 0 at the floor
+    /// of delta/R_eff and 1 at floor (1 + this).
+    pub floor: f64,
+}
+
+impl Default for BlendBands {
+    fn default() -> Self {
+        BlendBands { envelope: 0.05, floor: 0.25 }
+    }
+}
+
 /// How a model trained with the rollout (multi-step) loss was trained: pair gnn refuses a run
 /// whose timestep is outside [`dt_min`, `dt_max`].
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
@@ -99,6 +121,10 @@ pub struct ModelMeta {
     /// training contacts; empty in files written before it was recorded.
     #[serde(default)]
     pub trained_ranges: BTreeMap<String, [f64; 2]>,
+    /// The blend bands of the trust checks; None in files written before they were recorded
+    /// (pair gnn then takes [`BlendBands::default`]).
+    #[serde(default)]
+    pub blend: Option<BlendBands>,
 }
 
 impl ModelMeta {
@@ -338,7 +364,10 @@ pub fn update_metrics(path: &Path, metrics: &BTreeMap<String, f64>) -> Result<()
 
 /// Stores the accuracy floor in a model file (weights untouched; written atomically).
 pub fn store_accuracy_floor(path: &Path, floor: AccuracyFloor) -> Result<()> {
-    update_meta(path, |meta| meta.accuracy_floor = Some(floor))
+    update_meta(path, |meta| {
+        meta.accuracy_floor = Some(floor);
+        meta.blend.get_or_insert_with(BlendBands::default);
+    })
 }
 
 /// Rewrites a model file's metadata with `edit` (weights untouched; written atomically).

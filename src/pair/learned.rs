@@ -7,6 +7,21 @@
 //! model's trained ranges (`super::ranges`), a non-finite prediction, a tangential force above (1 + coulomb_tol) mu |F_n|, or a
 //! force above `max_ratio` times the analytic one.
 //!
+//! The switch is continuous: each contact's learned force enters with a weight w in [0, 1], the
+//! product of smoothsteps of its trust variables, and the contact takes
+//! w F_learned + (1 - w) F_analytic (forces and torques). w is 0 (the analytic force exactly)
+//! outside the envelope widened by `margin`, below the floor, for a type pair outside the trained
+//! ranges, for a non-finite prediction, at or above (1 + coulomb_tol) mu |F_n| and at or above
+//! `max_ratio` times the analytic force; it is 1 (the learned force exactly) further than `blend`
+//! times each feature's range inside that widened envelope, above floor (1 + `blend_floor`),
+//! below (1 + coulomb_tol / 2) mu |F_n| and below 0.8 `max_ratio` times the analytic force; in
+//! between it is a smoothstep (`crate::model::envelope::smoothstep`) of each. Since the learned
+//! and analytic forces are continuous in positions and velocities, so is the blend. `blend 0`
+//! (with `blend_floor 0`) is the hard switch: every guard and edge is a step.
+//! `compute pair gnn` counts the contacts in the bands (0 < w < 1) and the work, relative to the
+//! analytic law, of the forces they take and of the fully learned contacts' forces
+//! ([`LearnedStats`]).
+//!
 //! A coarse-step model (stride s > 1, trained to step s timesteps of DEM at once) runs at a
 //! timestep where the analytic law is not stable, so its contacts never fall back to it:
 //! - a contact outside the envelope (widened by `margin`) takes the network's force at the
@@ -62,11 +77,17 @@ pub struct TrustSettings {
     /// Treat contacts below the model's accuracy floor (delta/R, `crate::model::accuracy`) as
     /// outside the envelope.
     pub load_floor: bool,
+    /// The envelope band, as a fraction of each feature's range, and the floor band, as a
+    /// fraction of the floor (`crate::model::file::BlendBands`; from the model file, or the
+    /// keywords `blend` and `blend_floor`). 0: a hard edge.
+    pub blend: f64,
+    pub blend_floor: f64,
 }
 
 impl Default for TrustSettings {
     fn default() -> Self {
-        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false, load_floor: true }
+        let bands = crate::model::file::BlendBands::default();
+        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false, load_floor: true, blend: bands.envelope, blend_floor: bands.floor }
     }
 }
 
@@ -85,6 +106,15 @@ pub struct LearnedStats {
     /// Shadow: mean and maximum of |F_learned - F_analytic| / |F_analytic| over trusted contacts.
     pub shadow_mean: f64,
     pub shadow_max: f64,
+    /// Contacts in a blend band (0 < w < 1: part learned, part analytic).
+    pub blended: u64,
+    /// Work of this call [energy], relative to the analytic law: dt times the power of
+    /// F_applied - F_analytic (forces on i and j, and their torques) at the call's velocities and
+    /// angular velocities, summed over the contacts in a band (`blend_work`) and over the fully
+    /// learned ones (`learned_work`). Positive: energy that the learned forces put into the
+    /// particles beyond what the analytic law would.
+    pub blend_work: f64,
+    pub learned_work: f64,
 }
 
 /// What the learned loop keeps from one force call to the next: the ghost-to-node map and the
@@ -210,6 +240,9 @@ struct Contact {
     slot: ListSlot,
     /// A coarse model's contact whose features were clamped into the envelope.
     clamped: bool,
+    /// The trust weight of the features (envelope, floor, material), in [0, 1]; 0 when not
+    /// eligible.
+    weight: f64,
 }
 
 impl Contact {
@@ -244,7 +277,7 @@ pub unsafe fn compute_learned(
     let t0 = Instant::now();
     predict(model, scratch, call, if single_rank { None } else { exchange });
     stats.inference_seconds = t0.elapsed().as_secs_f64();
-    trust_and_accumulate(scratch, model, trust, call.atoms.nlocal, call.atoms.tag, single_rank, &call.step, out, &mut stats);
+    trust_and_accumulate(scratch, model, trust, &call.atoms, single_rank, &call.step, out, &mut stats);
     scratch.applied_for = Some((call.list.build, call.atoms.nlocal, call.atoms.x.len()));
     stats
 }
@@ -284,7 +317,8 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         let raw = &mut raw[..nf];
         let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
         let material_ok = !untrusted_types.contains(type_[c.i] as usize, type_[c.j] as usize);
-        let inside = material_ok && model.envelope.contains(ArrayView1::from(&raw[..]), trust.margin) && raw[EDGE_DELTA_OVER_R] >= floor;
+        let weight = if material_ok { model.envelope.weight(ArrayView1::from(&raw[..]), trust.margin, if coarse { 0.0 } else { trust.blend }) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
+        let inside = weight > 0.0;
         // a coarse model's contact outside the envelope takes the force of its nearest point
         let clamped = coarse && !inside;
         if clamped {
@@ -302,7 +336,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         }
         let resistance = c.forces.resistance(c.model);
         let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
-        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped });
+        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
     })
 }
 
@@ -321,7 +355,8 @@ fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall, exchan
 /// non-finite prediction, above the Coulomb bound, above `max_ratio` times the analytic force),
 /// then its force goes into LAMMPS's arrays.
 #[allow(clippy::too_many_arguments)]
-unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, nlocal: usize, tag: &[i32], single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
+unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
+    let (nlocal, tag) = (atoms.nlocal, atoms.tag);
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let coarse = model.meta.is_coarse();
@@ -344,29 +379,50 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
             finals.push((f, own));
             continue;
         }
-        let mut trusted = true;
+        let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
+        let mut w = c.weight;
         if !c.eligible() {
             stats.outside_envelope += n;
-            trusted = false;
         } else if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
             stats.non_finite += n;
-            trusted = false;
-        } else if friction && len3(&ftl) > (1.0 + trust.coulomb_tol) * c.mu * fnl.abs() + 1e-300 {
-            stats.coulomb += n;
-            trusted = false;
-        } else if len3(&learned.force) > trust.max_ratio * len3(&c.analytic.force).max(1e-300) {
-            stats.too_large += n;
-            trusted = false;
+            w = 0.0;
+        } else {
+            let coulomb = if friction { coulomb_weight(len3(&ftl), c.mu * fnl.abs(), trust.coulomb_tol, hard) } else { 1.0 };
+            if coulomb == 0.0 {
+                stats.coulomb += n;
+                w = 0.0;
+            } else {
+                let ratio = ratio_weight(len3(&learned.force), len3(&c.analytic.force), trust.max_ratio, hard);
+                if ratio == 0.0 {
+                    stats.too_large += n;
+                }
+                w *= coulomb * ratio;
+            }
         }
-        if !trusted {
+        let f = if w == 0.0 {
             stats.fallback += n;
-        } else if trust.shadow && c.slot.counted {
-            let d = len3(&sub3(&learned.force, &c.analytic.force)) / len3(&c.analytic.force).max(1e-300);
-            dev_sum += d;
-            dev_n += 1;
-            stats.shadow_max = stats.shadow_max.max(d);
+            c.analytic
+        } else if w == 1.0 {
+            if trust.shadow && c.slot.counted {
+                let d = len3(&sub3(&learned.force, &c.analytic.force)) / len3(&c.analytic.force).max(1e-300);
+                dev_sum += d;
+                dev_n += 1;
+                stats.shadow_max = stats.shadow_max.max(d);
+            }
+            learned
+        } else {
+            stats.blended += n;
+            learned.blended_with(&c.analytic, w)
+        };
+        if w > 0.0 && c.slot.counted {
+            let work = step.dt * c.factor_lj * power_relative_to(&f, &c.analytic, atoms, c.i, c.j);
+            if w == 1.0 {
+                stats.learned_work += work;
+            } else {
+                stats.blend_work += work;
+            }
         }
-        finals.push((if trusted { learned } else { c.analytic }, trusted));
+        finals.push((f, w > 0.0));
     }
     // newton off on one rank lists a contact across a periodic boundary twice, from each of its
     // atoms, with ghost coordinates that differ from the owned ones by round-off: the network
@@ -405,6 +461,62 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
     if dev_n > 0 {
         stats.shadow_mean = dev_sum / dev_n as f64;
     }
+}
+
+/// The floor weight of a contact with overlap `delta_over_r`: 0 below `floor`, 1 at and above
+/// floor (1 + `band`), a smoothstep in between; `band` 0 (or no floor) is the hard step at
+/// the floor.
+#[inline(always)]
+fn floor_weight(delta_over_r: f64, floor: f64, band: f64) -> f64 {
+    if !(delta_over_r >= floor) {
+        0.0
+    } else if band <= 0.0 || floor <= 0.0 {
+        1.0
+    } else {
+        crate::model::envelope::smoothstep((delta_over_r - floor) / (band * floor))
+    }
+}
+
+/// The Coulomb guard's weight of a learned tangential force `ft` against the bound `mu_fn`
+/// (mu |F_n| of the learned normal force): 1 up to (1 + tol / 2) mu |F_n|, 0 from
+/// (1 + tol) mu |F_n| on (the hard guard's limit), a smoothstep in between; `hard`: the step
+/// at (1 + tol) mu |F_n|.
+#[inline(always)]
+fn coulomb_weight(ft: f64, mu_fn: f64, tol: f64, hard: bool) -> f64 {
+    let limit = (1.0 + tol) * mu_fn + 1e-300;
+    if hard || tol <= 0.0 {
+        return if ft > limit { 0.0 } else { 1.0 };
+    }
+    if !(ft < limit) {
+        return 0.0;
+    }
+    let start = (1.0 + 0.5 * tol) * mu_fn;
+    1.0 - crate::model::envelope::smoothstep((ft - start) / (limit - start))
+}
+
+/// The size guard's weight of a learned force of magnitude `learned` against the analytic one:
+/// 1 up to 0.8 `max_ratio` times it, 0 from `max_ratio` times it on (the hard guard's limit),
+/// a smoothstep in between; `hard`: the step at `max_ratio`.
+#[inline(always)]
+fn ratio_weight(learned: f64, analytic: f64, max_ratio: f64, hard: bool) -> f64 {
+    let limit = max_ratio * analytic.max(1e-300);
+    if hard {
+        return if learned > limit { 0.0 } else { 1.0 };
+    }
+    if !(learned < limit) {
+        return 0.0;
+    }
+    1.0 - crate::model::envelope::smoothstep((learned - 0.8 * limit) / (0.2 * limit))
+}
+
+/// The power [energy/time] of the contact force `f` relative to `analytic`: with
+/// d = f - analytic, d.force . (v_i - v_j) + d.torque_i . omega_i + d.torque_j . omega_j (the
+/// force on j is -force), at the atoms' velocities and angular velocities of the call.
+#[inline(always)]
+fn power_relative_to(f: &ContactForces, analytic: &ContactForces, atoms: &AtomArrays, i: usize, j: usize) -> f64 {
+    let df = sub3(&f.force, &analytic.force);
+    let (dti, dtj) = (sub3(&f.torque_i, &analytic.torque_i), sub3(&f.torque_j, &analytic.torque_j));
+    dot3(&df, &sub3(&atoms.v[i], &atoms.v[j])) + dot3(&dti, &atoms.omega[i]) + dot3(&dtj, &atoms.omega[j])
 }
 
 /// `forces` (a learned normal and tangential force of contact `c`) with the rolling and twisting

@@ -76,13 +76,15 @@ const fn opt(name: &'static str, kind: OptionKind, learned_only: bool, valid: Va
 }
 
 /// Every keyword, in the order the messages list them.
-pub const STYLE_OPTIONS: [StyleOption; 8] = [
+pub const STYLE_OPTIONS: [StyleOption; 10] = [
     opt("cutoff", OptionKind::Number, false, Valid::Positive),
     opt("margin", OptionKind::Number, true, Valid::NonNegative),
     opt("coulomb_tol", OptionKind::Number, true, Valid::NonNegative),
     opt("max_ratio", OptionKind::Number, true, Valid::AtLeastOne),
     opt("shadow", OptionKind::Logical, true, Valid::Logical),
     opt("load_floor", OptionKind::Logical, true, Valid::Logical),
+    opt("blend", OptionKind::Number, true, Valid::NonNegative),
+    opt("blend_floor", OptionKind::Number, true, Valid::NonNegative),
     opt("threads", OptionKind::Number, true, Valid::Threads),
     opt("warn_fraction", OptionKind::Number, true, Valid::Fraction),
 ];
@@ -129,6 +131,8 @@ pub fn apply(o: &StyleOption, value: f64, trust: &mut TrustSettings, settings: &
         "max_ratio" => trust.max_ratio = value,
         "shadow" => trust.shadow = value != 0.0,
         "load_floor" => trust.load_floor = value != 0.0,
+        "blend" => trust.blend = value,
+        "blend_floor" => trust.blend_floor = value,
         "threads" => *threads = (value >= 1.0).then_some(value as usize),
         "warn_fraction" => settings.warn_fraction = value,
         other => unreachable!("keyword {other} is in STYLE_OPTIONS but not applied"),
@@ -151,7 +155,7 @@ mod tests {
         assert_eq!(lookup("margin", false).unwrap_err().to_string(), "unknown keyword 'margin' for gnn none (valid: cutoff)");
         assert_eq!(
             lookup("x", true).unwrap_err().to_string(),
-            "unknown keyword 'x' (valid: cutoff, margin, coulomb_tol, max_ratio, shadow, load_floor, threads, warn_fraction)"
+            "unknown keyword 'x' (valid: cutoff, margin, coulomb_tol, max_ratio, shadow, load_floor, blend, blend_floor, threads, warn_fraction)"
         );
         let (mut t, mut s, mut th) = (TrustSettings::default(), StyleSettings::default(), None);
         let o = lookup("max_ratio", true).unwrap();

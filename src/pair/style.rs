@@ -323,6 +323,9 @@ impl PairStyle {
             path: path.display().to_string(),
             msg: format!("the model's analytic model '{}' is not valid: {e}", model.meta.analytic),
         })?;
+        let bands = model.meta.blend.unwrap_or_default();
+        self.trust.blend = bands.envelope;
+        self.trust.blend_floor = bands.floor;
         let threads = std::env::var("OMP_NUM_THREADS").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1);
         self.learned = Some(Learned { model, training, threads, pool: None, scratch: LearnedScratch::default(), outside_ranges: None });
         Ok(())

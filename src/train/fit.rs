@@ -297,6 +297,7 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
         dataset_manifest_sha256: data.manifest_sha256.clone(),
         code_version: code_version.to_string(),
         trained_ranges: trained_ranges(cfg, data, st),
+        blend: Some(crate::model::file::BlendBands::default()),
         train_config: cfg_text.to_string(),
         metrics,
     }

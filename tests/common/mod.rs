@@ -319,6 +319,7 @@ pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype
         train_config: String::new(),
         metrics: BTreeMap::new(),
         trained_ranges: BTreeMap::new(),
+        blend: None,
     };
     ModelParts {
         meta,
