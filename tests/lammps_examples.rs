@@ -99,17 +99,19 @@ fn pour_2d_container() {
 /// examples/pour/in.pour.2d.molecule: T-shaped molecules of four disks (our
 /// lammps-inputs/parity/tee.molecule, fix property/atom mol) poured as rigid bodies of fix
 /// rigid/small (fix pour ... mol ... rigid) into a 2D container; the contacts use the bodies'
-/// masses.
+/// masses. On 1 rank and on 2 (bodies across the sub-domain boundary).
 #[test]
 fn pour_2d_rigid_molecules() {
-    let run = compare("in.example_pour_2d_molecule", "pour_2d_molecule", 1, &[]);
-    assert!(run.output.contains("Read molecule template tee:"), "the molecule file was read");
-    let f = last(&run);
-    assert_eq!(f.rows.len(), 600, "every molecule poured (150 of 4 disks)");
-    let mut mols = f.col("mol");
-    mols.dedup();
-    assert_eq!(mols.len(), 150, "one molecule ID per body");
-    assert!(thermo_max(&run, "c_rbody") > 1.0, "the bodies spin in their contacts");
+    for ranks in [1, 2] {
+        let run = compare("in.example_pour_2d_molecule", &format!("pour_2d_molecule{ranks}"), ranks, &[]);
+        assert!(run.output.contains("Read molecule template tee:"), "the molecule file was read");
+        let f = last(&run);
+        assert_eq!(f.rows.len(), 600, "{ranks} ranks: every molecule poured (150 of 4 disks)");
+        let mut mols = f.col("mol");
+        mols.dedup();
+        assert_eq!(mols.len(), 150, "{ranks} ranks: one molecule ID per body");
+        assert!(thermo_max(&run, "c_rbody") > 1.0, "{ranks} ranks: the bodies spin in their contacts");
+    }
 }
 
 /// examples/granregion/in.granregion.box: pair_style hybrid with the one sub-style (hooke +
