@@ -101,8 +101,9 @@ impl Envelope {
     }
 }
 
-/// The cubic smoothstep t^2 (3 - 2 t) of t clamped to [0, 1]: 0 at and below 0, 1 at and above
-/// 1, with zero slope at both ends.
+/// The quintic smoothstep t^3 (10 - 15 t + 6 t^2) of t clamped to [0, 1]: 0 at and below 0, 1 at
+/// and above 1, with zero first and second derivatives at both ends (so a force blended with it
+/// has a continuous slope and curvature where the band begins and ends).
 #[inline(always)]
 pub fn smoothstep(t: f64) -> f64 {
     if !(t > 0.0) {
@@ -110,7 +111,7 @@ pub fn smoothstep(t: f64) -> f64 {
     } else if t >= 1.0 {
         1.0
     } else {
-        t * t * (3.0 - 2.0 * t)
+        t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
     }
 }
 
