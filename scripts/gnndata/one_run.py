@@ -19,7 +19,7 @@ from . import checks
 from .convert import convert_run
 from .procs import run_lmp
 
-PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax")
+PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax", "dist")
 COMPRESS_VARS = ("dim", "rate", "strain", "K", "K0", "n0", "nseries", "wpos", "wlen", "tstride", "tlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
 
 

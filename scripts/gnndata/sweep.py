@@ -44,6 +44,7 @@ PARAMS: dict[str, Param] = {
     "n": Param(int, 1000, "number of particles"),
     "rmin": Param(float, 0.4e-3, "smallest radius [m]"),
     "rmax": Param(float, 0.6e-3, "largest radius [m] (radii uniform in [rmin, rmax])"),
+    "dist": Param(str, "uniform", "size distribution: uniform in [rmin, rmax], or bimodal (rmin or rmax, 1/2 each)"),
     "density": Param(float, 2500.0, "particle density [kg/m^3] (2D: per unit area times 1 m)"),
     "model": Param(str, "hertz_cr", "contact model of lammps-inputs/uniaxial/models.in"),
     "E": Param(float, 1e7, "Young's modulus [Pa]"),
@@ -69,6 +70,9 @@ PARAMS: dict[str, Param] = {
 }
 
 MODELS = ("hertz_cr", "hooke_lh")
+DISTS = ("uniform", "bimodal")
+# keys added after the first data sets (see run_name)
+LATER_KEYS = ("dist",)
 
 # defaults that depend on the dimension: name -> (3D, 2D)
 DIM_DEFAULTS = {"phi0": (0.15, 0.3), "phistart": (0.5, 0.75), "phimax": (0.74, 0.9)}
@@ -121,6 +125,8 @@ def _check(where: str, p: dict) -> None:
         bad("rmax", f"must be at least rmin = {p['rmin']!r}")
     if p["rmax"] > 10 * p["rmin"]:
         bad("rmax", f"gives a size ratio {p['rmax'] / p['rmin']:.3g} above 10")
+    if p["dist"] not in DISTS:
+        bad("dist", f"is not one of {', '.join(DISTS)}")
     if p["model"] not in MODELS:
         bad("model", f"is not one of {', '.join(MODELS)}")
     if not (-1 < p["nu"] <= 0.5):
@@ -169,6 +175,9 @@ def _check(where: str, p: dict) -> None:
 
 def run_name(index: int, p: dict) -> str:
     """Stable directory name of a run: its index and a hash of its parameters."""
+    # a key added after data sets were made hashes only when it differs from its default, so
+    # that those data sets keep their run names
+    p = {k: v for k, v in p.items() if not (k in LATER_KEYS and v == PARAMS[k].default)}
     digest = hashlib.sha256(json.dumps(p, sort_keys=True).encode()).hexdigest()[:10]
     return f"run{index:03d}-{digest}"
 
