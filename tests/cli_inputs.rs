@@ -71,6 +71,17 @@ fn generate_refuses_a_bad_kefrac_before_any_lammps_run() {
 }
 
 #[test]
+fn generate_refuses_an_unknown_size_distribution_before_any_lammps_run() {
+    let dir = scratch("cli_dist");
+    let f = dir.join("dist.toml");
+    std::fs::write(&f, "name = \"x\"\n[defaults]\nn = 100\n[[runs]]\nseed = 1\ndist = \"trimodal\"\n").unwrap();
+    let out = dir.join("out");
+    let b = generate(&[f.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    refused(&b, 2, "runs[0]: dist = 'trimodal' is not one of uniform, bimodal", "dist trimodal");
+    assert!(!out.exists(), "no LAMMPS process started");
+}
+
+#[test]
 fn report_refuses_a_missing_model_file_naming_it() {
     let dir = scratch("cli_report");
     let a = dir.join("a.gnn");
