@@ -79,7 +79,9 @@ def curve_deviation(ref: np.ndarray, test: np.ndarray) -> dict:
     steps = np.intersect1d(ref[:, 0], test[:, 0])
     r, t = ref[np.isin(ref[:, 0], steps)], test[np.isin(test[:, 0], steps)]
     return {"stress_max_rel": s["max_rel"], "stress_mean_rel": s["mean_rel"],
-            "coordination_max_abs": float(np.max(np.abs(t[:, 5] - r[:, 5]))), "finite": s["finite"]}
+            "coordination_max_abs": float(np.max(np.abs(t[:, 5] - r[:, 5]))), "finite": s["finite"],
+            # kinetic energy at the end against the reference's (column 6 of compress.in's series)
+            "ke_end_ratio": float(t[-1, 6] / r[-1, 6]) if r[-1, 6] > 0 else float("nan")}
 
 
 def last_positions(fr) -> tuple[np.ndarray, float]:
@@ -286,14 +288,14 @@ def markdown(res: dict) -> str:
              f"uniaxial compression of {res['n']} spheres (seed {SEED}, R 0.4-0.6 mm, Hertz-Mindlin, mu 0.5) "
              f"to strain {res['strain']}, medians of {res['repeats']} runs; errors against pair granular.", "",
              "| style | pair us/atom-step | pair ratio | wall ratio | peak RSS MB | normal F rel. RMSE | tangential F rel. RMSE "
-             "| stress dev. max / mean | coordination dev. | position error max / RMS [diam] | fallback |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| stress dev. max / mean | coordination dev. | position error max / RMS [diam] | KE end / granular's | fallback |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, s in res["styles"].items():
         lines.append(f"| {name} | {s['pair_us_per_atom_step']:.3f} | {s['pair_ratio']:.2f} | {s['wall_ratio']:.2f} | "
                      f"{s['maxrss_mb']:.0f} | {fmt(s.get('force_normal_rel_rmse'), '.2%')} | "
                      f"{fmt(s.get('force_tangential_rel_rmse'), '.2%')} | {s['stress_max_rel']:.2%} / {s['stress_mean_rel']:.2%} | "
                      f"{s['coordination_max_abs']:.3f} | {s['position_max_diam']:.2e} / {s['position_rms_diam']:.2e} | "
-                     f"{fmt(s['fallback_fraction'], '.2%')} |")
+                     f"{s['ke_end_ratio']:.2f} | {fmt(s['fallback_fraction'], '.2%')} |")
     lines += ["", "Scaling (pair time per atom-step [us], packing replicated):", ""]
     sizes = [p["atoms"] for p in res["scaling"]["granular"]]
     lines.append("| style | " + " | ".join(f"{n} atoms" for n in sizes) + " |")

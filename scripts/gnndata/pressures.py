@@ -1,0 +1,106 @@
+"""The learned model on unseen packings at three confining pressures a decade apart (issue 18).
+
+    PYTHONPATH=scripts .venv/bin/python -m gnndata.pressures --model M [--n 1530] [--strain 0.02]
+                                                              [--pressures 1e-5,1e-4,1e-3] [--out DIR]
+
+For each pressure (pE, a fraction of E) one bimodal packing (radii 0.4 and 0.6 mm, seed 81 + k, no
+training run's) is made and relaxed by the project's pack.in, then:
+  - compressed along z at 1 /s to --strain with pair granular and with pair gnn M (compress.in):
+    axial stress deviation (max and mean, where the reference exceeds 10% of its final stress),
+    the ratio of the kinetic energies (gnn over granular) at every series row, its maximum, and the
+    cumulative fallback fraction;
+  - started at rest (lammps-inputs/validate/relaxed_start.in: 30000 steps of pair gnn none, then
+    1000 of the model): the largest kinetic energy over those 1000 steps relative to the relaxed
+    packing's, and the work relative to the analytic law in the blend bands and on the learned
+    contacts (compute pair gnn).
+Writes DIR/pressures.json (default build/pressures/<model>) and prints one line per pressure.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .procs import run_lmp
+from .validate import DECKS, ROOT, series, stress_deviation
+
+COMMON = {"decks": DECKS, "model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500}
+
+
+def thermo_rows(log: Path) -> list[list[float]]:
+    """The numeric rows of every thermo block of a LAMMPS log."""
+    rows, inside = [], False
+    for line in log.read_text(errors="replace").splitlines():
+        w = line.split()
+        if w[:1] == ["Step"]:
+            inside = True
+            continue
+        if line.startswith("Loop time"):
+            inside = False
+        if inside and w and w[0].isdigit():
+            try:
+                rows.append([float(v) for v in w])
+            except ValueError:
+                pass
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", type=Path, required=True)
+    ap.add_argument("--n", type=int, default=1530)
+    ap.add_argument("--strain", type=float, default=0.02)
+    ap.add_argument("--pressures", default="1e-5,1e-4,1e-3")
+    ap.add_argument("--out", type=Path)
+    a = ap.parse_args(argv)
+    if not a.model.is_file():
+        ap.error(f"--model {a.model}: no such file")
+    pressures = [float(p) for p in a.pressures.split(",")]
+    model = a.model.resolve()
+    out = (a.out or ROOT / "build" / "pressures" / a.model.stem).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    results = {"model": str(model), "n": a.n, "strain": a.strain, "cases": []}
+    for k, pE in enumerate(pressures):
+        d = out / f"pE{pE:g}"
+        d.mkdir(exist_ok=True)
+        cv = {**COMMON, "rmin": 0.4e-3, "rmax": 0.6e-3}
+        if not (d / "packing.data").is_file():
+            run_lmp(DECKS / "pack.in", d, "pack.log", {**cv, "dim": 3, "n": a.n, "seed": 81 + k, "pE": pE, "dist": "bimodal", "out": "packing"})
+        run = {**cv, "dim": 3, "packing": "packing.data", "rate": 1.0, "strain": a.strain, "K": 100000, "n0": 0, "wlen": 0, "gnnstats": 1}
+        tg = run_lmp(DECKS / "compress.in", d, "granular.log", {**run, "pstyle": "granular", "out": "granular"})["wall"]
+        tn = run_lmp(DECKS / "compress.in", d, "gnn.log", {**run, "pstyle": "gnn", "gnnmodel": model, "out": "gnn"})["wall"]
+        g, n = series(d / "granular.series"), series(d / "gnn.series")
+        dev = stress_deviation(g, n)
+        steps = np.intersect1d(g[:, 0], n[:, 0])
+        ke_g, ke_n = g[np.isin(g[:, 0], steps), 6], n[np.isin(n[:, 0], steps), 6]
+        ke_ratio = ke_n / np.maximum(ke_g, 1e-300)
+        fb = series(d / "gnn.gnnstats")
+        run_lmp(ROOT / "lammps-inputs" / "validate" / "relaxed_start.in", d, "relaxed_start.log",
+                {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50})
+        rows = thermo_rows(d / "relaxed_start.log")
+        # the first block: steps 0 and nrelax (2 columns); the second starts at nrelax
+        learned = [r for r in rows if len(r) > 3]
+        ke0 = learned[0][1]
+        res = {
+            "pE": pE, "seed": 81 + k, **dev,
+            "ke_ratio_max": float(ke_ratio.max()), "ke_ratio_end": float(ke_ratio[-1]),
+            "fallback_fraction_cumulative": float(fb[-1, 4]),
+            "wall_granular_s": tg, "wall_gnn_s": tn,
+            "relaxed_ke": ke0, "relaxed_start_ke_ratio_max": max(r[1] for r in learned) / ke0,
+            "relaxed_start_fallback_end": learned[-1][5],
+            "relaxed_start_blend_work": learned[-1][7], "relaxed_start_learned_work": learned[-1][8],
+        }
+        results["cases"].append(res)
+        print(f"pressures: pE {pE:g}: stress max deviation {dev['max_rel']:.4f} (mean {dev['mean_rel']:.4f}), "
+              f"KE gnn/granular max {res['ke_ratio_max']:.3g}, fallback {res['fallback_fraction_cumulative']:.3f}; "
+              f"from rest: KE max {res['relaxed_start_ke_ratio_max']:.3g} x relaxed, work in bands "
+              f"{res['relaxed_start_blend_work']:.2e} J, learned {res['relaxed_start_learned_work']:.2e} J; "
+              f"wall {tg:.1f} / {tn:.1f} s", flush=True)
+    (out / "pressures.json").write_text(json.dumps(results, indent=1))
+    print(f"pressures: {out / 'pressures.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
