@@ -183,10 +183,11 @@ fn steady_force_calls_allocate_nothing() {
     assert_eq!(&counts[1..], &[0, 0, 0, 0], "pair gnn none: allocations per force call after the first: {counts:?}");
     styles.push(style);
 
-    // a per-contact model on 8^3 spheres: 1344 contacts, more than one chunk of the network
-    // (1024 rows), so that the parallel path runs too; the envelope sends the approaching
-    // contacts to the fallback
-    let lattice = Lattice::new(8);
+    // a per-contact model on 12^3 spheres: 4752 contacts, more than one block of the learned
+    // loop (2048 contacts, each block more than one chunk of the network, 1024 rows), so that the
+    // blocks and the parallel path run too; the envelope sends the approaching contacts to the
+    // fallback
+    let lattice = Lattice::new(12);
     let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/lammps-tests/allocations");
     std::fs::create_dir_all(&dir).unwrap();
     for threads in [1, 2] {
@@ -194,7 +195,7 @@ fn steady_force_calls_allocate_nothing() {
         per_contact_model(&path, "f32");
         let mut style = learned_style(&path, threads);
         let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted_for(threads));
-        assert!(contacts > 1024, "more contacts than one chunk: {contacts}");
+        assert!(contacts > 2 * 2048, "more contacts than two blocks: {contacts}");
         assert!(fallback > 0 && fallback < contacts, "some contacts fall back, not all: {fallback} of {contacts}");
         assert!(counts[0] > 0, "{threads} threads: the first call sizes the buffers: {counts:?}");
         assert!(counts[1..].iter().all(|&c| c == 0), "per-contact model, {threads} threads: allocations per force call after the first: {counts:?}");

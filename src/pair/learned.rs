@@ -272,12 +272,22 @@ pub unsafe fn compute_learned(
     if table.conducts_heat() {
         assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
     }
-    let walk = analytic_pass(table, history, model, trust, single_rank, scratch, call, out);
-    let mut stats = LearnedStats { walk, ..Default::default() };
+    let mut stats = LearnedStats::default();
+    let mut shadow = (0.0, 0u64);
+    scratch.applied.clear();
+    // A per-contact model's contacts go through the network, the trust checks and into LAMMPS's
+    // arrays in blocks of BLOCK as the walk finds them, so that their records stay in cache
+    // whatever the number of atoms (newton off on one rank needs every contact at once: the
+    // second listing of a contact takes the first's force).
+    let blocked = model.meta.arch.message_passing == 0 && !(!call.step.newton_pair && single_rank);
+    stats.walk = analytic_pass(table, history, model, trust, single_rank, scratch, call, out, blocked, &mut stats, &mut shadow);
     let t0 = Instant::now();
     predict(model, scratch, call, if single_rank { None } else { exchange });
-    stats.inference_seconds = t0.elapsed().as_secs_f64();
-    trust_and_accumulate(scratch, model, trust, &call.atoms, single_rank, &call.step, out, &mut stats);
+    stats.inference_seconds += t0.elapsed().as_secs_f64();
+    trust_and_accumulate(scratch, model, trust, &call.atoms, single_rank, &call.step, out, &mut stats, &mut shadow);
+    if shadow.1 > 0 {
+        stats.shadow_mean = shadow.0 / shadow.1 as f64;
+    }
     scratch.applied_for = Some((call.list.build, call.atoms.nlocal, call.atoms.x.len()));
     stats
 }
@@ -288,14 +298,27 @@ pub unsafe fn compute_learned(
 /// and, with `load_floor`, at or above the model's accuracy floor. A per-contact model's
 /// eligible contacts go into the batch as they are found.
 #[allow(clippy::too_many_arguments)]
-unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, model: &Model, trust: &TrustSettings, single_rank: bool, scratch: &mut LearnedScratch, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+unsafe fn analytic_pass(
+    table: &TypePairTable,
+    history: &mut ContactHistory,
+    model: &Model,
+    trust: &TrustSettings,
+    single_rank: bool,
+    scratch: &mut LearnedScratch,
+    call: &ForceCall,
+    out: &mut StepOutputs,
+    blocked: bool,
+    stats: &mut LearnedStats,
+    shadow: &mut (f64, u64),
+) -> StepStats {
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let coarse = model.meta.is_coarse();
     // a coarse model has no floor (its forces are no instantaneous contact forces)
     let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let nf = n_edge_features(friction);
-    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, .. } = scratch;
+    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, serial, applied, finals, twin_of, .. } = scratch;
+    let serial = *serial;
     let untrusted_types = &*untrusted_types;
     let type_ = call.atoms.type_;
     contacts.clear();
@@ -307,7 +330,7 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
     // rank it sends its messages once
     let once = !call.step.newton_pair && single_rank;
     let temperature = if table.conducts_heat() { atoms.temperature } else { None };
-    for_each_contact(table, history, call, out, |c, hist, slot, _| {
+    for_each_contact(table, history, call, out, |c, hist, slot, out| {
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
         // hold (x, v, stored history) and from which the analytic force follows exactly
@@ -337,6 +360,15 @@ unsafe fn analytic_pass(table: &TypePairTable, history: &mut ContactHistory, mod
         let resistance = c.forces.resistance(c.model);
         let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
         contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
+        if blocked && contacts.len() == BLOCK {
+            let t0 = Instant::now();
+            batch.run(model, !serial);
+            stats.inference_seconds += t0.elapsed().as_secs_f64();
+            let mut parts = Parts { contacts: &*contacts, batch: &*batch, graph: &*graph, applied: &mut *applied, finals: &mut *finals, twin_of: &mut *twin_of };
+            trust_block(&mut parts, model, trust, atoms, single_rank, &call.step, out, stats, shadow);
+            contacts.clear();
+            batch.clear();
+        }
     })
 }
 
@@ -355,15 +387,38 @@ fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall, exchan
 /// non-finite prediction, above the Coulomb bound, above `max_ratio` times the analytic force),
 /// then its force goes into LAMMPS's arrays.
 #[allow(clippy::too_many_arguments)]
-unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats) {
+unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+    let LearnedScratch { contacts, batch, graph, applied, finals, twin_of, .. } = scratch;
+    let mut parts = Parts { contacts: &*contacts, batch: &*batch, graph: &*graph, applied, finals, twin_of };
+    trust_block(&mut parts, model, trust, atoms, single_rank, step, out, stats, shadow);
+}
+
+/// Contacts per block of a per-contact model (see [`compute_learned`]): two chunks of the
+/// network, about 1 MB of contact records.
+const BLOCK: usize = 2 * crate::model::network::CHUNK;
+
+/// What [`trust_block`] works on: a block of contacts with its network outputs, and the
+/// buffers it appends to.
+struct Parts<'a> {
+    contacts: &'a [Contact],
+    batch: &'a ContactBatch,
+    graph: &'a GraphBatch,
+    applied: &'a mut Vec<Applied>,
+    finals: &'a mut Vec<(ContactForces, bool)>,
+    twin_of: &'a mut FxHashMap<(i32, i32), u32>,
+}
+
+/// Phase 3 on one block of contacts (all the call's, or a per-contact model's block):
+/// appends to `applied`; the shadow deviation's sum and count go into `shadow`.
+#[allow(clippy::too_many_arguments)]
+unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
     let (nlocal, tag) = (atoms.nlocal, atoms.tag);
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let coarse = model.meta.is_coarse();
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
-    let LearnedScratch { contacts, batch, graph, applied, finals, twin_of, .. } = scratch;
-    let (batch, graph) = (&*batch, &*graph);
-    applied.clear();
+    let Parts { contacts, batch, graph, applied, finals, twin_of } = parts;
+    let (contacts, batch, graph) = (*contacts, *batch, *graph);
     finals.clear();
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
@@ -458,9 +513,8 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
         }
         applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.g.dx, rinv: c.g.rinv, learned: *own });
     }
-    if dev_n > 0 {
-        stats.shadow_mean = dev_sum / dev_n as f64;
-    }
+    shadow.0 += dev_sum;
+    shadow.1 += dev_n;
 }
 
 /// The floor weight of a contact with overlap `delta_over_r`: 0 below `floor`, 1 at and above
