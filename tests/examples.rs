@@ -58,22 +58,28 @@ fn the_pour_example_runs_with_a_shipped_model_and_with_none() {
     let dir = scratch("example_pour");
     let m0 = root().join("lammps-inputs/models/m0.gnn");
     let deck = root().join("lammps-inputs/examples/pour_compress.in");
-    // shortened settling (20000 steps: the spheres have landed) and the full compression, whose
-    // end loads the contacts as the training data did
+    // shortened settling (20000 steps: the spheres have landed) and the full compression: its
+    // middle loads the contacts as the training data did (kPa), its end (about 20 kPa) goes
+    // beyond, where contacts leave the envelope and fall back
     let short = [("settle", "20000")];
     let learned = run_lammps(&dir, &deck, &[&short[..], &[("model", m0.to_str().unwrap())]].concat());
     assert!(learned.ok, "{}", learned.output);
     assert!(learned.output.contains("example: done, stress zz"), "{}", learned.output);
     let (row, n) = last_row(&learned.output);
     assert!(n > 3, "thermo rows");
-    let (contacts, fallback) = (row[5], row[6]);
-    assert!(contacts > 100.0 && fallback < 0.5, "the packing's contacts take learned forces: {contacts} contacts, fallback fraction {fallback}");
+    let rows = thermo(&learned.output).1;
+    let least = rows.iter().map(|r| r[6]).fold(f64::INFINITY, f64::min);
+    assert!(row[5] > 100.0 && least < 0.5, "the packing's contacts take learned forces during the compression: {} contacts at the end, least fallback fraction {least}", row[5]);
     assert!(row[7] > 0.0 && row[4] > 0.0, "inference time and a compressive stress: {row:?}");
     let none = run_lammps(&dir, &root().join("lammps-inputs/examples/pour_compress_none.in"), &short);
     assert!(none.ok, "{}", none.output);
     let (row_none, _) = last_row(&none.output);
     assert_eq!((row_none[6], row_none[7]), (0.0, 0.0), "pair gnn none: no fallback, no inference");
     assert!(row_none[5] > 100.0, "{row_none:?}");
+    // the learned run ends near the analytic one (2026-12-16: 23.1 against 20.6 kPa; the hard
+    // switch between learned and analytic forces, `blend 0 blend_floor 0`, gave 4.8 kPa)
+    let rel = (row[4] - row_none[4]).abs() / row_none[4];
+    assert!(rel < 0.25, "final stress zz {} against pair gnn none's {}: {rel:.3} relative", row[4], row_none[4]);
 }
 
 #[test]
@@ -90,7 +96,9 @@ fn the_python_example_runs_the_deck_through_the_wheels_module() {
     let m0 = root().join("lammps-inputs/models/m0.gnn");
     let o = Command::new(root().join(".venv/bin/python"))
         .arg(root().join("lammps-inputs/examples/from_python.py"))
-        .args(["--model", m0.to_str().unwrap(), "--settle", "20000"])
+        // the compression's first 70% at the deck's lid speed (strain 0.14 over 14000 steps):
+        // it ends at a few kPa, within the stresses of the model's training data
+        .args(["--model", m0.to_str().unwrap(), "--settle", "20000", "--compress", "14000", "--strain", "0.14"])
         .current_dir(scratch("example_python"))
         .env("OMP_NUM_THREADS", "1")
         .env_remove("LAMMPS_PLUGIN_PATH")

@@ -27,6 +27,7 @@ ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--model", default=str(root / "lammps-inputs/models/m0.gnn"))
 ap.add_argument("--settle", type=int, default=40000)
 ap.add_argument("--compress", type=int, default=20000)
+ap.add_argument("--strain", type=float, default=0.2, help="the lid's travel over the packing's height")
 ap.add_argument("--plugin", default=str(root / "build/plugin/gnnplugin.so"))
 a = ap.parse_args()
 for what, path in (("plugin", a.plugin), ("model", a.model)):
@@ -36,7 +37,8 @@ for what, path in (("plugin", a.plugin), ("model", a.model)):
 # the deck reads GNN_ROOT (scripts/env.sh sets it); the plugin is loaded explicitly here
 os.environ.setdefault("GNN_ROOT", str(root))
 lmp = lammps(cmdargs=["-screen", "none", "-log", "none", "-nocite",
-                      "-var", "model", a.model, "-var", "settle", str(a.settle), "-var", "compress", str(a.compress)])
+                      "-var", "model", a.model, "-var", "settle", str(a.settle), "-var", "compress", str(a.compress),
+                      "-var", "strain", str(a.strain)])
 try:
     lmp.command(f"plugin load {a.plugin}")
     lmp.file(str(root / "lammps-inputs/examples/pour_compress.in"))
