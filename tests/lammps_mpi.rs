@@ -146,16 +146,19 @@ fn learned_models_give_the_same_forces_on_1_2_and_4_ranks() {
     }
     models.push(("shipped default (f32, M = 2)".into(), root().join("lammps-inputs/models/default.gnn"), 1e-6));
     for (name, path, bound) in &models {
-        let style = format!("gnn {}", path.display());
         let mut frames = Vec::new();
-        for (ranks, newton) in [(1, "on"), (2, "on"), (2, "off"), (4, "on")] {
-            let d = scratch(&format!("mpi_learned_{}_{ranks}_{newton}", path.file_stem().unwrap().to_string_lossy()));
+        // the last: 2 ranks of 2 network threads each, so that the message-passing exchange is
+        // called from the pool's threads
+        for (ranks, newton, threads) in [(1, "on", 1), (2, "on", 1), (2, "off", 1), (4, "on", 1), (2, "on", 2)] {
+            let style = format!("gnn {} threads {threads}", path.display());
+            let newton_threads = format!("{newton}, {threads} thread(s) per rank");
+            let d = scratch(&format!("mpi_learned_{}_{ranks}_{newton}_{threads}", path.file_stem().unwrap().to_string_lossy()));
             let r = run_lammps_ranks(ranks, &d, &root().join("lammps-inputs/parity/in.ranks"), &[("style", &style), ("c11", law), ("newton", newton), ("stats", "yes"), ("out", "run")]);
             assert!(r.ok, "{name} on {ranks}: {:?}\n{}", error_line(&r.output), r.output);
             let (head, rows) = thermo(&r.output);
             let k = head.iter().position(|h| h == "c_pg[3]").expect("fallback fraction column");
             assert!(rows[0][k] < 0.9, "{name}: most contacts take the network's force (fallback {})", rows[0][k]);
-            frames.push((ranks, newton, read_dump(&d.join("run.dump")).remove(&0).expect("step 0")));
+            frames.push((ranks, newton_threads, read_dump(&d.join("run.dump")).remove(&0).expect("step 0")));
         }
         let reference = &frames[0].2;
         let scale = ["fx", "fy", "fz"].iter().flat_map(|c| reference.col(c)).fold(0.0, |m: f64, v| m.max(v.abs()));
