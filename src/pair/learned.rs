@@ -420,6 +420,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     let Parts { contacts, batch, graph, applied, finals, twin_of } = parts;
     let (contacts, batch, graph) = (*contacts, *batch, *graph);
     finals.clear();
+    let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
             (false, _) => (f64::NAN, [f64::NAN; 3]),
@@ -434,7 +435,6 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             finals.push((f, own));
             continue;
         }
-        let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
         let mut w = c.weight;
         if !c.eligible() {
             stats.outside_envelope += n;
@@ -533,19 +533,11 @@ fn floor_weight(delta_over_r: f64, floor: f64, band: f64) -> f64 {
 
 /// The Coulomb guard's weight of a learned tangential force `ft` against the bound `mu_fn`
 /// (mu |F_n| of the learned normal force): 1 up to (1 + tol / 2) mu |F_n|, 0 from
-/// (1 + tol) mu |F_n| on (the hard guard's limit), a smoothstep in between; `hard`: the step
-/// at (1 + tol) mu |F_n|.
+/// (1 + tol) mu |F_n| on (the hard guard's limit), a smoothstep in between; `hard` (or tol 0):
+/// the step at (1 + tol) mu |F_n|.
 #[inline(always)]
 fn coulomb_weight(ft: f64, mu_fn: f64, tol: f64, hard: bool) -> f64 {
-    let limit = (1.0 + tol) * mu_fn + 1e-300;
-    if hard || tol <= 0.0 {
-        return if ft > limit { 0.0 } else { 1.0 };
-    }
-    if !(ft < limit) {
-        return 0.0;
-    }
-    let start = (1.0 + 0.5 * tol) * mu_fn;
-    1.0 - crate::model::envelope::smoothstep((ft - start) / (limit - start))
+    guard_weight(ft, (1.0 + 0.5 * tol) * mu_fn, (1.0 + tol) * mu_fn + 1e-300, hard || tol <= 0.0)
 }
 
 /// The size guard's weight of a learned force of magnitude `learned` against the analytic one:
@@ -554,13 +546,20 @@ fn coulomb_weight(ft: f64, mu_fn: f64, tol: f64, hard: bool) -> f64 {
 #[inline(always)]
 fn ratio_weight(learned: f64, analytic: f64, max_ratio: f64, hard: bool) -> f64 {
     let limit = max_ratio * analytic.max(1e-300);
+    guard_weight(learned, 0.8 * limit, limit, hard)
+}
+
+/// A guard's weight of the value `x`: 1 up to `start`, 0 from `limit` on, a falling smoothstep in
+/// between; `hard`: 1 up to and at `limit`, 0 above it (the guards before the blend).
+#[inline(always)]
+fn guard_weight(x: f64, start: f64, limit: f64, hard: bool) -> f64 {
     if hard {
-        return if learned > limit { 0.0 } else { 1.0 };
+        return if x > limit { 0.0 } else { 1.0 };
     }
-    if !(learned < limit) {
+    if !(x < limit) {
         return 0.0;
     }
-    1.0 - crate::model::envelope::smoothstep((learned - 0.8 * limit) / (0.2 * limit))
+    1.0 - crate::model::envelope::smoothstep((x - start) / (limit - start))
 }
 
 /// The power [energy/time] of the contact force `f` relative to `analytic`: with
