@@ -17,6 +17,7 @@ pub mod ffi;
 pub mod model;
 pub mod history;
 pub mod pair;
+pub mod snapshot;
 #[cfg(feature = "train")]
 pub mod train;
 

@@ -64,6 +64,7 @@ fn model_bytes() -> &'static Vec<u8> {
             metrics: BTreeMap::new(),
             trained_ranges: BTreeMap::new(),
             blend: None,
+            kinematic: None,
         };
         let parts = ModelParts {
             meta,
@@ -313,6 +314,8 @@ fn gnn_train_bad() -> impl Strategy<Value = Vec<String>> {
         prop::sample::select(vec!["0", "-1", "x", ""]).prop_map(|v| vec!["--runs".to_string(), v.to_string()]),
         prop::sample::select(vec!["0", "-1", "nan", "inf"]).prop_map(|v| vec!["--tol".to_string(), v.to_string()]),
         Just(vec!["--split".to_string(), "everything".to_string()]),
+        prop::sample::select(vec!["--pressure", "--gap", "--noise", "--step"]).prop_map(|f| vec![f.to_string(), "-1".to_string()]),
+        Just(vec!["--units".to_string(), "furlongs".to_string()]),
         Just(vec!["--data".to_string(), p[1].clone()]),
         Just(vec!["--frobnicate".to_string()]),
         Just(vec![p[4].clone()]), // a stray word: no file, no folder, no number
@@ -347,8 +350,8 @@ proptest! {
 
     #[test]
     fn cli_gnn_train_refuses_unusable_arguments(
-        command in prop::sample::select(vec!["train", "eval", "calibrate", "bench"]),
-        words in prop::collection::vec(cli_word(&["--data", "--config", "--out", "--init", "--model", "--run", "--split", "--tol", "--runs", "val", "3"]), 0..6),
+        command in prop::sample::select(vec!["train", "eval", "calibrate", "bench", "predict"]),
+        words in prop::collection::vec(cli_word(&["--data", "--config", "--out", "--init", "--model", "--run", "--split", "--tol", "--runs", "--atoms", "--step", "--pressure", "val", "3"]), 0..6),
         bad in gnn_train_bad(), at in any::<prop::sample::Index>(),
     ) {
         let mut args = vec![command.to_string()];

@@ -62,6 +62,7 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
         metrics: BTreeMap::new(),
         trained_ranges: BTreeMap::new(),
         blend: None,
+        kinematic: None,
     };
     ModelParts {
         meta,

@@ -47,6 +47,10 @@ enum Kind {
     Count,
     /// A finite number > 0.
     Positive,
+    /// A finite number >= 0.
+    NonNegative,
+    /// A whole number >= 0 (a timestep).
+    Step,
 }
 
 struct Opt {
@@ -89,7 +93,24 @@ const COMMANDS: &[Cmd] = &[
             opt("--data", "DIR", Kind::DataSet, false, "data set folder (or --run)"),
             opt("--run", "RUN.safetensors", Kind::File, false, "one converted run (or --data)"),
             opt("--split", "test|val|train", Kind::Word(SPLITS), false, "split of --data (default test)"),
-            opt("--out", "DIR", Kind::OutDir, false, "write parity.csv, parity.png and metrics.json there"),
+            opt("--out", "DIR", Kind::OutDir, false, "write parity.csv, parity.png and metrics.json there (a kinematic model: kinematic.csv and metrics.json)"),
+            opt("--noise", "X", Kind::NonNegative, false, "a kinematic model: position noise, a fraction of the radius (default: the model's training noise)"),
+        ],
+    },
+    Cmd {
+        name: "predict",
+        help: "contact forces and NPMNCF of a snapshot from kinematics alone (a kinematic model): reads LAMMPS or LIGGGHTS text dumps, writes contacts.csv, particles.csv and the dumps particles.dump (per atom) and contacts.dump (dump local)",
+        opts: &[
+            opt("--model", "MODEL.gnn", Kind::File, true, "a kinematic model (trained with [select.kinematic])"),
+            opt("--atoms", "DUMP", Kind::File, true, "per-atom dump with id, type, x y z (or xu, xs), radius (or diameter)"),
+            opt("--step", "N", Kind::Step, false, "the frame of --atoms (default: its last)"),
+            opt("--previous", "DUMP", Kind::File, false, "the previous snapshot (default: the frame before --step in --atoms)"),
+            opt("--previous-step", "N", Kind::Step, false, "the frame of --previous (default: its last before --step)"),
+            opt("--contacts", "LOCALDUMP", Kind::File, false, "the contact network as a dump local of atom ids (default: detected at the model's gap tolerance)"),
+            opt("--gap", "X", Kind::NonNegative, false, "gap tolerance of the detected network, a fraction of a pair's mean radius (default: the model's)"),
+            opt("--pressure", "P", Kind::Positive, false, "mean stress of the snapshot (compression > 0): forces in force units; without it, in multiples of the mean normal force"),
+            opt("--units", "STYLE", Kind::Word(&["si", "lj", "real", "metal", "cgs", "electron", "micro", "nano"]), false, "LAMMPS units of the dumps (default si; must be the model's)"),
+            opt("--out", "DIR", Kind::OutDir, true, "folder for the outputs"),
         ],
     },
     Cmd {
@@ -223,6 +244,16 @@ fn check_value(o: &Opt, v: &str) -> Result<(), String> {
         Kind::Positive => {
             if !matches!(v.parse::<f64>(), Ok(x) if x > 0.0 && x.is_finite()) {
                 return Err("not a finite number > 0".into());
+            }
+        }
+        Kind::NonNegative => {
+            if !matches!(v.parse::<f64>(), Ok(x) if x >= 0.0 && x.is_finite()) {
+                return Err("not a finite number >= 0".into());
+            }
+        }
+        Kind::Step => {
+            if v.parse::<u64>().is_err() {
+                return Err("not a timestep (a whole number >= 0)".into());
             }
         }
     }
@@ -446,6 +477,12 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
             let model_path = PathBuf::from(need(args, "--model")?);
             let model = Model::load(&model_path).map_err(|e| e.to_string())?;
             let cfg = Config::parse(&model.meta.train_config)?;
+            if model.meta.kinematic.is_some() {
+                return kinematic_eval(&model, &cfg, args);
+            }
+            if args.contains_key("--noise") {
+                return Err("--noise goes with a kinematic model".into());
+            }
             // one converted run (all its snapshots and its window), or a split of a data set
             let run = arg(args, "--run");
             let data = match &run {
@@ -479,6 +516,7 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
             println!("{}", serde_json::to_string_pretty(&m).unwrap());
             Ok(())
         }
+        "predict" => predict_command(args),
         "calibrate" => {
             // the accuracy floor of an existing model on its validation split, written into it
             let model_path = PathBuf::from(need(args, "--model")?);
@@ -527,6 +565,134 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
         }
         other => unreachable!("command {other} parsed"),
     }
+}
+
+/// `eval` of a kinematic model: figures of every snapshot of the split's runs, at the model's
+/// training noise or --noise.
+fn kinematic_eval(model: &Model, cfg: &Config, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
+    use lammps_gnn::eval::kinematic::{evaluate_run, figures_csv};
+    let which = arg(args, "--split").unwrap_or_else(|| "test".into());
+    let seeds = match which.as_str() {
+        "test" => cfg.split.test_seeds.clone(),
+        "val" => cfg.split.val_seeds.clone(),
+        _ => vec![],
+    };
+    let noise = match arg(args, "--noise") {
+        Some(v) => v.parse::<f64>().map_err(|_| format!("--noise {v}: not a number"))?,
+        None => model.meta.kinematic.map_or(0.0, |k| k.position_noise),
+    };
+    let data = match arg(args, "--data") {
+        Some(d) => PathBuf::from(d),
+        None => return Err("a kinematic model is evaluated on a data set: give --data DIR".into()),
+    };
+    // the split's runs, read on their own (the noise is drawn here, not at training)
+    let mut one = cfg.select.clone();
+    one.kinematic = None;
+    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(data.join("manifest.json")).map_err(|e| e.to_string())?).map_err(|e| format!("{}: {e}", data.display()))?;
+    let runs = man["runs"].as_object().ok_or("manifest has no runs")?;
+    let mut rows = vec![];
+    for (name, rec) in runs {
+        let p = &rec["params"];
+        let seed = p["seed"].as_i64().unwrap_or(-1);
+        let held = cfg.split.test_seeds.contains(&seed) || cfg.split.val_seeds.contains(&seed);
+        let take = if which == "train" { !held } else { seeds.contains(&seed) };
+        if !take || p["model"] != one.model.as_str() || p["dim"].as_u64() != Some(one.dim as u64) {
+            continue;
+        }
+        let set = lammps_gnn::train::data::load_one(&data, name, &one)?;
+        if let Some(run) = set {
+            rows.extend(evaluate_run(model, name, &run, noise, seed as u64)?);
+            eprintln!("eval: run {name} (seed {seed}): {} snapshots", run.snapshots() - 1);
+        }
+    }
+    if rows.is_empty() {
+        return Err(format!("the {which} split of {} holds no run of this model's selection", data.display()));
+    }
+    type Pick = dyn Fn(&lammps_gnn::eval::kinematic::SnapshotFigures) -> f64;
+    let worst = |f: &Pick| rows.iter().map(f).fold(f64::INFINITY, f64::min);
+    let mean = |f: &Pick| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
+    let mut m = BTreeMap::new();
+    m.insert("noise".to_string(), noise);
+    m.insert("snapshots".to_string(), rows.len() as f64);
+    m.insert("npmncf_pearson_min".to_string(), worst(&|r| r.agreement.pearson));
+    m.insert("npmncf_pearson_mean".to_string(), mean(&|r| r.agreement.pearson));
+    m.insert("npmncf_r2_min".to_string(), worst(&|r| r.agreement.r2));
+    m.insert("chain_overlap_min".to_string(), worst(&|r| r.agreement.chain_overlap));
+    m.insert("chain_overlap_mean".to_string(), mean(&|r| r.agreement.chain_overlap));
+    m.insert("force_rel_error_mean".to_string(), mean(&|r| r.agreement.force_rel_error));
+    m.insert("force_rel_error_max".to_string(), -worst(&|r| -r.agreement.force_rel_error));
+    m.insert("balanced_npmncf_pearson_min".to_string(), worst(&|r| r.balanced.pearson));
+    m.insert("balanced_npmncf_pearson_mean".to_string(), mean(&|r| r.balanced.pearson));
+    m.insert("balanced_npmncf_r2_min".to_string(), worst(&|r| r.balanced.r2));
+    m.insert("balanced_chain_overlap_min".to_string(), worst(&|r| r.balanced.chain_overlap));
+    m.insert("balanced_force_rel_error_mean".to_string(), mean(&|r| r.balanced.force_rel_error));
+    if let Some(dir) = arg(args, "--out") {
+        let dir = PathBuf::from(dir);
+        write_text_atomic(&dir.join("kinematic.csv"), &figures_csv(&rows))?;
+        write_text_atomic(&dir.join("metrics.json"), &(serde_json::to_string_pretty(&m).unwrap() + "\n"))?;
+    }
+    print!("{}", figures_csv(&rows));
+    println!("{}", serde_json::to_string_pretty(&m).unwrap());
+    Ok(())
+}
+
+/// `predict`: the contact forces of one snapshot from a kinematic model.
+fn predict_command(args: &BTreeMap<&'static str, String>) -> Result<(), String> {
+    use lammps_gnn::snapshot::{dump, predict, write};
+    let t0 = Instant::now();
+    let model_path = need(args, "--model")?;
+    let model = Model::load(Path::new(&model_path)).map_err(|e| e.to_string())?;
+    if model.meta.kinematic.is_none() {
+        return Err(format!("--model {model_path}: a contact model (for pair gnn), not a kinematic model: predict needs a model trained with [select.kinematic]"));
+    }
+    if let Some(u) = arg(args, "--units") {
+        if u != model.meta.units {
+            return Err(format!("--units {u}: the model {model_path} was trained in units {}: convert the dumps", model.meta.units));
+        }
+    }
+    let step = |k: &str| arg(args, k).map(|v| v.parse::<i64>().expect("checked"));
+    let atoms = PathBuf::from(need(args, "--atoms")?);
+    let cur = dump::read_atoms(&atoms, step("--step"))?;
+    eprintln!("predict: read {} atoms of {} ({:.1} s)", cur.len(), cur.source, t0.elapsed().as_secs_f64());
+    predict::check_model(&model, &model_path, cur.dim, &cur.source)?;
+    // the previous snapshot: --previous (its frame --previous-step, or its last frame before
+    // --step), else the frame before --step in --atoms
+    let prev_file = arg(args, "--previous").map(PathBuf::from).unwrap_or_else(|| atoms.clone());
+    let prev_step = match step("--previous-step") {
+        Some(s) => Some(s),
+        None => dump::timesteps(&prev_file)?.into_iter().filter(|&s| s < cur.step).last(),
+    };
+    let prev = match (prev_step, args.contains_key("--previous")) {
+        (Some(s), _) => dump::read_atoms(&prev_file, Some(s))?,
+        (None, true) => dump::read_atoms(&prev_file, None)?,
+        (None, false) => {
+            return Err(format!(
+                "--atoms {}: the model needs the previous snapshot (the incremental displacements): give --previous DUMP, or a dump with a frame before timestep {}",
+                atoms.display(),
+                cur.step
+            ))
+        }
+    };
+    if prev.step == cur.step && prev.pos == cur.pos {
+        return Err(format!("{} and {} are the same snapshot: the previous one must come before it", prev.source, cur.source));
+    }
+    eprintln!("predict: previous snapshot {} ({:.1} s)", prev.source, t0.elapsed().as_secs_f64());
+    let contacts = match arg(args, "--contacts") {
+        Some(c) => Some(dump::read_contacts(Path::new(&c), Some(cur.step), &cur)?),
+        None => None,
+    };
+    let pressure = arg(args, "--pressure").map(|v| v.parse::<f64>().expect("checked"));
+    let gap = arg(args, "--gap").map(|v| v.parse::<f64>().expect("checked"));
+    let p = predict::predict(&model, &cur, &prev, contacts.as_deref(), pressure, gap, &mut |l| eprintln!("predict: {l}"))?;
+    if p.outside_envelope > 0 {
+        eprintln!("predict: WARNING: {} of {} contacts have features outside the model's trained ranges (gnn-train describe lists them)", p.outside_envelope, p.edges.len());
+    }
+    let out = PathBuf::from(need(args, "--out")?);
+    let files = write::write_prediction(&out, &cur, &p)?;
+    let chains = p.npmncf.iter().filter(|v| v.is_some_and(|x| x > 1.0)).count();
+    eprintln!("predict: wrote {} in {} ({:.1} s)", files.join(", "), out.display(), t0.elapsed().as_secs_f64());
+    println!("predict: {} contacts, {} particles with NPMNCF > 1, forces in {}", p.edges.len(), chains, match p.units { predict::ForceUnits::Absolute => "force units", predict::ForceUnits::RelativeToMean => "multiples of the mean normal force" });
+    Ok(())
 }
 
 /// Writes `text` to `path` through `path.partial`, synced and renamed: never half a file.
@@ -579,8 +745,16 @@ fn describe(path: &Path, model: &Model) -> Result<serde_json::Value, String> {
         "outputs": m.outputs,
         "feature_ranges": ranges(&m.edge_features, &model.envelope.min, &model.envelope.max),
         "trained_ranges": m.trained_ranges,
-        "fallback_law": m.analytic,
-        "fallback": if m.is_coarse() { "none at this timestep: untrusted contacts take the network's force clamped into the envelope (see pair gnn's doc)" } else { "the analytic law (pair granular's forces)" },
+        "fallback_law": if m.kinematic.is_some() { serde_json::Value::Null } else { json!(m.analytic) },
+        "kinematic": m.kinematic.map(|k| json!({
+            "use": "gnn-train predict (contact forces from snapshots); pair gnn refuses it",
+            "position_noise_over_radius": k.position_noise,
+            "gap_tolerance_over_mean_radius": k.gap_tolerance,
+            "gap_feature": k.gap_feature,
+            "outputs": "F_n / F_ref, F_ref the l-weighted mean normal force of the snapshot (with --pressure: sum F_n l = dim p V)",
+            "training_data_law": m.analytic,
+        })),
+        "fallback": if m.kinematic.is_some() { "none: not a contact law" } else if m.is_coarse() { "none at this timestep: untrusted contacts take the network's force clamped into the envelope (see pair gnn's doc)" } else { "the analytic law (pair granular's forces)" },
         "accuracy_floor": m.accuracy_floor,
         "input_noise": m.noise,
         "dataset_manifest_sha256": m.dataset_manifest_sha256,

@@ -4,6 +4,7 @@
 //! `scripts/gnndata/convert.py`; [`RunData`] reads them into `ndarray` arrays.
 
 pub mod graph;
+pub mod kinematic;
 mod run;
 pub mod window;
 

@@ -3,5 +3,6 @@
 //! rollouts on a data-set window ([`rollout`]).
 
 pub mod accuracy;
+pub mod kinematic;
 pub mod metrics;
 pub mod rollout;

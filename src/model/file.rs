@@ -76,6 +76,21 @@ pub struct RolloutTraining {
     pub stride: usize,
 }
 
+/// What a kinematic model (contact forces from snapshots, `gnn-train predict`;
+/// `crate::snapshot`) was trained on. pair gnn refuses such a model: it is not a contact law.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct KinematicInput {
+    /// Standard deviation of the Gaussian noise added to every position component in training,
+    /// as a fraction of the particle's radius (0: exact positions).
+    pub position_noise: f64,
+    /// Gap tolerance of the contact network `predict` detects, as a fraction of a pair's mean
+    /// radius (`crate::snapshot::network`).
+    pub gap_tolerance: f64,
+    /// Whether the (noisy) gap is an edge feature (never with exact positions, where it is the
+    /// overlap).
+    pub gap_feature: bool,
+}
+
 fn one() -> usize {
     1
 }
@@ -125,6 +140,10 @@ pub struct ModelMeta {
     /// (pair gnn then takes [`BlendBands::default`]).
     #[serde(default)]
     pub blend: Option<BlendBands>,
+    /// Some for a kinematic model (forces from snapshots, not a contact law); None for a
+    /// contact model of pair gnn.
+    #[serde(default)]
+    pub kinematic: Option<KinematicInput>,
 }
 
 impl ModelMeta {
@@ -320,9 +339,19 @@ impl Model {
         if meta.edge_features.len() != ne || meta.node_features.len() != nn || meta.outputs.len() != no {
             return file_err(path, "feature lists do not match the architecture");
         }
-        check_names(path, "edge features", &meta.edge_features, edge_feature_names(meta.friction))?;
-        check_names(path, "node features", &meta.node_features, &NODE_FEATURES)?;
-        check_names(path, "outputs", &meta.outputs, output_names(meta.friction))?;
+        match &meta.kinematic {
+            None => {
+                check_names(path, "edge features", &meta.edge_features, edge_feature_names(meta.friction))?;
+                check_names(path, "node features", &meta.node_features, &NODE_FEATURES)?;
+                check_names(path, "outputs", &meta.outputs, output_names(meta.friction))?;
+            }
+            Some(k) => {
+                use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
+                check_names(path, "edge features", &meta.edge_features, &kinematic_edge_feature_names(k.gap_feature))?;
+                check_names(path, "node features", &meta.node_features, &KINEMATIC_NODE_FEATURES)?;
+                check_names(path, "outputs", &meta.outputs, &KINEMATIC_OUTPUTS)?;
+            }
+        }
         let edge_norm = Normalizer { mean: aux("norm/edge_mean", ne)?, std: aux("norm/edge_std", ne)? };
         let node_norm = Normalizer { mean: aux("norm/node_mean", nn)?, std: aux("norm/node_std", nn)? };
         let out = OutputScale { shift: aux("out/shift", no)?, scale: aux("out/scale", no)? };

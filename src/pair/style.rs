@@ -318,6 +318,12 @@ impl PairStyle {
     /// OMP_NUM_THREADS until the `threads` keyword says otherwise.
     pub fn load_model(&mut self, path: &Path) -> Result<()> {
         let model = Model::load(path)?;
+        if model.meta.kinematic.is_some() {
+            return Err(GnnError::File {
+                path: path.display().to_string(),
+                msg: "is a kinematic model (contact forces estimated from snapshots, for gnn-train predict), not a contact law: pair gnn needs a model trained on contact features".into(),
+            });
+        }
         let words: Vec<&str> = model.meta.analytic.split_whitespace().collect();
         let training = parse_pair_coeff(&words).map_err(|e| GnnError::File {
             path: path.display().to_string(),

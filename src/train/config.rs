@@ -15,11 +15,48 @@ pub struct Select {
     /// strided trajectories at dt = s times the runs' timestep (`tlen` > 0 in the sweep; s a
     /// multiple of its `tstride`); 1: the dense window at the runs' timestep.
     pub stride: usize,
+    /// `[select.kinematic]`: train a kinematic model (contact forces from snapshots,
+    /// `gnn-train predict`; `crate::snapshot`) instead of a contact model.
+    pub kinematic: Option<KinematicCfg>,
 }
 
 impl Default for Select {
     fn default() -> Self {
-        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1 }
+        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None }
+    }
+}
+
+impl Select {
+    /// Whether the model predicts tangential forces (a frictional contact model).
+    pub fn tangential(&self) -> bool {
+        self.friction && self.kinematic.is_none()
+    }
+}
+
+/// A kinematic model's inputs: every snapshot after the first of each run, with its
+/// predecessor, as an experiment sees it (`crate::dataset::kinematic`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KinematicCfg {
+    /// Gaussian position noise, a fraction of each particle's radius (per component).
+    pub position_noise: f64,
+    /// Gap tolerance of the detected contact network, a fraction of the pair's mean radius.
+    pub gap_tolerance: f64,
+    /// The noisy gap as an edge feature (refused with exact positions: it would be the overlap).
+    pub gap_feature: bool,
+    /// Noise realisations of every snapshot in the training split.
+    pub copies: usize,
+}
+
+impl Default for KinematicCfg {
+    fn default() -> Self {
+        KinematicCfg { position_noise: 0.0, gap_tolerance: 0.0, gap_feature: false, copies: 1 }
+    }
+}
+
+impl KinematicCfg {
+    pub fn input(&self) -> crate::model::file::KinematicInput {
+        crate::model::file::KinematicInput { position_noise: self.position_noise, gap_tolerance: self.gap_tolerance, gap_feature: self.gap_feature }
     }
 }
 
@@ -108,6 +145,17 @@ impl Config {
         }
         if c.select.stride > 1 && c.train.rollout_steps == 0 {
             return Err(format!("select.stride = {} trains a coarse-step model: it needs the rollout loss (train.rollout_steps >= 1)", c.select.stride));
+        }
+        if let Some(k) = &c.select.kinematic {
+            if !(k.position_noise >= 0.0 && k.position_noise < 0.5) || !(k.gap_tolerance >= 0.0 && k.gap_tolerance < 1.0) || k.copies == 0 {
+                return Err(format!("select.kinematic: position_noise = {} must be in [0, 0.5), gap_tolerance = {} in [0, 1), copies = {} >= 1", k.position_noise, k.gap_tolerance, k.copies));
+            }
+            if k.gap_feature && k.position_noise == 0.0 {
+                return Err("select.kinematic: gap_feature = true with position_noise = 0 would give the network the exact overlap".into());
+            }
+            if c.select.stride > 1 || c.train.rollout_steps > 0 {
+                return Err("select.kinematic: a kinematic model trains on snapshots only (no select.stride, no train.rollout_steps)".into());
+            }
         }
         if c.model.latent == 0 || c.model.depth == 0 {
             return Err("model.latent and model.depth must be at least 1".into());

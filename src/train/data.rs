@@ -4,6 +4,7 @@ use super::config::Select;
 use crate::contact::vec3::Vec3;
 use crate::contact::ContactModel;
 use crate::dataset::graph::{snapshot_graph, LabelledGraph};
+use crate::dataset::kinematic::kinematic_sample;
 use crate::dataset::window::{recorded_accelerations, Window};
 use crate::dataset::RunData;
 use std::path::Path;
@@ -48,6 +49,21 @@ struct RunFile {
     recorded: Option<(u64, String)>,
 }
 
+/// The kinematic samples of every snapshot after the first, `copies` noise realisations each
+/// (one without noise).
+fn kinematic_graphs(run: &RunData, k: &super::config::KinematicCfg, seed: i64) -> crate::Result<Vec<LabelledGraph>> {
+    let copies = if k.position_noise > 0.0 { k.copies } else { 1 };
+    let input = k.input();
+    let mut out = vec![];
+    for s in 1..run.snapshots() {
+        for c in 0..copies {
+            let sd = (seed as u64).wrapping_mul(1_000_003) ^ ((s as u64) << 20) ^ c as u64;
+            out.push(kinematic_sample(run, s, &input, sd)?.labelled);
+        }
+    }
+    Ok(out)
+}
+
 /// Loads the runs of `dir` (a `scripts/generate` output) that match `select`. Every run file is
 /// checked against the size and sha256 that the manifest records for it before it is read.
 pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
@@ -67,6 +83,22 @@ pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
     }
     let what = dir.display().to_string();
     load_files(&files, select, &what, sha256_hex(&man_bytes))
+}
+
+/// One run of a data set as stored (checked against the manifest), or None when it does not
+/// match `select`.
+pub fn load_one(dir: &Path, name: &str, select: &Select) -> Result<Option<RunData>, String> {
+    let man_path = dir.join("manifest.json");
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(&man_path).map_err(|e| format!("{}: {e}", man_path.display()))?).map_err(|e| format!("{}: {e}", man_path.display()))?;
+    let rel = format!("runs/{name}/run.safetensors");
+    let f = &manifest["runs"][name]["files"][&rel];
+    let recorded = match (f["bytes"].as_u64(), f["sha256"].as_str()) {
+        (Some(b), Some(h)) => (b, h.to_string()),
+        _ => return Err(format!("run {name}: {} records no size and sha256 of {rel}", man_path.display())),
+    };
+    let run = read_run(&RunFile { name: name.to_string(), path: dir.join(&rel), recorded: Some(recorded) })?;
+    let p = &run.meta.params;
+    Ok((run.meta.dim == select.dim && p["model"] == select.model.as_str() && run.meta.friction == select.friction).then_some(run))
 }
 
 /// Loads one run file (for example a converted run of `scripts/report`) as a data set of one run.
@@ -108,12 +140,15 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
         let (args, model) = analytic_model(&run.meta.pair_coeff).map_err(|e| format!("run {name}: {e}"))?;
         // the stiffness may differ between runs: every run's own model gives its force scale
         let fs = |r: f64| model.normal.force_scale(r);
-        let graphs = (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?;
+        let graphs = match &select.kinematic {
+            None => (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?,
+            Some(k) => kinematic_graphs(&run, k, p["seed"].as_i64().unwrap_or(0)).map_err(|e| format!("run {name}: {e}"))?,
+        };
         if analytic.is_none() {
             analytic = Some(args);
             dt = Some(run.meta.dt);
         }
-        let window = if run.has("win/pos") {
+        let window = if run.has("win/pos") && select.kinematic.is_none() {
             let w = Window::from_run(&run, &model).map_err(|e| format!("run {name}: {e}"))?;
             Some((w, recorded_accelerations(&run).map_err(|e| format!("run {name}: {e}"))?))
         } else {

@@ -14,7 +14,7 @@ use super::stats::{stats, Stats};
 use crate::dataset::graph::{batch_labelled, LabelledGraph};
 use crate::dataset::window::Window;
 use crate::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
-use crate::model::features::{edge_feature_names, n_outputs, output_names, tangential_basis, NODE_FEATURES};
+use crate::model::features::{edge_feature_names, output_names, tangential_basis, NODE_FEATURES};
 use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
 use crate::model::network::Architecture;
 use crate::model::Model;
@@ -245,14 +245,19 @@ fn loss_weights(tc: &TrainCfg) -> (f64, f64, usize, f64) {
 
 /// The network sizes of a configuration.
 fn architecture(cfg: &Config) -> Architecture {
-    let friction = cfg.select.friction;
-    Architecture {
-        latent: cfg.model.latent,
-        depth: cfg.model.depth,
-        message_passing: cfg.model.message_passing,
-        edge_in: edge_feature_names(friction).len(),
-        node_in: NODE_FEATURES.len(),
-        out: n_outputs(friction),
+    let (e, n, o) = feature_names(cfg);
+    Architecture { latent: cfg.model.latent, depth: cfg.model.depth, message_passing: cfg.model.message_passing, edge_in: e.len(), node_in: n.len(), out: o.len() }
+}
+
+/// The edge features, node features and outputs of the model a configuration trains.
+fn feature_names(cfg: &Config) -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
+    use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
+    match &cfg.select.kinematic {
+        None => {
+            let friction = cfg.select.friction;
+            (edge_feature_names(friction).to_vec(), NODE_FEATURES.to_vec(), output_names(friction).to_vec())
+        }
+        Some(k) => (kinematic_edge_feature_names(k.gap_feature), KINEMATIC_NODE_FEATURES.to_vec(), KINEMATIC_OUTPUTS.to_vec()),
     }
 }
 
@@ -270,23 +275,31 @@ fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, 
             out.insert(key.to_string(), [vals.iter().copied().fold(f64::INFINITY, f64::min), vals.iter().copied().fold(f64::NEG_INFINITY, f64::max)]);
         }
     }
-    out.insert("delta_over_r".into(), [st.envelope.min[crate::model::features::EDGE_DELTA_OVER_R], st.envelope.max[crate::model::features::EDGE_DELTA_OVER_R]]);
+    if cfg.select.kinematic.is_some() {
+        // a kinematic model's envelope: the range of each of its features
+        for (k, name) in feature_names(cfg).0.iter().enumerate() {
+            out.insert(name.to_string(), [st.envelope.min[k], st.envelope.max[k]]);
+        }
+    } else {
+        out.insert("delta_over_r".into(), [st.envelope.min[crate::model::features::EDGE_DELTA_OVER_R], st.envelope.max[crate::model::features::EDGE_DELTA_OVER_R]]);
+    }
     out
 }
 
 /// Everything a model file says about itself besides its weights and statistics.
 fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout: Option<RolloutTraining>, code_version: &str, metrics: BTreeMap<String, f64>) -> ModelMeta {
-    let friction = cfg.select.friction;
+    let friction = cfg.select.tangential();
     let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
+    let (e, n, o) = feature_names(cfg);
     ModelMeta {
         arch: architecture(cfg),
         dtype: cfg.model.dtype.clone(),
         dim: data.dim,
         units: "si".into(),
         friction,
-        edge_features: names(edge_feature_names(friction)),
-        node_features: names(&NODE_FEATURES),
-        outputs: names(output_names(friction)),
+        edge_features: names(&e),
+        node_features: names(&n),
+        outputs: names(&o),
         basis_eps: st.basis_eps,
         analytic: data.analytic.clone(),
         dt: data.dt,
@@ -297,7 +310,8 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
         dataset_manifest_sha256: data.manifest_sha256.clone(),
         code_version: code_version.to_string(),
         trained_ranges: trained_ranges(cfg, data, st),
-        blend: Some(crate::model::file::BlendBands::default()),
+        blend: cfg.select.kinematic.is_none().then(crate::model::file::BlendBands::default),
+        kinematic: cfg.select.kinematic.as_ref().map(|k| k.input()),
         train_config: cfg_text.to_string(),
         metrics,
     }
@@ -309,7 +323,7 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
 /// step), with a message naming the epoch and the batch.
 #[allow(clippy::too_many_arguments)]
 fn train_epoch(epoch: usize, order: &[usize], sp: &Splits, rollouts: Option<&Rollouts>, net: &TchNet, opt: &mut nn::Optimizer, st: &Stats, cfg: &Config, kind: Kind) -> Result<(f64, Vec<f64>), String> {
-    let friction = cfg.select.friction;
+    let friction = cfg.select.tangential();
     let (fw, rw, rk, decay) = loss_weights(&cfg.train);
     let (mut tl, mut nb) = (0.0, 0);
     let chunks: Vec<&[usize]> = order.chunks(cfg.train.batch_graphs).collect();
@@ -349,7 +363,7 @@ fn train_epoch(epoch: usize, order: &[usize], sp: &Splits, rollouts: Option<&Rol
 /// The validation loss: the force loss of the validation batches and the rollout loss of the
 /// validation rollouts, with the training weights.
 fn validation_loss(val_batches: &[Batch], rollouts: Option<&Rollouts>, net: &TchNet, st: &Stats, cfg: &Config, kind: Kind) -> f64 {
-    let friction = cfg.select.friction;
+    let friction = cfg.select.tangential();
     let (fw, rw, _, decay) = loss_weights(&cfg.train);
     tch::no_grad(|| {
         let force = val_batches
@@ -386,7 +400,7 @@ fn store_floor(out: &Path, val: &[&LabelledGraph], log: &mut dyn FnMut(&str)) ->
 /// `init`: a saved model to start from (fine-tuning), whose normalisation is then kept.
 pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_version: &str, init: Option<&Model>, log: &mut dyn FnMut(&str)) -> Result<Report, String> {
     let t0 = Instant::now();
-    let friction = cfg.select.friction;
+    let friction = cfg.select.tangential();
     let sp = split(data, cfg)?;
     tch::manual_seed(cfg.train.seed);
     if cfg.train.threads > 0 {
@@ -401,7 +415,7 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     }
     let st = match init {
         Some(m) => {
-            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != edge_feature_names(friction) || m.meta.friction != friction {
+            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feature_names(cfg).0 || m.meta.friction != friction {
                 return Err("the initial model has another architecture, element type or feature list than [model] and [select]".into());
             }
             copy_weights(&vs, m, kind);
@@ -467,7 +481,9 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
             break;
         }
     }
-    if cfg.select.stride > 1 {
+    if cfg.select.kinematic.is_some() {
+        log("kinematic model: no accuracy floor (it is not a contact law for pair gnn)");
+    } else if cfg.select.stride > 1 {
         // the floor compares with the recorded instantaneous contact forces; a coarse model's
         // forces are the mean force over a coarse step instead
         log("coarse-step model: no accuracy floor (its forces are the impulse of a coarse step over dt, not instantaneous contact forces)");

@@ -320,6 +320,7 @@ pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype
         metrics: BTreeMap::new(),
         trained_ranges: BTreeMap::new(),
         blend: None,
+        kinematic: None,
     };
     ModelParts {
         meta,
