@@ -172,3 +172,20 @@ fn pair_gnn_refuses_a_kinematic_model_with_an_error_line() {
     let e = error_line(&r.output).unwrap_or_else(|| panic!("no ERROR line: {}", r.output));
     assert!(e.contains("kinematic model") && e.contains("not a contact law"), "{e}");
 }
+
+#[test]
+fn eval_of_a_kinematic_model_reports_every_snapshot_of_the_split() {
+    let out = scratch("kinematic_eval");
+    let r = gnn_train(&["eval", "--model", model().to_str().unwrap(), "--data", data().to_str().unwrap(), "--split", "val", "--noise", "0.01", "--out", out.to_str().unwrap()]);
+    assert_eq!(r.code, Some(0), "{}", r.output);
+    let csv = std::fs::read_to_string(out.join("kinematic.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    let man: serde_json::Value = serde_json::from_slice(&std::fs::read(data().join("manifest.json")).unwrap()).unwrap();
+    // every run of seed 14 that the manifest lists (a resumed data set may list earlier versions)
+    let snaps: u64 = man["runs"].as_object().unwrap().iter().filter(|(_, r)| r["params"]["seed"] == 14).map(|(n, _)| RunData::open(&data().join("runs").join(n).join("run.safetensors")).unwrap().snapshots() as u64 - 1).sum();
+    assert_eq!(rows.len() as u64, snaps, "one row per snapshot after the first: {csv}");
+    assert!(rows.iter().all(|l| l.contains(",0.01,")), "at the asked noise: {csv}");
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    let p = m["npmncf_pearson_min"].as_f64().unwrap();
+    assert!(p.is_finite() && p > -1.0 && p <= 1.0, "{m}");
+}

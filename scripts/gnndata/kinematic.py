@@ -112,6 +112,7 @@ def liggghts_packing(out: Path, n: int, strain: float) -> dict:
 
 def score_liggghts(model: Path, noise: float, lig: dict, work: Path) -> list[dict]:
     d, c, ser = lig["dir"], lig["contacts"], lig["series"]
+    work.mkdir(parents=True, exist_ok=True)
     atoms = d / "run.atoms.dump"
     if noise > 0:
         noisy = work / "atoms.noisy.dump"

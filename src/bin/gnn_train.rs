@@ -252,7 +252,7 @@ fn check_value(o: &Opt, v: &str) -> Result<(), String> {
             }
         }
         Kind::Step => {
-            if v.parse::<u64>().is_err() {
+            if !matches!(v.parse::<i64>(), Ok(n) if n >= 0) {
                 return Err("not a timestep (a whole number >= 0)".into());
             }
         }
@@ -609,7 +609,8 @@ fn kinematic_eval(model: &Model, cfg: &Config, args: &BTreeMap<&'static str, Str
         return Err(format!("the {which} split of {} holds no run of this model's selection", data.display()));
     }
     type Pick = dyn Fn(&lammps_gnn::eval::kinematic::SnapshotFigures) -> f64;
-    let worst = |f: &Pick| rows.iter().map(f).fold(f64::INFINITY, f64::min);
+    // a NaN figure (a constant prediction has no Pearson) makes the minimum NaN, not better
+    let worst = |f: &Pick| rows.iter().map(f).fold(f64::INFINITY, |a, b| if a.is_nan() || b.is_nan() { f64::NAN } else { a.min(b) });
     let mean = |f: &Pick| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
     let mut m = BTreeMap::new();
     m.insert("noise".to_string(), noise);

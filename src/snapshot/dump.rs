@@ -89,6 +89,9 @@ fn header(path: &Path, f: &Frame, count_item: &str, data_item: &str) -> Result<H
                 if v.len() < 2 || !v[0].is_finite() || !v[1].is_finite() || v[1] < v[0] {
                     return Err(format!("{}: box bounds '{line}' are not two finite numbers lo <= hi", at(k + 1 + d)));
                 }
+                if periodic[d] && !(v[1] > v[0]) {
+                    return Err(format!("{}: box bounds '{line}': a periodic axis of zero length", at(k + 1 + d)));
+                }
                 b.push((v[0], v[1]));
             }
             bounds = Some((b, periodic));
@@ -96,7 +99,7 @@ fn header(path: &Path, f: &Frame, count_item: &str, data_item: &str) -> Result<H
         } else if let Some(rest) = l.strip_prefix(data_item) {
             let columns: Vec<String> = rest.split_whitespace().map(String::from).collect();
             let count = count.ok_or_else(|| format!("{}: '{data_item}' before '{count_item}'", at(k)))?;
-            if f.lines.len() < k + 1 + count {
+            if count > f.lines.len() - k - 1 {
                 return Err(format!("{}: the header announces {count} rows but the frame has {}: the file is truncated", at(k), f.lines.len() - k - 1));
             }
             return Ok(Header { count, bounds, columns, data: k + 1 });

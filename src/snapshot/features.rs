@@ -6,7 +6,8 @@
 //! Frobenius norm e = |dE| scales every displacement feature, so that the features do not
 //! depend on the strain interval or the rate. D = dev(-dE) / |dev(dE)| is the unit direction of
 //! deviatoric compression. With n the unit normal from j to i, l = |x_i - x_j|, R_mean the mean
-//! radius of the snapshot and dx_ij = dx_i - dx_j:
+//! radius of the snapshot and dx_ij the change of the pair's separation x_i - x_j (nearest
+//! periodic image in each snapshot; dx_i - dx_j away from periodic faces):
 //!
 //! Edge features (invariant under rotations of the assembly and under exchanging i and j):
 //!   load_nn              n . D . n
@@ -47,6 +48,8 @@ pub const KINEMATIC_OUTPUTS: [&str; 1] = ["fn_over_fref"];
 pub const BALANCE_TANGENTIAL_WEIGHT: f64 = 0.1;
 pub const BALANCE_TOL: f64 = 1e-8;
 pub const BALANCE_MAX_ITER: usize = 20000;
+/// The largest relative residual of the balance that the features accept.
+pub const BALANCE_ACCEPT: f64 = 1e-5;
 
 /// The edge feature names of a kinematic model, with or without the gap.
 pub fn kinematic_edge_feature_names(gap: bool) -> Vec<&'static str> {
@@ -95,12 +98,14 @@ impl AffineFit {
 }
 
 fn solve_sym(m: [[f64; 3]; 3], rhs: Vec3, dim: usize) -> Option<Vec3> {
-    // Gaussian elimination on the dim x dim block
+    // Gaussian elimination on the dim x dim block; a pivot below 1e-10 of the mean diagonal is a
+    // rank-deficient system (collinear or too few particles)
+    let scale = (0..dim).map(|k| m[k][k].abs()).sum::<f64>() / dim as f64;
     let mut a = m;
     let mut b = rhs;
     for c in 0..dim {
         let p = (c..dim).max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))?;
-        if a[p][c].abs() < 1e-300 {
+        if a[p][c].abs() <= 1e-10 * scale {
             return None;
         }
         a.swap(c, p);
@@ -202,7 +207,14 @@ pub fn kinematic_graph(cur: &Snapshot, prev: &Snapshot, edges: &[Edge], gap_feat
         }
         let normals: Vec<Vec3> = edges.iter().zip(&ls).map(|(e, l)| scale3(1.0 / l, &e.branch)).collect();
         let net = super::equilibrium::Network { n_nodes: cur.len(), edge_i: &ei, edge_j: &ej, normals: &normals, lengths: &ls };
-        super::equilibrium::balance(&net, &vec![1.0; edges.len()], None, BALANCE_TANGENTIAL_WEIGHT, BALANCE_TOL, BALANCE_MAX_ITER).fnorm
+        let b = super::equilibrium::balance(&net, &vec![1.0; edges.len()], None, BALANCE_TANGENTIAL_WEIGHT, BALANCE_TOL, BALANCE_MAX_ITER);
+        if !(b.residual <= BALANCE_ACCEPT) {
+            return Err(format!(
+                "{}: the contact network cannot be balanced (equilibrium residual {:.1e} after {} iterations): the features assume a periodic assembly in static equilibrium",
+                cur.source, b.residual, b.iterations
+            ));
+        }
+        b.fnorm
     };
     let ne = edges.len();
     let mut edge_x = Array2::zeros((ne, names.len()));
@@ -214,7 +226,9 @@ pub fn kinematic_graph(cur: &Snapshot, prev: &Snapshot, edges: &[Edge], gap_feat
             return Err(format!("{}: atoms {} and {} are at the same position", cur.source, cur.ids[ed.i], cur.ids[ed.j]));
         }
         let n = scale3(1.0 / l, &ed.branch);
-        let du = sub3(&dx[ed.i], &dx[ed.j]);
+        // the change of the pair's separation (nearest images in both boxes), so that a contact
+        // across a periodic face of a deforming box gets its own relative displacement
+        let du = sub3(&ed.branch, &prev.min_image(sub3(&prev.pos[rows[ed.i]], &prev.pos[rows[ed.j]])));
         let dun = dot3(&du, &n);
         let dut = sub3(&du, &scale3(dun, &n));
         let x = [
@@ -288,20 +302,39 @@ mod tests {
                 assert!((fit.grad[a][b] - g[a][b]).abs() < 1e-12, "G[{a}][{b}] = {} vs {}", fit.grad[a][b], g[a][b]);
             }
         }
-        // the features of a homogeneous deformation do not depend on its size
-        let edges: Vec<Edge> = (1..200).map(|j| Edge { i: 0, j, branch: super::super::network::branch(&cur, 0, j) }).collect();
-        let a = kinematic_graph(&cur, &prev, &edges, true).unwrap();
-        let half = deform(&prev, 0.5);
-        let edges2: Vec<Edge> = (1..200).map(|j| Edge { i: 0, j, branch: super::super::network::branch(&half, 0, j) }).collect();
-        let b = kinematic_graph(&half, &prev, &edges2, true).unwrap();
+        // a star network cannot be in equilibrium: refused, not featurised
+        let star: Vec<Edge> = (1..200).map(|j| Edge { i: 0, j, branch: super::super::network::branch(&cur, 0, j) }).collect();
+        assert!(kinematic_graph(&cur, &prev, &star, true).unwrap_err().contains("cannot be balanced"));
+        // a periodic simple cubic lattice of touching spheres under a homogeneous deformation of
+        // the box: the features do not depend on its size, the balanced force is uniform, the
+        // approach equals the affine normal strain and nothing is non-affine
+        let lattice = |g: [f64; 3]| {
+            let mut s = Snapshot { source: "lattice".into(), step: 0, ids: vec![], types: vec![], radius: vec![], pos: vec![], dim: 3, box_lo: [0.0; 3], box_hi: [5.0 * (1.0 + g[0]), 5.0 * (1.0 + g[1]), 5.0 * (1.0 + g[2])], periodic: [true; 3] };
+            for a in 0..125 {
+                let (x, y, z) = ((a % 5) as f64, ((a / 5) % 5) as f64, (a / 25) as f64);
+                s.ids.push(a as i64 + 1);
+                s.types.push(1);
+                s.radius.push(0.5);
+                s.pos.push([(x + 0.5) * (1.0 + g[0]), (y + 0.5) * (1.0 + g[1]), (z + 0.5) * (1.0 + g[2])]);
+            }
+            s
+        };
+        let rest = lattice([0.0; 3]);
+        let graph_at = |k: f64| {
+            let cur = lattice([k * 1e-4, k * 2e-4, -k * 3e-3]);
+            let edges = super::super::network::contact_network(&cur, 0.02);
+            assert_eq!(edges.len(), 375, "6 neighbours each");
+            kinematic_graph(&cur, &rest, &edges, false).unwrap()
+        };
+        let (a, b) = (graph_at(1.0), graph_at(0.5));
         for c in [0, 1, 4, 5] {
-            for k in 0..edges.len() {
+            for k in 0..375 {
                 assert!((a.graph.edge_x[[k, c]] - b.graph.edge_x[[k, c]]).abs() < 4e-3, "feature {c} edge {k}");
             }
         }
-        // affine motion: no non-affine displacement; approach equals the affine normal strain
-        assert!(a.graph.node_x.column(3).iter().all(|v| v.abs() < 1e-9));
-        for k in 0..edges.len() {
+        assert!(a.graph.edge_x.column(6).iter().all(|v| (v - 1.0).abs() < 1e-6), "the uniform prior is balanced already");
+        assert!(a.graph.node_x.column(3).iter().all(|v| v.abs() < 1e-6));
+        for k in 0..375 {
             assert!((a.graph.edge_x[[k, 4]] - a.graph.edge_x[[k, 1]]).abs() < 5e-3 * (1.0 + a.graph.edge_x[[k, 1]].abs()));
         }
     }

@@ -55,6 +55,11 @@ pub fn contact_network(s: &Snapshot, tol: f64) -> Vec<Edge> {
     for d in 0..s.dim {
         nc[d] = ((span[d] / cut).floor() as usize).clamp(1, 1 << 10);
     }
+    // a sparse box (few particles in a large box) gets coarser cells: at most about 2 per particle
+    while nc[0] * nc[1] * nc[2] > 2 * n + 8 {
+        let d = (0..3).max_by_key(|&d| nc[d]).expect("three axes");
+        nc[d] = (nc[d] / 2).max(1);
+    }
     let cell_of = |x: &Vec3| -> [usize; 3] {
         let mut c = [0usize; 3];
         for d in 0..s.dim {

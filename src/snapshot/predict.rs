@@ -50,6 +50,18 @@ pub fn check_model(model: &Model, path: &str, dim: usize, what: &str) -> Result<
 /// [pressure], which makes the forces absolute through the virial sum F_n l = dim p V.
 pub fn predict(model: &Model, cur: &Snapshot, prev: &Snapshot, contacts: Option<&[(usize, usize)]>, pressure: Option<f64>, gap: Option<f64>, progress: &mut dyn FnMut(&str)) -> Result<Predicted, String> {
     let input = model.meta.kinematic.ok_or("not a kinematic model")?;
+    for d in 0..cur.dim {
+        if !cur.periodic[d] {
+            return Err(format!(
+                "{}: the box is not periodic along {}: the kinematic models know periodic assemblies only (walls and their forces are not modelled)",
+                cur.source,
+                ["x", "y", "z"][d]
+            ));
+        }
+    }
+    if pressure.is_some() && !(cur.volume() > 0.0) {
+        return Err(format!("{}: --pressure needs a box of positive volume (the virial sum F_n l = dim p V)", cur.source));
+    }
     let t0 = std::time::Instant::now();
     let edges = match contacts {
         Some(p) => edges_of_pairs(cur, p),
