@@ -40,8 +40,15 @@ fn every_shipped_model_has_the_card_that_describe_writes() {
         for k in ["dataset_manifest_sha256", "trained_ranges", "timestep", "figures", "training_config", "model_file_sha256"] {
             assert!(!shipped[k].is_null(), "{}: the card has no {k}", m.display());
         }
-        let rmse = shipped["figures"]["test_normal_rel_rmse"].as_f64().unwrap();
-        assert!(rmse > 0.0 && rmse < 0.05, "{}: test normal-force relative RMSE {rmse}", m.display());
+        if shipped["kinematic"].is_null() {
+            let rmse = shipped["figures"]["test_normal_rel_rmse"].as_f64().unwrap();
+            assert!(rmse > 0.0 && rmse < 0.05, "{}: test normal-force relative RMSE {rmse}", m.display());
+        } else {
+            // a kinematic model (gnn-train predict): no fallback law, its NPMNCF figure on the test runs
+            assert!(shipped["fallback_law"].is_null(), "{}: a kinematic model has no fallback law", m.display());
+            let p = shipped["figures"]["test_npmncf_pearson"].as_f64().unwrap();
+            assert!(p > 0.5 && p <= 1.0, "{}: test NPMNCF Pearson {p}", m.display());
+        }
     }
 }
 
