@@ -9,6 +9,7 @@
 //! `scripts/generate`, [`eval`] measures a model against them, and `train` (feature `train`)
 //! fits one with tch.
 
+pub mod atomic_write;
 pub mod contact;
 pub mod dataset;
 pub mod error;

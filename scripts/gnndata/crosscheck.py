@@ -133,18 +133,23 @@ def impact(case: dict, codes: list[dict], out: Path, damped: bool = True) -> dic
     return res
 
 
-def npmncf(frames, s: int, ids: np.ndarray) -> np.ndarray:
-    """NPMNCF of every particle (in `ids` order) in local frame s: its largest |F_n| over the mean
-    |F_n| of all contacts (0 for a particle without contact)."""
-    rows = frames.rows[frames.offsets[s]:frames.offsets[s + 1]]
-    a, b = rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64)
-    f = np.linalg.norm(rows[:, -3:], axis=1)
+def npmncf_of(pairs: np.ndarray, f: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """NPMNCF of every particle (in `ids` order) of contacts `pairs` (atom ids, [C, 2]) with normal
+    forces `f`: its largest F_n over the mean F_n of all contacts (0 for a particle without
+    contact), and the mask of the particles with contacts."""
     idx = {int(i): k for k, i in enumerate(ids)}
-    best = np.zeros(len(ids))
-    for i, j, x in zip(a, b, f):
+    best = np.full(len(ids), -np.inf)
+    for (i, j), x in zip(pairs, f):
         for q in (idx[int(i)], idx[int(j)]):
             best[q] = max(best[q], x)
-    return best / f.mean()
+    has = np.isfinite(best)
+    return np.where(has, best, 0.0) / f.mean(), has
+
+
+def npmncf(frames, s: int, ids: np.ndarray) -> np.ndarray:
+    """NPMNCF of every particle (in `ids` order) in local frame s (`npmncf_of` of its |F_n|)."""
+    rows = frames.rows[frames.offsets[s]:frames.offsets[s + 1]]
+    return npmncf_of(rows[:, :2].astype(np.int64), np.linalg.norm(rows[:, -3:], axis=1), ids)[0]
 
 
 def compression(codes: list[dict], out: Path, n: int, strain: float) -> dict:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .crosscheck import DECKS as LIGGGHTS_DECKS, PACKING_SEED, run_liggghts
+from .crosscheck import DECKS as LIGGGHTS_DECKS, PACKING_SEED, npmncf_of, run_liggghts
 from .dumps import read_local
 from .report import make_packings
 from .results import fmt, publish
@@ -50,22 +50,9 @@ def read_csv_rows(path: Path) -> list[dict]:
     return [dict(zip(head, l.split(","))) for l in lines[1:]]
 
 
-def npmncf(pairs: np.ndarray, f: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per particle (ids order): largest normal force over the mean normal force; mask of
-    particles with contacts."""
-    row = {int(i): k for k, i in enumerate(ids)}
-    best = np.full(len(ids), -np.inf)
-    for (a, b), x in zip(pairs, f):
-        for q in (row[int(a)], row[int(b)]):
-            best[q] = max(best[q], x)
-    has = np.isfinite(best)
-    out = np.where(has, best, 0.0) / f.mean()
-    return out, has
-
-
 def agreement(ids, rec_pairs, rec_f, pred_pairs, pred_f) -> dict:
-    t, has = npmncf(rec_pairs, rec_f, ids)
-    p, _ = npmncf(pred_pairs, pred_f, ids)
+    t, has = npmncf_of(rec_pairs, rec_f, ids)
+    p, _ = npmncf_of(pred_pairs, pred_f, ids)
     t, p = t[has], p[has]
     chains = t > 1
     return {"pearson": float(np.corrcoef(t, p)[0, 1]), "r2": float(1 - ((t - p) ** 2).sum() / ((t - t.mean()) ** 2).sum()),

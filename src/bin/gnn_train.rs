@@ -586,8 +586,6 @@ fn kinematic_eval(model: &Model, cfg: &Config, args: &BTreeMap<&'static str, Str
         None => return Err("a kinematic model is evaluated on a data set: give --data DIR".into()),
     };
     // the split's runs, read on their own (the noise is drawn here, not at training)
-    let mut one = cfg.select.clone();
-    one.kinematic = None;
     let man: serde_json::Value = serde_json::from_slice(&std::fs::read(data.join("manifest.json")).map_err(|e| e.to_string())?).map_err(|e| format!("{}: {e}", data.display()))?;
     let runs = man["runs"].as_object().ok_or("manifest has no runs")?;
     let mut rows = vec![];
@@ -596,10 +594,10 @@ fn kinematic_eval(model: &Model, cfg: &Config, args: &BTreeMap<&'static str, Str
         let seed = p["seed"].as_i64().unwrap_or(-1);
         let held = cfg.split.test_seeds.contains(&seed) || cfg.split.val_seeds.contains(&seed);
         let take = if which == "train" { !held } else { seeds.contains(&seed) };
-        if !take || p["model"] != one.model.as_str() || p["dim"].as_u64() != Some(one.dim as u64) {
+        if !take {
             continue;
         }
-        let set = lammps_gnn::train::data::load_one(&data, name, &one)?;
+        let set = lammps_gnn::train::data::load_one(&data, name, rec, &cfg.select)?;
         if let Some(run) = set {
             rows.extend(evaluate_run(model, name, &run, noise, seed as u64)?);
             eprintln!("eval: run {name} (seed {seed}): {} snapshots", run.snapshots() - 1);
@@ -655,7 +653,6 @@ fn predict_command(args: &BTreeMap<&'static str, String>) -> Result<(), String> 
     let atoms = PathBuf::from(need(args, "--atoms")?);
     let cur = dump::read_atoms(&atoms, step("--step"))?;
     eprintln!("predict: read {} atoms of {} ({:.1} s)", cur.len(), cur.source, t0.elapsed().as_secs_f64());
-    predict::check_model(&model, &model_path, cur.dim, &cur.source)?;
     // the previous snapshot: --previous (its frame --previous-step, or its last frame before
     // --step), else the frame before --step in --atoms
     let prev_file = arg(args, "--previous").map(PathBuf::from).unwrap_or_else(|| atoms.clone());
@@ -696,20 +693,9 @@ fn predict_command(args: &BTreeMap<&'static str, String>) -> Result<(), String> 
     Ok(())
 }
 
-/// Writes `text` to `path` through `path.partial`, synced and renamed: never half a file.
+/// Writes `text` to `path` atomically (`lammps_gnn::atomic_write`): never half a file.
 fn write_text_atomic(path: &Path, text: &str) -> Result<(), String> {
-    use std::io::Write;
-    let tmp = path.with_extension("partial");
-    std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(text.as_bytes())?;
-            f.sync_all()
-        })
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            format!("{}: cannot write: {e}", path.display())
-        })
+    lammps_gnn::atomic_write::write_atomic(path, text.as_bytes()).map_err(|m| format!("{}: {m}", path.display()))
 }
 
 /// The JSON of `gnn-train describe` (with the sha256 of the model file's bytes, which ties a

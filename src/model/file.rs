@@ -212,29 +212,16 @@ fn digest(meta_json: &str, entries: &BTreeMap<String, (Dtype, Vec<usize>, Vec<u8
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Serialises `views` and `meta` and writes them to `path` atomically: to `path.partial`
-/// (created as `File::create` creates files, mode 0666 less the umask, so others can read a model
-/// as they read any file; safetensors's own writer makes a 0600 temporary file), synced, then
-/// renamed over `path`: never a half-written model.
+/// Serialises `views` and `meta` and writes them to `path` atomically
+/// (`crate::atomic_write`: `path.partial` with the mode of any new file, so others can read a
+/// model as they read any file, where safetensors's own writer makes a 0600 temporary file;
+/// synced, then renamed over `path`): never a half-written model.
 fn write_atomic(path: &Path, views: Vec<(String, TensorView)>, meta: HashMap<String, String>) -> Result<()> {
-    use std::io::Write;
     let bytes = match safetensors::serialize(views, Some(meta)) {
         Ok(b) => b,
         Err(e) => return file_err(path, format!("cannot write: {e}")),
     };
-    let tmp = path.with_extension("partial");
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(&bytes)?;
-        f.sync_all()
-    });
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return file_err(path, format!("cannot write: {e}"));
-    }
-    if let Err(e) = std::fs::rename(&tmp, path) {
-        return file_err(path, format!("cannot rename the written file into place: {e}"));
-    }
-    Ok(())
+    crate::atomic_write::write_atomic(path, &bytes).or_else(|m| file_err(path, m))
 }
 
 /// Writes a model file (atomically, see [`write_atomic`]).

@@ -198,34 +198,25 @@ pub fn kinematic_graph(cur: &Snapshot, prev: &Snapshot, edges: &[Edge], gap_feat
     let rmean = cur.radius.iter().sum::<f64>() / cur.len() as f64;
     let quad = |m: &[[f64; 3]; 3], n: &Vec3| -> f64 { (0..3).map(|a| (0..3).map(|b| n[a] * m[a][b] * n[b]).sum::<f64>()).sum() };
     let names = kinematic_edge_feature_names(gap_feature);
-    let eq = {
-        let (ei, ej): (Vec<u32>, Vec<u32>) = edges.iter().map(|e| (e.i as u32, e.j as u32)).unzip();
-        let ls: Vec<f64> = edges.iter().map(|e| len3(&e.branch)).collect();
-        if ls.iter().any(|&l| !(l > 0.0)) {
-            let e = edges.iter().find(|e| !(len3(&e.branch) > 0.0)).expect("found");
-            return Err(format!("{}: atoms {} and {} are at the same position", cur.source, cur.ids[e.i], cur.ids[e.j]));
-        }
-        let normals: Vec<Vec3> = edges.iter().zip(&ls).map(|(e, l)| scale3(1.0 / l, &e.branch)).collect();
-        let net = super::equilibrium::Network { n_nodes: cur.len(), edge_i: &ei, edge_j: &ej, normals: &normals, lengths: &ls };
-        let b = super::equilibrium::balance(&net, &vec![1.0; edges.len()], None, BALANCE_TANGENTIAL_WEIGHT, BALANCE_TOL, BALANCE_MAX_ITER);
-        if !(b.residual <= BALANCE_ACCEPT) {
-            return Err(format!(
-                "{}: the contact network cannot be balanced (equilibrium residual {:.1e} after {} iterations): the features assume a periodic assembly in static equilibrium",
-                cur.source, b.residual, b.iterations
-            ));
-        }
-        b.fnorm
-    };
-    let ne = edges.len();
-    let mut edge_x = Array2::zeros((ne, names.len()));
-    let (mut frames, mut lengths, mut edge_i, mut edge_j) = (Vec::with_capacity(ne), Vec::with_capacity(ne), Vec::with_capacity(ne), Vec::with_capacity(ne));
+    // the network's indices, branch lengths and unit normals (from j to i), once
+    let (edge_i, edge_j): (Vec<u32>, Vec<u32>) = edges.iter().map(|e| (e.i as u32, e.j as u32)).unzip();
+    let lengths: Vec<f64> = edges.iter().map(|e| len3(&e.branch)).collect();
+    if let Some(k) = lengths.iter().position(|&l| !(l > 0.0)) {
+        return Err(format!("{}: atoms {} and {} are at the same position", cur.source, cur.ids[edges[k].i], cur.ids[edges[k].j]));
+    }
+    let normals: Vec<Vec3> = edges.iter().zip(&lengths).map(|(e, l)| scale3(1.0 / l, &e.branch)).collect();
+    let net = super::equilibrium::Network { n_nodes: cur.len(), edge_i: &edge_i, edge_j: &edge_j, normals: &normals, lengths: &lengths };
+    let balanced = super::equilibrium::balance(&net, &vec![1.0; edges.len()], None, BALANCE_TANGENTIAL_WEIGHT, BALANCE_TOL, BALANCE_MAX_ITER);
+    if !(balanced.residual <= BALANCE_ACCEPT) {
+        return Err(format!(
+            "{}: the contact network cannot be balanced (equilibrium residual {:.1e} after {} iterations): the features assume a periodic assembly in static equilibrium",
+            cur.source, balanced.residual, balanced.iterations
+        ));
+    }
+    let mut edge_x = Array2::zeros((edges.len(), names.len()));
     for (k, ed) in edges.iter().enumerate() {
         let (ri, rj) = (cur.radius[ed.i], cur.radius[ed.j]);
-        let l = len3(&ed.branch);
-        if !(l > 0.0) {
-            return Err(format!("{}: atoms {} and {} are at the same position", cur.source, cur.ids[ed.i], cur.ids[ed.j]));
-        }
-        let n = scale3(1.0 / l, &ed.branch);
+        let (l, n) = (lengths[k], normals[k]);
         // the change of the pair's separation (nearest images in both boxes), so that a contact
         // across a periodic face of a deforming box gets its own relative displacement
         let du = sub3(&ed.branch, &prev.min_image(sub3(&prev.pos[rows[ed.i]], &prev.pos[rows[ed.j]])));
@@ -238,17 +229,14 @@ pub fn kinematic_graph(cur: &Snapshot, prev: &Snapshot, edges: &[Edge], gap_feat
             (ri - rj).abs() / (ri + rj),
             -dun / (e * l),
             len3(&dut) / (e * l),
-            eq[k],
+            balanced.fnorm[k],
             (l - ri - rj) / (0.5 * (ri + rj)),
         ];
         for (c, v) in edge_x.row_mut(k).iter_mut().zip(x) {
             *c = v;
         }
-        frames.push(EdgeFrame { n, xi: [0.0; 3], vt: [0.0; 3], fs: 1.0 });
-        lengths.push(l);
-        edge_i.push(ed.i as u32);
-        edge_j.push(ed.j as u32);
     }
+    let frames: Vec<EdgeFrame> = normals.iter().map(|&n| EdgeFrame { n, xi: [0.0; 3], vt: [0.0; 3], fs: 1.0 }).collect();
     let base = crate::model::graph::node_features(cur.len(), &edge_i, &edge_j, &cur.radius, None);
     let mut node_x = Array2::zeros((cur.len(), KINEMATIC_NODE_FEATURES.len()));
     for a in 0..cur.len() {

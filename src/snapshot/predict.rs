@@ -36,20 +36,14 @@ pub struct Predicted {
     pub outside_envelope: usize,
 }
 
-/// Checks that `model` is a kinematic model for snapshots of dimension `dim`.
-pub fn check_model(model: &Model, path: &str, dim: usize, what: &str) -> Result<crate::model::file::KinematicInput, String> {
-    let k = model.meta.kinematic.ok_or_else(|| format!("{path}: a contact model (for pair gnn), not a kinematic model: predict needs a model trained with [select.kinematic]"))?;
-    if model.meta.dim != dim {
-        return Err(format!("{what} is {dim}D but the model {path} is {}D", model.meta.dim));
-    }
-    Ok(k)
-}
-
 /// Predicts the contact forces of `cur`. `contacts`: the network as pairs of rows (None: detect
 /// it at `gap` or the model's gap tolerance); `pressure`: the mean stress (compression > 0)
 /// [pressure], which makes the forces absolute through the virial sum F_n l = dim p V.
 pub fn predict(model: &Model, cur: &Snapshot, prev: &Snapshot, contacts: Option<&[(usize, usize)]>, pressure: Option<f64>, gap: Option<f64>, progress: &mut dyn FnMut(&str)) -> Result<Predicted, String> {
     let input = model.meta.kinematic.ok_or("not a kinematic model")?;
+    if model.meta.dim != cur.dim {
+        return Err(format!("{} is {}D but the model is {}D", cur.source, cur.dim, model.meta.dim));
+    }
     for d in 0..cur.dim {
         if !cur.periodic[d] {
             return Err(format!(

@@ -3,23 +3,9 @@
 
 use super::predict::{ForceUnits, Predicted};
 use super::Snapshot;
+use crate::atomic_write::write_atomic;
 use std::fmt::Write as _;
 use std::path::Path;
-
-fn write_atomic(path: &Path, text: &str) -> Result<(), String> {
-    use std::io::Write;
-    let tmp = path.with_extension(format!("{}.partial", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
-    std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(text.as_bytes())?;
-            f.sync_all()
-        })
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            format!("{}: cannot write: {e}", path.display())
-        })
-}
 
 fn box_header(s: &Snapshot, count_item: &str, n: usize) -> String {
     let pb = |k: usize| if s.periodic[k] { "pp" } else { "ff" };
@@ -59,7 +45,8 @@ pub fn write_prediction(dir: &Path, s: &Snapshot, p: &Predicted) -> Result<Vec<S
     }
     let files = [("contacts.csv", csv), ("particles.csv", pcsv), ("particles.dump", dump), ("contacts.dump", local)];
     for (name, text) in &files {
-        write_atomic(&dir.join(name), text)?;
+        let p = dir.join(name);
+        write_atomic(&p, text.as_bytes()).map_err(|m| format!("{}: {m}", p.display()))?;
     }
     Ok(files.iter().map(|(n, _)| n.to_string()).collect())
 }

@@ -71,32 +71,26 @@ pub fn load(dir: &Path, select: &Select) -> Result<DataSet, String> {
     let man_bytes = std::fs::read(&man_path).map_err(|e| format!("{}: {e}", man_path.display()))?;
     let manifest: serde_json::Value = serde_json::from_slice(&man_bytes).map_err(|e| format!("{}: not a readable manifest: {e}", man_path.display()))?;
     let runs = manifest["runs"].as_object().ok_or_else(|| format!("{}: no table of runs", man_path.display()))?;
-    let mut files = vec![];
-    for (n, rec) in runs {
-        let rel = format!("runs/{n}/run.safetensors");
-        let f = &rec["files"][&rel];
-        let recorded = match (f["bytes"].as_u64(), f["sha256"].as_str()) {
-            (Some(b), Some(h)) => (b, h.to_string()),
-            _ => return Err(format!("run {n}: {} records no size and sha256 of {rel}", man_path.display())),
-        };
-        files.push(RunFile { name: n.clone(), path: dir.join(&rel), recorded: Some(recorded) });
-    }
+    let files = runs.iter().map(|(n, rec)| manifest_run_file(dir, n, rec)).collect::<Result<Vec<_>, _>>()?;
     let what = dir.display().to_string();
     load_files(&files, select, &what, sha256_hex(&man_bytes))
 }
 
-/// One run of a data set as stored (checked against the manifest), or None when it does not
-/// match `select`.
-pub fn load_one(dir: &Path, name: &str, select: &Select) -> Result<Option<RunData>, String> {
-    let man_path = dir.join("manifest.json");
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(&man_path).map_err(|e| format!("{}: {e}", man_path.display()))?).map_err(|e| format!("{}: {e}", man_path.display()))?;
+/// The run file of run `name` of the data set in `dir`, with the size and sha256 that its
+/// manifest record `rec` gives it.
+fn manifest_run_file(dir: &Path, name: &str, rec: &serde_json::Value) -> Result<RunFile, String> {
     let rel = format!("runs/{name}/run.safetensors");
-    let f = &manifest["runs"][name]["files"][&rel];
-    let recorded = match (f["bytes"].as_u64(), f["sha256"].as_str()) {
-        (Some(b), Some(h)) => (b, h.to_string()),
-        _ => return Err(format!("run {name}: {} records no size and sha256 of {rel}", man_path.display())),
-    };
-    let run = read_run(&RunFile { name: name.to_string(), path: dir.join(&rel), recorded: Some(recorded) })?;
+    let f = &rec["files"][&rel];
+    match (f["bytes"].as_u64(), f["sha256"].as_str()) {
+        (Some(b), Some(h)) => Ok(RunFile { name: name.to_string(), path: dir.join(&rel), recorded: Some((b, h.to_string())) }),
+        _ => Err(format!("run {name}: {} records no size and sha256 of {rel}", dir.join("manifest.json").display())),
+    }
+}
+
+/// One run of the data set in `dir` (`rec`: its record in the manifest), read and checked
+/// against that record; None when it does not match `select`.
+pub fn load_one(dir: &Path, name: &str, rec: &serde_json::Value, select: &Select) -> Result<Option<RunData>, String> {
+    let run = read_run(&manifest_run_file(dir, name, rec)?)?;
     let p = &run.meta.params;
     Ok((run.meta.dim == select.dim && p["model"] == select.model.as_str() && run.meta.friction == select.friction).then_some(run))
 }
