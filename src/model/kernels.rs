@@ -1,23 +1,20 @@
-//! The numerical kernels of the native forward pass, on contiguous row-major buffers:
-//! a dense layer with its bias fused into the product (matrixmultiply's GEMM, which reaches more
-//! of this machine's rate at the network's skinny shapes than the `gemm` crate: 85 against 65
-//! GFLOP/s at 1024x64 by 64x64, measured on 2026-12-16), SiLU with a branch-free exponential
-//! that vectorises, and LayerNorm with lane-wise sums. The element-wise kernels are compiled for
-//! AVX-512 and AVX2 as well and picked at run time (the library itself targets baseline x86-64).
+//! The numerical kernels of the native forward pass on contiguous row-major buffers, where the
+//! lane kernels of [`super::lanes`] (f32 on AVX-512) do not run (f64 models, other CPUs): a
+//! dense layer as a GEMM from the bias (matrixmultiply's, which reaches more of this machine's
+//! rate at the network's skinny shapes than the `gemm` crate: 85 against 65 GFLOP/s at 1024x64
+//! by 64x64, measured on 2026-12-16), SiLU with a branch-free exponential that vectorises, and
+//! LayerNorm with lane-wise sums. The element-wise kernels are compiled for AVX-512 and AVX2 as
+//! well and picked at run time (the library itself targets baseline x86-64). The GEMM probe of
+//! `gnn-train bench` is here too.
 
 use super::network::Real;
 
 /// y = x W^T + b, followed by SiLU when `silu`, for the `rows` rows of x [rows, k]; `wt` = W^T
 /// [k, n] row-major (W in the PyTorch layout [n, k]), y [rows, n]. The bias is the initial
-/// value of the accumulators; a kernel that has them in registers applies SiLU before it
-/// stores them (the same function as [`silu_f32`], so the same numbers as a separate pass).
+/// value of the accumulators.
 pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, wt: &[T], b: &[T], y: &mut [T], silu: bool) {
     let n = b.len();
     assert!(x.len() >= rows * k && wt.len() == n * k && y.len() >= rows * n, "dense layer buffer sizes");
-    // a kernel starts its accumulators from the bias itself
-    if T::dense_kernel(x, rows, k, wt, b, n, y, silu) {
-        return;
-    }
     for row in y[..rows * n].chunks_exact_mut(n) {
         row.copy_from_slice(b);
     }
@@ -51,125 +48,6 @@ pub fn gemm_probe<T: Real>(rows: usize, k: usize, n: usize, chunk: usize, reps: 
     std::hint::black_box(&c);
     times.sort_by(f64::total_cmp);
     times[times.len() / 2]
-}
-
-/// Rows of the small register block of the f32 kernel (the remainder after the big blocks,
-/// and the narrow outputs). The big blocks (`BIG` rows of the column block) keep as many
-/// accumulators (rows x NB / 16 zmm) as fit with one step's loads of W^T in AVX-512's 32
-/// registers, so that enough independent FMA chains hide the FMA latency at the narrow widths
-/// too (4 rows of 16 columns are only 4 chains): 6 rows of 64 columns, 12 of 32, 24 of 16.
-const MR: usize = 4;
-
-/// y[MR rows, NB columns] = b[NB] + x[MR rows, k] W^T[k, NB columns], the accumulators in registers
-/// (started from the bias)
-/// (MR x NB / 16 zmm), one broadcast of x and NB / 16 loads of W^T per step of k, then SiLU on
-/// the accumulators when `SILU`. Row strides: x `k`, W^T and y `n`.
-///
-/// # Safety
-/// The pointers must hold these blocks.
-#[inline(always)]
-unsafe fn block_f32<const ROWS: usize, const NB: usize, const SILU: bool>(x: *const f32, k: usize, wt: *const f32, b: *const f32, n: usize, y: *mut f32) {
-    let mut acc = [[0f32; NB]; ROWS];
-    for a in acc.iter_mut() {
-        for (c, v) in a.iter_mut().enumerate() {
-            *v = *b.add(c);
-        }
-    }
-    for q in 0..k {
-        let w = wt.add(q * n);
-        for (r, a) in acc.iter_mut().enumerate() {
-            let xv = *x.add(r * k + q);
-            for (c, v) in a.iter_mut().enumerate() {
-                *v = xv.mul_add(*w.add(c), *v);
-            }
-        }
-    }
-    for (r, a) in acc.iter().enumerate() {
-        for (c, &v) in a.iter().enumerate() {
-            if !SILU {
-                *y.add(r * n + c) = v;
-            }
-        }
-        if SILU {
-            silu_store_avx512(a, y.add(r * n));
-        }
-    }
-}
-
-#[inline(always)]
-unsafe fn columns_f32<const NB: usize, const BIG: usize, const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: *const f32, b: *const f32, n: usize, y: *mut f32) {
-    let mut r = 0;
-    while r + BIG <= rows {
-        block_f32::<BIG, NB, SILU>(x.as_ptr().add(r * k), k, wt, b, n, y.add(r * n));
-        r += BIG;
-    }
-    while r + MR <= rows {
-        block_f32::<MR, NB, SILU>(x.as_ptr().add(r * k), k, wt, b, n, y.add(r * n));
-        r += MR;
-    }
-    while r < rows {
-        block_f32::<1, NB, SILU>(x.as_ptr().add(r * k), k, wt, b, n, y.add(r * n));
-        r += 1;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
-unsafe fn dense_f32_avx512<const SILU: bool>(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], n: usize, y: &mut [f32]) {
-    // column blocks of 64, 32 or 16 (n is a multiple of 16)
-    let mut c0 = 0;
-    while c0 < n {
-        let (w, bc, yc) = (wt.as_ptr().add(c0), b.as_ptr().add(c0), y.as_mut_ptr().add(c0));
-        let nb = match n - c0 {
-            left if left >= 64 => 64,
-            left if left >= 32 => 32,
-            _ => 16,
-        };
-        match nb {
-            64 => columns_f32::<64, 6, SILU>(x, rows, k, w, bc, n, yc),
-            32 => columns_f32::<32, 12, SILU>(x, rows, k, w, bc, n, yc),
-            _ => columns_f32::<16, 24, SILU>(x, rows, k, w, bc, n, yc),
-        }
-        c0 += nb;
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
-unsafe fn dense_f32_narrow_avx512<const NB: usize>(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], y: &mut [f32], silu: bool) {
-    if silu {
-        columns_f32::<NB, MR, true>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
-    } else {
-        columns_f32::<NB, MR, false>(x, rows, k, wt.as_ptr(), b.as_ptr(), NB, y.as_mut_ptr())
-    }
-}
-
-/// y = b + x W^T for f32 on a CPU with AVX-512, when n is a multiple of 16 (the latent widths) or
-/// 1 to 4 (the decoder's outputs): no packing (W^T is laid out at load, x is read in place),
-/// no allocation. Returns false otherwise (the caller then uses the GEMM). Each output is the
-/// FMA chain over k in order from the bias; SiLU follows on the accumulators when `silu`.
-#[allow(clippy::too_many_arguments)]
-pub fn dense_f32(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if (n.is_multiple_of(16) || n <= 4) && std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
-            assert!(x.len() >= rows * k && wt.len() == k * n && b.len() == n && y.len() >= rows * n, "dense kernel buffer sizes");
-            // SAFETY: the CPU has AVX-512F and FMA; the sizes are checked.
-            unsafe {
-                match n {
-                    1 => dense_f32_narrow_avx512::<1>(x, rows, k, wt, b, y, silu),
-                    2 => dense_f32_narrow_avx512::<2>(x, rows, k, wt, b, y, silu),
-                    3 => dense_f32_narrow_avx512::<3>(x, rows, k, wt, b, y, silu),
-                    4 => dense_f32_narrow_avx512::<4>(x, rows, k, wt, b, y, silu),
-                    _ if silu => dense_f32_avx512::<true>(x, rows, k, wt, b, n, y),
-                    _ => dense_f32_avx512::<false>(x, rows, k, wt, b, n, y),
-                }
-            }
-            return true;
-        }
-    }
-    let _ = (x, rows, k, wt, b, n, y, silu);
-    false
 }
 
 /// The exponential of f32 without libm: Cody-Waite reduction x = n ln 2 + r and Cephes's
@@ -211,7 +89,7 @@ fn silu_one(v: f32) -> f32 {
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx512f")]
-unsafe fn silu_x16(v: std::arch::x86_64::__m512) -> std::arch::x86_64::__m512 {
+pub(super) unsafe fn silu_x16(v: std::arch::x86_64::__m512) -> std::arch::x86_64::__m512 {
     use std::arch::x86_64::*;
     let set = _mm512_set1_ps;
     let x = _mm512_min_ps(_mm512_max_ps(_mm512_sub_ps(_mm512_setzero_ps(), v), set(-87.336_55)), set(88.376_26));
@@ -230,23 +108,6 @@ unsafe fn silu_x16(v: std::arch::x86_64::__m512) -> std::arch::x86_64::__m512 {
     let r0 = _mm512_rcp14_ps(d);
     let r1 = _mm512_fmadd_ps(r0, _mm512_fnmadd_ps(d, r0, set(1.0)), r0);
     _mm512_mul_ps(v, r1)
-}
-
-/// SiLU of the NB values of `src` into `dst`, 16 lanes at a time (the last ones masked).
-///
-/// # Safety
-/// The CPU must have AVX-512F; `dst` must hold NB values.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn silu_store_avx512<const NB: usize>(src: &[f32; NB], dst: *mut f32) {
-    use std::arch::x86_64::*;
-    let mut c = 0;
-    while c < NB {
-        let m: u16 = if NB - c >= 16 { 0xffff } else { (1u16 << (NB - c)) - 1 };
-        let v = _mm512_maskz_loadu_ps(m, src.as_ptr().add(c));
-        _mm512_mask_storeu_ps(dst.add(c), m, silu_x16(v));
-        c += 16;
-    }
 }
 
 #[inline(always)]

@@ -13,6 +13,7 @@ pub mod graph;
 pub mod graph_batch;
 pub mod infer;
 pub mod kernels;
+pub mod lanes;
 pub mod network;
 pub mod normalization;
 pub mod receptive;

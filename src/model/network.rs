@@ -13,6 +13,7 @@
 //! M = 0 is a per-contact network. Weights use the PyTorch layout (weight [out, in], bias [out]).
 
 use super::kernels::{self, dense, layer_norm};
+use super::lanes::{self, LaneLayer, LaneStep};
 use ndarray::{concatenate, s, Array1, Array2, ArrayView2, Axis, LinalgScalar};
 use num_traits::Float;
 use ndarray::parallel::prelude::*;
@@ -28,11 +29,14 @@ pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::
     unsafe fn gemm(m: usize, k: usize, n: usize, a: *const Self, rsa: isize, csa: isize, b: *const Self, rsb: isize, csb: isize, c: *mut Self, rsc: isize, csc: isize);
     /// SiLU in place.
     fn silu(y: &mut [Self]);
-    /// y = b + x W^T by a kernel of this element type for the shape, if it has one (false:
-    /// none, y untouched); `wt` is W^T [k, n], `b` the bias [n].
-    /// With `silu`, SiLU follows on the outputs.
-    #[allow(clippy::too_many_arguments)]
-    fn dense_kernel(_x: &[Self], _rows: usize, _k: usize, _wt: &[Self], _b: &[Self], _n: usize, _y: &mut [Self], _silu: bool) -> bool {
+    /// Runs the MLPs `mlps` one after the other on `rows` rows of x [rows, in] into y [rows,
+    /// out] by the lane kernels ([`super::lanes`]) with the block buffers `bufs`, if this
+    /// element type and CPU have them; false: not run.
+    fn lane_chain(_mlps: &[&Mlp<Self>], _x: &[Self], _rows: usize, _y: &mut [Self], _bufs: &mut [Vec<Self>; 2]) -> bool {
+        false
+    }
+    /// Whether [`Real::lane_chain`] runs for this element type on this CPU.
+    fn has_lanes() -> bool {
         false
     }
 }
@@ -43,8 +47,24 @@ impl Real for f32 {
     fn silu(y: &mut [f32]) {
         kernels::silu_f32(y)
     }
-    fn dense_kernel(x: &[f32], rows: usize, k: usize, wt: &[f32], b: &[f32], n: usize, y: &mut [f32], silu: bool) -> bool {
-        kernels::dense_f32(x, rows, k, wt, b, n, y, silu)
+    fn lane_chain(mlps: &[&Mlp<f32>], x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) -> bool {
+        if !lanes::available() {
+            return false;
+        }
+        let eps = LAYER_NORM_EPS as f32;
+        let steps = mlps.iter().flat_map(|m| {
+            let last = m.layers.len() - 1;
+            let dense = m.layers.iter().enumerate().map(move |(i, l)| {
+                LaneStep::Dense(LaneLayer { wt: &l.wt, b: l.b.as_slice().expect("contiguous"), k: l.w.ncols(), n: l.w.nrows(), silu: i < last })
+            });
+            let norm = m.norm.iter().map(move |(g, b)| LaneStep::Norm { gamma: g.as_slice().expect("contiguous"), beta: b.as_slice().expect("contiguous"), eps });
+            dense.chain(norm)
+        });
+        lanes::run_chain(steps, mlps[0].n_in(), x, rows, y, bufs);
+        true
+    }
+    fn has_lanes() -> bool {
+        lanes::available()
     }
 }
 impl Real for f64 {
@@ -218,25 +238,39 @@ impl<T: Real> Mlp<T> {
     /// other on this thread), each with its pair of hidden-layer buffers in `hidden`: once the
     /// buffers have grown to a call's size, a call of that size or smaller allocates nothing.
     pub fn forward_into(&self, x: &[T], rows: usize, out: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>, parallel: bool) {
-        let (nin, nout) = (self.n_in(), self.n_out());
-        assert!(x.len() >= rows * nin, "{rows} rows of {nin} inputs");
-        // every value is written by the output layer (bias, then the product)
-        out.resize(rows * nout, T::zero());
-        let chunks = rows.div_ceil(CHUNK).max(1);
-        if hidden.len() < chunks {
-            hidden.resize_with(chunks, Default::default);
+        chain_forward_into(std::slice::from_ref(&self), x, rows, out, hidden, parallel)
+    }
+}
+
+/// The MLPs `mlps` one after the other (each one's output the next one's input) over `rows`
+/// rows of `x` [rows, in of the first] into `out` [rows, out of the last], as
+/// [`Mlp::forward_into`]. A chain of several runs by the lane kernels only (it needs no buffer
+/// between its MLPs there).
+fn chain_forward_into<T: Real>(mlps: &[&Mlp<T>], x: &[T], rows: usize, out: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>, parallel: bool) {
+    let (nin, nout) = (mlps[0].n_in(), mlps[mlps.len() - 1].n_out());
+    assert!(x.len() >= rows * nin, "{rows} rows of {nin} inputs");
+    assert!(mlps.len() == 1 || T::has_lanes(), "a chain of MLPs needs the lane kernels");
+    let chunk = |xi: &[T], m: usize, o: &mut [T], tmp: &mut [Vec<T>; 2]| {
+        if !T::lane_chain(mlps, xi, m, o, tmp) {
+            mlps[0].forward_chunk(xi, m, o, tmp);
         }
-        if rows <= CHUNK {
-            self.forward_chunk(&x[..rows * nin], rows, out, &mut hidden[0]);
-        } else if !parallel {
-            for ((o, xi), tmp) in out.chunks_mut(CHUNK * nout).zip(x[..rows * nin].chunks(CHUNK * nin)).zip(hidden.iter_mut()) {
-                self.forward_chunk(xi, xi.len() / nin, o, tmp);
-            }
-        } else {
-            out.par_chunks_mut(CHUNK * nout).zip(x[..rows * nin].par_chunks(CHUNK * nin)).zip(hidden.par_iter_mut()).for_each(|((o, xi), tmp)| {
-                self.forward_chunk(xi, xi.len() / nin, o, tmp);
-            });
+    };
+    // every value is written by the output layer (bias, then the product)
+    out.resize(rows * nout, T::zero());
+    let chunks = rows.div_ceil(CHUNK).max(1);
+    if hidden.len() < chunks {
+        hidden.resize_with(chunks, Default::default);
+    }
+    if rows <= CHUNK {
+        chunk(&x[..rows * nin], rows, out, &mut hidden[0]);
+    } else if !parallel {
+        for ((o, xi), tmp) in out.chunks_mut(CHUNK * nout).zip(x[..rows * nin].chunks(CHUNK * nin)).zip(hidden.iter_mut()) {
+            chunk(xi, xi.len() / nin, o, tmp);
         }
+    } else {
+        out.par_chunks_mut(CHUNK * nout).zip(x[..rows * nin].par_chunks(CHUNK * nin)).zip(hidden.par_iter_mut()).for_each(|((o, xi), tmp)| {
+            chunk(xi, xi.len() / nin, o, tmp);
+        });
     }
 }
 
@@ -398,8 +432,13 @@ impl<T: Real> Network<T> {
     pub fn forward_edges_into(&self, x: &[T], rows: usize, buf: &mut EdgePassBuffers<T>, parallel: bool) {
         assert_eq!(self.arch.message_passing, 0, "a per-contact pass needs a network without message passing");
         let (enc, dec) = (&self.mlps[0], &self.mlps[1]);
-        enc.forward_into(x, rows, &mut buf.latent, &mut buf.hidden, parallel);
-        dec.forward_into(&buf.latent, rows, &mut buf.out, &mut buf.hidden, parallel);
+        if T::has_lanes() {
+            // the lane kernels run the encoder and the decoder as one chain, block by block
+            chain_forward_into(&[enc, dec], x, rows, &mut buf.out, &mut buf.hidden, parallel);
+        } else {
+            enc.forward_into(x, rows, &mut buf.latent, &mut buf.hidden, parallel);
+            dec.forward_into(&buf.latent, rows, &mut buf.out, &mut buf.hidden, parallel);
+        }
     }
 
     /// Forward pass of a message-passing network (M > 0), the numbers of [`Network::forward`]
