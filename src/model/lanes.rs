@@ -53,6 +53,13 @@ pub enum LaneStep<'a> {
 /// # Panics
 /// If the CPU has no AVX-512 ([`available`]) or the sizes do not match.
 pub fn run_chain<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
+    assert!(x.len() >= rows * nin, "chain input size");
+    run_chain_from(steps, nin, rows, |r0, m, xt| to_lanes(&x[r0 * nin..(r0 + m) * nin], nin, m, xt), y, bufs)
+}
+
+/// [`run_chain`] with the inputs of each block written by `fill(r0, m, xt)`: rows r0..r0 + m
+/// into xt [nin][LANE_ROWS], the rows m.. zero.
+pub fn run_chain_from<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, rows: usize, mut fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
     assert!(available(), "the lane kernels need AVX-512F and FMA");
     let mut width = nin;
     let mut widest = nin;
@@ -67,7 +74,7 @@ pub fn run_chain<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usi
         widest = widest.max(width);
     }
     let nout = width;
-    assert!(x.len() >= rows * nin && y.len() >= rows * nout, "chain buffer sizes");
+    assert!(y.len() >= rows * nout, "chain output size");
     for b in bufs.iter_mut() {
         if b.len() < widest * LANE_ROWS {
             b.resize(widest * LANE_ROWS, 0.0);
@@ -77,7 +84,7 @@ pub fn run_chain<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usi
     let mut r0 = 0;
     while r0 < rows {
         let m = LANE_ROWS.min(rows - r0);
-        to_lanes(&x[r0 * nin..(r0 + m) * nin], nin, m, a);
+        fill(r0, m, &mut a[..nin * LANE_ROWS]);
         let (mut src, mut dst) = (&mut *a, &mut *b);
         let mut k = nin;
         for s in steps.clone() {
@@ -208,6 +215,61 @@ unsafe fn transpose16(r: &mut [std::arch::x86_64::__m512; 16]) {
         r[4 + p] = _mm512_shuffle_f32x4::<0x88>(w0, w1);
         r[12 + p] = _mm512_shuffle_f32x4::<0xDD>(w0, w1);
     }
+}
+
+/// The inputs [e, v_i + v_j, v_i * v_j] [3H] of the edges `edges` (m of them, at most 32) of a
+/// message-passing step, from the edge latents e [edges, H] and node latents v [nodes, H], into
+/// xt [3H][LANE_ROWS] (rows m.. zero): the rows gathered 16 at a time, added and multiplied as
+/// rows, and transposed in registers (the numbers of the row-major `network::edge_inputs`).
+///
+/// # Panics
+/// If an index is beyond e or v, or the CPU has no AVX-512.
+pub fn edge_inputs_to_lanes(e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], edges: impl Fn(usize) -> usize, m: usize, xt: &mut [f32]) {
+    assert!(available() && m <= LANE_ROWS && xt.len() >= 3 * h * LANE_ROWS, "lane block sizes");
+    let mut idx = [(0usize, 0usize, 0usize); LANE_ROWS];
+    for (r, slot) in idx.iter_mut().enumerate().take(m) {
+        let k = edges(r);
+        let (a, b) = (ei[k] as usize, ej[k] as usize);
+        assert!((k + 1) * h <= e.len() && (a.max(b) + 1) * h <= v.len(), "edge {k} or its nodes beyond the latents");
+        *slot = (k * h, a * h, b * h);
+    }
+    // SAFETY: AVX-512F (asserted); every row read is within e or v (asserted), xt holds 3H x 32.
+    unsafe { edge_inputs_avx512(e.as_ptr(), v.as_ptr(), h, &idx[..m], xt.as_mut_ptr()) }
+}
+
+/// # Safety
+/// As [`edge_inputs_to_lanes`]: the offsets in `idx` are rows of e and v.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn edge_inputs_avx512(e: *const f32, v: *const f32, h: usize, idx: &[(usize, usize, usize)], xt: *mut f32) {
+    use std::arch::x86_64::*;
+    let m = idx.len();
+    for half in 0..2 {
+        let r0 = half * 16;
+        for c0 in (0..h).step_by(16) {
+            let mask = first(h - c0);
+            let (mut te, mut ts, mut tp) = ([_mm512_setzero_ps(); 16], [_mm512_setzero_ps(); 16], [_mm512_setzero_ps(); 16]);
+            for r in 0..16 {
+                if r0 + r < m {
+                    let (ke, a, b) = idx[r0 + r];
+                    te[r] = _mm512_maskz_loadu_ps(mask, e.add(ke + c0));
+                    let (vi, vj) = (_mm512_maskz_loadu_ps(mask, v.add(a + c0)), _mm512_maskz_loadu_ps(mask, v.add(b + c0)));
+                    ts[r] = _mm512_add_ps(vi, vj);
+                    tp[r] = _mm512_mul_ps(vi, vj);
+                }
+            }
+            for (part, t) in [&mut te, &mut ts, &mut tp].into_iter().enumerate() {
+                transpose16(t);
+                for (c, x) in t.iter().enumerate().take((h - c0).min(16)) {
+                    _mm512_storeu_ps(xt.add((part * h + c0 + c) * LANE_ROWS + r0), *x);
+                }
+            }
+        }
+    }
+}
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn edge_inputs_avx512(_: *const f32, _: *const f32, _: usize, _: &[(usize, usize, usize)], _: *mut f32) {
+    unreachable!("lane kernels without x86-64")
 }
 
 /// yt [n][32] = b + xt [k][32] W^T (and SiLU when `silu`), in column blocks of 8 outputs (16

@@ -35,10 +35,29 @@ pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::
     fn lane_chain(_mlps: &[&Mlp<Self>], _x: &[Self], _rows: usize, _y: &mut [Self], _bufs: &mut [Vec<Self>; 2]) -> bool {
         false
     }
-    /// Whether [`Real::lane_chain`] runs for this element type on this CPU.
+    /// Whether [`Real::lane_chain`] and [`Real::lane_edge_update`] run for this element type on
+    /// this CPU.
     fn has_lanes() -> bool {
         false
     }
+    /// The edge update `phi_e` of a message-passing step by the lane kernels, on the m edges
+    /// row0.. of `rows` (None: of all edges) into y [m, H], its inputs [e, v_i + v_j, v_i * v_j]
+    /// built in the lane blocks (no row-major input buffer); false: not run.
+    #[allow(clippy::too_many_arguments)]
+    fn lane_edge_update(_phi_e: &Mlp<Self>, _e: &[Self], _v: &[Self], _h: usize, _ei: &[u32], _ej: &[u32], _rows: Option<&[u32]>, _row0: usize, _m: usize, _y: &mut [Self], _bufs: &mut [Vec<Self>; 2]) -> bool {
+        false
+    }
+}
+
+/// The steps of the MLPs `mlps` one after the other, as the lane kernels read them.
+fn lane_steps<'a>(mlps: &'a [&'a Mlp<f32>]) -> impl Iterator<Item = LaneStep<'a>> + Clone + 'a {
+    let eps = LAYER_NORM_EPS as f32;
+    mlps.iter().flat_map(move |m| {
+        let last = m.layers.len() - 1;
+        let dense = m.layers.iter().enumerate().map(move |(i, l)| LaneStep::Dense(LaneLayer { wt: &l.wt, b: l.b.as_slice().expect("contiguous"), k: l.w.ncols(), n: l.w.nrows(), silu: i < last }));
+        let norm = m.norm.iter().map(move |(g, b)| LaneStep::Norm { gamma: g.as_slice().expect("contiguous"), beta: b.as_slice().expect("contiguous"), eps });
+        dense.chain(norm)
+    })
 }
 impl Real for f32 {
     unsafe fn gemm(m: usize, k: usize, n: usize, a: *const f32, rsa: isize, csa: isize, b: *const f32, rsb: isize, csb: isize, c: *mut f32, rsc: isize, csc: isize) {
@@ -51,20 +70,20 @@ impl Real for f32 {
         if !lanes::available() {
             return false;
         }
-        let eps = LAYER_NORM_EPS as f32;
-        let steps = mlps.iter().flat_map(|m| {
-            let last = m.layers.len() - 1;
-            let dense = m.layers.iter().enumerate().map(move |(i, l)| {
-                LaneStep::Dense(LaneLayer { wt: &l.wt, b: l.b.as_slice().expect("contiguous"), k: l.w.ncols(), n: l.w.nrows(), silu: i < last })
-            });
-            let norm = m.norm.iter().map(move |(g, b)| LaneStep::Norm { gamma: g.as_slice().expect("contiguous"), beta: b.as_slice().expect("contiguous"), eps });
-            dense.chain(norm)
-        });
-        lanes::run_chain(steps, mlps[0].n_in(), x, rows, y, bufs);
+        lanes::run_chain(lane_steps(mlps), mlps[0].n_in(), x, rows, y, bufs);
         true
     }
     fn has_lanes() -> bool {
         lanes::available()
+    }
+    fn lane_edge_update(phi_e: &Mlp<f32>, e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], rows: Option<&[u32]>, row0: usize, m: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) -> bool {
+        if !lanes::available() {
+            return false;
+        }
+        let edge = |q: usize| rows.map_or(q, |rs| rs[q] as usize);
+        let fill = |r0: usize, mm: usize, xt: &mut [f32]| lanes::edge_inputs_to_lanes(e, v, h, ei, ej, |r| edge(row0 + r0 + r), mm, xt);
+        lanes::run_chain_from(lane_steps(std::slice::from_ref(&phi_e)), 3 * h, m, fill, y, bufs);
+        true
     }
 }
 impl Real for f64 {
@@ -393,6 +412,36 @@ fn edge_inputs<T: Real>(inp: &mut Vec<T>, e: &[T], v: &[T], h: usize, ei: &[u32]
     }
 }
 
+/// The edge update `phi_e` of a message-passing step on the edges `rows` (None: all `ne`) into
+/// `upd` [rows, H]: by the lane kernels with the inputs built in their blocks, else through the
+/// row-major inputs `inp` ([`edge_inputs`]); in parallel chunks when `parallel`.
+#[allow(clippy::too_many_arguments)]
+fn edge_update_into<T: Real>(phi_e: &Mlp<T>, e: &[T], v: &[T], h: usize, ei: &[u32], ej: &[u32], rows: Option<&[u32]>, ne: usize, inp: &mut Vec<T>, upd: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>, parallel: bool) {
+    if !T::has_lanes() {
+        edge_inputs(inp, e, v, h, ei, ej, rows, ne, parallel);
+        let n = rows.map_or(ne, |r| r.len());
+        phi_e.forward_into(inp, n, upd, hidden, parallel);
+        return;
+    }
+    let n = rows.map_or(ne, |r| r.len());
+    upd.resize(n * h, T::zero());
+    let chunks = n.div_ceil(CHUNK).max(1);
+    if hidden.len() < chunks {
+        hidden.resize_with(chunks, Default::default);
+    }
+    let run = |c: usize, y: &mut [T], tmp: &mut [Vec<T>; 2]| {
+        let ran = T::lane_edge_update(phi_e, e, v, h, ei, ej, rows, c * CHUNK, y.len() / h, y, tmp);
+        debug_assert!(ran, "the lane kernels ran");
+    };
+    if parallel && n > CHUNK {
+        upd[..n * h].par_chunks_mut(CHUNK * h).zip(hidden.par_iter_mut()).enumerate().for_each(|(c, (y, tmp))| run(c, y, tmp));
+    } else {
+        for (c, (y, tmp)) in upd[..n * h].chunks_mut(CHUNK * h).zip(hidden.iter_mut()).enumerate() {
+            run(c, y, tmp);
+        }
+    }
+}
+
 /// The network with its weights.
 #[derive(Clone, Debug)]
 pub struct Network<T> {
@@ -479,19 +528,17 @@ impl<T: Real> Network<T> {
             if step + 1 == m {
                 // the last edge update feeds only the decoder: on the decoded edges alone
                 let nd = decode.map_or(ne, |d| d.len());
-                edge_inputs(inp, e, v, h, ei, ej, decode, ne, parallel);
-                phi_e.forward_into(inp, nd, upd, hidden, parallel);
+                edge_update_into(phi_e, e, v, h, ei, ej, decode, ne, inp, upd, hidden, parallel);
                 last.resize(nd * h, T::zero());
-                for r in 0..nd {
+                for (r, (row, u)) in last[..nd * h].chunks_exact_mut(h).zip(upd[..nd * h].chunks_exact(h)).enumerate() {
                     let k = decode.map_or(r, |d| d[r] as usize);
-                    for c in 0..h {
-                        last[r * h + c] = e[k * h + c] + upd[r * h + c];
+                    for ((d, &a), &b) in row.iter_mut().zip(&e[k * h..(k + 1) * h]).zip(u) {
+                        *d = a + b;
                     }
                 }
                 break;
             }
-            edge_inputs(inp, e, v, h, ei, ej, None, ne, parallel);
-            phi_e.forward_into(inp, ne, upd, hidden, parallel);
+            edge_update_into(phi_e, e, v, h, ei, ej, None, ne, inp, upd, hidden, parallel);
             for (x, &u) in e[..ne * h].iter_mut().zip(&upd[..ne * h]) {
                 *x = *x + u;
             }
