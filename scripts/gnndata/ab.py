@@ -1,7 +1,7 @@
 """A/B timing of builds of the plugin: the report's compression (1000 spheres of a packing no
 training run used) with pair granular and with each (plugin folder, pair style) given, the runs
-interleaved, one thread; the medians of the pair time per atom-step and their ratios to pair
-granular, and whether the runs' final thermo lines are identical.
+interleaved, one thread; the medians of the pair time per atom-step, their ratios to pair
+granular and the median of the ratios within each repeat, and whether the runs' final thermo lines are identical.
 
     scripts/ab --arm NAME PLUGIN_DIR STYLE [--arm ...] [--repeats 5] [--n 1000] [--strain 0.004]
 
@@ -57,13 +57,16 @@ def main() -> None:
             i = max(k for k, l in enumerate(text) if l.startswith("Loop time"))
             last[name].add(text[i - 1])
     med = {n: statistics.median(v) for n, v in times.items()}
+    # the ratio within each repeat (the arms of one repeat ran back to back), then its median:
+    # a slow spell of the shared machine slows the arms of a repeat alike
+    paired = {n: statistics.median(t / g for t, g in zip(v, times["granular"])) for n, v in times.items()}
     res = {"repeats": a.repeats, "n": a.n, "strain": a.strain,
-           "arms": {n: {"pair_us_per_atom_step": times[n], "median": med[n], "ratio_to_granular": med[n] / med["granular"],
+           "arms": {n: {"pair_us_per_atom_step": times[n], "median": med[n], "ratio_to_granular": med[n] / med["granular"], "paired_ratio_median": paired[n],
                         "final_thermo": sorted(last[n])} for n in times}}
     (out / "ab.json").write_text(json.dumps(res, indent=1))
     for n in times:
         print(f"ab: {n:>12}: pair {med[n]:.3f} us/atom-step (median of {a.repeats}: {', '.join(f'{x:.3f}' for x in times[n])}), "
-              f"{med[n] / med['granular']:.2f} x granular; final thermo {'reproducible' if len(last[n]) == 1 else 'varies'}: {sorted(last[n])[0].split()[:4]}")
+              f"{med[n] / med['granular']:.2f} x granular (per repeat: median {paired[n]:.2f}); final thermo {'reproducible' if len(last[n]) == 1 else 'varies'}: {sorted(last[n])[0].split()[:4]}")
 
 
 if __name__ == "__main__":

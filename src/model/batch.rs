@@ -24,8 +24,11 @@ impl<T: Real> Rows<T> {
     fn run(&mut self, net: &Network<T>, rows: usize, parallel: bool) {
         net.forward_edges_into(&self.x, rows, &mut self.pass, parallel);
     }
-    fn output(&self, row: usize, k: usize, n_out: usize) -> f64 {
-        self.pass.out[row * n_out + k].to_f64().expect("a float converts")
+    /// The dimensionless outputs of row `row` into y[..n_out].
+    fn outputs(&self, model: &Model, row: usize, n_out: usize, y: &mut [f64; 3]) {
+        for (k, (v, o)) in y[..n_out].iter_mut().zip(&self.pass.out[row * n_out..(row + 1) * n_out]).enumerate() {
+            *v = model.out.to_output(k, o.to_f64().expect("a float converts"));
+        }
     }
 }
 
@@ -86,12 +89,9 @@ impl ContactBatch {
         let n_out = model.meta.arch.out;
         // 1 or 3 outputs: a model file's output names are checked against features.rs at load
         let mut y = [0.0; 3];
-        for (k, v) in y[..n_out].iter_mut().enumerate() {
-            let raw = match &model.net {
-                Weights::F32(_) => self.f32.output(row, k, n_out),
-                Weights::F64(_) => self.f64.output(row, k, n_out),
-            };
-            *v = model.out.to_output(k, raw);
+        match &model.net {
+            Weights::F32(_) => self.f32.outputs(model, row, n_out, &mut y),
+            Weights::F64(_) => self.f64.outputs(model, row, n_out, &mut y),
         }
         edge_force(frame, &y[..n_out], model.meta.basis_eps)
     }

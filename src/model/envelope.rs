@@ -51,11 +51,38 @@ impl Envelope {
     /// [`Envelope::contains`] (1 inside, 0 outside).
     #[inline]
     pub fn weight(&self, x: ArrayView1<f64>, margin: f64, band: f64) -> f64 {
+        match x.as_slice() {
+            Some(row) => self.weight_of(row, margin, band),
+            None => self.weight_of(&x.to_vec(), margin, band),
+        }
+    }
+
+    /// [`Envelope::weight`] of a feature row as a slice (the pair style's per-contact call).
+    /// The distance into the band is divided by the band's width only inside the band: for a
+    /// positive width w, a / w < 1 exactly when a < w (the quotient of a < w rounds below 1),
+    /// so the weight is the same number.
+    #[inline]
+    pub fn weight_of(&self, x: &[f64], margin: f64, band: f64) -> f64 {
+        let (min, max) = (self.min.as_slice().expect("contiguous"), self.max.as_slice().expect("contiguous"));
         if band <= 0.0 {
-            return if self.contains(x, margin) { 1.0 } else { 0.0 };
+            let inside = x.iter().zip(min.iter().zip(max)).all(|(&v, (&lo, &hi))| {
+                let w = margin * (hi - lo);
+                v.is_finite() && v >= lo - w && v <= hi + w
+            });
+            return if inside { 1.0 } else { 0.0 };
+        }
+        // the common case, without branches: every feature further inside than the band
+        let mut deep = true;
+        for (&v, (&lo, &hi)) in x.iter().zip(min.iter().zip(max)) {
+            let r = hi - lo;
+            let width = band * r;
+            deep &= (v - (lo - margin * r)).min((hi + margin * r) - v) >= width && width > 0.0 && width < f64::INFINITY;
+        }
+        if deep {
+            return 1.0;
         }
         let mut w = 1.0;
-        for (&v, (&lo, &hi)) in x.iter().zip(self.min.iter().zip(self.max.iter())) {
+        for (&v, (&lo, &hi)) in x.iter().zip(min.iter().zip(max)) {
             let r = hi - lo;
             if !v.is_finite() {
                 return 0.0;
@@ -67,11 +94,15 @@ impl Envelope {
                 }
                 continue;
             }
-            let depth = (v - (lo - margin * r)).min((hi + margin * r) - v) / (band * r);
-            if depth < 1.0 {
-                w *= smoothstep(depth);
-                if w == 0.0 {
-                    return 0.0;
+            let into = (v - (lo - margin * r)).min((hi + margin * r) - v);
+            let width = band * r;
+            if !(into >= width && width > 0.0 && width.is_finite()) {
+                let depth = into / width;
+                if depth < 1.0 {
+                    w *= smoothstep(depth);
+                    if w == 0.0 {
+                        return 0.0;
+                    }
                 }
             }
         }
@@ -160,5 +191,48 @@ mod tests {
         let mut nan = [f64::NAN, 0.0];
         e.clamp(&mut nan, 0.0);
         assert!(nan[0].is_nan(), "a non-finite feature stays non-finite (the contact is then refused)");
+    }
+    #[test]
+    fn the_fast_weight_is_the_plain_product_of_smoothsteps_bit_for_bit() {
+        // the definition: each feature's smoothstep of its depth into the band, multiplied
+        let plain = |e: &Envelope, x: &[f64], margin: f64, band: f64| -> f64 {
+            let mut w = 1.0;
+            for (k, &v) in x.iter().enumerate() {
+                let (lo, hi) = (e.min[k], e.max[k]);
+                let r = hi - lo;
+                if !v.is_finite() {
+                    return 0.0;
+                }
+                if r <= 0.0 {
+                    if !(v >= lo && v <= hi) {
+                        return 0.0;
+                    }
+                    continue;
+                }
+                let depth = (v - (lo - margin * r)).min((hi + margin * r) - v) / (band * r);
+                if depth < 1.0 {
+                    w *= smoothstep(depth);
+                }
+            }
+            w
+        };
+        // a constant feature, a narrow one and wide ones; rows inside, in the bands, outside
+        let e = Envelope { min: array![0.0, -1.0, 2.0, 1e-3, -3e5], max: array![1.0, 1.0, 2.0, 1.1e-3, 7e5] };
+        let mut state = 11u64;
+        let mut u = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut banded, mut deep) = (0, 0);
+        for _ in 0..200_000 {
+            let x: Vec<f64> = (0..5).map(|k| e.min[k] + (e.max[k] - e.min[k]) * (1.3 * u() - 0.15)).collect();
+            for band in [0.05, 0.2] {
+                let (a, b) = (e.weight_of(&x, 0.05, band), plain(&e, &x, 0.05, band));
+                assert_eq!(a.to_bits(), b.to_bits(), "{x:?}, band {band}: {a} against {b}");
+                banded += (a > 0.0 && a < 1.0) as usize;
+                deep += (a == 1.0) as usize;
+            }
+        }
+        assert!(banded > 10_000 && deep > 10_000, "{banded} rows in a band, {deep} fully inside");
     }
 }

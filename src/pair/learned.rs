@@ -59,7 +59,6 @@ use crate::model::graph_batch::GraphBatch;
 use crate::model::features::{edge_features, n_edge_features, EdgeFrame, EDGE_DELTA_OVER_R};
 use crate::model::network::NodeExchange;
 use crate::model::Model;
-use ndarray::ArrayView1;
 use rustc_hash::FxHashMap;
 use std::time::Instant;
 
@@ -340,7 +339,7 @@ unsafe fn analytic_pass(
         let raw = &mut raw[..nf];
         let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
         let material_ok = !untrusted_types.contains(type_[c.i] as usize, type_[c.j] as usize);
-        let weight = if material_ok { model.envelope.weight(ArrayView1::from(&raw[..]), trust.margin, if coarse { 0.0 } else { trust.blend }) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
+        let weight = if material_ok { model.envelope.weight_of(raw, trust.margin, if coarse { 0.0 } else { trust.blend }) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
         let inside = weight > 0.0;
         // a coarse model's contact outside the envelope takes the force of its nearest point
         let clamped = coarse && !inside;
@@ -558,6 +557,10 @@ fn guard_weight(x: f64, start: f64, limit: f64, hard: bool) -> f64 {
     }
     if !(x < limit) {
         return 0.0;
+    }
+    // below the band the smoothstep is 0 (start < limit): no division
+    if x <= start {
+        return 1.0;
     }
     1.0 - crate::model::envelope::smoothstep((x - start) / (limit - start))
 }
