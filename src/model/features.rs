@@ -61,6 +61,16 @@ pub struct EdgeFrame {
     pub vt: Vec3,
     /// Force scale F_s [force].
     pub fs: f64,
+    /// |xi| and |vt| (the features xi_over_r and vt_over_vs, kept for the tangential basis).
+    pub xi_len: f64,
+    pub vt_len: f64,
+}
+
+impl EdgeFrame {
+    /// The frame of normal `n`, history over R `xi`, v_trel / v_s `vt` and force scale `fs`.
+    pub fn new(n: Vec3, xi: Vec3, vt: Vec3, fs: f64) -> EdgeFrame {
+        EdgeFrame { n, xi, vt, fs, xi_len: len3(&xi), vt_len: len3(&vt) }
+    }
 }
 
 /// Features of one touching contact, written to `out` (length [`n_edge_features`]).
@@ -72,24 +82,24 @@ pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, out: 
     let vt = scale3(1.0 / vs, &g.vtr);
     out[EDGE_DELTA_OVER_R] = g.delta / r;
     out[1] = g.vnnr / vs;
-    let xi = match history {
+    match history {
         Some(h) => {
             let xi = scale3(1.0 / r, h);
-            out[2] = len3(&vt);
-            out[3] = len3(&xi);
+            let (vt_len, xi_len) = (len3(&vt), len3(&xi));
+            out[2] = vt_len;
+            out[3] = xi_len;
             out[4] = dot3(&xi, &vt);
             out[5] = dot3(&xi, &g.nx);
-            xi
+            EdgeFrame { n: g.nx, xi, vt, fs, xi_len, vt_len }
         }
-        None => [0.0; 3],
-    };
-    EdgeFrame { n: g.nx, xi, vt, fs }
+        None => EdgeFrame::new(g.nx, [0.0; 3], vt, fs),
+    }
 }
 
 /// The softly normalised tangential directions (b_xi, b_v) of a contact.
 #[inline]
 pub fn tangential_basis(frame: &EdgeFrame, eps: [f64; 2]) -> (Vec3, Vec3) {
-    (scale3(1.0 / (len3(&frame.xi) + eps[0]), &frame.xi), scale3(1.0 / (len3(&frame.vt) + eps[1]), &frame.vt))
+    (scale3(1.0 / (frame.xi_len + eps[0]), &frame.xi), scale3(1.0 / (frame.vt_len + eps[1]), &frame.vt))
 }
 
 /// The force on i [force] from the dimensionless outputs y (length [`n_outputs`]): (F_ntot, F_t).

@@ -236,7 +236,7 @@ pub fn kinematic_graph(cur: &Snapshot, prev: &Snapshot, edges: &[Edge], gap_feat
             *c = v;
         }
     }
-    let frames: Vec<EdgeFrame> = normals.iter().map(|&n| EdgeFrame { n, xi: [0.0; 3], vt: [0.0; 3], fs: 1.0 }).collect();
+    let frames: Vec<EdgeFrame> = normals.iter().map(|&n| EdgeFrame::new(n, [0.0; 3], [0.0; 3], 1.0)).collect();
     let base = crate::model::graph::node_features(cur.len(), &edge_i, &edge_j, &cur.radius, None);
     let mut node_x = Array2::zeros((cur.len(), KINEMATIC_NODE_FEATURES.len()));
     for a in 0..cur.len() {
