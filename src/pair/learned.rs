@@ -420,6 +420,16 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     let (contacts, batch, graph) = (*contacts, *batch, *graph);
     finals.clear();
     let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
+    // newton off on one rank: the second listing of a contact takes the first's force (below),
+    // so the forces are kept until all are known; otherwise each goes into LAMMPS's arrays at once
+    let twins = !step.newton_pair && single_rank;
+    let mut emit = |c: &Contact, f: &ContactForces, own: bool| {
+        accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.g.dx, step, out);
+        if let Some(heatflow) = out.heatflow.as_deref_mut() {
+            accumulate_heat(c.i, c.j, nlocal, c.heat, step.newton_pair, heatflow);
+        }
+        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.g.dx, rinv: c.g.rinv, learned: own });
+    };
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
             (false, _) => (f64::NAN, [f64::NAN; 3]),
@@ -431,7 +441,11 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
         let n = c.slot.counted as u64;
         if coarse {
             let (f, own) = coarse_force(c, fnl, ftl, learned, friction, trust, n, stats);
-            finals.push((f, own));
+            if twins {
+                finals.push((f, own));
+            } else {
+                emit(c, &f, own);
+            }
             continue;
         }
         let mut w = c.weight;
@@ -476,13 +490,17 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
                 stats.blend_work += work;
             }
         }
-        finals.push((f, w > 0.0));
+        if twins {
+            finals.push((f, w > 0.0));
+        } else {
+            emit(c, &f, w > 0.0);
+        }
     }
     // newton off on one rank lists a contact across a periodic boundary twice, from each of its
     // atoms, with ghost coordinates that differ from the owned ones by round-off: the network
     // (f32) can give the two listings forces an ulp apart, and then momentum is not conserved.
     // The listing that does not count takes the mirrored force of the one that does.
-    if !step.newton_pair && single_rank {
+    if twins {
         twin_of.clear();
         for (k, c) in contacts.iter().enumerate() {
             if c.j >= nlocal && c.slot.counted {
@@ -504,13 +522,9 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             let mirrored = ContactForces { force: scale3(-1.0, &f.force), torque_i: f.torque_j, torque_j: f.torque_i, fn_total: f.fn_total, ft: scale3(-1.0, &f.ft), fr: f.fr, twist: f.twist };
             finals[k] = (mirrored, own);
         }
-    }
-    for (c, (f, own)) in contacts.iter().zip(finals.iter()) {
-        accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.g.dx, step, out);
-        if let Some(heatflow) = out.heatflow.as_deref_mut() {
-            accumulate_heat(c.i, c.j, nlocal, c.heat, step.newton_pair, heatflow);
+        for (c, (f, own)) in contacts.iter().zip(finals.iter()) {
+            emit(c, f, *own);
         }
-        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.g.dx, rinv: c.g.rinv, learned: *own });
     }
     shadow.0 += dev_sum;
     shadow.1 += dev_n;
