@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 12
+#define GNN_API_VERSION 13
 
 /*
  Status of a call: success.
@@ -433,6 +433,17 @@ int gnn_model_describe(struct gnn_handle *h, char *buf, int len);
  `h` must be a live handle.
  */
 int gnn_set_node_ranks(struct gnn_handle *h, int ranks);
+
+/*
+ Whether the run has a reader of the work sums of `compute pair gnn` (values 14 and 15: the
+ work of the blended and of the learned forces relative to the analytic law): 0 leaves them
+ out of the force loop (they stay 0), 1 (the default) sums them. The plugin sets it at each
+ run's init from whether a `compute pair` exists.
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_set_work_stats(struct gnn_handle *h, int on);
 
 /*
  The threads the loaded model's network runs on after [`gnn_init`] (0: one per core, rayon's

@@ -247,6 +247,9 @@ void PairGNN::init_style()
   MPI_Comm_free(&node);
   check(gnn_set_node_ranks(handle, node_ranks), "init");
   check(sub_style ? gnn_init_sub_style(handle) : gnn_init(handle), "init");
+  // the work sums of compute pair gnn (values 14 and 15) cost a pass over the atoms' velocities
+  // per contact: a run without a compute pair, their only reader, leaves them out
+  check(gnn_set_work_stats(handle, modify->get_compute_by_style("^pair$").empty() ? 0 : 1), "init");
   if (learned && comm->me == 0) {
     const int threads = gnn_network_threads(handle);
     utils::logmesg(lmp, "pair gnn: network threads per rank: {} ({} rank(s) on this node)\n",

@@ -152,6 +152,32 @@ fn compute_pair_gnn_counts_each_contact_once_on_any_ranks() {
     }
 }
 
+/// The work sums of `compute pair gnn` (values 14 and 15: the blended and the learned forces'
+/// work relative to the analytic law) are summed in a run with a `compute pair`, and left out of
+/// a run without one (the plugin tells the library at init): the forces are the same either way.
+#[test]
+fn the_work_sums_are_computed_for_a_compute_pair_and_change_no_force() {
+    let dir = scratch("pair_style_work");
+    let m = random_weight_model(&dir.join("work.gnn"), ANALYTIC).to_str().unwrap().to_string();
+    let tail = "thermo_modify format float %.17g\nthermo 5\nrun 10\nwrite_dump all custom ${out}.dump id fx fy fz tqx tqy tqz modify sort id format float %.17g\n";
+    let with = format!("{SCENE}pair_style gnn {m}\ncompute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2] c_pg[14] c_pg[15]\n{tail}");
+    let without = format!("{SCENE}pair_style gnn {m}\nthermo_style custom step pe\n{tail}");
+    let mut dumps = vec![];
+    for (name, deck) in [("with", &with), ("without", &without)] {
+        let r = run_deck_text(&dir, deck, &[("newton", "on"), ("out", name)]);
+        assert!(r.ok, "{name}: {:?}\n{}", error_line(&r.output), r.output);
+        if name == "with" {
+            let (_, rows) = thermo(&r.output);
+            let last = rows.last().expect("thermo rows");
+            assert!(last[1] > last[2], "some contacts take learned forces: {last:?}");
+            assert!(last[4].is_finite() && last[4] != 0.0, "the learned forces' work is summed with a compute pair: {last:?}");
+        }
+        dumps.push(read_dump(&dir.join(format!("{name}.dump"))));
+    }
+    let rows = |d: &std::collections::BTreeMap<i64, common::Frame>| d.values().map(|f| f.rows.clone()).collect::<Vec<_>>();
+    assert_eq!(rows(&dumps[0]), rows(&dumps[1]), "the same forces and torques with and without the work sums");
+}
+
 /// `pair_style hybrid granular gnn none` with pair gnn on type pair 2 2 runs (pair gnn's table
 /// leaves the pairs of the other sub-style without a model instead of refusing them as
 /// unmixable), and gives the forces of pair granular on every pair.

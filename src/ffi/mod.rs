@@ -22,7 +22,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 12;
+pub const GNN_API_VERSION: c_int = 13;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -442,6 +442,21 @@ pub unsafe extern "C" fn gnn_set_node_ranks(h: *mut GnnHandle, ranks: c_int) -> 
             return abi(format!("{ranks} ranks on this node"));
         }
         s.set_node_ranks(ranks as usize);
+        Ok(())
+    })
+}
+
+/// Whether the run has a reader of the work sums of `compute pair gnn` (values 14 and 15: the
+/// work of the blended and of the learned forces relative to the analytic law): 0 leaves them
+/// out of the force loop (they stay 0), 1 (the default) sums them. The plugin sets it at each
+/// run's init from whether a `compute pair` exists.
+///
+/// # Safety
+/// `h` must be a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_set_work_stats(h: *mut GnnHandle, on: c_int) -> c_int {
+    guarded(h, |s| {
+        s.set_work_stats(on != 0);
         Ok(())
     })
 }

@@ -81,12 +81,16 @@ pub struct TrustSettings {
     /// keywords `blend` and `blend_floor`). 0: a hard edge.
     pub blend: f64,
     pub blend_floor: f64,
+    /// Sum the work of the learned and blended forces relative to the analytic law
+    /// ([`LearnedStats::learned_work`], [`LearnedStats::blend_work`]); not a keyword: the plugin
+    /// turns it off for a run without a `compute pair`, which is the only reader of those sums.
+    pub work_stats: bool,
 }
 
 impl Default for TrustSettings {
     fn default() -> Self {
         let bands = crate::model::file::BlendBands::default();
-        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false, load_floor: true, blend: bands.envelope, blend_floor: bands.floor }
+        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false, load_floor: true, blend: bands.envelope, blend_floor: bands.floor, work_stats: true }
     }
 }
 
@@ -482,7 +486,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             stats.blended += n;
             learned.blended_with(&c.analytic, w)
         };
-        if w > 0.0 && c.slot.counted {
+        if w > 0.0 && c.slot.counted && trust.work_stats {
             let work = step.dt * c.factor_lj * power_relative_to(&f, &c.analytic, atoms, c.i, c.j);
             if w == 1.0 {
                 stats.learned_work += work;

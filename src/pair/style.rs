@@ -124,6 +124,12 @@ impl<R, F: FnOnce() -> R> OnCallerBehalf<F> {
 }
 
 impl PairStyle {
+    /// Whether the run reads the work sums of `compute pair gnn` (see
+    /// [`TrustSettings::work_stats`]); without a reader they are not computed.
+    pub fn set_work_stats(&mut self, on: bool) {
+        self.trust.work_stats = on;
+    }
+
     /// Declares how many MPI ranks share this node's cores (for the default thread count).
     pub fn set_node_ranks(&mut self, n: usize) {
         self.node_ranks = n.max(1);
