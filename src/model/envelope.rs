@@ -57,56 +57,25 @@ impl Envelope {
         }
     }
 
-    /// [`Envelope::weight`] of a feature row as a slice (the pair style's per-contact call).
-    /// The distance into the band is divided by the band's width only inside the band: for a
-    /// positive width w, a / w < 1 exactly when a < w (the quotient of a < w rounds below 1),
-    /// so the weight is the same number.
-    #[inline]
+    /// [`Envelope::weight`] of a feature row as a slice.
     pub fn weight_of(&self, x: &[f64], margin: f64, band: f64) -> f64 {
-        let (min, max) = (self.min.as_slice().expect("contiguous"), self.max.as_slice().expect("contiguous"));
-        if band <= 0.0 {
-            let inside = x.iter().zip(min.iter().zip(max)).all(|(&v, (&lo, &hi))| {
-                let w = margin * (hi - lo);
-                v.is_finite() && v >= lo - w && v <= hi + w
-            });
-            return if inside { 1.0 } else { 0.0 };
+        self.banded(margin, band).weight(x)
+    }
+
+    /// The envelope widened by `margin` with its blend band `band`, laid out for the weight of
+    /// many rows ([`Banded::weight`], the pair style's per-contact call).
+    pub fn banded(&self, margin: f64, band: f64) -> Banded {
+        let (lo, hi) = (self.min.to_vec(), self.max.to_vec());
+        let r: Vec<f64> = lo.iter().zip(&hi).map(|(&l, &h)| h - l).collect();
+        Banded {
+            margin,
+            band,
+            lo_w: lo.iter().zip(&r).map(|(&l, &r)| l - margin * r).collect(),
+            hi_w: hi.iter().zip(&r).map(|(&h, &r)| h + margin * r).collect(),
+            width: r.iter().map(|&r| band * r).collect(),
+            lo,
+            hi,
         }
-        // the common case, without branches: every feature further inside than the band
-        let mut deep = true;
-        for (&v, (&lo, &hi)) in x.iter().zip(min.iter().zip(max)) {
-            let r = hi - lo;
-            let width = band * r;
-            deep &= (v - (lo - margin * r)).min((hi + margin * r) - v) >= width && width > 0.0 && width < f64::INFINITY;
-        }
-        if deep {
-            return 1.0;
-        }
-        let mut w = 1.0;
-        for (&v, (&lo, &hi)) in x.iter().zip(min.iter().zip(max)) {
-            let r = hi - lo;
-            if !v.is_finite() {
-                return 0.0;
-            }
-            if r <= 0.0 {
-                // a feature the training never varied: the hard edge of `contains`
-                if !(v >= lo && v <= hi) {
-                    return 0.0;
-                }
-                continue;
-            }
-            let into = (v - (lo - margin * r)).min((hi + margin * r) - v);
-            let width = band * r;
-            if !(into >= width && width > 0.0 && width.is_finite()) {
-                let depth = into / width;
-                if depth < 1.0 {
-                    w *= smoothstep(depth);
-                    if w == 0.0 {
-                        return 0.0;
-                    }
-                }
-            }
-        }
-        w
     }
 
     /// Moves a feature row onto the nearest point of the envelope widened by `margin` times
@@ -129,6 +98,76 @@ impl Envelope {
             let w = margin * (self.max[k] - self.min[k]);
             !(x[k].is_finite() && x[k] >= self.min[k] - w && x[k] <= self.max[k] + w)
         })
+    }
+}
+
+/// An envelope widened by a margin, with its blend band ([`Envelope::banded`]): per feature the
+/// range [lo, hi], the widened edges lo - margin r and hi + margin r and the band's width
+/// band r (r = hi - lo), computed once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Banded {
+    pub margin: f64,
+    pub band: f64,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    lo_w: Vec<f64>,
+    hi_w: Vec<f64>,
+    width: Vec<f64>,
+}
+
+impl Banded {
+    /// Whether this was made from `env` with `margin` and `band`.
+    pub fn is_for(&self, env: &Envelope, margin: f64, band: f64) -> bool {
+        self.margin.to_bits() == margin.to_bits() && self.band.to_bits() == band.to_bits() && self.lo.as_slice() == env.min.as_slice().expect("contiguous") && self.hi.as_slice() == env.max.as_slice().expect("contiguous")
+    }
+
+    /// [`Envelope::weight`] of a feature row. The common fully-inside row is tested without
+    /// branches, and the distance into a band is divided by its width only inside it: for a
+    /// positive width w, a / w < 1 exactly when a < w (the quotient of a < w rounds below 1), so
+    /// the weight is the same number.
+    #[inline]
+    pub fn weight(&self, x: &[f64]) -> f64 {
+        let n = x.len().min(self.lo.len());
+        let (x, lo_w, hi_w, width) = (&x[..n], &self.lo_w[..n], &self.hi_w[..n], &self.width[..n]);
+        if self.band <= 0.0 {
+            // the hard edge of `Envelope::contains`
+            let inside = x.iter().zip(lo_w.iter().zip(hi_w)).all(|(&v, (&l, &h))| v.is_finite() && v >= l && v <= h);
+            return if inside { 1.0 } else { 0.0 };
+        }
+        let mut deep = true;
+        for k in 0..n {
+            let w = width[k];
+            deep &= (x[k] - lo_w[k]).min(hi_w[k] - x[k]) >= w && w > 0.0 && w < f64::INFINITY;
+        }
+        if deep {
+            return 1.0;
+        }
+        let mut weight = 1.0;
+        for k in 0..n {
+            let (v, lo, hi) = (x[k], self.lo[k], self.hi[k]);
+            if !v.is_finite() {
+                return 0.0;
+            }
+            if hi - lo <= 0.0 {
+                // a feature the training never varied: the hard edge of `contains`
+                if !(v >= lo && v <= hi) {
+                    return 0.0;
+                }
+                continue;
+            }
+            let into = (v - lo_w[k]).min(hi_w[k] - v);
+            let w = width[k];
+            if !(into >= w && w > 0.0 && w.is_finite()) {
+                let depth = into / w;
+                if depth < 1.0 {
+                    weight *= smoothstep(depth);
+                    if weight == 0.0 {
+                        return 0.0;
+                    }
+                }
+            }
+        }
+        weight
     }
 }
 

@@ -58,6 +58,7 @@ use crate::model::batch::ContactBatch;
 use crate::model::graph_batch::GraphBatch;
 use crate::model::features::{edge_features, n_edge_features, EdgeFrame, EDGE_DELTA_OVER_R};
 use crate::model::network::NodeExchange;
+use crate::model::envelope::Banded;
 use crate::model::Model;
 use rustc_hash::FxHashMap;
 use std::time::Instant;
@@ -143,6 +144,9 @@ pub struct LearnedScratch {
     /// The type pairs outside the model's trained material ranges, so never a learned force
     /// (`super::ranges`); set at init.
     pub untrusted_types: TypePairMask,
+    /// The model's envelope widened by the margin, with its band, for the trust weights (made
+    /// again when the model or the settings change).
+    banded: Option<Banded>,
     /// The force of each contact of the call and whether it is learned, before accumulation;
     /// with newton off, the counted listing of each (tag_i, tag_j) contact with a ghost.
     finals: Vec<(ContactForces, bool)>,
@@ -320,7 +324,12 @@ unsafe fn analytic_pass(
     // a coarse model has no floor (its forces are no instantaneous contact forces)
     let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let nf = n_edge_features(friction);
-    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, serial, applied, finals, twin_of, .. } = scratch;
+    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, serial, applied, finals, twin_of, banded, .. } = scratch;
+    let band = if coarse { 0.0 } else { trust.blend };
+    if !banded.as_ref().is_some_and(|b| b.is_for(&model.envelope, trust.margin, band)) {
+        *banded = Some(model.envelope.banded(trust.margin, band));
+    }
+    let banded = banded.as_ref().expect("made above");
     let serial = *serial;
     let untrusted_types = &*untrusted_types;
     let type_ = call.atoms.type_;
@@ -343,7 +352,7 @@ unsafe fn analytic_pass(
         let raw = &mut raw[..nf];
         let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
         let material_ok = !untrusted_types.contains(type_[c.i] as usize, type_[c.j] as usize);
-        let weight = if material_ok { model.envelope.weight_of(raw, trust.margin, if coarse { 0.0 } else { trust.blend }) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
+        let weight = if material_ok { banded.weight(raw) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
         let inside = weight > 0.0;
         // a coarse model's contact outside the envelope takes the force of its nearest point
         let clamped = coarse && !inside;
