@@ -7,10 +7,12 @@
 //! values) stay in L1 through all layers of the chain (a per-contact model's encoder and decoder
 //! run as one chain), and the weights are read as broadcast scalars.
 //!
-//! The numbers are those of the row-major definition bit for bit
-//! ([`super::kernels::dense`]'s FMA chain from the bias over k in order, [`super::kernels`]'s
-//! SiLU, and the LayerNorm of [`super::kernels::layer_norm`] with its 16 partial sums added
-//! pairwise): only the layout differs (tested in this file against the scalar definitions).
+//! The numbers are bit for bit those of the row-major AVX-512 kernels they replace (2026-12-16):
+//! each output is the FMA chain from the bias over k in order, SiLU is [`super::kernels`]'s
+//! (`silu_x16`), and the LayerNorm is [`super::kernels::layer_norm`]'s, with its 16 partial
+//! sums added pairwise. Only the layout differs; the tests in this file compare a chain with
+//! these scalar definitions. (Without AVX-512, `kernels::dense` is matrixmultiply's GEMM, whose
+//! sums are ordered otherwise.)
 
 /// Rows of one lane block: two AVX-512 vectors of 16 f32 per feature.
 pub const LANE_ROWS: usize = 32;
