@@ -94,7 +94,7 @@ fn original() -> &'static Model {
 fn probe_graph() -> Graph {
     let x = Array2::from_shape_vec((1, 6), vec![0.01, -0.1, 0.2, 0.001, 0.0, 0.0]).unwrap();
     let node_x = Array2::from_shape_vec((2, 2), vec![1.0 / 6.0, 1.0, 1.0 / 6.0, 1.0]).unwrap();
-    let frame = EdgeFrame { n: [1.0, 0.0, 0.0], xi: [0.0, 1e-3, 0.0], vt: [0.0, 0.2, 0.0], fs: 1.0 };
+    let frame = EdgeFrame::new([1.0, 0.0, 0.0], [0.0, 1e-3, 0.0], [0.0, 0.2, 0.0], 1.0);
     Graph { n_nodes: 2, edge_i: vec![0], edge_j: vec![1], edge_x: x, node_x, frames: vec![frame], agg: None }
 }
 
