@@ -43,27 +43,8 @@ impl Envelope {
         })
     }
 
-    /// The trust weight of a feature row in [0, 1]: 0 outside the envelope widened by `margin`
-    /// times each range (and for a non-finite feature), 1 further inside than `band` times each
-    /// range from that widened edge, and [`smoothstep`] of the distance in between, multiplied
-    /// over the features. A continuous function of the row (with a continuous slope), so that a
-    /// force blended with it has no jump at the envelope; `band` 0 gives the hard edge of
-    /// [`Envelope::contains`] (1 inside, 0 outside).
-    #[inline]
-    pub fn weight(&self, x: ArrayView1<f64>, margin: f64, band: f64) -> f64 {
-        match x.as_slice() {
-            Some(row) => self.weight_of(row, margin, band),
-            None => self.weight_of(&x.to_vec(), margin, band),
-        }
-    }
-
-    /// [`Envelope::weight`] of a feature row as a slice.
-    pub fn weight_of(&self, x: &[f64], margin: f64, band: f64) -> f64 {
-        self.banded(margin, band).weight(x)
-    }
-
-    /// The envelope widened by `margin` with its blend band `band`, laid out for the weight of
-    /// many rows ([`Banded::weight`], the pair style's per-contact call).
+    /// The envelope widened by `margin` with its blend band `band`, laid out once for the trust
+    /// weight of many rows ([`Banded::weight`], the pair style's per-contact call).
     pub fn banded(&self, margin: f64, band: f64) -> Banded {
         let (lo, hi) = (self.min.to_vec(), self.max.to_vec());
         let r: Vec<f64> = lo.iter().zip(&hi).map(|(&l, &h)| h - l).collect();
@@ -106,8 +87,8 @@ impl Envelope {
 /// band r (r = hi - lo), computed once.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Banded {
-    pub margin: f64,
-    pub band: f64,
+    margin: f64,
+    band: f64,
     lo: Vec<f64>,
     hi: Vec<f64>,
     lo_w: Vec<f64>,
@@ -121,10 +102,16 @@ impl Banded {
         self.margin.to_bits() == margin.to_bits() && self.band.to_bits() == band.to_bits() && self.lo.as_slice() == env.min.as_slice().expect("contiguous") && self.hi.as_slice() == env.max.as_slice().expect("contiguous")
     }
 
-    /// [`Envelope::weight`] of a feature row. The common fully-inside row is tested without
-    /// branches, and the distance into a band is divided by its width only inside it: for a
-    /// positive width w, a / w < 1 exactly when a < w (the quotient of a < w rounds below 1), so
-    /// the weight is the same number.
+    /// The trust weight of a feature row in [0, 1]: 0 outside the envelope widened by the margin
+    /// times each range (and for a non-finite feature), 1 further inside than the band times
+    /// each range from that widened edge, and [`smoothstep`] of the distance in between,
+    /// multiplied over the features. A continuous function of the row (with a continuous slope),
+    /// so that a force blended with it has no jump at the envelope; band 0 gives the hard edge of
+    /// [`Envelope::contains`] (1 inside, 0 outside).
+    ///
+    /// The common fully-inside row is tested without branches, and the distance into a band is
+    /// divided by its width only inside it: for a positive width w, a / w < 1 exactly when
+    /// a < w (the quotient of a < w rounds below 1), so the weight is that of the definition.
     #[inline]
     pub fn weight(&self, x: &[f64]) -> f64 {
         let n = x.len().min(self.lo.len());
@@ -193,7 +180,7 @@ mod tests {
     #[test]
     fn the_weight_ramps_continuously_from_the_widened_edge_inwards() {
         let e = Envelope { min: array![0.0, -1.0], max: array![1.0, 1.0] };
-        let w = |a: f64, band: f64| e.weight(ArrayView1::from(&[a, 0.0][..]), 0.1, band);
+        let w = |a: f64, band: f64| e.banded(0.1, band).weight(&[a, 0.0]);
         // margin 0.1: the widened edge of the first feature at -0.1 and 1.1; band 0.2: weight 1
         // from 0.1 to 0.9
         assert_eq!(w(-0.1, 0.2), 0.0);
@@ -213,7 +200,7 @@ mod tests {
         // band 0 is the hard edge of contains()
         assert_eq!(w(1.05, 0.0), 1.0);
         assert_eq!(w(1.15, 0.0), 0.0);
-        assert_eq!(e.weight(ArrayView1::from(&[f64::NAN, 0.0][..]), 0.1, 0.2), 0.0);
+        assert_eq!(e.banded(0.1, 0.2).weight(&[f64::NAN, 0.0]), 0.0);
     }
 
     #[test]
@@ -266,7 +253,7 @@ mod tests {
         for _ in 0..200_000 {
             let x: Vec<f64> = (0..5).map(|k| e.min[k] + (e.max[k] - e.min[k]) * (1.3 * u() - 0.15)).collect();
             for band in [0.05, 0.2] {
-                let (a, b) = (e.weight_of(&x, 0.05, band), plain(&e, &x, 0.05, band));
+                let (a, b) = (e.banded(0.05, band).weight(&x), plain(&e, &x, 0.05, band));
                 assert_eq!(a.to_bits(), b.to_bits(), "{x:?}, band {band}: {a} against {b}");
                 banded += (a > 0.0 && a < 1.0) as usize;
                 deep += (a == 1.0) as usize;

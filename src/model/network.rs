@@ -29,23 +29,22 @@ pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::
     unsafe fn gemm(m: usize, k: usize, n: usize, a: *const Self, rsa: isize, csa: isize, b: *const Self, rsb: isize, csb: isize, c: *mut Self, rsc: isize, csc: isize);
     /// SiLU in place.
     fn silu(y: &mut [Self]);
-    /// Runs the MLPs `mlps` one after the other on `rows` rows of x [rows, in] into y [rows,
-    /// out] by the lane kernels ([`super::lanes`]) with the block buffers `bufs`, if this
-    /// element type and CPU have them; false: not run.
-    fn lane_chain(_mlps: &[&Mlp<Self>], _x: &[Self], _rows: usize, _y: &mut [Self], _bufs: &mut [Vec<Self>; 2]) -> bool {
-        false
-    }
-    /// Whether [`Real::lane_chain`] and [`Real::lane_edge_update`] run for this element type on
-    /// this CPU.
+    /// Whether the lane kernels ([`super::lanes`]) run for this element type on this CPU: the
+    /// callers of [`Real::lane_chain`] and [`Real::lane_edge_update`] ask this first.
     fn has_lanes() -> bool {
         false
     }
+    /// Runs the MLPs `mlps` one after the other on `rows` rows of x [rows, in] into y [rows,
+    /// out] by the lane kernels, with the block buffers `bufs`.
+    fn lane_chain(_mlps: &[&Mlp<Self>], _x: &[Self], _rows: usize, _y: &mut [Self], _bufs: &mut [Vec<Self>; 2]) {
+        unreachable!("no lane kernels for this element type (Real::has_lanes)")
+    }
     /// The edge update `phi_e` of a message-passing step by the lane kernels, on the m edges
     /// row0.. of `rows` (None: of all edges) into y [m, H], its inputs [e, v_i + v_j, v_i * v_j]
-    /// built in the lane blocks (no row-major input buffer); false: not run.
+    /// built in the lane blocks (no row-major input buffer).
     #[allow(clippy::too_many_arguments)]
-    fn lane_edge_update(_phi_e: &Mlp<Self>, _e: &[Self], _v: &[Self], _h: usize, _ei: &[u32], _ej: &[u32], _rows: Option<&[u32]>, _row0: usize, _m: usize, _y: &mut [Self], _bufs: &mut [Vec<Self>; 2]) -> bool {
-        false
+    fn lane_edge_update(_phi_e: &Mlp<Self>, _e: &[Self], _v: &[Self], _h: usize, _ei: &[u32], _ej: &[u32], _rows: Option<&[u32]>, _row0: usize, _m: usize, _y: &mut [Self], _bufs: &mut [Vec<Self>; 2]) {
+        unreachable!("no lane kernels for this element type (Real::has_lanes)")
     }
 }
 
@@ -66,24 +65,16 @@ impl Real for f32 {
     fn silu(y: &mut [f32]) {
         kernels::silu_f32(y)
     }
-    fn lane_chain(mlps: &[&Mlp<f32>], x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) -> bool {
-        if !lanes::available() {
-            return false;
-        }
-        lanes::run_chain(lane_steps(mlps), mlps[0].n_in(), x, rows, y, bufs);
-        true
-    }
     fn has_lanes() -> bool {
         lanes::available()
     }
-    fn lane_edge_update(phi_e: &Mlp<f32>, e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], rows: Option<&[u32]>, row0: usize, m: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) -> bool {
-        if !lanes::available() {
-            return false;
-        }
+    fn lane_chain(mlps: &[&Mlp<f32>], x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
+        lanes::run_chain(lane_steps(mlps), mlps[0].n_in(), x, rows, y, bufs);
+    }
+    fn lane_edge_update(phi_e: &Mlp<f32>, e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], rows: Option<&[u32]>, row0: usize, m: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
         let edge = |q: usize| rows.map_or(q, |rs| rs[q] as usize);
         let fill = |r0: usize, mm: usize, xt: &mut [f32]| lanes::edge_inputs_to_lanes(e, v, h, ei, ej, |r| edge(row0 + r0 + r), mm, xt);
         lanes::run_chain_from(lane_steps(std::slice::from_ref(&phi_e)), 3 * h, m, fill, y, bufs);
-        true
     }
 }
 impl Real for f64 {
@@ -268,9 +259,12 @@ impl<T: Real> Mlp<T> {
 fn chain_forward_into<T: Real>(mlps: &[&Mlp<T>], x: &[T], rows: usize, out: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>, parallel: bool) {
     let (nin, nout) = (mlps[0].n_in(), mlps[mlps.len() - 1].n_out());
     assert!(x.len() >= rows * nin, "{rows} rows of {nin} inputs");
-    assert!(mlps.len() == 1 || T::has_lanes(), "a chain of MLPs needs the lane kernels");
+    let lanes = T::has_lanes();
+    assert!(mlps.len() == 1 || lanes, "a chain of MLPs needs the lane kernels");
     let chunk = |xi: &[T], m: usize, o: &mut [T], tmp: &mut [Vec<T>; 2]| {
-        if !T::lane_chain(mlps, xi, m, o, tmp) {
+        if lanes {
+            T::lane_chain(mlps, xi, m, o, tmp);
+        } else {
             mlps[0].forward_chunk(xi, m, o, tmp);
         }
     };
@@ -417,22 +411,18 @@ fn edge_inputs<T: Real>(inp: &mut Vec<T>, e: &[T], v: &[T], h: usize, ei: &[u32]
 /// row-major inputs `inp` ([`edge_inputs`]); in parallel chunks when `parallel`.
 #[allow(clippy::too_many_arguments)]
 fn edge_update_into<T: Real>(phi_e: &Mlp<T>, e: &[T], v: &[T], h: usize, ei: &[u32], ej: &[u32], rows: Option<&[u32]>, ne: usize, inp: &mut Vec<T>, upd: &mut Vec<T>, hidden: &mut Vec<[Vec<T>; 2]>, parallel: bool) {
+    let n = rows.map_or(ne, |r| r.len());
     if !T::has_lanes() {
         edge_inputs(inp, e, v, h, ei, ej, rows, ne, parallel);
-        let n = rows.map_or(ne, |r| r.len());
         phi_e.forward_into(inp, n, upd, hidden, parallel);
         return;
     }
-    let n = rows.map_or(ne, |r| r.len());
     upd.resize(n * h, T::zero());
     let chunks = n.div_ceil(CHUNK).max(1);
     if hidden.len() < chunks {
         hidden.resize_with(chunks, Default::default);
     }
-    let run = |c: usize, y: &mut [T], tmp: &mut [Vec<T>; 2]| {
-        let ran = T::lane_edge_update(phi_e, e, v, h, ei, ej, rows, c * CHUNK, y.len() / h, y, tmp);
-        debug_assert!(ran, "the lane kernels ran");
-    };
+    let run = |c: usize, y: &mut [T], tmp: &mut [Vec<T>; 2]| T::lane_edge_update(phi_e, e, v, h, ei, ej, rows, c * CHUNK, y.len() / h, y, tmp);
     if parallel && n > CHUNK {
         upd[..n * h].par_chunks_mut(CHUNK * h).zip(hidden.par_iter_mut()).enumerate().for_each(|(c, (y, tmp))| run(c, y, tmp));
     } else {

@@ -147,8 +147,9 @@ pub struct LearnedScratch {
     /// The model's envelope widened by the margin, with its band, for the trust weights (made
     /// again when the model or the settings change).
     banded: Option<Banded>,
-    /// The force of each contact of the call and whether it is learned, before accumulation;
-    /// with newton off, the counted listing of each (tag_i, tag_j) contact with a ghost.
+    /// With newton off on one rank, the force of each contact of a block and whether it is
+    /// learned, kept until the twin listings are mirrored, and the counted listing of each
+    /// (tag_i, tag_j) contact with a ghost.
     finals: Vec<(ContactForces, bool)>,
     twin_of: FxHashMap<(i32, i32), u32>,
 }
