@@ -9,6 +9,7 @@ pub mod classic;
 pub mod damping;
 pub mod geometry;
 pub mod heat;
+pub mod lanes;
 pub mod mixing;
 pub mod model;
 pub mod normal;

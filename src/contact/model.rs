@@ -4,6 +4,7 @@
 use super::classic::ClassicLaw;
 use super::damping::DampingModel;
 use super::heat::HeatModel;
+use super::lanes::LaneLaw;
 use super::geometry::{contact_geometry, contact_geometry_step, ContactGeometry, GeometryNeeds, PairState, Separation};
 use super::normal::NormalModel;
 use super::registry::{lookup, Resolve, SubModelInfo};
@@ -37,6 +38,8 @@ pub struct ContactModel {
     /// arithmetic ([`ClassicLaw::contact`]); the slots hold its nearest pair granular model, for
     /// what reads them (stable timestep, force scale, friction coefficient).
     pub classic: Option<ClassicLaw>,
+    /// The model as the vectorised law computes it, when it can ([`LaneLaw::of`]).
+    pub lane: Option<LaneLaw>,
 }
 
 /// The history of one contact: each slot's values in slot order (normal, damping, tangential,
@@ -109,7 +112,7 @@ impl ContactModel {
             relative_rotation: rows.iter().any(|r| r.needs.relative_rotation),
             half_step_normal: spec.synchronized_verlet,
         };
-        Ok(ContactModel {
+        let mut model = ContactModel {
             normal,
             damping,
             tangential,
@@ -121,7 +124,10 @@ impl ContactModel {
             geometry,
             layout: HistoryLayout::packed(rows.map(|r| r.history_len)),
             classic: spec.classic.as_ref().map(|c| c.resolve()),
-        })
+            lane: None,
+        };
+        model.lane = LaneLaw::of(&model);
+        Ok(model)
     }
 
     /// History values per contact that this model uses.

@@ -140,6 +140,24 @@ pub(crate) unsafe fn pair_state(atoms: &AtomArrays, i: usize, j: usize) -> PairS
 /// `i` and `j` must be below the length of the per-atom arrays.
 #[inline(always)]
 pub(crate) unsafe fn effective_mass(atoms: &AtomArrays, i: usize, j: usize) -> f64 {
+    let ([mi, mj], [frozen_i, frozen_j]) = pair_masses(atoms, i, j);
+    let mut meff = mi * mj / (mi + mj);
+    if frozen_i {
+        meff = mj;
+    }
+    if frozen_j {
+        meff = mi;
+    }
+    meff
+}
+
+/// The masses of i and j that [`effective_mass`] combines (a rigid body's mass where it has
+/// one) and whether each is frozen by `fix freeze`.
+///
+/// # Safety
+/// `i` and `j` must be below the length of the per-atom arrays.
+#[inline(always)]
+pub(crate) unsafe fn pair_masses(atoms: &AtomArrays, i: usize, j: usize) -> ([f64; 2], [bool; 2]) {
     let (mut mi, mut mj) = (*atoms.rmass.get_unchecked(i), *atoms.rmass.get_unchecked(j));
     if let Some(mr) = atoms.mass_rigid {
         if *mr.get_unchecked(i) > 0.0 {
@@ -149,14 +167,8 @@ pub(crate) unsafe fn effective_mass(atoms: &AtomArrays, i: usize, j: usize) -> f
             mj = *mr.get_unchecked(j);
         }
     }
-    let mut meff = mi * mj / (mi + mj);
-    if *atoms.mask.get_unchecked(i) & atoms.freeze_groupbit != 0 {
-        meff = mj;
-    }
-    if *atoms.mask.get_unchecked(j) & atoms.freeze_groupbit != 0 {
-        meff = mi;
-    }
-    meff
+    let frozen = |a: usize| *atoms.mask.get_unchecked(a) & atoms.freeze_groupbit != 0;
+    ([mi, mj], [frozen(i), frozen(j)])
 }
 
 /// The first owned atom whose position, velocity or angular velocity has a non-finite

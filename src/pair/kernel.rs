@@ -17,10 +17,12 @@
 //! heat runs the loop without any heat work.
 
 use super::accumulate::{accumulate, accumulate_heat};
-use super::atoms::{assert_equal_lengths, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
+use super::atoms::{assert_equal_lengths, pair_masses, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{clear_history, counted, listed_pair, StepStats};
 use super::table::TypePairTable;
-use crate::contact::{normal_part, tangential_part, ContactGeometry, ContactModel, NormalPart, Separation};
+use crate::contact::lanes::{self, LaneBlock, LaneKind, LANE_BLOCK};
+use crate::contact::spec::Slot;
+use crate::contact::{normal_part, tangential_part, ContactForces, ContactGeometry, ContactModel, NormalPart, Separation};
 use crate::history::ContactHistory;
 use std::mem::MaybeUninit;
 
@@ -89,6 +91,10 @@ unsafe fn flush<const HEAT: bool>(found: &[MaybeUninit<Found>; BLOCK], geom: &mu
 /// `list.firstneigh[i]` must point to `list.numneigh[i]` valid neighbour indices below the
 /// length of the atom arrays, for every `i` in `list.ilist`.
 pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    if let Some(kind) = table.lane_kind() {
+        // no type pair conducts heat (LaneLaw::of)
+        return compute_lanes(kind, table, history, call, out);
+    }
     if table.conducts_heat() {
         assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
         compute_blocks::<true>(table, history, call, out)
@@ -148,6 +154,95 @@ unsafe fn compute_blocks<const HEAT: bool>(table: &TypePairTable, history: &mut 
     stats
 }
 
+/// Where the results of entry k of a lane block go.
+#[derive(Clone, Copy)]
+struct LaneEntry {
+    i: usize,
+    j: usize,
+    factor_lj: f64,
+    /// First tangential history value of the contact in the store.
+    xi: usize,
+}
+
+/// [`compute_analytic`] for a table whose models all have the lane kind `kind`: the walk writes
+/// each touching contact's inputs into a [`LaneBlock`], the vectorised law computes the block's
+/// forces and histories, and they are stored and accumulated contact by contact in list order
+/// (the numbers of the contact-by-contact loop, tested bit for bit).
+///
+/// # Safety
+/// As [`compute_analytic`].
+unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    let ForceCall { atoms, list, step } = call;
+    let hlen = history.len_per_contact();
+    history.sync(list.build, &list.shape(), atoms.tag);
+    let nall = atoms.x.len();
+    assert_equal_lengths(atoms, out);
+    let (offsets, values) = history.slots_mut();
+    let mut stats = StepStats::default();
+    let mut block = LaneBlock::default();
+    let mut entries = [LaneEntry { i: 0, j: 0, factor_lj: 0.0, xi: 0 }; LANE_BLOCK];
+    let mut n = 0;
+    let flush = |block: &mut LaneBlock, entries: &[LaneEntry], values: &mut [f64], out: &mut StepOutputs| {
+        lanes::law(kind, block, entries.len(), step.history_update, step.dt);
+        for (k, e) in entries.iter().enumerate() {
+            let h = &mut values[e.xi..e.xi + 3];
+            for d in 0..3 {
+                h[d] = block.xi[d][k];
+            }
+            let forces = ContactForces {
+                force: [block.force[0][k], block.force[1][k], block.force[2][k]],
+                torque_i: [block.torque_i[0][k], block.torque_i[1][k], block.torque_i[2][k]],
+                torque_j: [block.torque_j[0][k], block.torque_j[1][k], block.torque_j[2][k]],
+                fn_total: 0.0,
+                ft: [0.0; 3],
+                fr: [0.0; 3],
+                twist: 0.0,
+            };
+            accumulate(e.i, e.j, atoms.nlocal, e.factor_lj, &forces, &[block.dx[0][k], block.dx[1][k], block.dx[2][k]], step, out);
+        }
+    };
+    for (ii, &i) in list.ilist.iter().enumerate() {
+        let i = i as usize;
+        assert!(i < nall, "list atom {i} beyond nall {nall}");
+        let neighbors = list.neighbors(i);
+        // every lane model has the tangential history (3 values at least)
+        assert!(offsets[ii + 1] - offsets[ii] == neighbors.len(), "history row {ii} matches the list");
+        let h0 = offsets[ii] * hlen;
+        for (jj, &jraw) in neighbors.iter().enumerate() {
+            stats.pairs += 1;
+            let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
+            let hist = h0 + jj * hlen;
+            let h = &mut values[hist..hist + hlen];
+            // (a branch on touching: writing every listed pair into the block and keeping the
+            // touching ones, without the branch, was slower in LAMMPS, whose lists hold more
+            // pairs that do not touch)
+            if !sep.touching() {
+                clear_history(h);
+                continue;
+            }
+            stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
+            // SAFETY: the table's lane kind is that of every model, which thus has a lane law.
+            let law = model.lane.as_ref().unwrap_unchecked();
+            let xi = model.history_layout().start(Slot::Tangential);
+            let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
+            let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+            let (masses, frozen) = pair_masses(atoms, i, j);
+            block.set_separation(n, &sep.dx, sep.rsq, sep.radsum, sep.radi, sep.radj);
+            block.set_motion(n, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &h[xi..xi + 3]);
+            entries[n] = LaneEntry { i, j, factor_lj, xi: hist + xi };
+            n += 1;
+            if n == LANE_BLOCK {
+                flush(&mut block, &entries, values, out);
+                n = 0;
+            }
+        }
+    }
+    if n > 0 {
+        flush(&mut block, &entries[..n], values, out);
+    }
+    stats
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -163,11 +258,21 @@ mod tests {
         for_each_contact(table, history, call, out, |c, _, _, out| accumulate(c.i, c.j, nlocal, c.factor_lj, &c.forces, &c.g.dx, step, out))
     }
 
-    #[test]
-    fn blocks_and_stages_give_the_forces_of_one_contact_after_the_other() {
-        // a jittered lattice of two types (three type pairs, each model its own history
-        // length), many blocks of contacts and pairs that do not touch, special-bond weights,
-        // over several calls (the history advances, contacts open and close), newton on and off
+    /// A jittered lattice of two types, many blocks of contacts and pairs that do not touch,
+    /// special-bond weights, random velocities and spins.
+    struct Scene {
+        x: Vec<Vec3>,
+        radius: Vec<f64>,
+        v: Vec<Vec3>,
+        omega: Vec<Vec3>,
+        rmass: Vec<f64>,
+        type_: Vec<i32>,
+        tag: Vec<i32>,
+        mask: Vec<i32>,
+        neigh: Vec<Vec<i32>>,
+    }
+
+    fn scene() -> Scene {
         let mut state = 7u64;
         let mut u = move || {
             state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -195,61 +300,109 @@ mod tests {
                     .collect()
             })
             .collect();
-        // the cross pair: tsuji damping, or JKR (contacts beyond touching, a flag before the
-        // tangential history, a longer history than the other pairs')
-        for cross in ["hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji", "jkr 1e7 0.5 0.3 20.0 tangential mindlin NULL 1.0 0.5"] {
-            let mut table = TypePairTable::new(2);
-            for (t, c) in [(1, "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5"), (2, "hooke 300 1e4 damping mass_velocity tangential linear_nohistory 0.5 0.4")] {
-                table.set(t, t, t, t, &parse_pair_coeff(&c.split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
-            }
-            table.set(1, 1, 2, 2, &parse_pair_coeff(&cross.split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
-            table.init(false).unwrap();
-            let ilist: Vec<i32> = (0..na as i32).collect();
-            let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
-            let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
-            for newton_pair in [true, false] {
-                let (mut ha, mut hb) = (ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len()));
-                let mut xs = x.clone();
-                let (mut contacts, mut pairs) = (0, 0);
-                for call in 0..6 {
-                    let atoms = AtomArrays { nlocal: na, x: &xs, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 4, mass_rigid: None, temperature: None };
-                    let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
-                    let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
-                    let fc = ForceCall { atoms, list, step };
-                    let run = |f: unsafe fn(&TypePairTable, &mut ContactHistory, &ForceCall, &mut StepOutputs) -> StepStats, h: &mut ContactHistory| {
-                        let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
-                        let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
-                        // SAFETY: firstneigh points to numneigh valid indices below na.
-                        let s = unsafe { f(&table, h, &fc, &mut out) };
-                        (s, fo, t, vir, va)
-                    };
-                    let (sa, fa, ta, va, vaa) = run(compute_analytic, &mut ha);
-                    let (sb, fb, tb, vb, vab) = run(one_by_one, &mut hb);
-                    assert_eq!(sa, sb, "call {call}: counts");
-                    // bit for bit, naming the first value that differs
-                    let same = |a: &[f64], b: &[f64], what: &str| {
-                        assert_eq!(a.len(), b.len());
-                        if let Some(k) = (0..a.len()).find(|&k| a[k].to_bits() != b[k].to_bits()) {
-                            panic!("newton {newton_pair}, call {call}: {what} value {k}: {:e} against {:e} one contact after the other", a[k], b[k]);
-                        }
-                    };
-                    same(fa.as_flattened(), fb.as_flattened(), "force");
-                    same(ta.as_flattened(), tb.as_flattened(), "torque");
-                    same(&va, &vb, "virial");
-                    same(vaa.as_flattened(), vab.as_flattened(), "per-atom virial");
-                    for ii in 0..na {
-                        same(ha.row(ii), hb.row(ii), &format!("history of list entry {ii}"));
+        Scene { x, radius, v, omega, rmass, type_, tag, mask, neigh }
+    }
+
+    /// Runs `compute_analytic` and the contact-by-contact loop on `scene` with `table` over
+    /// several calls (the history advances, contacts open, close and slide), newton on and
+    /// off, and asserts the same forces, torques, virials and histories, bit for bit.
+    fn same_as_one_by_one(table: &TypePairTable, sc: &Scene) {
+        let na = sc.x.len();
+        let ilist: Vec<i32> = (0..na as i32).collect();
+        let numneigh: Vec<i32> = sc.neigh.iter().map(|l| l.len() as i32).collect();
+        let firstneigh: Vec<*const i32> = sc.neigh.iter().map(|l| l.as_ptr()).collect();
+        for newton_pair in [true, false] {
+            let (mut ha, mut hb) = (ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len()));
+            let mut xs = sc.x.clone();
+            let (mut contacts, mut pairs) = (0, 0);
+            for call in 0..6 {
+                let atoms = AtomArrays { nlocal: na, x: &xs, v: &sc.v, omega: &sc.omega, radius: &sc.radius, rmass: &sc.rmass, type_: &sc.type_, tag: &sc.tag, mask: &sc.mask, freeze_groupbit: 4, mass_rigid: None, temperature: None };
+                let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+                let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
+                let fc = ForceCall { atoms, list, step };
+                let run = |f: unsafe fn(&TypePairTable, &mut ContactHistory, &ForceCall, &mut StepOutputs) -> StepStats, h: &mut ContactHistory| {
+                    let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
+                    let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
+                    // SAFETY: firstneigh points to numneigh valid indices below na.
+                    let s = unsafe { f(table, h, &fc, &mut out) };
+                    (s, fo, t, vir, va)
+                };
+                let (sa, fa, ta, va, vaa) = run(compute_analytic, &mut ha);
+                let (sb, fb, tb, vb, vab) = run(one_by_one, &mut hb);
+                assert_eq!(sa, sb, "call {call}: counts");
+                // bit for bit, naming the first value that differs
+                let same = |a: &[f64], b: &[f64], what: &str| {
+                    assert_eq!(a.len(), b.len());
+                    if let Some(k) = (0..a.len()).find(|&k| a[k].to_bits() != b[k].to_bits()) {
+                        panic!("newton {newton_pair}, call {call}: {what} value {k}: {:e} against {:e} one contact after the other", a[k], b[k]);
                     }
-                    (contacts, pairs) = (sa.contacts, sa.pairs);
-                    // the spheres move: contacts open, close and slide
-                    for (p, vel) in xs.iter_mut().zip(&v) {
-                        for d in 0..3 {
-                            p[d] += 2e-3 * vel[d];
-                        }
+                };
+                same(fa.as_flattened(), fb.as_flattened(), "force");
+                same(ta.as_flattened(), tb.as_flattened(), "torque");
+                same(&va, &vb, "virial");
+                same(vaa.as_flattened(), vab.as_flattened(), "per-atom virial");
+                for ii in 0..na {
+                    same(ha.row(ii), hb.row(ii), &format!("history of list entry {ii}"));
+                }
+                (contacts, pairs) = (sa.contacts, sa.pairs);
+                // the spheres move: contacts open, close and slide
+                for (p, vel) in xs.iter_mut().zip(&sc.v) {
+                    for d in 0..3 {
+                        p[d] += 2e-3 * vel[d];
                     }
                 }
-                assert!(contacts as usize > 8 * BLOCK && (contacts as f64) < 0.9 * pairs as f64, "{contacts} contacts of {pairs} pairs");
+            }
+            assert!(contacts as usize > 8 * BLOCK && (contacts as f64) < 0.9 * pairs as f64, "{contacts} contacts of {pairs} pairs");
+        }
+    }
+
+    fn table_of(lines: [&str; 3]) -> TypePairTable {
+        let mut table = TypePairTable::new(2);
+        for ((i, j), c) in [(1, 1), (2, 2), (1, 2)].into_iter().zip(lines) {
+            if !c.is_empty() {
+                table.set(i, i, j, j, &parse_pair_coeff(&c.split(' ').collect::<Vec<_>>()).unwrap()).unwrap();
             }
         }
+        table.init(false).unwrap();
+        table
+    }
+
+    #[test]
+    fn blocks_and_stages_give_the_forces_of_one_contact_after_the_other() {
+        // the cross pair: tsuji damping, or JKR (contacts beyond touching, a flag before the
+        // tangential history, a longer history than the other pairs'); the type pairs differ
+        // in their sub-models, so the contact-by-contact stages run
+        let sc = scene();
+        for cross in ["hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji", "jkr 1e7 0.5 0.3 20.0 tangential mindlin NULL 1.0 0.5"] {
+            let table = table_of(["hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5", "hooke 300 1e4 damping mass_velocity tangential linear_nohistory 0.5 0.4", cross]);
+            assert_eq!(table.lane_kind(), None);
+            same_as_one_by_one(&table, &sc);
+        }
+    }
+
+    #[test]
+    fn the_lane_law_gives_the_forces_of_one_contact_after_the_other() {
+        // every lane kind (normal, damping, tangential, limit_damping), two types of different
+        // coefficients and their mixed pair; friction coefficients of 0.5 and 0.1 so that
+        // contacts slide, and spins that rotate the tangential history
+        let sc = scene();
+        let mut kinds = Vec::new();
+        for (n1, n2) in [("hooke 300 0.5", "hooke 420 0.7"), ("hertz 2e5 0.5", "hertz 3e5 0.6"), ("hertz/material 1e7 0.5 0.3", "hertz/material 2e7 0.6 0.25")] {
+            for damping in ["velocity", "mass_velocity", "viscoelastic", "tsuji", "coeff_restitution"] {
+                for (t1, t2) in [("linear_history 150 0.5 0.5", "linear_history 90 0.3 0.1"), ("mindlin 3e6 1.0 0.5", "mindlin 5e6 0.5 0.1")] {
+                    for limit in ["", " limit_damping"] {
+                        let line = |n: &str, t: &str| format!("{n} damping {damping} tangential {t}{limit}");
+                        let table = table_of([&line(n1, t1), &line(n2, t2), ""]);
+                        let kind = table.lane_kind().unwrap_or_else(|| panic!("{} has a lane law", line(n1, t1)));
+                        if !kinds.contains(&kind) {
+                            kinds.push(kind);
+                        }
+                        same_as_one_by_one(&table, &sc);
+                    }
+                }
+            }
+        }
+        // hertz and hertz/material are one normal kind, tsuji and coeff_restitution one damping kind
+        assert_eq!(kinds.len(), 2 * 4 * 2 * 2, "every lane kind");
     }
 }

@@ -4,6 +4,7 @@
 use crate::contact::mixing::mix_specs;
 use crate::contact::spec::{ContactSpec, Slot};
 use crate::contact::model::HistoryLayout;
+use crate::contact::lanes::LaneKind;
 use crate::contact::ContactModel;
 use crate::error::{GnnError, Result};
 
@@ -19,12 +20,14 @@ pub struct TypePairTable {
     resolved: Vec<Option<ContactSpec>>,
     /// Some type pair's model conducts heat (set by [`TypePairTable::init`]).
     conducts_heat: bool,
+    /// The common lane kind of all models ([`TypePairTable::lane_kind`]).
+    lane_kind: Option<LaneKind>,
 }
 
 impl TypePairTable {
     pub fn new(ntypes: usize) -> Self {
         let n = (ntypes + 1) * (ntypes + 1);
-        TypePairTable { ntypes, explicit: vec![None; n], models: vec![None; n], resolved: vec![None; n], conducts_heat: false }
+        TypePairTable { ntypes, explicit: vec![None; n], models: vec![None; n], resolved: vec![None; n], conducts_heat: false, lane_kind: None }
     }
 
     pub fn ntypes(&self) -> usize {
@@ -95,6 +98,9 @@ impl TypePairTable {
         }
         self.align_history();
         self.conducts_heat = self.models.iter().flatten().any(|m| m.heat.conducts());
+        let mut kinds = self.models.iter().flatten().map(|m| m.lane.map(|l| l.kind));
+        let first = kinds.next().flatten();
+        self.lane_kind = if kinds.all(|k| k.is_some() && k == first) { first } else { None };
         Ok(())
     }
 
@@ -104,6 +110,14 @@ impl TypePairTable {
     #[inline(always)]
     pub fn conducts_heat(&self) -> bool {
         self.conducts_heat
+    }
+
+    /// The sub-models of the vectorised law ([`crate::contact::lanes`]) when every type pair
+    /// with a model has the same ones and the lane law computes them; None otherwise (the
+    /// contact-by-contact loop then runs). Valid after [`TypePairTable::init`].
+    #[inline(always)]
+    pub fn lane_kind(&self) -> Option<LaneKind> {
+        self.lane_kind
     }
 
     /// The first type pair (i <= j) whose model conducts heat, for messages.
