@@ -60,14 +60,10 @@ pub struct LaneKind {
     pub tangential: LaneTangential,
     /// `limit_damping`: F_n,tot clamped at 0.
     pub limit_damping: bool,
-}
-
-impl LaneKind {
-    /// Whether some slot reads the contact radius a = sqrt(delta R_eff) (otherwise its square
-    /// root is skipped).
-    pub fn contact_radius(&self) -> bool {
-        self.normal == LaneNormal::Hertz || self.damping == LaneDamping::Viscoelastic || self.tangential == LaneTangential::Mindlin
-    }
+    /// Some slot reads the contact radius a = sqrt(delta R_eff) (hertz, viscoelastic, mindlin:
+    /// the model's `GeometryNeeds::contact_radius`); otherwise its square root is skipped and
+    /// a is 0, as in the contact geometry.
+    pub contact_radius: bool,
 }
 
 /// A contact model as the lane law reads it: its kind and its five coefficients.
@@ -120,7 +116,8 @@ impl LaneLaw {
             TangentialModel::Mindlin { k, xt, mu } => (LaneTangential::Mindlin, k, xt, mu),
             _ => return None,
         };
-        Some(LaneLaw { kind: LaneKind { normal, damping, tangential, limit_damping: model.limit_damping }, kn, damp, kt, xt, mu })
+        let kind = LaneKind { normal, damping, tangential, limit_damping: model.limit_damping, contact_radius: g.contact_radius };
+        Some(LaneLaw { kind, kn, damp, kt, xt, mu })
     }
 }
 
@@ -322,7 +319,7 @@ fn contact(kind: LaneKind, c: &LaneInput, xi: &mut [Lanes; 3], history_update: b
     let vt = sub(&c.vr, &scale(vnnr, &n));
     let wr = add(&scale(c.radi, &c.wi), &scale(c.radj, &c.wj));
     let vtr = sub(&vt, &cross(&wr, &n));
-    let a = if kind.contact_radius() { dr.sqrt() } else { zero };
+    let a = if kind.contact_radius { dr.sqrt() } else { zero };
     // pair::atoms::effective_mass
     let [mi, mj] = c.mass;
     let mut meff = mi * mj / (mi + mj);

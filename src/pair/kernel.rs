@@ -12,6 +12,13 @@
 //! divisions of several contacts instead of waiting for each in turn (and losing the work in
 //! flight at every mispredicted branch).
 //!
+//! A table whose type pairs all have one of the common models (hooke, hertz or hertz/material,
+//! any damping, linear_history or mindlin, no rolling, twisting, heat or synchronized_verlet:
+//! [`crate::contact::lanes`]) runs the vectorised law instead: the walk writes each touching
+//! contact into a block of 32 as structure of arrays, the law computes the block on f64 vectors
+//! (AVX-512 where the CPU has it), and the forces are accumulated in list order, with the same
+//! numbers (tested bit for bit against the contact-by-contact loop).
+//!
 //! When some type pair conducts heat (`heat radius` or `heat area`), the loop is compiled a
 //! second time with the heat flow of every contact added to LAMMPS's `heatflow`; a scene without
 //! heat runs the loop without any heat work.
@@ -154,23 +161,24 @@ unsafe fn compute_blocks<const HEAT: bool>(table: &TypePairTable, history: &mut 
     stats
 }
 
-/// Where the results of entry k of a lane block go.
+/// A touching contact waiting in a lane block for its accumulation.
 #[derive(Clone, Copy)]
-struct LaneEntry {
+struct Waiting {
     i: usize,
     j: usize,
     factor_lj: f64,
-    /// First tangential history value of the contact in the store.
+    /// Its tangential history in the store.
     xi: usize,
 }
 
-/// [`compute_analytic`] for a table whose models all have the lane kind `kind`: the walk writes
-/// each touching contact's inputs into a [`LaneBlock`], the vectorised law computes the block's
-/// forces and histories, and they are stored and accumulated contact by contact in list order
-/// (the numbers of the contact-by-contact loop, tested bit for bit).
+/// [`compute_analytic`] for a table whose models all have the lane kind `kind`: every touching
+/// contact's inputs go into a [`LaneBlock`]; when it is full (and at the end) the vectorised
+/// law computes the block, and each contact's tangential history is stored and its forces
+/// accumulated, contact by contact in list order (the numbers of the contact-by-contact loop,
+/// tested bit for bit).
 ///
 /// # Safety
-/// As [`compute_analytic`].
+/// As [`compute_analytic`]; every model of `table` has a lane law of kind `kind`.
 unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let ForceCall { atoms, list, step } = call;
     let hlen = history.len_per_contact();
@@ -180,65 +188,60 @@ unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut Con
     let (offsets, values) = history.slots_mut();
     let mut stats = StepStats::default();
     let mut block = LaneBlock::default();
-    let mut entries = [LaneEntry { i: 0, j: 0, factor_lj: 0.0, xi: 0 }; LANE_BLOCK];
-    let mut n = 0;
-    let flush = |block: &mut LaneBlock, entries: &[LaneEntry], values: &mut [f64], out: &mut StepOutputs| {
-        lanes::law(kind, block, entries.len(), step.history_update, step.dt);
-        for (k, e) in entries.iter().enumerate() {
-            let h = &mut values[e.xi..e.xi + 3];
-            for d in 0..3 {
-                h[d] = block.xi[d][k];
+    let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, xi: 0 }; LANE_BLOCK];
+    // The walk resumes where the last block ended (entry ii of the list, neighbour jj), so that
+    // the law and the accumulation have one call site each.
+    let (mut ii, mut jj) = (0, 0);
+    loop {
+        let mut n = 0;
+        while ii < list.ilist.len() && n < LANE_BLOCK {
+            let i = list.ilist[ii] as usize;
+            assert!(i < nall, "list atom {i} beyond nall {nall}");
+            let neighbors = list.neighbors(i);
+            // every lane model has the tangential history (3 values at least)
+            assert!(offsets[ii + 1] - offsets[ii] == neighbors.len(), "history row {ii} matches the list");
+            let h0 = offsets[ii] * hlen;
+            while jj < neighbors.len() && n < LANE_BLOCK {
+                let (k, jraw) = (jj, neighbors[jj]);
+                jj += 1;
+                stats.pairs += 1;
+                let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
+                let hist = h0 + k * hlen;
+                let h = &mut values[hist..hist + hlen];
+                // (a branch on touching: writing every listed pair into the block and keeping
+                // the touching ones, without the branch, was slower in LAMMPS, whose lists
+                // hold more pairs that do not touch)
+                if !sep.touching() {
+                    clear_history(h);
+                    continue;
+                }
+                stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
+                // SAFETY: the table's lane kind is that of every model, which thus has a lane law.
+                let law = model.lane.as_ref().unwrap_unchecked();
+                let xi = model.history_layout().start(Slot::Tangential);
+                let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
+                let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+                let (masses, frozen) = pair_masses(atoms, i, j);
+                block.set_separation(n, &sep.dx, sep.rsq, sep.radsum, sep.radi, sep.radj);
+                block.set_motion(n, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &h[xi..xi + 3]);
+                waiting[n] = Waiting { i, j, factor_lj, xi: hist + xi };
+                n += 1;
             }
-            let forces = ContactForces {
-                force: [block.force[0][k], block.force[1][k], block.force[2][k]],
-                torque_i: [block.torque_i[0][k], block.torque_i[1][k], block.torque_i[2][k]],
-                torque_j: [block.torque_j[0][k], block.torque_j[1][k], block.torque_j[2][k]],
-                fn_total: 0.0,
-                ft: [0.0; 3],
-                fr: [0.0; 3],
-                twist: 0.0,
-            };
-            accumulate(e.i, e.j, atoms.nlocal, e.factor_lj, &forces, &[block.dx[0][k], block.dx[1][k], block.dx[2][k]], step, out);
-        }
-    };
-    for (ii, &i) in list.ilist.iter().enumerate() {
-        let i = i as usize;
-        assert!(i < nall, "list atom {i} beyond nall {nall}");
-        let neighbors = list.neighbors(i);
-        // every lane model has the tangential history (3 values at least)
-        assert!(offsets[ii + 1] - offsets[ii] == neighbors.len(), "history row {ii} matches the list");
-        let h0 = offsets[ii] * hlen;
-        for (jj, &jraw) in neighbors.iter().enumerate() {
-            stats.pairs += 1;
-            let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
-            let hist = h0 + jj * hlen;
-            let h = &mut values[hist..hist + hlen];
-            // (a branch on touching: writing every listed pair into the block and keeping the
-            // touching ones, without the branch, was slower in LAMMPS, whose lists hold more
-            // pairs that do not touch)
-            if !sep.touching() {
-                clear_history(h);
-                continue;
-            }
-            stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
-            // SAFETY: the table's lane kind is that of every model, which thus has a lane law.
-            let law = model.lane.as_ref().unwrap_unchecked();
-            let xi = model.history_layout().start(Slot::Tangential);
-            let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
-            let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-            let (masses, frozen) = pair_masses(atoms, i, j);
-            block.set_separation(n, &sep.dx, sep.rsq, sep.radsum, sep.radi, sep.radj);
-            block.set_motion(n, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &h[xi..xi + 3]);
-            entries[n] = LaneEntry { i, j, factor_lj, xi: hist + xi };
-            n += 1;
-            if n == LANE_BLOCK {
-                flush(&mut block, &entries, values, out);
-                n = 0;
+            if jj == neighbors.len() {
+                (ii, jj) = (ii + 1, 0);
             }
         }
-    }
-    if n > 0 {
-        flush(&mut block, &entries[..n], values, out);
+        if n == 0 {
+            break;
+        }
+        lanes::law(kind, &mut block, n, step.history_update, step.dt);
+        for (k, w) in waiting[..n].iter().enumerate() {
+            let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
+            values[w.xi..w.xi + 3].copy_from_slice(&v3(&block.xi));
+            // accumulate reads the force and the torques only
+            let forces = ContactForces { force: v3(&block.force), torque_i: v3(&block.torque_i), torque_j: v3(&block.torque_j), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
+            accumulate(w.i, w.j, atoms.nlocal, w.factor_lj, &forces, &v3(&block.dx), step, out);
+        }
     }
     stats
 }
