@@ -179,6 +179,9 @@ struct Waiting {
 ///
 /// # Safety
 /// As [`compute_analytic`]; every model of `table` has a lane law of kind `kind`.
+// not inlined into compute_analytic: inlined, it changed how the compiler laid out the
+// contact-by-contact loop beside it, which ran 10-20% slower (bench_pair.sh, hertz_roll)
+#[inline(never)]
 unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let ForceCall { atoms, list, step } = call;
     let hlen = history.len_per_contact();
