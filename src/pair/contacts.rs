@@ -88,6 +88,21 @@ pub(crate) unsafe fn listed_pair<'m>(table: &'m TypePairTable, atoms: &AtomArray
     Some((j, factor_lj, model, sep))
 }
 
+/// The start of a walk over the list of `call`: `history` synced with the list, the per-atom
+/// arrays and the outputs checked to have one row per atom; gives the history values per
+/// contact, the length of the per-atom arrays (nall), and the store's row offsets and values.
+///
+/// # Safety
+/// As [`for_each_contact`].
+#[inline(always)]
+pub(crate) unsafe fn begin_walk<'h>(history: &'h mut ContactHistory, call: &ForceCall, out: &StepOutputs) -> (usize, usize, &'h [usize], &'h mut [f64]) {
+    let hlen = history.len_per_contact();
+    history.sync(call.list.build, &call.list.shape(), call.atoms.tag);
+    assert_equal_lengths(&call.atoms, out);
+    let (offsets, values) = history.slots_mut();
+    (hlen, call.atoms.x.len(), offsets, values)
+}
+
 /// Forgets the history of a pair that does not touch (writing only where it is not zero, so
 /// that the storage of pairs that never touched stays untouched).
 #[inline(always)]

@@ -24,8 +24,8 @@
 //! heat runs the loop without any heat work.
 
 use super::accumulate::{accumulate, accumulate_heat};
-use super::atoms::{assert_equal_lengths, pair_masses, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{clear_history, counted, listed_pair, StepStats};
+use super::atoms::{pair_masses, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
+use super::contacts::{begin_walk, clear_history, counted, listed_pair, StepStats};
 use super::table::TypePairTable;
 use crate::contact::lanes::{self, LaneBlock, LaneKind, LANE_BLOCK};
 use crate::contact::spec::Slot;
@@ -117,11 +117,7 @@ pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHisto
 unsafe fn compute_blocks<const HEAT: bool>(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let ForceCall { atoms, list, step } = call;
     let temperature = if HEAT { atoms.temperature.unwrap_or(&[]) } else { &[] };
-    let hlen = history.len_per_contact();
-    history.sync(list.build, &list.shape(), atoms.tag);
-    let nall = atoms.x.len();
-    assert_equal_lengths(atoms, out);
-    let (offsets, values) = history.slots_mut();
+    let (hlen, nall, offsets, values) = begin_walk(history, call, out);
     let mut stats = StepStats::default();
     let mut found: [MaybeUninit<Found>; BLOCK] = [const { MaybeUninit::uninit() }; BLOCK];
     let mut geom: [MaybeUninit<ContactGeometry>; BLOCK] = [const { MaybeUninit::uninit() }; BLOCK];
@@ -184,11 +180,7 @@ struct Waiting {
 #[inline(never)]
 unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let ForceCall { atoms, list, step } = call;
-    let hlen = history.len_per_contact();
-    history.sync(list.build, &list.shape(), atoms.tag);
-    let nall = atoms.x.len();
-    assert_equal_lengths(atoms, out);
-    let (offsets, values) = history.slots_mut();
+    let (hlen, nall, offsets, values) = begin_walk(history, call, out);
     let mut stats = StepStats::default();
     let mut block = LaneBlock::default();
     let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, xi: 0 }; LANE_BLOCK];
