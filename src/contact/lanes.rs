@@ -15,6 +15,7 @@
 //! which the tests check on random contacts of every kind, sliding, rotating and not.
 
 use super::damping::DampingModel;
+use super::geometry::Separation;
 use super::normal::NormalModel;
 use super::tangential::TangentialModel;
 use super::ContactModel;
@@ -121,30 +122,73 @@ impl LaneLaw {
     }
 }
 
+/// The inputs of the lane law, one contact per entry of each `T`: a block's arrays
+/// (`T` = [f64; [`LANE_BLOCK`]]) or one vector of them (`T` = [`Lanes`]).
+#[derive(Clone, Debug, Default)]
+pub struct LaneInputs<T> {
+    /// The branch vector x_i - x_j [length] (3 components), |dx|^2, R_i + R_j, R_i, R_j.
+    pub dx: [T; 3],
+    pub rsq: T,
+    pub radsum: T,
+    pub radi: T,
+    pub radj: T,
+    /// v_i - v_j [length/time], omega_i and omega_j [1/time], the masses m_i and m_j [mass]
+    /// and whether each is frozen (1) or not (0), of which m_eff is made as
+    /// `pair::atoms::effective_mass` makes it.
+    pub vr: [T; 3],
+    pub wi: [T; 3],
+    pub wj: [T; 3],
+    pub mass: [T; 2],
+    pub frozen: [T; 2],
+    /// The coefficients of each contact's [`LaneLaw`].
+    pub kn: T,
+    pub damp: T,
+    pub kt: T,
+    pub xt: T,
+    pub mu: T,
+}
+
+impl<T> LaneInputs<T> {
+    /// `f` of every field.
+    #[inline(always)]
+    fn map<U>(&self, mut f: impl FnMut(&T) -> U) -> LaneInputs<U> {
+        LaneInputs {
+            dx: self.dx.each_ref().map(&mut f),
+            rsq: f(&self.rsq),
+            radsum: f(&self.radsum),
+            radi: f(&self.radi),
+            radj: f(&self.radj),
+            vr: self.vr.each_ref().map(&mut f),
+            wi: self.wi.each_ref().map(&mut f),
+            wj: self.wj.each_ref().map(&mut f),
+            mass: self.mass.each_ref().map(&mut f),
+            frozen: self.frozen.each_ref().map(&mut f),
+            kn: f(&self.kn),
+            damp: f(&self.damp),
+            kt: f(&self.kt),
+            xt: f(&self.xt),
+            mu: f(&self.mu),
+        }
+    }
+
+    /// Calls `f` on every field.
+    fn for_each_mut(&mut self, mut f: impl FnMut(&mut T)) {
+        let LaneInputs { dx, rsq, radsum, radi, radj, vr, wi, wj, mass, frozen, kn, damp, kt, xt, mu } = self;
+        for a in dx.iter_mut().chain(vr).chain(wi).chain(wj).chain(mass).chain(frozen) {
+            f(a);
+        }
+        for a in [rsq, radsum, radi, radj, kn, damp, kt, xt, mu] {
+            f(a);
+        }
+    }
+}
+
 /// [`LANE_BLOCK`] contacts as structure of arrays: entry k of every array is contact k.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 #[repr(C, align(64))]
 pub struct LaneBlock {
-    /// In: the branch vector x_i - x_j [length] (3 components), |dx|^2, R_i + R_j, R_i, R_j.
-    pub dx: [[f64; LANE_BLOCK]; 3],
-    pub rsq: [f64; LANE_BLOCK],
-    pub radsum: [f64; LANE_BLOCK],
-    pub radi: [f64; LANE_BLOCK],
-    pub radj: [f64; LANE_BLOCK],
-    /// In: v_i - v_j [length/time], omega_i and omega_j [1/time], the masses m_i and m_j
-    /// [mass] and whether each is frozen (1) or not (0), of which m_eff is made as
-    /// `pair::atoms::effective_mass` makes it.
-    pub vr: [[f64; LANE_BLOCK]; 3],
-    pub wi: [[f64; LANE_BLOCK]; 3],
-    pub wj: [[f64; LANE_BLOCK]; 3],
-    pub mass: [[f64; LANE_BLOCK]; 2],
-    pub frozen: [[f64; LANE_BLOCK]; 2],
-    /// In: the coefficients of each contact's [`LaneLaw`].
-    pub kn: [f64; LANE_BLOCK],
-    pub damp: [f64; LANE_BLOCK],
-    pub kt: [f64; LANE_BLOCK],
-    pub xt: [f64; LANE_BLOCK],
-    pub mu: [f64; LANE_BLOCK],
+    /// In: the law's inputs.
+    pub input: LaneInputs<[f64; LANE_BLOCK]>,
     /// In and out: the tangential history xi (its three values).
     pub xi: [[f64; LANE_BLOCK]; 3],
     /// Out: the force on i, the torques on i and on j.
@@ -153,21 +197,15 @@ pub struct LaneBlock {
     pub torque_j: [[f64; LANE_BLOCK]; 3],
 }
 
-impl Default for LaneBlock {
-    fn default() -> Self {
-        let (a, v) = ([0.0; LANE_BLOCK], [[0.0; LANE_BLOCK]; 3]);
-        LaneBlock { dx: v, rsq: a, radsum: a, radi: a, radj: a, vr: v, wi: v, wj: v, mass: [a; 2], frozen: [a; 2], kn: a, damp: a, kt: a, xt: a, mu: a, xi: v, force: v, torque_i: v, torque_j: v }
-    }
-}
-
 impl LaneBlock {
     /// Writes contact k's separation: x_i - x_j, its square, the radii and their sum.
     #[inline(always)]
-    pub fn set_separation(&mut self, k: usize, dx: &[f64; 3], rsq: f64, radsum: f64, radi: f64, radj: f64) {
+    pub fn set_separation(&mut self, k: usize, sep: &Separation) {
+        let a = &mut self.input;
         for d in 0..3 {
-            self.dx[d][k] = dx[d];
+            a.dx[d][k] = sep.dx[d];
         }
-        (self.rsq[k], self.radsum[k], self.radi[k], self.radj[k]) = (rsq, radsum, radi, radj);
+        (a.rsq[k], a.radsum[k], a.radi[k], a.radj[k]) = (sep.rsq, sep.radsum, sep.radi, sep.radj);
     }
 
     /// Writes the rest of contact k's inputs: relative velocity, spins, masses and whether they
@@ -175,39 +213,31 @@ impl LaneBlock {
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn set_motion(&mut self, k: usize, vr: &[f64; 3], wi: &[f64; 3], wj: &[f64; 3], mass: [f64; 2], frozen: [bool; 2], law: &LaneLaw, xi: &[f64]) {
+        let a = &mut self.input;
         for d in 0..3 {
-            self.vr[d][k] = vr[d];
-            self.wi[d][k] = wi[d];
-            self.wj[d][k] = wj[d];
+            a.vr[d][k] = vr[d];
+            a.wi[d][k] = wi[d];
+            a.wj[d][k] = wj[d];
             self.xi[d][k] = xi[d];
         }
         for s in 0..2 {
-            self.mass[s][k] = mass[s];
-            self.frozen[s][k] = frozen[s] as u8 as f64;
+            a.mass[s][k] = mass[s];
+            a.frozen[s][k] = frozen[s] as u8 as f64;
         }
-        (self.kn[k], self.damp[k], self.kt[k], self.xt[k], self.mu[k]) = (law.kn, law.damp, law.kt, law.xt, law.mu);
+        (a.kn[k], a.damp[k], a.kt[k], a.xt[k], a.mu[k]) = (law.kn, law.damp, law.kt, law.xt, law.mu);
     }
 
     /// Copies contact 0's inputs into entries n.. up to the next multiple of [`LANES`], so that
     /// every lane of the last vector holds a contact (whose results are not read).
     fn pad(&mut self, n: usize) -> usize {
         let end = n.div_ceil(LANES) * LANES;
-        for k in n..end {
-            for d in 0..3 {
-                self.dx[d][k] = self.dx[d][0];
-                self.vr[d][k] = self.vr[d][0];
-                self.wi[d][k] = self.wi[d][0];
-                self.wj[d][k] = self.wj[d][0];
-                self.xi[d][k] = self.xi[d][0];
-            }
-            for s in 0..2 {
-                self.mass[s][k] = self.mass[s][0];
-                self.frozen[s][k] = self.frozen[s][0];
-            }
-            for a in [&mut self.rsq, &mut self.radsum, &mut self.radi, &mut self.radj, &mut self.kn, &mut self.damp, &mut self.kt, &mut self.xt, &mut self.mu] {
+        let pad = |a: &mut [f64; LANE_BLOCK]| {
+            for k in n..end {
                 a[k] = a[0];
             }
-        }
+        };
+        self.input.for_each_mut(pad);
+        self.xi.iter_mut().for_each(pad);
         end
     }
 }
@@ -243,26 +273,8 @@ unsafe fn law_avx512(kind: LaneKind, block: &mut LaneBlock, end: usize, history_
 #[inline(always)]
 fn law_vectors(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
     for c in (0..end).step_by(LANES) {
-        let ld = |a: &[f64; LANE_BLOCK]| Lanes::load(&a[c..c + LANES]);
-        let ld3 = |a: &[[f64; LANE_BLOCK]; 3]| [ld(&a[0]), ld(&a[1]), ld(&a[2])];
-        let input = LaneInput {
-            dx: ld3(&b.dx),
-            rsq: ld(&b.rsq),
-            radsum: ld(&b.radsum),
-            radi: ld(&b.radi),
-            radj: ld(&b.radj),
-            vr: ld3(&b.vr),
-            wi: ld3(&b.wi),
-            wj: ld3(&b.wj),
-            mass: [ld(&b.mass[0]), ld(&b.mass[1])],
-            frozen: [ld(&b.frozen[0]), ld(&b.frozen[1])],
-            kn: ld(&b.kn),
-            damp: ld(&b.damp),
-            kt: ld(&b.kt),
-            xt: ld(&b.xt),
-            mu: ld(&b.mu),
-        };
-        let mut xi = ld3(&b.xi);
+        let input = b.input.map(|a| Lanes::load(&a[c..c + LANES]));
+        let mut xi = b.xi.each_ref().map(|a| Lanes::load(&a[c..c + LANES]));
         let out = contact(kind, &input, &mut xi, history_update, dt);
         let st = |a: &mut [[f64; LANE_BLOCK]; 3], v: &[Lanes; 3]| {
             for d in 0..3 {
@@ -276,25 +288,6 @@ fn law_vectors(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bo
     }
 }
 
-/// One vector of contacts' inputs (the fields of [`LaneBlock`]).
-struct LaneInput {
-    dx: [Lanes; 3],
-    rsq: Lanes,
-    radsum: Lanes,
-    radi: Lanes,
-    radj: Lanes,
-    vr: [Lanes; 3],
-    wi: [Lanes; 3],
-    wj: [Lanes; 3],
-    mass: [Lanes; 2],
-    frozen: [Lanes; 2],
-    kn: Lanes,
-    damp: Lanes,
-    kt: Lanes,
-    xt: Lanes,
-    mu: Lanes,
-}
-
 /// Force on i and torques on i and j of one vector of contacts.
 struct LaneForces {
     force: [Lanes; 3],
@@ -306,7 +299,7 @@ struct LaneForces {
 /// [`super::contact_geometry_step`], [`super::normal_part`], the `linear_history` and `mindlin`
 /// arms of `TangentialModel::force` and [`super::ContactForces::from_normal_tangential`].
 #[inline(always)]
-fn contact(kind: LaneKind, c: &LaneInput, xi: &mut [Lanes; 3], history_update: bool, dt: f64) -> LaneForces {
+fn contact(kind: LaneKind, c: &LaneInputs<Lanes>, xi: &mut [Lanes; 3], history_update: bool, dt: f64) -> LaneForces {
     let zero = Lanes::splat(0.0);
     // geometry
     let reff = c.radi * c.radj / c.radsum;
@@ -399,7 +392,7 @@ fn rotate_rescale(v: &[Lanes; 3], n: &[Lanes; 3]) -> [Lanes; 3] {
 }
 
 /// Eight f64 values with element-wise IEEE operations.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(64))]
 pub struct Lanes(pub [f64; LANES]);
 

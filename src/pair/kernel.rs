@@ -217,7 +217,7 @@ unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut Con
                 let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
                 let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
                 let (masses, frozen) = pair_masses(atoms, i, j);
-                block.set_separation(n, &sep.dx, sep.rsq, sep.radsum, sep.radi, sep.radj);
+                block.set_separation(n, &sep);
                 block.set_motion(n, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &h[xi..xi + 3]);
                 waiting[n] = Waiting { i, j, factor_lj, xi: hist + xi };
                 n += 1;
@@ -235,7 +235,7 @@ unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut Con
             values[w.xi..w.xi + 3].copy_from_slice(&v3(&block.xi));
             // accumulate reads the force and the torques only
             let forces = ContactForces { force: v3(&block.force), torque_i: v3(&block.torque_i), torque_j: v3(&block.torque_j), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
-            accumulate(w.i, w.j, atoms.nlocal, w.factor_lj, &forces, &v3(&block.dx), step, out);
+            accumulate(w.i, w.j, atoms.nlocal, w.factor_lj, &forces, &v3(&block.input.dx), step, out);
         }
     }
     stats
