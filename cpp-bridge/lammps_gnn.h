@@ -196,6 +196,12 @@ typedef struct GnnStats {
    */
   double blend_work;
   double learned_work;
+  /*
+   With `implicit yes`: conjugate-gradient iterations of this call's solve and the relative
+   residual it reached (0 without).
+   */
+  int64_t implicit_iterations;
+  double implicit_residual;
 } GnnStats;
 
 #ifdef __cplusplus

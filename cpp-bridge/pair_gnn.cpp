@@ -76,7 +76,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   // non-finite prediction, above the Coulomb bound, above max_ratio times the analytic force;
   // then contacts in a blend band (step), and the cumulative work [energy] of the forces
   // relative to the analytic law's over the contacts in a band and over the fully learned ones
-  nextra = 15;
+  nextra = 17;
   pvector = new double[nextra];
   for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
   learned = false;
@@ -701,8 +701,14 @@ void PairGNN::compute(int eflag, int vflag)
   // fractions, the shadow mean and maximum are made here from the counts of all ranks, and rank
   // 0 alone holds them (the other ranks hold 0), so that the sum is the value of the whole run.
   // A contact listed twice with newton off is counted once by the library.
+  // the implicit step's solve (implicit yes, which runs on one rank): iterations and the
+  // relative residual reached
+  const double implicit_iterations = (double) stats.implicit_iterations;
+  const double implicit_residual = stats.implicit_residual;
   if (!learned) {
     pvector[0] = (double) stats.contacts;
+    pvector[15] = implicit_iterations;
+    pvector[16] = implicit_residual;
     return;
   }
   enum { C, FB, ENV, NF, COUL, BIG, SHADOW_SUM, TIME, BLENDED, BLEND_WORK, LEARNED_WORK, N };
@@ -749,6 +755,8 @@ void PairGNN::compute(int eflag, int vflag)
     pvector[12] = all[BLENDED];
     pvector[13] = total_blend_work;
     pvector[14] = total_learned_work;
+    pvector[15] = implicit_iterations;
+    pvector[16] = implicit_residual;
   }
   if (!warned && c > 0.0 && fb / c > warn_fraction) {
     warned = true;

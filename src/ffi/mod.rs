@@ -755,6 +755,8 @@ pub unsafe extern "C" fn gnn_compute(
                 blend_work: l.blend_work,
                 learned_work: l.learned_work,
                 history_bytes: r.history_bytes as i64,
+                implicit_iterations: r.implicit.iterations as i64,
+                implicit_residual: r.implicit.residual,
             };
         }
         Ok(())

@@ -109,4 +109,8 @@ pub struct GnnStats {
     /// F_applied - F_analytic at the call's velocities; positive: energy put in).
     pub blend_work: f64,
     pub learned_work: f64,
+    /// With `implicit yes`: conjugate-gradient iterations of this call's solve and the relative
+    /// residual it reached (0 without).
+    pub implicit_iterations: i64,
+    pub implicit_residual: f64,
 }

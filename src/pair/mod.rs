@@ -1,12 +1,14 @@
 //! The pair style's work: the per-type-pair model table, what LAMMPS hands over for a force call
 //! ([`atoms`]), the one walk over the neighbour list ([`contacts`]), the force loops of the
 //! analytic ([`kernel`]) and the learned ([`learned`]) model, their accumulation into LAMMPS's
-//! arrays ([`accumulate`]), one pair on its own ([`single`]), the stable timestep, and the pair
+//! arrays ([`accumulate`]), the linearly implicit step for time steps above the explicit limit
+//! ([`implicit`]), one pair on its own ([`single`]), the stable timestep, and the pair
 //! style itself ([`style`]) with its keywords ([`options`]), which the C ABI drives.
 
 pub mod accumulate;
 pub mod atoms;
 pub mod contacts;
+pub mod implicit;
 pub mod kernel;
 pub mod learned;
 pub mod options;

@@ -2,6 +2,7 @@
 //! library what a keyword is (a number or a yes/no value) and hands the value over; the library
 //! validates and keeps it.
 
+use super::implicit::ImplicitSettings;
 use super::learned::TrustSettings;
 use crate::error::{GnnError, Result};
 
@@ -76,8 +77,11 @@ const fn opt(name: &'static str, kind: OptionKind, learned_only: bool, valid: Va
 }
 
 /// Every keyword, in the order the messages list them.
-pub const STYLE_OPTIONS: [StyleOption; 10] = [
+pub const STYLE_OPTIONS: [StyleOption; 13] = [
     opt("cutoff", OptionKind::Number, false, Valid::Positive),
+    opt("implicit", OptionKind::Logical, false, Valid::Logical),
+    opt("implicit_tol", OptionKind::Number, false, Valid::Positive),
+    opt("implicit_iter", OptionKind::Number, false, Valid::AtLeastOne),
     opt("margin", OptionKind::Number, true, Valid::NonNegative),
     opt("coulomb_tol", OptionKind::Number, true, Valid::NonNegative),
     opt("max_ratio", OptionKind::Number, true, Valid::AtLeastOne),
@@ -110,11 +114,15 @@ pub struct StyleSettings {
     pub cutoff: Option<f64>,
     /// The fallback fraction above which the plugin warns.
     pub warn_fraction: f64,
+    /// `implicit yes`: the linearly implicit step of [`super::implicit`].
+    pub implicit: bool,
+    /// `implicit_tol`, `implicit_iter`.
+    pub implicit_solve: ImplicitSettings,
 }
 
 impl Default for StyleSettings {
     fn default() -> Self {
-        StyleSettings { cutoff: None, warn_fraction: 0.1 }
+        StyleSettings { cutoff: None, warn_fraction: 0.1, implicit: false, implicit_solve: ImplicitSettings::default() }
     }
 }
 
@@ -135,6 +143,9 @@ pub fn apply(o: &StyleOption, value: f64, trust: &mut TrustSettings, settings: &
         "blend_floor" => trust.blend_floor = value,
         "threads" => *threads = (value >= 1.0).then_some(value as usize),
         "warn_fraction" => settings.warn_fraction = value,
+        "implicit" => settings.implicit = value != 0.0,
+        "implicit_tol" => settings.implicit_solve.tol = value,
+        "implicit_iter" => settings.implicit_solve.max_iter = value.min(1e9) as usize,
         other => unreachable!("keyword {other} is in STYLE_OPTIONS but not applied"),
     }
     Ok(())
@@ -152,10 +163,10 @@ mod tests {
             assert!(lookup(o.name, true).is_ok());
             assert_eq!(lookup(o.name, false).is_ok(), !o.learned_only);
         }
-        assert_eq!(lookup("margin", false).unwrap_err().to_string(), "unknown keyword 'margin' for gnn none (valid: cutoff)");
+        assert_eq!(lookup("margin", false).unwrap_err().to_string(), "unknown keyword 'margin' for gnn none (valid: cutoff, implicit, implicit_tol, implicit_iter)");
         assert_eq!(
             lookup("x", true).unwrap_err().to_string(),
-            "unknown keyword 'x' (valid: cutoff, margin, coulomb_tol, max_ratio, shadow, load_floor, blend, blend_floor, threads, warn_fraction)"
+            "unknown keyword 'x' (valid: cutoff, implicit, implicit_tol, implicit_iter, margin, coulomb_tol, max_ratio, shadow, load_floor, blend, blend_floor, threads, warn_fraction)"
         );
         let (mut t, mut s, mut th) = (TrustSettings::default(), StyleSettings::default(), None);
         let o = lookup("max_ratio", true).unwrap();

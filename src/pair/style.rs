@@ -4,6 +4,7 @@
 //! (`crate::ffi`) only turns C pointers into slices and calls these methods.
 
 use super::atoms::{first_non_finite, AtomArrays, ForceCall, NeighborList, StepOutputs};
+use super::implicit::{self, ImplicitScratch, ImplicitStats};
 use super::learned::{compute_learned, LearnedScratch, LearnedStats, TrustSettings};
 use super::options::{self, OptionKind, StyleSettings, Threads};
 use super::ranges;
@@ -40,6 +41,8 @@ pub struct ComputeReport {
     pub stats: LearnedStats,
     /// Bytes the contact history holds.
     pub history_bytes: u64,
+    /// The implicit step's solve (`implicit yes`), else zeros.
+    pub implicit: ImplicitStats,
 }
 
 /// One `pair_style gnn` instance.
@@ -55,6 +58,7 @@ pub struct PairStyle {
     settings: StyleSettings,
     /// MPI ranks on this node (1 until the plugin says), which share its cores.
     node_ranks: usize,
+    implicit: ImplicitScratch,
 }
 
 fn abi<T>(msg: impl Into<String>) -> Result<T> {
@@ -168,6 +172,9 @@ impl PairStyle {
     pub fn init(&mut self, sub_style: bool) -> Result<()> {
         let Some(table) = self.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_init") };
         table.init(sub_style)?;
+        if self.settings.implicit {
+            implicit::check_table(table)?;
+        }
         if let Some(l) = self.learned.as_mut() {
             // type pairs whose material lies outside the model's trained ranges never take a
             // learned force (`super::ranges`)
@@ -414,6 +421,10 @@ impl PairStyle {
         let o = options::lookup(name, self.learned.is_some())?;
         let mut threads = None;
         options::apply(o, value, &mut self.trust, &mut self.settings, &mut threads)?;
+        if o.name == "implicit" {
+            // init checks the models the implicit step supports
+            self.initialized = false;
+        }
         if o.name == "threads" {
             self.learned.as_mut().expect("threads needs a model (options::lookup)").threads = threads;
             // the pool is built for the new count at the next init
@@ -461,6 +472,10 @@ impl PairStyle {
     /// particle's model has a limit).
     pub fn stable_timestep(&self, radius: &[f64], rmass: &[f64], type_: &[i32]) -> Result<Option<StableTimestep>> {
         let table = initialized_table(&self.table, self.initialized, "gnn_stable_timestep")?;
+        if self.settings.implicit {
+            // the implicit step has no explicit limit
+            return Ok(None);
+        }
         Ok(stable_timestep(table.dense(), table.ntypes(), radius, rmass, type_))
     }
 
@@ -536,6 +551,14 @@ impl PairStyle {
             }
             None => LearnedStats { walk: compute_analytic(table, history, call, out), ..Default::default() },
         };
-        Ok(ComputeReport { stats, history_bytes: self.history.memory_bytes() as u64 })
+        let implicit = if self.settings.implicit {
+            if nprocs > 1 {
+                return Err(GnnError::Coeff(format!("implicit yes runs on one MPI rank (its solve spans the whole contact network); this run has {nprocs}")));
+            }
+            implicit::apply(table, &self.history, call, out, &mut self.implicit, &self.settings.implicit_solve)?
+        } else {
+            ImplicitStats::default()
+        };
+        Ok(ComputeReport { stats, history_bytes: self.history.memory_bytes() as u64, implicit })
     }
 }

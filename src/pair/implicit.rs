@@ -1,0 +1,542 @@
+//! Linearly implicit contact forces (`pair_style gnn ... implicit yes`): time steps above the
+//! explicit limit of the contacts, for quasi-static loading.
+//!
+//! An explicit contact force under LAMMPS's velocity Verlet (`fix nve/sphere`) is stable only
+//! for omega dt < 2, omega the highest contact frequency. A force that is local to one contact
+//! and one step cannot do better (README, "Coarse-step models"). This module makes the update
+//! non-local: after the force loop (analytic or learned) it solves, over the whole contact
+//! network, the backward-Euler step of the linearised contact laws, and adds to each contact the
+//! force change that step predicts, so that LAMMPS's ordinary update of the next step lands
+//! where the implicit one would.
+//!
+//! With the velocities v at the force call (LAMMPS's half-step velocities), the forces F of the
+//! loop, the mass matrix M (m, and 0.4 m R^2 for rotation, as fix nve/sphere), and per contact
+//! its tangent stiffness K_c and damping C_c, the velocity change Δv of the coming step solves
+//!
+//! ```text
+//!   (M + dt C + dt^2 K) Δv = dt F - dt^2 K v                                   (1)
+//! ```
+//!
+//! (backward Euler, F(x + dt (v + Δv), v + Δv) linearised at (x, v); Hairer & Wanner,
+//! Solving ODEs II, IV.7, linearly implicit Euler). Each contact's force becomes
+//!
+//! ```text
+//!   f_c' = f_c - dt K_c B_c (v + Δv) - C_c B_c Δv                               (2)
+//! ```
+//!
+//! with B_c the relative motion at its contact point, so that M Δv / dt = sum_c B_c^T f_c'
+//! exactly: LAMMPS's kick dt F'/m gives Δv. The force stays one per contact (+f on i, -f on j),
+//! so momentum is conserved by construction, and the virial of f_c' is the stress of the state
+//! the step goes to. For a mode of frequency omega and damping rate c the scheme under velocity
+//! Verlet has, with D = 1 + c dt + omega^2 dt^2, the transfer matrix [[1, 1], [-a, 1 - a - b]]
+//! on (x, dt v) with a = omega^2 dt^2 / D and b = (c + omega^2 dt) dt / D: stable for every
+//! omega and dt, and its stiff modes are damped (b -> 1), not just bounded.
+//!
+//! K_c and C_c come from the analytic model of the contact's type pair (also under a learned
+//! model, whose forces approximate it): normal dF_n/d delta (k_n for hooke, 1.5 k a for hertz,
+//! hertz/material and dmt) and eta_n; tangential k_t (k_t a for the mindlin models) and x_gamma_t
+//! eta_n, both 0 for a contact sliding at its Coulomb bound (whose tangential force does not
+//! depend on the tangential displacement). Lever arms are R - delta/2, as pair granular's torques.
+//! System (1) is symmetric positive definite; it is solved by conjugate gradients with the
+//! diagonal as preconditioner, to a relative residual `implicit_tol` (default 0.1) in the
+//! preconditioned norm. An inexact Δv is an inexact Newton step of the quasi-static problem,
+//! which the next steps correct; but the forces (2) of an inexact Δv would give LAMMPS's kick
+//! Δv + M^-1 r (r the residual of (1)), and M^-1 magnifies the residual of a stiff direction by
+//! (omega dt)^2 against the diagonal's: at a loose tolerance the run blew up (5 T_R,
+//! `implicit_tol` 0.01). So each free atom also takes the force -r/dt, plus its mass-weighted
+//! share of the sum of those (momentum stays conserved): the kick then gives Δv itself, and the
+//! run is stable at `implicit_tol` 0.3 (measured at 3 to 20 T_R). These residual forces are not
+//! contact forces and are not in the virial.
+//!
+//! Limits, refused where they apply: one MPI rank (the solve spans the contact network; ghost
+//! atoms are periodic images of owned atoms), no rigid bodies, no rolling, twisting, classic or
+//! jkr models. Every atom is taken as integrated by fix nve/sphere (solid spheres); atoms of the
+//! `fix freeze` group do not move. Forces that other styles and fixes add after the pair style
+//! (walls, gravity) stay explicit.
+
+use super::atoms::{neighbor_entry, pair_masses, AtomArrays, ForceCall, StepOutputs};
+use super::contacts::counted;
+use super::table::TypePairTable;
+use crate::contact::normal::NormalModel;
+use crate::contact::spec::Slot;
+use crate::contact::tangential::TangentialModel;
+use crate::contact::vec3::*;
+use crate::contact::{rolling::RollingModel, twisting::TwistingModel, ContactModel};
+use crate::error::{GnnError, Result};
+use crate::history::ContactHistory;
+
+/// Moment of inertia of a solid sphere over m R^2 (fix nve/sphere).
+pub const INERTIA: f64 = 0.4;
+
+/// The settings of the implicit step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImplicitSettings {
+    /// Relative residual of the solve, in the preconditioned norm.
+    pub tol: f64,
+    /// Iterations at most; a solve that stops there keeps its last iterate (counted).
+    pub max_iter: usize,
+}
+
+impl Default for ImplicitSettings {
+    fn default() -> Self {
+        ImplicitSettings { tol: 0.1, max_iter: 1000 }
+    }
+}
+
+/// Counts of one implicit step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImplicitStats {
+    /// Contacts in the solve.
+    pub links: u64,
+    /// Conjugate-gradient iterations.
+    pub iterations: u64,
+    /// Relative residual reached.
+    pub residual: f64,
+    /// Whether it reached the tolerance within the iterations allowed.
+    pub converged: bool,
+}
+
+/// Why a model cannot be stepped implicitly, or None when it can.
+pub fn unsupported(model: &ContactModel) -> Option<&'static str> {
+    if model.classic.is_some() {
+        return Some("a classic model");
+    }
+    if matches!(model.normal, NormalModel::Jkr { .. }) {
+        return Some("the jkr normal model");
+    }
+    if model.rolling != RollingModel::None {
+        return Some("a rolling model");
+    }
+    if model.twisting != TwistingModel::None {
+        return Some("a twisting model");
+    }
+    None
+}
+
+/// Refuses a table with a type pair that [`unsupported`] names.
+pub fn check_table(table: &TypePairTable) -> Result<()> {
+    let n = table.ntypes();
+    for i in 1..=n {
+        for j in i..=n {
+            if let Some(why) = table.model(i, j).and_then(unsupported) {
+                return Err(GnnError::Coeff(format!(
+                    "implicit yes: types {i} {j} have {why}; the implicit step supports hooke, hertz, hertz/material and dmt with any \
+                     damping and tangential model, without rolling or twisting"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Unknowns of one atom: velocity change (3) and angular velocity change (3).
+type Dof = [f64; 6];
+
+/// One contact as the solve sees it.
+#[derive(Clone, Copy, Debug)]
+struct Link {
+    /// Owned atoms of i and j (rows of the unknowns) and their atom indices (positions).
+    oi: u32,
+    oj: u32,
+    ai: u32,
+    aj: u32,
+    /// Unit normal from j to i, and the levers R - delta/2.
+    n: Vec3,
+    li: f64,
+    lj: f64,
+    /// Coefficients of (1): dt^2 k + dt eta, normal and tangential [mass].
+    an: f64,
+    at: f64,
+    /// dt k [mass/time] and eta [mass/time], normal and tangential, for (2).
+    kn: f64,
+    kt: f64,
+    en: f64,
+    et: f64,
+}
+
+impl Link {
+    /// B q: the relative motion at the contact point of i against j for atom motions `qi`, `qj`
+    /// (translation, rotation): u_i - u_j - (l_i theta_i + l_j theta_j) x n.
+    #[inline(always)]
+    fn relative(&self, qi: &Dof, qj: &Dof) -> Vec3 {
+        let w = [self.li * qi[3] + self.lj * qj[3], self.li * qi[4] + self.lj * qj[4], self.li * qi[5] + self.lj * qj[5]];
+        let t = cross3(&w, &self.n);
+        [qi[0] - qj[0] - t[0], qi[1] - qj[1] - t[1], qi[2] - qj[2] - t[2]]
+    }
+
+    /// c_n (u . n) n + c_t (u - (u . n) n).
+    #[inline(always)]
+    fn split(&self, u: &Vec3, cn: f64, ct: f64) -> Vec3 {
+        let un = dot3(u, &self.n);
+        let s = (cn - ct) * un;
+        [ct * u[0] + s * self.n[0], ct * u[1] + s * self.n[1], ct * u[2] + s * self.n[2]]
+    }
+
+    /// Adds B^T f (f on i at its contact point, -f on j) times `sign` to `q`.
+    #[inline(always)]
+    fn spread(&self, f: &Vec3, sign: f64, q: &mut [Dof]) {
+        let t = cross3(&self.n, f);
+        let (oi, oj) = (self.oi as usize, self.oj as usize);
+        for k in 0..3 {
+            q[oi][k] += sign * f[k];
+            q[oi][3 + k] -= sign * self.li * t[k];
+            q[oj][k] -= sign * f[k];
+            q[oj][3 + k] -= sign * self.lj * t[k];
+        }
+    }
+}
+
+/// What the implicit step keeps between force calls (sized once, reused).
+#[derive(Default)]
+pub struct ImplicitScratch {
+    /// Neighbour build and atom count the owner map was made for.
+    owners_for: Option<(i64, usize)>,
+    /// The owned atom of every atom (itself for owned atoms, the periodic original for ghosts).
+    owner: Vec<u32>,
+    by_tag: Vec<u32>,
+    links: Vec<Link>,
+    /// Per owned atom: mass and moment of inertia, 0 for a frozen atom.
+    mass: Vec<[f64; 2]>,
+    b: Vec<Dof>,
+    x: Vec<Dof>,
+    r: Vec<Dof>,
+    z: Vec<Dof>,
+    p: Vec<Dof>,
+    q: Vec<Dof>,
+    /// Inverse of the diagonal of (1), 0 for a frozen atom.
+    dinv: Vec<Dof>,
+}
+
+fn zeroed(v: &mut Vec<Dof>, n: usize) {
+    v.clear();
+    v.resize(n, [0.0; 6]);
+}
+
+fn dot(a: &[Dof], b: &[Dof]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).sum()
+}
+
+impl ImplicitScratch {
+    /// The owner of every atom from the atom IDs (one rank: every ghost is an image of an owned
+    /// atom), made once per neighbour-list build.
+    fn owners(&mut self, atoms: &AtomArrays, build: i64) -> Result<()> {
+        let nall = atoms.x.len();
+        if self.owners_for == Some((build, nall)) {
+            return Ok(());
+        }
+        let n = atoms.nlocal;
+        let max_tag = atoms.tag.iter().copied().max().unwrap_or(0).max(0) as usize;
+        self.by_tag.clear();
+        self.by_tag.resize(max_tag + 1, u32::MAX);
+        for (a, &t) in atoms.tag[..n].iter().enumerate() {
+            if t < 0 {
+                return Err(GnnError::State(format!("implicit yes: atom {a} has the negative atom ID {t}")));
+            }
+            self.by_tag[t as usize] = a as u32;
+        }
+        self.owner.clear();
+        for &t in atoms.tag {
+            let o = if t >= 0 { self.by_tag[t as usize] } else { u32::MAX };
+            if o == u32::MAX {
+                return Err(GnnError::State(format!(
+                    "implicit yes: ghost atom ID {t} is not a periodic image of an atom of this rank (the implicit step needs one MPI rank)"
+                )));
+            }
+            self.owner.push(o);
+        }
+        self.owners_for = Some((build, nall));
+        Ok(())
+    }
+
+    /// The contacts of the list with their coefficients (each contact once).
+    ///
+    /// # Safety
+    /// As [`super::compute_analytic`].
+    unsafe fn gather(&mut self, table: &TypePairTable, history: &ContactHistory, call: &ForceCall) {
+        let ForceCall { atoms, list, step } = call;
+        let (dt, hlen, nall) = (step.dt, history.len_per_contact(), atoms.x.len());
+        self.links.clear();
+        for (ii, &i) in list.ilist.iter().enumerate() {
+            let i = i as usize;
+            assert!(i < nall, "list atom {i} beyond nall {nall}");
+            let row = history.row(ii);
+            for (jj, &jraw) in list.neighbors(i).iter().enumerate() {
+                let (j, w) = neighbor_entry(jraw, &step.special_lj);
+                if w == 0.0 {
+                    continue;
+                }
+                assert!(j < nall, "neighbour index {j} beyond nall {nall}");
+                let Some(model) = table.model(atoms.type_[i] as usize, atoms.type_[j] as usize) else { continue };
+                let dx = sub3(&atoms.x[i], &atoms.x[j]);
+                let (ri, rj) = (atoms.radius[i], atoms.radius[j]);
+                let rsq = lensq3(&dx);
+                if rsq >= (ri + rj) * (ri + rj) || !counted(atoms, step.newton_pair, i, j) {
+                    continue;
+                }
+                let r = rsq.sqrt();
+                let n = scale3(1.0 / r, &dx);
+                let delta = ri + rj - r;
+                let reff = ri * rj / (ri + rj);
+                let a = (delta * reff).sqrt();
+                let ([mi, mj], [fi, fj]) = pair_masses(atoms, i, j);
+                let meff = if fj { mi } else if fi { mj } else { mi * mj / (mi + mj) };
+                let fne = model.normal.force(delta, a, reff);
+                let kn = match model.normal {
+                    NormalModel::Hooke { k, .. } => k,
+                    NormalModel::Hertz { k, .. } | NormalModel::HertzMaterial { k, .. } | NormalModel::Dmt { k, .. } => 1.5 * k * a,
+                    NormalModel::Jkr { .. } => unreachable!("refused by check_table"),
+                };
+                let eta_n = model.damping.prefactor(meff, a, fne, delta);
+                let vn = dot3(&sub3(&atoms.v[i], &atoms.v[j]), &n);
+                let fn_total = if model.limit_damping { (fne - eta_n * vn).max(0.0) } else { fne - eta_n * vn };
+                let t = &model.tangential;
+                let (mut kt, mut eta_t) = (match *t {
+                    TangentialModel::LinearNoHistory { .. } => 0.0,
+                    TangentialModel::LinearHistory { k, .. } => k,
+                    _ => t.stiffness() * a,
+                }, t.damping_ratio() * eta_n);
+                // a contact at its Coulomb bound slides: its tangential force does not follow
+                // the tangential displacement
+                let bound = t.mu() * model.normal.critical_force(fne, fn_total, reff);
+                let elastic = if hlen == 0 || kt == 0.0 {
+                    0.0
+                } else {
+                    let xi = model.slot_history_ref(Slot::Tangential, &row[jj * hlen..(jj + 1) * hlen]);
+                    let s = len3(&[xi[0], xi[1], xi[2]]);
+                    if matches!(t, TangentialModel::MindlinForce { .. } | TangentialModel::MindlinRescaleForce { .. }) { s } else { kt * s }
+                };
+                if elastic >= 0.99 * bound {
+                    kt = 0.0;
+                    eta_t = 0.0;
+                }
+                let lever = |rad: f64| rad - 0.5 * delta;
+                self.links.push(Link {
+                    oi: self.owner[i],
+                    oj: self.owner[j],
+                    ai: i as u32,
+                    aj: j as u32,
+                    n,
+                    li: lever(ri),
+                    lj: lever(rj),
+                    an: w * (dt * dt * kn + dt * eta_n),
+                    at: w * (dt * dt * kt + dt * eta_t),
+                    kn: w * dt * kn,
+                    kt: w * dt * kt,
+                    en: w * eta_n,
+                    et: w * eta_t,
+                });
+            }
+        }
+    }
+
+    /// q = (M + dt C + dt^2 K) p (the rows of frozen atoms are not read: their p stays 0).
+    fn apply_matrix(&mut self) {
+        let (p, q) = (&self.p, &mut self.q);
+        for ((qa, pa), m) in q.iter_mut().zip(p).zip(&self.mass) {
+            *qa = [m[0] * pa[0], m[0] * pa[1], m[0] * pa[2], m[1] * pa[3], m[1] * pa[4], m[1] * pa[5]];
+        }
+        for l in &self.links {
+            // SAFETY: every owner index is below the number of owned atoms (checked in `apply`)
+            let (pi, pj) = unsafe { (p.get_unchecked(l.oi as usize), p.get_unchecked(l.oj as usize)) };
+            let u = l.relative(pi, pj);
+            let f = l.split(&u, l.an, l.at);
+            unsafe { l.spread_unchecked(&f, q) };
+        }
+    }
+}
+
+impl Link {
+    /// [`Link::spread`] with sign 1, without bounds checks.
+    ///
+    /// # Safety
+    /// `oi` and `oj` below `q.len()`.
+    #[inline(always)]
+    unsafe fn spread_unchecked(&self, f: &Vec3, q: &mut [Dof]) {
+        let t = cross3(&self.n, f);
+        let qi = q.get_unchecked_mut(self.oi as usize);
+        for k in 0..3 {
+            qi[k] += f[k];
+            qi[3 + k] -= self.li * t[k];
+        }
+        let qj = q.get_unchecked_mut(self.oj as usize);
+        for k in 0..3 {
+            qj[k] -= f[k];
+            qj[3 + k] -= self.lj * t[k];
+        }
+    }
+}
+
+/// Adds to `out` the force changes (2) of the implicit step of this force call (after the force
+/// loop has accumulated the forces F of (1) into it).
+///
+/// # Safety
+/// As [`super::compute_analytic`]; `history` is synced with the list of `call`.
+pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings) -> Result<ImplicitStats> {
+    let atoms = &call.atoms;
+    let (dt, n, nall) = (call.step.dt, atoms.nlocal, atoms.x.len());
+    if atoms.mass_rigid.is_some() {
+        return Err(GnnError::State("implicit yes does not support rigid bodies".into()));
+    }
+    s.owners(atoms, call.list.build)?;
+    s.gather(table, history, call);
+    assert!(s.links.iter().all(|l| (l.oi as usize) < n && (l.oj as usize) < n), "an owner beyond the owned atoms");
+
+    s.mass.clear();
+    for a in 0..n {
+        let frozen = atoms.mask[a] & atoms.freeze_groupbit != 0;
+        let m = atoms.rmass[a];
+        s.mass.push(if frozen { [0.0; 2] } else { [m, INERTIA * m * atoms.radius[a] * atoms.radius[a]] });
+    }
+    // the diagonal of (1)
+    zeroed(&mut s.dinv, n);
+    for (d, m) in s.dinv.iter_mut().zip(&s.mass) {
+        *d = [m[0], m[0], m[0], m[1], m[1], m[1]];
+    }
+    for l in &s.links {
+        for k in 0..3 {
+            let (nk, c) = (l.n[k] * l.n[k], l.at);
+            let trans = l.an * nk + c * (1.0 - nk);
+            let rot = c * (1.0 - nk);
+            s.dinv[l.oi as usize][k] += trans;
+            s.dinv[l.oj as usize][k] += trans;
+            s.dinv[l.oi as usize][3 + k] += l.li * l.li * rot;
+            s.dinv[l.oj as usize][3 + k] += l.lj * l.lj * rot;
+        }
+    }
+    for (d, m) in s.dinv.iter_mut().zip(&s.mass) {
+        for k in 0..6 {
+            // a frozen atom (mass 0 marks it) keeps its velocity
+            d[k] = if m[0] > 0.0 && d[k] > 0.0 { 1.0 / d[k] } else { 0.0 };
+        }
+    }
+
+    // right-hand side: dt F (the owners' and their ghosts' forces, as LAMMPS sums them) - dt^2 K v
+    zeroed(&mut s.b, n);
+    for a in 0..nall {
+        let o = s.owner[a] as usize;
+        let (f, t) = (out.f[a], out.torque[a]);
+        for k in 0..3 {
+            s.b[o][k] += dt * f[k];
+            s.b[o][3 + k] += dt * t[k];
+        }
+    }
+    let motion = |a: u32| -> Dof {
+        let (v, w) = (atoms.v[a as usize], atoms.omega[a as usize]);
+        [v[0], v[1], v[2], w[0], w[1], w[2]]
+    };
+    for l in &s.links {
+        let u = l.relative(&motion(l.ai), &motion(l.aj));
+        l.spread(&l.split(&u, dt * l.kn, dt * l.kt), -1.0, &mut s.b);
+    }
+    for (b, d) in s.b.iter_mut().zip(&s.dinv) {
+        for k in 0..6 {
+            if d[k] == 0.0 {
+                b[k] = 0.0;
+            }
+        }
+    }
+
+    // preconditioned conjugate gradients from Δv = 0
+    let rz0: f64 = s.b.iter().zip(&s.dinv).map(|(b, d)| (0..6).map(|k| b[k] * d[k] * b[k]).sum::<f64>()).sum();
+    zeroed(&mut s.q, n);
+    zeroed(&mut s.x, n);
+    s.r.clone_from(&s.b);
+    zeroed(&mut s.z, n);
+    for ((z, r), d) in s.z.iter_mut().zip(&s.r).zip(&s.dinv) {
+        for k in 0..6 {
+            z[k] = d[k] * r[k];
+        }
+    }
+    s.p.clone_from(&s.z);
+    let mut rz = dot(&s.r, &s.z);
+    let mut stats = ImplicitStats { links: s.links.len() as u64, converged: true, ..Default::default() };
+    let goal = settings.tol * settings.tol * rz0;
+    while rz > goal && rz0 > 0.0 {
+        if stats.iterations as usize >= settings.max_iter {
+            stats.converged = false;
+            break;
+        }
+        s.apply_matrix();
+        let pq = dot(&s.p, &s.q);
+        if !(pq > 0.0) {
+            break;
+        }
+        let alpha = rz / pq;
+        let mut rz_new = 0.0;
+        for (((x, r), z), (p, (q, d))) in s.x.iter_mut().zip(&mut s.r).zip(&mut s.z).zip(s.p.iter().zip(s.q.iter().zip(&s.dinv))) {
+            for k in 0..6 {
+                x[k] += alpha * p[k];
+                r[k] -= alpha * q[k];
+                z[k] = d[k] * r[k];
+                rz_new += r[k] * z[k];
+            }
+        }
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for (p, z) in s.p.iter_mut().zip(&s.z) {
+            for k in 0..6 {
+                p[k] = z[k] + beta * p[k];
+            }
+        }
+        stats.iterations += 1;
+    }
+    stats.residual = if rz0 > 0.0 { (rz.max(0.0) / rz0).sqrt() } else { 0.0 };
+
+    // The solve's residual r = b - A Δv (module docs): each free atom takes -r / dt, so that the
+    // kick gives Δv, and the mass-weighted share of their sum back (translation), so that
+    // momentum is conserved: all free atoms shift by the same small velocity sum(r) / sum(m).
+    {
+        let (mut rsum, mut msum) = ([0.0; 3], 0.0);
+        for (r, m) in s.r.iter().zip(&s.mass) {
+            if m[0] > 0.0 {
+                for k in 0..3 {
+                    rsum[k] += r[k];
+                }
+                msum += m[0];
+            }
+        }
+        for a in 0..n {
+            let (r, m) = (&s.r[a], s.mass[a]);
+            if m[0] == 0.0 {
+                continue;
+            }
+            for k in 0..3 {
+                out.f[a][k] += (-r[k] + m[0] / msum * rsum[k]) / dt;
+                out.torque[a][k] -= r[3 + k] / dt;
+            }
+        }
+    }
+
+    // the force changes (2), on the owners; their virial with the branch vector of the listing
+    let step = &call.step;
+    for l in &s.links {
+        let (xi, xj) = (&s.x[l.oi as usize], &s.x[l.oj as usize]);
+        let du = l.relative(xi, xj);
+        let u = add3(&l.relative(&motion(l.ai), &motion(l.aj)), &du);
+        let f = scale3(-1.0, &add3(&l.split(&u, l.kn, l.kt), &l.split(&du, l.en, l.et)));
+        let t = cross3(&l.n, &f);
+        let (oi, oj) = (l.oi as usize, l.oj as usize);
+        for k in 0..3 {
+            out.f[oi][k] += f[k];
+            out.f[oj][k] -= f[k];
+            out.torque[oi][k] -= l.li * t[k];
+            out.torque[oj][k] -= l.lj * t[k];
+        }
+        if step.vflag_global || step.vflag_atom {
+            let dx = sub3(&atoms.x[l.ai as usize], &atoms.x[l.aj as usize]);
+            let v = [dx[0] * f[0], dx[1] * f[1], dx[2] * f[2], dx[0] * f[1], dx[0] * f[2], dx[1] * f[2]];
+            if step.vflag_global {
+                for k in 0..6 {
+                    out.virial[k] += v[k];
+                }
+            }
+            if let Some(vatom) = out.vatom.as_deref_mut().filter(|_| step.vflag_atom) {
+                for k in 0..6 {
+                    vatom[oi][k] += 0.5 * v[k];
+                    vatom[oj][k] += 0.5 * v[k];
+                }
+            }
+        }
+    }
+    Ok(stats)
+}
