@@ -540,3 +540,213 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     }
     Ok(stats)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::vec3::Vec3;
+    use crate::pair::test_scene::{scene, table_of};
+    use crate::pair::{compute_analytic, NeighborList, StepSettings};
+
+    /// Atoms of a test, all owned (no ghosts).
+    struct Atoms {
+        x: Vec<Vec3>,
+        v: Vec<Vec3>,
+        omega: Vec<Vec3>,
+        radius: Vec<f64>,
+        rmass: Vec<f64>,
+        type_: Vec<i32>,
+        tag: Vec<i32>,
+        mask: Vec<i32>,
+    }
+
+    /// Two equal spheres of radius 0.5 mm, j at `gap` centre distance along x from i.
+    fn two_spheres(r: f64, vi: Vec3, vj: Vec3) -> Atoms {
+        let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.5e-3f64.powi(3);
+        Atoms {
+            x: vec![[0.0; 3], [r, 0.0, 0.0]],
+            v: vec![vi, vj],
+            omega: vec![[0.0; 3]; 2],
+            radius: vec![0.5e-3; 2],
+            rmass: vec![m; 2],
+            type_: vec![1; 2],
+            tag: vec![1, 2],
+            mask: vec![0; 2],
+        }
+    }
+
+    const FROZEN: i32 = 4;
+
+    /// One force call of the analytic loop, followed by the implicit step when `implicit` is
+    /// given: forces, torques, virial and the solve's counts.
+    fn force_call(table: &TypePairTable, history: &mut ContactHistory, scratch: &mut ImplicitScratch, a: &Atoms, neigh: &[Vec<i32>], dt: f64, implicit: Option<ImplicitSettings>) -> (Vec<Vec3>, Vec<Vec3>, [f64; 6], ImplicitStats) {
+        let na = a.x.len();
+        let ilist: Vec<i32> = (0..na as i32).collect();
+        let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
+        let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
+        let atoms = AtomArrays { nlocal: na, x: &a.x, v: &a.v, omega: &a.omega, radius: &a.radius, rmass: &a.rmass, type_: &a.type_, tag: &a.tag, mask: &a.mask, freeze_groupbit: FROZEN, mass_rigid: None, temperature: None };
+        let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+        let step = StepSettings { dt, history_update: true, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
+        let call = ForceCall { atoms, list, step };
+        let (mut f, mut t, mut vir) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6]);
+        let mut out = StepOutputs { f: &mut f, torque: &mut t, virial: &mut vir, vatom: None, heatflow: None };
+        // SAFETY: firstneigh points to numneigh valid indices below na
+        let stats = unsafe {
+            compute_analytic(table, history, &call, &mut out);
+            match implicit {
+                Some(settings) => apply(table, history, &call, &mut out, scratch, &settings).unwrap(),
+                None => ImplicitStats::default(),
+            }
+        };
+        (f, t, vir, stats)
+    }
+
+    const HOOKE: &str = "hooke 1000 1e-3 damping velocity tangential linear_nohistory 0.0 0.0";
+    const TIGHT: ImplicitSettings = ImplicitSettings { tol: 1e-13, max_iter: 100 };
+
+    #[test]
+    fn two_spheres_take_the_backward_euler_step_in_closed_form() {
+        // head-on hooke contact with viscous damping, relative velocity also across the normal
+        // (no friction: the tangential and rotational unknowns stay 0)
+        let table = table_of([HOOKE; 3]);
+        let (k, eta) = (1000.0, 1e-3);
+        for frozen_j in [false, true] {
+            let mut a = two_spheres(0.99e-3, [0.01, 0.003, 0.0], [-0.02, 0.0, 0.001]);
+            a.mask[1] = if frozen_j { FROZEN } else { 0 };
+            let m = a.rmass[0];
+            let dt = 100.0 * (m / k).sqrt();
+            let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
+            let (f, t, vir, stats) = force_call(&table, &mut h, &mut s, &a, &[vec![1], vec![]], dt, Some(TIGHT));
+            assert!(stats.converged && stats.links == 1, "{stats:?}");
+            // along n = (x_i - x_j)/r = -x: F = k delta - eta w, w = (v_i - v_j) . n
+            let (delta, w) = (1e-5, -(0.01 - -0.02));
+            let fexp = k * delta - eta * w;
+            let a_n = dt * eta + dt * dt * k;
+            let rhs = dt * fexp - dt * dt * k * w;
+            // free: relative velocity change u = 2 rhs / (m + 2 a_n), half on each; frozen j: i alone
+            let dv_i = if frozen_j { rhs / (m + a_n) } else { rhs / (m + 2.0 * a_n) };
+            let f_on_i = -m * dv_i / dt; // along -x
+            // the step's force is a small difference of the explicit force and its change: round-off
+            // relative to the explicit force
+            let rel = |x: f64, y: f64| (x - y).abs() / fexp.abs();
+            assert!(rel(f[0][0], f_on_i) < 1e-12, "frozen j {frozen_j}: force on i {:e} against {f_on_i:e}", f[0][0]);
+            assert!(f[0][1].abs() < 1e-12 * f_on_i.abs() && f[0][2].abs() < 1e-12 * f_on_i.abs(), "{:?}", f[0]);
+            // one force per contact: -f on j; no torque; its virial
+            assert!(rel(-f[1][0], f_on_i) < 1e-12 || frozen_j, "force on j {:?}", f[1]);
+            assert!(t.iter().flatten().all(|x| x.abs() < 1e-12 * f_on_i.abs() * 1e-3), "{t:?}");
+            if !frozen_j {
+                assert!(rel(vir[0] / -0.99e-3, f_on_i) < 1e-12, "virial xx {:e}", vir[0]);
+            }
+            // the explicit force is far from it: the step matters
+            assert!((fexp + f_on_i).abs() > 0.5 * fexp.abs(), "{fexp:e} {f_on_i:e}");
+        }
+    }
+
+    /// Velocity Verlet of two spheres (fix nve/sphere, no rotation here): the largest of kinetic
+    /// plus elastic energy over `steps` steps, relative to the initial elastic energy.
+    fn largest_energy(implicit: Option<ImplicitSettings>, dt_over_limit: f64, steps: usize) -> f64 {
+        let table = table_of(["hooke 1000 0.0 damping velocity tangential linear_nohistory 0.0 0.0"; 3]);
+        let k = 1000.0;
+        let mut a = two_spheres(0.98e-3, [0.0; 3], [0.0; 3]);
+        let m = a.rmass[0];
+        // the explicit limit of the pair: omega = sqrt(2 k / m), dt < 2 / omega
+        let dt = dt_over_limit * 2.0 / (2.0 * k / m).sqrt();
+        let energy = |a: &Atoms| {
+            let r = a.x[1][0] - a.x[0][0];
+            let delta = (1e-3 - r).max(0.0);
+            0.5 * m * a.v.iter().map(|v| v[0] * v[0]).sum::<f64>() + 0.5 * k * delta * delta
+        };
+        let e0 = energy(&a);
+        let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
+        let neigh = [vec![1], vec![]];
+        let (mut f, ..) = force_call(&table, &mut h, &mut s, &a, &neigh, dt, implicit);
+        let mut worst: f64 = 1.0;
+        for _ in 0..steps {
+            for p in 0..2 {
+                a.v[p][0] += 0.5 * dt * f[p][0] / m;
+                a.x[p][0] += dt * a.v[p][0];
+            }
+            f = force_call(&table, &mut h, &mut s, &a, &neigh, dt, implicit).0;
+            for p in 0..2 {
+                a.v[p][0] += 0.5 * dt * f[p][0] / m;
+            }
+            worst = worst.max(energy(&a) / e0);
+            if !worst.is_finite() {
+                break;
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn no_energy_is_created_far_above_the_explicit_limit() {
+        // an undamped overlapping pair released at rest, at 1.5, 10 and 100 times the explicit
+        // limit: the implicit step never gives it more than its elastic energy
+        for ratio in [1.5, 10.0, 100.0] {
+            for tol in [1e-13, 0.3] {
+                let e = largest_energy(Some(ImplicitSettings { tol, max_iter: 100 }), ratio, 400);
+                assert!(e <= 1.0 + 1e-9, "{ratio} x the limit, tol {tol}: energy {e} x the initial");
+            }
+        }
+        // the explicit law there creates energy (what the test would miss if the step did nothing)
+        let explicit = largest_energy(None, 10.0, 400);
+        assert!(explicit > 10.0, "{explicit}");
+    }
+
+    #[test]
+    fn the_force_changes_conserve_momentum_and_leave_frozen_atoms_at_rest() {
+        // the jittered lattice with friction (contacts stick and slide), spins and frozen atoms
+        // (every 11th): the implicit step changes the forces by a sum of zero, at a tight and at
+        // a loose tolerance (its residual forces included)
+        let sc = scene();
+        let table = table_of(["hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5", "hooke 300 0.5 damping mass_velocity tangential linear_history 150 0.5 0.1", "hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji"]);
+        let a = Atoms { x: sc.x.clone(), v: sc.v.clone(), omega: sc.omega.clone(), radius: sc.radius.clone(), rmass: sc.rmass.clone(), type_: sc.type_.clone(), tag: sc.tag.clone(), mask: sc.mask.clone() };
+        // no special bonds here: the neighbour entries without their bits
+        let neigh: Vec<Vec<i32>> = sc.neigh.iter().map(|l| l.iter().map(|j| j & 0x1FFF_FFFF).collect()).collect();
+        let dt = 1e-4;
+        for tol in [1e-12, 0.3] {
+            let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
+            let mut hb = ContactHistory::new(table.history_len());
+            let settings = ImplicitSettings { tol, max_iter: 10_000 };
+            let (f, t, _, stats) = force_call(&table, &mut h, &mut s, &a, &neigh, dt, Some(settings));
+            let (fe, te, _, _) = force_call(&table, &mut hb, &mut ImplicitScratch::default(), &a, &neigh, dt, None);
+            assert!(stats.links > 300 && stats.converged && stats.iterations >= if tol < 1e-6 { 10 } else { 1 }, "{stats:?}");
+            let (mut sum, mut size) = ([0.0; 3], 0.0);
+            for (p, (x, y)) in f.iter().zip(&fe).enumerate() {
+                let d = sub3(x, y);
+                size += len3(&d);
+                for k in 0..3 {
+                    sum[k] += d[k];
+                }
+                // a frozen atom's velocity change is 0: only contact forces act on it (fix freeze
+                // zeroes them), no residual force
+                if a.mask[p] & FROZEN != 0 {
+                    assert!(s.x[p].iter().all(|&v| v == 0.0), "atom {p}: {:?}", s.x[p]);
+                }
+            }
+            assert!(size > 0.0 && len3(&sum) <= 1e-12 * size, "tol {tol}: the changes sum to {sum:?} of {size:e}");
+            // the step changed the torques too (friction)
+            assert!(t.iter().zip(&te).any(|(x, y)| len3(&sub3(x, y)) > 1e-3 * len3(y)));
+            // at the tight tolerance the residual is that small
+            if tol < 1e-6 {
+                assert!(stats.residual <= 1e-12, "{stats:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn models_the_step_cannot_linearise_are_refused_by_name() {
+        for (line, why) in [
+            ("hertz/material 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5 rolling sds 1e3 1e3 0.1", "a rolling model"),
+            ("hertz/material 1e7 0.5 0.3 tangential mindlin NULL 1.0 0.5 twisting marshall", "a twisting model"),
+            ("jkr 1e7 0.5 0.3 20.0 tangential mindlin NULL 1.0 0.5", "the jkr normal model"),
+            ("classic/hooke 300 NULL 1e4 NULL 0.5 1", "a classic model"),
+        ] {
+            let table = table_of([HOOKE, line, line]);
+            let e = check_table(&table).unwrap_err().to_string();
+            assert!(e.contains(&format!("implicit yes: types 1 2 have {why}")), "{e}");
+        }
+        let ok = "hertz 2e5 0.5 tangential mindlin 3e6 1.0 0.5 damping tsuji";
+        assert!(check_table(&table_of([HOOKE, ok, ok])).is_ok());
+    }
+}

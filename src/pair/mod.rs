@@ -16,6 +16,8 @@ pub mod ranges;
 pub mod single;
 pub mod style;
 pub mod table;
+#[cfg(test)]
+pub(crate) mod test_scene;
 pub mod timestep;
 
 pub use atoms::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
