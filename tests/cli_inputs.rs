@@ -152,3 +152,15 @@ fn gnn_train_refuses_bad_arguments_naming_them() {
         refused(&gnn_train(&args), 2, &msg, &format!("{args:?}"));
     }
 }
+
+#[test]
+fn timestep_report_refuses_bad_implicit_arguments_naming_them() {
+    let dir = scratch("cli_timestep_report");
+    let out = dir.join("report");
+    let run = |args: &[&str]| run_bounded(Command::new(root().join("scripts/timestep_report")).args(args).arg("--out").arg(&out), LIMIT);
+    refused(&run(&["--implicit", "3,0"]), 2, "every fraction of T_R must be in (0, 100)", "--implicit 3,0");
+    refused(&run(&["--implicit-tol", "-1"]), 2, "--implicit-tol", "--implicit-tol -1");
+    let typo = dir.join("typo.gnn");
+    refused(&run(&["--implicit-models", typo.to_str().unwrap()]), 2, &format!("--implicit-models {}: no such file", typo.display()), "--implicit-models typo.gnn");
+    assert!(!out.exists(), "refused before any run");
+}

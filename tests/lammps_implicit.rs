@@ -167,3 +167,31 @@ fn implicit_yes_refuses_what_it_cannot_step() {
     std::fs::write(dir.join("in.ranks"), closed_box(1.0, "gnn none implicit yes", 10)).unwrap();
     check(&run_lammps_ranks(2, &dir, &dir.join("in.ranks"), &[]), "implicit yes runs on one MPI rank");
 }
+
+#[test]
+fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
+    // a small end-to-end run: pair granular at 0.1 and 0.3 T_R (and on to its first unstable
+    // step), gnn none and m0 with implicit yes at 5 T_R
+    let dir = scratch("implicit_timestep_report");
+    let m0 = root().join("lammps-inputs/models/m0.gnn");
+    let out = dir.join("report");
+    let r = output_of(
+        std::process::Command::new(root().join("scripts/timestep_report"))
+            .args(["--n", "150", "--strain", "0.003", "--repeats", "1", "--ladder", "0.1,0.3", "--implicit", "5", "--implicit-models"])
+            .arg(&m0)
+            .arg("--out")
+            .arg(&out)
+            .env("LAMMPS_PLUGIN_PATH", plugin_dir()),
+    );
+    assert!(r.ok, "{}", r.output);
+    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for name in ["gnn none implicit 5 T_R", "gnn m0 implicit 5 T_R"] {
+        let s = &rep["styles"][name];
+        assert_eq!(s["stable"].as_bool(), Some(true), "{name}: {s}");
+        let dev = s["stress_max_rel"].as_f64().unwrap();
+        assert!(dev.is_finite() && s["wall_s"].as_f64().unwrap() > 0.0, "{name}: {s}");
+        assert!(s["implicit_iterations_mean"].as_f64().unwrap() >= 1.0, "{name}: {s}");
+    }
+    assert!(rep["styles"]["gnn m0 implicit 5 T_R"]["fallback_fraction_end"].is_number());
+    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| gnn none implicit 5 T_R | 5 | yes |"));
+}

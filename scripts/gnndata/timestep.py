@@ -1,9 +1,12 @@
 """Error against run time across time steps: one unseen packing compressed to the same strain at
 the same strain rate by pair granular at a ladder of time steps (fractions of the Rayleigh time
 T_R of the smallest particle, continued by doubling up to the first unstable one) and by every
-coarse-step model at its own time step, timed in one invocation.
+coarse-step model at its own time step, and by pair gnn with the implicit step (`implicit yes`,
+src/pair/implicit.rs) at time steps far above the explicit limit, with the analytic law (gnn
+none) and with each learned model of --implicit-models, timed in one invocation.
 
     scripts/timestep_report [--models coarse.gnn ...] [--ladder 0.05,0.1,0.2,0.3,0.5,1] [--n 1000]
+                            [--implicit 3,10,20] [--implicit-models m.gnn ...] [--implicit-tol 0.1]
                             [--rmin 0.4e-3] [--rmax 0.6e-3] [--seed 41] [--strain 0.02]
                             [--repeats 3] [--out build/timestep_report]
 
@@ -47,6 +50,11 @@ DECKS = ROOT / "lammps-inputs" / "uniaxial"
 GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
 MATERIAL = {"model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500}
 RATE = 1.0
+
+
+def fractions(text: str) -> list[float]:
+    """A comma-separated list of time steps in T_R (empty: none)."""
+    return ladder(text) if text.strip() else []
 
 
 def ladder(text: str) -> list[float]:
@@ -124,6 +132,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/timestep_report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=path, nargs="*", action=Once, default=[])
     ap.add_argument("--ladder", type=ladder, default="0.05,0.1,0.2,0.3,0.5,1", action=Once)
+    ap.add_argument("--implicit", type=fractions, default="3,10,20", action=Once,
+                    help="time steps [T_R] of the implicit runs (empty: none)")
+    ap.add_argument("--implicit-models", type=path, nargs="*", action=Once, default=[],
+                    help="learned models run with implicit yes at each --implicit step, beside gnn none")
+    ap.add_argument("--implicit-tol", type=number(0), default=0.1, action=Once)
     ap.add_argument("--n", type=whole(2), default=1000, action=Once)
     ap.add_argument("--rmin", type=number(0), default=0.4e-3, action=Once)
     ap.add_argument("--rmax", type=number(0), default=0.6e-3, action=Once)
@@ -135,6 +148,7 @@ def main(argv=None) -> int:
     if a.rmax < a.rmin:
         raise ArgError(f"--rmax {a.rmax} is below --rmin {a.rmin}")
     models = [input_file("--models", m).resolve() for m in a.models]
+    implicit_models = [input_file("--implicit-models", m).resolve() for m in a.implicit_models]
     if models and not GNN_TRAIN.exists():
         raise ArgError(f"{GNN_TRAIN} missing (it describes the models): run scripts/setup.sh")
     out = output_folder("--out", a.out.resolve())
@@ -153,6 +167,11 @@ def main(argv=None) -> int:
         # the stride times the 0.1 T_R of this packing's smallest particle, within the trained range
         dt = min(max(info["stride"] * 0.1 * tr, lo), hi)
         styles.append((f"gnn {m.stem}", dt / tr, {"pstyle": "gnn", "gnnmodel": m, "gnnstats": 1}, m))
+    args = f"implicit yes implicit_tol {a.implicit_tol!r}"
+    for f in a.implicit:
+        for m in [None, *implicit_models]:
+            name = f"gnn {m.stem if m else 'none'} implicit {f:g} T_R"
+            styles.append((name, f, {"pstyle": "gnn", "gnnmodel": m or "none", "gnnargs": args, "gnnstats": 1}, m))
 
     pack = out / "packing"
     pack.mkdir(parents=True, exist_ok=True)
@@ -222,10 +241,14 @@ def main(argv=None) -> int:
         both = np.isfinite(npm) & np.isfinite(npm_ref)
         s["npmncf_pearson"] = float(np.corrcoef(npm[both], npm_ref[both])[0, 1]) if both.sum() > 2 else None
         s["stable"] = bool(np.all(np.isfinite(pos)))
-        if model is not None:
+        if extra.get("pstyle") == "gnn":
             g = series(d / "rec.gnnstats")
-            s["fallback_fraction_end"] = float(g[-1, 3])
-            s["fallback_fraction_cumulative"] = float(g[-1, 4])
+            if model is not None:
+                s["fallback_fraction_end"] = float(g[-1, 3])
+                s["fallback_fraction_cumulative"] = float(g[-1, 4])
+            if "gnnargs" in extra:
+                s["implicit_iterations_mean"] = float(g[:, 6].mean())
+                s["implicit_residual_max"] = float(g[:, 7].max())
         res["styles"][name] = s
     base_t = res["styles"].get("granular 0.1 T_R", {})
     good = [s for n, s in res["styles"].items() if n.startswith("granular") and s.get("stable") and s.get("stress_max_rel", math.inf) <= 0.05]
@@ -259,17 +282,18 @@ def markdown(res: dict) -> str:
              f"interleaved runs. Largest pair granular step within 5% stress deviation: "
              f"{f(res['largest_granular_within_5pct'], 'g')} T_R.", "",
              "| style | dt / T_R | stable | wall s | loop s | speed-up vs granular 0.1 T_R | vs largest granular within 5% "
-             "| stress dev. max / mean | coordination dev. | position error mean / max [diam] | NPMNCF Pearson | fallback (end) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| stress dev. max / mean | coordination dev. | position error mean / max [diam] | NPMNCF Pearson | fallback (end) "
+             "| CG iterations (mean) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, s in res["styles"].items():
         if not s["stable"] or "stress_max_rel" not in s:
-            lines.append(f"| {name} | {s['dt_over_rayleigh']:g} | no | | | | | | | | | |")
+            lines.append(f"| {name} | {s['dt_over_rayleigh']:g} | no | | | | | | | | | | |")
             continue
         lines.append(f"| {name} | {s['dt_over_rayleigh']:g} | yes | {f(s.get('wall_s'), '.2f')} | {f(s.get('loop_s'), '.2f')} | "
                      f"{f(s.get('speedup_vs_granular_0.1'), '.2f')} | {f(s.get('speedup_vs_largest_granular_within_5pct'), '.2f')} | "
                      f"{f(s['stress_max_rel'], '.2%')} / {f(s['stress_mean_rel'], '.2%')} | {f(s['coordination_max_abs'], '.3f')} | "
                      f"{f(s['position_mean_diam'], '.2e')} / {f(s['position_max_diam'], '.2e')} | {f(s.get('npmncf_pearson'), '.4f')} | "
-                     f"{f(s.get('fallback_fraction_end'), '.1%')} |")
+                     f"{f(s.get('fallback_fraction_end'), '.1%')} | {f(s.get('implicit_iterations_mean'), '.1f')} |")
     return "\n".join(lines) + "\n"
 
 
