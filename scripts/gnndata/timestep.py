@@ -7,6 +7,7 @@ none) and with each learned model of --implicit-models, timed in one invocation.
 
     scripts/timestep_report [--models coarse.gnn ...] [--ladder 0.05,0.1,0.2,0.3,0.5,1] [--n 1000]
                             [--implicit 3,10,20] [--implicit-models m.gnn ...] [--implicit-tol 0.1]
+                            [--implicit-damping 1]
                             [--rmin 0.4e-3] [--rmax 0.6e-3] [--seed 41] [--strain 0.02]
                             [--repeats 3] [--out build/timestep_report]
 
@@ -137,6 +138,8 @@ def main(argv=None) -> int:
     ap.add_argument("--implicit-models", type=path, nargs="*", action=Once, default=[],
                     help="learned models run with implicit yes at each --implicit step, beside gnn none")
     ap.add_argument("--implicit-tol", type=number(0), default=0.1, action=Once)
+    ap.add_argument("--implicit-damping", type=number(0, 1, open_low=False, open_high=False), default=1.0, action=Once,
+                    help="implicit_damping gamma of the implicit runs (1: backward Euler)")
     ap.add_argument("--n", type=whole(2), default=1000, action=Once)
     ap.add_argument("--rmin", type=number(0), default=0.4e-3, action=Once)
     ap.add_argument("--rmax", type=number(0), default=0.6e-3, action=Once)
@@ -167,7 +170,7 @@ def main(argv=None) -> int:
         # the stride times the 0.1 T_R of this packing's smallest particle, within the trained range
         dt = min(max(info["stride"] * 0.1 * tr, lo), hi)
         styles.append((f"gnn {m.stem}", dt / tr, {"pstyle": "gnn", "gnnmodel": m, "gnnstats": 1}, m))
-    args = f"implicit yes implicit_tol {a.implicit_tol!r}"
+    args = f"implicit yes implicit_tol {a.implicit_tol!r} implicit_damping {a.implicit_damping!r}"
     for f in a.implicit:
         for m in [None, *implicit_models]:
             name = f"gnn {m.stem if m else 'none'} implicit {f:g} T_R"

@@ -18,10 +18,13 @@
 //! ```
 //!
 //! (backward Euler, F(x + dt (v + Δv), v + Δv) linearised at (x, v); Hairer & Wanner,
-//! Solving ODEs II, IV.7, linearly implicit Euler). Each contact's force becomes
+//! Solving ODEs II, IV.7, linearly implicit Euler). `implicit_damping` gamma in [0, 1] scales
+//! its term dt^2 K v (1': gamma = 1 is (1), the default): that term is a stiffness-proportional
+//! damping of coefficient gamma dt K, which damps the stiff modes but also every resolved mode
+//! at a rate of about gamma omega^2 dt. Each contact's force becomes
 //!
 //! ```text
-//!   f_c' = f_c - dt K_c B_c (v + Δv) - C_c B_c Δv                               (2)
+//!   f_c' = f_c - dt K_c B_c (gamma v + Δv) - C_c B_c Δv                         (2)
 //! ```
 //!
 //! with B_c the relative motion at its contact point, so that M Δv / dt = sum_c B_c^T f_c'
@@ -29,8 +32,10 @@
 //! so momentum is conserved by construction, and the virial of f_c' is the stress of the state
 //! the step goes to. For a mode of frequency omega and damping rate c the scheme under velocity
 //! Verlet has, with D = 1 + c dt + omega^2 dt^2, the transfer matrix [[1, 1], [-a, 1 - a - b]]
-//! on (x, dt v) with a = omega^2 dt^2 / D and b = (c + omega^2 dt) dt / D: stable for every
-//! omega and dt, and its stiff modes are damped (b -> 1), not just bounded.
+//! on (x, dt v) with a = omega^2 dt^2 / D and b = (c + gamma omega^2 dt) dt / D: stable for
+//! every omega and dt (a + 2 b < 4), and with gamma = 1 its stiff modes are damped (b -> 1), not
+//! just bounded; with gamma = 0 they are not damped (b -> 0), and a nonlinear run can then
+//! blow up (measured: stable at 3 T_R, not at 10 T_R; README).
 //!
 //! K_c and C_c come from the analytic model of the contact's type pair (also under a learned
 //! model, whose forces approximate it): normal dF_n/d delta (k_n for hooke, 1.5 k a for hertz,
@@ -75,11 +80,14 @@ pub struct ImplicitSettings {
     pub tol: f64,
     /// Iterations at most; a solve that stops there keeps its last iterate (counted).
     pub max_iter: usize,
+    /// gamma of (1') in [0, 1]: 1 is backward Euler (the default), 0 removes the numerical
+    /// damping of the resolved modes and the damping of the stiff ones with it.
+    pub damping: f64,
 }
 
 impl Default for ImplicitSettings {
     fn default() -> Self {
-        ImplicitSettings { tol: 0.1, max_iter: 1000 }
+        ImplicitSettings { tol: 0.1, max_iter: 1000, damping: 1.0 }
     }
 }
 
@@ -377,6 +385,7 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     if atoms.mass_rigid.is_some() {
         return Err(GnnError::State("implicit yes does not support rigid bodies".into()));
     }
+    let gamma = settings.damping;
     s.owners(atoms, call.list.build)?;
     s.gather(table, history, call);
     assert!(s.links.iter().all(|l| (l.oi as usize) < n && (l.oj as usize) < n), "an owner beyond the owned atoms");
@@ -426,7 +435,7 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     };
     for l in &s.links {
         let u = l.relative(&motion(l.ai), &motion(l.aj));
-        l.spread(&l.split(&u, dt * l.kn, dt * l.kt), -1.0, &mut s.b);
+        l.spread(&l.split(&u, gamma * dt * l.kn, gamma * dt * l.kt), -1.0, &mut s.b);
     }
     for (b, d) in s.b.iter_mut().zip(&s.dinv) {
         for k in 0..6 {
@@ -512,7 +521,7 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     for l in &s.links {
         let (xi, xj) = (&s.x[l.oi as usize], &s.x[l.oj as usize]);
         let du = l.relative(xi, xj);
-        let u = add3(&l.relative(&motion(l.ai), &motion(l.aj)), &du);
+        let u = add3(&scale3(gamma, &l.relative(&motion(l.ai), &motion(l.aj))), &du);
         let f = scale3(-1.0, &add3(&l.split(&u, l.kn, l.kt), &l.split(&du, l.en, l.et)));
         let t = cross3(&l.n, &f);
         let (oi, oj) = (l.oi as usize, l.oj as usize);
@@ -602,7 +611,7 @@ mod tests {
     }
 
     const HOOKE: &str = "hooke 1000 1e-3 damping velocity tangential linear_nohistory 0.0 0.0";
-    const TIGHT: ImplicitSettings = ImplicitSettings { tol: 1e-13, max_iter: 100 };
+    const TIGHT: ImplicitSettings = ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0 };
 
     #[test]
     fn two_spheres_take_the_backward_euler_step_in_closed_form() {
@@ -610,26 +619,27 @@ mod tests {
         // (no friction: the tangential and rotational unknowns stay 0)
         let table = table_of([HOOKE; 3]);
         let (k, eta) = (1000.0, 1e-3);
-        for frozen_j in [false, true] {
+        for (frozen_j, gamma) in [(false, 1.0), (true, 1.0), (false, 0.5), (false, 0.0)] {
             let mut a = two_spheres(0.99e-3, [0.01, 0.003, 0.0], [-0.02, 0.0, 0.001]);
             a.mask[1] = if frozen_j { FROZEN } else { 0 };
             let m = a.rmass[0];
             let dt = 100.0 * (m / k).sqrt();
             let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
-            let (f, t, vir, stats) = force_call(&table, &mut h, &mut s, &a, &[vec![1], vec![]], dt, Some(TIGHT));
+            let settings = ImplicitSettings { damping: gamma, ..TIGHT };
+            let (f, t, vir, stats) = force_call(&table, &mut h, &mut s, &a, &[vec![1], vec![]], dt, Some(settings));
             assert!(stats.converged && stats.links == 1, "{stats:?}");
             // along n = (x_i - x_j)/r = -x: F = k delta - eta w, w = (v_i - v_j) . n
             let (delta, w) = (1e-5, -(0.01 - -0.02));
             let fexp = k * delta - eta * w;
             let a_n = dt * eta + dt * dt * k;
-            let rhs = dt * fexp - dt * dt * k * w;
+            let rhs = dt * fexp - gamma * dt * dt * k * w;
             // free: relative velocity change u = 2 rhs / (m + 2 a_n), half on each; frozen j: i alone
             let dv_i = if frozen_j { rhs / (m + a_n) } else { rhs / (m + 2.0 * a_n) };
             let f_on_i = -m * dv_i / dt; // along -x
             // the step's force is a small difference of the explicit force and its change: round-off
             // relative to the explicit force
             let rel = |x: f64, y: f64| (x - y).abs() / fexp.abs();
-            assert!(rel(f[0][0], f_on_i) < 1e-12, "frozen j {frozen_j}: force on i {:e} against {f_on_i:e}", f[0][0]);
+            assert!(rel(f[0][0], f_on_i) < 1e-12, "frozen j {frozen_j}, gamma {gamma}: force on i {:e} against {f_on_i:e}", f[0][0]);
             assert!(f[0][1].abs() < 1e-12 * f_on_i.abs() && f[0][2].abs() < 1e-12 * f_on_i.abs(), "{:?}", f[0]);
             // one force per contact: -f on j; no torque; its virial
             assert!(rel(-f[1][0], f_on_i) < 1e-12 || frozen_j, "force on j {:?}", f[1]);
@@ -684,7 +694,7 @@ mod tests {
         // limit: the implicit step never gives it more than its elastic energy
         for ratio in [1.5, 10.0, 100.0] {
             for tol in [1e-13, 0.3] {
-                let e = largest_energy(Some(ImplicitSettings { tol, max_iter: 100 }), ratio, 400);
+                let e = largest_energy(Some(ImplicitSettings { tol, max_iter: 100, damping: 1.0 }), ratio, 400);
                 assert!(e <= 1.0 + 1e-9, "{ratio} x the limit, tol {tol}: energy {e} x the initial");
             }
         }
@@ -707,7 +717,7 @@ mod tests {
         for tol in [1e-12, 0.3] {
             let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
             let mut hb = ContactHistory::new(table.history_len());
-            let settings = ImplicitSettings { tol, max_iter: 10_000 };
+            let settings = ImplicitSettings { tol, max_iter: 10_000, damping: 1.0 };
             let (f, t, _, stats) = force_call(&table, &mut h, &mut s, &a, &neigh, dt, Some(settings));
             let (fe, te, _, _) = force_call(&table, &mut hb, &mut ImplicitScratch::default(), &a, &neigh, dt, None);
             assert!(stats.links > 300 && stats.converged && stats.iterations >= if tol < 1e-6 { 10 } else { 1 }, "{stats:?}");
