@@ -134,11 +134,16 @@ typedef struct GnnStep {
   int nprocs;
   /*
    On several ranks, the plugin's communication of per-atom values for a message-passing
-   model (see [`GnnCommFn`]); null on one rank or for a per-contact model.
+   model or the implicit step (see [`GnnCommFn`]); null on one rank or when neither needs it.
    */
   void *comm_ctx;
   GnnCommFn comm_forward;
   GnnCommFn comm_reverse;
+  /*
+   On several ranks with `implicit yes`: sums `width` values of `data` over the ranks, in
+   place (MPI_Allreduce); null otherwise.
+   */
+  GnnCommFn comm_sum;
 } GnnStep;
 
 /*

@@ -34,6 +34,12 @@ static void gnn_plugin_comm_reverse(void *ctx, double *data, int width)
   static_cast<PairGNN *>(ctx)->communicate_values(data, width, true);
 }
 
+// the implicit step's sums over the ranks (its conjugate gradients' dot products)
+static void gnn_plugin_comm_sum(void *ctx, double *data, int n)
+{
+  static_cast<PairGNN *>(ctx)->sum_values(data, n);
+}
+
 /* ---------------------------------------------------------------------- */
 
 PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
@@ -294,7 +300,8 @@ void PairGNN::init_style()
   if (fix_history) fix_history->attach(history_len > 0 ? this : nullptr);
 
   // a message-passing model on several ranks exchanges per-atom values of its pass (up to its
-  // latent width + 1) through this pair's communication
+  // latent width + 1), and the implicit step its 6 unknowns per atom, through this pair's
+  // communication
   const int width = comm->nprocs > 1 ? gnn_comm_width(handle) : 0;
   comm_forward = MAX(1, width);
   comm_reverse = width;
@@ -683,6 +690,7 @@ void PairGNN::compute(int eflag, int vflag)
   step.comm_ctx = exchange ? this : nullptr;
   step.comm_forward = exchange ? &gnn_plugin_comm_forward : nullptr;
   step.comm_reverse = exchange ? &gnn_plugin_comm_reverse : nullptr;
+  step.comm_sum = exchange ? &gnn_plugin_comm_sum : nullptr;
 
   GnnOutputs out;
   out.f = have ? atom->f[0] : nullptr;
@@ -822,6 +830,15 @@ void PairGNN::communicate_values(double *data, int width, bool reverse)
     comm->forward_comm(this, width);
   comm_values = nullptr;
   comm_values_width = 0;
+}
+
+/* ----------------------------------------------------------------------
+   sums n values over the ranks, in place
+------------------------------------------------------------------------- */
+
+void PairGNN::sum_values(double *data, int n)
+{
+  MPI_Allreduce(MPI_IN_PLACE, data, n, MPI_DOUBLE, MPI_SUM, world);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -34,6 +34,7 @@ class PairGNN : public Pair {
 
   // a message-passing model's per-atom values during its pass on several ranks (GnnCommFn)
   void communicate_values(double *data, int width, bool reverse);
+  void sum_values(double *data, int n);
   double memory_usage() override;
   void write_restart(FILE *) override;
   void read_restart(FILE *) override;

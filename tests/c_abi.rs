@@ -101,7 +101,7 @@ fn compute_on_two_touching_spheres() {
         let row1: [i32; 0] = [];
         let first = [row0.as_ptr(), row1.as_ptr()];
         let list = GnnNeighList { inum: 2, ilist: ilist.as_ptr(), numneigh: numneigh.as_ptr(), firstneigh: first.as_ptr(), build: 1 };
-        let step = GnnStep { dt: 1e-3, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 1, vflag_atom: 0, nprocs: 1, comm_ctx: std::ptr::null_mut(), comm_forward: None, comm_reverse: None };
+        let step = GnnStep { dt: 1e-3, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 1, vflag_atom: 0, nprocs: 1, comm_ctx: std::ptr::null_mut(), comm_forward: None, comm_reverse: None, comm_sum: None };
         let mut f = [0.0; 6];
         let mut t = [0.0; 6];
         let mut virial = [0.0; 6];
@@ -153,7 +153,7 @@ fn heat_flows_through_two_touching_spheres_and_needs_the_arrays() {
         let (ilist, numneigh, row0, row1) = ([0, 1], [1, 0], [1i32], [0i32; 0]);
         let first = [row0.as_ptr(), row1.as_ptr()];
         let list = GnnNeighList { inum: 2, ilist: ilist.as_ptr(), numneigh: numneigh.as_ptr(), firstneigh: first.as_ptr(), build: 1 };
-        let step = GnnStep { dt: 1e-3, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 0, vflag_atom: 0, nprocs: 1, comm_ctx: std::ptr::null_mut(), comm_forward: None, comm_reverse: None };
+        let step = GnnStep { dt: 1e-3, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 0, vflag_atom: 0, nprocs: 1, comm_ctx: std::ptr::null_mut(), comm_forward: None, comm_reverse: None, comm_sum: None };
         let (mut f, mut t, mut virial, mut q) = ([0.0; 6], [0.0; 6], [0.0; 6], [1.0, 2.0]);
         let mut out = GnnOutputs { f: f.as_mut_ptr(), torque: t.as_mut_ptr(), virial: virial.as_mut_ptr(), vatom: null_mut(), heatflow: q.as_mut_ptr() };
         assert_eq!(gnn_compute(h, &atoms, &list, &step, &mut out, null_mut()), 0, "{}", last_error(h));

@@ -200,7 +200,7 @@ proptest! {
             let atoms = GnnAtoms { nlocal, nall, x: std::ptr::null(), v: std::ptr::null(), omega: std::ptr::null(), radius: std::ptr::null(), rmass: std::ptr::null(),
                 type_: std::ptr::null(), tag: std::ptr::null(), mask: std::ptr::null(), freeze_groupbit: 0, mass_rigid: std::ptr::null(), temperature: std::ptr::null() };
             let list = GnnNeighList { inum, ilist: std::ptr::null(), numneigh: std::ptr::null(), firstneigh: std::ptr::null(), build: 0 };
-            let step = GnnStep { dt: 1e-6, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 0, vflag_atom: 0, nprocs: 1, comm_ctx: std::ptr::null_mut(), comm_forward: None, comm_reverse: None };
+            let step = GnnStep { dt: 1e-6, history_update: 1, newton_pair: 1, special_lj: [1.0; 4], vflag_global: 0, vflag_atom: 0, nprocs: 1, comm_ctx: std::ptr::null_mut(), comm_forward: None, comm_reverse: None, comm_sum: None };
             let mut virial = [0.0f64; 6];
             let mut out = GnnOutputs { f: std::ptr::null_mut(), torque: std::ptr::null_mut(), virial: virial.as_mut_ptr(), vatom: std::ptr::null_mut(), heatflow: std::ptr::null_mut() };
             let rc = gnn_compute(h, &atoms, &list, &step, &mut out, std::ptr::null_mut());

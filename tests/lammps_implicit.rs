@@ -163,9 +163,51 @@ fn implicit_yes_refuses_what_it_cannot_step() {
     check(&run_deck_text(&dir, &deck, &[]), "implicit yes: types 1 1 have a rolling model");
     // a bad tolerance, where it is parsed
     check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_tol 0", 10), &[]), "keyword implicit_tol = 0 must be finite and > 0");
-    // several MPI ranks: the solve spans the whole contact network
-    std::fs::write(dir.join("in.ranks"), closed_box(1.0, "gnn none implicit yes", 10)).unwrap();
-    check(&run_lammps_ranks(2, &dir, &dir.join("in.ranks"), &[]), "implicit yes runs on one MPI rank");
+}
+
+#[test]
+fn several_ranks_and_newton_off_give_the_one_rank_run() {
+    // the solve spans the contact network across ranks (LAMMPS's forward and reverse
+    // communication of the unknowns, sums over the ranks): 1 and 2 ranks, newton on and off,
+    // give the same run, with the solve tight enough that its round-off stays below
+    // the comparison
+    let dir = scratch("implicit_ranks");
+    packing(&dir, "300");
+    // the packing as made (at rest, not quite in equilibrium), compressed along z at 1 /s: the
+    // steps relax and load it without collisions, whose chaos would amplify the runs' round-off
+    let deck = closed_box(10.0, "gnn none implicit yes implicit_tol 1e-10", 20).replace("velocity all create 1e15 4 loop geom\n", "fix c all deform 1 z erate -1.0 remap x\n").replace(
+        "run 20\n",
+        "dump d all custom 20 ${out}.dump id xu yu zu fx fy fz tqx tqy tqz\ndump_modify d sort id format float %.17g\nrun 20\n",
+    );
+    std::fs::write(dir.join("in.ranks"), &deck).unwrap();
+    let mut frames = Vec::new();
+    for (ranks, newton, tag) in [(1, "on", "r1"), (1, "off", "r1off"), (2, "on", "r2"), (2, "off", "r2off")] {
+        let text = deck.replace("newton on\n", &format!("newton {newton}\n"));
+        std::fs::write(dir.join(format!("in.{tag}")), &text).unwrap();
+        let r = run_lammps_ranks(ranks, &dir, &dir.join(format!("in.{tag}")), &[("out", tag)]);
+        assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
+        let dump = read_dump(&dir.join(format!("{tag}.dump")));
+        frames.push((tag, dump.into_iter().last().unwrap().1));
+    }
+    let (_, base) = &frames[0];
+    let x0 = base.col("xu");
+    for (tag, f) in &frames[1..] {
+        // positions after 20 steps within 1e-12 m (radii 0.4-0.6 mm); forces and torques
+        // within 1e-8 of the largest (an atom near equilibrium has a net force near 0)
+        let x = f.col("xu");
+        let dx = x0.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(dx < 1e-12, "{tag}: positions differ by {dx:e} m");
+        let largest = |fr: &Frame, c: [&str; 3]| {
+            let cols: Vec<Vec<f64>> = c.iter().map(|n| fr.col(n)).collect();
+            (0..cols[0].len()).map(|k| cols.iter().map(|v| v[k] * v[k]).sum::<f64>().sqrt()).fold(0.0, f64::max)
+        };
+        let diff = |c: [&str; 3]| {
+            let (a, b): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (c.iter().map(|n| base.col(n)).collect(), c.iter().map(|n| f.col(n)).collect());
+            (0..a[0].len()).map(|k| (0..3).map(|d| (a[d][k] - b[d][k]).powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max) / largest(base, c)
+        };
+        let (df, dt) = (diff(["fx", "fy", "fz"]), diff(["tqx", "tqy", "tqz"]));
+        assert!(df < 1e-8 && dt < 1e-8, "{tag}: forces differ by {df:e}, torques by {dt:e} of the largest");
+    }
 }
 
 #[test]

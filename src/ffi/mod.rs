@@ -616,6 +616,7 @@ struct PluginExchange {
     ctx: *mut std::ffi::c_void,
     forward: unsafe extern "C" fn(*mut std::ffi::c_void, *mut f64, c_int),
     reverse: unsafe extern "C" fn(*mut std::ffi::c_void, *mut f64, c_int),
+    sum: GnnCommFn,
     nall: usize,
     sum_ghosts: bool,
 }
@@ -634,6 +635,10 @@ impl NodeExchange for PluginExchange {
     }
     fn sum_ghosts(&self) -> bool {
         self.sum_ghosts
+    }
+    fn sum_over_ranks(&self, values: &mut [f64]) {
+        let sum = self.sum.expect("the plugin gives a sum over the ranks with implicit yes");
+        unsafe { sum(self.ctx, values.as_mut_ptr(), values.len() as c_int) }
     }
 }
 
@@ -734,7 +739,7 @@ pub unsafe extern "C" fn gnn_compute(
         };
         let call = ForceCall { atoms: atoms_arr, list: nl, step: settings };
         let exchange = match (st.comm_forward, st.comm_reverse) {
-            (Some(forward), Some(reverse)) if st.nprocs > 1 => Some(PluginExchange { ctx: st.comm_ctx, forward, reverse, nall, sum_ghosts: st.newton_pair != 0 }),
+            (Some(forward), Some(reverse)) if st.nprocs > 1 => Some(PluginExchange { ctx: st.comm_ctx, forward, reverse, sum: st.comm_sum, nall, sum_ghosts: st.newton_pair != 0 }),
             _ => None,
         };
         let r = s.compute(&call, st.nprocs, &mut outputs, exchange.as_ref().map(|x| x as &(dyn NodeExchange + Sync)))?;

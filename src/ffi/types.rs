@@ -54,10 +54,13 @@ pub struct GnnStep {
     /// MPI ranks of the run (1: ghost atoms are mapped to their owned atoms in the graph).
     pub nprocs: c_int,
     /// On several ranks, the plugin's communication of per-atom values for a message-passing
-    /// model (see [`GnnCommFn`]); null on one rank or for a per-contact model.
+    /// model or the implicit step (see [`GnnCommFn`]); null on one rank or when neither needs it.
     pub comm_ctx: *mut c_void,
     pub comm_forward: GnnCommFn,
     pub comm_reverse: GnnCommFn,
+    /// On several ranks with `implicit yes`: sums `width` values of `data` over the ranks, in
+    /// place (MPI_Allreduce); null otherwise.
+    pub comm_sum: GnnCommFn,
 }
 
 /// Communicates `width` values per atom of `data` [nall * width] through LAMMPS: forward copies

@@ -339,6 +339,11 @@ pub trait NodeExchange {
     /// Whether a contact is listed on one rank only (newton on), so that ghosts' contributions
     /// must be summed into their owners; with newton off each owner lists all its contacts.
     fn sum_ghosts(&self) -> bool;
+    /// Sums `values` over the ranks, in place (the implicit step's dot products; the message
+    /// passing does not call it).
+    fn sum_over_ranks(&self, _values: &mut [f64]) {
+        unimplemented!("this exchange has no sum over the ranks")
+    }
 }
 
 impl<T> Default for GraphPassBuffers<T> {

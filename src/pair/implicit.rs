@@ -53,14 +53,21 @@
 //! run is stable at `implicit_tol` 0.3 (measured at 3 to 20 T_R). These residual forces are not
 //! contact forces and are not in the virial.
 //!
-//! Limits, refused where they apply: one MPI rank (the solve spans the contact network; ghost
-//! atoms are periodic images of owned atoms), no rigid bodies, no rolling, twisting, classic or
-//! jkr models. Every atom is taken as integrated by fix nve/sphere (solid spheres); atoms of the
+//! The unknowns have a row per atom, owned and ghost; a ghost's row mirrors its owner's. On one
+//! rank the owner map of the atom IDs moves them (every ghost is a periodic image); on several
+//! ranks LAMMPS's forward and reverse communication does, and the dot products are summed over
+//! the ranks, so the solve spans the whole contact network and every rank count gives the same
+//! step (`tests/lammps_implicit.rs`: 1 and 2 ranks, newton on and off). With newton on, a contact
+//! is listed once and its parts on ghost rows are summed into their owners; with newton off, a
+//! contact with a ghost is listed by both owners, each acting on its own atom.
+//!
+//! Limits, refused where they apply: no rigid bodies, no rolling, twisting, classic or jkr
+//! models. Every atom is taken as integrated by fix nve/sphere (solid spheres); atoms of the
 //! `fix freeze` group do not move. Forces that other styles and fixes add after the pair style
 //! (walls, gravity) stay explicit.
 
+use super::accumulate::tally_virial;
 use super::atoms::{neighbor_entry, pair_masses, AtomArrays, ForceCall, StepOutputs};
-use super::contacts::counted;
 use super::table::TypePairTable;
 use crate::contact::normal::NormalModel;
 use crate::contact::spec::Slot;
@@ -69,6 +76,7 @@ use crate::contact::vec3::*;
 use crate::contact::{rolling::RollingModel, twisting::TwistingModel, ContactModel};
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
+use crate::model::network::NodeExchange;
 
 /// Moment of inertia of a solid sphere over m R^2 (fix nve/sphere).
 pub const INERTIA: f64 = 0.4;
@@ -143,11 +151,17 @@ type Dof = [f64; 6];
 /// One contact as the solve sees it.
 #[derive(Clone, Copy, Debug)]
 struct Link {
-    /// Owned atoms of i and j (rows of the unknowns) and their atom indices (positions).
-    oi: u32,
-    oj: u32,
+    /// Atom indices of i (owned) and j (owned or ghost).
     ai: u32,
     aj: u32,
+    /// Their rows of the unknowns: on one rank their owned atoms, on several their atom indices
+    /// (a ghost's row mirrors its owner's, [`Rows`]).
+    ri: u32,
+    rj: u32,
+    /// Whether this listing acts on j's row too: with newton on (each contact listed once, a
+    /// ghost's row summed into its owner's) or when j is owned; with newton off a contact with a
+    /// ghost is listed by both owners, each for its own atom.
+    both: bool,
     /// Unit normal from j to i, and the levers R - delta/2.
     n: Vec3,
     li: f64,
@@ -180,16 +194,21 @@ impl Link {
         [ct * u[0] + s * self.n[0], ct * u[1] + s * self.n[1], ct * u[2] + s * self.n[2]]
     }
 
-    /// Adds B^T f (f on i at its contact point, -f on j) times `sign` to `q`.
+    /// Adds B^T f (f on i at its contact point, -f on j) times `sign` to `q` (j's row when
+    /// [`Link::both`]).
     #[inline(always)]
     fn spread(&self, f: &Vec3, sign: f64, q: &mut [Dof]) {
         let t = cross3(&self.n, f);
-        let (oi, oj) = (self.oi as usize, self.oj as usize);
+        let (i, j) = (self.ri as usize, self.rj as usize);
         for k in 0..3 {
-            q[oi][k] += sign * f[k];
-            q[oi][3 + k] -= sign * self.li * t[k];
-            q[oj][k] -= sign * f[k];
-            q[oj][3 + k] -= sign * self.lj * t[k];
+            q[i][k] += sign * f[k];
+            q[i][3 + k] -= sign * self.li * t[k];
+        }
+        if self.both {
+            for k in 0..3 {
+                q[j][k] -= sign * f[k];
+                q[j][3 + k] -= sign * self.lj * t[k];
+            }
         }
     }
 }
@@ -199,18 +218,21 @@ impl Link {
 pub struct ImplicitScratch {
     /// Neighbour build and atom count the owner map was made for.
     owners_for: Option<(i64, usize)>,
-    /// The owned atom of every atom (itself for owned atoms, the periodic original for ghosts).
+    /// On one rank: the owned atom of every atom (itself for owned atoms, the periodic original
+    /// for ghosts).
     owner: Vec<u32>,
     by_tag: Vec<u32>,
     links: Vec<Link>,
     /// Per owned atom: mass and moment of inertia, 0 for a frozen atom.
     mass: Vec<[f64; 2]>,
+    /// Rows of all atoms (owned, then ghosts mirroring their owners).
     b: Vec<Dof>,
     x: Vec<Dof>,
-    r: Vec<Dof>,
-    z: Vec<Dof>,
     p: Vec<Dof>,
     q: Vec<Dof>,
+    /// Rows of the owned atoms.
+    r: Vec<Dof>,
+    z: Vec<Dof>,
     /// Inverse of the diagonal of (1), 0 for a frozen atom.
     dinv: Vec<Dof>,
 }
@@ -220,8 +242,43 @@ fn zeroed(v: &mut Vec<Dof>, n: usize) {
     v.resize(n, [0.0; 6]);
 }
 
-fn dot(a: &[Dof], b: &[Dof]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).sum()
+/// How the rows of ghost atoms follow their owners: on one rank there are none (every ghost is
+/// a periodic image, whose parts go to its owner's row), on several the plugin's communication
+/// moves them (LAMMPS's forward and reverse communication, and a sum over the ranks).
+enum Rows<'a> {
+    /// One rank: the rows are those of the owned atoms (a ghost's parts go to its owner's row).
+    Local,
+    Ranks(&'a dyn NodeExchange),
+}
+
+impl Rows<'_> {
+    /// Copies each owned atom's row to its ghosts.
+    fn forward(&self, v: &mut [Dof]) {
+        if let Rows::Ranks(x) = self {
+            x.forward(v.as_flattened_mut(), 6);
+        }
+    }
+
+    /// Adds each ghost's row into its owner's (the ghosts' rows are left as they are).
+    fn reverse_sum(&self, v: &mut [Dof]) {
+        if let Rows::Ranks(x) = self {
+            x.reverse_sum(v.as_flattened_mut(), 6);
+        }
+    }
+
+    /// Sums `values` over the ranks.
+    fn sum(&self, values: &mut [f64]) {
+        if let Rows::Ranks(x) = self {
+            x.sum_over_ranks(values);
+        }
+    }
+
+    /// The dot product of the owned rows, over all ranks.
+    fn dot(&self, a: &[Dof], b: &[Dof]) -> f64 {
+        let mut d = [a.iter().zip(b).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).sum()];
+        self.sum(&mut d);
+        d[0]
+    }
 }
 
 impl ImplicitScratch {
@@ -246,9 +303,7 @@ impl ImplicitScratch {
         for &t in atoms.tag {
             let o = if t >= 0 { self.by_tag[t as usize] } else { u32::MAX };
             if o == u32::MAX {
-                return Err(GnnError::State(format!(
-                    "implicit yes: ghost atom ID {t} is not a periodic image of an atom of this rank (the implicit step needs one MPI rank)"
-                )));
+                return Err(GnnError::State(format!("implicit yes: ghost atom ID {t} is not a periodic image of an atom of this rank")));
             }
             self.owner.push(o);
         }
@@ -256,11 +311,11 @@ impl ImplicitScratch {
         Ok(())
     }
 
-    /// The contacts of the list with their coefficients (each contact once).
+    /// The contacts of the list with their coefficients: every listing (see [`Link::both`]).
     ///
     /// # Safety
     /// As [`super::compute_analytic`].
-    unsafe fn gather(&mut self, table: &TypePairTable, history: &ContactHistory, call: &ForceCall) {
+    unsafe fn gather(&mut self, table: &TypePairTable, history: &ContactHistory, call: &ForceCall, owner: Option<&[u32]>) {
         let ForceCall { atoms, list, step } = call;
         let (dt, hlen, nall) = (step.dt, history.len_per_contact(), atoms.x.len());
         self.links.clear();
@@ -278,7 +333,7 @@ impl ImplicitScratch {
                 let dx = sub3(&atoms.x[i], &atoms.x[j]);
                 let (ri, rj) = (atoms.radius[i], atoms.radius[j]);
                 let rsq = lensq3(&dx);
-                if rsq >= (ri + rj) * (ri + rj) || !counted(atoms, step.newton_pair, i, j) {
+                if rsq >= (ri + rj) * (ri + rj) {
                     continue;
                 }
                 let r = rsq.sqrt();
@@ -319,10 +374,11 @@ impl ImplicitScratch {
                 }
                 let lever = |rad: f64| rad - 0.5 * delta;
                 self.links.push(Link {
-                    oi: self.owner[i],
-                    oj: self.owner[j],
                     ai: i as u32,
                     aj: j as u32,
+                    ri: owner.map_or(i as u32, |o| o[i]),
+                    rj: owner.map_or(j as u32, |o| o[j]),
+                    both: step.newton_pair || j < atoms.nlocal,
                     n,
                     li: lever(ri),
                     lj: lever(rj),
@@ -337,18 +393,28 @@ impl ImplicitScratch {
         }
     }
 
-    /// q = (M + dt C + dt^2 K) p (the rows of frozen atoms are not read: their p stays 0).
-    fn apply_matrix(&mut self) {
+    /// q = (M + dt C + dt^2 K) p on the owned rows (p's ghost rows first take their owners';
+    /// the rows of frozen atoms are not read: their p stays 0).
+    fn apply_matrix(&mut self, rows: &Rows, n: usize, sum_ghosts: bool) {
+        rows.forward(&mut self.p);
         let (p, q) = (&self.p, &mut self.q);
         for ((qa, pa), m) in q.iter_mut().zip(p).zip(&self.mass) {
             *qa = [m[0] * pa[0], m[0] * pa[1], m[0] * pa[2], m[1] * pa[3], m[1] * pa[4], m[1] * pa[5]];
         }
+        if sum_ghosts {
+            for qa in q[n..].iter_mut() {
+                *qa = [0.0; 6];
+            }
+        }
         for l in &self.links {
-            // SAFETY: every owner index is below the number of owned atoms (checked in `apply`)
-            let (pi, pj) = unsafe { (p.get_unchecked(l.oi as usize), p.get_unchecked(l.oj as usize)) };
+            // SAFETY: every row index is below the number of rows (checked in `apply`)
+            let (pi, pj) = unsafe { (p.get_unchecked(l.ri as usize), p.get_unchecked(l.rj as usize)) };
             let u = l.relative(pi, pj);
             let f = l.split(&u, l.an, l.at);
             unsafe { l.spread_unchecked(&f, q) };
+        }
+        if sum_ghosts {
+            rows.reverse_sum(q);
         }
     }
 }
@@ -357,76 +423,108 @@ impl Link {
     /// [`Link::spread`] with sign 1, without bounds checks.
     ///
     /// # Safety
-    /// `oi` and `oj` below `q.len()`.
+    /// `ri` and `rj` below `q.len()`.
     #[inline(always)]
     unsafe fn spread_unchecked(&self, f: &Vec3, q: &mut [Dof]) {
         let t = cross3(&self.n, f);
-        let qi = q.get_unchecked_mut(self.oi as usize);
+        let qi = q.get_unchecked_mut(self.ri as usize);
         for k in 0..3 {
             qi[k] += f[k];
             qi[3 + k] -= self.li * t[k];
         }
-        let qj = q.get_unchecked_mut(self.oj as usize);
-        for k in 0..3 {
-            qj[k] -= f[k];
-            qj[3 + k] -= self.lj * t[k];
+        if self.both {
+            let qj = q.get_unchecked_mut(self.rj as usize);
+            for k in 0..3 {
+                qj[k] -= f[k];
+                qj[3 + k] -= self.lj * t[k];
+            }
         }
     }
 }
 
 /// Adds to `out` the force changes (2) of the implicit step of this force call (after the force
-/// loop has accumulated the forces F of (1) into it).
+/// loop has accumulated the forces F of (1) into it). `exchange`: the plugin's communication on
+/// several MPI ranks (None on one rank).
 ///
 /// # Safety
 /// As [`super::compute_analytic`]; `history` is synced with the list of `call`.
-pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings) -> Result<ImplicitStats> {
+pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
     let atoms = &call.atoms;
-    let (dt, n, nall) = (call.step.dt, atoms.nlocal, atoms.x.len());
+    let step = &call.step;
+    let (dt, n, nall, gamma) = (step.dt, atoms.nlocal, atoms.x.len(), settings.damping);
     if atoms.mass_rigid.is_some() {
         return Err(GnnError::State("implicit yes does not support rigid bodies".into()));
     }
-    let gamma = settings.damping;
-    s.owners(atoms, call.list.build)?;
-    s.gather(table, history, call);
-    assert!(s.links.iter().all(|l| (l.oi as usize) < n && (l.oj as usize) < n), "an owner beyond the owned atoms");
+    let rows = match exchange {
+        Some(x) => Rows::Ranks(x),
+        None => Rows::Local,
+    };
+    // rows: the owned atoms' on one rank, every atom's on several; with newton on a ghost's row
+    // there holds its part of a contact listed once, summed into its owner's
+    let (nrows, sum_ghosts) = match rows {
+        Rows::Local => {
+            s.owners(atoms, call.list.build)?;
+            let owner = std::mem::take(&mut s.owner);
+            s.gather(table, history, call, Some(&owner));
+            s.owner = owner;
+            (n, false)
+        }
+        Rows::Ranks(_) => {
+            s.gather(table, history, call, None);
+            (nall, step.newton_pair)
+        }
+    };
+    assert!(s.links.iter().all(|l| (l.ri as usize) < nrows && (l.rj as usize) < nrows && (l.ai as usize) < nall && (l.aj as usize) < nall), "a row beyond the atoms");
 
     s.mass.clear();
-    for a in 0..n {
-        let frozen = atoms.mask[a] & atoms.freeze_groupbit != 0;
+    for a in 0..nrows {
+        let frozen = a >= n || atoms.mask[a] & atoms.freeze_groupbit != 0;
         let m = atoms.rmass[a];
         s.mass.push(if frozen { [0.0; 2] } else { [m, INERTIA * m * atoms.radius[a] * atoms.radius[a]] });
     }
     // the diagonal of (1)
-    zeroed(&mut s.dinv, n);
+    zeroed(&mut s.dinv, nrows);
     for (d, m) in s.dinv.iter_mut().zip(&s.mass) {
         *d = [m[0], m[0], m[0], m[1], m[1], m[1]];
     }
     for l in &s.links {
         for k in 0..3 {
-            let (nk, c) = (l.n[k] * l.n[k], l.at);
-            let trans = l.an * nk + c * (1.0 - nk);
-            let rot = c * (1.0 - nk);
-            s.dinv[l.oi as usize][k] += trans;
-            s.dinv[l.oj as usize][k] += trans;
-            s.dinv[l.oi as usize][3 + k] += l.li * l.li * rot;
-            s.dinv[l.oj as usize][3 + k] += l.lj * l.lj * rot;
+            let nk = l.n[k] * l.n[k];
+            let trans = l.an * nk + l.at * (1.0 - nk);
+            let rot = l.at * (1.0 - nk);
+            s.dinv[l.ri as usize][k] += trans;
+            s.dinv[l.ri as usize][3 + k] += l.li * l.li * rot;
+            if l.both {
+                s.dinv[l.rj as usize][k] += trans;
+                s.dinv[l.rj as usize][3 + k] += l.lj * l.lj * rot;
+            }
         }
+    }
+    if sum_ghosts {
+        rows.reverse_sum(&mut s.dinv);
     }
     for (d, m) in s.dinv.iter_mut().zip(&s.mass) {
         for k in 0..6 {
-            // a frozen atom (mass 0 marks it) keeps its velocity
+            // a frozen atom (mass 0 marks it, and a ghost's row) keeps its velocity
             d[k] = if m[0] > 0.0 && d[k] > 0.0 { 1.0 / d[k] } else { 0.0 };
         }
     }
 
-    // right-hand side: dt F (the owners' and their ghosts' forces, as LAMMPS sums them) - dt^2 K v
-    zeroed(&mut s.b, n);
+    // right-hand side: dt F (the owners' and their ghosts' forces, as LAMMPS sums them; with
+    // newton off LAMMPS adds none to ghosts) - gamma dt^2 K v
+    zeroed(&mut s.b, nrows);
     for a in 0..nall {
-        let o = s.owner[a] as usize;
+        if a >= n && !step.newton_pair {
+            continue;
+        }
+        let row = match rows {
+            Rows::Local => s.owner[a] as usize,
+            Rows::Ranks(_) => a,
+        };
         let (f, t) = (out.f[a], out.torque[a]);
         for k in 0..3 {
-            s.b[o][k] += dt * f[k];
-            s.b[o][3 + k] += dt * t[k];
+            s.b[row][k] += dt * f[k];
+            s.b[row][3 + k] += dt * t[k];
         }
     }
     let motion = |a: u32| -> Dof {
@@ -437,7 +535,10 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         let u = l.relative(&motion(l.ai), &motion(l.aj));
         l.spread(&l.split(&u, gamma * dt * l.kn, gamma * dt * l.kt), -1.0, &mut s.b);
     }
-    for (b, d) in s.b.iter_mut().zip(&s.dinv) {
+    if sum_ghosts {
+        rows.reverse_sum(&mut s.b);
+    }
+    for (b, d) in s.b.iter_mut().zip(&s.dinv).take(n) {
         for k in 0..6 {
             if d[k] == 0.0 {
                 b[k] = 0.0;
@@ -445,19 +546,21 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         }
     }
 
-    // preconditioned conjugate gradients from Δv = 0
-    let rz0: f64 = s.b.iter().zip(&s.dinv).map(|(b, d)| (0..6).map(|k| b[k] * d[k] * b[k]).sum::<f64>()).sum();
-    zeroed(&mut s.q, n);
-    zeroed(&mut s.x, n);
-    s.r.clone_from(&s.b);
+    // preconditioned conjugate gradients from Δv = 0, over the owned rows
+    zeroed(&mut s.x, nrows);
+    zeroed(&mut s.p, nrows);
+    zeroed(&mut s.q, nrows);
+    s.r.clear();
+    s.r.extend_from_slice(&s.b[..n]);
     zeroed(&mut s.z, n);
     for ((z, r), d) in s.z.iter_mut().zip(&s.r).zip(&s.dinv) {
         for k in 0..6 {
             z[k] = d[k] * r[k];
         }
     }
-    s.p.clone_from(&s.z);
-    let mut rz = dot(&s.r, &s.z);
+    s.p[..n].copy_from_slice(&s.z);
+    let mut rz = rows.dot(&s.r, &s.z);
+    let rz0 = rz;
     let mut stats = ImplicitStats { links: s.links.len() as u64, converged: true, ..Default::default() };
     let goal = settings.tol * settings.tol * rz0;
     while rz > goal && rz0 > 0.0 {
@@ -465,23 +568,24 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
             stats.converged = false;
             break;
         }
-        s.apply_matrix();
-        let pq = dot(&s.p, &s.q);
+        s.apply_matrix(&rows, n, sum_ghosts);
+        let pq = rows.dot(&s.p[..n], &s.q[..n]);
         if !(pq > 0.0) {
             break;
         }
         let alpha = rz / pq;
-        let mut rz_new = 0.0;
+        let mut rz_new = [0.0];
         for (((x, r), z), (p, (q, d))) in s.x.iter_mut().zip(&mut s.r).zip(&mut s.z).zip(s.p.iter().zip(s.q.iter().zip(&s.dinv))) {
             for k in 0..6 {
                 x[k] += alpha * p[k];
                 r[k] -= alpha * q[k];
                 z[k] = d[k] * r[k];
-                rz_new += r[k] * z[k];
+                rz_new[0] += r[k] * z[k];
             }
         }
-        let beta = rz_new / rz;
-        rz = rz_new;
+        rows.sum(&mut rz_new);
+        let beta = rz_new[0] / rz;
+        rz = rz_new[0];
         for (p, z) in s.p.iter_mut().zip(&s.z) {
             for k in 0..6 {
                 p[k] = z[k] + beta * p[k];
@@ -495,56 +599,49 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     // kick gives Δv, and the mass-weighted share of their sum back (translation), so that
     // momentum is conserved: all free atoms shift by the same small velocity sum(r) / sum(m).
     {
-        let (mut rsum, mut msum) = ([0.0; 3], 0.0);
+        let mut sums = [0.0; 4];
         for (r, m) in s.r.iter().zip(&s.mass) {
             if m[0] > 0.0 {
                 for k in 0..3 {
-                    rsum[k] += r[k];
+                    sums[k] += r[k];
                 }
-                msum += m[0];
+                sums[3] += m[0];
             }
         }
+        rows.sum(&mut sums);
         for a in 0..n {
             let (r, m) = (&s.r[a], s.mass[a]);
             if m[0] == 0.0 {
                 continue;
             }
             for k in 0..3 {
-                out.f[a][k] += (-r[k] + m[0] / msum * rsum[k]) / dt;
+                out.f[a][k] += (-r[k] + m[0] / sums[3] * sums[k]) / dt;
                 out.torque[a][k] -= r[3 + k] / dt;
             }
         }
     }
 
-    // the force changes (2), on the owners; their virial with the branch vector of the listing
-    let step = &call.step;
+    // the force changes (2) (Δv of the ghosts from their owners), with their virial as LAMMPS
+    // tallies a pair's
+    rows.forward(&mut s.x);
     for l in &s.links {
-        let (xi, xj) = (&s.x[l.oi as usize], &s.x[l.oj as usize]);
-        let du = l.relative(xi, xj);
+        let (i, j) = (l.ai as usize, l.aj as usize);
+        let du = l.relative(&s.x[l.ri as usize], &s.x[l.rj as usize]);
         let u = add3(&scale3(gamma, &l.relative(&motion(l.ai), &motion(l.aj))), &du);
         let f = scale3(-1.0, &add3(&l.split(&u, l.kn, l.kt), &l.split(&du, l.en, l.et)));
         let t = cross3(&l.n, &f);
-        let (oi, oj) = (l.oi as usize, l.oj as usize);
         for k in 0..3 {
-            out.f[oi][k] += f[k];
-            out.f[oj][k] -= f[k];
-            out.torque[oi][k] -= l.li * t[k];
-            out.torque[oj][k] -= l.lj * t[k];
+            out.f[i][k] += f[k];
+            out.torque[i][k] -= l.li * t[k];
+        }
+        if l.both {
+            for k in 0..3 {
+                out.f[j][k] -= f[k];
+                out.torque[j][k] -= l.lj * t[k];
+            }
         }
         if step.vflag_global || step.vflag_atom {
-            let dx = sub3(&atoms.x[l.ai as usize], &atoms.x[l.aj as usize]);
-            let v = [dx[0] * f[0], dx[1] * f[1], dx[2] * f[2], dx[0] * f[1], dx[0] * f[2], dx[1] * f[2]];
-            if step.vflag_global {
-                for k in 0..6 {
-                    out.virial[k] += v[k];
-                }
-            }
-            if let Some(vatom) = out.vatom.as_deref_mut().filter(|_| step.vflag_atom) {
-                for k in 0..6 {
-                    vatom[oi][k] += 0.5 * v[k];
-                    vatom[oj][k] += 0.5 * v[k];
-                }
-            }
+            tally_virial(i, j, n, step, f, &sub3(&atoms.x[i], &atoms.x[j]), out);
         }
     }
     Ok(stats)
@@ -603,7 +700,7 @@ mod tests {
         let stats = unsafe {
             compute_analytic(table, history, &call, &mut out);
             match implicit {
-                Some(settings) => apply(table, history, &call, &mut out, scratch, &settings).unwrap(),
+                Some(settings) => apply(table, history, &call, &mut out, scratch, &settings, None).unwrap(),
                 None => ImplicitStats::default(),
             }
         };

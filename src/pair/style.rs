@@ -380,10 +380,12 @@ impl PairStyle {
         }
     }
 
-    /// The widest per-atom exchange a message-passing model's pass needs on several ranks
-    /// (latent width + 1: a node's message sum and its count), 0 otherwise.
+    /// The widest per-atom exchange a message-passing model's pass (latent width + 1: a node's
+    /// message sum and its count) or the implicit step (6) needs on several ranks, 0 otherwise.
     pub fn comm_width(&self) -> usize {
-        self.learned.as_ref().map_or(0, |l| if l.model.meta.arch.message_passing > 0 { l.model.meta.arch.latent + 1 } else { 0 })
+        let network = self.learned.as_ref().map_or(0, |l| if l.model.meta.arch.message_passing > 0 { l.model.meta.arch.latent + 1 } else { 0 });
+        // the implicit step's rows: velocity and angular velocity changes
+        if self.settings.implicit { network.max(6) } else { network }
     }
 
     /// Message-passing steps M of the loaded model (None without a model).
@@ -552,10 +554,11 @@ impl PairStyle {
             None => LearnedStats { walk: compute_analytic(table, history, call, out), ..Default::default() },
         };
         let implicit = if self.settings.implicit {
-            if nprocs > 1 {
-                return Err(GnnError::Coeff(format!("implicit yes runs on one MPI rank (its solve spans the whole contact network); this run has {nprocs}")));
+            let exchange = exchange.map(|x| x as &dyn NodeExchange);
+            if nprocs > 1 && exchange.is_none() {
+                return abi(format!("implicit yes on {nprocs} MPI ranks needs the plugin's communication, which this call did not provide"));
             }
-            implicit::apply(table, &self.history, call, out, &mut self.implicit, &self.settings.implicit_solve)?
+            implicit::apply(table, &self.history, call, out, &mut self.implicit, &self.settings.implicit_solve, if nprocs > 1 { exchange } else { None })?
         } else {
             ImplicitStats::default()
         };
