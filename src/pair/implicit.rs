@@ -651,25 +651,14 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
 mod tests {
     use super::*;
     use crate::contact::vec3::Vec3;
-    use crate::pair::test_scene::{scene, table_of};
+    use crate::pair::test_scene::{scene, table_of, Scene};
     use crate::pair::{compute_analytic, NeighborList, StepSettings};
 
-    /// Atoms of a test, all owned (no ghosts).
-    struct Atoms {
-        x: Vec<Vec3>,
-        v: Vec<Vec3>,
-        omega: Vec<Vec3>,
-        radius: Vec<f64>,
-        rmass: Vec<f64>,
-        type_: Vec<i32>,
-        tag: Vec<i32>,
-        mask: Vec<i32>,
-    }
-
-    /// Two equal spheres of radius 0.5 mm, j at `gap` centre distance along x from i.
-    fn two_spheres(r: f64, vi: Vec3, vj: Vec3) -> Atoms {
+    /// Two equal spheres of radius 0.5 mm and type 1, all owned (no ghosts), j at centre
+    /// distance `r` along x from i, i listing j.
+    fn two_spheres(r: f64, vi: Vec3, vj: Vec3) -> Scene {
         let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.5e-3f64.powi(3);
-        Atoms {
+        Scene {
             x: vec![[0.0; 3], [r, 0.0, 0.0]],
             v: vec![vi, vj],
             omega: vec![[0.0; 3]; 2],
@@ -678,6 +667,7 @@ mod tests {
             type_: vec![1; 2],
             tag: vec![1, 2],
             mask: vec![0; 2],
+            neigh: vec![vec![1], vec![]],
         }
     }
 
@@ -685,8 +675,8 @@ mod tests {
 
     /// One force call of the analytic loop, followed by the implicit step when `implicit` is
     /// given: forces, torques, virial and the solve's counts.
-    fn force_call(table: &TypePairTable, history: &mut ContactHistory, scratch: &mut ImplicitScratch, a: &Atoms, neigh: &[Vec<i32>], dt: f64, implicit: Option<ImplicitSettings>) -> (Vec<Vec3>, Vec<Vec3>, [f64; 6], ImplicitStats) {
-        let na = a.x.len();
+    fn force_call(table: &TypePairTable, history: &mut ContactHistory, scratch: &mut ImplicitScratch, a: &Scene, dt: f64, implicit: Option<ImplicitSettings>) -> (Vec<Vec3>, Vec<Vec3>, [f64; 6], ImplicitStats) {
+        let (na, neigh) = (a.x.len(), &a.neigh);
         let ilist: Vec<i32> = (0..na as i32).collect();
         let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
         let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
@@ -723,7 +713,7 @@ mod tests {
             let dt = 100.0 * (m / k).sqrt();
             let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
             let settings = ImplicitSettings { damping: gamma, ..TIGHT };
-            let (f, t, vir, stats) = force_call(&table, &mut h, &mut s, &a, &[vec![1], vec![]], dt, Some(settings));
+            let (f, t, vir, stats) = force_call(&table, &mut h, &mut s, &a, dt, Some(settings));
             assert!(stats.converged && stats.links == 1, "{stats:?}");
             // along n = (x_i - x_j)/r = -x: F = k delta - eta w, w = (v_i - v_j) . n
             let (delta, w) = (1e-5, -(0.01 - -0.02));
@@ -758,22 +748,21 @@ mod tests {
         let m = a.rmass[0];
         // the explicit limit of the pair: omega = sqrt(2 k / m), dt < 2 / omega
         let dt = dt_over_limit * 2.0 / (2.0 * k / m).sqrt();
-        let energy = |a: &Atoms| {
+        let energy = |a: &Scene| {
             let r = a.x[1][0] - a.x[0][0];
             let delta = (1e-3 - r).max(0.0);
             0.5 * m * a.v.iter().map(|v| v[0] * v[0]).sum::<f64>() + 0.5 * k * delta * delta
         };
         let e0 = energy(&a);
         let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
-        let neigh = [vec![1], vec![]];
-        let (mut f, ..) = force_call(&table, &mut h, &mut s, &a, &neigh, dt, implicit);
+        let (mut f, ..) = force_call(&table, &mut h, &mut s, &a, dt, implicit);
         let mut worst: f64 = 1.0;
         for _ in 0..steps {
             for p in 0..2 {
                 a.v[p][0] += 0.5 * dt * f[p][0] / m;
                 a.x[p][0] += dt * a.v[p][0];
             }
-            f = force_call(&table, &mut h, &mut s, &a, &neigh, dt, implicit).0;
+            f = force_call(&table, &mut h, &mut s, &a, dt, implicit).0;
             for p in 0..2 {
                 a.v[p][0] += 0.5 * dt * f[p][0] / m;
             }
@@ -805,18 +794,17 @@ mod tests {
         // the jittered lattice with friction (contacts stick and slide), spins and frozen atoms
         // (every 11th): the implicit step changes the forces by a sum of zero, at a tight and at
         // a loose tolerance (its residual forces included)
-        let sc = scene();
+        let mut a = scene();
         let table = table_of(["hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5", "hooke 300 0.5 damping mass_velocity tangential linear_history 150 0.5 0.1", "hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji"]);
-        let a = Atoms { x: sc.x.clone(), v: sc.v.clone(), omega: sc.omega.clone(), radius: sc.radius.clone(), rmass: sc.rmass.clone(), type_: sc.type_.clone(), tag: sc.tag.clone(), mask: sc.mask.clone() };
         // no special bonds here: the neighbour entries without their bits
-        let neigh: Vec<Vec<i32>> = sc.neigh.iter().map(|l| l.iter().map(|j| j & 0x1FFF_FFFF).collect()).collect();
+        a.neigh = a.neigh.iter().map(|l| l.iter().map(|j| j & 0x1FFF_FFFF).collect()).collect();
         let dt = 1e-4;
         for tol in [1e-12, 0.3] {
             let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
             let mut hb = ContactHistory::new(table.history_len());
             let settings = ImplicitSettings { tol, max_iter: 10_000, damping: 1.0 };
-            let (f, t, _, stats) = force_call(&table, &mut h, &mut s, &a, &neigh, dt, Some(settings));
-            let (fe, te, _, _) = force_call(&table, &mut hb, &mut ImplicitScratch::default(), &a, &neigh, dt, None);
+            let (f, t, _, stats) = force_call(&table, &mut h, &mut s, &a, dt, Some(settings));
+            let (fe, te, _, _) = force_call(&table, &mut hb, &mut ImplicitScratch::default(), &a, dt, None);
             assert!(stats.links > 300 && stats.converged && stats.iterations >= if tol < 1e-6 { 10 } else { 1 }, "{stats:?}");
             let (mut sum, mut size) = ([0.0; 3], 0.0);
             for (p, (x, y)) in f.iter().zip(&fe).enumerate() {
