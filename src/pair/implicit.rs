@@ -53,13 +53,14 @@
 //! run is stable at `implicit_tol` 0.3 (measured at 3 to 20 T_R). These residual forces are not
 //! contact forces and are not in the virial.
 //!
-//! The unknowns have a row per atom, owned and ghost; a ghost's row mirrors its owner's. On one
-//! rank the owner map of the atom IDs moves them (every ghost is a periodic image); on several
-//! ranks LAMMPS's forward and reverse communication does, and the dot products are summed over
-//! the ranks, so the solve spans the whole contact network and every rank count gives the same
-//! step (`tests/lammps_implicit.rs`: 1 and 2 ranks, newton on and off). With newton on, a contact
-//! is listed once and its parts on ghost rows are summed into their owners; with newton off, a
-//! contact with a ghost is listed by both owners, each acting on its own atom.
+//! On one rank the unknowns have a row per owned atom: every ghost is a periodic image, and its
+//! parts go to its owner's row (the owner map of the atom IDs). On several ranks they have a row
+//! per atom, owned and ghost, a ghost's row mirroring its owner's through LAMMPS's forward and
+//! reverse communication, and the dot products are summed over the ranks: the solve spans the
+//! whole contact network, and every rank count gives the same step (`tests/lammps_implicit.rs`:
+//! 1 and 2 ranks, newton on and off). With newton on, a contact is listed once and acts on both
+//! rows; with newton off, a contact with a ghost is listed by both owners, each acting on its
+//! own atom.
 //!
 //! Limits, refused where they apply: no rigid bodies, no rolling, twisting, classic or jkr
 //! models. Every atom is taken as integrated by fix nve/sphere (solid spheres); atoms of the
