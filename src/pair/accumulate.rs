@@ -41,7 +41,7 @@ pub(crate) unsafe fn accumulate(i: usize, j: usize, nlocal: usize, factor_lj: f6
 /// Virial of one pair force, as LAMMPS `Pair::ev_tally_xyz`: v = [dx fx, dy fy, dz fz,
 /// dx fy, dx fz, dy fz] with dx = x_i - x_j; halves go to owned atoms without newton.
 #[inline(always)]
-pub(crate) fn tally_virial(i: usize, j: usize, nlocal: usize, step: &StepSettings, f: Vec3, dx: &Vec3, out: &mut StepOutputs) {
+fn tally_virial(i: usize, j: usize, nlocal: usize, step: &StepSettings, f: Vec3, dx: &Vec3, out: &mut StepOutputs) {
     let v = [dx[0] * f[0], dx[1] * f[1], dx[2] * f[2], dx[0] * f[1], dx[0] * f[2], dx[1] * f[2]];
     if step.vflag_global {
         if step.newton_pair {

@@ -67,14 +67,14 @@
 //! `fix freeze` group do not move. Forces that other styles and fixes add after the pair style
 //! (walls, gravity) stay explicit.
 
-use super::accumulate::tally_virial;
-use super::atoms::{neighbor_entry, pair_masses, AtomArrays, ForceCall, StepOutputs};
+use super::accumulate::accumulate;
+use super::atoms::{effective_mass, neighbor_entry, AtomArrays, ForceCall, StepOutputs};
 use super::table::TypePairTable;
 use crate::contact::normal::NormalModel;
 use crate::contact::spec::Slot;
 use crate::contact::tangential::TangentialModel;
 use crate::contact::vec3::*;
-use crate::contact::{rolling::RollingModel, twisting::TwistingModel, ContactModel};
+use crate::contact::{rolling::RollingModel, twisting::TwistingModel, ContactForces, ContactModel};
 use crate::error::{GnnError, Result};
 use crate::history::ContactHistory;
 use crate::model::network::NodeExchange;
@@ -196,19 +196,23 @@ impl Link {
     }
 
     /// Adds B^T f (f on i at its contact point, -f on j) times `sign` to `q` (j's row when
-    /// [`Link::both`]).
+    /// [`Link::both`]), without bounds checks.
+    ///
+    /// # Safety
+    /// `ri` and `rj` below `q.len()` (checked for every link in [`apply`]).
     #[inline(always)]
-    fn spread(&self, f: &Vec3, sign: f64, q: &mut [Dof]) {
+    unsafe fn spread(&self, f: &Vec3, sign: f64, q: &mut [Dof]) {
         let t = cross3(&self.n, f);
-        let (i, j) = (self.ri as usize, self.rj as usize);
+        let qi = q.get_unchecked_mut(self.ri as usize);
         for k in 0..3 {
-            q[i][k] += sign * f[k];
-            q[i][3 + k] -= sign * self.li * t[k];
+            qi[k] += sign * f[k];
+            qi[3 + k] -= sign * self.li * t[k];
         }
         if self.both {
+            let qj = q.get_unchecked_mut(self.rj as usize);
             for k in 0..3 {
-                q[j][k] -= sign * f[k];
-                q[j][3 + k] -= sign * self.lj * t[k];
+                qj[k] -= sign * f[k];
+                qj[3 + k] -= sign * self.lj * t[k];
             }
         }
     }
@@ -224,9 +228,10 @@ pub struct ImplicitScratch {
     owner: Vec<u32>,
     by_tag: Vec<u32>,
     links: Vec<Link>,
-    /// Per owned atom: mass and moment of inertia, 0 for a frozen atom.
+    /// Per row: mass and moment of inertia, 0 for a frozen atom and a ghost.
     mass: Vec<[f64; 2]>,
-    /// Rows of all atoms (owned, then ghosts mirroring their owners).
+    /// Rows of the unknowns: the owned atoms' on one rank, every atom's on several (a ghost's
+    /// mirroring its owner's).
     b: Vec<Dof>,
     x: Vec<Dof>,
     p: Vec<Dof>,
@@ -342,8 +347,7 @@ impl ImplicitScratch {
                 let delta = ri + rj - r;
                 let reff = ri * rj / (ri + rj);
                 let a = (delta * reff).sqrt();
-                let ([mi, mj], [fi, fj]) = pair_masses(atoms, i, j);
-                let meff = if fj { mi } else if fi { mj } else { mi * mj / (mi + mj) };
+                let meff = effective_mass(atoms, i, j);
                 let fne = model.normal.force(delta, a, reff);
                 let kn = match model.normal {
                     NormalModel::Hooke { k, .. } => k,
@@ -394,51 +398,24 @@ impl ImplicitScratch {
         }
     }
 
-    /// q = (M + dt C + dt^2 K) p on the owned rows (p's ghost rows first take their owners';
-    /// the rows of frozen atoms are not read: their p stays 0).
-    fn apply_matrix(&mut self, rows: &Rows, n: usize, sum_ghosts: bool) {
+    /// q = (M + dt C + dt^2 K) p on the owned rows (p's ghost rows first take their owners'; a
+    /// ghost's row of q starts at 0 through its zero mass; the rows of frozen atoms are not read:
+    /// their p stays 0).
+    fn apply_matrix(&mut self, rows: &Rows, sum_ghosts: bool) {
         rows.forward(&mut self.p);
         let (p, q) = (&self.p, &mut self.q);
         for ((qa, pa), m) in q.iter_mut().zip(p).zip(&self.mass) {
             *qa = [m[0] * pa[0], m[0] * pa[1], m[0] * pa[2], m[1] * pa[3], m[1] * pa[4], m[1] * pa[5]];
-        }
-        if sum_ghosts {
-            for qa in q[n..].iter_mut() {
-                *qa = [0.0; 6];
-            }
         }
         for l in &self.links {
             // SAFETY: every row index is below the number of rows (checked in `apply`)
             let (pi, pj) = unsafe { (p.get_unchecked(l.ri as usize), p.get_unchecked(l.rj as usize)) };
             let u = l.relative(pi, pj);
             let f = l.split(&u, l.an, l.at);
-            unsafe { l.spread_unchecked(&f, q) };
+            unsafe { l.spread(&f, 1.0, q) };
         }
         if sum_ghosts {
             rows.reverse_sum(q);
-        }
-    }
-}
-
-impl Link {
-    /// [`Link::spread`] with sign 1, without bounds checks.
-    ///
-    /// # Safety
-    /// `ri` and `rj` below `q.len()`.
-    #[inline(always)]
-    unsafe fn spread_unchecked(&self, f: &Vec3, q: &mut [Dof]) {
-        let t = cross3(&self.n, f);
-        let qi = q.get_unchecked_mut(self.ri as usize);
-        for k in 0..3 {
-            qi[k] += f[k];
-            qi[3 + k] -= self.li * t[k];
-        }
-        if self.both {
-            let qj = q.get_unchecked_mut(self.rj as usize);
-            for k in 0..3 {
-                qj[k] -= f[k];
-                qj[3 + k] -= self.lj * t[k];
-            }
         }
     }
 }
@@ -534,7 +511,8 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     };
     for l in &s.links {
         let u = l.relative(&motion(l.ai), &motion(l.aj));
-        l.spread(&l.split(&u, gamma * dt * l.kn, gamma * dt * l.kt), -1.0, &mut s.b);
+        // SAFETY: the rows are checked above
+        unsafe { l.spread(&l.split(&u, gamma * dt * l.kn, gamma * dt * l.kt), -1.0, &mut s.b) };
     }
     if sum_ghosts {
         rows.reverse_sum(&mut s.b);
@@ -569,7 +547,7 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
             stats.converged = false;
             break;
         }
-        s.apply_matrix(&rows, n, sum_ghosts);
+        s.apply_matrix(&rows, sum_ghosts);
         let pq = rows.dot(&s.p[..n], &s.q[..n]);
         if !(pq > 0.0) {
             break;
@@ -622,8 +600,8 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         }
     }
 
-    // the force changes (2) (Δv of the ghosts from their owners), with their virial as LAMMPS
-    // tallies a pair's
+    // the force changes (2) (Δv of the ghosts from their owners), accumulated as a pair force
+    // with its torques and virial (j's only with newton on or j owned: `Link::both`)
     rows.forward(&mut s.x);
     for l in &s.links {
         let (i, j) = (l.ai as usize, l.aj as usize);
@@ -631,19 +609,9 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         let u = add3(&scale3(gamma, &l.relative(&motion(l.ai), &motion(l.aj))), &du);
         let f = scale3(-1.0, &add3(&l.split(&u, l.kn, l.kt), &l.split(&du, l.en, l.et)));
         let t = cross3(&l.n, &f);
-        for k in 0..3 {
-            out.f[i][k] += f[k];
-            out.torque[i][k] -= l.li * t[k];
-        }
-        if l.both {
-            for k in 0..3 {
-                out.f[j][k] -= f[k];
-                out.torque[j][k] -= l.lj * t[k];
-            }
-        }
-        if step.vflag_global || step.vflag_atom {
-            tally_virial(i, j, n, step, f, &sub3(&atoms.x[i], &atoms.x[j]), out);
-        }
+        let change = ContactForces { force: f, torque_i: scale3(-l.li, &t), torque_j: scale3(-l.lj, &t), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
+        // SAFETY: i and j are below nall (checked above)
+        unsafe { accumulate(i, j, n, 1.0, &change, &sub3(&atoms.x[i], &atoms.x[j]), step, out) };
     }
     Ok(stats)
 }
