@@ -709,14 +709,14 @@ void PairGNN::compute(int eflag, int vflag)
   // fractions, the shadow mean and maximum are made here from the counts of all ranks, and rank
   // 0 alone holds them (the other ranks hold 0), so that the sum is the value of the whole run.
   // A contact listed twice with newton off is counted once by the library.
-  // the implicit step's solve (implicit yes, which runs on one rank): iterations and the
-  // relative residual reached
+  // the implicit step's solve (implicit yes): iterations and the relative residual reached,
+  // the same on every rank (its dot products are global), so rank 0 alone holds them
   const double implicit_iterations = (double) stats.implicit_iterations;
   const double implicit_residual = stats.implicit_residual;
   if (!learned) {
     pvector[0] = (double) stats.contacts;
-    pvector[15] = implicit_iterations;
-    pvector[16] = implicit_residual;
+    pvector[15] = comm->me == 0 ? implicit_iterations : 0.0;
+    pvector[16] = comm->me == 0 ? implicit_residual : 0.0;
     return;
   }
   enum { C, FB, ENV, NF, COUL, BIG, SHADOW_SUM, TIME, BLENDED, BLEND_WORK, LEARNED_WORK, N };

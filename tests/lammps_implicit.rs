@@ -175,12 +175,16 @@ fn several_ranks_and_newton_off_give_the_one_rank_run() {
     packing(&dir, "300");
     // the packing as made (at rest, not quite in equilibrium), compressed along z at 1 /s: the
     // steps relax and load it without collisions, whose chaos would amplify the runs' round-off
-    let deck = closed_box(10.0, "gnn none implicit yes implicit_tol 1e-10", 20).replace("velocity all create 1e15 4 loop geom\n", "fix c all deform 1 z erate -1.0 remap x\n").replace(
+    // compute pair gnn reports the step's iterations once for the whole run (c_pg[16])
+    let deck = closed_box(10.0, "gnn none implicit yes implicit_tol 1e-10", 20)
+        .replace("velocity all create 1e15 4 loop geom\n", "fix c all deform 1 z erate -1.0 remap x\ncompute pg all pair gnn\n")
+        .replace(" ke\nthermo_modify", " ke c_pg[16]\nthermo_modify")
+        .replace(
         "run 20\n",
         "dump d all custom 20 ${out}.dump id xu yu zu fx fy fz tqx tqy tqz\ndump_modify d sort id format float %.17g\nrun 20\n",
     );
     std::fs::write(dir.join("in.ranks"), &deck).unwrap();
-    let mut frames = Vec::new();
+    let (mut frames, mut iterations) = (Vec::new(), Vec::new());
     for (ranks, newton, tag) in [(1, "on", "r1"), (1, "off", "r1off"), (2, "on", "r2"), (2, "off", "r2off")] {
         let text = deck.replace("newton on\n", &format!("newton {newton}\n"));
         std::fs::write(dir.join(format!("in.{tag}")), &text).unwrap();
@@ -188,7 +192,14 @@ fn several_ranks_and_newton_off_give_the_one_rank_run() {
         assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
         let dump = read_dump(&dir.join(format!("{tag}.dump")));
         frames.push((tag, dump.into_iter().last().unwrap().1));
+        let (cols, rows) = thermo(&r.output);
+        assert_eq!(cols.last().map(String::as_str), Some("c_pg[16]"), "{cols:?}");
+        iterations.push((tag, rows.last().unwrap()[cols.len() - 1]));
     }
+    // the same solve on every rank count: its iterations within one of the one-rank run's
+    let base_iterations = iterations[0].1;
+    assert!(base_iterations >= 10.0, "{iterations:?}");
+    assert!(iterations.iter().all(|(_, k)| (k - base_iterations).abs() <= 1.0), "iterations {iterations:?}");
     let (_, base) = &frames[0];
     let x0 = base.col("xu");
     for (tag, f) in &frames[1..] {
