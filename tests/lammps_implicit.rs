@@ -11,16 +11,6 @@ fn decks() -> PathBuf {
     root().join("lammps-inputs/uniaxial")
 }
 
-/// Rows of a series or gnnstats file (comment lines skipped).
-fn rows(path: &Path) -> Vec<Vec<f64>> {
-    std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
-        .collect()
-}
-
 const MATERIAL: [(&str, &str); 5] = [("model", "hertz_cr"), ("E", "1e7"), ("nu", "0.3"), ("e", "0.5"), ("mu", "0.5")];
 
 /// A relaxed packing of `n` polydisperse spheres made by the project's deck, in `dir`.
@@ -76,7 +66,7 @@ fn a_compression_far_above_the_explicit_limit_follows_pair_granular() {
     let strain = "0.01";
     let reference = compress(&dir, "ref", "0.1", strain, "granular", "none", "");
     assert!(reference.ok, "{}", reference.output);
-    let reference = rows(&dir.join("ref.series"));
+    let reference = read_rows(&dir.join("ref.series"));
     // pair granular is unstable at 5 T_R: it loses atoms
     let explicit = compress(&dir, "explicit", "5", strain, "granular", "none", "");
     assert!(!explicit.ok && error_line(&explicit.output).is_some_and(|l| l.contains("Lost atoms")), "{}", explicit.output);
@@ -86,7 +76,7 @@ fn a_compression_far_above_the_explicit_limit_follows_pair_granular() {
         assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
         // no timestep warning: the implicit step has no explicit limit
         assert!(!r.output.contains("times the stable limit"), "{}", r.output);
-        let s = rows(&dir.join(format!("{tag}.series")));
+        let s = read_rows(&dir.join(format!("{tag}.series")));
         let last = s.last().unwrap();
         let reached: f64 = r.output.split("final strain ").nth(1).and_then(|t| t.split(',').next()).and_then(|t| t.trim().parse().ok()).unwrap_or_else(|| panic!("{}", r.output));
         // the run is a whole number of steps: within half a step's strain of the target
@@ -98,7 +88,7 @@ fn a_compression_far_above_the_explicit_limit_follows_pair_granular() {
         let z = reference.last().unwrap()[5];
         assert!((last[5] - z).abs() < 0.3, "{tag}: coordination {} against {z}", last[5]);
         // compute pair gnn: the solve's iterations and residual (default implicit_tol 0.1)
-        let g = rows(&dir.join(format!("{tag}.gnnstats")));
+        let g = read_rows(&dir.join(format!("{tag}.gnnstats")));
         assert!(g.iter().all(|r| r[6] >= 1.0 && r[7] <= 0.1 && r[1] > 0.0), "{tag}: {g:?}");
     }
 }

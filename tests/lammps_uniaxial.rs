@@ -5,19 +5,9 @@
 
 mod common;
 use common::*;
-use std::path::Path;
 
 fn decks() -> std::path::PathBuf {
     root().join("lammps-inputs/uniaxial")
-}
-
-fn series(path: &Path) -> Vec<Vec<f64>> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
-        .collect()
 }
 
 fn pack_and_compress(name: &str, common_vars: &[(&str, &str)], strain: f64) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
@@ -50,7 +40,7 @@ fn pack_and_compress(name: &str, common_vars: &[(&str, &str)], strain: f64) -> (
         let steps: Vec<i64> = frames.keys().copied().collect();
         assert!(steps.windows(2).all(|w| w[1] == w[0] + 1), "consecutive steps {steps:?}");
         assert!(!read_dump(&dir.join(format!("{tag}.atoms.dump"))).is_empty());
-        out.push(series(&dir.join(format!("{tag}.series"))));
+        out.push(read_rows(&dir.join(format!("{tag}.series"))));
     }
     // compute pair/local (via single()) gives pair granular's values with either style; pair
     // gnn adds the tangential history columns after them where the model has history

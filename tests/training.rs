@@ -370,8 +370,7 @@ fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
     let coarse = call(vars("2.0", &strain));
     assert!(coarse.ok, "{}", coarse.output);
     assert!(coarse.output.contains("compress: 30 steps"), "{}", coarse.output);
-    let stats: Vec<Vec<f64>> = std::fs::read_to_string(dir.join("c.gnnstats")).unwrap().lines().filter(|l| !l.starts_with('#'))
-        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
+    let stats = read_rows(&dir.join("c.gnnstats"));
     let last = stats.last().unwrap();
     assert!(last[1] > 0.0 && last[2] <= last[1], "contacts {} and fallback {} counted", last[1], last[2]);
 

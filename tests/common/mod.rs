@@ -342,3 +342,14 @@ pub fn random_weight_model(path: &Path, analytic: &str) -> PathBuf {
     lammps_gnn::model::file::save_model(path, &parts).unwrap();
     path.to_path_buf()
 }
+
+/// The rows of a whitespace-separated numeric table (a deck's `.series` or `.gnnstats` file),
+/// comment and blank lines skipped.
+pub fn read_rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
