@@ -116,8 +116,10 @@ fn closed_box(dtfrac: f64, style: &str, steps: usize) -> String {
 fn a_closed_box_far_above_the_limit_keeps_its_momentum_and_loses_energy() {
     let dir = scratch("implicit_closed_box");
     packing(&dir, "300");
-    for tol in ["0.1", "0.3"] {
-        let r = run_deck_text(&dir, &closed_box(10.0, &format!("gnn none implicit yes implicit_tol {tol}"), 400), &[]);
+    // at 10 T_R; and the filtered damping of implicit_filter at 3 T_R (at 10 T_R this box, its
+    // particles crossing 7% of a diameter per step, gains energy with the filter: README)
+    for (dtfrac, tol) in [(10.0, "0.1"), (10.0, "0.3"), (3.0, "0.1 implicit_filter 3")] {
+        let r = run_deck_text(&dir, &closed_box(dtfrac, &format!("gnn none implicit yes implicit_tol {tol}"), 400), &[]);
         assert!(r.ok, "tol {tol}: {}", r.output);
         let (cols, rows) = thermo(&r.output);
         assert_eq!(cols[1], "c_p[1]", "{cols:?}");
@@ -153,6 +155,7 @@ fn implicit_yes_refuses_what_it_cannot_step() {
     check(&run_deck_text(&dir, &deck, &[]), "implicit yes: types 1 1 have a rolling model");
     // a bad tolerance, where it is parsed
     check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_tol 0", 10), &[]), "keyword implicit_tol = 0 must be finite and > 0");
+    check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_filter -1", 10), &[]), "keyword implicit_filter = -1 must be finite and >= 0");
 }
 
 #[test]
@@ -166,49 +169,59 @@ fn several_ranks_and_newton_off_give_the_one_rank_run() {
     // the packing as made (at rest, not quite in equilibrium), compressed along z at 1 /s: the
     // steps relax and load it without collisions, whose chaos would amplify the runs' round-off
     // compute pair gnn reports the step's iterations once for the whole run (c_pg[16])
-    let deck = closed_box(10.0, "gnn none implicit yes implicit_tol 1e-10", 20)
-        .replace("velocity all create 1e15 4 loop geom\n", "fix c all deform 1 z erate -1.0 remap x\ncompute pg all pair gnn\n")
-        .replace(" ke\nthermo_modify", " ke c_pg[16]\nthermo_modify")
-        .replace(
-        "run 20\n",
-        "dump d all custom 20 ${out}.dump id xu yu zu fx fy fz tqx tqy tqz\ndump_modify d sort id format float %.17g\nrun 20\n",
-    );
-    std::fs::write(dir.join("in.ranks"), &deck).unwrap();
-    let (mut frames, mut iterations) = (Vec::new(), Vec::new());
-    for (ranks, newton, tag) in [(1, "on", "r1"), (1, "off", "r1off"), (2, "on", "r2"), (2, "off", "r2off")] {
-        let text = deck.replace("newton on\n", &format!("newton {newton}\n"));
-        std::fs::write(dir.join(format!("in.{tag}")), &text).unwrap();
-        let r = run_lammps_ranks(ranks, &dir, &dir.join(format!("in.{tag}")), &[("out", tag)]);
-        assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
-        let dump = read_dump(&dir.join(format!("{tag}.dump")));
-        frames.push((tag, dump.into_iter().last().unwrap().1));
-        let (cols, rows) = thermo(&r.output);
-        assert_eq!(cols.last().map(String::as_str), Some("c_pg[16]"), "{cols:?}");
-        iterations.push((tag, rows.last().unwrap()[cols.len() - 1]));
+    // with and without implicit_filter (its own solve spans the ranks too)
+    let mut ends = Vec::new();
+    for filter in ["0", "3"] {
+        let deck = closed_box(10.0, &format!("gnn none implicit yes implicit_tol 1e-10 implicit_filter {filter}"), 20)
+            .replace("velocity all create 1e15 4 loop geom\n", "fix c all deform 1 z erate -1.0 remap x\ncompute pg all pair gnn\n")
+            .replace(" ke\nthermo_modify", " ke c_pg[16]\nthermo_modify")
+            .replace(
+                "run 20\n",
+                "dump d all custom 20 ${out}.dump id xu yu zu fx fy fz tqx tqy tqz\ndump_modify d sort id format float %.17g\nrun 20\n",
+            );
+        let (mut frames, mut iterations) = (Vec::new(), Vec::new());
+        for (ranks, newton, tag) in [(1, "on", "r1"), (1, "off", "r1off"), (2, "on", "r2"), (2, "off", "r2off")] {
+            let tag = format!("{tag}_f{filter}");
+            let text = deck.replace("newton on\n", &format!("newton {newton}\n"));
+            std::fs::write(dir.join(format!("in.{tag}")), &text).unwrap();
+            let r = run_lammps_ranks(ranks, &dir, &dir.join(format!("in.{tag}")), &[("out", &tag)]);
+            assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
+            let dump = read_dump(&dir.join(format!("{tag}.dump")));
+            let (cols, rows) = thermo(&r.output);
+            assert_eq!(cols.last().map(String::as_str), Some("c_pg[16]"), "{cols:?}");
+            iterations.push((tag.clone(), rows.last().unwrap()[cols.len() - 1]));
+            frames.push((tag, dump.into_iter().last().unwrap().1));
+        }
+        // the same solve on every rank count: its iterations within one of the one-rank run's
+        // (two with the filter: one per solve)
+        let base_iterations = iterations[0].1;
+        let slack = if filter == "0" { 1.0 } else { 2.0 };
+        assert!(base_iterations >= 10.0, "{iterations:?}");
+        assert!(iterations.iter().all(|(_, k)| (k - base_iterations).abs() <= slack), "iterations {iterations:?}");
+        let (_, base) = &frames[0];
+        let x0 = base.col("xu");
+        for (tag, f) in &frames[1..] {
+            // positions after 20 steps within 1e-12 m (radii 0.4-0.6 mm); forces and torques
+            // within 1e-8 of the largest (an atom near equilibrium has a net force near 0)
+            let x = f.col("xu");
+            let dx = x0.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(dx < 1e-12, "{tag}: positions differ by {dx:e} m");
+            let largest = |fr: &Frame, c: [&str; 3]| {
+                let cols: Vec<Vec<f64>> = c.iter().map(|n| fr.col(n)).collect();
+                (0..cols[0].len()).map(|k| cols.iter().map(|v| v[k] * v[k]).sum::<f64>().sqrt()).fold(0.0, f64::max)
+            };
+            let diff = |c: [&str; 3]| {
+                let (a, b): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (c.iter().map(|n| base.col(n)).collect(), c.iter().map(|n| f.col(n)).collect());
+                (0..a[0].len()).map(|k| (0..3).map(|d| (a[d][k] - b[d][k]).powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max) / largest(base, c)
+            };
+            let (df, dt) = (diff(["fx", "fy", "fz"]), diff(["tqx", "tqy", "tqz"]));
+            assert!(df < 1e-8 && dt < 1e-8, "{tag}: forces differ by {df:e}, torques by {dt:e} of the largest");
+        }
+        ends.push(x0);
     }
-    // the same solve on every rank count: its iterations within one of the one-rank run's
-    let base_iterations = iterations[0].1;
-    assert!(base_iterations >= 10.0, "{iterations:?}");
-    assert!(iterations.iter().all(|(_, k)| (k - base_iterations).abs() <= 1.0), "iterations {iterations:?}");
-    let (_, base) = &frames[0];
-    let x0 = base.col("xu");
-    for (tag, f) in &frames[1..] {
-        // positions after 20 steps within 1e-12 m (radii 0.4-0.6 mm); forces and torques
-        // within 1e-8 of the largest (an atom near equilibrium has a net force near 0)
-        let x = f.col("xu");
-        let dx = x0.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(dx < 1e-12, "{tag}: positions differ by {dx:e} m");
-        let largest = |fr: &Frame, c: [&str; 3]| {
-            let cols: Vec<Vec<f64>> = c.iter().map(|n| fr.col(n)).collect();
-            (0..cols[0].len()).map(|k| cols.iter().map(|v| v[k] * v[k]).sum::<f64>().sqrt()).fold(0.0, f64::max)
-        };
-        let diff = |c: [&str; 3]| {
-            let (a, b): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (c.iter().map(|n| base.col(n)).collect(), c.iter().map(|n| f.col(n)).collect());
-            (0..a[0].len()).map(|k| (0..3).map(|d| (a[d][k] - b[d][k]).powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max) / largest(base, c)
-        };
-        let (df, dt) = (diff(["fx", "fy", "fz"]), diff(["tqx", "tqy", "tqz"]));
-        assert!(df < 1e-8 && dt < 1e-8, "{tag}: forces differ by {df:e}, torques by {dt:e} of the largest");
-    }
+    // the filter changed the run (more than the rank counts differ)
+    let moved = ends[0].iter().zip(&ends[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(moved > 1e-10, "the filtered run moved the atoms by {moved:e} m from the plain one");
 }
 
 #[test]
@@ -220,7 +233,7 @@ fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
     let out = dir.join("report");
     let r = output_of(
         std::process::Command::new(root().join("scripts/timestep_report"))
-            .args(["--n", "150", "--strain", "0.003", "--repeats", "1", "--ladder", "0.1,0.3", "--implicit", "5", "--implicit-models"])
+            .args(["--n", "150", "--strain", "0.003", "--repeats", "1", "--ladder", "0.1,0.3", "--implicit", "5", "--implicit-filter", "0,3", "--implicit-models"])
             .arg(&m0)
             .arg("--out")
             .arg(&out)
@@ -228,7 +241,7 @@ fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
     );
     assert!(r.ok, "{}", r.output);
     let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    for name in ["gnn none implicit 5 T_R", "gnn m0 implicit 5 T_R"] {
+    for name in ["gnn none implicit 5 T_R", "gnn m0 implicit 5 T_R", "gnn none implicit 5 T_R filter 3", "gnn m0 implicit 5 T_R filter 3"] {
         let s = &rep["styles"][name];
         assert_eq!(s["stable"].as_bool(), Some(true), "{name}: {s}");
         let dev = s["stress_max_rel"].as_f64().unwrap();

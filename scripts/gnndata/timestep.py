@@ -7,7 +7,7 @@ none) and with each learned model of --implicit-models, timed in one invocation.
 
     scripts/timestep_report [--models coarse.gnn ...] [--ladder 0.05,0.1,0.2,0.3,0.5,1] [--n 1000]
                             [--implicit 3,10,20] [--implicit-models m.gnn ...] [--implicit-tol 0.1]
-                            [--implicit-damping 1]
+                            [--implicit-damping 1] [--implicit-filter 0,3]
                             [--rmin 0.4e-3] [--rmax 0.6e-3] [--seed 41] [--strain 0.02]
                             [--repeats 3] [--out build/timestep_report]
 
@@ -56,6 +56,17 @@ RATE = 1.0
 def fractions(text: str) -> list[float]:
     """A comma-separated list of time steps in T_R (empty: none)."""
     return ladder(text) if text.strip() else []
+
+
+def filters(text: str) -> list[float]:
+    """A comma-separated list of implicit_filter values W >= 0."""
+    try:
+        v = sorted({float(x) for x in text.split(",")})
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+    if not all(x >= 0 and math.isfinite(x) for x in v):
+        raise argparse.ArgumentTypeError(f"{text!r}: every implicit_filter value must be finite and >= 0")
+    return v
 
 
 def ladder(text: str) -> list[float]:
@@ -140,6 +151,9 @@ def main(argv=None) -> int:
     ap.add_argument("--implicit-tol", type=number(0), default=0.1, action=Once)
     ap.add_argument("--implicit-damping", type=number(0, 1, open_low=False, open_high=False), default=1.0, action=Once,
                     help="implicit_damping gamma of the implicit runs (1: backward Euler)")
+    ap.add_argument("--implicit-filter", type=filters, default="0", action=Once,
+                    help="implicit_filter W of the implicit runs, a comma-separated list (each W a run of every "
+                         "implicit style; 0: the damping acts on every mode)")
     ap.add_argument("--n", type=whole(2), default=1000, action=Once)
     ap.add_argument("--rmin", type=number(0), default=0.4e-3, action=Once)
     ap.add_argument("--rmax", type=number(0), default=0.6e-3, action=Once)
@@ -170,11 +184,12 @@ def main(argv=None) -> int:
         # the stride times the 0.1 T_R of this packing's smallest particle, within the trained range
         dt = min(max(info["stride"] * 0.1 * tr, lo), hi)
         styles.append((f"gnn {m.stem}", dt / tr, {"pstyle": "gnn", "gnnmodel": m, "gnnstats": 1}, m))
-    args = f"implicit yes implicit_tol {a.implicit_tol!r} implicit_damping {a.implicit_damping!r}"
-    for f in a.implicit:
-        for m in [None, *implicit_models]:
-            name = f"gnn {m.stem if m else 'none'} implicit {f:g} T_R"
-            styles.append((name, f, {"pstyle": "gnn", "gnnmodel": m or "none", "gnnargs": args, "gnnstats": 1}, m))
+    for w in a.implicit_filter:
+        args = f"implicit yes implicit_tol {a.implicit_tol!r} implicit_damping {a.implicit_damping!r} implicit_filter {w!r}"
+        for f in a.implicit:
+            for m in [None, *implicit_models]:
+                name = f"gnn {m.stem if m else 'none'} implicit {f:g} T_R" + (f" filter {w:g}" if w > 0 else "")
+                styles.append((name, f, {"pstyle": "gnn", "gnnmodel": m or "none", "gnnargs": args, "gnnstats": 1}, m))
 
     pack = out / "packing"
     pack.mkdir(parents=True, exist_ok=True)

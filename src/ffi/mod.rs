@@ -514,9 +514,11 @@ pub unsafe extern "C" fn gnn_option_kind(h: *mut GnnHandle, name: *const c_char,
     })
 }
 
-/// Sets `pair_style gnn` keyword `name` (a logical one as 1 or 0): cutoff (> 0), margin,
-/// coulomb_tol (>= 0), max_ratio (>= 1), shadow, load_floor, threads (a whole number >= 1; 0
-/// keeps rayon's default), warn_fraction (in [0, 1]).
+/// Sets `pair_style gnn` keyword `name` (a logical one as 1 or 0), validated where it is parsed
+/// (`src/pair/options.rs`): cutoff (> 0), implicit, implicit_tol (> 0), implicit_iter (>= 1),
+/// implicit_damping (in [0, 1]), implicit_filter (>= 0), margin, coulomb_tol (>= 0), max_ratio
+/// (>= 1), shadow, load_floor, blend, blend_floor (>= 0), threads (a whole number >= 1; 0 keeps
+/// rayon's default), warn_fraction (in [0, 1]).
 ///
 /// # Safety
 /// `h` must be a live handle, `name` a C string.

@@ -37,6 +37,22 @@
 //! just bounded; with gamma = 0 they are not damped (b -> 0), and a nonlinear run can then
 //! blow up (measured: stable at 3 T_R, not at 10 T_R; README).
 //!
+//! `implicit_filter` W > 0 keeps the damping of the stiff modes and spares the resolved ones:
+//! the damping term acts on y instead of v,
+//!
+//! ```text
+//!   (W^2 M + dt^2 K) y = dt^2 K v,    (M + dt C + dt^2 K) Δv = dt F - gamma dt^2 K y     (3)
+//! ```
+//!
+//! that is, on each mode v times phi = s / (W^2 + s), s = (omega dt)^2 (both systems share the
+//! modes of M^-1 K). In the transfer matrix above b becomes (c + gamma phi omega^2 dt) dt / D: still
+//! stable for every mode (phi <= 1), the stiff modes still damped (phi -> 1), and the
+//! numerical damping of a resolved mode falls from about s to s^2 / W^2 per step (a frequency
+//! filter, as the generalized-alpha methods of structural dynamics damp the high modes and
+//! spare the low ones; Chung & Hulbert 1993). The forces (2) take y in place of v. The first
+//! system is solved as (1), by conjugate gradients to `implicit_tol`; an inexact y only moves
+//! the damping, since (1) and (2) take the same y.
+//!
 //! K_c and C_c come from the analytic model of the contact's type pair (also under a learned
 //! model, whose forces approximate it): normal dF_n/d delta (k_n for hooke, 1.5 k a for hertz,
 //! hertz/material and dmt) and eta_n; tangential k_t (k_t a for the mindlin models) and x_gamma_t
@@ -92,11 +108,14 @@ pub struct ImplicitSettings {
     /// gamma of (1') in [0, 1]: 1 is backward Euler (the default), 0 removes the numerical
     /// damping of the resolved modes and the damping of the stiff ones with it.
     pub damping: f64,
+    /// W of (3) (`implicit_filter`, >= 0): the damping term acts on the modes above omega dt = W
+    /// and spares those below; 0 applies it to every mode, as (1').
+    pub filter: f64,
 }
 
 impl Default for ImplicitSettings {
     fn default() -> Self {
-        ImplicitSettings { tol: 0.1, max_iter: 1000, damping: 1.0 }
+        ImplicitSettings { tol: 0.1, max_iter: 1000, damping: 1.0, filter: 0.0 }
     }
 }
 
@@ -105,7 +124,7 @@ impl Default for ImplicitSettings {
 pub struct ImplicitStats {
     /// Contacts in the solve.
     pub links: u64,
-    /// Conjugate-gradient iterations.
+    /// Conjugate-gradient iterations, of both solves with `implicit_filter`.
     pub iterations: u64,
     /// Relative residual reached.
     pub residual: f64,
@@ -239,7 +258,9 @@ pub struct ImplicitScratch {
     /// Rows of the owned atoms.
     r: Vec<Dof>,
     z: Vec<Dof>,
-    /// Inverse of the diagonal of (1), 0 for a frozen atom.
+    /// y of (3), the motion the filtered damping acts on (rows).
+    y: Vec<Dof>,
+    /// Inverse of the diagonal of the system being solved, 0 for a frozen atom.
     dinv: Vec<Dof>,
 }
 
@@ -398,24 +419,165 @@ impl ImplicitScratch {
         }
     }
 
-    /// q = (M + dt C + dt^2 K) p on the owned rows (p's ghost rows first take their owners'; a
-    /// ghost's row of q starts at 0 through its zero mass; the rows of frozen atoms are not read:
-    /// their p stays 0).
-    fn apply_matrix(&mut self, rows: &Rows, sum_ghosts: bool) {
+    /// q = A p on the owned rows, A the matrix of `system` (p's ghost rows first take their
+    /// owners'; a ghost's row of q starts at 0 through its zero mass; the rows of frozen atoms
+    /// are not read: their p stays 0).
+    fn apply_matrix(&mut self, rows: &Rows, sum_ghosts: bool, system: System) {
         rows.forward(&mut self.p);
         let (p, q) = (&self.p, &mut self.q);
         for ((qa, pa), m) in q.iter_mut().zip(p).zip(&self.mass) {
+            let m = system.mass(m);
             *qa = [m[0] * pa[0], m[0] * pa[1], m[0] * pa[2], m[1] * pa[3], m[1] * pa[4], m[1] * pa[5]];
         }
         for l in &self.links {
             // SAFETY: every row index is below the number of rows (checked in `apply`)
             let (pi, pj) = unsafe { (p.get_unchecked(l.ri as usize), p.get_unchecked(l.rj as usize)) };
             let u = l.relative(pi, pj);
-            let f = l.split(&u, l.an, l.at);
+            let (cn, ct) = system.coefficients(l);
+            let f = l.split(&u, cn, ct);
             unsafe { l.spread(&f, 1.0, q) };
         }
         if sum_ghosts {
             rows.reverse_sum(q);
+        }
+    }
+
+    /// The inverse of the diagonal of `system`'s matrix into `dinv` (0 for a frozen atom and a
+    /// ghost's row), over `nrows` rows.
+    fn diagonal(&mut self, rows: &Rows, sum_ghosts: bool, system: System, nrows: usize) {
+        zeroed(&mut self.dinv, nrows);
+        for (d, m) in self.dinv.iter_mut().zip(&self.mass) {
+            let m = system.mass(m);
+            *d = [m[0], m[0], m[0], m[1], m[1], m[1]];
+        }
+        for l in &self.links {
+            let (cn, ct) = system.coefficients(l);
+            for k in 0..3 {
+                let nk = l.n[k] * l.n[k];
+                let trans = cn * nk + ct * (1.0 - nk);
+                let rot = ct * (1.0 - nk);
+                self.dinv[l.ri as usize][k] += trans;
+                self.dinv[l.ri as usize][3 + k] += l.li * l.li * rot;
+                if l.both {
+                    self.dinv[l.rj as usize][k] += trans;
+                    self.dinv[l.rj as usize][3 + k] += l.lj * l.lj * rot;
+                }
+            }
+        }
+        if sum_ghosts {
+            rows.reverse_sum(&mut self.dinv);
+        }
+        for (d, m) in self.dinv.iter_mut().zip(&self.mass) {
+            for k in 0..6 {
+                // a frozen atom (mass 0 marks it, and a ghost's row) keeps its velocity
+                d[k] = if m[0] > 0.0 && d[k] > 0.0 { 1.0 / d[k] } else { 0.0 };
+            }
+        }
+    }
+
+    /// Adds B^T (c B u) over the links to `b` times `sign`, u the motion `motion` gives a link
+    /// and c its coefficients (normal, tangential) from `coefficients`; then sums the ghosts'
+    /// rows into their owners' when `sum_ghosts`.
+    fn add_link_forces(&mut self, rows: &Rows, sum_ghosts: bool, sign: f64, motion: impl Fn(&Link) -> Vec3, coefficients: impl Fn(&Link) -> (f64, f64)) {
+        for l in &self.links {
+            let u = motion(l);
+            let (cn, ct) = coefficients(l);
+            // SAFETY: the rows are checked in `apply`
+            unsafe { l.spread(&l.split(&u, cn, ct), sign, &mut self.b) };
+        }
+        if sum_ghosts {
+            rows.reverse_sum(&mut self.b);
+        }
+    }
+
+    /// Solves A x = b for `system`'s A by conjugate gradients with the diagonal (`dinv`, made
+    /// by [`Self::diagonal`]) as preconditioner, from x = 0, over the `n` owned rows of
+    /// `nrows`, to the relative residual `settings.tol` in the preconditioned norm; `r` is left
+    /// holding the residual b - A x. The rows of frozen atoms of b are zeroed first.
+    fn solve(&mut self, rows: &Rows, sum_ghosts: bool, system: System, n: usize, nrows: usize, settings: &ImplicitSettings) -> ImplicitStats {
+        for (b, d) in self.b.iter_mut().zip(&self.dinv).take(n) {
+            for k in 0..6 {
+                if d[k] == 0.0 {
+                    b[k] = 0.0;
+                }
+            }
+        }
+        zeroed(&mut self.x, nrows);
+        zeroed(&mut self.p, nrows);
+        zeroed(&mut self.q, nrows);
+        self.r.clear();
+        self.r.extend_from_slice(&self.b[..n]);
+        zeroed(&mut self.z, n);
+        for ((z, r), d) in self.z.iter_mut().zip(&self.r).zip(&self.dinv) {
+            for k in 0..6 {
+                z[k] = d[k] * r[k];
+            }
+        }
+        self.p[..n].copy_from_slice(&self.z);
+        let mut rz = rows.dot(&self.r, &self.z);
+        let rz0 = rz;
+        let mut stats = ImplicitStats { links: self.links.len() as u64, converged: true, ..Default::default() };
+        let goal = settings.tol * settings.tol * rz0;
+        while rz > goal && rz0 > 0.0 {
+            if stats.iterations as usize >= settings.max_iter {
+                stats.converged = false;
+                break;
+            }
+            self.apply_matrix(rows, sum_ghosts, system);
+            let pq = rows.dot(&self.p[..n], &self.q[..n]);
+            if !(pq > 0.0) {
+                break;
+            }
+            let alpha = rz / pq;
+            let mut rz_new = [0.0];
+            for (((x, r), z), (p, (q, d))) in self.x.iter_mut().zip(&mut self.r).zip(&mut self.z).zip(self.p.iter().zip(self.q.iter().zip(&self.dinv))) {
+                for k in 0..6 {
+                    x[k] += alpha * p[k];
+                    r[k] -= alpha * q[k];
+                    z[k] = d[k] * r[k];
+                    rz_new[0] += r[k] * z[k];
+                }
+            }
+            rows.sum(&mut rz_new);
+            let beta = rz_new[0] / rz;
+            rz = rz_new[0];
+            for (p, z) in self.p.iter_mut().zip(&self.z) {
+                for k in 0..6 {
+                    p[k] = z[k] + beta * p[k];
+                }
+            }
+            stats.iterations += 1;
+        }
+        stats.residual = if rz0 > 0.0 { (rz.max(0.0) / rz0).sqrt() } else { 0.0 };
+        stats
+    }
+}
+
+/// The two symmetric positive definite systems of the step.
+#[derive(Clone, Copy, Debug)]
+enum System {
+    /// (1): M + dt C + dt^2 K.
+    Step,
+    /// (3): W^2 M + dt^2 K, with `s0` = W^2 and the timestep `dt`.
+    Filter { s0: f64, dt: f64 },
+}
+
+impl System {
+    /// The mass and moment of inertia of a row in the matrix.
+    #[inline(always)]
+    fn mass(self, m: &[f64; 2]) -> [f64; 2] {
+        match self {
+            System::Step => *m,
+            System::Filter { s0, .. } => [s0 * m[0], s0 * m[1]],
+        }
+    }
+
+    /// A link's coefficients in the matrix, normal and tangential.
+    #[inline(always)]
+    fn coefficients(self, l: &Link) -> (f64, f64) {
+        match self {
+            System::Step => (l.an, l.at),
+            System::Filter { dt, .. } => (dt * l.kn, dt * l.kt),
         }
     }
 }
@@ -460,36 +622,30 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         let m = atoms.rmass[a];
         s.mass.push(if frozen { [0.0; 2] } else { [m, INERTIA * m * atoms.radius[a] * atoms.radius[a]] });
     }
-    // the diagonal of (1)
-    zeroed(&mut s.dinv, nrows);
-    for (d, m) in s.dinv.iter_mut().zip(&s.mass) {
-        *d = [m[0], m[0], m[0], m[1], m[1], m[1]];
-    }
-    for l in &s.links {
-        for k in 0..3 {
-            let nk = l.n[k] * l.n[k];
-            let trans = l.an * nk + l.at * (1.0 - nk);
-            let rot = l.at * (1.0 - nk);
-            s.dinv[l.ri as usize][k] += trans;
-            s.dinv[l.ri as usize][3 + k] += l.li * l.li * rot;
-            if l.both {
-                s.dinv[l.rj as usize][k] += trans;
-                s.dinv[l.rj as usize][3 + k] += l.lj * l.lj * rot;
-            }
-        }
-    }
-    if sum_ghosts {
-        rows.reverse_sum(&mut s.dinv);
-    }
-    for (d, m) in s.dinv.iter_mut().zip(&s.mass) {
-        for k in 0..6 {
-            // a frozen atom (mass 0 marks it, and a ghost's row) keeps its velocity
-            d[k] = if m[0] > 0.0 && d[k] > 0.0 { 1.0 / d[k] } else { 0.0 };
-        }
+    let motion = |a: u32| -> Dof {
+        let (v, w) = (atoms.v[a as usize], atoms.omega[a as usize]);
+        [v[0], v[1], v[2], w[0], w[1], w[2]]
+    };
+    let velocity = |l: &Link| l.relative(&motion(l.ai), &motion(l.aj));
+    let mut stats = ImplicitStats::default();
+    // the motion the damping term acts on: v, or with the filter y of (3) (rows, the ghosts'
+    // mirroring their owners')
+    let filtered = settings.filter > 0.0 && gamma > 0.0;
+    if filtered {
+        let system = System::Filter { s0: settings.filter * settings.filter, dt };
+        s.diagonal(&rows, sum_ghosts, system, nrows);
+        zeroed(&mut s.b, nrows);
+        s.add_link_forces(&rows, sum_ghosts, 1.0, velocity, |l| (dt * l.kn, dt * l.kt));
+        stats = s.solve(&rows, sum_ghosts, system, n, nrows, settings);
+        std::mem::swap(&mut s.x, &mut s.y);
+        rows.forward(&mut s.y);
     }
 
-    // right-hand side: dt F (the owners' and their ghosts' forces, as LAMMPS sums them; with
-    // newton off LAMMPS adds none to ghosts) - gamma dt^2 K v
+    let y = std::mem::take(&mut s.y);
+    let damped = |l: &Link| if filtered { l.relative(&y[l.ri as usize], &y[l.rj as usize]) } else { velocity(l) };
+    // right-hand side of (1): dt F (the owners' and their ghosts' forces, as LAMMPS sums them;
+    // with newton off LAMMPS adds none to ghosts) - gamma dt^2 K v (or y)
+    s.diagonal(&rows, sum_ghosts, System::Step, nrows);
     zeroed(&mut s.b, nrows);
     for a in 0..nall {
         if a >= n && !step.newton_pair {
@@ -505,74 +661,9 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
             s.b[row][3 + k] += dt * t[k];
         }
     }
-    let motion = |a: u32| -> Dof {
-        let (v, w) = (atoms.v[a as usize], atoms.omega[a as usize]);
-        [v[0], v[1], v[2], w[0], w[1], w[2]]
-    };
-    for l in &s.links {
-        let u = l.relative(&motion(l.ai), &motion(l.aj));
-        // SAFETY: the rows are checked above
-        unsafe { l.spread(&l.split(&u, gamma * dt * l.kn, gamma * dt * l.kt), -1.0, &mut s.b) };
-    }
-    if sum_ghosts {
-        rows.reverse_sum(&mut s.b);
-    }
-    for (b, d) in s.b.iter_mut().zip(&s.dinv).take(n) {
-        for k in 0..6 {
-            if d[k] == 0.0 {
-                b[k] = 0.0;
-            }
-        }
-    }
-
-    // preconditioned conjugate gradients from Δv = 0, over the owned rows
-    zeroed(&mut s.x, nrows);
-    zeroed(&mut s.p, nrows);
-    zeroed(&mut s.q, nrows);
-    s.r.clear();
-    s.r.extend_from_slice(&s.b[..n]);
-    zeroed(&mut s.z, n);
-    for ((z, r), d) in s.z.iter_mut().zip(&s.r).zip(&s.dinv) {
-        for k in 0..6 {
-            z[k] = d[k] * r[k];
-        }
-    }
-    s.p[..n].copy_from_slice(&s.z);
-    let mut rz = rows.dot(&s.r, &s.z);
-    let rz0 = rz;
-    let mut stats = ImplicitStats { links: s.links.len() as u64, converged: true, ..Default::default() };
-    let goal = settings.tol * settings.tol * rz0;
-    while rz > goal && rz0 > 0.0 {
-        if stats.iterations as usize >= settings.max_iter {
-            stats.converged = false;
-            break;
-        }
-        s.apply_matrix(&rows, sum_ghosts);
-        let pq = rows.dot(&s.p[..n], &s.q[..n]);
-        if !(pq > 0.0) {
-            break;
-        }
-        let alpha = rz / pq;
-        let mut rz_new = [0.0];
-        for (((x, r), z), (p, (q, d))) in s.x.iter_mut().zip(&mut s.r).zip(&mut s.z).zip(s.p.iter().zip(s.q.iter().zip(&s.dinv))) {
-            for k in 0..6 {
-                x[k] += alpha * p[k];
-                r[k] -= alpha * q[k];
-                z[k] = d[k] * r[k];
-                rz_new[0] += r[k] * z[k];
-            }
-        }
-        rows.sum(&mut rz_new);
-        let beta = rz_new[0] / rz;
-        rz = rz_new[0];
-        for (p, z) in s.p.iter_mut().zip(&s.z) {
-            for k in 0..6 {
-                p[k] = z[k] + beta * p[k];
-            }
-        }
-        stats.iterations += 1;
-    }
-    stats.residual = if rz0 > 0.0 { (rz.max(0.0) / rz0).sqrt() } else { 0.0 };
+    s.add_link_forces(&rows, sum_ghosts, -1.0, damped, |l| (gamma * dt * l.kn, gamma * dt * l.kt));
+    let main = s.solve(&rows, sum_ghosts, System::Step, n, nrows, settings);
+    stats = ImplicitStats { links: main.links, iterations: stats.iterations + main.iterations, residual: main.residual, converged: main.converged && (stats.converged || !filtered) };
 
     // The solve's residual r = b - A Δv (module docs): each free atom takes -r / dt, so that the
     // kick gives Δv, and the mass-weighted share of their sum back (translation), so that
@@ -606,13 +697,14 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     for l in &s.links {
         let (i, j) = (l.ai as usize, l.aj as usize);
         let du = l.relative(&s.x[l.ri as usize], &s.x[l.rj as usize]);
-        let u = add3(&scale3(gamma, &l.relative(&motion(l.ai), &motion(l.aj))), &du);
+        let u = add3(&scale3(gamma, &damped(l)), &du);
         let f = scale3(-1.0, &add3(&l.split(&u, l.kn, l.kt), &l.split(&du, l.en, l.et)));
         let t = cross3(&l.n, &f);
         let change = ContactForces { force: f, torque_i: scale3(-l.li, &t), torque_j: scale3(-l.lj, &t), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
         // SAFETY: i and j are below nall (checked above)
         unsafe { accumulate(i, j, n, 1.0, &change, &sub3(&atoms.x[i], &atoms.x[j]), step, out) };
     }
+    s.y = y;
     Ok(stats)
 }
 
@@ -667,7 +759,7 @@ mod tests {
     }
 
     const HOOKE: &str = "hooke 1000 1e-3 damping velocity tangential linear_nohistory 0.0 0.0";
-    const TIGHT: ImplicitSettings = ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0 };
+    const TIGHT: ImplicitSettings = ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0, filter: 0.0 };
 
     #[test]
     fn two_spheres_take_the_backward_euler_step_in_closed_form() {
@@ -675,27 +767,39 @@ mod tests {
         // (no friction: the tangential and rotational unknowns stay 0)
         let table = table_of([HOOKE; 3]);
         let (k, eta) = (1000.0, 1e-3);
-        for (frozen_j, gamma) in [(false, 1.0), (true, 1.0), (false, 0.5), (false, 0.0)] {
+        for (frozen_j, gamma, filter) in [(false, 1.0, 0.0), (true, 1.0, 0.0), (false, 0.5, 0.0), (false, 0.0, 0.0), (false, 1.0, 100.0), (true, 0.5, 300.0)] {
             let mut a = two_spheres(0.99e-3, [0.01, 0.003, 0.0], [-0.02, 0.0, 0.001]);
             a.mask[1] = if frozen_j { FROZEN } else { 0 };
             let m = a.rmass[0];
             let dt = 100.0 * (m / k).sqrt();
             let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
-            let settings = ImplicitSettings { damping: gamma, ..TIGHT };
+            let settings = ImplicitSettings { damping: gamma, filter, ..TIGHT };
             let (f, t, vir, stats) = force_call(&table, &mut h, &mut s, &a, dt, Some(settings));
             assert!(stats.converged && stats.links == 1, "{stats:?}");
             // along n = (x_i - x_j)/r = -x: F = k delta - eta w, w = (v_i - v_j) . n
             let (delta, w) = (1e-5, -(0.01 - -0.02));
             let fexp = k * delta - eta * w;
             let a_n = dt * eta + dt * dt * k;
-            let rhs = dt * fexp - gamma * dt * dt * k * w;
+            // the damped motion: w, or with the filter y of (3), from (W^2 m + c) y_i - c y_j = c w
+            // and its mirror for j, c = dt^2 k (j frozen: y_j = 0)
+            let (c, s0) = (dt * dt * k, filter * filter);
+            let y = match (filter > 0.0, frozen_j) {
+                (false, _) => w,
+                (true, false) => 2.0 * c * w / (s0 * m + 2.0 * c),
+                (true, true) => c * w / (s0 * m + c),
+            };
+            if filter > 0.0 {
+                // the filter matters here
+                assert!((y / w - 1.0).abs() > 0.1, "{y} {w}");
+            }
+            let rhs = dt * fexp - gamma * dt * dt * k * y;
             // free: relative velocity change u = 2 rhs / (m + 2 a_n), half on each; frozen j: i alone
             let dv_i = if frozen_j { rhs / (m + a_n) } else { rhs / (m + 2.0 * a_n) };
             let f_on_i = -m * dv_i / dt; // along -x
             // the step's force is a small difference of the explicit force and its change: round-off
             // relative to the explicit force
             let rel = |x: f64, y: f64| (x - y).abs() / fexp.abs();
-            assert!(rel(f[0][0], f_on_i) < 1e-12, "frozen j {frozen_j}, gamma {gamma}: force on i {:e} against {f_on_i:e}", f[0][0]);
+            assert!(rel(f[0][0], f_on_i) < 1e-12, "frozen j {frozen_j}, gamma {gamma}, filter {filter}: force on i {:e} against {f_on_i:e}", f[0][0]);
             assert!(f[0][1].abs() < 1e-12 * f_on_i.abs() && f[0][2].abs() < 1e-12 * f_on_i.abs(), "{:?}", f[0]);
             // one force per contact: -f on j; no torque; its virial
             assert!(rel(-f[1][0], f_on_i) < 1e-12 || frozen_j, "force on j {:?}", f[1]);
@@ -709,8 +813,9 @@ mod tests {
     }
 
     /// Velocity Verlet of two spheres (fix nve/sphere, no rotation here): the largest of kinetic
-    /// plus elastic energy over `steps` steps, relative to the initial elastic energy.
-    fn largest_energy(implicit: Option<ImplicitSettings>, dt_over_limit: f64, steps: usize) -> f64 {
+    /// plus elastic energy over `steps` steps and the last, relative to the initial elastic
+    /// energy.
+    fn energies(implicit: Option<ImplicitSettings>, dt_over_limit: f64, steps: usize) -> (f64, f64) {
         let table = table_of(["hooke 1000 0.0 damping velocity tangential linear_nohistory 0.0 0.0"; 3]);
         let k = 1000.0;
         let mut a = two_spheres(0.98e-3, [0.0; 3], [0.0; 3]);
@@ -725,7 +830,7 @@ mod tests {
         let e0 = energy(&a);
         let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
         let (mut f, ..) = force_call(&table, &mut h, &mut s, &a, dt, implicit);
-        let mut worst: f64 = 1.0;
+        let (mut worst, mut last): (f64, f64) = (1.0, 1.0);
         for _ in 0..steps {
             for p in 0..2 {
                 a.v[p][0] += 0.5 * dt * f[p][0] / m;
@@ -735,12 +840,13 @@ mod tests {
             for p in 0..2 {
                 a.v[p][0] += 0.5 * dt * f[p][0] / m;
             }
-            worst = worst.max(energy(&a) / e0);
+            last = energy(&a) / e0;
+            worst = worst.max(last);
             if !worst.is_finite() {
                 break;
             }
         }
-        worst
+        (worst, last)
     }
 
     #[test]
@@ -749,13 +855,74 @@ mod tests {
         // limit: the implicit step never gives it more than its elastic energy
         for ratio in [1.5, 10.0, 100.0] {
             for tol in [1e-13, 0.3] {
-                let e = largest_energy(Some(ImplicitSettings { tol, max_iter: 100, damping: 1.0 }), ratio, 400);
-                assert!(e <= 1.0 + 1e-9, "{ratio} x the limit, tol {tol}: energy {e} x the initial");
+                for filter in [0.0, 1.0, 3.0] {
+                    let (e, _) = energies(Some(ImplicitSettings { tol, max_iter: 100, damping: 1.0, filter }), ratio, 400);
+                    assert!(e <= 1.0 + 1e-9, "{ratio} x the limit, tol {tol}, filter {filter}: energy {e} x the initial");
+                }
             }
         }
         // the explicit law there creates energy (what the test would miss if the step did nothing)
-        let explicit = largest_energy(None, 10.0, 400);
+        let (explicit, _) = energies(None, 10.0, 400);
         assert!(explicit > 10.0, "{explicit}");
+    }
+
+    /// A free sphere between two frozen ones on the x axis, overlapping both (undamped hooke
+    /// contacts, so it rings for ever), released at rest off centre, under velocity Verlet:
+    /// its energy of oscillation (kinetic plus elastic, above the elastic energy at the centre)
+    /// after `steps` steps over the initial one.
+    fn ringing(implicit: Option<ImplicitSettings>, dt_over_limit: f64, steps: usize) -> f64 {
+        let table = table_of(["hooke 1000 0.0 damping velocity tangential linear_nohistory 0.0 0.0"; 3]);
+        let k = 1000.0;
+        let mut a = two_spheres(0.99e-3, [0.0; 3], [0.0; 3]);
+        a.x = vec![[0.5e-5, 0.0, 0.0], [0.99e-3, 0.0, 0.0], [-0.99e-3, 0.0, 0.0]];
+        for field in [&mut a.v, &mut a.omega] {
+            field.push([0.0; 3]);
+        }
+        a.radius.push(0.5e-3);
+        a.rmass.push(a.rmass[0]);
+        a.type_.push(1);
+        a.tag.push(3);
+        a.mask = vec![0, FROZEN, FROZEN];
+        a.neigh = vec![vec![1, 2], vec![], vec![]];
+        let m = a.rmass[0];
+        // two contacts on one sphere: omega = sqrt(2 k / m), the explicit limit dt < 2 / omega
+        let dt = dt_over_limit * 2.0 / (2.0 * k / m).sqrt();
+        let energy = |a: &Scene| {
+            let pe: f64 = [1, 2].iter().map(|&j| (1e-3 - (a.x[j][0] - a.x[0][0]).abs()).max(0.0).powi(2)).sum();
+            // at rest at the centre: both overlaps 1e-5
+            0.5 * m * a.v[0][0] * a.v[0][0] + 0.5 * k * (pe - 2.0 * 1e-10)
+        };
+        let e0 = energy(&a);
+        let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
+        let (mut f, ..) = force_call(&table, &mut h, &mut s, &a, dt, implicit);
+        for _ in 0..steps {
+            a.v[0][0] += 0.5 * dt * f[0][0] / m;
+            a.x[0][0] += dt * a.v[0][0];
+            f = force_call(&table, &mut h, &mut s, &a, dt, implicit).0;
+            a.v[0][0] += 0.5 * dt * f[0][0] / m;
+        }
+        energy(&a) / e0
+    }
+
+    #[test]
+    fn the_filter_spares_the_resolved_modes_and_damps_the_stiff_ones() {
+        // 400 steps at a tenth of the explicit limit (omega dt = 0.2, about 13 periods): the
+        // damping term of (1') takes nearly all the energy, the filtered one of (3) little; at
+        // 10 times the limit both take it all; the explicit law keeps it (no physical damping)
+        let settings = |filter| Some(ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0, filter });
+        let explicit = ringing(None, 0.1, 400);
+        let plain = ringing(settings(0.0), 0.1, 400);
+        assert!((explicit - 1.0).abs() < 0.02, "the explicit law kept {explicit} of the energy");
+        assert!(plain < 0.01, "backward Euler kept {plain} of the energy");
+        // per step the energy falls by about 1 - phi s, phi = s / (W^2 + s), s = (omega dt)^2
+        for (filter, kept) in [(1.0, 0.5), (3.0, 0.9)] {
+            let filtered = ringing(settings(filter), 0.1, 400);
+            assert!(filtered > kept, "the step filtered at {filter} kept {filtered} of the energy");
+        }
+        for filter in [0.0, 1.0, 3.0] {
+            let stiff = ringing(settings(filter), 10.0, 400);
+            assert!(stiff < 1e-6, "filter {filter} at 10 x the limit kept {stiff}");
+        }
     }
 
     #[test]
@@ -771,7 +938,7 @@ mod tests {
         for tol in [1e-12, 0.3] {
             let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
             let mut hb = ContactHistory::new(table.history_len());
-            let settings = ImplicitSettings { tol, max_iter: 10_000, damping: 1.0 };
+            let settings = ImplicitSettings { tol, max_iter: 10_000, damping: 1.0, filter: 0.0 };
             let (f, t, _, stats) = force_call(&table, &mut h, &mut s, &a, dt, Some(settings));
             let (fe, te, _, _) = force_call(&table, &mut hb, &mut ImplicitScratch::default(), &a, dt, None);
             assert!(stats.links > 300 && stats.converged && stats.iterations >= if tol < 1e-6 { 10 } else { 1 }, "{stats:?}");
