@@ -1,7 +1,9 @@
 //! `pair_style gnn ... implicit yes` in LAMMPS (src/pair/implicit.rs): a uniaxial compression far
 //! above the explicit time-step limit follows pair granular at a fine step, with the analytic
 //! law and with a learned model; a closed periodic box keeps its momentum and loses energy; what
-//! the step cannot do is refused with an `ERROR:` line.
+//! the step cannot do is refused with an `ERROR:` line; 1 and 2 ranks give the same run; and a
+//! Rust rollout of a learned model with the step (the library's pair style under the velocity
+//! Verlet of fix nve/sphere) is the LAMMPS run of it to round-off.
 
 mod common;
 use common::*;
@@ -250,4 +252,164 @@ fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
     }
     assert!(rep["styles"]["gnn m0 implicit 5 T_R"]["fallback_fraction_end"].is_number());
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| gnn none implicit 5 T_R | 5 | yes |"));
+}
+
+/// The time-step of `dtfrac` Rayleigh times of a sphere of radius `r` (E 1e7, nu 0.3, 2500
+/// kg/m^3: compress.in's material).
+fn rayleigh_step(dtfrac: f64, r: f64) -> f64 {
+    let g: f64 = 1e7 / (2.0 * 1.3);
+    dtfrac * std::f64::consts::PI * r * (2500.0 / g).sqrt() / (0.1631 * 0.3 + 0.8766)
+}
+
+/// Steps a cluster with the library's own pair style (`PairStyle::compute`, the code the plugin
+/// calls) under velocity Verlet as fix nve/sphere applies it, from the step-0 frame of `dump`
+/// (radius, mass, x, v, omega), for `steps` steps; the neighbour list holds every pair within
+/// the sum of the radii plus `skin`, each touching pair oriented as in LAMMPS's list (`pairs`:
+/// its i and j IDs). Returns the positions and forces after each step.
+fn rust_rollout(style: &mut lammps_gnn::pair::style::PairStyle, start: &Frame, pairs: &[(usize, usize)], dt: f64, skin: f64, steps: usize) -> Vec<(Vec<[f64; 3]>, Vec<[f64; 3]>)> {
+    use lammps_gnn::pair::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
+    let vec3 = |names: [&str; 3]| -> Vec<[f64; 3]> {
+        let c: Vec<Vec<f64>> = names.iter().map(|n| start.col(n)).collect();
+        (0..c[0].len()).map(|k| [c[0][k], c[1][k], c[2][k]]).collect()
+    };
+    let (mut x, mut v, mut omega) = (vec3(["x", "y", "z"]), vec3(["vx", "vy", "vz"]), vec3(["omegax", "omegay", "omegaz"]));
+    let (radius, rmass) = (start.col("radius"), start.col("mass"));
+    let n = x.len();
+    assert_eq!(start.col("id"), (1..=n).map(|i| i as f64).collect::<Vec<_>>(), "the dump is sorted by ID");
+    // the list: LAMMPS's orientation for the touching pairs, i < j for the others
+    let mut neigh: Vec<Vec<i32>> = vec![Vec::new(); n];
+    let oriented: std::collections::HashSet<(usize, usize)> = pairs.iter().copied().collect();
+    for i in 0..n {
+        for j in i + 1..n {
+            let d2: f64 = (0..3).map(|k| (x[i][k] - x[j][k]).powi(2)).sum();
+            let reach = radius[i] + radius[j] + skin;
+            if d2 < reach * reach {
+                if oriented.contains(&(j, i)) { neigh[j].push(i as i32) } else { neigh[i].push(j as i32) }
+            }
+        }
+    }
+    let ilist: Vec<i32> = (0..n as i32).collect();
+    let numneigh: Vec<i32> = neigh.iter().map(|l| l.len() as i32).collect();
+    let firstneigh: Vec<*const i32> = neigh.iter().map(|l| l.as_ptr()).collect();
+    let (type_, tag, mask) = (vec![1; n], (1..=n as i32).collect::<Vec<_>>(), vec![1; n]);
+    let mut force = |x: &[[f64; 3]], v: &[[f64; 3]], omega: &[[f64; 3]], setup: bool| {
+        let atoms = AtomArrays { nlocal: n, x, v, omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None, temperature: None };
+        let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+        let step = StepSettings { dt, history_update: !setup, newton_pair: true, special_lj: [1.0; 4], vflag_global: true, vflag_atom: false };
+        let (mut f, mut t, mut virial) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n], [0.0; 6]);
+        let mut out = StepOutputs { f: &mut f, torque: &mut t, virial: &mut virial, vatom: None, heatflow: None };
+        // SAFETY: the list's pointers index the atoms and live through the call
+        let report = unsafe { style.compute(&ForceCall { atoms, list, step }, 1, &mut out, None) }.unwrap();
+        (f, t, report)
+    };
+    // fix nve/sphere: dtf = dt / 2, v += dtf f / m, omega += dtf t / (0.4 m r^2), x += dt v
+    let (mut f, mut t, _) = force(&x, &v, &omega, true);
+    let mut out = Vec::new();
+    let (mut learned, mut contacts) = (0u64, 0u64);
+    for _ in 0..steps {
+        let kick = |v: &mut [[f64; 3]], omega: &mut [[f64; 3]], f: &[[f64; 3]], t: &[[f64; 3]]| {
+            for a in 0..n {
+                let (dtfm, dtirot) = (0.5 * dt / rmass[a], 0.5 * dt / (0.4 * radius[a] * radius[a] * rmass[a]));
+                for k in 0..3 {
+                    v[a][k] += dtfm * f[a][k];
+                    omega[a][k] += dtirot * t[a][k];
+                }
+            }
+        };
+        kick(&mut v, &mut omega, &f, &t);
+        for a in 0..n {
+            for k in 0..3 {
+                x[a][k] += dt * v[a][k];
+            }
+        }
+        let report;
+        (f, t, report) = force(&x, &v, &omega, false);
+        kick(&mut v, &mut omega, &f, &t);
+        contacts += report.stats.walk.contacts;
+        learned += report.stats.walk.contacts - report.stats.fallback;
+        out.push((x.clone(), f.clone()));
+    }
+    // the learned model drove a good part of the contacts (not the fallback alone; at 10 T_R
+    // the cluster's fast contacts leave its envelope)
+    assert!(learned * 4 > contacts, "learned {learned} of {contacts} contact evaluations");
+    out
+}
+
+#[test]
+fn a_rust_rollout_of_the_learned_model_with_the_implicit_step_is_the_lammps_run() {
+    // a jittered cluster of 64 overlapping spheres in a box without periodicity (no ghosts),
+    // with random velocities and spins, stepped 10 times at 10 T_R by m0 with the implicit step:
+    // LAMMPS with the plugin and the library driven from Rust (the same velocity Verlet) agree
+    // in positions to 1e-9 of the mean diameter at every step
+    let dir = scratch("implicit_rust_rollout");
+    let m0 = root().join("lammps-inputs/models/m0.gnn");
+    let mut rng: u64 = 12345;
+    let mut uniform = || {
+        rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let (mut atoms, mut velocities) = (String::new(), String::new());
+    let mut id = 0;
+    for i in 0..4 {
+        for j in 0..4 {
+            for k in 0..4 {
+                id += 1;
+                let d = 1e-3 * (1.0 + 0.04 * uniform());
+                let p = [i, j, k].map(|c| c as f64 * 0.985e-3 + 2e-6 * uniform());
+                atoms += &format!("{id} 1 {d:.17e} 2500 {:.17e} {:.17e} {:.17e}\n", p[0], p[1], p[2]);
+                let (v, w) = ([0.0; 3].map(|_| 0.02 * uniform()), [0.0; 3].map(|_| 40.0 * uniform()));
+                velocities += &format!("{id} {:e} {:e} {:e} {:e} {:e} {:e}\n", v[0], v[1], v[2], w[0], w[1], w[2]);
+            }
+        }
+    }
+    let data = format!("cluster\n\n64 atoms\n1 atom types\n\n-3e-3 7e-3 xlo xhi\n-3e-3 7e-3 ylo yhi\n-3e-3 7e-3 zlo zhi\n\nAtoms # sphere\n\n{atoms}\nVelocities\n\n{velocities}");
+    std::fs::write(dir.join("cluster.data"), data).unwrap();
+    let (dt, skin, steps) = (rayleigh_step(10.0, 0.48e-3), 0.5e-3, 10);
+    let coeff = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    let deck = format!(
+        "units si\ndimension 3\nboundary f f f\natom_style sphere\natom_modify map array\ncomm_modify vel yes\nnewton on\nread_data cluster.data\n\
+         pair_style gnn {} implicit yes implicit_tol 1e-12\npair_coeff * * {coeff}\ntimestep {dt:.17e}\nneighbor {skin:e} bin\nneigh_modify delay 0 every 1 check yes\n\
+         fix nve all nve/sphere\ncompute cpp all property/local patom1 patom2 cutoff radius\ndump c all local 1000 pairs.dump c_cpp[1] c_cpp[2]\n\
+         dump a all custom 1 atoms.dump id radius mass x y z vx vy vz omegax omegay omegaz fx fy fz\ndump_modify a sort id format float %.17g\n\
+         thermo_style custom step ke\nthermo 1\nrun {steps}\n",
+        m0.display()
+    );
+    let r = run_deck_text(&dir, &deck, &[]);
+    assert!(r.ok, "{:?}\n{}", error_line(&r.output), r.output);
+    assert!(r.output.contains("Neighbor list builds = 0"), "the Rust list is built once: {}", r.output);
+    let frames = read_dump(&dir.join("atoms.dump"));
+    let pairs = read_dump(&dir.join("pairs.dump"));
+    let pairs: Vec<(usize, usize)> = pairs[&0].rows.iter().map(|p| (p[0] as usize - 1, p[1] as usize - 1)).collect();
+    assert!(pairs.len() > 100, "{} touching pairs", pairs.len());
+
+    let mut style = lammps_gnn::pair::style::PairStyle::default();
+    style.set_ntypes(1).unwrap();
+    style.pair_coeff(1, 1, 1, 1, &coeff.split(' ').collect::<Vec<_>>()).unwrap();
+    style.load_model(&m0).unwrap();
+    style.set_option("implicit", 1.0).unwrap();
+    style.set_option("implicit_tol", 1e-12).unwrap();
+    style.init(false).unwrap();
+    let rust = rust_rollout(&mut style, &frames[&0], &pairs, dt, skin, steps);
+
+    let diameter = 2.0 * frames[&0].col("radius").iter().sum::<f64>() / 64.0;
+    let x0 = [frames[&0].col("x"), frames[&0].col("y"), frames[&0].col("z")];
+    let mut moved: f64 = 0.0;
+    for (s, (x, f)) in rust.iter().enumerate() {
+        let lmp = &frames[&(s as i64 + 1)];
+        let (xl, fl) = ([lmp.col("x"), lmp.col("y"), lmp.col("z")], [lmp.col("fx"), lmp.col("fy"), lmp.col("fz")]);
+        let (mut dx, mut df, mut fmax): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        for a in 0..64 {
+            for k in 0..3 {
+                dx = dx.max((x[a][k] - xl[k][a]).abs());
+                df = df.max((f[a][k] - fl[k][a]).abs());
+                fmax = fmax.max(fl[k][a].abs());
+                moved = moved.max((xl[k][a] - x0[k][a]).abs());
+            }
+        }
+        eprintln!("step {}: positions {:.2e} diameters apart, forces {:.2e} of the largest", s + 1, dx / diameter, df / fmax);
+        assert!(dx <= 1e-9 * diameter, "step {}: positions differ by {:e} of the diameter", s + 1, dx / diameter);
+        assert!(df <= 1e-6 * fmax, "step {}: forces differ by {:e} of the largest", s + 1, df / fmax);
+    }
+    // the cluster moved: the comparison is not of a state at rest
+    assert!(moved > 1e-2 * diameter, "largest displacement {:e} diameters", moved / diameter);
 }
