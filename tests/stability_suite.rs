@@ -16,6 +16,12 @@
 //! atoms, momentum, the warning, the history across the boundary) and to pair granular's outcome
 //! except where its case names another ([`learned_exception`]), with its accuracy floor off
 //! (`load_floor no`): its floor trusts nothing, and the point is to run learned forces.
+//!
+//! The suite also runs with the implicit step (`--implicit 10`: gnn none and the model with
+//! `implicit yes` at 10 times each case's timestep). Those styles must be stable in every case
+//! without an external force, print no timestep warning, and keep every value finite and every
+//! atom where a wall or gravity acts (those forces stay explicit, and at 10 times the step a wall
+//! contact can gain energy: the README's table).
 #![cfg(feature = "train")]
 
 mod common;
@@ -43,7 +49,7 @@ fn stability_suite_every_case_every_style() {
     let model = tiny_model("stability_model");
     let out = scratch("stability");
     let o = Command::new(root().join("scripts/stability"))
-        .args(["--model", model.to_str().unwrap(), "--model-args", "load_floor no", "--out", out.to_str().unwrap(), "--jobs", "2"])
+        .args(["--model", model.to_str().unwrap(), "--model-args", "load_floor no", "--out", out.to_str().unwrap(), "--jobs", "2", "--implicit", "10"])
         .output()
         .unwrap();
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
@@ -65,12 +71,19 @@ fn stability_suite_every_case_every_style() {
         for (style, r) in st {
             let outcome = r["outcome"].as_str().unwrap();
             if outcome == "n/a" {
-                assert!(name.ends_with("_2d") && style == learned, "{name} {style}: only a 3D model on a 2D case is skipped");
+                assert!(name.ends_with("_2d") && style.starts_with(learned), "{name} {style}: only a 3D model on a 2D case is skipped");
                 continue;
             }
             // granular and gnn none: the outcome asserted above and below; the learned style:
-            // pair granular's, or the one exception its case allows (learned_exception)
-            if style == learned {
+            // pair granular's, or the one exception its case allows (learned_exception); the
+            // implicit styles: stable where no external force acts, no warning
+            let implicit = style.ends_with(" implicit x10");
+            if implicit {
+                assert_eq!(r["dt_warnings"], 0, "{name} {style}: no explicit limit, no warning");
+                if c["flags"]["free"] == true {
+                    assert_eq!(outcome, "stable", "{name} {style}: {r}");
+                }
+            } else if style == learned {
                 let allowed = learned_exception(name, &c["flags"]);
                 assert!(outcome == g["outcome"] || Some(outcome) == allowed, "{name} {style}: {outcome} (pair granular: {}, allowed: {allowed:?}): {r}", g["outcome"]);
             }
@@ -89,12 +102,13 @@ fn stability_suite_every_case_every_style() {
             }
             if name == "pile_long" {
                 assert_eq!(r["steps"], 100000);
-                if style != learned {
+                if style != learned && !implicit {
                     assert_eq!(r["ke_decays"], true, "{name} {style}: kinetic energy decays: {r}");
                 }
             }
         }
         assert_eq!(st["gnn none"]["outcome"], g["outcome"], "{name}: pair gnn none has pair granular's outcome");
+        assert!(st.contains_key("gnn none implicit x10") && st.contains_key("gnn tiny implicit x10"), "{name}: {:?}", st.keys());
     }
     // the timestep warning names the formula and the particle
     let log = std::fs::read_to_string(out.join("stiff_dt4/gnn_none/log.lammps")).unwrap();

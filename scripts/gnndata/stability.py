@@ -5,7 +5,7 @@ do: produce a non-finite value, lose atoms, change the total momentum where no e
 acts, or create energy (every contact is dissipative).
 
     scripts/stability [--model build/models/default.gnn] [--model-args "KEYWORDS"] [--out build/stability] [--jobs 2]
-                      [--cases NAME ...] [--readme]
+                      [--cases NAME ...] [--implicit F] [--readme]
 
 Per run (deck `measure.in` prints the thermo every few steps):
   - finite: every thermo value (energies, momentum, largest force, a probe summing all positions,
@@ -25,6 +25,11 @@ The outcome class is the first failed property (`error`, `non-finite`, `lost ato
 `momentum drift`, `energy created`, `kinetic energy grows`, `history lost`) or `stable`; every
 style must have the outcome class of pair granular, and pair gnn none must print the same
 thermo as pair granular, digit for digit.
+
+With --implicit F every case also runs with the implicit step (`implicit yes`), with the analytic
+law (gnn none) and with the model, at F times the case's timestep (the decks' dtfac): these
+styles have no explicit limit, so they are judged on the same properties but not against pair
+granular's class (which they run far above), and must print no timestep warning.
 
 Runs are cached: a run whose deck files, variables, model file and plugin are unchanged is not
 repeated (its run.json is written atomically when it ends). Writes OUT/stability.json and
@@ -106,12 +111,26 @@ def model_dim(model: Path) -> int:
     return int(json.loads(meta["meta"])["dim"])
 
 
-def styles(model: Path | None, model_args: str = "") -> list[dict]:
+def styles(model: Path | None, model_args: str = "", implicit: float | None = None) -> list[dict]:
+    """The styles of every case; with `implicit` F also gnn none and the model with implicit yes
+    at F times the case's timestep (key "... implicit xF", `dtscale` F)."""
     s = [dict(key="granular", pstyle="granular", gmodel="none", learned=0),
          dict(key="gnn none", pstyle="gnn", gmodel="none", learned=0)]
     if model is not None:
         s.append(dict(key=f"gnn {model.stem}", pstyle="gnn", gmodel=f"{model} {model_args}".strip(), learned=1, dim=model_dim(model)))
+    if implicit is not None:
+        for base in list(s[1:]):
+            s.append({**base, "key": f"{base['key']} implicit x{implicit:g}", "gmodel": f"{base['gmodel']} implicit yes",
+                      "dtscale": implicit})
     return s
+
+
+def deck_dtfac(deck: str) -> float:
+    """The default timestep (in Rayleigh times) of a stability deck: its `variable dtfac index`."""
+    m = re.search(r"^variable\s+dtfac\s+index\s+(\S+)", (DECKS / deck).read_text(), re.M)
+    if not m:
+        raise ValueError(f"{deck}: no 'variable dtfac index' line")
+    return float(m.group(1))
 
 
 def parse_log(text: str) -> dict:
@@ -240,8 +259,9 @@ def run_case(case: dict, sty: list[dict], out: Path) -> dict:
             # pair gnn refuses a model of another dimension (tested in tests/lammps_learned.rs)
             res["styles"][s["key"]] = {"outcome": "n/a", "detail": f"the model is {s['dim']}D"}
             continue
-        rec = run_one(case, s, out)
-        ref = run_one(case, s, out, REFERENCE, "_reference")["log"] if case.get("periodic") else None
+        extra = {"dtfac": s["dtscale"] * float(case["vars"].get("dtfac", deck_dtfac(case["deck"])))} if "dtscale" in s else {}
+        rec = run_one(case, s, out, extra)
+        ref = run_one(case, s, out, {**REFERENCE, **extra}, "_reference")["log"] if case.get("periodic") else None
         if rec["error"]:
             j = {"outcome": "error", "detail": rec["error"]}
         else:
@@ -250,17 +270,20 @@ def run_case(case: dict, sty: list[dict], out: Path) -> dict:
         j["thermo_sha256"] = rec["thermo_sha256"]
         res["styles"][s["key"]] = j
     g = res["styles"]["granular"]
-    res["same_outcome"] = all(v["outcome"] in (g["outcome"], "n/a") for v in res["styles"].values())
+    implicit = {s["key"] for s in sty if "dtscale" in s}
+    res["same_outcome"] = all(v["outcome"] in (g["outcome"], "n/a") for k, v in res["styles"].items() if k not in implicit)
     res["gnn_none_identical"] = res["styles"]["gnn none"].get("thermo_sha256") == g.get("thermo_sha256")
     res["dt_warning_expected"] = bool(case.get("dt_warn"))
-    res["dt_warning_ok"] = all(v.get("dt_warnings") == (1 if case.get("dt_warn") else 0)
+    res["dt_warning_ok"] = all(v.get("dt_warnings") == (1 if case.get("dt_warn") and k not in implicit else 0)
                                for k, v in res["styles"].items() if k != "granular" and v["outcome"] != "n/a")
+    if implicit:
+        res["implicit_stable"] = all(res["styles"][k]["outcome"] in ("stable", "n/a") for k in implicit)
     return res
 
 
 def markdown(res: dict) -> str:
     keys = res["styles"]
-    learned = keys[2] if len(keys) > 2 else None
+    learned = keys[2] if len(keys) > 2 and " implicit x" not in keys[2] else None
     head = ["case", "scene", *[f"{k}" for k in keys], "max force [N] granular" + (f" / {learned}" if learned else ""),
             "E_end/E_0 granular" + (f" / {learned}" if learned else ""), "fallback" + (f" ({learned})" if learned else ""),
             "dt warning (gnn)"]
@@ -271,7 +294,7 @@ def markdown(res: dict) -> str:
         l = st.get(learned) if learned else None
         l = l if l and l["outcome"] != "n/a" else None
         pair = lambda f, s: fmt(g.get(f), s) + (f" / {fmt(l.get(f), s)}" if l else " / n/a" if learned else "")
-        gnn = [v.get("dt_warnings") for k, v in st.items() if k != "granular" and v["outcome"] != "n/a"]
+        gnn = [v.get("dt_warnings") for k, v in st.items() if k != "granular" and " implicit x" not in k and v["outcome"] != "n/a"]
         warn = "yes" if all(w == 1 for w in gnn) else "no" if all(w == 0 for w in gnn) else "mixed"
         row = [name, c["what"], *[st[k]["outcome"] for k in keys], pair("max_force", ".3g"), pair("energy_balance", ".4f"),
                fmt(l.get("fallback") if l else None, ".1%"), warn + ("" if c["dt_warning_ok"] else " (WRONG)")]
@@ -283,7 +306,10 @@ def markdown(res: dict) -> str:
                  f"{res['date']} on {res['machine']}. Same outcome class as pair "
                  f"granular in {s['same_outcome']} of {s['cases']} cases; pair gnn none printed pair granular's thermo digit "
                  f"for digit in {s['gnn_none_identical']} of {s['cases']}; timestep warning right in {s['dt_warning_ok']} of "
-                 f"{s['cases']}. Model: {res['model'] or 'none'}.")
+                 f"{s['cases']}. Model: {res['model'] or 'none'}." +
+                 (f" With the implicit step at {res['implicit']:g} times each case's timestep: stable in "
+                  f"{s['implicit_stable']} of {s['cases']} cases (every implicit style), no timestep warning."
+                  if res.get("implicit") is not None else ""))
     return "\n".join(lines) + "\n"
 
 
@@ -295,6 +321,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "stability")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cases", nargs="*", help="run only these cases")
+    ap.add_argument("--implicit", type=float, default=None, metavar="F",
+                    help="also run gnn none and the model with implicit yes at F times each case's timestep")
     ap.add_argument("--readme", action="store_true", help="write the table into README.md")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
@@ -307,7 +335,9 @@ def main(argv=None) -> int:
     unknown = set(a.cases or []) - {c["name"] for c in CASES}
     if unknown:
         ap.error(f"unknown cases {sorted(unknown)}; known: {[c['name'] for c in CASES]}")
-    sty = styles(model, a.model_args)
+    if a.implicit is not None and not (math.isfinite(a.implicit) and a.implicit > 0):
+        ap.error(f"--implicit {a.implicit}: the timestep factor must be finite and > 0")
+    sty = styles(model, a.model_args, a.implicit)
     # the long run first, so that it overlaps the short ones
     order = sorted(cases, key=lambda c: not c.get("long"))
     with ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
@@ -317,6 +347,7 @@ def main(argv=None) -> int:
         "machine": f"{platform.node()} ({platform.machine()}, {len(__import__('os').sched_getaffinity(0))} cores)",
         "model": str(model.relative_to(ROOT)) if model and model.is_relative_to(ROOT) else (str(model) if model else None),
         "styles": [s["key"] for s in sty],
+        "implicit": a.implicit,
         "cases": {c["name"]: done[c["name"]] for c in cases},
         "tolerances": {"momentum": MOMENTUM_TOL, "energy": ENERGY_TOL, "history": HISTORY_TOL},
     }
@@ -325,6 +356,7 @@ def main(argv=None) -> int:
                       "same_outcome": sum(c["same_outcome"] for c in cs),
                       "gnn_none_identical": sum(c["gnn_none_identical"] for c in cs),
                       "dt_warning_ok": sum(c["dt_warning_ok"] for c in cs),
+                      "implicit_stable": sum(c.get("implicit_stable", False) for c in cs),
                       "run_seconds": sum(v.get("seconds", 0.0) for c in cs for v in c["styles"].values())}
     res["seconds"] = time.perf_counter() - t0
     publish(out, "stability", res, markdown(res), "stability" if a.readme else None)
