@@ -302,7 +302,14 @@ impl Rows<'_> {
 
     /// The dot product of the owned rows, over all ranks.
     fn dot(&self, a: &[Dof], b: &[Dof]) -> f64 {
-        let mut d = [a.iter().zip(b).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).sum()];
+        // one partial sum per component (independent chains, in registers)
+        let mut lanes = [0.0; 6];
+        for (x, y) in a.iter().zip(b) {
+            for k in 0..6 {
+                lanes[k] += x[k] * y[k];
+            }
+        }
+        let mut d = [lanes.iter().sum::<f64>()];
         self.sum(&mut d);
         d[0]
     }
@@ -529,15 +536,17 @@ impl ImplicitScratch {
                 break;
             }
             let alpha = rz / pq;
-            let mut rz_new = [0.0];
+            // one partial sum per component (independent chains, in registers)
+            let mut lanes = [0.0; 6];
             for (((x, r), z), (p, (q, d))) in self.x.iter_mut().zip(&mut self.r).zip(&mut self.z).zip(self.p.iter().zip(self.q.iter().zip(&self.dinv))) {
                 for k in 0..6 {
                     x[k] += alpha * p[k];
                     r[k] -= alpha * q[k];
                     z[k] = d[k] * r[k];
-                    rz_new[0] += r[k] * z[k];
+                    lanes[k] += r[k] * z[k];
                 }
             }
+            let mut rz_new = [lanes.iter().sum::<f64>()];
             rows.sum(&mut rz_new);
             let beta = rz_new[0] / rz;
             rz = rz_new[0];
