@@ -118,9 +118,10 @@ fn closed_box(dtfrac: f64, style: &str, steps: usize) -> String {
 fn a_closed_box_far_above_the_limit_keeps_its_momentum_and_loses_energy() {
     let dir = scratch("implicit_closed_box");
     packing(&dir, "300");
-    // at 10 T_R; and the filtered damping of implicit_filter at 3 T_R (at 10 T_R this box, its
-    // particles crossing 7% of a diameter per step, gains energy with the filter: README)
-    for (dtfrac, tol) in [(10.0, "0.1"), (10.0, "0.3"), (3.0, "0.1 implicit_filter 3")] {
+    // at 10 T_R at the default tolerance and a tighter one; and the filtered damping of
+    // implicit_filter at 3 T_R (at 10 T_R this box, its particles crossing 7% of a diameter per
+    // step, gains energy with the filter, and with tolerances of 0.2 and above: README)
+    for (dtfrac, tol) in [(10.0, "0.1"), (10.0, "0.05"), (3.0, "0.1 implicit_filter 3")] {
         let r = run_deck_text(&dir, &closed_box(dtfrac, &format!("gnn none implicit yes implicit_tol {tol}"), 400), &[]);
         assert!(r.ok, "tol {tol}: {}", r.output);
         let (cols, rows) = thermo(&r.output);

@@ -65,8 +65,11 @@
 //! Δv + M^-1 r (r the residual of (1)), and M^-1 magnifies the residual of a stiff direction by
 //! (omega dt)^2 against the diagonal's: at a loose tolerance the run blew up (5 T_R,
 //! `implicit_tol` 0.01). So each free atom also takes the force -r/dt, plus its mass-weighted
-//! share of the sum of those (momentum stays conserved): the kick then gives Δv itself, and the
-//! run is stable at `implicit_tol` 0.3 (measured at 3 to 20 T_R). These residual forces are not
+//! share of the sum of those (momentum stays conserved): the kick then gives Δv itself, and a
+//! compression runs at `implicit_tol` 0.3 (measured at 3 to 20 T_R). A violent scene needs a
+//! tighter solve: an inexact Δv is the step of the linearised laws only in the Krylov space
+//! reached, and contacts that open and close within the step are not in it (README: a closed box
+//! of fast particles at 10 T_R lost atoms at 0.2, not at 0.1). These residual forces are not
 //! contact forces and are not in the virial.
 //!
 //! On one rank the unknowns have a row per owned atom: every ghost is a periodic image, and its
