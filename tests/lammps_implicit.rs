@@ -159,6 +159,7 @@ fn implicit_yes_refuses_what_it_cannot_step() {
     // a bad tolerance, where it is parsed
     check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_tol 0", 10), &[]), "keyword implicit_tol = 0 must be finite and > 0");
     check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_filter -1", 10), &[]), "keyword implicit_filter = -1 must be finite and >= 0");
+    check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_iter 2.5", 10), &[]), "keyword implicit_iter = 2.5 must be a whole number >= 1");
 }
 
 #[test]
@@ -252,6 +253,10 @@ fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
         assert!(s["implicit_iterations_mean"].as_f64().unwrap() >= 1.0, "{name}: {s}");
     }
     assert!(rep["styles"]["gnn m0 implicit 5 T_R"]["fallback_fraction_end"].is_number());
+    // each style records the pair_style keywords it ran with
+    let args = |name: &str| rep["styles"][name]["pair_style_args"].as_str().unwrap_or_default().to_string();
+    assert!(args("gnn none implicit 5 T_R filter 3").contains("implicit_filter 3.0"), "{}", args("gnn none implicit 5 T_R filter 3"));
+    assert!(args("gnn none implicit 5 T_R").contains("implicit_filter 0.0"), "{}", args("gnn none implicit 5 T_R"));
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| gnn none implicit 5 T_R | 5 | yes |"));
 }
 

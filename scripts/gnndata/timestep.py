@@ -244,7 +244,8 @@ def main(argv=None) -> int:
     res["inertial_number"] = RATE * diam * math.sqrt(MATERIAL["density"] / p_end) if p_end > 0 else None
     for name, frac, extra, model in styles:
         d, rr = recs[name]
-        s = {"dt_over_rayleigh": frac, "dt": frac * tr, "model": str(model) if model else None, "stable": rr["ok"]}
+        s = {"dt_over_rayleigh": frac, "dt": frac * tr, "model": str(model) if model else None,
+             "pair_style_args": extra.get("gnnargs", ""), "stable": rr["ok"]}
         if not rr["ok"]:
             s["error"] = rr["error"]
             res["styles"][name] = s

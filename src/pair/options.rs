@@ -23,6 +23,8 @@ pub enum Valid {
     NonNegative,
     /// Finite and >= 1.
     AtLeastOne,
+    /// A whole number >= 1.
+    Count,
     /// In [0, 1].
     Fraction,
     /// A whole number from 1 to the cores of the machine, or 0 (rayon's default).
@@ -39,6 +41,7 @@ impl Valid {
                 Valid::Positive => value > 0.0,
                 Valid::NonNegative => value >= 0.0,
                 Valid::AtLeastOne => value >= 1.0,
+                Valid::Count => value >= 1.0 && value.fract() == 0.0,
                 Valid::Fraction => (0.0..=1.0).contains(&value),
                 Valid::Threads => value >= 0.0 && value.fract() == 0.0 && value <= cores() as f64,
                 Valid::Logical => value == 0.0 || value == 1.0,
@@ -50,6 +53,7 @@ impl Valid {
             Valid::Positive => "finite and > 0".into(),
             Valid::NonNegative => "finite and >= 0".into(),
             Valid::AtLeastOne => "finite and >= 1".into(),
+            Valid::Count => "a whole number >= 1".into(),
             Valid::Fraction => "in [0, 1]".into(),
             Valid::Threads => format!("a whole number from 1 to {} (the cores of this machine), or 0 for the default", cores()),
             Valid::Logical => "yes or no".into(),
@@ -81,7 +85,7 @@ pub const STYLE_OPTIONS: [StyleOption; 15] = [
     opt("cutoff", OptionKind::Number, false, Valid::Positive),
     opt("implicit", OptionKind::Logical, false, Valid::Logical),
     opt("implicit_tol", OptionKind::Number, false, Valid::Positive),
-    opt("implicit_iter", OptionKind::Number, false, Valid::AtLeastOne),
+    opt("implicit_iter", OptionKind::Number, false, Valid::Count),
     opt("implicit_damping", OptionKind::Number, false, Valid::Fraction),
     opt("implicit_filter", OptionKind::Number, false, Valid::NonNegative),
     opt("margin", OptionKind::Number, true, Valid::NonNegative),
@@ -177,6 +181,13 @@ mod tests {
         // every wrong value of a keyword gets the same message
         for v in [0.5, 0.0, -1.0, f64::NAN] {
             assert_eq!(apply(o, v, &mut t, &mut s, &mut th).unwrap_err().to_string(), format!("keyword max_ratio = {v} must be finite and >= 1"));
+        }
+        // implicit_iter: a count (1.5 iterations is not one)
+        let o = lookup("implicit_iter", false).unwrap();
+        apply(o, 25.0, &mut t, &mut s, &mut th).unwrap();
+        assert_eq!(s.implicit_solve.max_iter, 25);
+        for v in [1.5, 0.0, f64::INFINITY] {
+            assert_eq!(apply(o, v, &mut t, &mut s, &mut th).unwrap_err().to_string(), format!("keyword implicit_iter = {v} must be a whole number >= 1"));
         }
         // threads: bounded by the cores (a huge pool takes minutes to start)
         let o = lookup("threads", true).unwrap();
