@@ -73,8 +73,14 @@ fn a_compression_far_above_the_explicit_limit_follows_pair_granular() {
     let explicit = compress(&dir, "explicit", "5", strain, "granular", "none", "");
     assert!(!explicit.ok && error_line(&explicit.output).is_some_and(|l| l.contains("Lost atoms")), "{}", explicit.output);
     let m0 = root().join("lammps-inputs/models/m0.gnn");
-    for (tag, model, dtfrac) in [("none5", "none", "5"), ("none10", "none", "10"), ("m0_5", m0.to_str().unwrap(), "5")] {
-        let r = compress(&dir, tag, dtfrac, strain, "gnn", model, "implicit yes");
+    // and gnn none with the filtered damping of implicit_filter
+    for (tag, model, dtfrac, args) in [
+        ("none5", "none", "5", "implicit yes"),
+        ("none10", "none", "10", "implicit yes"),
+        ("m0_5", m0.to_str().unwrap(), "5", "implicit yes"),
+        ("none5_filter10", "none", "5", "implicit yes implicit_filter 10"),
+    ] {
+        let r = compress(&dir, tag, dtfrac, strain, "gnn", model, args);
         assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
         // no timestep warning: the implicit step has no explicit limit
         assert!(!r.output.contains("times the stable limit"), "{}", r.output);
