@@ -44,8 +44,8 @@
 //!   (W^2 M + dt^2 K) y = dt^2 K v,    (M + dt C + dt^2 K) Δv = dt F - gamma dt^2 K y     (3)
 //! ```
 //!
-//! that is, on each mode v times phi = s / (W^2 + s), s = (omega dt)^2 (both systems share the
-//! modes of M^-1 K). In the transfer matrix above b becomes (c + gamma phi omega^2 dt) dt / D: still
+//! that is, on each mode of M^-1 K, v times phi = s / (W^2 + s), s = (omega dt)^2 (the modal
+//! analysis above takes C diagonal in those modes). In the transfer matrix above b becomes (c + gamma phi omega^2 dt) dt / D: still
 //! stable for every mode (phi <= 1), the stiff modes still damped (phi -> 1), and the
 //! numerical damping of a resolved mode falls from about s to s^2 / W^2 per step (a frequency
 //! filter, as the generalized-alpha methods of structural dynamics damp the high modes and
