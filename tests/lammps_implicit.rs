@@ -7,11 +7,15 @@
 
 mod common;
 use common::*;
+use lammps_gnn::pair::timestep::rayleigh_time;
 use std::path::{Path, PathBuf};
 
 fn decks() -> PathBuf {
     root().join("lammps-inputs/uniaxial")
 }
+
+/// The decks' contact law (compress.in's hertz_cr with its material).
+const HERTZ_MINDLIN: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
 
 const MATERIAL: [(&str, &str); 5] = [("model", "hertz_cr"), ("E", "1e7"), ("nu", "0.3"), ("e", "0.5"), ("mu", "0.5")];
 
@@ -106,11 +110,10 @@ fn a_compression_far_above_the_explicit_limit_follows_pair_granular() {
 /// momentum (3), sum m |v|, kinetic energy.
 fn closed_box(dtfrac: f64, style: &str, steps: usize) -> String {
     // T_R of the smallest sphere (as compress.in)
-    let g: f64 = 1e7 / (2.0 * 1.3);
-    let tr = std::f64::consts::PI * 0.4e-3 * (2500.0 / g).sqrt() / (0.1631 * 0.3 + 0.8766);
+    let tr = rayleigh_time(0.4e-3, 2500.0, 1e7, 0.3);
     format!(
         "units si\ndimension 3\nboundary p p p\natom_style sphere\natom_modify map array\ncomm_modify vel yes\nnewton on\nread_data packing.data\n\
-         pair_style {style}\npair_coeff * * hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5\n\
+         pair_style {style}\npair_coeff * * {HERTZ_MINDLIN}\n\
          timestep {:.17e}\nneighbor 0.4e-3 bin\nneigh_modify delay 0 every 1 check yes\n\
          velocity all create 1e15 4 loop geom\nfix nve all nve/sphere\n\
          variable mvx atom mass*vx\nvariable mvy atom mass*vy\nvariable mvz atom mass*vz\nvariable am atom mass*sqrt(vx*vx+vy*vy+vz*vz)\n\
@@ -266,13 +269,6 @@ fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| gnn none implicit 5 T_R | 5 | yes |"));
 }
 
-/// The time-step of `dtfrac` Rayleigh times of a sphere of radius `r` (E 1e7, nu 0.3, 2500
-/// kg/m^3: compress.in's material).
-fn rayleigh_step(dtfrac: f64, r: f64) -> f64 {
-    let g: f64 = 1e7 / (2.0 * 1.3);
-    dtfrac * std::f64::consts::PI * r * (2500.0 / g).sqrt() / (0.1631 * 0.3 + 0.8766)
-}
-
 /// Steps a cluster with the library's own pair style (`PairStyle::compute`, the code the plugin
 /// calls) under velocity Verlet as fix nve/sphere applies it, from the step-0 frame of `dump`
 /// (radius, mass, x, v, omega), for `steps` steps; the neighbour list holds every pair within
@@ -376,11 +372,10 @@ fn a_rust_rollout_of_the_learned_model_with_the_implicit_step_is_the_lammps_run(
     }
     let data = format!("cluster\n\n64 atoms\n1 atom types\n\n-3e-3 7e-3 xlo xhi\n-3e-3 7e-3 ylo yhi\n-3e-3 7e-3 zlo zhi\n\nAtoms # sphere\n\n{atoms}\nVelocities\n\n{velocities}");
     std::fs::write(dir.join("cluster.data"), data).unwrap();
-    let (dt, skin, steps) = (rayleigh_step(10.0, 0.48e-3), 0.5e-3, 10);
-    let coeff = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+    let (dt, skin, steps) = (10.0 * rayleigh_time(0.48e-3, 2500.0, 1e7, 0.3), 0.5e-3, 10);
     let deck = format!(
         "units si\ndimension 3\nboundary f f f\natom_style sphere\natom_modify map array\ncomm_modify vel yes\nnewton on\nread_data cluster.data\n\
-         pair_style gnn {} implicit yes implicit_tol 1e-12\npair_coeff * * {coeff}\ntimestep {dt:.17e}\nneighbor {skin:e} bin\nneigh_modify delay 0 every 1 check yes\n\
+         pair_style gnn {} implicit yes implicit_tol 1e-12\npair_coeff * * {HERTZ_MINDLIN}\ntimestep {dt:.17e}\nneighbor {skin:e} bin\nneigh_modify delay 0 every 1 check yes\n\
          fix nve all nve/sphere\ncompute cpp all property/local patom1 patom2 cutoff radius\ndump c all local 1000 pairs.dump c_cpp[1] c_cpp[2]\n\
          dump a all custom 1 atoms.dump id radius mass x y z vx vy vz omegax omegay omegaz fx fy fz\ndump_modify a sort id format float %.17g\n\
          thermo_style custom step ke\nthermo 1\nrun {steps}\n",
@@ -396,7 +391,7 @@ fn a_rust_rollout_of_the_learned_model_with_the_implicit_step_is_the_lammps_run(
 
     let mut style = lammps_gnn::pair::style::PairStyle::default();
     style.set_ntypes(1).unwrap();
-    style.pair_coeff(1, 1, 1, 1, &coeff.split(' ').collect::<Vec<_>>()).unwrap();
+    style.pair_coeff(1, 1, 1, 1, &HERTZ_MINDLIN.split(' ').collect::<Vec<_>>()).unwrap();
     style.load_model(&m0).unwrap();
     style.set_option("implicit", 1.0).unwrap();
     style.set_option("implicit_tol", 1e-12).unwrap();

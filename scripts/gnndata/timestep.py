@@ -58,22 +58,24 @@ def fractions(text: str) -> list[float]:
     return ladder(text) if text.strip() else []
 
 
-def filters(text: str) -> list[float]:
-    """A comma-separated list of implicit_filter values W >= 0."""
+def numbers(text: str) -> list[float]:
+    """The distinct numbers of a comma-separated list, sorted."""
     try:
-        v = sorted({float(x) for x in text.split(",")})
+        return sorted({float(x) for x in text.split(",")})
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+
+
+def filters(text: str) -> list[float]:
+    """A comma-separated list of implicit_filter values W >= 0."""
+    v = numbers(text)
     if not all(x >= 0 and math.isfinite(x) for x in v):
         raise argparse.ArgumentTypeError(f"{text!r}: every implicit_filter value must be finite and >= 0")
     return v
 
 
 def ladder(text: str) -> list[float]:
-    try:
-        v = sorted({float(x) for x in text.split(",")})
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+    v = numbers(text)
     if not v or not all(0 < x < 100 and math.isfinite(x) for x in v):
         raise argparse.ArgumentTypeError(f"{text!r}: every fraction of T_R must be in (0, 100)")
     return v

@@ -647,7 +647,7 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         let system = System::Filter { s0: settings.filter * settings.filter, dt };
         s.diagonal(&rows, sum_ghosts, system, nrows);
         zeroed(&mut s.b, nrows);
-        s.add_link_forces(&rows, sum_ghosts, 1.0, velocity, |l| (dt * l.kn, dt * l.kt));
+        s.add_link_forces(&rows, sum_ghosts, 1.0, velocity, |l| system.coefficients(l));
         stats = s.solve(&rows, sum_ghosts, system, n, nrows, settings);
         std::mem::swap(&mut s.x, &mut s.y);
         rows.forward(&mut s.y);
@@ -825,9 +825,8 @@ mod tests {
     }
 
     /// Velocity Verlet of two spheres (fix nve/sphere, no rotation here): the largest of kinetic
-    /// plus elastic energy over `steps` steps and the last, relative to the initial elastic
-    /// energy.
-    fn energies(implicit: Option<ImplicitSettings>, dt_over_limit: f64, steps: usize) -> (f64, f64) {
+    /// plus elastic energy over `steps` steps, relative to the initial elastic energy.
+    fn largest_energy(implicit: Option<ImplicitSettings>, dt_over_limit: f64, steps: usize) -> f64 {
         let table = table_of(["hooke 1000 0.0 damping velocity tangential linear_nohistory 0.0 0.0"; 3]);
         let k = 1000.0;
         let mut a = two_spheres(0.98e-3, [0.0; 3], [0.0; 3]);
@@ -842,7 +841,7 @@ mod tests {
         let e0 = energy(&a);
         let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
         let (mut f, ..) = force_call(&table, &mut h, &mut s, &a, dt, implicit);
-        let (mut worst, mut last): (f64, f64) = (1.0, 1.0);
+        let mut worst: f64 = 1.0;
         for _ in 0..steps {
             for p in 0..2 {
                 a.v[p][0] += 0.5 * dt * f[p][0] / m;
@@ -852,13 +851,12 @@ mod tests {
             for p in 0..2 {
                 a.v[p][0] += 0.5 * dt * f[p][0] / m;
             }
-            last = energy(&a) / e0;
-            worst = worst.max(last);
+            worst = worst.max(energy(&a) / e0);
             if !worst.is_finite() {
                 break;
             }
         }
-        (worst, last)
+        worst
     }
 
     #[test]
@@ -868,13 +866,13 @@ mod tests {
         for ratio in [1.5, 10.0, 100.0] {
             for tol in [1e-13, 0.3] {
                 for filter in [0.0, 1.0, 3.0] {
-                    let (e, _) = energies(Some(ImplicitSettings { tol, max_iter: 100, damping: 1.0, filter }), ratio, 400);
+                    let e = largest_energy(Some(ImplicitSettings { tol, max_iter: 100, damping: 1.0, filter }), ratio, 400);
                     assert!(e <= 1.0 + 1e-9, "{ratio} x the limit, tol {tol}, filter {filter}: energy {e} x the initial");
                 }
             }
         }
         // the explicit law there creates energy (what the test would miss if the step did nothing)
-        let (explicit, _) = energies(None, 10.0, 400);
+        let explicit = largest_energy(None, 10.0, 400);
         assert!(explicit > 10.0, "{explicit}");
     }
 
