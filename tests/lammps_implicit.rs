@@ -267,6 +267,23 @@ fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
     assert!(args("gnn none implicit 5 T_R filter 3").contains("implicit_filter 3.0"), "{}", args("gnn none implicit 5 T_R filter 3"));
     assert!(args("gnn none implicit 5 T_R").contains("implicit_filter 0.0"), "{}", args("gnn none implicit 5 T_R"));
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| gnn none implicit 5 T_R | 5 | yes |"));
+    // every gnn style is judged against issue 17's bars from its own figures
+    let mut meeting = Vec::new();
+    for (name, s) in rep["styles"].as_object().unwrap().iter().filter(|(n, _)| n.starts_with("gnn")) {
+        let (b, fig) = (&s["bars"], |k: &str| s[k].as_f64().unwrap());
+        assert_eq!(b["stress"].as_bool(), Some(fig("stress_max_rel") <= 0.05), "{name}: {s}");
+        assert_eq!(b["positions"].as_bool(), Some(fig("position_mean_diam") < 0.1), "{name}: {s}");
+        assert_eq!(b["speedup_0.1"].as_bool(), Some(fig("speedup_vs_granular_0.1") >= 10.0), "{name}: {s}");
+        assert_eq!(b["speedup_largest"].as_bool(), Some(fig("speedup_vs_largest_granular_within_5pct") >= 3.0), "{name}: {s}");
+        let all = ["stable", "stress", "positions", "speedup_0.1", "speedup_largest"].iter().all(|k| b[*k].as_bool() == Some(true));
+        assert_eq!(b["all"].as_bool(), Some(all), "{name}: {s}");
+        if all {
+            meeting.push(name.clone());
+        }
+    }
+    let listed: Vec<String> = rep["meeting_every_bar"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+    assert_eq!(listed, meeting);
+    assert!(rep["styles"]["granular 0.3 T_R"].get("bars").is_none(), "pair granular is not judged");
 }
 
 /// Steps a cluster with the library's own pair style (`PairStyle::compute`, the code the plugin

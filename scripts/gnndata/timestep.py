@@ -6,8 +6,8 @@ src/pair/implicit.rs) at time steps far above the explicit limit, with the analy
 none) and with each learned model of --implicit-models, timed in one invocation.
 
     scripts/timestep_report [--models coarse.gnn ...] [--ladder 0.05,0.1,0.2,0.3,0.5,1] [--n 1000]
-                            [--implicit 3,10,20] [--implicit-models m.gnn ...] [--implicit-tol 0.1]
-                            [--implicit-damping 1] [--implicit-filter 0,3]
+                            [--implicit 3,5,10,20] [--implicit-models m.gnn ...] [--implicit-tol 0.1]
+                            [--implicit-damping 1] [--implicit-filter 0,10]
                             [--rmin 0.4e-3] [--rmax 0.6e-3] [--seed 41] [--strain 0.02]
                             [--repeats 3] [--out build/timestep_report]
 
@@ -23,6 +23,9 @@ The reference is pair granular at the smallest time step of the ladder. Per styl
     the reference;
   - stable: the run finished with every atom and finite values.
 The inertial number I = rate d sqrt(rho / p) of the reference at its final stress is reported.
+Every gnn style is judged against issue 17's bars (`BARS`: stable, stress within 5%, mean
+position error below 0.1 diameter, 10 times pair granular at 0.1 T_R and 3 times its largest
+step within 5% in wall time); the report names the bars each misses and the styles meeting all.
 Writes OUT/report.json, OUT/report.md and OUT/pareto.png (stress deviation against wall time).
 """
 
@@ -146,14 +149,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/timestep_report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=path, nargs="*", action=Once, default=[])
     ap.add_argument("--ladder", type=ladder, default="0.05,0.1,0.2,0.3,0.5,1", action=Once)
-    ap.add_argument("--implicit", type=fractions, default="3,10,20", action=Once,
+    ap.add_argument("--implicit", type=fractions, default="3,5,10,20", action=Once,
                     help="time steps [T_R] of the implicit runs (empty: none)")
     ap.add_argument("--implicit-models", type=path, nargs="*", action=Once, default=[],
                     help="learned models run with implicit yes at each --implicit step, beside gnn none")
     ap.add_argument("--implicit-tol", type=number(0), default=0.1, action=Once)
     ap.add_argument("--implicit-damping", type=number(0, 1, open_low=False, open_high=False), default=1.0, action=Once,
                     help="implicit_damping gamma of the implicit runs (1: backward Euler)")
-    ap.add_argument("--implicit-filter", type=filters, default="0", action=Once,
+    ap.add_argument("--implicit-filter", type=filters, default="0,10", action=Once,
                     help="implicit_filter W of the implicit runs, a comma-separated list (each W a run of every "
                          "implicit style; 0: the damping acts on every mode)")
     ap.add_argument("--n", type=whole(2), default=1000, action=Once)
@@ -281,6 +284,11 @@ def main(argv=None) -> int:
             s["loop_speedup_vs_granular_0.1"] = base_t["loop_s"] / s["loop_s"]
         if s.get("wall_s") and best_granular and best_granular.get("wall_s"):
             s["speedup_vs_largest_granular_within_5pct"] = best_granular["wall_s"] / s["wall_s"]
+    for name, s in res["styles"].items():
+        if name.startswith("gnn"):
+            s["bars"] = bars(s)
+    meets = [n for n, s in res["styles"].items() if s.get("bars", {}).get("all")]
+    res["meeting_every_bar"] = meets
     res["seconds"] = time.perf_counter() - t_start
     (out / "report.json").write_text(json.dumps(res, indent=1))
     (out / "report.md").write_text(markdown(res))
@@ -288,6 +296,25 @@ def main(argv=None) -> int:
     print((out / "report.md").read_text())
     print(f"timestep_report: {out / 'report.json'}, {out / 'report.md'}, {out / 'pareto.png'} in {res['seconds']:.0f} s")
     return 0
+
+
+# issue 17's bars for a style that replaces pair granular at a large time step: (key, what)
+BARS = [("stable", "no NaN and no lost atom"),
+        ("stress", "stress-strain within 5% (max deviation over stresses above 10% of the final one)"),
+        ("positions", "mean position error at the end below 0.1 mean diameter"),
+        ("speedup_0.1", "wall time at least 10 times less than pair granular at 0.1 T_R"),
+        ("speedup_largest", "wall time at least 3 times less than pair granular at its largest step within 5%")]
+
+
+def bars(s: dict) -> dict:
+    """Which of `BARS` style `s` meets (a bar whose figure is missing is not met), and "all"."""
+    at_least = lambda key, bound: s.get(key) is not None and math.isfinite(s[key]) and s[key] >= bound
+    below = lambda key, bound: s.get(key) is not None and math.isfinite(s[key]) and s[key] < bound
+    b = {"stable": bool(s.get("stable")), "stress": below("stress_max_rel", 0.05 + 1e-12),
+         "positions": below("position_mean_diam", 0.1), "speedup_0.1": at_least("speedup_vs_granular_0.1", 10.0),
+         "speedup_largest": at_least("speedup_vs_largest_granular_within_5pct", 3.0)}
+    b["all"] = all(b[k] for k, _ in BARS)
+    return b
 
 
 def f(v, spec):
@@ -304,17 +331,21 @@ def markdown(res: dict) -> str:
              f"{f(res['largest_granular_within_5pct'], 'g')} T_R.", "",
              "| style | dt / T_R | stable | wall s | loop s | speed-up vs granular 0.1 T_R | vs largest granular within 5% "
              "| stress dev. max / mean | coordination dev. | position error mean / max [diam] | NPMNCF Pearson | fallback (end) "
-             "| CG iterations (mean) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| CG iterations (mean) | bars missed |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    missed = lambda s: ", ".join(k for k, _ in BARS if not s["bars"][k]) or "none" if "bars" in s else ""
     for name, s in res["styles"].items():
         if not s["stable"] or "stress_max_rel" not in s:
-            lines.append(f"| {name} | {s['dt_over_rayleigh']:g} | no | | | | | | | | | | |")
+            lines.append(f"| {name} | {s['dt_over_rayleigh']:g} | no | | | | | | | | | | | {missed(s)} |")
             continue
         lines.append(f"| {name} | {s['dt_over_rayleigh']:g} | yes | {f(s.get('wall_s'), '.2f')} | {f(s.get('loop_s'), '.2f')} | "
                      f"{f(s.get('speedup_vs_granular_0.1'), '.2f')} | {f(s.get('speedup_vs_largest_granular_within_5pct'), '.2f')} | "
                      f"{f(s['stress_max_rel'], '.2%')} / {f(s['stress_mean_rel'], '.2%')} | {f(s['coordination_max_abs'], '.3f')} | "
                      f"{f(s['position_mean_diam'], '.2e')} / {f(s['position_max_diam'], '.2e')} | {f(s.get('npmncf_pearson'), '.4f')} | "
-                     f"{f(s.get('fallback_fraction_end'), '.1%')} | {f(s.get('implicit_iterations_mean'), '.1f')} |")
+                     f"{f(s.get('fallback_fraction_end'), '.1%')} | {f(s.get('implicit_iterations_mean'), '.1f')} | {missed(s)} |")
+    meets = res.get("meeting_every_bar", [])
+    lines += ["", "Bars (issue 17), judged for every gnn style: " + "; ".join(f"{k}: {what}" for k, what in BARS) + ".",
+              ("Styles meeting every bar: " + ", ".join(meets) + ".") if meets else "No style meets every bar."]
     return "\n".join(lines) + "\n"
 
 
