@@ -498,14 +498,16 @@ int gnn_option_kind(struct gnn_handle *h, const char *name, int *kind);
 /*
  Sets `pair_style gnn` keyword `name` (a logical one as 1 or 0), validated where it is parsed
  (`src/pair/options.rs`): cutoff (> 0), implicit, implicit_tol (> 0), implicit_iter (>= 1),
- implicit_damping (in [0, 1]), implicit_filter (>= 0), margin, coulomb_tol (>= 0), max_ratio
+ implicit_damping (in [0, 1]), implicit_filter (>= 0), implicit_friction (>= 0), margin, coulomb_tol (>= 0), max_ratio
  (>= 1), shadow, load_floor, blend, blend_floor (>= 0), threads (a whole number >= 1; 0 keeps
  rayon's default), warn_fraction (in [0, 1]).
 
  # Safety
  `h` must be a live handle, `name` a C string.
  */
-int gnn_set_option(struct gnn_handle *h, const char *name, double value);
+int gnn_set_option(struct gnn_handle *h,
+                   const char *name,
+                   double value);
 
 /*
  Writes the global `cutoff` keyword (-1 if not given) and the `warn_fraction` keyword.

@@ -305,7 +305,7 @@ fn missing_empty_and_foreign_model_files_are_refused_clearly() {
 #[test]
 fn gnn_none_takes_only_the_cutoff_and_implicit_keywords() {
     let r = run("none_keyword", Deck { style: "gnn none margin 0.1", ..Default::default() });
-    assert_error(&r, "ERROR: Illegal pair_style gnn command: unknown keyword 'margin' for gnn none (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter)");
+    assert_error(&r, "ERROR: Illegal pair_style gnn command: unknown keyword 'margin' for gnn none (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter, implicit_friction)");
 }
 
 #[test]

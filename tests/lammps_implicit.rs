@@ -83,6 +83,7 @@ fn a_compression_far_above_the_explicit_limit_follows_pair_granular() {
         ("none10", "none", "10", "implicit yes"),
         ("m0_5", m0.to_str().unwrap(), "5", "implicit yes"),
         ("none5_filter10", "none", "5", "implicit yes implicit_filter 10"),
+        ("none10_filter20", "none", "10", "implicit yes implicit_filter 20"),
     ] {
         let r = compress(&dir, tag, dtfrac, strain, "gnn", model, args);
         assert!(r.ok, "{tag}: {:?}\n{}", error_line(&r.output), r.output);
@@ -130,7 +131,7 @@ fn a_closed_box_far_above_the_limit_keeps_its_momentum_and_loses_energy() {
     // at 10 T_R at the default tolerance and a tighter one; and the filtered damping of
     // implicit_filter at 3 T_R (at 10 T_R this box, its particles crossing 7% of a diameter per
     // step, gains energy with the filter, and with tolerances of 0.2 and above: README)
-    for (dtfrac, tol) in [(10.0, "0.1"), (10.0, "0.05"), (3.0, "0.1 implicit_filter 3")] {
+    for (dtfrac, tol) in [(10.0, "0.1"), (10.0, "0.05"), (3.0, "0.1 implicit_filter 3"), (10.0, "0.1 implicit_filter 3")] {
         let r = run_deck_text(&dir, &closed_box(dtfrac, &format!("gnn none implicit yes implicit_tol {tol}"), 400), &[]);
         assert!(r.ok, "tol {tol}: {}", r.output);
         let (cols, rows) = thermo(&r.output);
@@ -169,6 +170,7 @@ fn implicit_yes_refuses_what_it_cannot_step() {
     check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_tol 0", 10), &[]), "keyword implicit_tol = 0 must be finite and > 0");
     check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_filter -1", 10), &[]), "keyword implicit_filter = -1 must be finite and >= 0");
     check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_iter 2.5", 10), &[]), "keyword implicit_iter = 2.5 must be a whole number >= 1");
+    check(&run_deck_text(&dir, &closed_box(1.0, "gnn none implicit yes implicit_friction -0.1", 10), &[]), "keyword implicit_friction = -0.1 must be finite and >= 0");
 }
 
 #[test]

@@ -516,7 +516,7 @@ pub unsafe extern "C" fn gnn_option_kind(h: *mut GnnHandle, name: *const c_char,
 
 /// Sets `pair_style gnn` keyword `name` (a logical one as 1 or 0), validated where it is parsed
 /// (`src/pair/options.rs`): cutoff (> 0), implicit, implicit_tol (> 0), implicit_iter (>= 1),
-/// implicit_damping (in [0, 1]), implicit_filter (>= 0), margin, coulomb_tol (>= 0), max_ratio
+/// implicit_damping (in [0, 1]), implicit_filter (>= 0), implicit_friction (>= 0), margin, coulomb_tol (>= 0), max_ratio
 /// (>= 1), shadow, load_floor, blend, blend_floor (>= 0), threads (a whole number >= 1; 0 keeps
 /// rayon's default), warn_fraction (in [0, 1]).
 ///

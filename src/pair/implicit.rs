@@ -56,8 +56,25 @@
 //! K_c and C_c come from the analytic model of the contact's type pair (also under a learned
 //! model, whose forces approximate it): normal dF_n/d delta (k_n for hooke, 1.5 k a for hertz,
 //! hertz/material and dmt) and eta_n; tangential k_t (k_t a for the mindlin models) and x_gamma_t
-//! eta_n, both 0 for a contact sliding at its Coulomb bound (whose tangential force does not
-//! depend on the tangential displacement). Lever arms are R - delta/2, as pair granular's torques.
+//! eta_n. Lever arms are R - delta/2, as pair granular's torques. A contact sliding at its
+//! Coulomb bound (|F_t| >= 0.99 mu F_n,crit) has no tangential stiffness: its tangential force
+//! does not follow the tangential displacement. Left explicit, its friction is the one part of
+//! the step with no implicit counterpart, and at large dt it pumps energy into the packing's
+//! rattlers and sliding contacts (README: without it `implicit_filter 10` lost atoms at 6 to 10
+//! T_R; the kinetic energy before the blow-up sat in particles with no or few contacts, spinning
+//! and colliding). `implicit_friction` c (> 0, the default 0.03) gives it the tangential damping
+//!
+//! ```text
+//!   eta_t = min(mu F_n,crit / |v_t|, c dt k_t)                                   (4)
+//! ```
+//!
+//! (|v_t| the slip speed at the contact point at the force call, k_t the stiffness it would have
+//! sticking): Coulomb's force as a viscosity, the secant of the friction law at the current slip,
+//! so that the step's friction cannot reverse the slip it opposes; capped at c times the damping
+//! dt k_t of the sticking contact, which keeps the system's conditioning (uncapped, the CG took
+//! twice the iterations). It is a damping (C stays positive semi-definite, the step's linear
+//! stability is unchanged), and the force change (2) of the contact is -eta_t B_c Δv along its
+//! tangent plane. With c = 0 a sliding contact keeps eta_t = 0 (the step before this term).
 //! System (1) is symmetric positive definite; it is solved by conjugate gradients with the
 //! diagonal as preconditioner, to a relative residual `implicit_tol` (default 0.1) in the
 //! preconditioned norm. An inexact Δv is an inexact Newton step of the quasi-static problem,
@@ -101,6 +118,11 @@ use crate::model::network::NodeExchange;
 /// Moment of inertia of a solid sphere over m R^2 (fix nve/sphere).
 pub const INERTIA: f64 = 0.4;
 
+/// The default c of (4) (`implicit_friction`): of 0.01, 0.03 and 0.1 the smallest with which
+/// the README's compressions stayed stable at 10 T_R with `implicit_filter 10` (0.01 was not;
+/// the larger c, the stiffer the sliding and the more iterations).
+pub const DEFAULT_FRICTION: f64 = 0.03;
+
 /// The settings of the implicit step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImplicitSettings {
@@ -114,11 +136,14 @@ pub struct ImplicitSettings {
     /// W of (3) (`implicit_filter`, >= 0): the damping term acts on the modes above omega dt = W
     /// and spares those below; 0 applies it to every mode, as (1').
     pub filter: f64,
+    /// c of (4) (`implicit_friction`, >= 0): a sliding contact enters the solve with the
+    /// tangential damping min(mu |F_n| / |v_t|, c dt k_t); 0 leaves its friction explicit.
+    pub friction: f64,
 }
 
 impl Default for ImplicitSettings {
     fn default() -> Self {
-        ImplicitSettings { tol: 0.1, max_iter: 1000, damping: 1.0, filter: 0.0 }
+        ImplicitSettings { tol: 0.1, max_iter: 1000, damping: 1.0, filter: 0.0, friction: DEFAULT_FRICTION }
     }
 }
 
@@ -240,6 +265,16 @@ impl Link {
     }
 }
 
+/// |v_t|: the tangential part of the relative velocity at the contact point of i against j
+/// (velocities v, angular velocities w, levers l, unit normal n from j to i).
+fn slip_speed(vi: &Vec3, vj: &Vec3, wi: &Vec3, wj: &Vec3, li: f64, lj: f64, n: &Vec3) -> f64 {
+    let w = [li * wi[0] + lj * wj[0], li * wi[1] + lj * wj[1], li * wi[2] + lj * wj[2]];
+    let t = cross3(&w, n);
+    let u = [vi[0] - vj[0] - t[0], vi[1] - vj[1] - t[1], vi[2] - vj[2] - t[2]];
+    let un = dot3(&u, n);
+    len3(&[u[0] - un * n[0], u[1] - un * n[1], u[2] - un * n[2]])
+}
+
 /// What the implicit step keeps between force calls (sized once, reused).
 #[derive(Default)]
 pub struct ImplicitScratch {
@@ -352,7 +387,7 @@ impl ImplicitScratch {
     ///
     /// # Safety
     /// As [`super::compute_analytic`].
-    unsafe fn gather(&mut self, table: &TypePairTable, history: &ContactHistory, call: &ForceCall, owner: Option<&[u32]>) {
+    unsafe fn gather(&mut self, table: &TypePairTable, history: &ContactHistory, call: &ForceCall, owner: Option<&[u32]>, friction: f64) {
         let ForceCall { atoms, list, step } = call;
         let (dt, hlen, nall) = (step.dt, history.len_per_contact(), atoms.x.len());
         self.links.clear();
@@ -404,11 +439,13 @@ impl ImplicitScratch {
                     let s = len3(&[xi[0], xi[1], xi[2]]);
                     if matches!(t, TangentialModel::MindlinForce { .. } | TangentialModel::MindlinRescaleForce { .. }) { s } else { kt * s }
                 };
-                if elastic >= 0.99 * bound {
-                    kt = 0.0;
-                    eta_t = 0.0;
-                }
                 let lever = |rad: f64| rad - 0.5 * delta;
+                if elastic >= 0.99 * bound {
+                    // (4): its friction as the viscosity mu |F_n| / |v_t|, capped at c dt k_t
+                    let slip = slip_speed(&atoms.v[i], &atoms.v[j], &atoms.omega[i], &atoms.omega[j], lever(ri), lever(rj), &n);
+                    eta_t = if slip > 0.0 { (bound / slip).min(friction * dt * kt) } else { 0.0 };
+                    kt = 0.0;
+                }
                 self.links.push(Link {
                     ai: i as u32,
                     aj: j as u32,
@@ -617,12 +654,12 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         Rows::Local => {
             s.owners(atoms, call.list.build)?;
             let owner = std::mem::take(&mut s.owner);
-            s.gather(table, history, call, Some(&owner));
+            s.gather(table, history, call, Some(&owner), settings.friction);
             s.owner = owner;
             (n, false)
         }
         Rows::Ranks(_) => {
-            s.gather(table, history, call, None);
+            s.gather(table, history, call, None, settings.friction);
             (nall, step.newton_pair)
         }
     };
@@ -771,7 +808,7 @@ mod tests {
     }
 
     const HOOKE: &str = "hooke 1000 1e-3 damping velocity tangential linear_nohistory 0.0 0.0";
-    const TIGHT: ImplicitSettings = ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0, filter: 0.0 };
+    const TIGHT: ImplicitSettings = ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0, filter: 0.0, friction: DEFAULT_FRICTION };
 
     #[test]
     fn two_spheres_take_the_backward_euler_step_in_closed_form() {
@@ -824,6 +861,48 @@ mod tests {
         }
     }
 
+    #[test]
+    fn a_sliding_contact_takes_its_friction_as_a_capped_viscosity_in_closed_form() {
+        // i slides along y over a frozen j at 1 m/s, pressed by a hooke contact, at 100 times
+        // sqrt(m / k): its linear_history spring saturates at the Coulomb bound mu F_n in the
+        // force loop. The step's unknowns of the slip are (dv_y, dw_z) of i, its slip at the contact
+        // u = dv_y + l dw_z (n = -x, lever l = R - delta/2), so that with (4)'s eta_t,
+        // (M + dt eta_t B^T B) dq = dt F B^T (F = -mu F_n, the torque l F) gives the slip change
+        // du = dt F s / (1 + dt eta_t s), s = 1/m + l^2/I (Sherman-Morrison).
+        let (k, kt, mu) = (1000.0, 300.0, 0.5);
+        let table = table_of([&format!("hooke {k} 0.0 damping velocity tangential linear_history {kt} 0.0 {mu}"); 3]);
+        let vt = 1.0;
+        for c in [0.0, 1e-3, DEFAULT_FRICTION] {
+            let mut a = two_spheres(0.99e-3, [0.0, vt, 0.0], [0.0; 3]);
+            a.mask[1] = FROZEN;
+            let m = a.rmass[0];
+            let dt = 100.0 * (m / k).sqrt();
+            let (mut h, mut sc) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
+            let settings = ImplicitSettings { friction: c, ..TIGHT };
+            let (f, t, _, stats) = force_call(&table, &mut h, &mut sc, &a, dt, Some(settings));
+            assert!(stats.converged && stats.links == 1, "{stats:?}");
+            let (delta, r) = (1e-5, 0.5e-3);
+            let (fn_, l, inertia) = (k * delta, r - 0.5 * delta, INERTIA * m * r * r);
+            assert!(kt * vt * dt > 10.0 * mu * fn_, "the spring saturates: the contact slides");
+            let s = 1.0 / m + l * l / inertia;
+            let eta = (mu * fn_ / vt).min(c * dt * kt);
+            let du = dt * -mu * fn_ * s / (1.0 + dt * eta * s);
+            // LAMMPS's kick of these forces gives the step's dq
+            let got = dt * f[0][1] / m + l * dt * t[0][2] / inertia;
+            assert!((got - du).abs() < 1e-9 * du.abs(), "c {c}: slip change {got:e} against {du:e}");
+            let after = vt + got;
+            if c == 0.0 {
+                // explicit friction reverses the slip many times over
+                assert!(after < -10.0 * vt, "c 0: slip {vt} -> {after}");
+            } else if c == DEFAULT_FRICTION {
+                // uncapped: the slip keeps its sign, and slows
+                assert!(eta < c * dt * kt && after > 0.0 && after < vt, "c {c}: slip {vt} -> {after}");
+            } else {
+                assert!(eta == c * dt * kt, "c {c}: the cap applies");
+            }
+        }
+    }
+
     /// Velocity Verlet of two spheres (fix nve/sphere, no rotation here): the largest of kinetic
     /// plus elastic energy over `steps` steps, relative to the initial elastic energy.
     fn largest_energy(implicit: Option<ImplicitSettings>, dt_over_limit: f64, steps: usize) -> f64 {
@@ -866,7 +945,7 @@ mod tests {
         for ratio in [1.5, 10.0, 100.0] {
             for tol in [1e-13, 0.3] {
                 for filter in [0.0, 1.0, 3.0] {
-                    let e = largest_energy(Some(ImplicitSettings { tol, max_iter: 100, damping: 1.0, filter }), ratio, 400);
+                    let e = largest_energy(Some(ImplicitSettings { tol, max_iter: 100, damping: 1.0, filter, friction: DEFAULT_FRICTION }), ratio, 400);
                     assert!(e <= 1.0 + 1e-9, "{ratio} x the limit, tol {tol}, filter {filter}: energy {e} x the initial");
                 }
             }
@@ -919,7 +998,7 @@ mod tests {
         // 400 steps at a tenth of the explicit limit (omega dt = 0.2, about 13 periods): the
         // damping term of (1') takes nearly all the energy, the filtered one of (3) little; at
         // 10 times the limit both take it all; the explicit law keeps it (no physical damping)
-        let settings = |filter| Some(ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0, filter });
+        let settings = |filter| Some(ImplicitSettings { tol: 1e-13, max_iter: 100, damping: 1.0, filter, friction: DEFAULT_FRICTION });
         let explicit = ringing(None, 0.1, 400);
         let plain = ringing(settings(0.0), 0.1, 400);
         assert!((explicit - 1.0).abs() < 0.02, "the explicit law kept {explicit} of the energy");
@@ -948,7 +1027,7 @@ mod tests {
         for tol in [1e-12, 0.3] {
             let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
             let mut hb = ContactHistory::new(table.history_len());
-            let settings = ImplicitSettings { tol, max_iter: 10_000, damping: 1.0, filter: 0.0 };
+            let settings = ImplicitSettings { tol, max_iter: 10_000, damping: 1.0, filter: 0.0, friction: DEFAULT_FRICTION };
             let (f, t, _, stats) = force_call(&table, &mut h, &mut s, &a, dt, Some(settings));
             let (fe, te, _, _) = force_call(&table, &mut hb, &mut ImplicitScratch::default(), &a, dt, None);
             assert!(stats.links > 300 && stats.converged && stats.iterations >= if tol < 1e-6 { 10 } else { 1 }, "{stats:?}");

@@ -81,13 +81,14 @@ const fn opt(name: &'static str, kind: OptionKind, learned_only: bool, valid: Va
 }
 
 /// Every keyword, in the order the messages list them.
-pub const STYLE_OPTIONS: [StyleOption; 15] = [
+pub const STYLE_OPTIONS: [StyleOption; 16] = [
     opt("cutoff", OptionKind::Number, false, Valid::Positive),
     opt("implicit", OptionKind::Logical, false, Valid::Logical),
     opt("implicit_tol", OptionKind::Number, false, Valid::Positive),
     opt("implicit_iter", OptionKind::Number, false, Valid::Count),
     opt("implicit_damping", OptionKind::Number, false, Valid::Fraction),
     opt("implicit_filter", OptionKind::Number, false, Valid::NonNegative),
+    opt("implicit_friction", OptionKind::Number, false, Valid::NonNegative),
     opt("margin", OptionKind::Number, true, Valid::NonNegative),
     opt("coulomb_tol", OptionKind::Number, true, Valid::NonNegative),
     opt("max_ratio", OptionKind::Number, true, Valid::AtLeastOne),
@@ -122,7 +123,7 @@ pub struct StyleSettings {
     pub warn_fraction: f64,
     /// `implicit yes`: the linearly implicit step of [`super::implicit`].
     pub implicit: bool,
-    /// `implicit_tol`, `implicit_iter`, `implicit_damping`, `implicit_filter`.
+    /// `implicit_tol`, `implicit_iter`, `implicit_damping`, `implicit_filter`, `implicit_friction`.
     pub implicit_solve: ImplicitSettings,
 }
 
@@ -154,6 +155,7 @@ pub fn apply(o: &StyleOption, value: f64, trust: &mut TrustSettings, settings: &
         "implicit_iter" => settings.implicit_solve.max_iter = value.min(1e9) as usize,
         "implicit_damping" => settings.implicit_solve.damping = value,
         "implicit_filter" => settings.implicit_solve.filter = value,
+        "implicit_friction" => settings.implicit_solve.friction = value,
         other => unreachable!("keyword {other} is in STYLE_OPTIONS but not applied"),
     }
     Ok(())
@@ -171,10 +173,10 @@ mod tests {
             assert!(lookup(o.name, true).is_ok());
             assert_eq!(lookup(o.name, false).is_ok(), !o.learned_only);
         }
-        assert_eq!(lookup("margin", false).unwrap_err().to_string(), "unknown keyword 'margin' for gnn none (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter)");
+        assert_eq!(lookup("margin", false).unwrap_err().to_string(), "unknown keyword 'margin' for gnn none (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter, implicit_friction)");
         assert_eq!(
             lookup("x", true).unwrap_err().to_string(),
-            "unknown keyword 'x' (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter, margin, coulomb_tol, max_ratio, shadow, load_floor, blend, blend_floor, threads, warn_fraction)"
+            "unknown keyword 'x' (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter, implicit_friction, margin, coulomb_tol, max_ratio, shadow, load_floor, blend, blend_floor, threads, warn_fraction)"
         );
         let (mut t, mut s, mut th) = (TrustSettings::default(), StyleSettings::default(), None);
         let o = lookup("max_ratio", true).unwrap();
