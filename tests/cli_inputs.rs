@@ -162,6 +162,7 @@ fn timestep_report_refuses_bad_implicit_arguments_naming_them() {
     refused(&run(&["--implicit-tol", "-1"]), 2, "--implicit-tol", "--implicit-tol -1");
     refused(&run(&["--implicit-filter", "0,-3"]), 2, "every implicit_filter value must be finite and >= 0", "--implicit-filter 0,-3");
     refused(&run(&["--implicit-filter", "3,x"]), 2, "is not a comma-separated list of numbers", "--implicit-filter 3,x");
+    refused(&run(&["--implicit-friction", "-1"]), 2, "argument --implicit-friction: -1 is not a finite number in [0, inf)", "--implicit-friction -1");
     let typo = dir.join("typo.gnn");
     refused(&run(&["--implicit-models", typo.to_str().unwrap()]), 2, &format!("--implicit-models {}: no such file", typo.display()), "--implicit-models typo.gnn");
     assert!(!out.exists(), "refused before any run");

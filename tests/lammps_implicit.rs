@@ -268,6 +268,7 @@ fn the_timestep_report_runs_the_implicit_step_beside_pair_granular() {
     let args = |name: &str| rep["styles"][name]["pair_style_args"].as_str().unwrap_or_default().to_string();
     assert!(args("gnn none implicit 5 T_R filter 3").contains("implicit_filter 3.0"), "{}", args("gnn none implicit 5 T_R filter 3"));
     assert!(args("gnn none implicit 5 T_R").contains("implicit_filter 0.0"), "{}", args("gnn none implicit 5 T_R"));
+    assert!(args("gnn none implicit 5 T_R").contains("implicit_friction 0.03"), "{}", args("gnn none implicit 5 T_R"));
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| gnn none implicit 5 T_R | 5 | yes |"));
     // every gnn style is judged against issue 17's bars from its own figures
     let mut meeting = Vec::new();

@@ -7,7 +7,7 @@ none) and with each learned model of --implicit-models, timed in one invocation.
 
     scripts/timestep_report [--models coarse.gnn ...] [--ladder 0.05,0.1,0.2,0.3,0.5,1] [--n 1000]
                             [--implicit 3,5,10,20] [--implicit-models m.gnn ...] [--implicit-tol 0.1]
-                            [--implicit-damping 1] [--implicit-filter 0,10]
+                            [--implicit-damping 1] [--implicit-filter 0,10,20] [--implicit-friction 0.03]
                             [--rmin 0.4e-3] [--rmax 0.6e-3] [--seed 41] [--strain 0.02]
                             [--repeats 3] [--out build/timestep_report]
 
@@ -156,9 +156,11 @@ def main(argv=None) -> int:
     ap.add_argument("--implicit-tol", type=number(0), default=0.1, action=Once)
     ap.add_argument("--implicit-damping", type=number(0, 1, open_low=False, open_high=False), default=1.0, action=Once,
                     help="implicit_damping gamma of the implicit runs (1: backward Euler)")
-    ap.add_argument("--implicit-filter", type=filters, default="0,10", action=Once,
+    ap.add_argument("--implicit-filter", type=filters, default="0,10,20", action=Once,
                     help="implicit_filter W of the implicit runs, a comma-separated list (each W a run of every "
                          "implicit style; 0: the damping acts on every mode)")
+    ap.add_argument("--implicit-friction", type=number(0, open_low=False), default=0.03, action=Once,
+                    help="implicit_friction c of the implicit runs (0: a sliding contact's friction stays explicit)")
     ap.add_argument("--n", type=whole(2), default=1000, action=Once)
     ap.add_argument("--rmin", type=number(0), default=0.4e-3, action=Once)
     ap.add_argument("--rmax", type=number(0), default=0.6e-3, action=Once)
@@ -190,7 +192,8 @@ def main(argv=None) -> int:
         dt = min(max(info["stride"] * 0.1 * tr, lo), hi)
         styles.append((f"gnn {m.stem}", dt / tr, {"pstyle": "gnn", "gnnmodel": m, "gnnstats": 1}, m))
     for w in a.implicit_filter:
-        args = f"implicit yes implicit_tol {a.implicit_tol!r} implicit_damping {a.implicit_damping!r} implicit_filter {w!r}"
+        args = (f"implicit yes implicit_tol {a.implicit_tol!r} implicit_damping {a.implicit_damping!r} implicit_filter {w!r} "
+                f"implicit_friction {a.implicit_friction!r}")
         for f in a.implicit:
             for m in [None, *implicit_models]:
                 name = f"gnn {m.stem if m else 'none'} implicit {f:g} T_R" + (f" filter {w:g}" if w > 0 else "")
