@@ -29,8 +29,11 @@
 //!
 //! with B_c the relative motion at its contact point, so that M Δv / dt = sum_c B_c^T f_c'
 //! exactly: LAMMPS's kick dt F'/m gives Δv. The force stays one per contact (+f on i, -f on j),
-//! so momentum is conserved by construction, and the virial of f_c' is the stress of the state
-//! the step goes to. For a mode of frequency omega and damping rate c the scheme under velocity
+//! so momentum is conserved by construction. The virial is that of the loop's forces f_c, the
+//! stress of the configuration at this step, as pair granular's: f_c' is the force of the state
+//! the step goes to, and its virial would lead the printed strain by one step (at 10 T_R that
+//! is a strain of 2.6e-4 per step in the README's compressions, a few percent of the stress at
+//! their start; the changes were in the virial before, 2026-12-17). For a mode of frequency omega and damping rate c the scheme under velocity
 //! Verlet has, with D = 1 + c dt + omega^2 dt^2, the transfer matrix [[1, 1], [-a, 1 - a - b]]
 //! on (x, dt v) with a = omega^2 dt^2 / D and b = (c + gamma omega^2 dt) dt / D: stable for
 //! every omega and dt (a + 2 b < 4), and with gamma = 1 its stiff modes are damped (b -> 1), not
@@ -104,7 +107,7 @@
 //! (walls, gravity) stay explicit.
 
 use super::accumulate::accumulate;
-use super::atoms::{effective_mass, neighbor_entry, AtomArrays, ForceCall, StepOutputs};
+use super::atoms::{effective_mass, neighbor_entry, AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::table::TypePairTable;
 use crate::contact::normal::NormalModel;
 use crate::contact::spec::Slot;
@@ -741,8 +744,10 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
     }
 
     // the force changes (2) (Δv of the ghosts from their owners), accumulated as a pair force
-    // with its torques and virial (j's only with newton on or j owned: `Link::both`)
+    // with its torques (j's only with newton on or j owned: `Link::both`), not in the virial:
+    // the virial stays that of the loop's forces, the stress of the configuration at this step
     rows.forward(&mut s.x);
+    let step = &StepSettings { vflag_global: false, vflag_atom: false, ..*step };
     for l in &s.links {
         let (i, j) = (l.ai as usize, l.aj as usize);
         let du = l.relative(&s.x[l.ri as usize], &s.x[l.rj as usize]);
@@ -850,11 +855,12 @@ mod tests {
             let rel = |x: f64, y: f64| (x - y).abs() / fexp.abs();
             assert!(rel(f[0][0], f_on_i) < 1e-12, "frozen j {frozen_j}, gamma {gamma}, filter {filter}: force on i {:e} against {f_on_i:e}", f[0][0]);
             assert!(f[0][1].abs() < 1e-12 * f_on_i.abs() && f[0][2].abs() < 1e-12 * f_on_i.abs(), "{:?}", f[0]);
-            // one force per contact: -f on j; no torque; its virial
+            // one force per contact: -f on j; no torque; the virial of the loop's force (the
+            // stress of this configuration: -fexp along x on i), not of the step's
             assert!(rel(-f[1][0], f_on_i) < 1e-12 || frozen_j, "force on j {:?}", f[1]);
             assert!(t.iter().flatten().all(|x| x.abs() < 1e-12 * f_on_i.abs() * 1e-3), "{t:?}");
             if !frozen_j {
-                assert!(rel(vir[0] / -0.99e-3, f_on_i) < 1e-12, "virial xx {:e}", vir[0]);
+                assert!(rel(vir[0] / -0.99e-3, -fexp) < 1e-12, "virial xx {:e}", vir[0]);
             }
             // the explicit force is far from it: the step matters
             assert!((fexp + f_on_i).abs() > 0.5 * fexp.abs(), "{fexp:e} {f_on_i:e}");
