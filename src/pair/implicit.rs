@@ -33,10 +33,12 @@
 //! stress of the configuration at this step, as pair granular's: f_c' is the force of the state
 //! the step goes to, and its virial would lead the printed strain by one step (at 10 T_R that
 //! is a strain of 2.6e-4 per step in the README's compressions, a few percent of the stress at
-//! their start; the changes were in the virial before, 2026-12-17). For a mode of frequency omega and damping rate c the scheme under velocity
-//! Verlet has, with D = 1 + c dt + omega^2 dt^2, the transfer matrix [[1, 1], [-a, 1 - a - b]]
-//! on (x, dt v) with a = omega^2 dt^2 / D and b = (c + gamma omega^2 dt) dt / D: stable for
-//! every omega and dt (a + 2 b < 4), and with gamma = 1 its stiff modes are damped (b -> 1), not
+//! their start; the changes were in the virial before, 2026-12-17).
+//!
+//! For a mode of frequency omega and damping rate c the scheme under velocity Verlet has, with
+//! D = 1 + c dt + omega^2 dt^2, the transfer matrix [[1, 1], [-a, 1 - a - b]] on (x, dt v) with
+//! a = omega^2 dt^2 / D and b = (c + gamma omega^2 dt) dt / D: stable for every omega and dt
+//! (a + 2 b < 4), and with gamma = 1 its stiff modes are damped (b -> 1), not
 //! just bounded; with gamma = 0 they are not damped (b -> 0), and a nonlinear run can then
 //! blow up (measured: stable at 3 T_R, not at 10 T_R; README).
 //!
@@ -122,8 +124,8 @@ use crate::model::network::NodeExchange;
 pub const INERTIA: f64 = 0.4;
 
 /// The default c of (4) (`implicit_friction`): of 0.01, 0.03 and 0.1 the smallest with which
-/// the README's compressions stayed stable at 10 T_R with `implicit_filter 10` (0.01 was not;
-/// the larger c, the stiffer the sliding and the more iterations).
+/// the README's size-ratio-2 compression stayed stable at 10 T_R with `implicit_filter 10`
+/// (0.01 was not; the larger c, the stiffer the sliding and the more iterations).
 pub const DEFAULT_FRICTION: f64 = 0.03;
 
 /// The settings of the implicit step.
