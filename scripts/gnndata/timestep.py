@@ -311,9 +311,11 @@ BARS = [("stable", "no NaN and no lost atom"),
 
 def bars(s: dict) -> dict:
     """Which of `BARS` style `s` meets (a bar whose figure is missing is not met), and "all"."""
-    at_least = lambda key, bound: s.get(key) is not None and math.isfinite(s[key]) and s[key] >= bound
-    below = lambda key, bound: s.get(key) is not None and math.isfinite(s[key]) and s[key] < bound
-    b = {"stable": bool(s.get("stable")), "stress": below("stress_max_rel", 0.05 + 1e-12),
+    known = lambda key: s.get(key) is not None and math.isfinite(s[key])
+    at_least = lambda key, bound: known(key) and s[key] >= bound
+    at_most = lambda key, bound: known(key) and s[key] <= bound
+    below = lambda key, bound: known(key) and s[key] < bound
+    b = {"stable": bool(s.get("stable")), "stress": at_most("stress_max_rel", 0.05),
          "positions": below("position_mean_diam", 0.1), "speedup_0.1": at_least("speedup_vs_granular_0.1", 10.0),
          "speedup_largest": at_least("speedup_vs_largest_granular_within_5pct", 3.0)}
     b["all"] = all(b[k] for k, _ in BARS)
@@ -336,7 +338,11 @@ def markdown(res: dict) -> str:
              "| stress dev. max / mean | coordination dev. | position error mean / max [diam] | NPMNCF Pearson | fallback (end) "
              "| CG iterations (mean) | bars missed |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    missed = lambda s: ", ".join(k for k, _ in BARS if not s["bars"][k]) or "none" if "bars" in s else ""
+    def missed(s: dict) -> str:
+        if "bars" not in s:
+            return ""
+        return ", ".join(k for k, _ in BARS if not s["bars"][k]) or "none"
+
     for name, s in res["styles"].items():
         if not s["stable"] or "stress_max_rel" not in s:
             lines.append(f"| {name} | {s['dt_over_rayleigh']:g} | no | | | | | | | | | | | {missed(s)} |")

@@ -234,9 +234,7 @@ impl Link {
     /// (translation, rotation): u_i - u_j - (l_i theta_i + l_j theta_j) x n.
     #[inline(always)]
     fn relative(&self, qi: &Dof, qj: &Dof) -> Vec3 {
-        let w = [self.li * qi[3] + self.lj * qj[3], self.li * qi[4] + self.lj * qj[4], self.li * qi[5] + self.lj * qj[5]];
-        let t = cross3(&w, &self.n);
-        [qi[0] - qj[0] - t[0], qi[1] - qj[1] - t[1], qi[2] - qj[2] - t[2]]
+        contact_point_motion(&self.n, self.li, self.lj, qi, qj)
     }
 
     /// c_n (u . n) n + c_t (u - (u . n) n).
@@ -270,14 +268,21 @@ impl Link {
     }
 }
 
-/// |v_t|: the tangential part of the relative velocity at the contact point of i against j
-/// (velocities v, angular velocities w, levers l, unit normal n from j to i).
-fn slip_speed(vi: &Vec3, vj: &Vec3, wi: &Vec3, wj: &Vec3, li: f64, lj: f64, n: &Vec3) -> f64 {
-    let w = [li * wi[0] + lj * wj[0], li * wi[1] + lj * wj[1], li * wi[2] + lj * wj[2]];
+/// The relative motion at the contact point of i against j for atom motions `qi`, `qj`
+/// (translation, rotation), unit normal `n` from j to i and levers `li`, `lj`:
+/// u_i - u_j - (l_i theta_i + l_j theta_j) x n ([`Link::relative`]).
+#[inline(always)]
+fn contact_point_motion(n: &Vec3, li: f64, lj: f64, qi: &Dof, qj: &Dof) -> Vec3 {
+    let w = [li * qi[3] + lj * qj[3], li * qi[4] + lj * qj[4], li * qi[5] + lj * qj[5]];
     let t = cross3(&w, n);
-    let u = [vi[0] - vj[0] - t[0], vi[1] - vj[1] - t[1], vi[2] - vj[2] - t[2]];
-    let un = dot3(&u, n);
-    len3(&[u[0] - un * n[0], u[1] - un * n[1], u[2] - un * n[2]])
+    [qi[0] - qj[0] - t[0], qi[1] - qj[1] - t[1], qi[2] - qj[2] - t[2]]
+}
+
+/// Atom `a`'s velocity and angular velocity as unknowns of the step.
+#[inline(always)]
+fn atom_motion(atoms: &AtomArrays, a: usize) -> Dof {
+    let (v, w) = (atoms.v[a], atoms.omega[a]);
+    [v[0], v[1], v[2], w[0], w[1], w[2]]
 }
 
 /// What the implicit step keeps between force calls (sized once, reused).
@@ -447,7 +452,8 @@ impl ImplicitScratch {
                 let lever = |rad: f64| rad - 0.5 * delta;
                 if elastic >= 0.99 * bound {
                     // (4): its friction as the viscosity mu |F_n| / |v_t|, capped at c dt k_t
-                    let slip = slip_speed(&atoms.v[i], &atoms.v[j], &atoms.omega[i], &atoms.omega[j], lever(ri), lever(rj), &n);
+                    let u = contact_point_motion(&n, lever(ri), lever(rj), &atom_motion(atoms, i), &atom_motion(atoms, j));
+                    let slip = len3(&sub3(&u, &scale3(dot3(&u, &n), &n)));
                     eta_t = if slip > 0.0 { (bound / slip).min(friction * dt * kt) } else { 0.0 };
                     kt = 0.0;
                 }
@@ -676,11 +682,7 @@ pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &Forc
         let m = atoms.rmass[a];
         s.mass.push(if frozen { [0.0; 2] } else { [m, INERTIA * m * atoms.radius[a] * atoms.radius[a]] });
     }
-    let motion = |a: u32| -> Dof {
-        let (v, w) = (atoms.v[a as usize], atoms.omega[a as usize]);
-        [v[0], v[1], v[2], w[0], w[1], w[2]]
-    };
-    let velocity = |l: &Link| l.relative(&motion(l.ai), &motion(l.aj));
+    let velocity = |l: &Link| l.relative(&atom_motion(atoms, l.ai as usize), &atom_motion(atoms, l.aj as usize));
     let mut stats = ImplicitStats::default();
     // the motion the damping term acts on: v, or with the filter y of (3) (rows, the ghosts'
     // mirroring their owners')
