@@ -1,5 +1,5 @@
 //! The numerical kernels of the native forward pass on contiguous row-major buffers, where the
-//! lane kernels of [`super::lanes`] (f32 on AVX-512) do not run (f64 models, other CPUs): a
+//! lane kernels of [`super::lanes`] (f32 on AVX-512 or AVX2) do not run (f64 models, other CPUs): a
 //! dense layer as a GEMM from the bias (matrixmultiply's, which reaches more of this machine's
 //! rate at the network's skinny shapes than the `gemm` crate: 85 against 65 GFLOP/s at 1024x64
 //! by 64x64, measured on 2026-12-16), SiLU with a branch-free exponential that vectorises, and
@@ -110,8 +110,33 @@ pub(super) unsafe fn silu_x16(v: std::arch::x86_64::__m512) -> std::arch::x86_64
     _mm512_mul_ps(v, r1)
 }
 
+/// SiLU of 8 f32 lanes on AVX2 with the operations of the scalar [`silu_one`] (no fused
+/// operations, the division), so that it is that function lane by lane, bit for bit (a NaN
+/// stays NaN: it is the dividend).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn silu_x8(v: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let set = _mm256_set1_ps;
+    let x = _mm256_min_ps(_mm256_max_ps(_mm256_sub_ps(_mm256_setzero_ps(), v), set(-87.336_55)), set(88.376_26));
+    let round = set(12_582_912.0);
+    let t = _mm256_add_ps(_mm256_mul_ps(x, set(std::f32::consts::LOG2_E)), round);
+    let n = _mm256_sub_ps(t, round);
+    let ni = _mm256_sub_epi32(_mm256_castps_si256(t), _mm256_castps_si256(round));
+    let r = _mm256_sub_ps(_mm256_sub_ps(x, _mm256_mul_ps(n, set(0.693_359_4))), _mm256_mul_ps(n, set(-2.121_944_4e-4)));
+    let mut p = set(1.987_569_1e-4);
+    for c in [1.398_2e-3, 8.333_452e-3, 4.166_579_6e-2, 1.666_666_5e-1, 5.000_000_1e-1] {
+        p = _mm256_add_ps(_mm256_mul_ps(p, r), set(c));
+    }
+    let e = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_mul_ps(p, r), r), r), set(1.0));
+    let pow2n = _mm256_castsi256_ps(_mm256_slli_epi32::<23>(_mm256_add_epi32(ni, _mm256_set1_epi32(127))));
+    _mm256_div_ps(v, _mm256_add_ps(set(1.0), _mm256_mul_ps(e, pow2n)))
+}
+
+/// SiLU with [`silu_one`], element by element (what [`silu_f32`] runs without AVX-512).
 #[inline(always)]
-fn silu_f32_lanes(y: &mut [f32]) {
+pub(super) fn silu_f32_lanes(y: &mut [f32]) {
     for v in y.iter_mut() {
         *v = silu_one(*v);
     }

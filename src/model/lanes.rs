@@ -1,6 +1,6 @@
-//! The f32 forward pass of a chain of MLPs in lane-major blocks, on CPUs with AVX-512: each
-//! block of [`LANE_ROWS`] rows (contacts or nodes) is transposed once into a buffer
-//! [features][LANE_ROWS], so that every AVX-512 lane is a row. Then every layer, its SiLU and
+//! The f32 forward pass of a chain of MLPs in lane-major blocks, on CPUs with AVX-512 or AVX2
+//! (with FMA; [`Isa`]): each block of [`LANE_ROWS`] rows (contacts or nodes) is transposed once
+//! into a buffer [features][LANE_ROWS], so that every vector lane is a row. Then every layer, its SiLU and
 //! the LayerNorm run on whole vectors, whatever the widths: a 3-wide output layer or a 16-wide
 //! latent uses every lane, and the LayerNorm's sums over a row's features are sums of vectors
 //! (no horizontal reduction). The block's activations (at most two of [widest layer] x 32
@@ -11,23 +11,58 @@
 //! each output is the FMA chain from the bias over k in order, SiLU is [`super::kernels`]'s
 //! (`silu_x16`), and the LayerNorm is [`super::kernels::layer_norm`]'s, with its 16 partial
 //! sums added pairwise. Only the layout differs; the tests in this file compare a chain with
-//! these scalar definitions. (Without AVX-512, `kernels::dense` is matrixmultiply's GEMM, whose
-//! sums are ordered otherwise.)
+//! these scalar definitions. On AVX2 (2026-12-23: this project's machines are not all
+//! AVX-512) the layers are the same FMA chains on 8-lane vectors, the LayerNorm the same
+//! operations, SiLU the scalar kernel's (`kernels::silu_x8`: no fused operations, a division),
+//! and the transposes scalar loops: bit for bit the row-major AVX2 definitions, which differ
+//! from AVX-512's in SiLU's reciprocal only. Before, AVX2 ran `kernels::dense`, matrixmultiply's
+//! GEMM and a separate SiLU pass; the lane kernels took `gnn-train bench`'s network rate from
+//! 9.3-11.6 to 14.2-20.5 GFLOP/s for H 16 depth 2, 28 to 43 for m0 and 29 to 38 for the M = 2
+//! default model, one thread. (Without either, `kernels::dense` runs, whose sums are ordered
+//! otherwise.)
 
 /// Rows of one lane block: two AVX-512 vectors of 16 f32 per feature.
 pub const LANE_ROWS: usize = 32;
 
-/// Whether this CPU runs the lane kernels (AVX-512F and FMA).
+/// The vector instructions a lane kernel runs on: AVX-512F with FMA (16 lanes a vector), or
+/// AVX2 with FMA (8 lanes; the transposes are scalar loops there).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    Avx512,
+    Avx2,
+}
+
+impl Isa {
+    /// The widest one this CPU has, if any.
+    #[inline]
+    pub fn detect() -> Option<Isa> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if std::arch::is_x86_feature_detected!("avx512f") && fma {
+                return Some(Isa::Avx512);
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && fma {
+                return Some(Isa::Avx2);
+            }
+        }
+        None
+    }
+
+    /// Whether this CPU has it.
+    pub fn runs_here(self) -> bool {
+        match (self, Isa::detect()) {
+            (_, None) => false,
+            (Isa::Avx2, Some(_)) => true,
+            (Isa::Avx512, Some(d)) => d == Isa::Avx512,
+        }
+    }
+}
+
+/// Whether this CPU runs the lane kernels (AVX-512F or AVX2, with FMA).
 #[inline]
 pub fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    Isa::detect().is_some()
 }
 
 /// One layer of a chain as the lane kernels read it: W^T [k, n] row-major, the bias [n], and
@@ -55,14 +90,29 @@ pub enum LaneStep<'a> {
 /// # Panics
 /// If the CPU has no AVX-512 ([`available`]) or the sizes do not match.
 pub fn run_chain<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
+    let isa = Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
+    run_chain_on(isa, steps, nin, x, rows, y, bufs)
+}
+
+/// [`run_chain`] on the instructions `isa` (which the CPU must have).
+pub fn run_chain_on<'a>(isa: Isa, steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
     assert!(x.len() >= rows * nin, "chain input size");
-    run_chain_from(steps, nin, rows, |r0, m, xt| to_lanes(&x[r0 * nin..(r0 + m) * nin], nin, m, xt), y, bufs)
+    run_chain_from_on(isa, steps, nin, rows, |r0, m, xt| to_lanes(isa, &x[r0 * nin..(r0 + m) * nin], nin, m, xt), y, bufs)
 }
 
 /// [`run_chain`] with the inputs of each block written by `fill(r0, m, xt)`: rows r0..r0 + m
 /// into xt [nin][LANE_ROWS], the rows m.. zero.
-pub fn run_chain_from<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, rows: usize, mut fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
-    assert!(available(), "the lane kernels need AVX-512F and FMA");
+pub fn run_chain_from<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, rows: usize, fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
+    let isa = Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
+    run_chain_from_on(isa, steps, nin, rows, fill, y, bufs)
+}
+
+/// [`run_chain_from`] on the instructions `isa`.
+///
+/// # Panics
+/// If the CPU does not have `isa`, or the sizes do not match.
+pub fn run_chain_from_on<'a>(isa: Isa, steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, rows: usize, mut fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
+    assert!(isa.runs_here(), "the lane kernels on {isa:?}: this CPU does not have it");
     let mut width = nin;
     let mut widest = nin;
     for s in steps.clone() {
@@ -94,33 +144,62 @@ pub fn run_chain_from<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin
                 LaneStep::Dense(l) => {
                     // SAFETY: the CPU has AVX-512F and FMA (asserted above); src holds k x 32 and
                     // dst n x 32 values (grown to the widest step), W^T k x n and b n.
-                    unsafe { dense_avx512(src.as_ptr(), k, l.wt.as_ptr(), l.b.as_ptr(), l.n, dst.as_mut_ptr(), l.silu) };
+                    unsafe {
+                        match isa {
+                            Isa::Avx512 => dense_avx512(src.as_ptr(), k, l.wt.as_ptr(), l.b.as_ptr(), l.n, dst.as_mut_ptr(), l.silu),
+                            Isa::Avx2 => dense_avx2(src.as_ptr(), k, l.wt.as_ptr(), l.b.as_ptr(), l.n, dst.as_mut_ptr(), l.silu),
+                        }
+                    };
                     std::mem::swap(&mut src, &mut dst);
                     k = l.n;
                 }
                 LaneStep::Norm { gamma, beta, eps } => {
                     // SAFETY: as above; src holds k x 32 values, gamma and beta k.
-                    unsafe { layer_norm_avx512(src.as_mut_ptr(), k, gamma.as_ptr(), beta.as_ptr(), eps) };
+                    unsafe {
+                        match isa {
+                            Isa::Avx512 => layer_norm_avx512(src.as_mut_ptr(), k, gamma.as_ptr(), beta.as_ptr(), eps),
+                            Isa::Avx2 => layer_norm_avx2(src.as_mut_ptr(), k, gamma.as_ptr(), beta.as_ptr(), eps),
+                        }
+                    };
                 }
             }
         }
-        from_lanes(&src[..nout * LANE_ROWS], nout, m, &mut y[r0 * nout..(r0 + m) * nout]);
+        from_lanes(isa, &src[..nout * LANE_ROWS], nout, m, &mut y[r0 * nout..(r0 + m) * nout]);
         r0 += m;
     }
 }
 
 /// x [m, k] row-major into xt [k][LANE_ROWS]; the rows m.. of the block are zero.
-fn to_lanes(x: &[f32], k: usize, m: usize, xt: &mut [f32]) {
+fn to_lanes(isa: Isa, x: &[f32], k: usize, m: usize, xt: &mut [f32]) {
     assert!(m <= LANE_ROWS && x.len() >= m * k && xt.len() >= k * LANE_ROWS, "lane block sizes");
-    // SAFETY: AVX-512F (run_chain asserts it); the sizes are checked above.
-    unsafe { to_lanes_avx512(x.as_ptr(), k, m, xt.as_mut_ptr()) }
+    match isa {
+        // SAFETY: AVX-512F (run_chain asserts it); the sizes are checked above.
+        Isa::Avx512 => unsafe { to_lanes_avx512(x.as_ptr(), k, m, xt.as_mut_ptr()) },
+        Isa::Avx2 => {
+            for q in 0..k {
+                let col = &mut xt[q * LANE_ROWS..(q + 1) * LANE_ROWS];
+                for (r, v) in col.iter_mut().enumerate() {
+                    *v = if r < m { x[r * k + q] } else { 0.0 };
+                }
+            }
+        }
+    }
 }
 
 /// The first m rows of yt [n][LANE_ROWS] into y [m, n] row-major.
-fn from_lanes(yt: &[f32], n: usize, m: usize, y: &mut [f32]) {
+fn from_lanes(isa: Isa, yt: &[f32], n: usize, m: usize, y: &mut [f32]) {
     assert!(m <= LANE_ROWS && y.len() >= m * n && yt.len() >= n * LANE_ROWS, "lane block sizes");
-    // SAFETY: as in to_lanes.
-    unsafe { from_lanes_avx512(yt.as_ptr(), n, m, y.as_mut_ptr()) }
+    match isa {
+        // SAFETY: as in to_lanes.
+        Isa::Avx512 => unsafe { from_lanes_avx512(yt.as_ptr(), n, m, y.as_mut_ptr()) },
+        Isa::Avx2 => {
+            for (r, row) in y[..m * n].chunks_exact_mut(n).enumerate() {
+                for (c, v) in row.iter_mut().enumerate() {
+                    *v = yt[c * LANE_ROWS + r];
+                }
+            }
+        }
+    }
 }
 
 /// The mask of the first `n` (at most 16) lanes.
@@ -227,13 +306,37 @@ unsafe fn transpose16(r: &mut [std::arch::x86_64::__m512; 16]) {
 /// # Panics
 /// If an index is beyond e or v, or the CPU has no AVX-512.
 pub fn edge_inputs_to_lanes(e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], edges: impl Fn(usize) -> usize, m: usize, xt: &mut [f32]) {
-    assert!(available() && m <= LANE_ROWS && xt.len() >= 3 * h * LANE_ROWS, "lane block sizes");
+    let isa = Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
+    edge_inputs_to_lanes_on(isa, e, v, h, ei, ej, edges, m, xt)
+}
+
+/// [`edge_inputs_to_lanes`] on the instructions `isa` (AVX2: scalar loops, the same numbers).
+#[allow(clippy::too_many_arguments)]
+pub fn edge_inputs_to_lanes_on(isa: Isa, e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], edges: impl Fn(usize) -> usize, m: usize, xt: &mut [f32]) {
+    assert!(isa.runs_here() && m <= LANE_ROWS && xt.len() >= 3 * h * LANE_ROWS, "lane block sizes");
     let mut idx = [(0usize, 0usize, 0usize); LANE_ROWS];
     for (r, slot) in idx.iter_mut().enumerate().take(m) {
         let k = edges(r);
         let (a, b) = (ei[k] as usize, ej[k] as usize);
         assert!((k + 1) * h <= e.len() && (a.max(b) + 1) * h <= v.len(), "edge {k} or its nodes beyond the latents");
         *slot = (k * h, a * h, b * h);
+    }
+    if isa == Isa::Avx2 {
+        for c in 0..h {
+            for r in 0..LANE_ROWS {
+                let (x, s, p) = if r < m {
+                    let (ke, a, b) = idx[r];
+                    let (vi, vj) = (v[a + c], v[b + c]);
+                    (e[ke + c], vi + vj, vi * vj)
+                } else {
+                    (0.0, 0.0, 0.0)
+                };
+                xt[c * LANE_ROWS + r] = x;
+                xt[(h + c) * LANE_ROWS + r] = s;
+                xt[(2 * h + c) * LANE_ROWS + r] = p;
+            }
+        }
+        return;
     }
     // SAFETY: AVX-512F (asserted); every row read is within e or v (asserted), xt holds 3H x 32.
     unsafe { edge_inputs_avx512(e.as_ptr(), v.as_ptr(), h, &idx[..m], xt.as_mut_ptr()) }
@@ -385,6 +488,124 @@ unsafe fn pairwise(acc: &mut [std::arch::x86_64::__m512; 16]) -> std::arch::x86_
     acc[0]
 }
 
+/// [`dense_avx512`] on AVX2: each half block of 16 rows (two vectors of 8) in column blocks of
+/// 6 outputs (12 accumulators) and a narrower last block; the same FMA chain per output, and
+/// SiLU as [`super::kernels::silu_x8`] (the scalar kernel's operations).
+///
+/// # Safety
+/// AVX2 and FMA; the pointers hold these blocks.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dense_avx2(xt: *const f32, k: usize, wt: *const f32, b: *const f32, n: usize, yt: *mut f32, silu: bool) {
+    for half in 0..2 {
+        let (x, y) = (xt.add(16 * half), yt.add(16 * half));
+        let mut c0 = 0;
+        while n - c0 >= 6 {
+            columns_avx2::<6>(x, k, wt, b, n, c0, y, silu);
+            c0 += 6;
+        }
+        match n - c0 {
+            0 => {}
+            1 => columns_avx2::<1>(x, k, wt, b, n, c0, y, silu),
+            2 => columns_avx2::<2>(x, k, wt, b, n, c0, y, silu),
+            3 => columns_avx2::<3>(x, k, wt, b, n, c0, y, silu),
+            4 => columns_avx2::<4>(x, k, wt, b, n, c0, y, silu),
+            _ => columns_avx2::<5>(x, k, wt, b, n, c0, y, silu),
+        }
+    }
+}
+
+/// The NB outputs c0.. of 16 rows of a block (x and y offset to the first row) on AVX2, as
+/// [`columns`].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn columns_avx2<const NB: usize>(xt: *const f32, k: usize, wt: *const f32, b: *const f32, n: usize, c0: usize, yt: *mut f32, silu: bool) {
+    use std::arch::x86_64::*;
+    let mut lo = [_mm256_setzero_ps(); NB];
+    let mut hi = [_mm256_setzero_ps(); NB];
+    for j in 0..NB {
+        let bj = _mm256_set1_ps(*b.add(c0 + j));
+        lo[j] = bj;
+        hi[j] = bj;
+    }
+    for q in 0..k {
+        let x0 = _mm256_loadu_ps(xt.add(q * LANE_ROWS));
+        let x1 = _mm256_loadu_ps(xt.add(q * LANE_ROWS + 8));
+        let w = wt.add(q * n + c0);
+        for j in 0..NB {
+            let wj = _mm256_set1_ps(*w.add(j));
+            lo[j] = _mm256_fmadd_ps(x0, wj, lo[j]);
+            hi[j] = _mm256_fmadd_ps(x1, wj, hi[j]);
+        }
+    }
+    for j in 0..NB {
+        let (mut a, mut c) = (lo[j], hi[j]);
+        if silu {
+            a = super::kernels::silu_x8(a);
+            c = super::kernels::silu_x8(c);
+        }
+        let dst = yt.add((c0 + j) * LANE_ROWS);
+        _mm256_storeu_ps(dst, a);
+        _mm256_storeu_ps(dst.add(8), c);
+    }
+}
+
+/// [`layer_norm_avx512`] on AVX2 (four vectors of 8 lanes a block), the same operations.
+///
+/// # Safety
+/// AVX2; yt holds n x 32 values, gamma and beta n.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn layer_norm_avx2(yt: *mut f32, n: usize, gamma: *const f32, beta: *const f32, eps: f32) {
+    use std::arch::x86_64::*;
+    const P: usize = 16;
+    let nv = _mm256_set1_ps(n as f32);
+    for quarter in 0..4 {
+        let base = yt.add(quarter * 8);
+        let mut acc = [_mm256_setzero_ps(); P];
+        for c in 0..n {
+            acc[c % P] = _mm256_add_ps(acc[c % P], _mm256_loadu_ps(base.add(c * LANE_ROWS)));
+        }
+        let mean = _mm256_div_ps(pairwise_avx2(&mut acc), nv);
+        let mut acc = [_mm256_setzero_ps(); P];
+        for c in 0..n {
+            let d = _mm256_sub_ps(_mm256_loadu_ps(base.add(c * LANE_ROWS)), mean);
+            acc[c % P] = _mm256_add_ps(acc[c % P], _mm256_mul_ps(d, d));
+        }
+        let var = _mm256_div_ps(pairwise_avx2(&mut acc), nv);
+        let inv = _mm256_div_ps(_mm256_set1_ps(1.0), _mm256_sqrt_ps(_mm256_add_ps(var, _mm256_set1_ps(eps))));
+        for c in 0..n {
+            let at = base.add(c * LANE_ROWS);
+            let v = _mm256_add_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(at), mean), inv), _mm256_set1_ps(*gamma.add(c))), _mm256_set1_ps(*beta.add(c)));
+            _mm256_storeu_ps(at, v);
+        }
+    }
+}
+
+/// [`pairwise`] on AVX2 vectors.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn pairwise_avx2(acc: &mut [std::arch::x86_64::__m256; 16]) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let mut w = 16;
+    while w > 1 {
+        w /= 2;
+        for l in 0..w {
+            acc[l] = _mm256_add_ps(acc[l], acc[l + w]);
+        }
+    }
+    acc[0]
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn dense_avx2(_: *const f32, _: usize, _: *const f32, _: *const f32, _: usize, _: *mut f32, _: bool) {
+    unreachable!("lane kernels without x86-64")
+}
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn layer_norm_avx2(_: *mut f32, _: usize, _: *const f32, _: *const f32, _: f32) {
+    unreachable!("lane kernels without x86-64")
+}
 #[cfg(not(target_arch = "x86_64"))]
 unsafe fn dense_avx512(_: *const f32, _: usize, _: *const f32, _: *const f32, _: usize, _: *mut f32, _: bool) {
     unreachable!("lane kernels without x86-64")
@@ -408,7 +629,7 @@ mod tests {
 
     /// The row-major definitions, scalar: y = b, then y = x w + y (one fused multiply-add) over
     /// k in order; SiLU of the kernels; LayerNorm with 16 partial sums added pairwise.
-    fn reference(steps: &[LaneStep], nin: usize, x: &[f32], rows: usize) -> Vec<f32> {
+    fn reference(isa: Isa, steps: &[LaneStep], nin: usize, x: &[f32], rows: usize) -> Vec<f32> {
         let mut cur: Vec<f32> = x[..rows * nin].to_vec();
         let mut k = nin;
         for s in steps {
@@ -425,7 +646,11 @@ mod tests {
                         }
                     }
                     if l.silu {
-                        super::super::kernels::silu_f32(&mut y);
+                        // the SiLU of the row-major kernels on this ISA
+                        match isa {
+                            Isa::Avx512 => super::super::kernels::silu_f32(&mut y),
+                            Isa::Avx2 => super::super::kernels::silu_f32_lanes(&mut y),
+                        }
                     }
                     cur = y;
                     k = l.n;
@@ -465,10 +690,17 @@ mod tests {
 
     #[test]
     fn a_chain_in_lanes_is_the_row_major_definition_bit_for_bit() {
-        if !available() {
-            eprintln!("no AVX-512: the lane kernels do not run here");
+        let isas: Vec<Isa> = [Isa::Avx512, Isa::Avx2].into_iter().filter(|i| i.runs_here()).collect();
+        if isas.is_empty() {
+            eprintln!("no AVX-512 or AVX2: the lane kernels do not run here");
             return;
         }
+        for isa in isas {
+            chain_on(isa);
+        }
+    }
+
+    fn chain_on(isa: Isa) {
         // widths: 16 and 64 (latents), 3 and 1 (outputs), 19 and 48 (odd and processor-like)
         for (nin, h, nout, depth) in [(6, 16, 3, 1), (6, 16, 3, 2), (7, 32, 3, 1), (48, 16, 16, 1), (96, 32, 32, 2), (6, 64, 3, 2), (5, 19, 1, 3), (3, 48, 2, 1)] {
             let mut w = Vec::new();
@@ -486,13 +718,13 @@ mod tests {
             steps.push(LaneStep::Dense(LaneLayer { wt: &w2.0, b: &w2.1, k: nout, n: 3, silu: false }));
             for rows in [1, 5, 31, 32, 33, 100] {
                 let x = values(rows * nin, rows, 2.0);
-                let want = reference(&steps, nin, &x, rows);
+                let want = reference(isa, &steps, nin, &x, rows);
                 // stale buffer contents must not leak in
                 let mut y = vec![f32::NAN; rows * 3];
                 let mut bufs = [vec![f32::NAN; 7], Vec::new()];
-                run_chain(steps.iter().copied(), nin, &x, rows, &mut y, &mut bufs);
+                run_chain_on(isa, steps.iter().copied(), nin, &x, rows, &mut y, &mut bufs);
                 for (i, (a, b)) in y.iter().zip(&want).enumerate() {
-                    assert!(a.to_bits() == b.to_bits(), "({nin}, {h}, {nout}, depth {depth}), {rows} rows, value {i}: {a} against {b}");
+                    assert!(a.to_bits() == b.to_bits(), "{isa:?} ({nin}, {h}, {nout}, depth {depth}), {rows} rows, value {i}: {a} against {b}");
                 }
             }
         }
