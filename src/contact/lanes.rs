@@ -7,8 +7,8 @@
 //! A block holds its contacts as structure of arrays ([`LaneBlock`]: one array per component,
 //! one entry per contact). The law runs on [`Lanes`], eight f64 values whose operations are
 //! element-wise IEEE operations (+, -, *, /, sqrt, no fused multiply-add), which LLVM turns into
-//! AVX-512 instructions in the `avx512f` copy of the loop ([`law`] picks it at run time) and
-//! into narrower vectors otherwise. Each lane's arithmetic is the scalar law's, operation for
+//! AVX-512 instructions in the `avx512f` copy of the loop and AVX2 ones in the `avx2` copy
+//! ([`law`] picks one at run time), and into SSE2's two-wide vectors otherwise. Each lane's arithmetic is the scalar law's, operation for
 //! operation and in the same order, and the scalar law's branches become selections between
 //! both results (a branch's result computed for every lane, kept where its condition holds,
 //! with Rust's comparisons, NaN included). So every value is the scalar law's to the bit,
@@ -255,7 +255,24 @@ pub fn law(kind: LaneKind, block: &mut LaneBlock, n: usize, history_update: bool
             unsafe { law_avx512(kind, block, end, history_update, dt) };
             return;
         }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            unsafe { law_avx2(kind, block, end, history_update, dt) };
+            return;
+        }
     }
+    law_vectors(kind, block, end, history_update, dt);
+}
+
+/// [`law_vectors`] compiled for AVX2 (four f64 a vector; without it the law runs on SSE2's
+/// two: 2026-12-23, this project's machines are not all AVX-512). The same IEEE operations, so
+/// the same numbers.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn law_avx2(kind: LaneKind, block: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
     law_vectors(kind, block, end, history_update, dt);
 }
 
