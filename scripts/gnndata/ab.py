@@ -4,9 +4,13 @@ interleaved, one thread; the medians of the pair time per atom-step, their ratio
 granular and the median of the ratios within each repeat, and whether the runs' final thermo lines are identical.
 
     scripts/ab --arm NAME PLUGIN_DIR STYLE [--arm ...] [--repeats 5] [--n 1000] [--strain 0.004]
+               [--gnn-dtfrac X]
 
-STYLE is `none` or a model file; PLUGIN_DIR is a folder with gnnplugin.so (for example a copy
-of build/plugin of another commit). Writes OUT/ab.json.
+STYLE is `none` or a model file, optionally followed by pair style keywords in the same
+argument ("none implicit yes implicit_filter 10"); PLUGIN_DIR is a folder with gnnplugin.so
+(for example a copy of build/plugin of another commit). --gnn-dtfrac runs the gnn arms at X
+times T_R (pair granular stays at the deck's 0.1): their ratios to pair granular are then per
+atom-step, not per strain. Writes OUT/ab.json.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--strain", type=float, default=0.004)
     ap.add_argument("--out", type=Path, default=Path("build/ab"))
+    ap.add_argument("--gnn-dtfrac", type=float, default=None)
     a = ap.parse_args()
     out = a.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -47,8 +52,13 @@ def main() -> None:
                 v["pstyle"] = "granular"
             else:
                 v["pstyle"] = "gnn"
-                if style != "none":
-                    v["gnnmodel"] = str(Path(style).resolve())
+                model, *args = style.split()
+                if model != "none":
+                    v["gnnmodel"] = str(Path(model).resolve())
+                if args:
+                    v["gnnargs"] = " ".join(args)
+                if a.gnn_dtfrac is not None:
+                    v["dtfrac"] = repr(a.gnn_dtfrac)
                 env["LAMMPS_PLUGIN_PATH"] = str(plugin)
             run_lmp(DECKS / "compress.in", d, f"t{r}.log", v, env=env, nocite=True)
             t = timing(d / f"t{r}.log")
