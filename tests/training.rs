@@ -157,26 +157,30 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     assert_eq!((r.steps, r.dt_min), (3, model.meta.dt), "K and the windows' timestep");
     assert!(model.meta.dt > 0.0 && model.meta.integrator.contains("Verlet"), "{} {}", model.meta.dt, model.meta.integrator);
 
-    // the differentiable rollout of training and the native one follow the same trajectory
+    // the differentiable rollout of training and the native one follow the same trajectory:
+    // with the trained f32 weights promoted to f64 (exactly), to f64 round-off; in f32, each
+    // within f32 round-off of that exact trajectory (the two f32 rollouts sum in different
+    // orders: torch's GEMM, the native FMA chains; their mutual distance depends on the CPU's
+    // kernels, 5.5e-6 to 1.5e-5 of the displacement measured on one AVX2 machine, 2026-12-23,
+    // each about 8e-6 from the exact one)
     let run = set.runs.iter().find(|r| r.seed == 14).unwrap();
     let (w, acc) = run.window.as_ref().unwrap();
     let fs = |r: f64| run.model.normal.force_scale(r);
     let k = 3;
-    let native = rollout(&model, w, 1, k, &fs);
-    let tch = tch_rollout(&model, w, 1, k, &fs);
-    let (mut worst, mut scale) = (0.0f64, 0.0f64);
-    for s in 0..k {
-        for a in 0..w.radius.len() {
-            for d in 0..3 {
-                // compare the displacements from the start, not the absolute positions
-                let x0 = w.calls[1].x[a][d];
-                worst = worst.max((native[s].x[a][d] - tch[s][a][d]).abs());
-                scale = scale.max((native[s].x[a][d] - x0).abs());
-            }
-        }
-    }
-    eprintln!("rollout training: loss {:.3e} -> {:.3e}; native vs tch rollout {:.2e} of the displacement", rep.first_train_loss, rep.last_train_loss, worst / scale);
-    assert!(worst < 1e-5 * scale, "native vs tch rollout: {worst:e} against displacements of {scale:e}");
+    let exact = promoted_to_f64(Model::load(&out).unwrap());
+    let reference: Vec<Vec<[f64; 3]>> = rollout(&exact, w, 1, k, &fs).into_iter().map(|st| st.x).collect();
+    let scale = (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| (reference[s][a][d] - w.calls[1].x[a][d]).abs()).fold(0.0, f64::max);
+    // the largest distance from the exact trajectory over the k steps, over the displacement
+    // from the start (not the absolute positions)
+    let off = |x: &[Vec<[f64; 3]>]| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| (x[s][a][d] - reference[s][a][d]).abs()).fold(0.0, f64::max) / scale;
+    let tch_exact = off(&tch_rollout(&exact, w, 1, k, &fs));
+    let native = off(&rollout(&model, w, 1, k, &fs).into_iter().map(|st| st.x).collect::<Vec<_>>());
+    let tch = off(&tch_rollout(&model, w, 1, k, &fs));
+    eprintln!("rollout training: loss {:.3e} -> {:.3e}; from the f64 rollout, of the displacement: tch f64 {tch_exact:.2e}, native f32 {native:.2e}, tch f32 {tch:.2e}", rep.first_train_loss, rep.last_train_loss);
+    // positions of about 1e-2 m carry displacements of about 1e-7 m: f64 round-off of the
+    // positions is about 1e-11 of the displacement per operation (1.0e-9 measured)
+    assert!(scale > 0.0 && tch_exact < 1e-7, "native vs tch rollout in f64: {tch_exact:e} of the displacement {scale:e}");
+    assert!(native < 1e-4 && tch < 1e-4, "f32 rollouts off the exact one: native {native:e}, tch {tch:e} of the displacement {scale:e}");
 
     // the window figures: the one-step rollout error, scaled by dt^2 sigma_a, is the one-step
     // acceleration error (the k = 1 term of the loss is the acceleration loss)
@@ -395,4 +399,15 @@ fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
         let drift = (lastrow[k] - first[k]).abs();
         assert!(drift <= 1e-12 * first[4], "momentum component {k}: drift {drift:e} of sum m|v| = {:e} over 200 coarse steps", first[4]);
     }
+}
+
+/// The f32 model `m` with its weights promoted to f64 (exactly) and inference in f64.
+fn promoted_to_f64(mut m: Model) -> Model {
+    use lammps_gnn::model::file::Weights;
+    use lammps_gnn::model::network::{Linear, Mlp, Network};
+    let Weights::F32(n) = &m.net else { panic!("an f32 model") };
+    let mlps = n.mlps.iter().map(|p| Mlp { layers: p.layers.iter().map(|l| Linear::new(l.w.mapv(f64::from), l.b.mapv(f64::from))).collect(), norm: p.norm.as_ref().map(|(g, b)| (g.mapv(f64::from), b.mapv(f64::from))) }).collect();
+    m.net = Weights::F64(Network { arch: n.arch, mlps });
+    m.meta.dtype = "f64".into();
+    m
 }
