@@ -169,10 +169,12 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     let k = 3;
     let exact = promoted_to_f64(Model::load(&out).unwrap());
     let reference: Vec<Vec<[f64; 3]>> = rollout(&exact, w, 1, k, &fs).into_iter().map(|st| st.x).collect();
-    let scale = (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| (reference[s][a][d] - w.calls[1].x[a][d]).abs()).fold(0.0, f64::max);
-    // the largest distance from the exact trajectory over the k steps, over the displacement
-    // from the start (not the absolute positions)
-    let off = |x: &[Vec<[f64; 3]>]| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| (x[s][a][d] - reference[s][a][d]).abs()).fold(0.0, f64::max) / scale;
+    // the largest |f(step, atom, component)| over the k steps
+    let largest = |f: &dyn Fn(usize, usize, usize) -> f64| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| f(s, a, d).abs()).fold(0.0, f64::max);
+    let scale = largest(&|s, a, d| reference[s][a][d] - w.calls[1].x[a][d]);
+    // the largest distance from the exact trajectory, over the displacement from the start
+    // (not the absolute positions)
+    let off = |x: &[Vec<[f64; 3]>]| largest(&|s, a, d| x[s][a][d] - reference[s][a][d]) / scale;
     let tch_exact = off(&tch_rollout(&exact, w, 1, k, &fs));
     let native = off(&rollout(&model, w, 1, k, &fs).into_iter().map(|st| st.x).collect::<Vec<_>>());
     let tch = off(&tch_rollout(&model, w, 1, k, &fs));

@@ -8,8 +8,9 @@
 //! one entry per contact). The law runs on [`Lanes`], eight f64 values whose operations are
 //! element-wise IEEE operations (+, -, *, /, sqrt, no fused multiply-add), which LLVM turns into
 //! AVX-512 instructions in the `avx512f` copy of the loop and AVX2 ones in the `avx2` copy
-//! ([`law`] picks one at run time), and into SSE2's two-wide vectors otherwise. Each lane's arithmetic is the scalar law's, operation for
-//! operation and in the same order, and the scalar law's branches become selections between
+//! ([`law`] picks one at run time), and into SSE2's two-wide vectors otherwise. Each lane's
+//! arithmetic is the scalar law's, operation for operation and in the same order, and the
+//! scalar law's branches become selections between
 //! both results (a branch's result computed for every lane, kept where its condition holds,
 //! with Rust's comparisons, NaN included). So every value is the scalar law's to the bit,
 //! which the tests check on random contacts of every kind, sliding, rotating and not.

@@ -88,7 +88,7 @@ pub enum LaneStep<'a> {
 /// [widest step] x LANE_ROWS values once; no allocation afterwards).
 ///
 /// # Panics
-/// If the CPU has no AVX-512 ([`available`]) or the sizes do not match.
+/// If the CPU has neither ISA ([`available`]) or the sizes do not match.
 pub fn run_chain<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
     let isa = Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
     run_chain_on(isa, steps, nin, x, rows, y, bufs)
@@ -97,21 +97,15 @@ pub fn run_chain<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usi
 /// [`run_chain`] on the instructions `isa` (which the CPU must have).
 pub fn run_chain_on<'a>(isa: Isa, steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, x: &[f32], rows: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
     assert!(x.len() >= rows * nin, "chain input size");
-    run_chain_from_on(isa, steps, nin, rows, |r0, m, xt| to_lanes(isa, &x[r0 * nin..(r0 + m) * nin], nin, m, xt), y, bufs)
+    run_chain_from(isa, steps, nin, rows, |r0, m, xt| to_lanes(isa, &x[r0 * nin..(r0 + m) * nin], nin, m, xt), y, bufs)
 }
 
-/// [`run_chain`] with the inputs of each block written by `fill(r0, m, xt)`: rows r0..r0 + m
+/// [`run_chain_on`] with the inputs of each block written by `fill(r0, m, xt)`: rows r0..r0 + m
 /// into xt [nin][LANE_ROWS], the rows m.. zero.
-pub fn run_chain_from<'a>(steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, rows: usize, fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
-    let isa = Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
-    run_chain_from_on(isa, steps, nin, rows, fill, y, bufs)
-}
-
-/// [`run_chain_from`] on the instructions `isa`.
 ///
 /// # Panics
 /// If the CPU does not have `isa`, or the sizes do not match.
-pub fn run_chain_from_on<'a>(isa: Isa, steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, rows: usize, mut fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
+pub fn run_chain_from<'a>(isa: Isa, steps: impl Iterator<Item = LaneStep<'a>> + Clone, nin: usize, rows: usize, mut fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
     assert!(isa.runs_here(), "the lane kernels on {isa:?}: this CPU does not have it");
     let mut width = nin;
     let mut widest = nin;
@@ -142,7 +136,7 @@ pub fn run_chain_from_on<'a>(isa: Isa, steps: impl Iterator<Item = LaneStep<'a>>
         for s in steps.clone() {
             match s {
                 LaneStep::Dense(l) => {
-                    // SAFETY: the CPU has AVX-512F and FMA (asserted above); src holds k x 32 and
+                    // SAFETY: the CPU has `isa` (asserted above); src holds k x 32 and
                     // dst n x 32 values (grown to the widest step), W^T k x n and b n.
                     unsafe {
                         match isa {
@@ -173,7 +167,7 @@ pub fn run_chain_from_on<'a>(isa: Isa, steps: impl Iterator<Item = LaneStep<'a>>
 fn to_lanes(isa: Isa, x: &[f32], k: usize, m: usize, xt: &mut [f32]) {
     assert!(m <= LANE_ROWS && x.len() >= m * k && xt.len() >= k * LANE_ROWS, "lane block sizes");
     match isa {
-        // SAFETY: AVX-512F (run_chain asserts it); the sizes are checked above.
+        // SAFETY: AVX-512F (run_chain_from asserts the ISA); the sizes are checked above.
         Isa::Avx512 => unsafe { to_lanes_avx512(x.as_ptr(), k, m, xt.as_mut_ptr()) },
         Isa::Avx2 => {
             for q in 0..k {
@@ -303,16 +297,12 @@ unsafe fn transpose16(r: &mut [std::arch::x86_64::__m512; 16]) {
 /// xt [3H][LANE_ROWS] (rows m.. zero): the rows gathered 16 at a time, added and multiplied as
 /// rows, and transposed in registers (the numbers of the row-major `network::edge_inputs`).
 ///
+/// On AVX2 the rows are gathered by scalar loops (the same numbers).
+///
 /// # Panics
-/// If an index is beyond e or v, or the CPU has no AVX-512.
-pub fn edge_inputs_to_lanes(e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], edges: impl Fn(usize) -> usize, m: usize, xt: &mut [f32]) {
-    let isa = Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
-    edge_inputs_to_lanes_on(isa, e, v, h, ei, ej, edges, m, xt)
-}
-
-/// [`edge_inputs_to_lanes`] on the instructions `isa` (AVX2: scalar loops, the same numbers).
+/// If an index is beyond e or v, or the CPU does not have `isa`.
 #[allow(clippy::too_many_arguments)]
-pub fn edge_inputs_to_lanes_on(isa: Isa, e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], edges: impl Fn(usize) -> usize, m: usize, xt: &mut [f32]) {
+pub fn edge_inputs_to_lanes(isa: Isa, e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], edges: impl Fn(usize) -> usize, m: usize, xt: &mut [f32]) {
     assert!(isa.runs_here() && m <= LANE_ROWS && xt.len() >= 3 * h * LANE_ROWS, "lane block sizes");
     let mut idx = [(0usize, 0usize, 0usize); LANE_ROWS];
     for (r, slot) in idx.iter_mut().enumerate().take(m) {

@@ -73,8 +73,9 @@ impl Real for f32 {
     }
     fn lane_edge_update(phi_e: &Mlp<f32>, e: &[f32], v: &[f32], h: usize, ei: &[u32], ej: &[u32], rows: Option<&[u32]>, row0: usize, m: usize, y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
         let edge = |q: usize| rows.map_or(q, |rs| rs[q] as usize);
-        let fill = |r0: usize, mm: usize, xt: &mut [f32]| lanes::edge_inputs_to_lanes(e, v, h, ei, ej, |r| edge(row0 + r0 + r), mm, xt);
-        lanes::run_chain_from(lane_steps(std::slice::from_ref(&phi_e)), 3 * h, m, fill, y, bufs);
+        let isa = lanes::Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
+        let fill = |r0: usize, mm: usize, xt: &mut [f32]| lanes::edge_inputs_to_lanes(isa, e, v, h, ei, ej, |r| edge(row0 + r0 + r), mm, xt);
+        lanes::run_chain_from(isa, lane_steps(std::slice::from_ref(&phi_e)), 3 * h, m, fill, y, bufs);
     }
 }
 impl Real for f64 {
