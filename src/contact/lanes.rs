@@ -1,8 +1,9 @@
 //! The analytic law of the common contact models on [`LANES`] contacts at once: the contact
 //! geometry, the normal force (hooke, hertz, hertz/material), any of the five damping models,
-//! and the tangential spring-dashpot of `linear_history` or `mindlin` with its Coulomb cap, as
-//! [`super::evaluate`] computes them, for models without rolling, twisting, heat,
-//! `synchronized_verlet` or a classic law ([`LaneLaw::of`] says which).
+//! the tangential spring-dashpot of `linear_history` or `mindlin` with its Coulomb cap, and the
+//! rolling (`sds`) and twisting (`marshall`, `sds`) spring-dashpot-sliders, as
+//! [`super::evaluate`] computes them, for models without heat, `synchronized_verlet` or a
+//! classic law ([`LaneLaw::of`] says which).
 //!
 //! A block holds its contacts as structure of arrays ([`LaneBlock`]: one array per component,
 //! one entry per contact). The law runs on [`Lanes`], eight f64 values whose operations are
@@ -18,7 +19,9 @@
 use super::damping::DampingModel;
 use super::geometry::Separation;
 use super::normal::NormalModel;
+use super::rolling::RollingModel;
 use super::tangential::TangentialModel;
+use super::twisting::{TwistingModel, TWO_THIRDS};
 use super::ContactModel;
 use std::ops::{Add, Div, Mul, Sub};
 
@@ -53,6 +56,15 @@ pub enum LaneTangential {
     Mindlin,
 }
 
+/// The twisting resistance of a lane law: none, `marshall` (its coefficients made of the
+/// tangential model's and the contact radius) or `sds` (its own).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaneTwisting {
+    None,
+    Marshall,
+    Sds,
+}
+
 /// The sub-models of a lane law: the same for every contact of a block (the coefficients may
 /// differ per type pair).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,6 +78,17 @@ pub struct LaneKind {
     /// the model's `GeometryNeeds::contact_radius`); otherwise its square root is skipped and
     /// a is 0, as in the contact geometry.
     pub contact_radius: bool,
+    /// Rolling resistance `sds`.
+    pub rolling: bool,
+    pub twisting: LaneTwisting,
+}
+
+impl LaneKind {
+    /// Whether the law reads the relative rotation and the rolling or twisting history.
+    #[inline(always)]
+    pub fn has_resistance(&self) -> bool {
+        self.rolling || self.twisting != LaneTwisting::None
+    }
 }
 
 /// A contact model as the lane law reads it: its kind and its five coefficients.
@@ -81,24 +104,20 @@ pub struct LaneLaw {
     pub kt: f64,
     pub xt: f64,
     pub mu: f64,
+    /// Rolling stiffness k_roll, damping gamma_roll and friction coefficient mu_roll (0 without
+    /// rolling resistance).
+    pub roll: [f64; 3],
+    /// Twisting: k_t, x_gamma_t and mu of the tangential model (`marshall`), or k_twist,
+    /// gamma_twist and mu_twist (`sds`); 0 without twisting resistance.
+    pub twist: [f64; 3],
 }
 
 impl LaneLaw {
     /// The lane law of `model`, when its sub-models are ones the lane law computes (module
     /// docs); None otherwise (the contact-by-contact law then computes it).
     pub fn of(model: &ContactModel) -> Option<LaneLaw> {
-        use super::rolling::RollingModel;
-        use super::twisting::TwistingModel;
         let g = model.geometry;
-        if model.classic.is_some()
-            || model.rolling != RollingModel::None
-            || model.twisting != TwistingModel::None
-            || model.heat.conducts()
-            || model.synchronized_verlet
-            || g.contact_point_lever
-            || g.relative_rotation
-            || g.half_step_normal
-        {
+        if model.classic.is_some() || model.heat.conducts() || model.synchronized_verlet || g.contact_point_lever || g.half_step_normal {
             return None;
         }
         let (normal, kn) = match model.normal {
@@ -118,8 +137,17 @@ impl LaneLaw {
             TangentialModel::Mindlin { k, xt, mu } => (LaneTangential::Mindlin, k, xt, mu),
             _ => return None,
         };
-        let kind = LaneKind { normal, damping, tangential, limit_damping: model.limit_damping, contact_radius: g.contact_radius };
-        Some(LaneLaw { kind, kn, damp, kt, xt, mu })
+        let (rolling, roll) = match model.rolling {
+            RollingModel::None => (false, [0.0; 3]),
+            RollingModel::Sds { k, gamma, mu } => (true, [k, gamma, mu]),
+        };
+        let (twisting, twist) = match model.twisting {
+            TwistingModel::None => (LaneTwisting::None, [0.0; 3]),
+            TwistingModel::Marshall { k_tang, xt, mu_tang } => (LaneTwisting::Marshall, [k_tang, xt, mu_tang]),
+            TwistingModel::Sds { k, damp, mu } => (LaneTwisting::Sds, [k, damp, mu]),
+        };
+        let kind = LaneKind { normal, damping, tangential, limit_damping: model.limit_damping, contact_radius: g.contact_radius, rolling, twisting };
+        Some(LaneLaw { kind, kn, damp, kt, xt, mu, roll, twist })
     }
 }
 
@@ -147,6 +175,37 @@ pub struct LaneInputs<T> {
     pub kt: T,
     pub xt: T,
     pub mu: T,
+}
+
+/// The rolling and twisting coefficients and histories of the contacts of a kind with the
+/// resistance ([`LaneKind::has_resistance`]; apart from [`LaneInputs`], so that the other kinds
+/// neither load nor pad them).
+#[derive(Clone, Debug, Default)]
+pub struct LaneResistance<T> {
+    /// [`LaneLaw::roll`] and [`LaneLaw::twist`].
+    pub roll: [T; 3],
+    pub twist: [T; 3],
+    /// In and out: the rolling displacement xi_r [length] and the twist angle phi [radian]
+    /// (each 0 without its model).
+    pub xr: [T; 3],
+    pub phi: T,
+}
+
+impl<T> LaneResistance<T> {
+    /// `f` of every field.
+    #[inline(always)]
+    fn map<U>(&self, mut f: impl FnMut(&T) -> U) -> LaneResistance<U> {
+        LaneResistance { roll: self.roll.each_ref().map(&mut f), twist: self.twist.each_ref().map(&mut f), xr: self.xr.each_ref().map(&mut f), phi: f(&self.phi) }
+    }
+
+    /// Calls `f` on every field.
+    fn for_each_mut(&mut self, mut f: impl FnMut(&mut T)) {
+        let LaneResistance { roll, twist, xr, phi } = self;
+        for a in roll.iter_mut().chain(twist).chain(xr) {
+            f(a);
+        }
+        f(phi);
+    }
 }
 
 impl<T> LaneInputs<T> {
@@ -192,6 +251,8 @@ pub struct LaneBlock {
     pub input: LaneInputs<[f64; LANE_BLOCK]>,
     /// In and out: the tangential history xi (its three values).
     pub xi: [[f64; LANE_BLOCK]; 3],
+    /// In (and out for the histories), for a kind with the resistance.
+    pub resistance: LaneResistance<[f64; LANE_BLOCK]>,
     /// Out: the force on i, the torques on i and on j.
     pub force: [[f64; LANE_BLOCK]; 3],
     pub torque_i: [[f64; LANE_BLOCK]; 3],
@@ -228,9 +289,24 @@ impl LaneBlock {
         (a.kn[k], a.damp[k], a.kt[k], a.xt[k], a.mu[k]) = (law.kn, law.damp, law.kt, law.xt, law.mu);
     }
 
+    /// Writes contact k's rolling and twisting coefficients and history (the rolling
+    /// displacement `xr`, 3 values, and the twist angle `phi`; each 0 without its model), for a
+    /// kind with the resistance.
+    #[inline(always)]
+    pub fn set_resistance(&mut self, k: usize, law: &LaneLaw, xr: [f64; 3], phi: f64) {
+        let r = &mut self.resistance;
+        for d in 0..3 {
+            r.roll[d][k] = law.roll[d];
+            r.twist[d][k] = law.twist[d];
+            r.xr[d][k] = xr[d];
+        }
+        r.phi[k] = phi;
+    }
+
     /// Copies contact 0's inputs into entries n.. up to the next multiple of [`LANES`], so that
-    /// every lane of the last vector holds a contact (whose results are not read).
-    fn pad(&mut self, n: usize) -> usize {
+    /// every lane of the last vector holds a contact (whose results are not read); the
+    /// resistance's too when `resistance`.
+    fn pad(&mut self, n: usize, resistance: bool) -> usize {
         let end = n.div_ceil(LANES) * LANES;
         let pad = |a: &mut [f64; LANE_BLOCK]| {
             for k in n..end {
@@ -239,6 +315,9 @@ impl LaneBlock {
         };
         self.input.for_each_mut(pad);
         self.xi.iter_mut().for_each(pad);
+        if resistance {
+            self.resistance.for_each_mut(pad);
+        }
         end
     }
 }
@@ -248,7 +327,7 @@ impl LaneBlock {
 /// `history_update`, over the timestep `dt`), in place.
 pub fn law(kind: LaneKind, block: &mut LaneBlock, n: usize, history_update: bool, dt: f64) {
     assert!((1..=LANE_BLOCK).contains(&n), "a lane block holds 1 to {LANE_BLOCK} contacts, not {n}");
-    let end = block.pad(n);
+    let end = block.pad(n, kind.has_resistance());
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
@@ -290,16 +369,32 @@ unsafe fn law_avx512(kind: LaneKind, block: &mut LaneBlock, end: usize, history_
 /// The law on the vectors of entries 0..end (a multiple of [`LANES`]).
 #[inline(always)]
 fn law_vectors(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
+    if kind.has_resistance() {
+        law_loop::<true>(kind, b, end, history_update, dt);
+    } else {
+        law_loop::<false>(kind, b, end, history_update, dt);
+    }
+}
+
+/// [`law_vectors`] for a kind with the resistance (`RESIST`) or without (which then neither
+/// loads nor computes it).
+#[inline(always)]
+fn law_loop<const RESIST: bool>(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
     for c in (0..end).step_by(LANES) {
         let input = b.input.map(|a| Lanes::load(&a[c..c + LANES]));
         let mut xi = b.xi.each_ref().map(|a| Lanes::load(&a[c..c + LANES]));
-        let out = contact(kind, &input, &mut xi, history_update, dt);
+        let mut res = if RESIST { b.resistance.map(|a| Lanes::load(&a[c..c + LANES])) } else { LaneResistance::default() };
+        let out = contact::<RESIST>(kind, &input, &mut xi, &mut res, history_update, dt);
         let st = |a: &mut [[f64; LANE_BLOCK]; 3], v: &[Lanes; 3]| {
             for d in 0..3 {
                 v[d].store(&mut a[d][c..c + LANES]);
             }
         };
         st(&mut b.xi, &xi);
+        if RESIST {
+            st(&mut b.resistance.xr, &res.xr);
+            res.phi.store(&mut b.resistance.phi[c..c + LANES]);
+        }
         st(&mut b.force, &out.force);
         st(&mut b.torque_i, &out.torque_i);
         st(&mut b.torque_j, &out.torque_j);
@@ -315,9 +410,13 @@ struct LaneForces {
 
 /// The law of one vector of contacts, operation for operation that of
 /// [`super::contact_geometry_step`], [`super::normal_part`], the `linear_history` and `mindlin`
-/// arms of `TangentialModel::force` and [`super::ContactForces::from_normal_tangential`].
+/// arms of `TangentialModel::force`, [`super::ContactForces::from_normal_tangential`] and, for a
+/// kind with them, `RollingModel::force`, `TwistingModel::torque` and
+/// [`super::ContactForces::with_resistance`] (`RESIST`: the kind has the resistance, whose
+/// inputs and histories `res` holds; otherwise `res` is not read). `xi` is the tangential
+/// history.
 #[inline(always)]
-fn contact(kind: LaneKind, c: &LaneInputs<Lanes>, xi: &mut [Lanes; 3], history_update: bool, dt: f64) -> LaneForces {
+fn contact<const RESIST: bool>(kind: LaneKind, c: &LaneInputs<Lanes>, xi: &mut [Lanes; 3], res: &mut LaneResistance<Lanes>, history_update: bool, dt: f64) -> LaneForces {
     let zero = Lanes::splat(0.0);
     // geometry
     let reff = c.radi * c.radj / c.radsum;
@@ -395,7 +494,89 @@ fn contact(kind: LaneKind, c: &LaneInputs<Lanes>, xi: &mut [Lanes; 3], history_u
     let t = scale(Lanes::splat(-1.0), &cross(&n, &fs));
     let lever_i = c.radi - delta * half;
     let lever_j = c.radj - delta * half;
-    LaneForces { force: add(&scale(fn_total, &n), &fs), torque_i: scale(lever_i, &t), torque_j: scale(lever_j, &t) }
+    let mut out = LaneForces { force: add(&scale(fn_total, &n), &fs), torque_i: scale(lever_i, &t), torque_j: scale(lever_j, &t) };
+    if !RESIST {
+        return out;
+    }
+    let relrot = sub(&c.wi, &c.wj);
+    if kind.rolling {
+        let fr = rolling_sds(res.roll, &relrot, &n, reff, fncrit, &mut res.xr, history_update, dt);
+        // rolling::rolling_torque
+        let t = scale(reff, &cross(&n, &fr));
+        out.torque_i = add(&out.torque_i, &t);
+        out.torque_j = sub(&out.torque_j, &t);
+    }
+    if kind.twisting != LaneTwisting::None {
+        let [tk, tdamp, tmu] = res.twist;
+        let (k, damp, mu) = match kind.twisting {
+            LaneTwisting::Marshall => (half * tk * a * a, half * (tdamp * damp_prefactor) * a * a, Lanes::splat(TWO_THIRDS) * tmu * a),
+            _ => (tk, tdamp, tmu),
+        };
+        let m = twisting_spring_torque(k, damp, mu, dot(&relrot, &n), fncrit, &mut res.phi, history_update, dt);
+        let t = scale(m, &n);
+        out.torque_i = add(&out.torque_i, &t);
+        out.torque_j = sub(&out.torque_j, &t);
+    }
+    out
+}
+
+/// `rolling::sds_rolling_force` on lanes (without synchronized_verlet's second projection): the
+/// rolling pseudo-force F_r with coefficients `roll` (k_roll, gamma_roll, mu_roll), relative
+/// rotation `relrot`, normal `n`, R_eff `reff` and |F_n,tot| `fncrit`; the rolling displacement
+/// `xr` is written back only when `history_update`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn rolling_sds(roll: [Lanes; 3], relrot: &[Lanes; 3], n: &[Lanes; 3], reff: Lanes, fncrit: Lanes, xr: &mut [Lanes; 3], history_update: bool, dt: f64) -> [Lanes; 3] {
+    let zero = Lanes::splat(0.0);
+    let [k, gamma, mu] = roll;
+    let frcrit = mu * fncrit;
+    let vrl = scale(reff, &cross(relrot, n));
+    let mut x = *xr;
+    if history_update {
+        let rotate = (dot(&x, n).abs() * k).gt(Lanes::splat(1e-10) * frcrit);
+        if any(&rotate) {
+            x = select3(&rotate, &rotate_rescale(&x, n), &x);
+        }
+        x = add(&x, &scale(Lanes::splat(dt), &vrl));
+    }
+    let mut fr = add(&scale(k.neg(), &x), &scale(gamma.neg(), &vrl));
+    let magfr = len(&fr);
+    let slip = magfr.gt(frcrit);
+    if any(&slip) {
+        let held = len(&x).ne(zero);
+        let (k_inv, magfr_inv) = (Lanes::splat(1.0) / k, Lanes::splat(1.0) / magfr);
+        let x_capped = add(&scale(frcrit.neg() * k_inv * magfr_inv, &fr), &scale(gamma.neg() * k_inv, &vrl));
+        let fr_capped = scale(frcrit * magfr_inv, &fr);
+        let (slip_held, slip_free) = (and(&slip, &held), and(&slip, &not(&held)));
+        x = select3(&slip_held, &x_capped, &x);
+        fr = select3(&slip_held, &fr_capped, &select3(&slip_free, &[zero; 3], &fr));
+    }
+    if history_update {
+        *xr = x;
+    }
+    fr
+}
+
+/// `twisting::twisting_spring_torque` on lanes: the twisting torque M_t of stiffness `k`,
+/// damping `damp`, friction coefficient `mu`, twist rate `magtwist` and |F_n,tot| `fncrit`,
+/// advancing the twist angle `phi` (and resetting it onto the cap, with or without a history
+/// update).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn twisting_spring_torque(k: Lanes, damp: Lanes, mu: Lanes, magtwist: Lanes, fncrit: Lanes, phi: &mut Lanes, history_update: bool, dt: f64) -> Lanes {
+    let (zero, one) = (Lanes::splat(0.0), Lanes::splat(1.0));
+    if history_update {
+        *phi = *phi + magtwist * Lanes::splat(dt);
+    }
+    let mut torque = k.neg() * *phi - damp * magtwist;
+    let sign = Lanes::select(magtwist.gt(zero), one, zero) - Lanes::select(magtwist.lt(zero), one, zero);
+    let mtcrit = mu * fncrit;
+    let cap = torque.abs().gt(mtcrit);
+    if any(&cap) {
+        *phi = Lanes::select(cap, (mtcrit * sign - damp * magtwist) / k, *phi);
+        torque = Lanes::select(cap, mtcrit.neg() * sign, torque);
+    }
+    torque
 }
 
 /// vec3::rotate_rescale on lanes: v projected onto the plane normal to n, rescaled to |v|.

@@ -19,7 +19,7 @@ use super::tangential::TangentialModel;
 use super::vec3::*;
 
 /// 2/3 as LAMMPS's `MathConst::TWOTHIRDS`.
-const TWO_THIRDS: f64 = 2.0 / 3.0;
+pub(super) const TWO_THIRDS: f64 = 2.0 / 3.0;
 
 /// A resolved twisting sub-model.
 #[derive(Clone, Debug, PartialEq)]

@@ -58,16 +58,47 @@ pub struct AnalyticContact<'m> {
     pub forces: ContactForces,
 }
 
-/// The analytic model of the type pair of atoms i and j and their separation; None when the
-/// pair has no model.
+/// The analytic model of the type pair of atoms i and j; None when the pair has no model.
 ///
 /// # Safety
 /// `i` and `j` must be below the length of the per-atom arrays.
 #[inline(always)]
+pub(crate) unsafe fn type_pair_model<'m>(table: &'m TypePairTable, atoms: &AtomArrays, i: usize, j: usize) -> Option<&'m ContactModel> {
+    table.model(*atoms.type_.get_unchecked(i) as usize, *atoms.type_.get_unchecked(j) as usize)
+}
+
+/// The separation of atoms i and j.
+///
+/// # Safety
+/// As [`type_pair_model`].
+#[inline(always)]
+pub(crate) unsafe fn pair_separation(atoms: &AtomArrays, i: usize, j: usize) -> Separation {
+    separation(atoms.x.get_unchecked(i), atoms.x.get_unchecked(j), *atoms.radius.get_unchecked(i), *atoms.radius.get_unchecked(j))
+}
+
+/// The analytic model of the type pair of atoms i and j and their separation; None when the
+/// pair has no model.
+///
+/// # Safety
+/// As [`type_pair_model`].
+#[inline(always)]
 pub(crate) unsafe fn pair_model<'m>(table: &'m TypePairTable, atoms: &AtomArrays, i: usize, j: usize) -> Option<(&'m ContactModel, Separation)> {
-    let model = table.model(*atoms.type_.get_unchecked(i) as usize, *atoms.type_.get_unchecked(j) as usize)?;
-    let sep = separation(atoms.x.get_unchecked(i), atoms.x.get_unchecked(j), *atoms.radius.get_unchecked(i), *atoms.radius.get_unchecked(j));
-    Some((model, sep))
+    let model = type_pair_model(table, atoms, i, j)?;
+    Some((model, pair_separation(atoms, i, j)))
+}
+
+/// The atom index j and special-bond weight of the list entry `jraw`; None when special bonds
+/// exclude the pair. `nall` is the length of the per-atom arrays (checked equal); j is checked
+/// to be below it.
+#[inline(always)]
+pub(crate) fn listed_neighbor(special_lj: &[f64; 4], nall: usize, jraw: i32) -> Option<(usize, f64)> {
+    let (j, factor_lj) = neighbor_entry(jraw, special_lj);
+    if factor_lj == 0.0 {
+        return None;
+    }
+    // One range check for all per-atom arrays of j (checked equal in length by the caller).
+    assert!(j < nall, "neighbour index {j} beyond nall {nall}");
+    Some((j, factor_lj))
 }
 
 /// The list entry `jraw` of atom i, as both force loops read it: j, its special-bond weight,
@@ -78,12 +109,7 @@ pub(crate) unsafe fn pair_model<'m>(table: &'m TypePairTable, atoms: &AtomArrays
 /// As [`pair_model`] for `i`.
 #[inline(always)]
 pub(crate) unsafe fn listed_pair<'m>(table: &'m TypePairTable, atoms: &AtomArrays, special_lj: &[f64; 4], nall: usize, i: usize, jraw: i32) -> Option<(usize, f64, &'m ContactModel, Separation)> {
-    let (j, factor_lj) = neighbor_entry(jraw, special_lj);
-    if factor_lj == 0.0 {
-        return None;
-    }
-    // One range check for all per-atom arrays of j (checked equal in length by the caller).
-    assert!(j < nall, "neighbour index {j} beyond nall {nall}");
+    let (j, factor_lj) = listed_neighbor(special_lj, nall, jraw)?;
     let (model, sep) = pair_model(table, atoms, i, j)?;
     Some((j, factor_lj, model, sep))
 }
@@ -107,6 +133,10 @@ pub(crate) unsafe fn begin_walk<'h>(history: &'h mut ContactHistory, call: &Forc
 /// that the storage of pairs that never touched stays untouched).
 #[inline(always)]
 pub(crate) fn clear_history(hist: &mut [f64]) {
+    // one test for the common case, a history all zero (the sign bit left out: -0.0 is zero)
+    if hist.iter().fold(0u64, |any, h| any | (h.to_bits() << 1)) == 0 {
+        return;
+    }
     for h in hist.iter_mut() {
         if *h != 0.0 {
             *h = 0.0;

@@ -25,9 +25,9 @@
 
 use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{pair_masses, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{begin_walk, clear_history, counted, listed_pair, StepStats};
+use super::contacts::{begin_walk, clear_history, counted, listed_neighbor, listed_pair, pair_separation, type_pair_model, StepStats};
 use super::table::TypePairTable;
-use crate::contact::lanes::{self, LaneBlock, LaneKind, LANE_BLOCK};
+use crate::contact::lanes::{self, LaneBlock, LaneKind, LaneTwisting, LANE_BLOCK};
 use crate::contact::spec::Slot;
 use crate::contact::{normal_part, tangential_part, ContactForces, ContactGeometry, ContactModel, NormalPart, Separation};
 use crate::history::ContactHistory;
@@ -99,8 +99,9 @@ unsafe fn flush<const HEAT: bool>(found: &[MaybeUninit<Found>; BLOCK], geom: &mu
 /// length of the atom arrays, for every `i` in `list.ilist`.
 pub unsafe fn compute_analytic(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     if let Some(kind) = table.lane_kind() {
-        // no type pair conducts heat (LaneLaw::of)
-        return compute_lanes(kind, table, history, call, out);
+        // no type pair conducts heat (LaneLaw::of); the walk of a kind without rolling and
+        // twisting resistance does not read or write their histories
+        return if kind.has_resistance() { compute_lanes::<true>(kind, table, history, call, out) } else { compute_lanes::<false>(kind, table, history, call, out) };
     }
     if table.conducts_heat() {
         assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
@@ -163,8 +164,11 @@ struct Waiting {
     i: usize,
     j: usize,
     factor_lj: f64,
-    /// Its tangential history in the store.
+    /// Its tangential history in the store, and (for a kind with the resistance) its rolling
+    /// and twisting histories.
     xi: usize,
+    xr: usize,
+    phi: usize,
 }
 
 /// [`compute_analytic`] for a table whose models all have the lane kind `kind`: every touching
@@ -178,12 +182,14 @@ struct Waiting {
 // not inlined into compute_analytic: inlined, it changed how the compiler laid out the
 // contact-by-contact loop beside it, which ran 10-20% slower (bench_pair.sh, hertz_roll)
 #[inline(never)]
-unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let ForceCall { atoms, list, step } = call;
     let (hlen, nall, offsets, values) = begin_walk(history, call, out);
+    let complete = table.is_complete();
     let mut stats = StepStats::default();
     let mut block = LaneBlock::default();
-    let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, xi: 0 }; LANE_BLOCK];
+    let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, xi: 0, xr: 0, phi: 0 }; LANE_BLOCK];
+    let (resist, rolling, twisting) = (RESIST, RESIST && kind.rolling, RESIST && kind.twisting != LaneTwisting::None);
     // The walk resumes where the last block ended (entry ii of the list, neighbour jj), so that
     // the law and the accumulation have one call site each.
     let (mut ii, mut jj) = (0, 0);
@@ -200,26 +206,40 @@ unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut Con
                 let (k, jraw) = (jj, neighbors[jj]);
                 jj += 1;
                 stats.pairs += 1;
-                let Some((j, factor_lj, model, sep)) = listed_pair(table, atoms, &step.special_lj, nall, i, jraw) else { continue };
+                let Some((j, factor_lj)) = listed_neighbor(&step.special_lj, nall, jraw) else { continue };
+                let sep = pair_separation(atoms, i, j);
                 let hist = h0 + k * hlen;
                 let h = &mut values[hist..hist + hlen];
                 // (a branch on touching: writing every listed pair into the block and keeping
                 // the touching ones, without the branch, was slower in LAMMPS, whose lists
-                // hold more pairs that do not touch)
+                // hold more pairs that do not touch). The model is looked up after the test,
+                // but a pair without one keeps its history, as in `listed_pair`.
                 if !sep.touching() {
-                    clear_history(h);
+                    if complete || type_pair_model(table, atoms, i, j).is_some() {
+                        clear_history(h);
+                    }
                     continue;
                 }
+                let Some(model) = type_pair_model(table, atoms, i, j) else { continue };
                 stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
                 // SAFETY: the table's lane kind is that of every model, which thus has a lane law.
                 let law = model.lane.as_ref().unwrap_unchecked();
-                let xi = model.history_layout().start(Slot::Tangential);
+                let layout = model.history_layout();
+                let xi = layout.start(Slot::Tangential);
                 let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
                 let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
                 let (masses, frozen) = pair_masses(atoms, i, j);
                 block.set_separation(n, &sep);
                 block.set_motion(n, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &h[xi..xi + 3]);
-                waiting[n] = Waiting { i, j, factor_lj, xi: hist + xi };
+                let (mut xr, mut phi) = (0, 0);
+                if resist {
+                    // every model of the table has the kind's rolling and twisting slots
+                    let (r, t) = (layout.start(Slot::Rolling), layout.start(Slot::Twisting));
+                    let hr = if rolling { [h[r], h[r + 1], h[r + 2]] } else { [0.0; 3] };
+                    block.set_resistance(n, law, hr, if twisting { h[t] } else { 0.0 });
+                    (xr, phi) = (hist + r, hist + t);
+                }
+                waiting[n] = Waiting { i, j, factor_lj, xi: hist + xi, xr, phi };
                 n += 1;
             }
             if jj == neighbors.len() {
@@ -233,6 +253,12 @@ unsafe fn compute_lanes(kind: LaneKind, table: &TypePairTable, history: &mut Con
         for (k, w) in waiting[..n].iter().enumerate() {
             let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
             values[w.xi..w.xi + 3].copy_from_slice(&v3(&block.xi));
+            if rolling {
+                values[w.xr..w.xr + 3].copy_from_slice(&v3(&block.resistance.xr));
+            }
+            if twisting {
+                values[w.phi] = block.resistance.phi[k];
+            }
             // accumulate reads the force and the torques only
             let forces = ContactForces { force: v3(&block.force), torque_i: v3(&block.torque_i), torque_j: v3(&block.torque_j), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
             accumulate(w.i, w.j, atoms.nlocal, w.factor_lj, &forces, &v3(&block.input.dx), step, out);
@@ -345,5 +371,35 @@ mod tests {
         }
         // hertz and hertz/material are one normal kind, tsuji and coeff_restitution one damping kind
         assert_eq!(kinds.len(), 2 * 4 * 2 * 2, "every lane kind");
+    }
+
+    #[test]
+    fn the_lane_law_gives_the_rolling_and_twisting_torques_of_one_contact_after_the_other() {
+        // rolling sds alone, twisting marshall or sds alone, and both, on the lane kinds of the
+        // other test's extremes; coefficients large enough that the rolling and twisting caps
+        // act on some contacts and not on others (the scene's spins are of order 1/time)
+        let sc = scene();
+        let mut kinds = Vec::new();
+        for (n1, n2) in [("hooke 300 0.5", "hooke 420 0.7"), ("hertz/material 1e7 0.5 0.3", "hertz/material 2e7 0.6 0.25")] {
+            for (d, t1, t2) in [("mass_velocity", "linear_history 150 0.5 0.5", "linear_history 90 0.3 0.1"), ("coeff_restitution", "mindlin 3e6 1.0 0.5", "mindlin 5e6 0.5 0.1")] {
+                for (r1, r2) in [("", ""), (" rolling sds 1e3 50 0.1", " rolling sds 2e3 60 0.02")] {
+                    for (w1, w2) in [("", ""), (" twisting marshall", " twisting marshall"), (" twisting sds 1e-2 1e-4 1e-3", " twisting sds 2e-2 1e-4 1e-4")] {
+                        if r1.is_empty() && w1.is_empty() {
+                            continue;
+                        }
+                        // marshall needs the contact radius: hertz or mindlin give it
+                        let line = |n: &str, t: &str, r: &str, w: &str| format!("{n} damping {d} tangential {t}{r}{w}");
+                        let table = table_of([&line(n1, t1, r1, w1), &line(n2, t2, r2, w2), ""]);
+                        let kind = table.lane_kind().unwrap_or_else(|| panic!("{} has a lane law", line(n1, t1, r1, w1)));
+                        assert!(kind.has_resistance());
+                        if !kinds.contains(&kind) {
+                            kinds.push(kind);
+                        }
+                        same_as_one_by_one(&table, &sc);
+                    }
+                }
+            }
+        }
+        assert_eq!(kinds.len(), 2 * 2 * 5, "every combination");
     }
 }

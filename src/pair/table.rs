@@ -22,12 +22,14 @@ pub struct TypePairTable {
     conducts_heat: bool,
     /// The common lane kind of all models ([`TypePairTable::lane_kind`]).
     lane_kind: Option<LaneKind>,
+    /// Every type pair has a model ([`TypePairTable::is_complete`]).
+    complete: bool,
 }
 
 impl TypePairTable {
     pub fn new(ntypes: usize) -> Self {
         let n = (ntypes + 1) * (ntypes + 1);
-        TypePairTable { ntypes, explicit: vec![None; n], models: vec![None; n], resolved: vec![None; n], conducts_heat: false, lane_kind: None }
+        TypePairTable { ntypes, explicit: vec![None; n], models: vec![None; n], resolved: vec![None; n], conducts_heat: false, lane_kind: None, complete: false }
     }
 
     pub fn ntypes(&self) -> usize {
@@ -101,6 +103,7 @@ impl TypePairTable {
         let mut kinds = self.models.iter().flatten().map(|m| m.lane.map(|l| l.kind));
         let first = kinds.next().flatten();
         self.lane_kind = if kinds.all(|k| k.is_some() && k == first) { first } else { None };
+        self.complete = (1..=self.ntypes).all(|i| (1..=self.ntypes).all(|j| self.model(i, j).is_some()));
         Ok(())
     }
 
@@ -118,6 +121,13 @@ impl TypePairTable {
     #[inline(always)]
     pub fn lane_kind(&self) -> Option<LaneKind> {
         self.lane_kind
+    }
+
+    /// Whether every type pair has a model (after [`TypePairTable::init`]; false as a sub-style of
+    /// `pair_style hybrid` with pairs of another sub-style): the force loops may then test a
+    /// listed pair for touching before they look its model up.
+    pub fn is_complete(&self) -> bool {
+        self.complete
     }
 
     /// The first type pair (i <= j) whose model conducts heat, for messages.
