@@ -308,6 +308,10 @@ impl LaneBlock {
     /// resistance's too when `resistance`.
     fn pad(&mut self, n: usize, resistance: bool) -> usize {
         let end = n.div_ceil(LANES) * LANES;
+        if end == n {
+            // a full block (most of them): nothing to pad
+            return end;
+        }
         let pad = |a: &mut [f64; LANE_BLOCK]| {
             for k in n..end {
                 a[k] = a[0];

@@ -129,12 +129,19 @@ pub(crate) unsafe fn begin_walk<'h>(history: &'h mut ContactHistory, call: &Forc
     (hlen, call.atoms.x.len(), offsets, values)
 }
 
+/// Whether some value of `hist` is not zero (the sign bit left out: -0.0 is zero; NaN is not),
+/// without a branch per value.
+#[inline(always)]
+pub(crate) fn history_held(hist: &[f64]) -> bool {
+    hist.iter().fold(0u64, |any, h| any | (h.to_bits() << 1)) != 0
+}
+
 /// Forgets the history of a pair that does not touch (writing only where it is not zero, so
 /// that the storage of pairs that never touched stays untouched).
 #[inline(always)]
 pub(crate) fn clear_history(hist: &mut [f64]) {
-    // one test for the common case, a history all zero (the sign bit left out: -0.0 is zero)
-    if hist.iter().fold(0u64, |any, h| any | (h.to_bits() << 1)) == 0 {
+    // one test for the common case, a history all zero
+    if !history_held(hist) {
         return;
     }
     for h in hist.iter_mut() {

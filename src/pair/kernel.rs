@@ -25,7 +25,7 @@
 
 use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{pair_masses, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{begin_walk, clear_history, counted, listed_neighbor, listed_pair, pair_separation, type_pair_model, StepStats};
+use super::contacts::{begin_walk, clear_history, counted, history_held, listed_neighbor, listed_pair, pair_separation, type_pair_model, StepStats};
 use super::table::TypePairTable;
 use crate::contact::lanes::{self, LaneBlock, LaneKind, LaneTwisting, LANE_BLOCK};
 use crate::contact::spec::Slot;
@@ -164,8 +164,8 @@ struct Waiting {
     i: usize,
     j: usize,
     factor_lj: f64,
-    /// Its tangential history in the store, and (for a kind with the resistance) its rolling
-    /// and twisting histories.
+    /// Its tangential history in the store (while the block fills: the start of its history),
+    /// and (for a kind with the resistance) its rolling and twisting histories.
     xi: usize,
     xr: usize,
     phi: usize,
@@ -210,37 +210,19 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
                 let sep = pair_separation(atoms, i, j);
                 let hist = h0 + k * hlen;
                 let h = &mut values[hist..hist + hlen];
-                // (a branch on touching: writing every listed pair into the block and keeping
-                // the touching ones, without the branch, was slower in LAMMPS, whose lists
-                // hold more pairs that do not touch). The model is looked up after the test,
-                // but a pair without one keeps its history, as in `listed_pair`.
-                if !sep.touching() {
-                    if complete || type_pair_model(table, atoms, i, j).is_some() {
-                        clear_history(h);
-                    }
-                    continue;
+                // Every listed pair's separation goes into entry n, which the next pair takes
+                // unless this one touches: no branch on touching, which on a dense packing
+                // holds for about half the listed pairs (a branch mispredicted as often as not).
+                // The rest of a contact's inputs are gathered below, for touching pairs only.
+                // A pair whose type pair has no model (a sub-style of hybrid) is neither a
+                // contact nor cleared, as in `listed_pair`.
+                let touching = sep.touching() & (complete || type_pair_model(table, atoms, i, j).is_some());
+                if !touching & history_held(h) && (complete || type_pair_model(table, atoms, i, j).is_some()) {
+                    clear_history(h);
                 }
-                let Some(model) = type_pair_model(table, atoms, i, j) else { continue };
-                stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
-                // SAFETY: the table's lane kind is that of every model, which thus has a lane law.
-                let law = model.lane.as_ref().unwrap_unchecked();
-                let layout = model.history_layout();
-                let xi = layout.start(Slot::Tangential);
-                let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
-                let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-                let (masses, frozen) = pair_masses(atoms, i, j);
                 block.set_separation(n, &sep);
-                block.set_motion(n, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &h[xi..xi + 3]);
-                let (mut xr, mut phi) = (0, 0);
-                if resist {
-                    // every model of the table has the kind's rolling and twisting slots
-                    let (r, t) = (layout.start(Slot::Rolling), layout.start(Slot::Twisting));
-                    let hr = if rolling { [h[r], h[r + 1], h[r + 2]] } else { [0.0; 3] };
-                    block.set_resistance(n, law, hr, if twisting { h[t] } else { 0.0 });
-                    (xr, phi) = (hist + r, hist + t);
-                }
-                waiting[n] = Waiting { i, j, factor_lj, xi: hist + xi, xr, phi };
-                n += 1;
+                waiting[n] = Waiting { i, j, factor_lj, xi: hist, xr: 0, phi: 0 };
+                n += touching as usize;
             }
             if jj == neighbors.len() {
                 (ii, jj) = (ii + 1, 0);
@@ -248,6 +230,28 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
         }
         if n == 0 {
             break;
+        }
+        for (c, w) in waiting[..n].iter_mut().enumerate() {
+            let (i, j, hist) = (w.i, w.j, w.xi);
+            stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
+            // SAFETY: a waiting pair has a model (above), and the table's lane kind is that of
+            // every model, which thus has a lane law.
+            let model = type_pair_model(table, atoms, i, j).unwrap_unchecked();
+            let law = model.lane.as_ref().unwrap_unchecked();
+            let layout = model.history_layout();
+            let xi = hist + layout.start(Slot::Tangential);
+            let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
+            let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+            let (masses, frozen) = pair_masses(atoms, i, j);
+            block.set_motion(c, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &values[xi..xi + 3]);
+            w.xi = xi;
+            if resist {
+                // every model of the table has the kind's rolling and twisting slots
+                let (r, t) = (hist + layout.start(Slot::Rolling), hist + layout.start(Slot::Twisting));
+                let hr = if rolling { [values[r], values[r + 1], values[r + 2]] } else { [0.0; 3] };
+                block.set_resistance(c, law, hr, if twisting { values[t] } else { 0.0 });
+                (w.xr, w.phi) = (r, t);
+            }
         }
         lanes::law(kind, &mut block, n, step.history_update, step.dt);
         for (k, w) in waiting[..n].iter().enumerate() {
