@@ -212,7 +212,8 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
                 let h = &mut values[hist..hist + hlen];
                 // Every listed pair's separation goes into entry n, which the next pair takes
                 // unless this one touches: no branch on touching, which on a dense packing
-                // holds for about half the listed pairs (a branch mispredicted as often as not).
+                // holds for 51-66% of the listed pairs (the parity deck: a branch mispredicted
+                // often).
                 // The rest of a contact's inputs are gathered below, for touching pairs only.
                 // A pair whose type pair has no model (a sub-style of hybrid) is neither a
                 // contact nor cleared, as in `listed_pair`.
