@@ -208,6 +208,29 @@ impl<T> LaneResistance<T> {
     }
 }
 
+/// What the law computes besides the forces and torques, one entry per contact, for a caller
+/// that needs each contact's geometry and force parts (the learned pair style's analytic pass):
+/// the fields of [`super::ContactGeometry`] that are not inputs, and those of
+/// [`super::ContactForces`] that are not in [`LaneBlock`] (`fr` and `twist` 0 without the
+/// resistance).
+#[derive(Clone, Debug, Default)]
+pub struct LaneDetail<T> {
+    pub r: T,
+    pub rinv: T,
+    pub delta: T,
+    pub reff: T,
+    pub dr: T,
+    pub nx: [T; 3],
+    pub vnnr: T,
+    pub vtr: [T; 3],
+    pub contact_radius: T,
+    pub meff: T,
+    pub fn_total: T,
+    pub ft: [T; 3],
+    pub fr: [T; 3],
+    pub twist: T,
+}
+
 impl<T> LaneInputs<T> {
     /// `f` of every field.
     #[inline(always)]
@@ -253,6 +276,8 @@ pub struct LaneBlock {
     pub xi: [[f64; LANE_BLOCK]; 3],
     /// In (and out for the histories), for a kind with the resistance.
     pub resistance: LaneResistance<[f64; LANE_BLOCK]>,
+    /// Out, when [`law`] is asked for it.
+    pub detail: LaneDetail<[f64; LANE_BLOCK]>,
     /// Out: the force on i, the torques on i and on j.
     pub force: [[f64; LANE_BLOCK]; 3],
     pub torque_i: [[f64; LANE_BLOCK]; 3],
@@ -327,25 +352,26 @@ impl LaneBlock {
 }
 
 /// Computes the first `n` contacts of `block` (1 <= n <= [`LANE_BLOCK`]) with the sub-models
-/// `kind`: their forces and torques, and their tangential history advanced (integrated when
-/// `history_update`, over the timestep `dt`), in place.
-pub fn law(kind: LaneKind, block: &mut LaneBlock, n: usize, history_update: bool, dt: f64) {
+/// `kind`: their forces and torques (and with `detail` their [`LaneDetail`]), and their
+/// tangential history advanced (integrated when `history_update`, over the timestep `dt`), in
+/// place.
+pub fn law(kind: LaneKind, block: &mut LaneBlock, n: usize, history_update: bool, dt: f64, detail: bool) {
     assert!((1..=LANE_BLOCK).contains(&n), "a lane block holds 1 to {LANE_BLOCK} contacts, not {n}");
     let end = block.pad(n, kind.has_resistance());
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F.
-            unsafe { law_avx512(kind, block, end, history_update, dt) };
+            unsafe { law_avx512(kind, block, end, history_update, dt, detail) };
             return;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.
-            unsafe { law_avx2(kind, block, end, history_update, dt) };
+            unsafe { law_avx2(kind, block, end, history_update, dt, detail) };
             return;
         }
     }
-    law_vectors(kind, block, end, history_update, dt);
+    law_vectors(kind, block, end, history_update, dt, detail);
 }
 
 /// [`law_vectors`] compiled for AVX2 (four f64 a vector; without it the law runs on SSE2's
@@ -356,8 +382,8 @@ pub fn law(kind: LaneKind, block: &mut LaneBlock, n: usize, history_update: bool
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn law_avx2(kind: LaneKind, block: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
-    law_vectors(kind, block, end, history_update, dt);
+unsafe fn law_avx2(kind: LaneKind, block: &mut LaneBlock, end: usize, history_update: bool, dt: f64, detail: bool) {
+    law_vectors(kind, block, end, history_update, dt, detail);
 }
 
 /// [`law_vectors`] compiled for AVX-512.
@@ -366,24 +392,25 @@ unsafe fn law_avx2(kind: LaneKind, block: &mut LaneBlock, end: usize, history_up
 /// The CPU must have AVX-512F.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn law_avx512(kind: LaneKind, block: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
-    law_vectors(kind, block, end, history_update, dt);
+unsafe fn law_avx512(kind: LaneKind, block: &mut LaneBlock, end: usize, history_update: bool, dt: f64, detail: bool) {
+    law_vectors(kind, block, end, history_update, dt, detail);
 }
 
 /// The law on the vectors of entries 0..end (a multiple of [`LANES`]).
 #[inline(always)]
-fn law_vectors(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
-    if kind.has_resistance() {
-        law_loop::<true>(kind, b, end, history_update, dt);
-    } else {
-        law_loop::<false>(kind, b, end, history_update, dt);
+fn law_vectors(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bool, dt: f64, detail: bool) {
+    match (kind.has_resistance(), detail) {
+        (true, true) => law_loop::<true, true>(kind, b, end, history_update, dt),
+        (true, false) => law_loop::<true, false>(kind, b, end, history_update, dt),
+        (false, true) => law_loop::<false, true>(kind, b, end, history_update, dt),
+        (false, false) => law_loop::<false, false>(kind, b, end, history_update, dt),
     }
 }
 
 /// [`law_vectors`] for a kind with the resistance (`RESIST`) or without (which then neither
-/// loads nor computes it).
+/// loads nor computes it), storing the [`LaneDetail`] when `DETAIL`.
 #[inline(always)]
-fn law_loop<const RESIST: bool>(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
+fn law_loop<const RESIST: bool, const DETAIL: bool>(kind: LaneKind, b: &mut LaneBlock, end: usize, history_update: bool, dt: f64) {
     for c in (0..end).step_by(LANES) {
         let input = b.input.map(|a| Lanes::load(&a[c..c + LANES]));
         let mut xi = b.xi.each_ref().map(|a| Lanes::load(&a[c..c + LANES]));
@@ -402,14 +429,30 @@ fn law_loop<const RESIST: bool>(kind: LaneKind, b: &mut LaneBlock, end: usize, h
         st(&mut b.force, &out.force);
         st(&mut b.torque_i, &out.torque_i);
         st(&mut b.torque_j, &out.torque_j);
+        if DETAIL {
+            let (d, o) = (&mut b.detail, &out.detail);
+            let s1 = |a: &mut [f64; LANE_BLOCK], v: Lanes| v.store(&mut a[c..c + LANES]);
+            for (a, v) in [(&mut d.r, o.r), (&mut d.rinv, o.rinv), (&mut d.delta, o.delta), (&mut d.reff, o.reff), (&mut d.dr, o.dr), (&mut d.vnnr, o.vnnr)] {
+                s1(a, v);
+            }
+            for (a, v) in [(&mut d.contact_radius, o.contact_radius), (&mut d.meff, o.meff), (&mut d.fn_total, o.fn_total), (&mut d.twist, o.twist)] {
+                s1(a, v);
+            }
+            st(&mut d.nx, &o.nx);
+            st(&mut d.vtr, &o.vtr);
+            st(&mut d.ft, &o.ft);
+            st(&mut d.fr, &o.fr);
+        }
     }
 }
 
-/// Force on i and torques on i and j of one vector of contacts.
+/// Force on i and torques on i and j of one vector of contacts, and the rest of what the law
+/// computed.
 struct LaneForces {
     force: [Lanes; 3],
     torque_i: [Lanes; 3],
     torque_j: [Lanes; 3],
+    detail: LaneDetail<Lanes>,
 }
 
 /// The law of one vector of contacts, operation for operation that of
@@ -498,7 +541,8 @@ fn contact<const RESIST: bool>(kind: LaneKind, c: &LaneInputs<Lanes>, xi: &mut [
     let t = scale(Lanes::splat(-1.0), &cross(&n, &fs));
     let lever_i = c.radi - delta * half;
     let lever_j = c.radj - delta * half;
-    let mut out = LaneForces { force: add(&scale(fn_total, &n), &fs), torque_i: scale(lever_i, &t), torque_j: scale(lever_j, &t) };
+    let detail = LaneDetail { r, rinv, delta, reff, dr, nx: n, vnnr, vtr, contact_radius: a, meff, fn_total, ft: fs, fr: [zero; 3], twist: zero };
+    let mut out = LaneForces { force: add(&scale(fn_total, &n), &fs), torque_i: scale(lever_i, &t), torque_j: scale(lever_j, &t), detail };
     if !RESIST {
         return out;
     }
@@ -509,6 +553,7 @@ fn contact<const RESIST: bool>(kind: LaneKind, c: &LaneInputs<Lanes>, xi: &mut [
         let t = scale(reff, &cross(&n, &fr));
         out.torque_i = add(&out.torque_i, &t);
         out.torque_j = sub(&out.torque_j, &t);
+        out.detail.fr = fr;
     }
     if kind.twisting != LaneTwisting::None {
         let [tk, tdamp, tmu] = res.twist;
@@ -520,6 +565,7 @@ fn contact<const RESIST: bool>(kind: LaneKind, c: &LaneInputs<Lanes>, xi: &mut [
         let t = scale(m, &n);
         out.torque_i = add(&out.torque_i, &t);
         out.torque_j = sub(&out.torque_j, &t);
+        out.detail.twist = m;
     }
     out
 }

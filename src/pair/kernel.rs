@@ -25,7 +25,7 @@
 
 use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{pair_masses, pair_state, AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{begin_walk, clear_history, counted, history_held, listed_neighbor, listed_pair, pair_separation, type_pair_model, StepStats};
+use super::contacts::{begin_walk, clear_history, counted, history_held, listed_neighbor, listed_pair, pair_separation, type_pair_model, AnalyticContact, ListSlot, StepStats};
 use super::table::TypePairTable;
 use crate::contact::lanes::{self, LaneBlock, LaneKind, LaneTwisting, LANE_BLOCK};
 use crate::contact::spec::Slot;
@@ -158,17 +158,21 @@ unsafe fn compute_blocks<const HEAT: bool>(table: &TypePairTable, history: &mut 
     stats
 }
 
-/// A touching contact waiting in a lane block for its accumulation.
+/// A touching contact waiting in a lane block for the law and its sink.
 #[derive(Clone, Copy)]
-struct Waiting {
-    i: usize,
-    j: usize,
-    factor_lj: f64,
-    /// Its tangential history in the store (while the block fills: the start of its history),
-    /// and (for a kind with the resistance) its rolling and twisting histories.
-    xi: usize,
+pub(crate) struct Waiting<'m> {
+    pub i: usize,
+    pub j: usize,
+    pub factor_lj: f64,
+    /// The start of its history in the store's values, and there (for a kind with the
+    /// resistance) its rolling and twisting histories.
+    pub hist: usize,
     xr: usize,
     phi: usize,
+    /// Its model (set once the block is full).
+    pub model: Option<&'m ContactModel>,
+    /// Its place in the list.
+    pub slot: ListSlot,
 }
 
 /// [`compute_analytic`] for a table whose models all have the lane kind `kind`: every touching
@@ -183,15 +187,95 @@ struct Waiting {
 // contact-by-contact loop beside it, which ran 10-20% slower (bench_pair.sh, hertz_roll)
 #[inline(never)]
 unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    let (nlocal, step) = (call.atoms.nlocal, &call.step);
+    walk_lanes::<RESIST, false>(kind, table, history, call, out, |b, k, w, _, out| {
+        let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
+        // accumulate reads the force and the torques only
+        let forces = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
+        accumulate(w.i, w.j, nlocal, w.factor_lj, &forces, &v3(&b.input.dx), step, out);
+    })
+}
+
+/// [`for_each_contact`](super::contacts::for_each_contact) on the lane law when every type pair
+/// has one of one kind (the same contacts, geometries, forces and histories, bit for bit, handed
+/// to `visit` in list order, a block of contacts at a time); the contact-by-contact walk
+/// otherwise.
+///
+/// # Safety
+/// As [`compute_analytic`].
+#[inline(always)]
+pub(crate) unsafe fn for_each_analytic_contact<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, visit: impl FnMut(&AnalyticContact<'m>, &[f64], ListSlot, &mut StepOutputs)) -> StepStats {
+    match table.lane_kind() {
+        Some(kind) if kind.has_resistance() => visit_lanes::<true>(kind, table, history, call, out, visit),
+        Some(kind) => visit_lanes::<false>(kind, table, history, call, out, visit),
+        None => super::contacts::for_each_contact(table, history, call, out, visit),
+    }
+}
+
+/// [`for_each_analytic_contact`] on the lane law of kind `kind` (`RESIST`: it has the rolling or
+/// twisting resistance).
+#[inline(always)]
+unsafe fn visit_lanes<'m, const RESIST: bool>(kind: LaneKind, table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], ListSlot, &mut StepOutputs)) -> StepStats {
+    walk_lanes::<RESIST, true>(kind, table, history, call, out, |b, k, w, hist, out| {
+        let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
+        let (x, d) = (&b.input, &b.detail);
+        // SAFETY: the walk sets the model of every waiting contact.
+        let model = w.model.unwrap_unchecked();
+        let (wi, wj) = (v3(&x.wi), v3(&x.wj));
+        // contact_geometry_step's relative rotation, computed where the model reads it
+        let relrot = if model.geometry.relative_rotation { [wi[0] - wj[0], wi[1] - wj[1], wi[2] - wj[2]] } else { [0.0; 3] };
+        let nx = v3(&d.nx);
+        let g = ContactGeometry {
+            dx: v3(&x.dx),
+            r: d.r[k],
+            rinv: d.rinv[k],
+            delta: d.delta[k],
+            reff: d.reff[k],
+            dr: d.dr[k],
+            nx,
+            nx_full: nx,
+            vnnr: d.vnnr[k],
+            vtr: v3(&d.vtr),
+            contact_radius: d.contact_radius[k],
+            relrot,
+            meff: d.meff[k],
+            radi: x.radi[k],
+            radj: x.radj[k],
+        };
+        let forces = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
+        let c = AnalyticContact { i: w.i, j: w.j, factor_lj: w.factor_lj, model, g, forces };
+        visit(&c, hist, w.slot, out);
+    })
+}
+
+/// The walk of the lane law over the list of `call` (kind `kind`; `RESIST`: it has the rolling
+/// or twisting resistance; `DETAIL`: the law also gives each contact's [`lanes::LaneDetail`]):
+/// pairs excluded by special bonds or without a model are skipped, pairs that do not touch have
+/// their history cleared, and the touching ones go into a [`LaneBlock`]. When it is full (and
+/// at the end) the law computes the block, each contact's histories are stored and `sink` gets
+/// it (the block, its entry, the contact, its history as stored, the outputs), in list order.
+///
+/// # Safety
+/// As [`compute_analytic`]; every model of `table` has a lane law of kind `kind`.
+#[inline(always)]
+unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
+    kind: LaneKind,
+    table: &'m TypePairTable,
+    history: &mut ContactHistory,
+    call: &ForceCall,
+    out: &mut StepOutputs,
+    mut sink: impl FnMut(&LaneBlock, usize, &Waiting<'m>, &[f64], &mut StepOutputs),
+) -> StepStats {
     let ForceCall { atoms, list, step } = call;
     let (hlen, nall, offsets, values) = begin_walk(history, call, out);
     let complete = table.is_complete();
     let mut stats = StepStats::default();
     let mut block = LaneBlock::default();
-    let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, xi: 0, xr: 0, phi: 0 }; LANE_BLOCK];
-    let (resist, rolling, twisting) = (RESIST, RESIST && kind.rolling, RESIST && kind.twisting != LaneTwisting::None);
+    let slot = ListSlot { ii: 0, jj: 0, counted: false };
+    let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, hist: 0, xr: 0, phi: 0, model: None, slot }; LANE_BLOCK];
+    let (rolling, twisting) = (RESIST && kind.rolling, RESIST && kind.twisting != LaneTwisting::None);
     // The walk resumes where the last block ended (entry ii of the list, neighbour jj), so that
-    // the law and the accumulation have one call site each.
+    // the law and the sink have one call site each.
     let (mut ii, mut jj) = (0, 0);
     loop {
         let mut n = 0;
@@ -213,16 +297,15 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
                 // Every listed pair's separation goes into entry n, which the next pair takes
                 // unless this one touches: no branch on touching, which on a dense packing
                 // holds for 51-66% of the listed pairs (the parity deck: a branch mispredicted
-                // often).
-                // The rest of a contact's inputs are gathered below, for touching pairs only.
-                // A pair whose type pair has no model (a sub-style of hybrid) is neither a
+                // often). The rest of a contact's inputs are gathered below, for touching pairs
+                // only. A pair whose type pair has no model (a sub-style of hybrid) is neither a
                 // contact nor cleared, as in `listed_pair`.
                 let touching = sep.touching() & (complete || type_pair_model(table, atoms, i, j).is_some());
                 if !touching & history_held(h) && (complete || type_pair_model(table, atoms, i, j).is_some()) {
                     clear_history(h);
                 }
                 block.set_separation(n, &sep);
-                waiting[n] = Waiting { i, j, factor_lj, xi: hist, xr: 0, phi: 0 };
+                waiting[n] = Waiting { i, j, factor_lj, hist, xr: 0, phi: 0, model: None, slot: ListSlot { ii: ii as u32, jj: k as u32, counted: false } };
                 n += touching as usize;
             }
             if jj == neighbors.len() {
@@ -233,8 +316,9 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
             break;
         }
         for (c, w) in waiting[..n].iter_mut().enumerate() {
-            let (i, j, hist) = (w.i, w.j, w.xi);
-            stats.contacts += counted(atoms, step.newton_pair, i, j) as u64;
+            let (i, j, hist) = (w.i, w.j, w.hist);
+            w.slot.counted = counted(atoms, step.newton_pair, i, j);
+            stats.contacts += w.slot.counted as u64;
             // SAFETY: a waiting pair has a model (above), and the table's lane kind is that of
             // every model, which thus has a lane law.
             let model = type_pair_model(table, atoms, i, j).unwrap_unchecked();
@@ -245,8 +329,8 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
             let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
             let (masses, frozen) = pair_masses(atoms, i, j);
             block.set_motion(c, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &values[xi..xi + 3]);
-            w.xi = xi;
-            if resist {
+            w.model = Some(model);
+            if RESIST {
                 // every model of the table has the kind's rolling and twisting slots
                 let (r, t) = (hist + layout.start(Slot::Rolling), hist + layout.start(Slot::Twisting));
                 let hr = if rolling { [values[r], values[r + 1], values[r + 2]] } else { [0.0; 3] };
@@ -254,19 +338,19 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
                 (w.xr, w.phi) = (r, t);
             }
         }
-        lanes::law(kind, &mut block, n, step.history_update, step.dt);
+        lanes::law(kind, &mut block, n, step.history_update, step.dt, DETAIL);
         for (k, w) in waiting[..n].iter().enumerate() {
             let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
-            values[w.xi..w.xi + 3].copy_from_slice(&v3(&block.xi));
+            // SAFETY: set above.
+            let xi = w.hist + w.model.unwrap_unchecked().history_layout().start(Slot::Tangential);
+            values[xi..xi + 3].copy_from_slice(&v3(&block.xi));
             if rolling {
                 values[w.xr..w.xr + 3].copy_from_slice(&v3(&block.resistance.xr));
             }
             if twisting {
                 values[w.phi] = block.resistance.phi[k];
             }
-            // accumulate reads the force and the torques only
-            let forces = ContactForces { force: v3(&block.force), torque_i: v3(&block.torque_i), torque_j: v3(&block.torque_j), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
-            accumulate(w.i, w.j, atoms.nlocal, w.factor_lj, &forces, &v3(&block.input.dx), step, out);
+            sink(&block, k, w, &values[w.hist..w.hist + hlen], out);
         }
     }
     stats
@@ -296,6 +380,7 @@ mod tests {
         let firstneigh: Vec<*const i32> = sc.neigh.iter().map(|l| l.as_ptr()).collect();
         for newton_pair in [true, false] {
             let (mut ha, mut hb) = (ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len()));
+            let (mut hc, mut hd) = (ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len()));
             let mut xs = sc.x.clone();
             let (mut contacts, mut pairs) = (0, 0);
             for call in 0..6 {
@@ -326,6 +411,24 @@ mod tests {
                 same(vaa.as_flattened(), vab.as_flattened(), "per-atom virial");
                 for ii in 0..na {
                     same(ha.row(ii), hb.row(ii), &format!("history of list entry {ii}"));
+                }
+                // the learned pair style's walk: the same contacts, geometries, forces, histories
+                // and list slots as the contact-by-contact walk, in the same order (Debug prints
+                // each f64 so that it reads back to the same bits)
+                let visits = |h: &mut ContactHistory, lanes: bool| {
+                    let (mut fo, mut t, mut vir) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6]);
+                    let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: None, heatflow: None };
+                    let mut seen = Vec::new();
+                    let visit = |c: &AnalyticContact, hist: &[f64], slot: ListSlot, _: &mut StepOutputs| seen.push(format!("{:?}", (c.i, c.j, c.factor_lj, c.g, c.forces, hist, slot)));
+                    // SAFETY: as above.
+                    let s = unsafe { if lanes { for_each_analytic_contact(table, h, &fc, &mut out, visit) } else { for_each_contact(table, h, &fc, &mut out, visit) } };
+                    (s, seen)
+                };
+                let ((sc_, vc), (sd, vd)) = (visits(&mut hc, true), visits(&mut hd, false));
+                assert_eq!(sc_, sd, "call {call}: counts of the visiting walks");
+                assert_eq!(vc.len(), vd.len(), "call {call}: visited contacts");
+                if let Some(k) = (0..vc.len()).find(|&k| vc[k] != vd[k]) {
+                    panic!("newton {newton_pair}, call {call}: visit {k}:\n{}\nagainst one contact after the other\n{}", vc[k], vd[k]);
                 }
                 (contacts, pairs) = (sa.contacts, sa.pairs);
                 // the spheres move: contacts open, close and slide

@@ -47,7 +47,8 @@
 
 use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
-use super::contacts::{for_each_contact, ListSlot, StepStats};
+use super::contacts::{ListSlot, StepStats};
+use super::kernel::for_each_analytic_contact;
 use super::ranges::TypePairMask;
 use super::table::TypePairTable;
 use crate::contact::spec::Slot;
@@ -343,7 +344,7 @@ unsafe fn analytic_pass(
     // rank it sends its messages once
     let once = !call.step.newton_pair && single_rank;
     let temperature = if table.conducts_heat() { atoms.temperature } else { None };
-    for_each_contact(table, history, call, out, |c, hist, slot, out| {
+    for_each_analytic_contact(table, history, call, out, |c, hist, slot, out| {
         // the learned force takes the history as stored after this step's update (a sliding
         // contact's reset onto the Coulomb limit included): the state the training records
         // hold (x, v, stored history) and from which the analytic force follows exactly
