@@ -7,7 +7,8 @@ granular and the median of the ratios within each repeat, and whether the runs' 
                [--gnn-dtfrac X]
 
 STYLE is `none` or a model file, optionally followed by pair style keywords in the same
-argument ("none implicit yes implicit_filter 10"); PLUGIN_DIR is a folder with gnnplugin.so
+argument ("none implicit yes implicit_filter 10"; "m0.gnn threads 2" runs the network on two
+threads, every arm's LAMMPS on one MPI rank); PLUGIN_DIR is a folder with gnnplugin.so
 (for example a copy of build/plugin of another commit). --gnn-dtfrac runs the gnn arms at X
 times T_R (pair granular stays at the deck's 0.1): their ratios to pair granular are then per
 atom-step, not per strain. Writes OUT/ab.json.
