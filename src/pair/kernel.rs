@@ -29,6 +29,7 @@ use super::contacts::{begin_walk, clear_history, counted, history_held, listed_n
 use super::table::TypePairTable;
 use crate::contact::lanes::{self, LaneBlock, LaneKind, LaneTwisting, LANE_BLOCK};
 use crate::contact::spec::Slot;
+use crate::contact::vec3::sub3;
 use crate::contact::{normal_part, tangential_part, ContactForces, ContactGeometry, ContactModel, NormalPart, Separation};
 use crate::history::ContactHistory;
 use std::mem::MaybeUninit;
@@ -164,9 +165,11 @@ pub(crate) struct Waiting<'m> {
     pub i: usize,
     pub j: usize,
     pub factor_lj: f64,
-    /// The start of its history in the store's values, and there (for a kind with the
-    /// resistance) its rolling and twisting histories.
+    /// The start of its history in the store's values, and there its tangential history and
+    /// (for a kind with the resistance) its rolling and twisting histories (set once the block
+    /// is full).
     pub hist: usize,
+    xi: usize,
     xr: usize,
     phi: usize,
     /// Its model (set once the block is full).
@@ -221,9 +224,8 @@ unsafe fn visit_lanes<'m, const RESIST: bool>(kind: LaneKind, table: &'m TypePai
         let (x, d) = (&b.input, &b.detail);
         // SAFETY: the walk sets the model of every waiting contact.
         let model = w.model.unwrap_unchecked();
-        let (wi, wj) = (v3(&x.wi), v3(&x.wj));
         // contact_geometry_step's relative rotation, computed where the model reads it
-        let relrot = if model.geometry.relative_rotation { [wi[0] - wj[0], wi[1] - wj[1], wi[2] - wj[2]] } else { [0.0; 3] };
+        let relrot = if model.geometry.relative_rotation { sub3(&v3(&x.wi), &v3(&x.wj)) } else { [0.0; 3] };
         let nx = v3(&d.nx);
         let g = ContactGeometry {
             dx: v3(&x.dx),
@@ -272,7 +274,7 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
     let mut stats = StepStats::default();
     let mut block = LaneBlock::default();
     let slot = ListSlot { ii: 0, jj: 0, counted: false };
-    let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, hist: 0, xr: 0, phi: 0, model: None, slot }; LANE_BLOCK];
+    let mut waiting = [Waiting { i: 0, j: 0, factor_lj: 0.0, hist: 0, xi: 0, xr: 0, phi: 0, model: None, slot }; LANE_BLOCK];
     let (rolling, twisting) = (RESIST && kind.rolling, RESIST && kind.twisting != LaneTwisting::None);
     // The walk resumes where the last block ended (entry ii of the list, neighbour jj), so that
     // the law and the sink have one call site each.
@@ -300,12 +302,13 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
                 // often). The rest of a contact's inputs are gathered below, for touching pairs
                 // only. A pair whose type pair has no model (a sub-style of hybrid) is neither a
                 // contact nor cleared, as in `listed_pair`.
-                let touching = sep.touching() & (complete || type_pair_model(table, atoms, i, j).is_some());
-                if !touching & history_held(h) && (complete || type_pair_model(table, atoms, i, j).is_some()) {
+                let has_model = complete || type_pair_model(table, atoms, i, j).is_some();
+                let touching = sep.touching() & has_model;
+                if !touching & history_held(h) && has_model {
                     clear_history(h);
                 }
                 block.set_separation(n, &sep);
-                waiting[n] = Waiting { i, j, factor_lj, hist, xr: 0, phi: 0, model: None, slot: ListSlot { ii: ii as u32, jj: k as u32, counted: false } };
+                waiting[n] = Waiting { i, j, factor_lj, hist, xi: 0, xr: 0, phi: 0, model: None, slot: ListSlot { ii: ii as u32, jj: k as u32, counted: false } };
                 n += touching as usize;
             }
             if jj == neighbors.len() {
@@ -325,11 +328,10 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
             let law = model.lane.as_ref().unwrap_unchecked();
             let layout = model.history_layout();
             let xi = hist + layout.start(Slot::Tangential);
-            let (vi, vj) = (atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
-            let vr = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+            let vr = sub3(atoms.v.get_unchecked(i), atoms.v.get_unchecked(j));
             let (masses, frozen) = pair_masses(atoms, i, j);
             block.set_motion(c, &vr, atoms.omega.get_unchecked(i), atoms.omega.get_unchecked(j), masses, frozen, law, &values[xi..xi + 3]);
-            w.model = Some(model);
+            (w.model, w.xi) = (Some(model), xi);
             if RESIST {
                 // every model of the table has the kind's rolling and twisting slots
                 let (r, t) = (hist + layout.start(Slot::Rolling), hist + layout.start(Slot::Twisting));
@@ -341,9 +343,7 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
         lanes::law(kind, &mut block, n, step.history_update, step.dt, DETAIL);
         for (k, w) in waiting[..n].iter().enumerate() {
             let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
-            // SAFETY: set above.
-            let xi = w.hist + w.model.unwrap_unchecked().history_layout().start(Slot::Tangential);
-            values[xi..xi + 3].copy_from_slice(&v3(&block.xi));
+            values[w.xi..w.xi + 3].copy_from_slice(&v3(&block.xi));
             if rolling {
                 values[w.xr..w.xr + 3].copy_from_slice(&v3(&block.resistance.xr));
             }
