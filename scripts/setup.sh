@@ -52,7 +52,10 @@ fi
 
 # 3. Rust library + C++ plugin against the wheel's headers
 "$root/scripts/build_plugin.sh"
-# 4. the trainer (gnn-train), linked against the wheel's libtorch
+# 4. the trainer (gnn-train), linked against the wheel's libtorch. The test command skips it
+# (GNN_SETUP_TRAINER=0, scripts/test.sh): its tests build their own gnn-train (cargo profile ci).
 source "$root/scripts/env.sh"
-(cd "$root" && cargo build --release --locked --features train --bin gnn-train 2>&1 | tail -1)
+if [ "${GNN_SETUP_TRAINER:-1}" != 0 ]; then
+  (cd "$root" && cargo build --release --locked --features train --bin gnn-train 2>&1 | tail -1)
+fi
 log "done; now: source scripts/env.sh"

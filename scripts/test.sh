@@ -4,7 +4,9 @@
 # against pair granular, data-set generation, and training with tch (feature train).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bash "$root/scripts/setup.sh"
+GNN_SETUP_TRAINER=0 bash "$root/scripts/setup.sh"
 source "$root/scripts/env.sh"
 cd "$root"
-cargo test --release --locked --features train "$@"
+# Profile ci (Cargo.toml): release optimisation without the plugin's fat LTO, so that the test
+# binaries link in minutes; the LAMMPS tests load the plugin that setup.sh built (profile release).
+cargo test --profile ci --locked --features train "$@"
