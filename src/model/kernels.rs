@@ -110,9 +110,13 @@ pub(super) unsafe fn silu_x16(v: std::arch::x86_64::__m512) -> std::arch::x86_64
     _mm512_mul_ps(v, r1)
 }
 
-/// SiLU of 8 f32 lanes on AVX2 with the operations of the scalar [`silu_one`] (no fused
-/// operations, the division), so that it is that function lane by lane, bit for bit (a NaN
-/// stays NaN: it is the dividend).
+/// SiLU of 8 f32 lanes on AVX2 with FMA: [`silu_x16`]'s operations on 8 lanes (the fused
+/// polynomial, 1 + e^-x fused), with 1 / (1 + e^-x) as the 12-bit reciprocal estimate
+/// (`vrcpps`) refined by one Newton step, within 2 ulp of the division (AVX-512's estimate has
+/// 14 bits, so the two differ in the last bits). Before 2026-12-24 it had the scalar
+/// [`silu_one`]'s unfused operations and a division: the division and the longer chains made
+/// SiLU about a third of a small network's time on AVX2. A NaN stays NaN (x itself is the last
+/// factor).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 #[target_feature(enable = "avx2,fma")]
@@ -127,16 +131,19 @@ pub(super) unsafe fn silu_x8(v: std::arch::x86_64::__m256) -> std::arch::x86_64:
     let r = _mm256_sub_ps(_mm256_sub_ps(x, _mm256_mul_ps(n, set(0.693_359_4))), _mm256_mul_ps(n, set(-2.121_944_4e-4)));
     let mut p = set(1.987_569_1e-4);
     for c in [1.398_2e-3, 8.333_452e-3, 4.166_579_6e-2, 1.666_666_5e-1, 5.000_000_1e-1] {
-        p = _mm256_add_ps(_mm256_mul_ps(p, r), set(c));
+        p = _mm256_fmadd_ps(p, r, set(c));
     }
-    let e = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_mul_ps(p, r), r), r), set(1.0));
+    let e = _mm256_add_ps(_mm256_fmadd_ps(_mm256_mul_ps(p, r), r, r), set(1.0));
     let pow2n = _mm256_castsi256_ps(_mm256_slli_epi32::<23>(_mm256_add_epi32(ni, _mm256_set1_epi32(127))));
-    _mm256_div_ps(v, _mm256_add_ps(set(1.0), _mm256_mul_ps(e, pow2n)))
+    let d = _mm256_fmadd_ps(e, pow2n, set(1.0));
+    let r0 = _mm256_rcp_ps(d);
+    let r1 = _mm256_fmadd_ps(r0, _mm256_fnmadd_ps(d, r0, set(1.0)), r0);
+    _mm256_mul_ps(v, r1)
 }
 
-/// SiLU with [`silu_one`], element by element (what [`silu_f32`] runs without AVX-512).
+/// SiLU with [`silu_one`], element by element (what [`silu_f32`] runs without AVX-512 or AVX2).
 #[inline(always)]
-pub(super) fn silu_f32_lanes(y: &mut [f32]) {
+fn silu_f32_lanes(y: &mut [f32]) {
     for v in y.iter_mut() {
         *v = silu_one(*v);
     }
@@ -160,7 +167,19 @@ unsafe fn silu_f32_avx512(y: &mut [f32]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn silu_f32_avx2(y: &mut [f32]) {
-    silu_f32_lanes(y)
+    use std::arch::x86_64::*;
+    let mut chunks = y.chunks_exact_mut(8);
+    for c in &mut chunks {
+        _mm256_storeu_ps(c.as_mut_ptr(), silu_x8(_mm256_loadu_ps(c.as_ptr())));
+    }
+    // the last 1-7 values through a padded vector: the lane kernels' numbers for every value
+    let rest = chunks.into_remainder();
+    if !rest.is_empty() {
+        let mut pad = [0f32; 8];
+        pad[..rest.len()].copy_from_slice(rest);
+        _mm256_storeu_ps(pad.as_mut_ptr(), silu_x8(_mm256_loadu_ps(pad.as_ptr())));
+        rest.copy_from_slice(&pad[..rest.len()]);
+    }
 }
 
 /// SiLU x / (1 + e^-x) in place, f32, with [`exp_f32`].
@@ -177,6 +196,18 @@ pub fn silu_f32(y: &mut [f32]) {
         }
     }
     silu_f32_lanes(y)
+}
+
+/// [`silu_f32`] as the row-major kernels of `isa` compute it (which the CPU must have): the
+/// reference of the lane kernels' tests.
+#[cfg(all(test, target_arch = "x86_64"))]
+pub(super) fn silu_f32_on(isa: super::lanes::Isa, y: &mut [f32]) {
+    assert!(isa.runs_here(), "SiLU on {isa:?}: this CPU does not have it");
+    // SAFETY: the CPU has the ISA (asserted above).
+    match isa {
+        super::lanes::Isa::Avx512 => unsafe { silu_f32_avx512(y) },
+        super::lanes::Isa::Avx2 => unsafe { silu_f32_avx2(y) },
+    }
 }
 
 /// SiLU in place with the standard library's exponential (f64).

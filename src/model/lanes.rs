@@ -13,9 +13,9 @@
 //! sums added pairwise. Only the layout differs; the tests in this file compare a chain with
 //! these scalar definitions. On AVX2 (2026-12-23: this project's machines are not all
 //! AVX-512) the layers are the same FMA chains on 8-lane vectors, the LayerNorm the same
-//! operations, SiLU the scalar kernel's (`kernels::silu_x8`: no fused operations, a division),
-//! and the transposes scalar loops: bit for bit the row-major AVX2 definitions, which differ
-//! from AVX-512's in SiLU's reciprocal only. Before, AVX2 ran `kernels::dense`, matrixmultiply's
+//! operations, SiLU AVX-512's on 8 lanes (`kernels::silu_x8`, with a 12-bit reciprocal
+//! estimate where AVX-512 has a 14-bit one), and the transposes scalar loops: bit for bit the
+//! row-major AVX2 definitions, which differ from AVX-512's in SiLU's reciprocal only. Before, AVX2 ran `kernels::dense`, matrixmultiply's
 //! GEMM and a separate SiLU pass; the lane kernels took `gnn-train bench`'s network rate from
 //! 9.3-11.6 to 14.2-20.5 GFLOP/s for H 16 depth 2, 28 to 43 for m0 and 29 to 38 for the M = 2
 //! default model, one thread. (Without either, `kernels::dense` runs, whose sums are ordered
@@ -480,7 +480,7 @@ unsafe fn pairwise(acc: &mut [std::arch::x86_64::__m512; 16]) -> std::arch::x86_
 
 /// [`dense_avx512`] on AVX2: each half block of 16 rows (two vectors of 8) in column blocks of
 /// 6 outputs (12 accumulators) and a narrower last block; the same FMA chain per output, and
-/// SiLU as [`super::kernels::silu_x8`] (the scalar kernel's operations).
+/// SiLU as [`super::kernels::silu_x8`] (that of the row-major AVX2 kernels).
 ///
 /// # Safety
 /// AVX2 and FMA; the pointers hold these blocks.
@@ -637,10 +637,7 @@ mod tests {
                     }
                     if l.silu {
                         // the SiLU of the row-major kernels on this ISA
-                        match isa {
-                            Isa::Avx512 => super::super::kernels::silu_f32(&mut y),
-                            Isa::Avx2 => super::super::kernels::silu_f32_lanes(&mut y),
-                        }
+                        super::super::kernels::silu_f32_on(isa, &mut y)
                     }
                     cur = y;
                     k = l.n;
