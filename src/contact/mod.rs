@@ -104,13 +104,14 @@ pub fn tangential_part(model: &ContactModel, g: &ContactGeometry, n: &NormalPart
     let fncrit = n.fn_crit;
     let input = TangentialInput { geom: g, damp_prefactor: n.damp_prefactor, fncrit, dt, history_update, synchronized: model.synchronized_verlet };
     let ft = model.tangential.force(&input, model.slot_history(Slot::Tangential, history));
-    let forces = ContactForces::from_normal_tangential(n.fn_total, ft, g);
+    let lever = g.lever();
+    let forces = ContactForces::from_normal_tangential(n.fn_total, ft, &lever);
     if !has_resistance(model) {
         return forces;
     }
     let fr = model.rolling.force(g, fncrit, model.slot_history(Slot::Rolling, history), history_update, model.synchronized_verlet, dt);
     let twist = model.twisting.torque(g, n.damp_prefactor, fncrit, model.slot_history(Slot::Twisting, history), history_update, dt);
-    forces.with_resistance(fr, twist, g)
+    forces.with_resistance(fr, twist, &lever)
 }
 
 /// Whether the model has a rolling or twisting sub-model (their velocities need the relative
@@ -120,11 +121,32 @@ fn has_resistance(model: &ContactModel) -> bool {
     model.geometry.relative_rotation
 }
 
+/// What turns a contact's force into its torques: the unit normal n (j to i), the radii, the
+/// overlap and R_eff of the contact's [`ContactGeometry`] (11 fewer values to keep per contact
+/// than the whole geometry).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Lever {
+    pub nx: Vec3,
+    /// Radii of i and j, overlap delta and effective radius R_eff [length].
+    pub radi: f64,
+    pub radj: f64,
+    pub delta: f64,
+    pub reff: f64,
+}
+
+impl ContactGeometry {
+    /// The lever of this contact's forces.
+    #[inline(always)]
+    pub fn lever(&self) -> Lever {
+        Lever { nx: self.nx, radi: self.radi, radj: self.radj, delta: self.delta, reff: self.reff }
+    }
+}
+
 impl ContactForces {
     /// The force on i, F = F_n,tot n + F_t, and the torques its tangential part exerts on i and
     /// j about their centres, with the levers of [`torque_lever`].
     #[inline(always)]
-    pub fn from_normal_tangential(fn_total: f64, ft: Vec3, g: &ContactGeometry) -> ContactForces {
+    pub fn from_normal_tangential(fn_total: f64, ft: Vec3, g: &Lever) -> ContactForces {
         let (torque_i, torque_j) = contact_torques(&g.nx, &ft, g.radi, g.radj, g.delta);
         ContactForces { force: add3(&scale3(fn_total, &g.nx), &ft), torque_i, torque_j, fn_total, ft, fr: [0.0; 3], twist: 0.0 }
     }
@@ -133,7 +155,7 @@ impl ContactForces {
     /// negative on j) and then of a twisting torque `twist` (M_t n on i, its negative on j)
     /// added, each when given, in pair granular's order.
     #[inline(always)]
-    pub fn with_resistance(mut self, fr: Option<Vec3>, twist: Option<f64>, g: &ContactGeometry) -> ContactForces {
+    pub fn with_resistance(mut self, fr: Option<Vec3>, twist: Option<f64>, g: &Lever) -> ContactForces {
         if let Some(fr) = fr {
             let t = rolling::rolling_torque(g.reff, &g.nx, &fr);
             self.torque_i = add3(&self.torque_i, &t);

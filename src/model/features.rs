@@ -114,3 +114,109 @@ pub fn edge_force(frame: &EdgeFrame, y: &[f64], eps: [f64; 2]) -> (f64, Vec3) {
     };
     (fntot, ft)
 }
+
+/// Contacts of one lane block (`crate::contact::lanes::LANE_BLOCK`).
+const LB: usize = crate::contact::lanes::LANE_BLOCK;
+
+/// The edge features and frames of a block of contacts (structure of arrays, entry k of each
+/// array one contact), with [`edge_features`]' operations in its order, so that every value is
+/// that function's, bit for bit (IEEE square roots and quotients, no fused operations); as
+/// vectors of the CPU's width where it has AVX2.
+#[derive(Clone, Debug)]
+pub struct BlockFeatures {
+    /// The raw features [feature][contact] ([`n_edge_features`] rows used).
+    pub raw: [[f64; LB]; 6],
+    /// The frames' xi (history over R), vt (v_trel / v_s) and their lengths.
+    pub xi: [[f64; LB]; 3],
+    pub vt: [[f64; LB]; 3],
+    pub xi_len: [f64; LB],
+    pub vt_len: [f64; LB],
+}
+
+impl Default for BlockFeatures {
+    fn default() -> Self {
+        BlockFeatures { raw: [[0.0; LB]; 6], xi: [[0.0; LB]; 3], vt: [[0.0; LB]; 3], xi_len: [0.0; LB], vt_len: [0.0; LB] }
+    }
+}
+
+/// What [`block_features`] reads of each contact of a block: the law's geometry
+/// (`crate::contact::lanes::LaneDetail`), the tangential histories as stored [length] (used
+/// with friction) and the force scales F_s [force].
+pub struct BlockGeometry<'a> {
+    pub delta: &'a [f64; LB],
+    pub reff: &'a [f64; LB],
+    pub meff: &'a [f64; LB],
+    pub vnnr: &'a [f64; LB],
+    pub vtr: &'a [[f64; LB]; 3],
+    pub nx: &'a [[f64; LB]; 3],
+    pub history: &'a [[f64; LB]; 3],
+    pub fs: &'a [f64; LB],
+}
+
+impl BlockFeatures {
+    /// The frame of contact `k` (as [`edge_features`] returns it), with its normal `n`.
+    #[inline(always)]
+    pub fn frame(&self, k: usize, n: Vec3, fs: f64) -> EdgeFrame {
+        let v3 = |a: &[[f64; LB]; 3]| [a[0][k], a[1][k], a[2][k]];
+        EdgeFrame { n, xi: v3(&self.xi), vt: v3(&self.vt), fs, xi_len: self.xi_len[k], vt_len: self.vt_len[k] }
+    }
+}
+
+/// The features of the first `n` contacts of a block into `out` (see [`BlockFeatures`]); `friction`
+/// as the model's. The entries n.. are left as they were.
+pub fn block_features(g: &BlockGeometry, n: usize, friction: bool, out: &mut BlockFeatures) {
+    assert!(n <= LB, "a block holds {LB} contacts");
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { block_features_avx2(g, friction, out) };
+        }
+    }
+    block_features_lanes(g, friction, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_features_avx2(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
+    block_features_lanes(g, friction, out)
+}
+
+/// [`block_features`] on every entry of the block (those past the contacts compute values that
+/// nothing reads): loops over the block that the compiler turns into vectors.
+#[inline(always)]
+fn block_features_lanes(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
+    let mut vs = [0.0; LB];
+    for k in 0..LB {
+        vs[k] = (g.fs[k] * g.reff[k] / g.meff[k]).sqrt();
+    }
+    for k in 0..LB {
+        let inv = 1.0 / vs[k];
+        for c in 0..3 {
+            out.vt[c][k] = inv * g.vtr[c][k];
+        }
+        out.raw[EDGE_DELTA_OVER_R][k] = g.delta[k] / g.reff[k];
+        out.raw[1][k] = g.vnnr[k] / vs[k];
+        let vt = [out.vt[0][k], out.vt[1][k], out.vt[2][k]];
+        out.vt_len[k] = len3(&vt);
+    }
+    if friction {
+        for k in 0..LB {
+            let inv = 1.0 / g.reff[k];
+            let xi = [inv * g.history[0][k], inv * g.history[1][k], inv * g.history[2][k]];
+            let vt = [out.vt[0][k], out.vt[1][k], out.vt[2][k]];
+            let nx = [g.nx[0][k], g.nx[1][k], g.nx[2][k]];
+            out.xi_len[k] = len3(&xi);
+            out.raw[2][k] = out.vt_len[k];
+            out.raw[3][k] = out.xi_len[k];
+            out.raw[4][k] = dot3(&xi, &vt);
+            out.raw[5][k] = dot3(&xi, &nx);
+            for c in 0..3 {
+                out.xi[c][k] = xi[c];
+            }
+        }
+    } else {
+        out.xi = [[0.0; LB]; 3];
+        out.xi_len = [0.0; LB];
+    }
+}

@@ -191,11 +191,13 @@ pub(crate) struct Waiting<'m> {
 #[inline(never)]
 unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let (nlocal, step) = (call.atoms.nlocal, &call.step);
-    walk_lanes::<RESIST, false>(kind, table, history, call, out, |b, k, w, _, out| {
-        let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
-        // accumulate reads the force and the torques only
-        let forces = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
-        accumulate(w.i, w.j, nlocal, w.factor_lj, &forces, &v3(&b.input.dx), step, out);
+    walk_lanes::<RESIST, false>(kind, table, history, call, out, |b, waiting, _, out| {
+        for (k, w) in waiting.iter().enumerate() {
+            let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
+            // accumulate reads the force and the torques only
+            let forces = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: 0.0, ft: [0.0; 3], fr: [0.0; 3], twist: 0.0 };
+            accumulate(w.i, w.j, nlocal, w.factor_lj, &forces, &v3(&b.input.dx), step, out);
+        }
     })
 }
 
@@ -219,35 +221,54 @@ pub(crate) unsafe fn for_each_analytic_contact<'m>(table: &'m TypePairTable, his
 /// twisting resistance).
 #[inline(always)]
 unsafe fn visit_lanes<'m, const RESIST: bool>(kind: LaneKind, table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], ListSlot, &mut StepOutputs)) -> StepStats {
-    walk_lanes::<RESIST, true>(kind, table, history, call, out, |b, k, w, hist, out| {
-        let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
-        let (x, d) = (&b.input, &b.detail);
-        // SAFETY: the walk sets the model of every waiting contact.
-        let model = w.model.unwrap_unchecked();
-        // contact_geometry_step's relative rotation, computed where the model reads it
-        let relrot = if model.geometry.relative_rotation { sub3(&v3(&x.wi), &v3(&x.wj)) } else { [0.0; 3] };
-        let nx = v3(&d.nx);
-        let g = ContactGeometry {
-            dx: v3(&x.dx),
-            r: d.r[k],
-            rinv: d.rinv[k],
-            delta: d.delta[k],
-            reff: d.reff[k],
-            dr: d.dr[k],
-            nx,
-            nx_full: nx,
-            vnnr: d.vnnr[k],
-            vtr: v3(&d.vtr),
-            contact_radius: d.contact_radius[k],
-            relrot,
-            meff: d.meff[k],
-            radi: x.radi[k],
-            radj: x.radj[k],
-        };
-        let forces = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
-        let c = AnalyticContact { i: w.i, j: w.j, factor_lj: w.factor_lj, model, g, forces };
-        visit(&c, hist, w.slot, out);
+    walk_lanes::<RESIST, true>(kind, table, history, call, out, |b, waiting, stored, out| {
+        for (k, w) in waiting.iter().enumerate() {
+            let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
+            let (x, d) = (&b.input, &b.detail);
+            // SAFETY: the walk sets the model of every waiting contact.
+            let model = w.model.unwrap_unchecked();
+            // contact_geometry_step's relative rotation, computed where the model reads it
+            let relrot = if model.geometry.relative_rotation { sub3(&v3(&x.wi), &v3(&x.wj)) } else { [0.0; 3] };
+            let nx = v3(&d.nx);
+            let g = ContactGeometry {
+                dx: v3(&x.dx),
+                r: d.r[k],
+                rinv: d.rinv[k],
+                delta: d.delta[k],
+                reff: d.reff[k],
+                dr: d.dr[k],
+                nx,
+                nx_full: nx,
+                vnnr: d.vnnr[k],
+                vtr: v3(&d.vtr),
+                contact_radius: d.contact_radius[k],
+                relrot,
+                meff: d.meff[k],
+                radi: x.radi[k],
+                radj: x.radj[k],
+            };
+            let forces = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
+            let c = AnalyticContact { i: w.i, j: w.j, factor_lj: w.factor_lj, model, g, forces };
+            visit(&c, stored.of(w), w.slot, out);
+        }
     })
+}
+
+/// The lane walk for a table whose models all have a lane law of one kind: `sink` gets each
+/// block of touching contacts after the law (the block with its [`lanes::LaneDetail`], its
+/// contacts in list order, their histories as stored, the outputs), as
+/// [`for_each_analytic_contact`] hands them one by one. None (and nothing done) for a table
+/// without a lane kind.
+///
+/// # Safety
+/// As [`compute_analytic`].
+#[inline(always)]
+pub(crate) unsafe fn for_each_lane_block<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, sink: impl FnMut(&LaneBlock, &[Waiting<'m>], Stored, &mut StepOutputs)) -> Option<StepStats> {
+    match table.lane_kind() {
+        Some(kind) if kind.has_resistance() => Some(walk_lanes::<true, true>(kind, table, history, call, out, sink)),
+        Some(kind) => Some(walk_lanes::<false, true>(kind, table, history, call, out, sink)),
+        None => None,
+    }
 }
 
 /// The walk of the lane law over the list of `call` (kind `kind`; `RESIST`: it has the rolling
@@ -255,7 +276,7 @@ unsafe fn visit_lanes<'m, const RESIST: bool>(kind: LaneKind, table: &'m TypePai
 /// pairs excluded by special bonds or without a model are skipped, pairs that do not touch have
 /// their history cleared, and the touching ones go into a [`LaneBlock`]. When it is full (and
 /// at the end) the law computes the block, each contact's histories are stored and `sink` gets
-/// it (the block, its entry, the contact, its history as stored, the outputs), in list order.
+/// the block (the block, its contacts in list order, their histories as stored, the outputs).
 ///
 /// # Safety
 /// As [`compute_analytic`]; every model of `table` has a lane law of kind `kind`.
@@ -266,7 +287,7 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
     history: &mut ContactHistory,
     call: &ForceCall,
     out: &mut StepOutputs,
-    mut sink: impl FnMut(&LaneBlock, usize, &Waiting<'m>, &[f64], &mut StepOutputs),
+    mut sink: impl FnMut(&LaneBlock, &[Waiting<'m>], Stored, &mut StepOutputs),
 ) -> StepStats {
     let ForceCall { atoms, list, step } = call;
     let (hlen, nall, offsets, values) = begin_walk(history, call, out);
@@ -350,10 +371,26 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
             if twisting {
                 values[w.phi] = block.resistance.phi[k];
             }
-            sink(&block, k, w, &values[w.hist..w.hist + hlen], out);
         }
+        sink(&block, &waiting[..n], Stored { values, hlen }, out);
     }
     stats
+}
+
+/// The histories of a block's contacts as stored after the law (the store's values and the
+/// history length of a contact).
+#[derive(Clone, Copy)]
+pub(crate) struct Stored<'a> {
+    values: &'a [f64],
+    hlen: usize,
+}
+
+impl<'a> Stored<'a> {
+    /// The history of waiting contact `w`.
+    #[inline(always)]
+    pub fn of(&self, w: &Waiting) -> &'a [f64] {
+        &self.values[w.hist..w.hist + self.hlen]
+    }
 }
 
 #[cfg(test)]

@@ -48,16 +48,17 @@
 use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{ListSlot, StepStats};
-use super::kernel::for_each_analytic_contact;
+use super::kernel::{for_each_analytic_contact, for_each_lane_block};
+use crate::contact::lanes::LANE_BLOCK;
 use super::ranges::TypePairMask;
 use super::table::TypePairTable;
 use crate::contact::spec::Slot;
 use crate::contact::vec3::*;
-use crate::contact::{ContactForces, ContactGeometry};
+use crate::contact::{ContactForces, Lever};
 use crate::history::ContactHistory;
 use crate::model::batch::ContactBatch;
 use crate::model::graph_batch::GraphBatch;
-use crate::model::features::{edge_features, n_edge_features, EdgeFrame, EDGE_DELTA_OVER_R};
+use crate::model::features::{block_features, edge_features, n_edge_features, BlockFeatures, BlockGeometry, EdgeFrame, EDGE_DELTA_OVER_R};
 use crate::model::network::NodeExchange;
 use crate::model::envelope::Banded;
 use crate::model::Model;
@@ -153,6 +154,8 @@ pub struct LearnedScratch {
     /// (tag_i, tag_j) contact with a ghost.
     finals: Vec<(ContactForces, bool)>,
     twin_of: FxHashMap<(i32, i32), u32>,
+    /// The features of a block of the lane walk ([`lane_pass`]).
+    features: Box<BlockFeatures>,
 }
 
 /// The force one contact was given in a force call: F_ntot and F_t on i, the branch vector
@@ -231,7 +234,11 @@ struct Contact {
     i: usize,
     j: usize,
     factor_lj: f64,
-    g: ContactGeometry,
+    /// x_i - x_j and 1/r (what LAMMPS's arrays and `single()` take), and the lever of the
+    /// contact's forces.
+    dx: Vec3,
+    rinv: f64,
+    lever: Lever,
     /// The analytic force (the fallback) and the friction coefficient of the pair's model.
     analytic: ContactForces,
     mu: f64,
@@ -278,6 +285,24 @@ pub unsafe fn compute_learned(
     out: &mut StepOutputs,
     exchange: Option<&dyn NodeExchange>,
 ) -> LearnedStats {
+    compute_learned_walk(table, history, model, trust, single_rank, scratch, call, out, exchange, true)
+}
+
+/// [`compute_learned`], on the lane walk where it runs only when `lanes` (the tests compare
+/// the two walks).
+#[allow(clippy::too_many_arguments)]
+unsafe fn compute_learned_walk(
+    table: &TypePairTable,
+    history: &mut ContactHistory,
+    model: &Model,
+    trust: &TrustSettings,
+    single_rank: bool,
+    scratch: &mut LearnedScratch,
+    call: &ForceCall,
+    out: &mut StepOutputs,
+    exchange: Option<&dyn NodeExchange>,
+    lanes: bool,
+) -> LearnedStats {
     if table.conducts_heat() {
         assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
     }
@@ -289,7 +314,14 @@ pub unsafe fn compute_learned(
     // whatever the number of atoms (newton off on one rank needs every contact at once: the
     // second listing of a contact takes the first's force).
     let blocked = model.meta.arch.message_passing == 0 && !(!call.step.newton_pair && single_rank);
-    stats.walk = analytic_pass(table, history, model, trust, single_rank, scratch, call, out, blocked, &mut stats, &mut shadow);
+    // a per-contact model's blocks on the lane walk, where the table has one lane kind (not for
+    // a coarse model, whose contacts outside the envelope are clamped, nor with heat)
+    let on_lanes = lanes && blocked && !model.meta.is_coarse() && !table.conducts_heat() && table.lane_kind().is_some();
+    stats.walk = if on_lanes {
+        lane_pass(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow)
+    } else {
+        analytic_pass(table, history, model, trust, single_rank, scratch, call, out, blocked, &mut stats, &mut shadow)
+    };
     let t0 = Instant::now();
     predict(model, scratch, call, if single_rank { None } else { exchange });
     stats.inference_seconds += t0.elapsed().as_secs_f64();
@@ -373,7 +405,7 @@ unsafe fn analytic_pass(
         }
         let resistance = c.forces.resistance(c.model);
         let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
-        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, g: c.g, analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
+        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.g.dx, rinv: c.g.rinv, lever: c.g.lever(), analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
         if blocked && contacts.len() == BLOCK {
             let t0 = Instant::now();
             batch.run(model, !serial);
@@ -384,6 +416,83 @@ unsafe fn analytic_pass(
             batch.clear();
         }
     })
+}
+
+/// Phase 1 of a per-contact model on the lane walk ([`for_each_lane_block`]; see
+/// [`compute_learned`] for when): [`analytic_pass`]'s contacts, features, weights and batch rows,
+/// with the features of each block of the walk computed as vectors from the law's geometry
+/// ([`block_features`]: the same values), and the blocks of [`BLOCK`] contacts through the
+/// network, the trust checks and into LAMMPS's arrays as the walk fills them.
+#[allow(clippy::too_many_arguments)]
+unsafe fn lane_pass(
+    table: &TypePairTable,
+    history: &mut ContactHistory,
+    model: &Model,
+    trust: &TrustSettings,
+    single_rank: bool,
+    scratch: &mut LearnedScratch,
+    call: &ForceCall,
+    out: &mut StepOutputs,
+    stats: &mut LearnedStats,
+    shadow: &mut (f64, u64),
+) -> StepStats {
+    let friction = model.meta.friction;
+    let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
+    let nf = n_edge_features(friction);
+    let LearnedScratch { contacts, batch, graph, untrusted_types, serial, applied, finals, twin_of, banded, features, .. } = scratch;
+    if !banded.as_ref().is_some_and(|b| b.is_for(&model.envelope, trust.margin, trust.blend)) {
+        *banded = Some(model.envelope.banded(trust.margin, trust.blend));
+    }
+    let banded = banded.as_ref().expect("made above");
+    let serial = *serial;
+    let untrusted_types = &*untrusted_types;
+    let type_ = call.atoms.type_;
+    contacts.clear();
+    batch.clear();
+    graph.clear();
+    let atoms = &call.atoms;
+    let fe = &mut **features;
+    let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| {
+        let (x, d) = (&b.input, &b.detail);
+        let n = waiting.len();
+        let mut fs = [0.0; LANE_BLOCK];
+        for (k, w) in waiting.iter().enumerate() {
+            // SAFETY: the walk sets the model of every waiting contact.
+            fs[k] = w.model.unwrap_unchecked().normal.force_scale(d.reff[k]);
+        }
+        // the learned force takes the history as stored after this step's update (as in
+        // analytic_pass)
+        let g = BlockGeometry { delta: &d.delta, reff: &d.reff, meff: &d.meff, vnnr: &d.vnnr, vtr: &d.vtr, nx: &d.nx, history: &b.xi, fs: &fs };
+        block_features(&g, n, friction, fe);
+        for (k, w) in waiting.iter().enumerate() {
+            let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
+            let c_model = w.model.unwrap_unchecked();
+            let mut raw = [0.0; 6];
+            for (f, v) in raw[..nf].iter_mut().enumerate() {
+                *v = fe.raw[f][k];
+            }
+            let raw = &raw[..nf];
+            let material_ok = !untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize);
+            let weight = if material_ok { banded.weight(raw) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
+            let row = if weight > 0.0 { batch.push(model, raw) as u32 } else { NOT_ELIGIBLE };
+            let nx = v3(&d.nx);
+            let analytic = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
+            let resistance = analytic.resistance(c_model);
+            let lever = Lever { nx, radi: x.radi[k], radj: x.radj[k], delta: d.delta[k], reff: d.reff[k] };
+            let frame = fe.frame(k, nx, fs[k]);
+            contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: v3(&x.dx), rinv: d.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
+            if contacts.len() == BLOCK {
+                let t0 = Instant::now();
+                batch.run(model, !serial);
+                stats.inference_seconds += t0.elapsed().as_secs_f64();
+                let mut parts = Parts { contacts: &*contacts, batch: &*batch, graph: &*graph, applied: &mut *applied, finals: &mut *finals, twin_of: &mut *twin_of };
+                trust_block(&mut parts, model, trust, atoms, single_rank, &call.step, out, stats, shadow);
+                contacts.clear();
+                batch.clear();
+            }
+        }
+    });
+    walk.expect("lane_pass runs on a table with a lane kind")
 }
 
 /// Phase 2: the network. A per-contact model runs on its batch; a message-passing one on the
@@ -439,11 +548,11 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     // so the forces are kept until all are known; otherwise each goes into LAMMPS's arrays at once
     let twins = !step.newton_pair && single_rank;
     let mut emit = |c: &Contact, f: &ContactForces, own: bool| {
-        accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.g.dx, step, out);
+        accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.dx, step, out);
         if let Some(heatflow) = out.heatflow.as_deref_mut() {
             accumulate_heat(c.i, c.j, nlocal, c.heat, step.newton_pair, heatflow);
         }
-        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.g.dx, rinv: c.g.rinv, learned: own });
+        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.dx, rinv: c.rinv, learned: own });
     };
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
@@ -451,7 +560,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             (true, true) => batch.force(model, c.row as usize, &c.frame),
             (true, false) => graph.force(model, k, &c.frame).unwrap_or((f64::NAN, [f64::NAN; 3])),
         };
-        let learned = with_resistance(c, ContactForces::from_normal_tangential(fnl, ftl, &c.g));
+        let learned = with_resistance(c, ContactForces::from_normal_tangential(fnl, ftl, &c.lever));
         // a contact listed twice (newton off) counts once
         let n = c.slot.counted as u64;
         if coarse {
@@ -529,7 +638,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             let Some(&t) = twin_of.get(&(tag[c.j], tag[c.i])) else { continue };
             let twin = &contacts[t as usize];
             // the same contact, not another periodic image of the pair
-            if len3(&add3(&twin.g.dx, &c.g.dx)) > 1e-9 * len3(&c.g.dx) {
+            if len3(&add3(&twin.dx, &c.dx)) > 1e-9 * len3(&c.dx) {
                 continue;
             }
             let (f, own) = finals[t as usize];
@@ -612,7 +721,7 @@ fn power_relative_to(f: &ContactForces, analytic: &ContactForces, atoms: &AtomAr
 /// learned |F_n| would cap a history that the analytic |F_n| had reset.
 #[inline(always)]
 fn with_resistance(c: &Contact, forces: ContactForces) -> ContactForces {
-    forces.with_resistance(c.resistance.0, c.resistance.1, &c.g)
+    forces.with_resistance(c.resistance.0, c.resistance.1, &c.lever)
 }
 
 /// The force of a coarse model's contact (module doc) and whether it is the network's own
@@ -627,14 +736,14 @@ fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, fricti
     let f = if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
         stats.non_finite += n;
         own = false;
-        with_resistance(c, ContactForces::from_normal_tangential(0.0, [0.0; 3], &c.g))
+        with_resistance(c, ContactForces::from_normal_tangential(0.0, [0.0; 3], &c.lever))
     } else {
         let bound = (1.0 + trust.coulomb_tol) * c.mu * fnl.abs();
         let ft = len3(&ftl);
         if friction && ft > bound + 1e-300 {
             stats.coulomb += n;
             own = false;
-            with_resistance(c, ContactForces::from_normal_tangential(fnl, scale3(bound / ft, &ftl), &c.g))
+            with_resistance(c, ContactForces::from_normal_tangential(fnl, scale3(bound / ft, &ftl), &c.lever))
         } else {
             learned
         }
@@ -643,4 +752,81 @@ fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, fricti
         stats.fallback += n;
     }
     (f, own)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pair::test_scene::{scene_of, table_of};
+    use crate::pair::{NeighborList, StepSettings};
+
+    /// The learned loop on the lane walk and on the contact-by-contact walk, on the shared test
+    /// scene with the shipped per-contact model (some contacts inside its envelope, some in its
+    /// bands, some outside), over several calls as the spheres move: the same forces, torques,
+    /// virials, histories, counts and `single()` records, bit for bit, newton on (one rank) and
+    /// off (several ranks: a rank's blocks are its own).
+    #[test]
+    fn the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk() {
+        let model = Model::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0.gnn")).unwrap();
+        assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
+        // more contacts than a block of the per-contact loop (BLOCK) in each call
+        let sc = scene_of(16);
+        let na = sc.x.len();
+        let ilist: Vec<i32> = (0..na as i32).collect();
+        let numneigh: Vec<i32> = sc.neigh.iter().map(|l| l.len() as i32).collect();
+        let firstneigh: Vec<*const i32> = sc.neigh.iter().map(|l| l.as_ptr()).collect();
+        let lines = [("hertz/material 1e7 0.5 0.3", "hertz/material 1.2e7 0.5 0.3", "mindlin NULL 1.0 0.5", "mindlin NULL 1.0 0.4"), ("hertz/material 1e7 0.5 0.3", "hertz/material 1e7 0.5 0.3", "mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.1", "mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.1")];
+        for (n1, n2, t1, t2) in lines {
+            let table = table_of([&format!("{n1} damping coeff_restitution tangential {t1}"), &format!("{n2} damping coeff_restitution tangential {t2}"), ""]);
+            assert!(table.lane_kind().is_some());
+            for (newton_pair, single_rank) in [(true, true), (false, false)] {
+                let mut hist = [ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len())];
+                let mut scratch = [LearnedScratch { serial: true, ..Default::default() }, LearnedScratch { serial: true, ..Default::default() }];
+                let mut xs = sc.x.clone();
+                let (mut learned, mut fallback, mut blended) = (0, 0, 0);
+                for call in 0..5 {
+                    let atoms = AtomArrays { nlocal: na, x: &xs, v: &sc.v, omega: &sc.omega, radius: &sc.radius, rmass: &sc.rmass, type_: &sc.type_, tag: &sc.tag, mask: &sc.mask, freeze_groupbit: 4, mass_rigid: None, temperature: None };
+                    let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+                    let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
+                    let fc = ForceCall { atoms, list, step };
+                    let mut results = Vec::new();
+                    for (w, (h, sc_)) in hist.iter_mut().zip(scratch.iter_mut()).enumerate() {
+                        let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
+                        let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
+                        // SAFETY: firstneigh points to numneigh valid indices below na.
+                        let st = unsafe { compute_learned_walk(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None, w == 0) };
+                        let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
+                        results.push((st, fo, t, vir, va, applied));
+                    }
+                    let (a, b) = (&results[0], &results[1]);
+                    let same = |x: &[f64], y: &[f64], what: &str| {
+                        if let Some(k) = (0..x.len()).find(|&k| x[k].to_bits() != y[k].to_bits()) {
+                            panic!("{n1}, {t1}, newton {newton_pair}, call {call}: {what} value {k}: {:e} on the lane walk against {:e}", x[k], y[k]);
+                        }
+                    };
+                    same(a.1.as_flattened(), b.1.as_flattened(), "force");
+                    same(a.2.as_flattened(), b.2.as_flattened(), "torque");
+                    same(&a.3, &b.3, "virial");
+                    same(a.4.as_flattened(), b.4.as_flattened(), "per-atom virial");
+                    for ii in 0..na {
+                        same(hist[0].row(ii), hist[1].row(ii), "history");
+                    }
+                    // Debug prints each f64 so that it reads back to the same bits
+                    assert_eq!(a.5, b.5, "single() records");
+                    let counts = |s: &LearnedStats| (s.walk, s.fallback, s.outside_envelope, s.non_finite, s.coulomb, s.too_large, s.blended);
+                    assert_eq!(format!("{:?}", counts(&a.0)), format!("{:?}", counts(&b.0)), "counts");
+                    assert!(a.0.walk.contacts > BLOCK as u64, "{} contacts", a.0.walk.contacts);
+                    learned += a.0.walk.contacts - a.0.fallback;
+                    fallback += a.0.fallback;
+                    blended += a.0.blended;
+                    for (p, vel) in xs.iter_mut().zip(&sc.v) {
+                        for d in 0..3 {
+                            p[d] += 2e-3 * vel[d];
+                        }
+                    }
+                }
+                assert!(learned > 0 && fallback > 0 && blended > 0, "{learned} learned, {fallback} fallback and {blended} blended contacts");
+            }
+        }
+    }
 }

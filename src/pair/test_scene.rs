@@ -20,12 +20,16 @@ pub(crate) struct Scene {
 }
 
 pub(crate) fn scene() -> Scene {
+    scene_of(7)
+}
+
+/// The scene on a lattice of n x n x n spheres.
+pub(crate) fn scene_of(n: usize) -> Scene {
     let mut state = 7u64;
     let mut u = move || {
         state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (state >> 33) as f64 / (1u64 << 31) as f64
     };
-    let n = 7;
     let mut x: Vec<Vec3> = Vec::new();
     for p in 0..n * n * n {
         let (i, j, k) = (p % n, (p / n) % n, p / (n * n));
