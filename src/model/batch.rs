@@ -21,6 +21,9 @@ impl<T: Real> Rows<T> {
     fn push(&mut self, model: &Model, raw: &[f64]) {
         self.x.extend(raw.iter().enumerate().map(|(k, &v)| T::from(model.edge_norm.apply_one(k, v)).expect("a float converts")));
     }
+    fn push_normalized(&mut self, x: &[f64]) {
+        self.x.extend(x.iter().map(|&v| T::from(v).expect("a float converts")));
+    }
     fn run(&mut self, net: &Network<T>, rows: usize, parallel: bool) {
         net.forward_edges_into(&self.x, rows, &mut self.pass, parallel);
     }
@@ -63,6 +66,19 @@ impl ContactBatch {
         match &model.net {
             Weights::F32(_) => self.f32.push(model, raw),
             Weights::F64(_) => self.f64.push(model, raw),
+        }
+        self.rows += 1;
+        self.rows - 1
+    }
+
+    /// Appends one contact by its features normalised with the model's statistics
+    /// (`Normalizer::apply_columns`: the values [`ContactBatch::push`] computes); returns its
+    /// row.
+    pub fn push_normalized(&mut self, model: &Model, x: &[f64]) -> usize {
+        debug_assert_eq!(x.len(), model.meta.arch.edge_in);
+        match &model.net {
+            Weights::F32(_) => self.f32.push_normalized(x),
+            Weights::F64(_) => self.f64.push_normalized(x),
         }
         self.rows += 1;
         self.rows - 1

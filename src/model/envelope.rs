@@ -158,6 +158,24 @@ impl Banded {
     }
 }
 
+impl Banded {
+    /// Which rows of a block of feature columns (`cols[f][k]`: feature f of row k) lie deeper
+    /// than the band inside the widened envelope, where [`Banded::weight`] is 1 without further
+    /// work: `deep[k]` true only then (false for every row with band 0). The same comparisons as
+    /// `weight`, feature after feature over the block so that they run as vectors.
+    pub fn deep_rows<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
+        let n = cols.len().min(self.lo.len());
+        *deep = [self.band > 0.0; N];
+        for f in 0..n {
+            let (l, h, w) = (self.lo_w[f], self.hi_w[f], self.width[f]);
+            let usable = w > 0.0 && w < f64::INFINITY;
+            for (d, &v) in deep.iter_mut().zip(&cols[f]) {
+                *d &= (v - l).min(h - v) >= w && usable;
+            }
+        }
+    }
+}
+
 /// The quintic smoothstep t^3 (10 - 15 t + 6 t^2) of t clamped to [0, 1]: 0 at and below 0, 1 at
 /// and above 1, with zero first and second derivatives at both ends (so a force blended with it
 /// has a continuous slope and curvature where the band begins and ends).

@@ -34,6 +34,17 @@ impl Normalizer {
     pub fn apply_one(&self, k: usize, v: f64) -> f64 {
         (v - self.mean[k]) / self.std[k]
     }
+
+    /// [`Normalizer::apply_one`] on a block of columns in place (`cols[k][r]`: column k of row
+    /// r), column after column so that it runs as vectors.
+    pub fn apply_columns<const N: usize>(&self, cols: &mut [[f64; N]]) {
+        for (k, col) in cols.iter_mut().enumerate() {
+            let (m, s) = (self.mean[k], self.std[k]);
+            for v in col.iter_mut() {
+                *v = (*v - m) / s;
+            }
+        }
+    }
 }
 
 /// Output scales: y = out * scale + shift (shift only on the normal component), from the

@@ -464,6 +464,12 @@ unsafe fn lane_pass(
         // analytic_pass)
         let g = BlockGeometry { delta: &d.delta, reff: &d.reff, meff: &d.meff, vnnr: &d.vnnr, vtr: &d.vtr, nx: &d.nx, history: &b.xi, fs: &fs };
         block_features(&g, n, friction, fe);
+        // the rows deep inside the envelope (weight 1 without more work), and every row
+        // normalised as the batch takes it
+        let mut deep = [false; LANE_BLOCK];
+        banded.deep_rows(&fe.raw[..nf], &mut deep);
+        let mut norm = fe.raw;
+        model.edge_norm.apply_columns(&mut norm[..nf]);
         for (k, w) in waiting.iter().enumerate() {
             let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
             let c_model = w.model.unwrap_unchecked();
@@ -473,8 +479,17 @@ unsafe fn lane_pass(
             }
             let raw = &raw[..nf];
             let material_ok = !untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize);
-            let weight = if material_ok { banded.weight(raw) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
-            let row = if weight > 0.0 { batch.push(model, raw) as u32 } else { NOT_ELIGIBLE };
+            let envelope = if deep[k] { 1.0 } else { banded.weight(raw) };
+            let weight = if material_ok { envelope * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
+            let row = if weight > 0.0 {
+                let mut x = [0.0; 6];
+                for (f, v) in x[..nf].iter_mut().enumerate() {
+                    *v = norm[f][k];
+                }
+                batch.push_normalized(model, &x[..nf]) as u32
+            } else {
+                NOT_ELIGIBLE
+            };
             let nx = v3(&d.nx);
             let analytic = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
             let resistance = analytic.resistance(c_model);
