@@ -242,9 +242,10 @@ struct Contact {
     /// The analytic force (the fallback) and the friction coefficient of the pair's model.
     analytic: ContactForces,
     mu: f64,
-    /// The analytic rolling pseudo-force and twisting torque, when the pair's model has those
-    /// sub-models: added to the learned force too (the network predicts neither).
-    resistance: (Option<Vec3>, Option<f64>),
+    /// Whether the pair's model has the rolling and twisting sub-models, whose analytic
+    /// pseudo-force and torque (in `analytic`) are added to the learned force too (the network
+    /// predicts neither).
+    resistance: Resists,
     /// The analytic heat flow into i [power] (0 unless some type pair conducts heat).
     heat: f64,
     /// The frame in which the network's outputs become a force.
@@ -259,6 +260,22 @@ struct Contact {
     /// The trust weight of the features (envelope, floor, material), in [0, 1]; 0 when not
     /// eligible.
     weight: f64,
+}
+
+/// Whether a contact's model has the rolling and the twisting sub-model (what
+/// [`ContactForces::resistance`] tests), whose analytic pseudo-force and torque every force of
+/// the contact takes: two flags in the contact's record instead of the two optional values.
+#[derive(Clone, Copy, Debug)]
+struct Resists {
+    rolling: bool,
+    twisting: bool,
+}
+
+impl Resists {
+    #[inline(always)]
+    fn of(model: &crate::contact::ContactModel) -> Resists {
+        Resists { rolling: model.rolling != crate::contact::rolling::RollingModel::None, twisting: model.twisting != crate::contact::twisting::TwistingModel::None }
+    }
 }
 
 impl Contact {
@@ -403,7 +420,7 @@ unsafe fn analytic_pass(
             let sends = !once || c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j];
             graph.push(raw, node_of[c.i], node_of[c.j], sends, eligible);
         }
-        let resistance = c.forces.resistance(c.model);
+        let resistance = Resists::of(c.model);
         let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
         contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.g.dx, rinv: c.g.rinv, lever: c.g.lever(), analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
         if blocked && contacts.len() == BLOCK {
@@ -492,7 +509,7 @@ unsafe fn lane_pass(
             };
             let nx = v3(&d.nx);
             let analytic = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
-            let resistance = analytic.resistance(c_model);
+            let resistance = Resists::of(c_model);
             let lever = Lever { nx, radi: x.radi[k], radj: x.radj[k], delta: d.delta[k], reff: d.reff[k] };
             let frame = fe.frame(k, nx, fs[k]);
             contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: v3(&x.dx), rinv: d.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
@@ -736,7 +753,8 @@ fn power_relative_to(f: &ContactForces, analytic: &ContactForces, atoms: &AtomAr
 /// learned |F_n| would cap a history that the analytic |F_n| had reset.
 #[inline(always)]
 fn with_resistance(c: &Contact, forces: ContactForces) -> ContactForces {
-    forces.with_resistance(c.resistance.0, c.resistance.1, &c.lever)
+    let a = &c.analytic;
+    forces.with_resistance(c.resistance.rolling.then_some(a.fr), c.resistance.twisting.then_some(a.twist), &c.lever)
 }
 
 /// The force of a coarse model's contact (module doc) and whether it is the network's own
