@@ -113,7 +113,7 @@ pub(super) unsafe fn silu_x16(v: std::arch::x86_64::__m512) -> std::arch::x86_64
 /// SiLU of 8 f32 lanes on AVX2 with FMA: [`silu_x16`]'s operations on 8 lanes (the fused
 /// polynomial, 1 + e^-x fused), with 1 / (1 + e^-x) as the 12-bit reciprocal estimate
 /// (`vrcpps`) refined by one Newton step, within 2 ulp of the division (AVX-512's estimate has
-/// 14 bits, so the two differ in the last bits). Before 2026-12-24 it had the scalar
+/// 14 bits, so the two differ in the last bits). Before 2026-12-23 (evening) it had the scalar
 /// [`silu_one`]'s unfused operations and a division: the division and the longer chains made
 /// SiLU about a third of a small network's time on AVX2. A NaN stays NaN (x itself is the last
 /// factor).
