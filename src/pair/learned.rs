@@ -156,6 +156,8 @@ pub struct LearnedScratch {
     twin_of: FxHashMap<(i32, i32), u32>,
     /// The features of a block of the lane walk ([`lane_pass`]).
     features: Box<BlockFeatures>,
+    /// Run the contact-by-contact walk where the lane walk would run (the tests compare them).
+    contact_walk: bool,
 }
 
 /// The force one contact was given in a force call: F_ntot and F_t on i, the branch vector
@@ -302,24 +304,6 @@ pub unsafe fn compute_learned(
     out: &mut StepOutputs,
     exchange: Option<&dyn NodeExchange>,
 ) -> LearnedStats {
-    compute_learned_walk(table, history, model, trust, single_rank, scratch, call, out, exchange, true)
-}
-
-/// [`compute_learned`], on the lane walk where it runs only when `lanes` (the tests compare
-/// the two walks).
-#[allow(clippy::too_many_arguments)]
-unsafe fn compute_learned_walk(
-    table: &TypePairTable,
-    history: &mut ContactHistory,
-    model: &Model,
-    trust: &TrustSettings,
-    single_rank: bool,
-    scratch: &mut LearnedScratch,
-    call: &ForceCall,
-    out: &mut StepOutputs,
-    exchange: Option<&dyn NodeExchange>,
-    lanes: bool,
-) -> LearnedStats {
     if table.conducts_heat() {
         assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
     }
@@ -333,7 +317,7 @@ unsafe fn compute_learned_walk(
     let blocked = model.meta.arch.message_passing == 0 && !(!call.step.newton_pair && single_rank);
     // a per-contact model's blocks on the lane walk, where the table has one lane kind (not for
     // a coarse model, whose contacts outside the envelope are clamped, nor with heat)
-    let on_lanes = lanes && blocked && !model.meta.is_coarse() && !table.conducts_heat() && table.lane_kind().is_some();
+    let on_lanes = !scratch.contact_walk && blocked && !model.meta.is_coarse() && !table.conducts_heat() && table.lane_kind().is_some();
     stats.walk = if on_lanes {
         lane_pass(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow)
     } else {
@@ -814,7 +798,7 @@ mod tests {
             assert!(table.lane_kind().is_some());
             for (newton_pair, single_rank) in [(true, true), (false, false)] {
                 let mut hist = [ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len())];
-                let mut scratch = [LearnedScratch { serial: true, ..Default::default() }, LearnedScratch { serial: true, ..Default::default() }];
+                let mut scratch = [LearnedScratch { serial: true, ..Default::default() }, LearnedScratch { serial: true, contact_walk: true, ..Default::default() }];
                 let mut xs = sc.x.clone();
                 let (mut learned, mut fallback, mut blended) = (0, 0, 0);
                 for call in 0..5 {
@@ -823,11 +807,11 @@ mod tests {
                     let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
                     let fc = ForceCall { atoms, list, step };
                     let mut results = Vec::new();
-                    for (w, (h, sc_)) in hist.iter_mut().zip(scratch.iter_mut()).enumerate() {
+                    for (h, sc_) in hist.iter_mut().zip(scratch.iter_mut()) {
                         let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
                         let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
                         // SAFETY: firstneigh points to numneigh valid indices below na.
-                        let st = unsafe { compute_learned_walk(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None, w == 0) };
+                        let st = unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) };
                         let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
                         results.push((st, fo, t, vir, va, applied));
                     }
