@@ -83,8 +83,10 @@ fn the_pour_example_runs_with_a_shipped_model_and_with_none() {
     let (row_none, _) = last_row(&none.output);
     assert_eq!((row_none[6], row_none[7]), (0.0, 0.0), "pair gnn none: no fallback, no inference");
     assert!(row_none[5] > 100.0, "{row_none:?}");
-    // the learned run ends near the analytic one (2026-12-16: 23.1 against 20.6 kPa; the hard
-    // switch between learned and analytic forces, `blend 0 blend_floor 0`, gave 4.8 kPa)
+    // both decks settle the pour with the analytic law and compress the same packing; the
+    // learned run ends near the analytic one (2026-12-23: 21.0 against 20.6 kPa; before the
+    // decks shared the settled packing, 2026-12-16: 23.1 against 20.6 kPa, and the hard switch
+    // between learned and analytic forces, `blend 0 blend_floor 0`, gave 4.8 kPa)
     let rel = (row[4] - row_none[4]).abs() / row_none[4];
     assert!(rel < 0.25, "final stress zz {} against pair gnn none's {}: {rel:.3} relative", row[4], row_none[4]);
 }
