@@ -188,12 +188,6 @@ impl ContactForces {
         }
     }
 
-    /// The rolling pseudo-force and twisting torque of these forces, each when `model` has the
-    /// sub-model: what [`ContactForces::with_resistance`] adds to another force of the contact.
-    #[inline(always)]
-    pub fn resistance(&self, model: &ContactModel) -> (Option<Vec3>, Option<f64>) {
-        ((model.rolling != rolling::RollingModel::None).then_some(self.fr), (model.twisting != twisting::TwistingModel::None).then_some(self.twist))
-    }
 }
 
 /// Torques [force length] on i and j of the tangential force `ft` on i at a contact of unit

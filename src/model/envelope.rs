@@ -156,9 +156,7 @@ impl Banded {
         }
         weight
     }
-}
 
-impl Banded {
     /// Which rows of a block of feature columns (`cols[f][k]`: feature f of row k) lie deeper
     /// than the band inside the widened envelope, where [`Banded::weight`] is 1 without further
     /// work: `deep[k]` true only then (false for every row with band 0). The same comparisons as

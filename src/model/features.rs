@@ -122,7 +122,7 @@ const LB: usize = crate::contact::lanes::LANE_BLOCK;
 /// array one contact), with [`edge_features`]' operations in its order, so that every value is
 /// that function's, bit for bit (IEEE square roots and quotients, no fused operations); as
 /// vectors of the CPU's width where it has AVX2.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct BlockFeatures {
     /// The raw features [feature][contact] ([`n_edge_features`] rows used).
     pub raw: [[f64; LB]; 6],
@@ -131,12 +131,6 @@ pub struct BlockFeatures {
     pub vt: [[f64; LB]; 3],
     pub xi_len: [f64; LB],
     pub vt_len: [f64; LB],
-}
-
-impl Default for BlockFeatures {
-    fn default() -> Self {
-        BlockFeatures { raw: [[0.0; LB]; 6], xi: [[0.0; LB]; 3], vt: [[0.0; LB]; 3], xi_len: [0.0; LB], vt_len: [0.0; LB] }
-    }
 }
 
 /// What [`block_features`] reads of each contact of a block: the law's geometry
@@ -162,10 +156,9 @@ impl BlockFeatures {
     }
 }
 
-/// The features of the first `n` contacts of a block into `out` (see [`BlockFeatures`]); `friction`
-/// as the model's. The entries n.. are left as they were.
-pub fn block_features(g: &BlockGeometry, n: usize, friction: bool, out: &mut BlockFeatures) {
-    assert!(n <= LB, "a block holds {LB} contacts");
+/// The features of every entry of a block into `out` (see [`BlockFeatures`]; entries past the
+/// block's contacts get values that nothing reads); `friction` as the model's.
+pub fn block_features(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -182,8 +175,7 @@ unsafe fn block_features_avx2(g: &BlockGeometry, friction: bool, out: &mut Block
     block_features_lanes(g, friction, out)
 }
 
-/// [`block_features`] on every entry of the block (those past the contacts compute values that
-/// nothing reads): loops over the block that the compiler turns into vectors.
+/// [`block_features`]: loops over the block that the compiler turns into vectors.
 #[inline(always)]
 fn block_features_lanes(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
     let mut vs = [0.0; LB];

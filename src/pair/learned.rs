@@ -226,6 +226,15 @@ fn nodes_of_atoms<'a>(node_of: &'a mut Vec<u32>, for_key: &mut Option<(i64, usiz
     node_of
 }
 
+/// The model's envelope widened by `margin`, with its blend band `band`, from `cache`: made
+/// again only when the model or the settings have changed.
+fn banded_for<'a>(cache: &'a mut Option<Banded>, model: &Model, margin: f64, band: f64) -> &'a Banded {
+    if !cache.as_ref().is_some_and(|b| b.is_for(&model.envelope, margin, band)) {
+        *cache = Some(model.envelope.banded(margin, band));
+    }
+    cache.as_ref().expect("made above")
+}
+
 /// Marks a contact that takes no learned force (outside the envelope or below the floor).
 const NOT_ELIGIBLE: u32 = u32::MAX;
 
@@ -264,9 +273,9 @@ struct Contact {
     weight: f64,
 }
 
-/// Whether a contact's model has the rolling and the twisting sub-model (what
-/// [`ContactForces::resistance`] tests), whose analytic pseudo-force and torque every force of
-/// the contact takes: two flags in the contact's record instead of the two optional values.
+/// Whether a contact's model has the rolling and the twisting sub-model, whose analytic
+/// pseudo-force and torque (`ContactForces::fr`, `twist`) every force of the contact takes
+/// ([`with_resistance`]).
 #[derive(Clone, Copy, Debug)]
 struct Resists {
     rolling: bool,
@@ -360,17 +369,11 @@ unsafe fn analytic_pass(
     let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let nf = n_edge_features(friction);
     let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, serial, applied, finals, twin_of, banded, .. } = scratch;
-    let band = if coarse { 0.0 } else { trust.blend };
-    if !banded.as_ref().is_some_and(|b| b.is_for(&model.envelope, trust.margin, band)) {
-        *banded = Some(model.envelope.banded(trust.margin, band));
-    }
-    let banded = banded.as_ref().expect("made above");
+    let banded = banded_for(banded, model, trust.margin, if coarse { 0.0 } else { trust.blend });
     let serial = *serial;
     let untrusted_types = &*untrusted_types;
     let type_ = call.atoms.type_;
-    contacts.clear();
-    batch.clear();
-    graph.clear();
+    let mut parts = Parts { contacts, batch, graph, applied, finals, twin_of }.emptied();
     let atoms = &call.atoms;
     let node_of: &[u32] = if per_contact { &[] } else { nodes_of_atoms(node_of, node_of_for, atoms, call.list.build, single_rank) };
     // newton off lists a contact across a periodic boundary twice (once from each owner): on one
@@ -397,24 +400,18 @@ unsafe fn analytic_pass(
         let eligible = inside || coarse;
         let row = match (eligible, per_contact) {
             (false, _) => NOT_ELIGIBLE,
-            (true, true) => batch.push(model, raw) as u32,
+            (true, true) => parts.batch.push(model, raw) as u32,
             (true, false) => 0,
         };
         if !per_contact {
             let sends = !once || c.j < atoms.nlocal || atoms.tag[c.i] < atoms.tag[c.j];
-            graph.push(raw, node_of[c.i], node_of[c.j], sends, eligible);
+            parts.graph.push(raw, node_of[c.i], node_of[c.j], sends, eligible);
         }
         let resistance = Resists::of(c.model);
         let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
-        contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.g.dx, rinv: c.g.rinv, lever: c.g.lever(), analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
-        if blocked && contacts.len() == BLOCK {
-            let t0 = Instant::now();
-            batch.run(model, !serial);
-            stats.inference_seconds += t0.elapsed().as_secs_f64();
-            let mut parts = Parts { contacts: &*contacts, batch: &*batch, graph: &*graph, applied: &mut *applied, finals: &mut *finals, twin_of: &mut *twin_of };
-            trust_block(&mut parts, model, trust, atoms, single_rank, &call.step, out, stats, shadow);
-            contacts.clear();
-            batch.clear();
+        parts.contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.g.dx, rinv: c.g.rinv, lever: c.g.lever(), analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
+        if blocked && parts.contacts.len() == BLOCK {
+            parts.run_block(model, trust, atoms, single_rank, &call.step, out, stats, shadow, serial);
         }
     })
 }
@@ -441,21 +438,15 @@ unsafe fn lane_pass(
     let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let nf = n_edge_features(friction);
     let LearnedScratch { contacts, batch, graph, untrusted_types, serial, applied, finals, twin_of, banded, features, .. } = scratch;
-    if !banded.as_ref().is_some_and(|b| b.is_for(&model.envelope, trust.margin, trust.blend)) {
-        *banded = Some(model.envelope.banded(trust.margin, trust.blend));
-    }
-    let banded = banded.as_ref().expect("made above");
+    let banded = banded_for(banded, model, trust.margin, trust.blend);
     let serial = *serial;
     let untrusted_types = &*untrusted_types;
     let type_ = call.atoms.type_;
-    contacts.clear();
-    batch.clear();
-    graph.clear();
+    let mut parts = Parts { contacts, batch, graph, applied, finals, twin_of }.emptied();
     let atoms = &call.atoms;
     let fe = &mut **features;
     let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| {
         let (x, d) = (&b.input, &b.detail);
-        let n = waiting.len();
         let mut fs = [0.0; LANE_BLOCK];
         for (k, w) in waiting.iter().enumerate() {
             // SAFETY: the walk sets the model of every waiting contact.
@@ -464,7 +455,7 @@ unsafe fn lane_pass(
         // the learned force takes the history as stored after this step's update (as in
         // analytic_pass)
         let g = BlockGeometry { delta: &d.delta, reff: &d.reff, meff: &d.meff, vnnr: &d.vnnr, vtr: &d.vtr, nx: &d.nx, history: &b.xi, fs: &fs };
-        block_features(&g, n, friction, fe);
+        block_features(&g, friction, fe);
         // the rows deep inside the envelope (weight 1 without more work), and every row
         // normalised as the batch takes it
         let mut deep = [false; LANE_BLOCK];
@@ -487,7 +478,7 @@ unsafe fn lane_pass(
                 for (f, v) in x[..nf].iter_mut().enumerate() {
                     *v = norm[f][k];
                 }
-                batch.push_normalized(model, &x[..nf]) as u32
+                parts.batch.push_normalized(model, &x[..nf]) as u32
             } else {
                 NOT_ELIGIBLE
             };
@@ -496,15 +487,9 @@ unsafe fn lane_pass(
             let resistance = Resists::of(c_model);
             let lever = Lever { nx, radi: x.radi[k], radj: x.radj[k], delta: d.delta[k], reff: d.reff[k] };
             let frame = fe.frame(k, nx, fs[k]);
-            contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: v3(&x.dx), rinv: d.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
-            if contacts.len() == BLOCK {
-                let t0 = Instant::now();
-                batch.run(model, !serial);
-                stats.inference_seconds += t0.elapsed().as_secs_f64();
-                let mut parts = Parts { contacts: &*contacts, batch: &*batch, graph: &*graph, applied: &mut *applied, finals: &mut *finals, twin_of: &mut *twin_of };
-                trust_block(&mut parts, model, trust, atoms, single_rank, &call.step, out, stats, shadow);
-                contacts.clear();
-                batch.clear();
+            parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: v3(&x.dx), rinv: d.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
+            if parts.contacts.len() == BLOCK {
+                parts.run_block(model, trust, atoms, single_rank, &call.step, out, stats, shadow, serial);
             }
         }
     });
@@ -528,7 +513,7 @@ fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall, exchan
 #[allow(clippy::too_many_arguments)]
 unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
     let LearnedScratch { contacts, batch, graph, applied, finals, twin_of, .. } = scratch;
-    let mut parts = Parts { contacts: &*contacts, batch: &*batch, graph: &*graph, applied, finals, twin_of };
+    let mut parts = Parts { contacts, batch, graph, applied, finals, twin_of };
     trust_block(&mut parts, model, trust, atoms, single_rank, step, out, stats, shadow);
 }
 
@@ -536,15 +521,39 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
 /// network, about 1 MB of contact records.
 const BLOCK: usize = 2 * crate::model::network::CHUNK;
 
-/// What [`trust_block`] works on: a block of contacts with its network outputs, and the
-/// buffers it appends to.
+/// What phase 1 fills and [`trust_block`] works on (borrowed from [`LearnedScratch`]): a block
+/// of contacts with its batch or graph and their network outputs, and the buffers trust_block
+/// appends to.
 struct Parts<'a> {
-    contacts: &'a [Contact],
-    batch: &'a ContactBatch,
-    graph: &'a GraphBatch,
+    contacts: &'a mut Vec<Contact>,
+    batch: &'a mut ContactBatch,
+    graph: &'a mut GraphBatch,
     applied: &'a mut Vec<Applied>,
     finals: &'a mut Vec<(ContactForces, bool)>,
     twin_of: &'a mut FxHashMap<(i32, i32), u32>,
+}
+
+impl Parts<'_> {
+    /// These parts with no contacts, batch rows or graph yet (a new force call's phase 1).
+    fn emptied(self) -> Self {
+        self.contacts.clear();
+        self.batch.clear();
+        self.graph.clear();
+        self
+    }
+
+    /// A full block of a per-contact model's contacts through the network, the trust checks
+    /// and into LAMMPS's arrays (`serial`: the network on this thread); the block is emptied for
+    /// the next.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn run_block(&mut self, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64), serial: bool) {
+        let t0 = Instant::now();
+        self.batch.run(model, !serial);
+        stats.inference_seconds += t0.elapsed().as_secs_f64();
+        trust_block(self, model, trust, atoms, single_rank, step, out, stats, shadow);
+        self.contacts.clear();
+        self.batch.clear();
+    }
 }
 
 /// Phase 3 on one block of contacts (all the call's, or a per-contact model's block):
@@ -557,7 +566,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     let coarse = model.meta.is_coarse();
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
     let Parts { contacts, batch, graph, applied, finals, twin_of } = parts;
-    let (contacts, batch, graph) = (*contacts, *batch, *graph);
+    let (contacts, batch, graph) = (contacts.as_slice(), &**batch, &**graph);
     finals.clear();
     let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
     // newton off on one rank: the second listing of a contact takes the first's force (below),
