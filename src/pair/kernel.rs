@@ -165,9 +165,9 @@ pub(crate) struct Waiting<'m> {
     pub i: usize,
     pub j: usize,
     pub factor_lj: f64,
-    /// The start of its history in the store's values, and there its tangential history and
-    /// (for a kind with the resistance) its rolling and twisting histories (set once the block
-    /// is full).
+    /// The start of its history in the values of the walk's span ([`LaneSpan`]), and there its
+    /// tangential history and (for a kind with the resistance) its rolling and twisting
+    /// histories (set once the block is full).
     pub hist: usize,
     xi: usize,
     xr: usize,
@@ -191,7 +191,8 @@ pub(crate) struct Waiting<'m> {
 #[inline(never)]
 unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let (nlocal, step) = (call.atoms.nlocal, &call.step);
-    walk_lanes::<RESIST, false>(kind, table, history, call, out, |b, waiting, _, out| {
+    let span = LaneSpan::whole(history, call, out);
+    walk_lanes::<RESIST, false, StepOutputs>(kind, table, span, call, out, |b, waiting, _, out| {
         for (k, w) in waiting.iter().enumerate() {
             let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
             // accumulate reads the force and the torques only
@@ -221,7 +222,8 @@ pub(crate) unsafe fn for_each_analytic_contact<'m>(table: &'m TypePairTable, his
 /// twisting resistance).
 #[inline(always)]
 unsafe fn visit_lanes<'m, const RESIST: bool>(kind: LaneKind, table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, mut visit: impl FnMut(&AnalyticContact<'m>, &[f64], ListSlot, &mut StepOutputs)) -> StepStats {
-    walk_lanes::<RESIST, true>(kind, table, history, call, out, |b, waiting, stored, out| {
+    let span = LaneSpan::whole(history, call, out);
+    walk_lanes::<RESIST, true, StepOutputs>(kind, table, span, call, out, |b, waiting, stored, out| {
         for (k, w) in waiting.iter().enumerate() {
             let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
             let (x, d) = (&b.input, &b.detail);
@@ -264,10 +266,65 @@ unsafe fn visit_lanes<'m, const RESIST: bool>(kind: LaneKind, table: &'m TypePai
 /// As [`compute_analytic`].
 #[inline(always)]
 pub(crate) unsafe fn for_each_lane_block<'m>(table: &'m TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, sink: impl FnMut(&LaneBlock, &[Waiting<'m>], Stored, &mut StepOutputs)) -> Option<StepStats> {
+    table.lane_kind()?;
+    let span = LaneSpan::whole(history, call, out);
+    for_each_lane_block_in(table, span, call, out, sink)
+}
+
+/// [`for_each_lane_block`] over a span of the list's entries ([`LaneSpan`]), with `ctx` handed
+/// to `sink` (the outputs, or a thread's own buffers when spans run on several threads: the
+/// walk writes only the span's histories).
+///
+/// # Safety
+/// As [`compute_analytic`]; `span` is of `call`'s list.
+#[inline(always)]
+pub(crate) unsafe fn for_each_lane_block_in<'m, C>(table: &'m TypePairTable, span: LaneSpan, call: &ForceCall, ctx: &mut C, sink: impl FnMut(&LaneBlock, &[Waiting<'m>], Stored, &mut C)) -> Option<StepStats> {
     match table.lane_kind() {
-        Some(kind) if kind.has_resistance() => Some(walk_lanes::<true, true>(kind, table, history, call, out, sink)),
-        Some(kind) => Some(walk_lanes::<false, true>(kind, table, history, call, out, sink)),
+        Some(kind) if kind.has_resistance() => Some(walk_lanes::<true, true, C>(kind, table, span, call, ctx, sink)),
+        Some(kind) => Some(walk_lanes::<false, true, C>(kind, table, span, call, ctx, sink)),
         None => None,
+    }
+}
+
+/// A span of the neighbour list's entries (`ii` in `entries`) with the contact histories of
+/// their pairs, which the store holds from value `offsets[entries.start] * hlen` to
+/// `offsets[entries.end] * hlen`: spans that do not overlap can be walked on different threads.
+pub(crate) struct LaneSpan<'h> {
+    hlen: usize,
+    nall: usize,
+    offsets: &'h [usize],
+    entries: std::ops::Range<usize>,
+    values: &'h mut [f64],
+}
+
+impl<'h> LaneSpan<'h> {
+    /// The whole list of `call`, with the history aligned with it first.
+    ///
+    /// # Safety
+    /// As [`compute_analytic`].
+    pub unsafe fn whole(history: &'h mut ContactHistory, call: &ForceCall, out: &StepOutputs) -> Self {
+        let (hlen, nall, offsets, values) = begin_walk(history, call, out);
+        LaneSpan { hlen, nall, offsets, entries: 0..call.list.ilist.len(), values }
+    }
+
+    /// Whether the span has no entry.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Neighbour pairs listed in the span.
+    pub fn pairs(&self) -> usize {
+        self.offsets[self.entries.end] - self.offsets[self.entries.start]
+    }
+
+    /// The span cut at the first entry from which at least `pairs` pairs are listed before it
+    /// (the whole span and an empty one when it lists fewer).
+    pub fn split_after_pairs(self, pairs: usize) -> (Self, Self) {
+        let (a, b) = (self.entries.start, self.entries.end);
+        let target = self.offsets[a] + pairs;
+        let mid = a + self.offsets[a..b].partition_point(|&o| o < target);
+        let (head, tail) = self.values.split_at_mut((self.offsets[mid] - self.offsets[a]) * self.hlen);
+        (LaneSpan { values: head, entries: a..mid, ..self }, LaneSpan { values: tail, entries: mid..b, ..self })
     }
 }
 
@@ -281,16 +338,18 @@ pub(crate) unsafe fn for_each_lane_block<'m>(table: &'m TypePairTable, history: 
 /// # Safety
 /// As [`compute_analytic`]; every model of `table` has a lane law of kind `kind`.
 #[inline(always)]
-unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
+unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool, C>(
     kind: LaneKind,
     table: &'m TypePairTable,
-    history: &mut ContactHistory,
+    span: LaneSpan,
     call: &ForceCall,
-    out: &mut StepOutputs,
-    mut sink: impl FnMut(&LaneBlock, &[Waiting<'m>], Stored, &mut StepOutputs),
+    ctx: &mut C,
+    mut sink: impl FnMut(&LaneBlock, &[Waiting<'m>], Stored, &mut C),
 ) -> StepStats {
     let ForceCall { atoms, list, step } = call;
-    let (hlen, nall, offsets, values) = begin_walk(history, call, out);
+    let LaneSpan { hlen, nall, offsets, entries, values } = span;
+    // the span's histories start at this value of the store (Waiting::hist counts from there)
+    let base = offsets[entries.start] * hlen;
     let complete = table.is_complete();
     let mut stats = StepStats::default();
     let mut block = LaneBlock::default();
@@ -299,16 +358,16 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
     let (rolling, twisting) = (RESIST && kind.rolling, RESIST && kind.twisting != LaneTwisting::None);
     // The walk resumes where the last block ended (entry ii of the list, neighbour jj), so that
     // the law and the sink have one call site each.
-    let (mut ii, mut jj) = (0, 0);
+    let (mut ii, mut jj) = (entries.start, 0);
     loop {
         let mut n = 0;
-        while ii < list.ilist.len() && n < LANE_BLOCK {
+        while ii < entries.end && n < LANE_BLOCK {
             let i = list.ilist[ii] as usize;
             assert!(i < nall, "list atom {i} beyond nall {nall}");
             let neighbors = list.neighbors(i);
             // every lane model has the tangential history (3 values at least)
             assert!(offsets[ii + 1] - offsets[ii] == neighbors.len(), "history row {ii} matches the list");
-            let h0 = offsets[ii] * hlen;
+            let h0 = offsets[ii] * hlen - base;
             while jj < neighbors.len() && n < LANE_BLOCK {
                 let (k, jraw) = (jj, neighbors[jj]);
                 jj += 1;
@@ -372,13 +431,13 @@ unsafe fn walk_lanes<'m, const RESIST: bool, const DETAIL: bool>(
                 values[w.phi] = block.resistance.phi[k];
             }
         }
-        sink(&block, &waiting[..n], Stored { values, hlen }, out);
+        sink(&block, &waiting[..n], Stored { values, hlen }, ctx);
     }
     stats
 }
 
-/// The histories of a block's contacts as stored after the law (the store's values and the
-/// history length of a contact).
+/// The histories of a block's contacts as stored after the law (the values of the walk's span
+/// and the history length of a contact).
 #[derive(Clone, Copy)]
 pub(crate) struct Stored<'a> {
     values: &'a [f64],

@@ -38,6 +38,12 @@
 //! the network predicts no heat flow, and the analytic one depends on the geometry and the
 //! temperatures alone (not on the forces), so it is the same whichever force the contact takes.
 //!
+//! Threads: a per-contact model on the lane walk runs the whole loop (the law, the features, the
+//! network, the trust checks) on the pool's threads, each on its own span of the list
+//! ([`lane_pass_threads`]), and the forces go into LAMMPS's arrays in list order, so that they
+//! are those of one thread bit for bit. Otherwise the network's batches run on the pool and the
+//! rest on one thread.
+//!
 //! The graph: nodes are particles; on one MPI rank a ghost atom is mapped to the owned atom with
 //! its ID (periodic images are the same particle), so the node features and messages are those
 //! of the periodic contact network. On several ranks every atom of the rank is a node, and the
@@ -48,8 +54,8 @@
 use super::accumulate::{accumulate, accumulate_heat};
 use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{ListSlot, StepStats};
-use super::kernel::{for_each_analytic_contact, for_each_lane_block};
-use crate::contact::lanes::LANE_BLOCK;
+use super::kernel::{for_each_analytic_contact, for_each_lane_block, for_each_lane_block_in, LaneSpan, Waiting};
+use crate::contact::lanes::{LaneBlock, LANE_BLOCK};
 use super::ranges::TypePairMask;
 use super::table::TypePairTable;
 use crate::contact::spec::Slot;
@@ -107,7 +113,7 @@ pub struct LearnedStats {
     pub non_finite: u64,
     pub coulomb: u64,
     pub too_large: u64,
-    /// Seconds spent in the network.
+    /// Seconds spent in the network (summed over threads).
     pub inference_seconds: f64,
     /// Shadow: mean and maximum of |F_learned - F_analytic| / |F_analytic| over trusted contacts.
     pub shadow_mean: f64,
@@ -121,6 +127,24 @@ pub struct LearnedStats {
     /// particles beyond what the analytic law would.
     pub blend_work: f64,
     pub learned_work: f64,
+}
+
+impl LearnedStats {
+    /// Adds the counts, the network's seconds and the work sums of `other` (a share of the same
+    /// call), with the larger shadow maximum; the walk's counts and the shadow mean are left to
+    /// the caller.
+    fn absorb(&mut self, other: &LearnedStats) {
+        self.fallback += other.fallback;
+        self.outside_envelope += other.outside_envelope;
+        self.non_finite += other.non_finite;
+        self.coulomb += other.coulomb;
+        self.too_large += other.too_large;
+        self.inference_seconds += other.inference_seconds;
+        self.shadow_max = self.shadow_max.max(other.shadow_max);
+        self.blended += other.blended;
+        self.blend_work += other.blend_work;
+        self.learned_work += other.learned_work;
+    }
 }
 
 /// What the learned loop keeps from one force call to the next: the ghost-to-node map and the
@@ -158,6 +182,11 @@ pub struct LearnedScratch {
     features: Box<BlockFeatures>,
     /// Run the contact-by-contact walk where the lane walk would run (the tests compare them).
     contact_walk: bool,
+    /// The buffers of each thread of the lane pass on several threads ([`lane_pass_threads`]),
+    /// and its listed pairs per thread and round (0: [`ROUND_PAIRS`]; the tests make rounds
+    /// small).
+    lane_threads: Vec<LaneThread>,
+    round_pairs: usize,
 }
 
 /// The force one contact was given in a force call: F_ntot and F_t on i, the branch vector
@@ -327,7 +356,16 @@ pub unsafe fn compute_learned(
     // a per-contact model's blocks on the lane walk, where the table has one lane kind (not for
     // a coarse model, whose contacts outside the envelope are clamped, nor with heat)
     let on_lanes = !scratch.contact_walk && blocked && !model.meta.is_coarse() && !table.conducts_heat() && table.lane_kind().is_some();
-    stats.walk = if on_lanes {
+    // the threads of the pool the call runs on, if the list has work for several
+    let threads = if scratch.serial {
+        1
+    } else {
+        let pairs: usize = call.list.ilist.iter().map(|&i| call.list.numneigh[i as usize] as usize).sum();
+        rayon::current_num_threads().min(pairs / PAIRS_PER_THREAD_MIN).max(1)
+    };
+    stats.walk = if on_lanes && threads > 1 {
+        lane_pass_threads(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow, threads)
+    } else if on_lanes {
         lane_pass(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow)
     } else {
         analytic_pass(table, history, model, trust, single_rank, scratch, call, out, blocked, &mut stats, &mut shadow)
@@ -373,7 +411,7 @@ unsafe fn analytic_pass(
     let serial = *serial;
     let untrusted_types = &*untrusted_types;
     let type_ = call.atoms.type_;
-    let mut parts = Parts { contacts, batch, graph, applied, finals, twin_of }.emptied();
+    let mut parts = Parts { contacts, batch, graph, finals, twin_of }.emptied();
     let atoms = &call.atoms;
     let node_of: &[u32] = if per_contact { &[] } else { nodes_of_atoms(node_of, node_of_for, atoms, call.list.build, single_rank) };
     // newton off lists a contact across a periodic boundary twice (once from each owner): on one
@@ -411,41 +449,41 @@ unsafe fn analytic_pass(
         let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
         parts.contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.g.dx, rinv: c.g.rinv, lever: c.g.lever(), analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
         if blocked && parts.contacts.len() == BLOCK {
-            parts.run_block(model, trust, atoms, single_rank, &call.step, out, stats, shadow, serial);
+            parts.run_block(model, trust, atoms, single_rank, &call.step, &mut Emit::Now(out, applied), stats, shadow, serial);
         }
     })
 }
 
-/// Phase 1 of a per-contact model on the lane walk ([`for_each_lane_block`]; see
-/// [`compute_learned`] for when): [`analytic_pass`]'s contacts, features, weights and batch rows,
-/// with the features of each block of the walk computed as vectors from the law's geometry
-/// ([`block_features`]: the same values), and the blocks of [`BLOCK`] contacts through the
-/// network, the trust checks and into LAMMPS's arrays as the walk fills them.
-#[allow(clippy::too_many_arguments)]
-unsafe fn lane_pass(
-    table: &TypePairTable,
-    history: &mut ContactHistory,
-    model: &Model,
-    trust: &TrustSettings,
+/// What every block of the lane pass reads, on whichever thread walks it.
+struct LaneRead<'a> {
+    model: &'a Model,
+    trust: &'a TrustSettings,
+    banded: &'a Banded,
+    untrusted_types: &'a TypePairMask,
+    /// The model's accuracy floor (delta/R; 0 without, or without `load_floor`).
+    floor: f64,
     single_rank: bool,
-    scratch: &mut LearnedScratch,
-    call: &ForceCall,
-    out: &mut StepOutputs,
-    stats: &mut LearnedStats,
-    shadow: &mut (f64, u64),
-) -> StepStats {
-    let friction = model.meta.friction;
-    let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
-    let nf = n_edge_features(friction);
-    let LearnedScratch { contacts, batch, graph, untrusted_types, serial, applied, finals, twin_of, banded, features, .. } = scratch;
-    let banded = banded_for(banded, model, trust.margin, trust.blend);
-    let serial = *serial;
-    let untrusted_types = &*untrusted_types;
-    let type_ = call.atoms.type_;
-    let mut parts = Parts { contacts, batch, graph, applied, finals, twin_of }.emptied();
-    let atoms = &call.atoms;
-    let fe = &mut **features;
-    let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| {
+    /// The network on the walking thread.
+    serial: bool,
+}
+
+impl<'a> LaneRead<'a> {
+    fn new(model: &'a Model, trust: &'a TrustSettings, banded: &'a Banded, untrusted_types: &'a TypePairMask, single_rank: bool, serial: bool) -> Self {
+        let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
+        LaneRead { model, trust, banded, untrusted_types, floor, single_rank, serial }
+    }
+
+    /// One block of the lane walk (`b`, its contacts `waiting` in list order) into `parts`:
+    /// [`analytic_pass`]'s contacts, features, weights and batch rows, with the block's features
+    /// computed as vectors from the law's geometry ([`block_features`]: the same values); each
+    /// [`BLOCK`] contacts go through the network and the trust checks to `to`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn take(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+        let (model, trust, banded) = (self.model, self.trust, self.banded);
+        let friction = model.meta.friction;
+        let nf = n_edge_features(friction);
+        let type_ = call.atoms.type_;
         let (x, d) = (&b.input, &b.detail);
         let mut fs = [0.0; LANE_BLOCK];
         for (k, w) in waiting.iter().enumerate() {
@@ -470,9 +508,9 @@ unsafe fn lane_pass(
                 *v = fe.raw[f][k];
             }
             let raw = &raw[..nf];
-            let material_ok = !untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize);
+            let material_ok = !self.untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize);
             let envelope = if deep[k] { 1.0 } else { banded.weight(raw) };
-            let weight = if material_ok { envelope * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
+            let weight = if material_ok { envelope * floor_weight(raw[EDGE_DELTA_OVER_R], self.floor, trust.blend_floor) } else { 0.0 };
             let row = if weight > 0.0 {
                 let mut x = [0.0; 6];
                 for (f, v) in x[..nf].iter_mut().enumerate() {
@@ -489,11 +527,155 @@ unsafe fn lane_pass(
             let frame = fe.frame(k, nx, fs[k]);
             parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: v3(&x.dx), rinv: d.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
             if parts.contacts.len() == BLOCK {
-                parts.run_block(model, trust, atoms, single_rank, &call.step, out, stats, shadow, serial);
+                parts.run_block(model, trust, &call.atoms, self.single_rank, &call.step, to, stats, shadow, self.serial);
             }
         }
-    });
+    }
+}
+
+/// Phase 1 of a per-contact model on the lane walk ([`for_each_lane_block`]; see
+/// [`compute_learned`] for when), block after block ([`LaneRead::take`]), with the blocks of
+/// [`BLOCK`] contacts through the network, the trust checks and into LAMMPS's arrays as the walk
+/// fills them (the last, partial one is left to [`compute_learned`]).
+#[allow(clippy::too_many_arguments)]
+unsafe fn lane_pass(
+    table: &TypePairTable,
+    history: &mut ContactHistory,
+    model: &Model,
+    trust: &TrustSettings,
+    single_rank: bool,
+    scratch: &mut LearnedScratch,
+    call: &ForceCall,
+    out: &mut StepOutputs,
+    stats: &mut LearnedStats,
+    shadow: &mut (f64, u64),
+) -> StepStats {
+    let LearnedScratch { contacts, batch, graph, untrusted_types, serial, applied, finals, twin_of, banded, features, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, single_rank, *serial);
+    let mut parts = Parts { contacts, batch, graph, finals, twin_of }.emptied();
+    let fe = &mut **features;
+    let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(&mut parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow));
     walk.expect("lane_pass runs on a table with a lane kind")
+}
+
+/// Listed pairs per thread below which [`lane_pass_threads`] uses fewer threads (about 16 lane
+/// blocks of contacts on a dense packing): less work than that does not pay the hand-over.
+const PAIRS_PER_THREAD_MIN: usize = 1024;
+
+/// Listed pairs per thread and round of [`lane_pass_threads`] (a round's decided forces are
+/// kept until all its threads are done: about 4 MB per thread on a dense packing).
+const ROUND_PAIRS: usize = 1 << 15;
+
+/// One thread's buffers in [`lane_pass_threads`] (kept in [`LearnedScratch`] from one call to
+/// the next).
+#[derive(Debug, Default)]
+struct LaneThread {
+    contacts: Vec<Contact>,
+    batch: ContactBatch,
+    graph: GraphBatch,
+    finals: Vec<(ContactForces, bool)>,
+    twin_of: FxHashMap<(i32, i32), u32>,
+    features: Box<BlockFeatures>,
+    /// The decided forces of the thread's span in this round, in list order.
+    emitted: Vec<Emitted>,
+    stats: LearnedStats,
+    shadow: (f64, u64),
+}
+
+/// A force call shared by the threads of [`lane_pass_threads`]: LAMMPS's arrays, which they only
+/// read (its list holds raw pointers, so it is not `Sync` by itself).
+struct SharedCall<'c, 'a>(&'c ForceCall<'a>);
+// SAFETY: the threads only read the call's arrays, which LAMMPS does not change while the
+// calling thread waits for them.
+unsafe impl Sync for SharedCall<'_, '_> {}
+
+/// [`lane_pass`] on `threads` threads of the current rayon pool: in rounds of at most
+/// [`ROUND_PAIRS`] listed pairs per thread, the list's entries are cut into one span per thread
+/// (the same number of listed pairs each); each thread walks its span ([`LaneRead::take`]: the
+/// law, which advances the span's histories, the features, the network, the trust checks) and
+/// keeps each decided force, but the first span's go into LAMMPS's arrays at once; then the
+/// calling thread puts the others' into LAMMPS's arrays in list order. Every contact's numbers are those of `lane_pass` (a row of the network does not depend
+/// on the other rows of its batch), and they are added in the same order, so the forces,
+/// torques, virials and histories are those of one thread bit for bit; the work sums of
+/// [`LearnedStats`] are added in another order.
+#[allow(clippy::too_many_arguments)]
+unsafe fn lane_pass_threads(
+    table: &TypePairTable,
+    history: &mut ContactHistory,
+    model: &Model,
+    trust: &TrustSettings,
+    single_rank: bool,
+    scratch: &mut LearnedScratch,
+    call: &ForceCall,
+    out: &mut StepOutputs,
+    stats: &mut LearnedStats,
+    shadow: &mut (f64, u64),
+    threads: usize,
+) -> StepStats {
+    let LearnedScratch { untrusted_types, applied, banded, lane_threads, round_pairs, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, single_rank, true);
+    if lane_threads.len() < threads {
+        lane_threads.resize_with(threads, Default::default);
+    }
+    let workers = &mut lane_threads[..threads];
+    for w in workers.iter_mut() {
+        (w.stats, w.shadow) = (LearnedStats::default(), (0.0, 0));
+    }
+    let round = if *round_pairs > 0 { *round_pairs } else { ROUND_PAIRS };
+    let shared = SharedCall(call);
+    let mut walk = StepStats::default();
+    let mut rest = LaneSpan::whole(history, call, out);
+    loop {
+        let (now, later) = rest.split_after_pairs(round * threads);
+        let w = walk_spans(table, now, &read, workers, &shared, Some((&mut *out, &mut *applied)));
+        (walk.pairs, walk.contacts) = (walk.pairs + w.pairs, walk.contacts + w.contacts);
+        // the first span's forces are in already
+        for w in workers[1..].iter_mut() {
+            for e in &w.emitted {
+                e.deliver(call.atoms.nlocal, &call.step, out, applied);
+            }
+            w.emitted.clear();
+        }
+        if later.is_empty() {
+            break;
+        }
+        rest = later;
+    }
+    for w in workers.iter() {
+        stats.absorb(&w.stats);
+        (shadow.0, shadow.1) = (shadow.0 + w.shadow.0, shadow.1 + w.shadow.1);
+    }
+    walk
+}
+
+/// `span` cut into one span per thread of `workers` (in proportion to their listed pairs),
+/// walked by [`LaneRead::take`] on the threads in parallel (each span's last block through the
+/// network too); the walk's counts. The first span's forces go into LAMMPS's arrays at once
+/// (`first`: the outputs and the `single()` records), since in list order they come before all
+/// the others' (which no thread writes meanwhile); every other span keeps them in its thread's
+/// buffers.
+unsafe fn walk_spans(table: &TypePairTable, span: LaneSpan, read: &LaneRead, workers: &mut [LaneThread], call: &SharedCall, first: Option<(&mut StepOutputs, &mut Vec<Applied>)>) -> StepStats {
+    if let [w] = workers {
+        let call = call.0;
+        let LaneThread { contacts, batch, graph, finals, twin_of, features, emitted, stats, shadow } = w;
+        let mut to = match first {
+            Some((out, applied)) => Emit::Now(out, applied),
+            None => Emit::Later(emitted),
+        };
+        let mut parts = Parts { contacts, batch, graph, finals, twin_of }.emptied();
+        let fe = &mut **features;
+        let walk = for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(&mut parts, fe, b, waiting, call, &mut to, stats, shadow));
+        if !parts.contacts.is_empty() {
+            parts.run_block(read.model, read.trust, &call.atoms, read.single_rank, &call.step, &mut to, stats, shadow, true);
+        }
+        return walk.expect("lane_pass_threads runs on a table with a lane kind");
+    }
+    let half = workers.len() / 2;
+    let pairs = span.pairs() * half / workers.len();
+    let (sa, sb) = span.split_after_pairs(pairs);
+    let (wa, wb) = workers.split_at_mut(half);
+    let (a, b) = rayon::join(|| walk_spans(table, sa, read, wa, call, first), || walk_spans(table, sb, read, wb, call, None));
+    StepStats { pairs: a.pairs + b.pairs, contacts: a.contacts + b.contacts }
 }
 
 /// Phase 2: the network. A per-contact model runs on its batch; a message-passing one on the
@@ -513,8 +695,44 @@ fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall, exchan
 #[allow(clippy::too_many_arguments)]
 unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
     let LearnedScratch { contacts, batch, graph, applied, finals, twin_of, .. } = scratch;
-    let mut parts = Parts { contacts, batch, graph, applied, finals, twin_of };
-    trust_block(&mut parts, model, trust, atoms, single_rank, step, out, stats, shadow);
+    let mut parts = Parts { contacts, batch, graph, finals, twin_of };
+    trust_block(&mut parts, model, trust, atoms, single_rank, step, &mut Emit::Now(out, applied), stats, shadow);
+}
+
+/// Where [`trust_block`] puts each contact's force: into LAMMPS's arrays at once (and its
+/// `single()` record into the vector), or into a thread's list for the calling thread to deliver
+/// in list order ([`lane_pass_threads`]).
+enum Emit<'v, 'o> {
+    Now(&'v mut StepOutputs<'o>, &'v mut Vec<Applied>),
+    Later(&'v mut Vec<Emitted>),
+}
+
+/// A contact's decided force, with what LAMMPS's arrays and `single()` take.
+#[derive(Clone, Copy, Debug)]
+struct Emitted {
+    i: usize,
+    j: usize,
+    factor_lj: f64,
+    dx: Vec3,
+    rinv: f64,
+    heat: f64,
+    slot: ListSlot,
+    forces: ContactForces,
+    learned: bool,
+}
+
+impl Emitted {
+    /// The force into LAMMPS's arrays (and the heat flow, when they hold one) and its record
+    /// into `applied`.
+    #[inline(always)]
+    unsafe fn deliver(&self, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, applied: &mut Vec<Applied>) {
+        let f = &self.forces;
+        accumulate(self.i, self.j, nlocal, self.factor_lj, f, &self.dx, step, out);
+        if let Some(heatflow) = out.heatflow.as_deref_mut() {
+            accumulate_heat(self.i, self.j, nlocal, self.heat, step.newton_pair, heatflow);
+        }
+        applied.push(Applied { ii: self.slot.ii, jj: self.slot.jj, i: self.i, j: self.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: self.dx, rinv: self.rinv, learned: self.learned });
+    }
 }
 
 /// Contacts per block of a per-contact model (see [`compute_learned`]): two chunks of the
@@ -528,7 +746,6 @@ struct Parts<'a> {
     contacts: &'a mut Vec<Contact>,
     batch: &'a mut ContactBatch,
     graph: &'a mut GraphBatch,
-    applied: &'a mut Vec<Applied>,
     finals: &'a mut Vec<(ContactForces, bool)>,
     twin_of: &'a mut FxHashMap<(i32, i32), u32>,
 }
@@ -546,26 +763,26 @@ impl Parts<'_> {
     /// and into LAMMPS's arrays (`serial`: the network on this thread); the block is emptied for
     /// the next.
     #[allow(clippy::too_many_arguments)]
-    unsafe fn run_block(&mut self, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64), serial: bool) {
+    unsafe fn run_block(&mut self, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64), serial: bool) {
         let t0 = Instant::now();
         self.batch.run(model, !serial);
         stats.inference_seconds += t0.elapsed().as_secs_f64();
-        trust_block(self, model, trust, atoms, single_rank, step, out, stats, shadow);
+        trust_block(self, model, trust, atoms, single_rank, step, to, stats, shadow);
         self.contacts.clear();
         self.batch.clear();
     }
 }
 
-/// Phase 3 on one block of contacts (all the call's, or a per-contact model's block):
-/// appends to `applied`; the shadow deviation's sum and count go into `shadow`.
+/// Phase 3 on one block of contacts (all the call's, or a per-contact model's block): each
+/// contact's force goes where `to` says; the shadow deviation's sum and count go into `shadow`.
 #[allow(clippy::too_many_arguments)]
-unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
     let (nlocal, tag) = (atoms.nlocal, atoms.tag);
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let coarse = model.meta.is_coarse();
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
-    let Parts { contacts, batch, graph, applied, finals, twin_of } = parts;
+    let Parts { contacts, batch, graph, finals, twin_of } = parts;
     let (contacts, batch, graph) = (contacts.as_slice(), &**batch, &**graph);
     finals.clear();
     let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
@@ -573,11 +790,11 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     // so the forces are kept until all are known; otherwise each goes into LAMMPS's arrays at once
     let twins = !step.newton_pair && single_rank;
     let mut emit = |c: &Contact, f: &ContactForces, own: bool| {
-        accumulate(c.i, c.j, nlocal, c.factor_lj, f, &c.dx, step, out);
-        if let Some(heatflow) = out.heatflow.as_deref_mut() {
-            accumulate_heat(c.i, c.j, nlocal, c.heat, step.newton_pair, heatflow);
+        let e = Emitted { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.dx, rinv: c.rinv, heat: c.heat, slot: c.slot, forces: *f, learned: own };
+        match to {
+            Emit::Now(out, applied) => e.deliver(nlocal, step, out, applied),
+            Emit::Later(emitted) => emitted.push(e),
         }
-        applied.push(Applied { ii: c.slot.ii, jj: c.slot.jj, i: c.i, j: c.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: c.dx, rinv: c.rinv, learned: own });
     };
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
@@ -786,11 +1003,21 @@ mod tests {
     use crate::pair::test_scene::{scene_of, table_of};
     use crate::pair::{NeighborList, StepSettings};
 
-    /// The learned loop on the lane walk and on the contact-by-contact walk, on the shared test
-    /// scene with the shipped per-contact model (some contacts inside its envelope, some in its
-    /// bands, some outside), over several calls as the spheres move: the same forces, torques,
-    /// virials, histories, counts and `single()` records, bit for bit, newton on (one rank) and
-    /// off (several ranks: a rank's blocks are its own).
+    /// A closure that borrows a force call (raw pointers), run on a rayon pool by the test.
+    struct OnPool<F>(F);
+    unsafe impl<F> Send for OnPool<F> {}
+    impl<R, F: FnOnce() -> R> OnPool<F> {
+        fn call(self) -> R {
+            (self.0)()
+        }
+    }
+
+    /// The learned loop on the lane walk (on one thread, on two threads, on three threads in
+    /// small rounds) and on the contact-by-contact walk, on the shared test scene with the
+    /// shipped per-contact model (some contacts inside its envelope, some in its bands, some
+    /// outside), over several calls as the spheres move: the same forces, torques, virials,
+    /// histories, counts and `single()` records, bit for bit, newton on (one rank) and off
+    /// (several ranks: a rank's blocks are its own).
     #[test]
     fn the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk() {
         let model = Model::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0.gnn")).unwrap();
@@ -806,8 +1033,16 @@ mod tests {
             let table = table_of([&format!("{n1} damping coeff_restitution tangential {t1}"), &format!("{n2} damping coeff_restitution tangential {t2}"), ""]);
             assert!(table.lane_kind().is_some());
             for (newton_pair, single_rank) in [(true, true), (false, false)] {
-                let mut hist = [ContactHistory::new(table.history_len()), ContactHistory::new(table.history_len())];
-                let mut scratch = [LearnedScratch { serial: true, ..Default::default() }, LearnedScratch { serial: true, contact_walk: true, ..Default::default() }];
+                let mut hist: Vec<ContactHistory> = (0..4).map(|_| ContactHistory::new(table.history_len())).collect();
+                // the reference (the contact-by-contact walk) first
+                let mut scratch = [
+                    LearnedScratch { serial: true, contact_walk: true, ..Default::default() },
+                    LearnedScratch { serial: true, ..Default::default() },
+                    LearnedScratch::default(),
+                    LearnedScratch { round_pairs: 1000, ..Default::default() },
+                ];
+                let threads = [1, 1, 2, 3];
+                let pools: Vec<rayon::ThreadPool> = threads.iter().map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()).collect();
                 let mut xs = sc.x.clone();
                 let (mut learned, mut fallback, mut blended) = (0, 0, 0);
                 for call in 0..5 {
@@ -816,35 +1051,42 @@ mod tests {
                     let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
                     let fc = ForceCall { atoms, list, step };
                     let mut results = Vec::new();
-                    for (h, sc_) in hist.iter_mut().zip(scratch.iter_mut()) {
+                    for ((h, sc_), pool) in hist.iter_mut().zip(scratch.iter_mut()).zip(&pools) {
                         let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
                         let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
                         // SAFETY: firstneigh points to numneigh valid indices below na.
-                        let st = unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) };
+                        let run = OnPool(|| unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) });
+                        let st = pool.install(move || run.call());
                         let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
                         results.push((st, fo, t, vir, va, applied));
                     }
-                    let (a, b) = (&results[0], &results[1]);
-                    let same = |x: &[f64], y: &[f64], what: &str| {
-                        if let Some(k) = (0..x.len()).find(|&k| x[k].to_bits() != y[k].to_bits()) {
-                            panic!("{n1}, {t1}, newton {newton_pair}, call {call}: {what} value {k}: {:e} on the lane walk against {:e}", x[k], y[k]);
+                    let b = &results[0];
+                    for (arm, a) in results.iter().enumerate().skip(1) {
+                        let on = format!("the lane walk on {} thread(s){}", threads[arm], if arm == 3 { " in rounds" } else { "" });
+                        let same = |x: &[f64], y: &[f64], what: &str| {
+                            if let Some(k) = (0..x.len()).find(|&k| x[k].to_bits() != y[k].to_bits()) {
+                                panic!("{n1}, {t1}, newton {newton_pair}, call {call}: {what} value {k}: {:e} on {on} against {:e}", x[k], y[k]);
+                            }
+                        };
+                        same(a.1.as_flattened(), b.1.as_flattened(), "force");
+                        same(a.2.as_flattened(), b.2.as_flattened(), "torque");
+                        same(&a.3, &b.3, "virial");
+                        same(a.4.as_flattened(), b.4.as_flattened(), "per-atom virial");
+                        for ii in 0..na {
+                            same(hist[arm].row(ii), hist[0].row(ii), "history");
                         }
-                    };
-                    same(a.1.as_flattened(), b.1.as_flattened(), "force");
-                    same(a.2.as_flattened(), b.2.as_flattened(), "torque");
-                    same(&a.3, &b.3, "virial");
-                    same(a.4.as_flattened(), b.4.as_flattened(), "per-atom virial");
-                    for ii in 0..na {
-                        same(hist[0].row(ii), hist[1].row(ii), "history");
+                        // Debug prints each f64 so that it reads back to the same bits
+                        assert_eq!(a.5, b.5, "single() records on {on}");
+                        let counts = |s: &LearnedStats| (s.walk, s.fallback, s.outside_envelope, s.non_finite, s.coulomb, s.too_large, s.blended);
+                        assert_eq!(format!("{:?}", counts(&a.0)), format!("{:?}", counts(&b.0)), "counts on {on}");
                     }
-                    // Debug prints each f64 so that it reads back to the same bits
-                    assert_eq!(a.5, b.5, "single() records");
-                    let counts = |s: &LearnedStats| (s.walk, s.fallback, s.outside_envelope, s.non_finite, s.coulomb, s.too_large, s.blended);
-                    assert_eq!(format!("{:?}", counts(&a.0)), format!("{:?}", counts(&b.0)), "counts");
-                    assert!(a.0.walk.contacts > BLOCK as u64, "{} contacts", a.0.walk.contacts);
-                    learned += a.0.walk.contacts - a.0.fallback;
-                    fallback += a.0.fallback;
-                    blended += a.0.blended;
+                    // the threaded arms ran on their threads (rounds: more pairs than 3 rounds)
+                    assert_eq!((scratch[2].lane_threads.len(), scratch[3].lane_threads.len()), (2, 3));
+                    assert!(b.0.walk.pairs > 3 * 3 * 1000, "{} pairs", b.0.walk.pairs);
+                    assert!(b.0.walk.contacts > BLOCK as u64, "{} contacts", b.0.walk.contacts);
+                    learned += b.0.walk.contacts - b.0.fallback;
+                    fallback += b.0.fallback;
+                    blended += b.0.blended;
                     for (p, vel) in xs.iter_mut().zip(&sc.v) {
                         for d in 0..3 {
                             p[d] += 2e-3 * vel[d];
