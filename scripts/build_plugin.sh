@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Builds the Rust library (release) and the C++ LAMMPS plugin against the pip wheel's headers.
-# Output: build/plugin/gnnplugin.so next to liblammps_gnn.so (found through rpath $ORIGIN).
+# Output: build/plugin/gnnplugin.so next to liblammps_gnn.so, found through DT_RPATH $ORIGIN,
+# which the loader searches before LD_LIBRARY_PATH (DT_RUNPATH comes after it): so the plugin
+# loads its own library even when another liblammps_gnn.so is on LD_LIBRARY_PATH (cargo test
+# puts its target folders there, a user may have an older build there).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$root/.venv"
@@ -25,6 +28,6 @@ mv -f "$out/liblammps_gnn.so.tmp" "$out/liblammps_gnn.so"
 ${CXX:-g++} -std=c++17 -O2 -fPIC -shared -DLAMMPS_SMALLBIG "-DGNN_LAMMPS_VERSION=\"$version\"" \
   -I"$root/cpp-bridge" -I"$inc" -I"$mpi_inc" \
   "$root/cpp-bridge/pair_gnn.cpp" "$root/cpp-bridge/fix_gnn_history.cpp" "$root/cpp-bridge/gnn_plugin.cpp" \
-  -L"$out" -llammps_gnn -Wl,-rpath,'$ORIGIN' -o "$out/gnnplugin.so.tmp"
+  -L"$out" -llammps_gnn -Wl,--disable-new-dtags,-rpath,'$ORIGIN' -o "$out/gnnplugin.so.tmp"
 mv -f "$out/gnnplugin.so.tmp" "$out/gnnplugin.so"
 echo "build_plugin: $out/gnnplugin.so (LAMMPS $version headers)"

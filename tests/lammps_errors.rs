@@ -325,6 +325,24 @@ fn plugin_load_by_path_works_without_the_plugin_path() {
     assert!(s.contains("Loading plugin: learned (GNN) granular contact model"), "{s}");
 }
 
+/// The plugin loads the library beside it (DT_RPATH $ORIGIN, searched before LD_LIBRARY_PATH),
+/// not another liblammps_gnn.so that comes first on LD_LIBRARY_PATH: there a broken one (cargo
+/// test puts its own target folders, with their builds of the library, on that path; a user may
+/// have an older build on it).
+#[test]
+fn the_plugin_loads_its_own_library_whatever_ld_library_path_holds() {
+    let dir = scratch("plugin_own_library");
+    let decoy = dir.join("decoy");
+    std::fs::create_dir_all(&decoy).unwrap();
+    std::fs::write(decoy.join("liblammps_gnn.so"), b"not a library").unwrap();
+    let path = std::env::var("LD_LIBRARY_PATH").map_or(decoy.display().to_string(), |p| format!("{}:{p}", decoy.display()));
+    std::fs::write(dir.join("in.test"), deck_text(&Deck::default())).unwrap();
+    let out = lammps_command(1, &dir, &dir.join("in.test"), &[]).env("LD_LIBRARY_PATH", path).output().unwrap();
+    let s = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{s}");
+    assert!(s.contains("Loaded 1 plugins"), "{s}");
+}
+
 #[test]
 fn classic_laws_name_bad_arguments() {
     let r = run("classic_count", Deck { coeff: "classic/hooke 300 NULL 1e4 NULL 0.5", coeff2: "classic/hooke 300 NULL 1e4 NULL 0.5", ..Default::default() });

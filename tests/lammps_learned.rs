@@ -152,6 +152,37 @@ fn momentum_is_conserved_and_newton_on_and_off_agree() {
     }
 }
 
+/// A per-contact model on several threads (its loop on spans of the list, the forces added in
+/// list order) gives the forces and the trajectory of one thread bit for bit: the shipped m0 on
+/// an 800-sphere packing (about 4800 listed pairs, enough for 2 threads), newton on. (The
+/// threads keyword takes at most the machine's cores; the unit test
+/// `the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk` runs 3 threads too.)
+#[test]
+fn a_per_contact_model_on_threads_gives_the_numbers_of_one_thread() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cores < 2 {
+        eprintln!("skipped: one core, and the threads keyword takes at most the machine's cores");
+        return;
+    }
+    let dir = scratch("learned_threads");
+    let d = decks();
+    let r = run_lammps(&dir, &d.join("pack.in"), &[("decks", d.to_str().unwrap()), ("n", "800"), ("seed", "31"), ("out", "packing")]);
+    assert!(r.ok, "{}", r.output);
+    let m0 = root().join("lammps-inputs/models/m0.gnn");
+    let mut dumps = vec![];
+    for threads in [1, 2] {
+        let model = format!("{} load_floor no threads {threads}", m0.display());
+        let r = run_deck_text(&dir, CLOSED_BOX, &[("newton", "on"), ("model", &model)]);
+        assert!(r.ok, "threads {threads}: {}", r.output);
+        let (_, rows) = thermo(&r.output);
+        let last = rows.last().unwrap();
+        assert!(last[6] > 0.0 && last[6] < last[5], "threads {threads}: some contacts learned, some fallback: {} of {}", last[6], last[5]);
+        dumps.push((std::fs::read_to_string(dir.join("start.dump")).unwrap(), std::fs::read_to_string(dir.join("final.dump")).unwrap()));
+    }
+    assert!(dumps[1].0 == dumps[0].0, "forces of the first call on 2 threads differ from one thread's");
+    assert!(dumps[1].1 == dumps[0].1, "positions after 40 steps on 2 threads differ from one thread's");
+}
+
 #[test]
 fn far_outside_the_envelope_the_fallback_takes_over_and_equals_pair_granular() {
     let dir = scratch("learned_extreme");
