@@ -169,14 +169,8 @@ fn to_lanes(isa: Isa, x: &[f32], k: usize, m: usize, xt: &mut [f32]) {
     match isa {
         // SAFETY: AVX-512F (run_chain_from asserts the ISA); the sizes are checked above.
         Isa::Avx512 => unsafe { to_lanes_avx512(x.as_ptr(), k, m, xt.as_mut_ptr()) },
-        Isa::Avx2 => {
-            for q in 0..k {
-                let col = &mut xt[q * LANE_ROWS..(q + 1) * LANE_ROWS];
-                for (r, v) in col.iter_mut().enumerate() {
-                    *v = if r < m { x[r * k + q] } else { 0.0 };
-                }
-            }
-        }
+        // SAFETY: AVX2 (as above); the sizes are checked above.
+        Isa::Avx2 => unsafe { to_lanes_avx2(x.as_ptr(), k, m, xt.as_mut_ptr()) },
     }
 }
 
@@ -186,10 +180,130 @@ fn from_lanes(isa: Isa, yt: &[f32], n: usize, m: usize, y: &mut [f32]) {
     match isa {
         // SAFETY: as in to_lanes.
         Isa::Avx512 => unsafe { from_lanes_avx512(yt.as_ptr(), n, m, y.as_mut_ptr()) },
-        Isa::Avx2 => {
-            for (r, row) in y[..m * n].chunks_exact_mut(n).enumerate() {
-                for (c, v) in row.iter_mut().enumerate() {
-                    *v = yt[c * LANE_ROWS + r];
+        // SAFETY: as in to_lanes.
+        Isa::Avx2 => unsafe { from_lanes_avx2(yt.as_ptr(), n, m, y.as_mut_ptr()) },
+    }
+}
+
+/// The mask of the first `n` (at most 8) lanes of an AVX2 vector (the sign bit of each lane).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn first8(n: usize) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    _mm256_cmpgt_epi32(_mm256_set1_epi32(n as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7))
+}
+
+/// Transposes the 8 x 8 matrix whose rows are the 8 vectors: unpacks and shuffles within the
+/// 128-bit halves (4 x 4 blocks), then the halves across vectors.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn transpose8(r: &mut [std::arch::x86_64::__m256; 8]) {
+    use std::arch::x86_64::*;
+    let mut t = [_mm256_setzero_ps(); 8];
+    for p in 0..4 {
+        t[2 * p] = _mm256_unpacklo_ps(r[2 * p], r[2 * p + 1]);
+        t[2 * p + 1] = _mm256_unpackhi_ps(r[2 * p], r[2 * p + 1]);
+    }
+    // u[4g + c]: column c of each half, rows 4g..4g+4
+    let mut u = [_mm256_setzero_ps(); 8];
+    for g in 0..2 {
+        let b = 4 * g;
+        u[b] = _mm256_shuffle_ps::<0x44>(t[b], t[b + 2]);
+        u[b + 1] = _mm256_shuffle_ps::<0xEE>(t[b], t[b + 2]);
+        u[b + 2] = _mm256_shuffle_ps::<0x44>(t[b + 1], t[b + 3]);
+        u[b + 3] = _mm256_shuffle_ps::<0xEE>(t[b + 1], t[b + 3]);
+    }
+    for c in 0..4 {
+        r[c] = _mm256_permute2f128_ps::<0x20>(u[c], u[4 + c]);
+        r[4 + c] = _mm256_permute2f128_ps::<0x31>(u[c], u[4 + c]);
+    }
+}
+
+/// [`to_lanes`] in tiles of 8 rows by 8 features: masked loads of the rows, a transpose in
+/// registers, stores of the feature vectors.
+///
+/// # Safety
+/// AVX2; x holds m x k values and xt k x 32, m <= 32.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn to_lanes_avx2(x: *const f32, k: usize, m: usize, xt: *mut f32) {
+    use std::arch::x86_64::*;
+    for r0 in (0..LANE_ROWS).step_by(8) {
+        for q0 in (0..k).step_by(8) {
+            let cols = (k - q0).min(8);
+            let mask = first8(cols);
+            let mut t = [_mm256_setzero_ps(); 8];
+            for (r, v) in t.iter_mut().enumerate() {
+                if r0 + r < m {
+                    *v = _mm256_maskload_ps(x.add((r0 + r) * k + q0), mask);
+                }
+            }
+            transpose8(&mut t);
+            for (c, v) in t.iter().enumerate().take(cols) {
+                _mm256_storeu_ps(xt.add((q0 + c) * LANE_ROWS + r0), *v);
+            }
+        }
+    }
+}
+
+/// [`from_lanes`] in tiles of 8 features by 8 rows.
+///
+/// # Safety
+/// AVX2; yt holds n x 32 values and y m x n, m <= 32.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn from_lanes_avx2(yt: *const f32, n: usize, m: usize, y: *mut f32) {
+    use std::arch::x86_64::*;
+    for r0 in (0..m).step_by(8) {
+        for c0 in (0..n).step_by(8) {
+            let cols = (n - c0).min(8);
+            let mut t = [_mm256_setzero_ps(); 8];
+            for (c, v) in t.iter_mut().enumerate().take(cols) {
+                *v = _mm256_loadu_ps(yt.add((c0 + c) * LANE_ROWS + r0));
+            }
+            transpose8(&mut t);
+            for (r, v) in t.iter().enumerate().take((m - r0).min(8)) {
+                let to = y.add((r0 + r) * n + c0);
+                if cols == 8 {
+                    _mm256_storeu_ps(to, *v);
+                } else {
+                    // not a masked store, which Zen 2 runs slowly (microcoded)
+                    let mut row = [0.0f32; 8];
+                    _mm256_storeu_ps(row.as_mut_ptr(), *v);
+                    std::ptr::copy_nonoverlapping(row.as_ptr(), to, cols);
+                }
+            }
+        }
+    }
+}
+
+/// [`edge_inputs_to_lanes`] on AVX2: the rows gathered 8 at a time, added and multiplied as
+/// rows, and transposed in registers.
+///
+/// # Safety
+/// As [`edge_inputs_to_lanes`]: the offsets in `idx` are rows of e and v; AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn edge_inputs_avx2(e: *const f32, v: *const f32, h: usize, idx: &[(usize, usize, usize)], xt: *mut f32) {
+    use std::arch::x86_64::*;
+    let m = idx.len();
+    for r0 in (0..LANE_ROWS).step_by(8) {
+        for c0 in (0..h).step_by(8) {
+            let mask = first8(h - c0);
+            let (mut te, mut ts, mut tp) = ([_mm256_setzero_ps(); 8], [_mm256_setzero_ps(); 8], [_mm256_setzero_ps(); 8]);
+            for r in 0..8 {
+                if r0 + r < m {
+                    let (ke, a, b) = idx[r0 + r];
+                    te[r] = _mm256_maskload_ps(e.add(ke + c0), mask);
+                    let (vi, vj) = (_mm256_maskload_ps(v.add(a + c0), mask), _mm256_maskload_ps(v.add(b + c0), mask));
+                    ts[r] = _mm256_add_ps(vi, vj);
+                    tp[r] = _mm256_mul_ps(vi, vj);
+                }
+            }
+            for (part, t) in [&mut te, &mut ts, &mut tp].into_iter().enumerate() {
+                transpose8(t);
+                for (c, x) in t.iter().enumerate().take((h - c0).min(8)) {
+                    _mm256_storeu_ps(xt.add((part * h + c0 + c) * LANE_ROWS + r0), *x);
                 }
             }
         }
@@ -297,7 +411,7 @@ unsafe fn transpose16(r: &mut [std::arch::x86_64::__m512; 16]) {
 /// xt [3H][LANE_ROWS] (rows m.. zero): the rows gathered 16 at a time, added and multiplied as
 /// rows, and transposed in registers (the numbers of the row-major `network::edge_inputs`).
 ///
-/// On AVX2 the rows are gathered by scalar loops (the same numbers).
+/// On AVX2 the same, 8 rows at a time.
 ///
 /// # Panics
 /// If an index is beyond e or v, or the CPU does not have `isa`.
@@ -312,21 +426,8 @@ pub fn edge_inputs_to_lanes(isa: Isa, e: &[f32], v: &[f32], h: usize, ei: &[u32]
         *slot = (k * h, a * h, b * h);
     }
     if isa == Isa::Avx2 {
-        for c in 0..h {
-            for r in 0..LANE_ROWS {
-                let (x, s, p) = if r < m {
-                    let (ke, a, b) = idx[r];
-                    let (vi, vj) = (v[a + c], v[b + c]);
-                    (e[ke + c], vi + vj, vi * vj)
-                } else {
-                    (0.0, 0.0, 0.0)
-                };
-                xt[c * LANE_ROWS + r] = x;
-                xt[(h + c) * LANE_ROWS + r] = s;
-                xt[(2 * h + c) * LANE_ROWS + r] = p;
-            }
-        }
-        return;
+        // SAFETY: AVX2 (asserted); every row read is within e or v (asserted), xt holds 3H x 32.
+        return unsafe { edge_inputs_avx2(e.as_ptr(), v.as_ptr(), h, &idx[..m], xt.as_mut_ptr()) };
     }
     // SAFETY: AVX-512F (asserted); every row read is within e or v (asserted), xt holds 3H x 32.
     unsafe { edge_inputs_avx512(e.as_ptr(), v.as_ptr(), h, &idx[..m], xt.as_mut_ptr()) }
@@ -612,6 +713,18 @@ unsafe fn to_lanes_avx512(_: *const f32, _: usize, _: usize, _: *mut f32) {
 unsafe fn from_lanes_avx512(_: *const f32, _: usize, _: usize, _: *mut f32) {
     unreachable!("lane kernels without x86-64")
 }
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn to_lanes_avx2(_: *const f32, _: usize, _: usize, _: *mut f32) {
+    unreachable!("lane kernels without x86-64")
+}
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn from_lanes_avx2(_: *const f32, _: usize, _: usize, _: *mut f32) {
+    unreachable!("lane kernels without x86-64")
+}
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn edge_inputs_avx2(_: *const f32, _: *const f32, _: usize, _: &[(usize, usize, usize)], _: *mut f32) {
+    unreachable!("lane kernels without x86-64")
+}
 
 #[cfg(test)]
 mod tests {
@@ -684,6 +797,54 @@ mod tests {
         }
         for isa in isas {
             chain_on(isa);
+        }
+    }
+
+    /// The transposes into and out of lanes and the edge inputs of a message-passing step, on
+    /// every ISA the CPU has, against their scalar definitions at widths around the vector
+    /// widths and block sizes up to one full block.
+    #[test]
+    fn the_lane_transposes_and_edge_inputs_are_their_definitions() {
+        for isa in [Isa::Avx512, Isa::Avx2].into_iter().filter(|i| i.runs_here()) {
+            for k in [1, 3, 5, 8, 9, 16, 17, 19, 32, 48] {
+                for m in [1, 7, 8, 9, 16, 17, 31, 32] {
+                    let x = values(m * k, k + m, 1.0);
+                    let mut xt = vec![f32::NAN; k * LANE_ROWS];
+                    to_lanes(isa, &x, k, m, &mut xt);
+                    for q in 0..k {
+                        for r in 0..LANE_ROWS {
+                            let want = if r < m { x[r * k + q] } else { 0.0 };
+                            assert!(xt[q * LANE_ROWS + r].to_bits() == want.to_bits(), "{isa:?} to_lanes k {k} m {m}: feature {q} row {r}");
+                        }
+                    }
+                    let yt = values(k * LANE_ROWS, 3 * k + m, 1.0);
+                    let mut y = vec![f32::NAN; m * k + 5];
+                    from_lanes(isa, &yt, k, m, &mut y);
+                    for r in 0..m {
+                        for c in 0..k {
+                            assert!(y[r * k + c].to_bits() == yt[c * LANE_ROWS + r].to_bits(), "{isa:?} from_lanes n {k} m {m}: row {r} column {c}");
+                        }
+                    }
+                    assert!(y[m * k..].iter().all(|v| v.is_nan()), "{isa:?} from_lanes n {k} m {m} wrote past the rows");
+                    // edges among 11 nodes, edge k of the block taking latent row 2r + 1
+                    let h = k;
+                    let (e, v) = (values((2 * LANE_ROWS + 2) * h, h, 1.5), values(11 * h, h + 1, 1.5));
+                    let ei: Vec<u32> = (0..2 * LANE_ROWS as u32 + 2).map(|r| (r * 7) % 11).collect();
+                    let ej: Vec<u32> = (0..2 * LANE_ROWS as u32 + 2).map(|r| (r * 3 + 5) % 11).collect();
+                    let mut xt = vec![f32::NAN; 3 * h * LANE_ROWS];
+                    edge_inputs_to_lanes(isa, &e, &v, h, &ei, &ej, |r| 2 * r + 1, m, &mut xt);
+                    for r in 0..LANE_ROWS {
+                        let kk = 2 * r + 1;
+                        for c in 0..h {
+                            let (vi, vj) = (v[ei[kk] as usize * h + c], v[ej[kk] as usize * h + c]);
+                            let want = if r < m { [e[kk * h + c], vi + vj, vi * vj] } else { [0.0; 3] };
+                            for (part, w) in want.iter().enumerate() {
+                                assert!(xt[(part * h + c) * LANE_ROWS + r].to_bits() == w.to_bits(), "{isa:?} edge inputs h {h} m {m}: part {part} column {c} row {r}");
+                            }
+                        }
+                    }
+                }
+            }
         }
     }
 
