@@ -594,10 +594,11 @@ unsafe impl Sync for SharedCall<'_, '_> {}
 /// (the same number of listed pairs each); each thread walks its span ([`LaneRead::take`]: the
 /// law, which advances the span's histories, the features, the network, the trust checks) and
 /// keeps each decided force, but the first span's go into LAMMPS's arrays at once; then the
-/// calling thread puts the others' into LAMMPS's arrays in list order. Every contact's numbers are those of `lane_pass` (a row of the network does not depend
-/// on the other rows of its batch), and they are added in the same order, so the forces,
-/// torques, virials and histories are those of one thread bit for bit; the work sums of
-/// [`LearnedStats`] are added in another order.
+/// calling thread puts the others' into LAMMPS's arrays in list order. Every contact's numbers
+/// are those of `lane_pass` (a row of the network does not depend on the other rows of its
+/// batch), and they are added in the same order, so the forces, torques, virials and histories
+/// are those of one thread bit for bit; the work sums of [`LearnedStats`] are added in another
+/// order.
 #[allow(clippy::too_many_arguments)]
 unsafe fn lane_pass_threads(
     table: &TypePairTable,
