@@ -356,8 +356,9 @@ pub unsafe fn compute_learned(
     // a per-contact model's blocks on the lane walk, where the table has one lane kind (not for
     // a coarse model, whose contacts outside the envelope are clamped, nor with heat)
     let on_lanes = !scratch.contact_walk && blocked && !model.meta.is_coarse() && !table.conducts_heat() && table.lane_kind().is_some();
-    // the threads of the pool the call runs on, if the list has work for several
-    let threads = if scratch.serial {
+    // the threads of the pool the call runs on, if the lane pass runs and the list has work for
+    // several
+    let threads = if scratch.serial || !on_lanes {
         1
     } else {
         let pairs: usize = call.list.ilist.iter().map(|&i| call.list.numneigh[i as usize] as usize).sum();
@@ -1001,17 +1002,9 @@ fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, fricti
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pair::style::OnCallerBehalf;
     use crate::pair::test_scene::{scene_of, table_of};
     use crate::pair::{NeighborList, StepSettings};
-
-    /// A closure that borrows a force call (raw pointers), run on a rayon pool by the test.
-    struct OnPool<F>(F);
-    unsafe impl<F> Send for OnPool<F> {}
-    impl<R, F: FnOnce() -> R> OnPool<F> {
-        fn call(self) -> R {
-            (self.0)()
-        }
-    }
 
     /// The learned loop on the lane walk (on one thread, on two threads, on three threads in
     /// small rounds) and on the contact-by-contact walk, on the shared test scene with the
@@ -1056,7 +1049,8 @@ mod tests {
                         let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
                         let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
                         // SAFETY: firstneigh points to numneigh valid indices below na.
-                        let run = OnPool(|| unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) });
+                        // the force call's raw pointers on the pool, as PairStyle::compute runs it
+                        let run = OnCallerBehalf(|| unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) });
                         let st = pool.install(move || run.call());
                         let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
                         results.push((st, fo, t, vir, va, applied));

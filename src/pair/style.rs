@@ -119,10 +119,10 @@ pub fn default_threads(asked: Threads, node_ranks: usize) -> Threads {
 
 /// A closure run on a rayon pool while its caller blocks in `install` (it borrows LAMMPS's
 /// arrays through raw pointers, which are not `Send`).
-struct OnCallerBehalf<F>(F);
+pub(crate) struct OnCallerBehalf<F>(pub(crate) F);
 unsafe impl<F> Send for OnCallerBehalf<F> {}
 impl<R, F: FnOnce() -> R> OnCallerBehalf<F> {
-    fn call(self) -> R {
+    pub(crate) fn call(self) -> R {
         (self.0)()
     }
 }
