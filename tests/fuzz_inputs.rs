@@ -65,6 +65,7 @@ fn model_bytes() -> &'static Vec<u8> {
             trained_ranges: BTreeMap::new(),
             blend: None,
             kinematic: None,
+            output_unit: Default::default(),
         };
         let parts = ModelParts {
             meta,

@@ -4,7 +4,7 @@
 
 use lammps_gnn::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{edge_features, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
+use lammps_gnn::model::features::{edge_features, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
 use lammps_gnn::model::graph::{node_features, Graph};
 use lammps_gnn::model::network::Architecture;
@@ -63,6 +63,7 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
         trained_ranges: BTreeMap::new(),
         blend: None,
         kinematic: None,
+        output_unit: OutputUnit::ForceScale,
     };
     ModelParts {
         meta,
@@ -88,7 +89,7 @@ fn contact_graphs(dx: [f64; 3], vi: [f64; 3], wi: [f64; 3], h: [f64; 3]) -> (Gra
         let g = contact_geometry(&s, &sep, GeometryNeeds::default());
         let mut x = vec![0.0; 6];
         let fs = 1e7 * g.reff * g.reff;
-        let frame = edge_features(&g, Some(&h), fs, &mut x);
+        let frame = edge_features(&g, Some(&h), fs, OutputUnit::ForceScale, &mut x);
         let ei = vec![0u32];
         let ej = vec![1u32];
         let node_x = node_features(2, &ei, &ej, &[ri, rj], None);
@@ -163,6 +164,17 @@ fn bad_model_files_are_refused_with_the_reason() {
     p.meta.outputs[1] = "ft_other".into();
     save_model(&dir.join("outputs.gnn"), &p).unwrap();
     assert!(err(&dir.join("outputs.gnn")).contains("the model's outputs are [fn_over_fs, ft_other, ft_vt_coeff]"), "{}", err(&dir.join("outputs.gnn")));
+    // an elastic-load model's outputs say so, and its exponent is a load's
+    let mut p = parts(1, "f32");
+    p.meta.output_unit = OutputUnit::ContactLoad { exponent: 1.5 };
+    save_model(&dir.join("unit.gnn"), &p).unwrap();
+    assert!(err(&dir.join("unit.gnn")).contains("the model's outputs are [fn_over_fs, ft_xi_coeff, ft_vt_coeff], this build computes [fn_over_load, ft_xi_over_load, ft_vt_over_load]"), "{}", err(&dir.join("unit.gnn")));
+    p.meta.outputs = OUTPUTS_FRICTION_LOAD.iter().map(|s| s.to_string()).collect();
+    save_model(&dir.join("unit.gnn"), &p).unwrap();
+    assert_eq!(Model::load(&dir.join("unit.gnn")).unwrap().meta.output_unit, OutputUnit::ContactLoad { exponent: 1.5 });
+    p.meta.output_unit = OutputUnit::ContactLoad { exponent: -1.0 };
+    save_model(&dir.join("exponent.gnn"), &p).unwrap();
+    assert!(err(&dir.join("exponent.gnn")).contains("output unit contact_load with exponent -1: it must lie in (0, 3]"), "{}", err(&dir.join("exponent.gnn")));
     // a data set file is not a model
     let junk = dir.join("junk.gnn");
     std::fs::write(&junk, b"{\"not\": \"safetensors\"}").unwrap();
@@ -246,7 +258,7 @@ fn lattice_graph(seed: u64) -> Graph {
             let g = contact_geometry(&s, &sep, GeometryNeeds::default());
             let h = [rnd() * 1e-6, rnd() * 1e-6, rnd() * 1e-6];
             let mut f = vec![0.0; 6];
-            frames.push(edge_features(&g, Some(&h), 1e7 * g.reff * g.reff, &mut f));
+            frames.push(edge_features(&g, Some(&h), 1e7 * g.reff * g.reff, OutputUnit::ForceScale, &mut f));
             rows.extend(f);
             ei.push(p as u32);
             ej.push(q as u32);

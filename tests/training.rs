@@ -136,8 +136,9 @@ fn command_line_trains_and_evaluates_with_a_parity_plot() {
 
 /// The config of the rollout tests: M = 0, trained from positions alone (no force loss) with the
 /// multi-step loss on the windows of the tiny runs.
-fn rollout_config() -> String {
-    tiny_config(0, "epochs = 10\nbatch_graphs = 2\nlr = 3e-3\npatience = 50\nseed = 3\nthreads = 1\nforce_weight = 0.0\nrollout_steps = 3\nrollout_weight = 1.0\nrollout_decay = 0.5\nrollout_batch = 1")
+fn rollout_config(unit: &str) -> String {
+    let c = tiny_config(0, "epochs = 10\nbatch_graphs = 2\nlr = 3e-3\npatience = 50\nseed = 3\nthreads = 1\nforce_weight = 0.0\nrollout_steps = 3\nrollout_weight = 1.0\nrollout_decay = 0.5\nrollout_batch = 1");
+    c.replacen("friction = true\n", &format!("friction = true\noutput_unit = \"{unit}\"\n"), 1)
 }
 
 #[test]
@@ -145,52 +146,57 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     let _one_at_a_time = training_lock();
     use lammps_gnn::eval::rollout::{rollout, window_errors};
     use lammps_gnn::train::fit::tch_rollout;
-    let text = rollout_config();
-    let cfg = Config::parse(&text).unwrap();
-    let set = load(data(), &cfg.select).unwrap();
-    let dir = scratch("training_rollout");
-    let out = dir.join("rollout.gnn");
-    let rep = train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
-    assert!(rep.last_train_loss < 0.5 * rep.first_train_loss, "rollout loss fell: {:?}", rep.history);
-    let model = Model::load(&out).unwrap();
-    let r = model.meta.rollout.expect("the file says the model was trained on rollouts");
-    assert_eq!((r.steps, r.dt_min), (3, model.meta.dt), "K and the windows' timestep");
-    assert!(model.meta.dt > 0.0 && model.meta.integrator.contains("Verlet"), "{} {}", model.meta.dt, model.meta.integrator);
+    // the outputs in the force scale and in the contact load (whose scale the differentiable
+    // rollout computes from its own positions and velocities)
+    for unit in ["force_scale", "contact_load"] {
+        let text = rollout_config(unit);
+        let cfg = Config::parse(&text).unwrap();
+        let set = load(data(), &cfg.select).unwrap();
+        let dir = scratch(&format!("training_rollout_{unit}"));
+        let out = dir.join("rollout.gnn");
+        let rep = train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
+        assert!(rep.last_train_loss < 0.5 * rep.first_train_loss, "rollout loss fell: {:?}", rep.history);
+        let model = Model::load(&out).unwrap();
+        assert!(serde_json::to_string(&model.meta.output_unit).unwrap().contains(unit), "{:?}", model.meta.output_unit);
+        let r = model.meta.rollout.expect("the file says the model was trained on rollouts");
+        assert_eq!((r.steps, r.dt_min), (3, model.meta.dt), "K and the windows' timestep");
+        assert!(model.meta.dt > 0.0 && model.meta.integrator.contains("Verlet"), "{} {}", model.meta.dt, model.meta.integrator);
 
-    // the differentiable rollout of training and the native one follow the same trajectory:
-    // with the trained f32 weights promoted to f64 (exactly), to f64 round-off; in f32, each
-    // within f32 round-off of that exact trajectory (the two f32 rollouts sum in different
-    // orders: torch's GEMM, the native FMA chains; their mutual distance depends on the CPU's
-    // kernels, 5.5e-6 to 1.5e-5 of the displacement measured on one AVX2 machine, 2026-12-23,
-    // each about 8e-6 from the exact one)
-    let run = set.runs.iter().find(|r| r.seed == 14).unwrap();
-    let (w, acc) = run.window.as_ref().unwrap();
-    let fs = |r: f64| run.model.normal.force_scale(r);
-    let k = 3;
-    let exact = promoted_to_f64(Model::load(&out).unwrap());
-    let reference: Vec<Vec<[f64; 3]>> = rollout(&exact, w, 1, k, &fs).into_iter().map(|st| st.x).collect();
-    // the largest |f(step, atom, component)| over the k steps
-    let largest = |f: &dyn Fn(usize, usize, usize) -> f64| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| f(s, a, d).abs()).fold(0.0, f64::max);
-    let scale = largest(&|s, a, d| reference[s][a][d] - w.calls[1].x[a][d]);
-    // the largest distance from the exact trajectory, over the displacement from the start
-    // (not the absolute positions)
-    let off = |x: &[Vec<[f64; 3]>]| largest(&|s, a, d| x[s][a][d] - reference[s][a][d]) / scale;
-    let tch_exact = off(&tch_rollout(&exact, w, 1, k, &fs));
-    let native = off(&rollout(&model, w, 1, k, &fs).into_iter().map(|st| st.x).collect::<Vec<_>>());
-    let tch = off(&tch_rollout(&model, w, 1, k, &fs));
-    eprintln!("rollout training: loss {:.3e} -> {:.3e}; from the f64 rollout, of the displacement: tch f64 {tch_exact:.2e}, native f32 {native:.2e}, tch f32 {tch:.2e}", rep.first_train_loss, rep.last_train_loss);
-    // positions of about 1e-2 m carry displacements of about 1e-7 m: f64 round-off of the
-    // positions is about 1e-11 of the displacement per operation (1.0e-9 measured)
-    assert!(scale > 0.0 && tch_exact < 1e-7, "native vs tch rollout in f64: {tch_exact:e} of the displacement {scale:e}");
-    assert!(native < 1e-4 && tch < 1e-4, "f32 rollouts off the exact one: native {native:e}, tch {tch:e} of the displacement {scale:e}");
+        // the differentiable rollout of training and the native one follow the same trajectory:
+        // with the trained f32 weights promoted to f64 (exactly), to f64 round-off; in f32, each
+        // within f32 round-off of that exact trajectory (the two f32 rollouts sum in different
+        // orders: torch's GEMM, the native FMA chains; their mutual distance depends on the CPU's
+        // kernels, 5.5e-6 to 1.5e-5 of the displacement measured on one AVX2 machine, 2026-12-23,
+        // each about 8e-6 from the exact one)
+        let run = set.runs.iter().find(|r| r.seed == 14).unwrap();
+        let (w, acc) = run.window.as_ref().unwrap();
+        let fs = |r: f64| run.model.normal.force_scale(r);
+        let k = 3;
+        let exact = promoted_to_f64(Model::load(&out).unwrap());
+        let reference: Vec<Vec<[f64; 3]>> = rollout(&exact, w, 1, k, &fs).into_iter().map(|st| st.x).collect();
+        // the largest |f(step, atom, component)| over the k steps
+        let largest = |f: &dyn Fn(usize, usize, usize) -> f64| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| f(s, a, d).abs()).fold(0.0, f64::max);
+        let scale = largest(&|s, a, d| reference[s][a][d] - w.calls[1].x[a][d]);
+        // the largest distance from the exact trajectory, over the displacement from the start
+        // (not the absolute positions)
+        let off = |x: &[Vec<[f64; 3]>]| largest(&|s, a, d| x[s][a][d] - reference[s][a][d]) / scale;
+        let tch_exact = off(&tch_rollout(&exact, w, 1, k, &fs));
+        let native = off(&rollout(&model, w, 1, k, &fs).into_iter().map(|st| st.x).collect::<Vec<_>>());
+        let tch = off(&tch_rollout(&model, w, 1, k, &fs));
+        eprintln!("rollout training ({unit}): loss {:.3e} -> {:.3e}; from the f64 rollout, of the displacement: tch f64 {tch_exact:.2e}, native f32 {native:.2e}, tch f32 {tch:.2e}", rep.first_train_loss, rep.last_train_loss);
+        // positions of about 1e-2 m carry displacements of about 1e-7 m: f64 round-off of the
+        // positions is about 1e-11 of the displacement per operation (1.0e-9 measured)
+        assert!(scale > 0.0 && tch_exact < 1e-7, "{unit}: native vs tch rollout in f64: {tch_exact:e} of the displacement {scale:e}");
+        assert!(native < 1e-4 && tch < 1e-4, "f32 rollouts off the exact one: native {native:e}, tch {tch:e} of the displacement {scale:e}");
 
-    // the window figures: the one-step rollout error, scaled by dt^2 sigma_a, is the one-step
-    // acceleration error (the k = 1 term of the loss is the acceleration loss)
-    let e = window_errors(&model, w, acc, k, &fs);
-    assert_eq!(e.rollout_steps, k);
-    assert!(e.accel_rel_rmse > 0.0 && e.rollout_rel > 0.0 && e.rollout_max_diam > 0.0, "{e:?}");
-    let e1 = window_errors(&model, w, acc, 1, &fs);
-    assert!((e1.rollout_rel - e1.accel_rel_rmse).abs() <= 1e-6 * e1.accel_rel_rmse, "one-step rollout {} against acceleration error {}", e1.rollout_rel, e1.accel_rel_rmse);
+        // the window figures: the one-step rollout error, scaled by dt^2 sigma_a, is the one-step
+        // acceleration error (the k = 1 term of the loss is the acceleration loss)
+        let e = window_errors(&model, w, acc, k, &fs);
+        assert_eq!(e.rollout_steps, k);
+        assert!(e.accel_rel_rmse > 0.0 && e.rollout_rel > 0.0 && e.rollout_max_diam > 0.0, "{e:?}");
+        let e1 = window_errors(&model, w, acc, 1, &fs);
+        assert!((e1.rollout_rel - e1.accel_rel_rmse).abs() <= 1e-6 * e1.accel_rel_rmse, "one-step rollout {} against acceleration error {}", e1.rollout_rel, e1.accel_rel_rmse);
+    }
 }
 
 /// A copy of the tiny data set in a scratch folder, and the name of its run of `seed`.

@@ -730,6 +730,11 @@ fn describe(path: &Path, model: &Model) -> Result<serde_json::Value, String> {
         "edge_features": m.edge_features,
         "node_features": m.node_features,
         "outputs": m.outputs,
+        // a kinematic model's outputs are forces over the snapshot's mean ("kinematic" below)
+        "output_unit": if m.kinematic.is_some() { serde_json::Value::Null } else { match m.output_unit {
+            lammps_gnn::model::features::OutputUnit::ForceScale => json!({ "kind": "force_scale", "force_of_an_output_of_1": "F_s (the contact's force scale)" }),
+            lammps_gnn::model::features::OutputUnit::ContactLoad { exponent } => json!({ "kind": "contact_load", "exponent": exponent, "force_of_an_output_of_1": format!("normal: F_s (d^{exponent} + |v_n/v_s| d^{q}); tangential: F_s (d^{} |xi/R| + |v_t/v_s| d^{q}); d = delta/R_eff", exponent - 1.0, q = 0.5 * (exponent - 1.0)) }),
+        } },
         "feature_ranges": ranges(&m.edge_features, &model.envelope.min, &model.envelope.max),
         "trained_ranges": m.trained_ranges,
         "fallback_law": if m.kinematic.is_some() { serde_json::Value::Null } else { json!(m.analytic) },

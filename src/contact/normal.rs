@@ -285,6 +285,19 @@ impl NormalModel {
     }
 }
 
+impl NormalModel {
+    /// The exponent p of the elastic force over the force scale, F_ne / F_s = (delta/R_eff)^p:
+    /// 1 for Hooke, 3/2 for Hertz and hertz/material; None for DMT and JKR, whose adhesion
+    /// gives a force at zero overlap.
+    pub fn elastic_load_exponent(&self) -> Option<f64> {
+        match *self {
+            NormalModel::Hooke { .. } => Some(1.0),
+            NormalModel::Hertz { .. } | NormalModel::HertzMaterial { .. } => Some(1.5),
+            NormalModel::Dmt { .. } | NormalModel::Jkr { .. } => None,
+        }
+    }
+}
+
 /// Checks hooke's and hertz's stiffness k_n [force/length, force/length^2] >= 0.
 pub(super) fn validate_spring(row: &SubModelInfo, spec: &ContactSpec) -> Result<()> {
     let k = spec.normal.coeffs[0].value();

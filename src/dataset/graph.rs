@@ -6,7 +6,7 @@ use super::RunData;
 use crate::contact::vec3::Vec3;
 use crate::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use crate::error::Result;
-use crate::model::features::{edge_features, n_edge_features};
+use crate::model::features::{edge_features, n_edge_features, OutputUnit};
 use crate::model::graph::{batch, node_features, Graph};
 use ndarray::{Array1, Array2};
 
@@ -29,8 +29,9 @@ fn vec_at(a: &ndarray::ArrayViewD<f64>, s: usize, row: usize, d: usize) -> Vec3 
 }
 
 /// The graph of snapshot `s` of a run; `force_scale(R_eff)` is the force scale of the run's
-/// analytic model, `friction` whether the model uses the history.
-pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn Fn(f64) -> f64) -> Result<LabelledGraph> {
+/// analytic model, `friction` whether the model uses the history, `unit` the output unit of
+/// the frames.
+pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit) -> Result<LabelledGraph> {
     let d = run.meta.dim;
     let radius = run.f64("node/radius")?;
     let mass = run.f64("node/mass")?;
@@ -75,7 +76,7 @@ pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn
             v
         });
         let out = edge_x.row_mut(row).into_slice().expect("rows of a standard-layout array are contiguous");
-        frames.push(edge_features(&g, h.as_ref(), force_scale(g.reff), out));
+        frames.push(edge_features(&g, h.as_ref(), force_scale(g.reff), unit, out));
         target_fn[row] = fnv[e];
         if let Some(ft) = &ftv {
             for k in 0..d {

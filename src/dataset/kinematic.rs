@@ -132,7 +132,7 @@ pub fn kinematic_sample(run: &RunData, s: usize, input: &KinematicInput, seed: u
     let target_fn = Array1::from_iter(pairs.iter().map(|p| rec.get(p).copied().unwrap_or(0.0)));
     let mut graph = kg.graph;
     for f in graph.frames.iter_mut() {
-        f.fs = fref;
+        (f.fs, f.fst) = (fref, fref);
     }
     let axis = match run.meta.raw.get("axial_axis").map(String::as_str) {
         Some("x") => 0,

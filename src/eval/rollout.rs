@@ -12,7 +12,7 @@
 use crate::contact::vec3::*;
 use crate::contact::{contact_geometry, contact_torques, separation, GeometryNeeds};
 use crate::dataset::window::{remap, Window, SPHERE_INERTIA};
-use crate::model::features::{edge_features, n_edge_features, EDGE_DELTA_OVER_R};
+use crate::model::features::{edge_features, n_edge_features, OutputUnit, EDGE_DELTA_OVER_R};
 use crate::model::graph::{node_features, Graph};
 use crate::model::Model;
 use ndarray::Array2;
@@ -35,8 +35,8 @@ impl State {
 
 /// The contact graph of state `s` at call `n`: the candidate pairs that touch, with the call's
 /// recorded history; returns the graph and the pair index of each edge.
-/// `force_scale(R_eff)` is the data's analytic force scale.
-pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale: &dyn Fn(f64) -> f64) -> (Graph, Vec<usize>) {
+/// `force_scale(R_eff)` is the data's analytic force scale, `unit` the model's output unit.
+pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit) -> (Graph, Vec<usize>) {
     let c = &w.calls[n];
     let nf = n_edge_features(friction);
     let (mut ei, mut ej, mut rows, mut frames, mut ids) = (vec![], vec![], vec![], vec![], vec![]);
@@ -48,7 +48,7 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
         }
         let g = contact_geometry(&st, &sep, GeometryNeeds::default());
         let mut fx = vec![0.0; nf];
-        frames.push(edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), &mut fx));
+        frames.push(edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), unit, &mut fx));
         rows.extend(fx);
         ei.push(p.i);
         ej.push(p.j);
@@ -62,7 +62,7 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
 
 /// Per-atom force and torque of the model in state `s` at call `n`.
 pub fn model_forces(model: &Model, w: &Window, n: usize, s: &State, force_scale: &dyn Fn(f64) -> f64) -> (Vec<Vec3>, Vec<Vec3>) {
-    let (g, _) = state_graph(w, n, s, model.meta.friction, force_scale);
+    let (g, _) = state_graph(w, n, s, model.meta.friction, force_scale, model.meta.output_unit);
     let p = model.predict(&g);
     let nn = w.radius.len();
     let (mut f, mut t) = (vec![[0.0; 3]; nn], vec![[0.0; 3]; nn]);

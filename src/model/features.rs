@@ -11,7 +11,9 @@
 //! v_trel and the history together):
 //!   delta/R, v_n/v_s, |v_trel|/v_s                          (every model)
 //!   |xi|/R, (xi . v_trel)/(R v_s), (xi . n)/R                (with friction; xi = history)
-//! Outputs y (dimensionless): F_ntot = F_s y0 along n, and F_t = F_s (y1 b_xi + y2 b_v) with the
+//! Outputs y (dimensionless): F_ntot = F_o y0 along n, and F_t = F_ot (y1 b_xi + y2 b_v) with the
+//! output scales F_o of the model's [`OutputUnit`] (F_s, or the contact loads F_s L_n and F_s L_t
+//! for the normal and the tangential outputs) and the
 //! softly normalised directions b_xi = (xi/R) / (|xi/R| + eps_xi), b_v = (v_trel/v_s) /
 //! (|v_trel/v_s| + eps_v) (eps: training RMS values, stored in the model). Every tangential law
 //! of pair granular (spring-dashpot, Coulomb-capped) lies in span(xi, v_trel); the soft
@@ -20,6 +22,7 @@
 
 use crate::contact::vec3::*;
 use crate::contact::ContactGeometry;
+use serde::{Deserialize, Serialize};
 
 /// Names of the edge features, in order, without and with friction.
 pub const EDGE_FEATURES_FRICTIONLESS: [&str; 2] = ["delta_over_r", "vn_over_vs"];
@@ -29,17 +32,81 @@ pub const EDGE_DELTA_OVER_R: usize = 0;
 /// Names of the node features (used by message passing).
 pub const NODE_FEATURES: [&str; 2] = ["contacts_over_6", "radius_over_neighbour_mean"];
 /// Names of the outputs y, in order, without and with friction: F_ntot/F_s, then the
-/// coefficients of b_xi and b_v in F_t/F_s.
+/// coefficients of b_xi and b_v in F_t/F_s ([`OutputUnit::ForceScale`]).
 pub const OUTPUTS_FRICTIONLESS: [&str; 1] = ["fn_over_fs"];
 pub const OUTPUTS_FRICTION: [&str; 3] = ["fn_over_fs", "ft_xi_coeff", "ft_vt_coeff"];
+/// The same outputs over the contact load F_s L ([`OutputUnit::ContactLoad`]).
+pub const OUTPUTS_FRICTIONLESS_LOAD: [&str; 1] = ["fn_over_load"];
+pub const OUTPUTS_FRICTION_LOAD: [&str; 3] = ["fn_over_load", "ft_xi_over_load", "ft_vt_over_load"];
+
+/// The force of an output of 1, F_o [force], which turns the network's dimensionless outputs
+/// into forces (stored in the model file; training divides the recorded forces by the same).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutputUnit {
+    /// F_o = F_s, the contact's force scale (the elastic force at delta = R_eff). The outputs
+    /// span the contact forces' orders of magnitude, so a network of roughly constant absolute
+    /// error is least accurate, relatively, on the weakest contacts (`crate::eval::accuracy`).
+    #[default]
+    ForceScale,
+    /// F_o = F_s L_n for the normal output and F_s L_t for the tangential ones, with the contact
+    /// loads (d = delta/R_eff, p the exponent of the training data's normal model: 3/2 for
+    /// Hertz, 1 for Hooke; [`crate::contact::normal::NormalModel::elastic_load_exponent`]):
+    ///   L_n = d^p + |v_n/v_s| d^((p-1)/2),  L_t = d^(p-1) |xi/R| + |v_t/v_s| d^((p-1)/2):
+    /// the elastic forces of a spring of the normal model's stiffness (k_n ~ d^(p-1)) at the
+    /// overlap and at the tangential spring's length xi (Mindlin's k_t ~ a ~ d^(p-1) for
+    /// Hertz, a constant k_t for Hooke), plus the scale of a viscous force of that stiffness
+    /// (eta ~ sqrt(m k)). A contact's force over them is of order 1 at every load (a constant
+    /// for a purely elastic contact, about the damping coefficient where the viscous force
+    /// dominates), so the loss weighs every contact by its relative error.
+    ContactLoad { exponent: f64 },
+}
+
+impl OutputUnit {
+    /// (F_o of the normal output, F_o of the tangential outputs) [force] of a contact with force
+    /// scale `fs` [force] and the features d = delta/R_eff, v_n/v_s, |xi/R| and |v_t/v_s|. Both
+    /// are at least the smallest positive f64 (a contact of no tangential spring and no sliding
+    /// has no tangential load).
+    #[inline(always)]
+    pub fn scales(self, fs: f64, delta_over_r: f64, vn_over_vs: f64, xi_len: f64, vt_len: f64) -> (f64, f64) {
+        match self {
+            OutputUnit::ForceScale => (fs, fs),
+            OutputUnit::ContactLoad { exponent } => {
+                let (n, t) = contact_loads(delta_over_r, vn_over_vs, xi_len, vt_len, exponent);
+                (fs * n, fs * t)
+            }
+        }
+    }
+}
+
+/// The contact loads (L_n, L_t) of [`OutputUnit::ContactLoad`] (d = delta/R_eff, v = v_n/v_s,
+/// xi = |xi/R|, vt = |v_t/v_s|), each at least the smallest positive f64; p = 3/2 and 1 with
+/// square roots instead of powers.
+#[inline(always)]
+pub fn contact_loads(d: f64, v: f64, xi: f64, vt: f64, exponent: f64) -> (f64, f64) {
+    let (elastic, spring, viscous) = if exponent == 1.5 {
+        let s = d.sqrt();
+        (d * s, s, s.sqrt())
+    } else if exponent == 1.0 {
+        (d, 1.0, 1.0)
+    } else {
+        (d.powf(exponent), d.powf(exponent - 1.0), d.powf(0.5 * (exponent - 1.0)))
+    };
+    ((elastic + v.abs() * viscous).max(f64::MIN_POSITIVE), (spring * xi + vt * viscous).max(f64::MIN_POSITIVE))
+}
 
 /// The edge features of a model with or without friction, in order.
 pub fn edge_feature_names(friction: bool) -> &'static [&'static str] {
     if friction { &EDGE_FEATURES_FRICTION } else { &EDGE_FEATURES_FRICTIONLESS }
 }
-/// The outputs of a model with or without friction, in order.
-pub fn output_names(friction: bool) -> &'static [&'static str] {
-    if friction { &OUTPUTS_FRICTION } else { &OUTPUTS_FRICTIONLESS }
+/// The outputs of a model with or without friction and with output unit `unit`, in order.
+pub fn output_names(friction: bool, unit: OutputUnit) -> &'static [&'static str] {
+    match (friction, unit) {
+        (true, OutputUnit::ForceScale) => &OUTPUTS_FRICTION,
+        (false, OutputUnit::ForceScale) => &OUTPUTS_FRICTIONLESS,
+        (true, OutputUnit::ContactLoad { .. }) => &OUTPUTS_FRICTION_LOAD,
+        (false, OutputUnit::ContactLoad { .. }) => &OUTPUTS_FRICTIONLESS_LOAD,
+    }
 }
 
 /// Number of edge features and of outputs.
@@ -47,7 +114,7 @@ pub fn n_edge_features(friction: bool) -> usize {
     edge_feature_names(friction).len()
 }
 pub fn n_outputs(friction: bool) -> usize {
-    output_names(friction).len()
+    output_names(friction, OutputUnit::ForceScale).len()
 }
 
 /// The contact frame: what turns dimensionless outputs into a force on i.
@@ -59,30 +126,34 @@ pub struct EdgeFrame {
     pub xi: Vec3,
     /// v_trel / v_s (dimensionless vector).
     pub vt: Vec3,
-    /// Force scale F_s [force].
+    /// Output scales F_o [force] ([`OutputUnit::scales`]): the force of a normal output of 1
+    /// and of a tangential one.
     pub fs: f64,
+    pub fst: f64,
     /// |xi| and |vt| (the features xi_over_r and vt_over_vs, kept for the tangential basis).
     pub xi_len: f64,
     pub vt_len: f64,
 }
 
 impl EdgeFrame {
-    /// The frame of normal `n`, history over R `xi`, v_trel / v_s `vt` and force scale `fs`.
+    /// The frame of normal `n`, history over R `xi`, v_trel / v_s `vt` and output scale `fs`
+    /// (normal and tangential).
     pub fn new(n: Vec3, xi: Vec3, vt: Vec3, fs: f64) -> EdgeFrame {
-        EdgeFrame { n, xi, vt, fs, xi_len: len3(&xi), vt_len: len3(&vt) }
+        EdgeFrame { n, xi, vt, fs, fst: fs, xi_len: len3(&xi), vt_len: len3(&vt) }
     }
 }
 
-/// Features of one touching contact, written to `out` (length [`n_edge_features`]).
-/// `history` is the tangential spring displacement the force uses [length] (None: frictionless),
-/// `fs` the force scale of the contact's analytic model.
-pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, out: &mut [f64]) -> EdgeFrame {
+/// Features of one touching contact, written to `out` (length [`n_edge_features`]), and its
+/// frame with the output scale of `unit`. `history` is the tangential spring displacement the
+/// force uses [length] (None: frictionless), `fs` the force scale of the contact's analytic
+/// model.
+pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, unit: OutputUnit, out: &mut [f64]) -> EdgeFrame {
     let r = g.reff;
     let vs = (fs * r / g.meff).sqrt();
     let vt = scale3(1.0 / vs, &g.vtr);
     out[EDGE_DELTA_OVER_R] = g.delta / r;
     out[1] = g.vnnr / vs;
-    match history {
+    let mut frame = match history {
         Some(h) => {
             let xi = scale3(1.0 / r, h);
             let (vt_len, xi_len) = (len3(&vt), len3(&xi));
@@ -90,10 +161,12 @@ pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, out: 
             out[3] = xi_len;
             out[4] = dot3(&xi, &vt);
             out[5] = dot3(&xi, &g.nx);
-            EdgeFrame { n: g.nx, xi, vt, fs, xi_len, vt_len }
+            EdgeFrame { n: g.nx, xi, vt, fs, fst: fs, xi_len, vt_len }
         }
         None => EdgeFrame::new(g.nx, [0.0; 3], vt, fs),
-    }
+    };
+    (frame.fs, frame.fst) = unit.scales(fs, out[EDGE_DELTA_OVER_R], out[1], frame.xi_len, frame.vt_len);
+    frame
 }
 
 /// The softly normalised tangential directions (b_xi, b_v) of a contact.
@@ -108,7 +181,7 @@ pub fn edge_force(frame: &EdgeFrame, y: &[f64], eps: [f64; 2]) -> (f64, Vec3) {
     let fntot = frame.fs * y[0];
     let ft = if y.len() > 1 {
         let (bx, bv) = tangential_basis(frame, eps);
-        scale3(frame.fs, &add3(&scale3(y[1], &bx), &scale3(y[2], &bv)))
+        scale3(frame.fst, &add3(&scale3(y[1], &bx), &scale3(y[2], &bv)))
     } else {
         [0.0; 3]
     };
@@ -148,11 +221,14 @@ pub struct BlockGeometry<'a> {
 }
 
 impl BlockFeatures {
-    /// The frame of contact `k` (as [`edge_features`] returns it), with its normal `n`.
+    /// The frame of contact `k` (as [`edge_features`] returns it), with its normal `n`, force
+    /// scale `fs` and the output unit `unit`.
     #[inline(always)]
-    pub fn frame(&self, k: usize, n: Vec3, fs: f64) -> EdgeFrame {
+    pub fn frame(&self, k: usize, n: Vec3, fs: f64, unit: OutputUnit) -> EdgeFrame {
         let v3 = |a: &[[f64; LB]; 3]| [a[0][k], a[1][k], a[2][k]];
-        EdgeFrame { n, xi: v3(&self.xi), vt: v3(&self.vt), fs, xi_len: self.xi_len[k], vt_len: self.vt_len[k] }
+        let (xi_len, vt_len) = (self.xi_len[k], self.vt_len[k]);
+        let (fs, fst) = unit.scales(fs, self.raw[EDGE_DELTA_OVER_R][k], self.raw[1][k], xi_len, vt_len);
+        EdgeFrame { n, xi: v3(&self.xi), vt: v3(&self.vt), fs, fst, xi_len, vt_len }
     }
 }
 
@@ -210,5 +286,52 @@ fn block_features_lanes(g: &BlockGeometry, friction: bool, out: &mut BlockFeatur
     } else {
         out.xi = [[0.0; LB]; 3];
         out.xi_len = [0.0; LB];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The contact-load unit divides out Hertz's and Hooke's elastic forces (normal, and
+    /// Mindlin's spring on the history) where the contact is at rest, and bounds a viscous force
+    /// of the same stiffness: a purely elastic contact has constant outputs at every overlap, so
+    /// they no longer span the forces' decades.
+    #[test]
+    fn the_contact_loads_are_the_elastic_forces_at_rest_and_bound_the_viscous_ones() {
+        let (k, r) = (1.3e7_f64, 4e-4_f64);
+        let fs = k * r * r;
+        let u = OutputUnit::ContactLoad { exponent: 1.5 };
+        for d in [1e-5, 3e-4, 1e-2, 0.1] {
+            let delta = d * r;
+            for xi in [0.0, 1e-7, 1e-3] {
+                // hertz: F_ne = k sqrt(R delta) delta and a spring of k sqrt(R delta) on xi R;
+                // hooke (F_s = k R): F_ne = k delta, k xi R
+                let (hertz, mindlin) = (k * (r * delta).sqrt() * delta, k * (r * delta).sqrt() * xi * r);
+                let (n, t) = u.scales(fs, d, 0.0, xi, 0.0);
+                assert!((n - hertz).abs() <= 1e-14 * hertz && (t - mindlin).abs() <= 1e-14 * mindlin + fs * f64::MIN_POSITIVE, "hertz at delta/R {d}, xi/R {xi}: {n} {t} against {hertz} {mindlin}");
+                let (n, t) = OutputUnit::ContactLoad { exponent: 1.0 }.scales(k * r, d, 0.0, xi, 0.0);
+                assert!((n - k * delta).abs() <= 1e-14 * k * delta && (t - k * xi * r).abs() <= 1e-14 * k * xi * r + k * r * f64::MIN_POSITIVE, "hooke at delta/R {d}");
+                let (n, t) = OutputUnit::ContactLoad { exponent: 1.25 }.scales(fs, d, 0.0, xi, 0.0);
+                assert!((n - fs * d.powf(1.25)).abs() <= 1e-14 * n && (t - fs * d.powf(0.25) * xi).abs() <= 1e-14 * t + fs * f64::MIN_POSITIVE);
+                assert_eq!(OutputUnit::ForceScale.scales(fs, d, 0.3, xi, 0.2), (fs, fs));
+            }
+            // a Hertz dashpot's force c |v| sqrt(m k_n) over F_s is c |v/v_s| d^(1/4), for either
+            // sign of v: over the load it is at most c
+            for v in [1e-6, -1e-3, 0.2] {
+                let (n, t) = contact_loads(d, v, 0.0, v.abs(), 1.5);
+                let y = (d.powf(1.5) + 0.7 * v * d.powf(0.25)) / n;
+                assert!(y.abs() <= 1.0 + 1e-12, "delta/R {d}, v {v}: {y}");
+                assert!((n - (d.powf(1.5) + v.abs() * d.powf(0.25))).abs() <= 1e-14 * n);
+                assert!((t - v.abs() * d.powf(0.25)).abs() <= 1e-14 * t);
+            }
+        }
+        // no tangential spring and no sliding: no tangential load, but a positive scale
+        assert_eq!(contact_loads(1e-3, 0.0, 0.0, 0.0, 1.5).1, f64::MIN_POSITIVE);
+        // the unit names the outputs, so that a file's outputs say which unit they are in
+        assert_eq!(output_names(true, OutputUnit::ContactLoad { exponent: 1.5 }), &OUTPUTS_FRICTION_LOAD);
+        assert_eq!(output_names(false, OutputUnit::ForceScale), &OUTPUTS_FRICTIONLESS);
+        assert_eq!(serde_json::to_string(&OutputUnit::ContactLoad { exponent: 1.5 }).unwrap(), r#"{"contact_load":{"exponent":1.5}}"#);
+        assert_eq!(serde_json::to_string(&OutputUnit::ForceScale).unwrap(), r#""force_scale""#);
     }
 }

@@ -7,7 +7,7 @@
 //! (`features.rs`, in order), is refused with a message saying which.
 
 use super::envelope::Envelope;
-use super::features::{edge_feature_names, output_names, NODE_FEATURES};
+use super::features::{edge_feature_names, output_names, OutputUnit, NODE_FEATURES};
 use super::network::{Architecture, Network, Real};
 use super::normalization::{Normalizer, OutputScale};
 use crate::error::{file_err, Result};
@@ -144,6 +144,10 @@ pub struct ModelMeta {
     /// contact model of pair gnn.
     #[serde(default)]
     pub kinematic: Option<KinematicInput>,
+    /// The force of an output of 1 (`features::OutputUnit`); F_s in files written before it was
+    /// recorded.
+    #[serde(default)]
+    pub output_unit: OutputUnit,
 }
 
 impl ModelMeta {
@@ -330,7 +334,12 @@ impl Model {
             None => {
                 check_names(path, "edge features", &meta.edge_features, edge_feature_names(meta.friction))?;
                 check_names(path, "node features", &meta.node_features, &NODE_FEATURES)?;
-                check_names(path, "outputs", &meta.outputs, output_names(meta.friction))?;
+                if let OutputUnit::ContactLoad { exponent } = meta.output_unit {
+                    if !(exponent > 0.0 && exponent <= 3.0) {
+                        return file_err(path, format!("output unit contact_load with exponent {exponent}: it must lie in (0, 3]"));
+                    }
+                }
+                check_names(path, "outputs", &meta.outputs, output_names(meta.friction, meta.output_unit))?;
             }
             Some(k) => {
                 use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};

@@ -427,7 +427,7 @@ unsafe fn analytic_pass(
         let xi = if t.len() >= 3 { [t[0], t[1], t[2]] } else { [0.0; 3] };
         let mut raw = [0.0; 6];
         let raw = &mut raw[..nf];
-        let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), raw);
+        let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), model.meta.output_unit, raw);
         let material_ok = !untrusted_types.contains(type_[c.i] as usize, type_[c.j] as usize);
         let weight = if material_ok { banded.weight(raw) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
         let inside = weight > 0.0;
@@ -525,7 +525,7 @@ impl<'a> LaneRead<'a> {
             let analytic = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
             let resistance = Resists::of(c_model);
             let lever = Lever { nx, radi: x.radi[k], radj: x.radj[k], delta: d.delta[k], reff: d.reff[k] };
-            let frame = fe.frame(k, nx, fs[k]);
+            let frame = fe.frame(k, nx, fs[k], model.meta.output_unit);
             parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: v3(&x.dx), rinv: d.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
             if parts.contacts.len() == BLOCK {
                 parts.run_block(model, trust, &call.atoms, self.single_rank, &call.step, to, stats, shadow, self.serial);
@@ -1002,6 +1002,7 @@ fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, fricti
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::features::OutputUnit;
     use crate::pair::style::OnCallerBehalf;
     use crate::pair::test_scene::{scene_of, table_of};
     use crate::pair::{NeighborList, StepSettings};
@@ -1014,81 +1015,86 @@ mod tests {
     /// (several ranks: a rank's blocks are its own).
     #[test]
     fn the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk() {
-        let model = Model::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0.gnn")).unwrap();
-        assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
-        // more contacts than a block of the per-contact loop (BLOCK) in each call
-        let sc = scene_of(16);
-        let na = sc.x.len();
-        let ilist: Vec<i32> = (0..na as i32).collect();
-        let numneigh: Vec<i32> = sc.neigh.iter().map(|l| l.len() as i32).collect();
-        let firstneigh: Vec<*const i32> = sc.neigh.iter().map(|l| l.as_ptr()).collect();
-        let lines = [("hertz/material 1e7 0.5 0.3", "hertz/material 1.2e7 0.5 0.3", "mindlin NULL 1.0 0.5", "mindlin NULL 1.0 0.4"), ("hertz/material 1e7 0.5 0.3", "hertz/material 1e7 0.5 0.3", "mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.1", "mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.1")];
-        for (n1, n2, t1, t2) in lines {
-            let table = table_of([&format!("{n1} damping coeff_restitution tangential {t1}"), &format!("{n2} damping coeff_restitution tangential {t2}"), ""]);
-            assert!(table.lane_kind().is_some());
-            for (newton_pair, single_rank) in [(true, true), (false, false)] {
-                let mut hist: Vec<ContactHistory> = (0..4).map(|_| ContactHistory::new(table.history_len())).collect();
-                // the reference (the contact-by-contact walk) first
-                let mut scratch = [
-                    LearnedScratch { serial: true, contact_walk: true, ..Default::default() },
-                    LearnedScratch { serial: true, ..Default::default() },
-                    LearnedScratch::default(),
-                    LearnedScratch { round_pairs: 1000, ..Default::default() },
-                ];
-                let threads = [1, 1, 2, 3];
-                let pools: Vec<rayon::ThreadPool> = threads.iter().map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()).collect();
-                let mut xs = sc.x.clone();
-                let (mut learned, mut fallback, mut blended) = (0, 0, 0);
-                for call in 0..5 {
-                    let atoms = AtomArrays { nlocal: na, x: &xs, v: &sc.v, omega: &sc.omega, radius: &sc.radius, rmass: &sc.rmass, type_: &sc.type_, tag: &sc.tag, mask: &sc.mask, freeze_groupbit: 4, mass_rigid: None, temperature: None };
-                    let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
-                    let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
-                    let fc = ForceCall { atoms, list, step };
-                    let mut results = Vec::new();
-                    for ((h, sc_), pool) in hist.iter_mut().zip(scratch.iter_mut()).zip(&pools) {
-                        let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
-                        let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
-                        // SAFETY: firstneigh points to numneigh valid indices below na.
-                        // the force call's raw pointers on the pool, as PairStyle::compute runs it
-                        let run = OnCallerBehalf(|| unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) });
-                        let st = pool.install(move || run.call());
-                        let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
-                        results.push((st, fo, t, vir, va, applied));
-                    }
-                    let b = &results[0];
-                    for (arm, a) in results.iter().enumerate().skip(1) {
-                        let on = format!("the lane walk on {} thread(s){}", threads[arm], if arm == 3 { " in rounds" } else { "" });
-                        let same = |x: &[f64], y: &[f64], what: &str| {
-                            if let Some(k) = (0..x.len()).find(|&k| x[k].to_bits() != y[k].to_bits()) {
-                                panic!("{n1}, {t1}, newton {newton_pair}, call {call}: {what} value {k}: {:e} on {on} against {:e}", x[k], y[k]);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0.gnn");
+        // m0, and its weights read as outputs over the elastic load: both walks scale them alike
+        for unit in [OutputUnit::ForceScale, OutputUnit::ContactLoad { exponent: 1.5 }] {
+            let mut model = Model::load(&path).unwrap();
+            model.meta.output_unit = unit;
+            assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
+            // more contacts than a block of the per-contact loop (BLOCK) in each call
+            let sc = scene_of(16);
+            let na = sc.x.len();
+            let ilist: Vec<i32> = (0..na as i32).collect();
+            let numneigh: Vec<i32> = sc.neigh.iter().map(|l| l.len() as i32).collect();
+            let firstneigh: Vec<*const i32> = sc.neigh.iter().map(|l| l.as_ptr()).collect();
+            let lines = [("hertz/material 1e7 0.5 0.3", "hertz/material 1.2e7 0.5 0.3", "mindlin NULL 1.0 0.5", "mindlin NULL 1.0 0.4"), ("hertz/material 1e7 0.5 0.3", "hertz/material 1e7 0.5 0.3", "mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.1", "mindlin NULL 1.0 0.5 rolling sds 1e3 50 0.1")];
+            for (n1, n2, t1, t2) in lines {
+                let table = table_of([&format!("{n1} damping coeff_restitution tangential {t1}"), &format!("{n2} damping coeff_restitution tangential {t2}"), ""]);
+                assert!(table.lane_kind().is_some());
+                for (newton_pair, single_rank) in [(true, true), (false, false)] {
+                    let mut hist: Vec<ContactHistory> = (0..4).map(|_| ContactHistory::new(table.history_len())).collect();
+                    // the reference (the contact-by-contact walk) first
+                    let mut scratch = [
+                        LearnedScratch { serial: true, contact_walk: true, ..Default::default() },
+                        LearnedScratch { serial: true, ..Default::default() },
+                        LearnedScratch::default(),
+                        LearnedScratch { round_pairs: 1000, ..Default::default() },
+                    ];
+                    let threads = [1, 1, 2, 3];
+                    let pools: Vec<rayon::ThreadPool> = threads.iter().map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()).collect();
+                    let mut xs = sc.x.clone();
+                    let (mut learned, mut fallback, mut blended) = (0, 0, 0);
+                    for call in 0..5 {
+                        let atoms = AtomArrays { nlocal: na, x: &xs, v: &sc.v, omega: &sc.omega, radius: &sc.radius, rmass: &sc.rmass, type_: &sc.type_, tag: &sc.tag, mask: &sc.mask, freeze_groupbit: 4, mass_rigid: None, temperature: None };
+                        let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+                        let step = StepSettings { dt: 2e-6, history_update: call > 0, newton_pair, special_lj: [1.0, 0.5, 0.0, 1.0], vflag_global: true, vflag_atom: true };
+                        let fc = ForceCall { atoms, list, step };
+                        let mut results = Vec::new();
+                        for ((h, sc_), pool) in hist.iter_mut().zip(scratch.iter_mut()).zip(&pools) {
+                            let (mut fo, mut t, mut vir, mut va) = (vec![[0.0; 3]; na], vec![[0.0; 3]; na], [0.0; 6], vec![[0.0; 6]; na]);
+                            let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
+                            // SAFETY: firstneigh points to numneigh valid indices below na.
+                            // the force call's raw pointers on the pool, as PairStyle::compute runs it
+                            let run = OnCallerBehalf(|| unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) });
+                            let st = pool.install(move || run.call());
+                            let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
+                            results.push((st, fo, t, vir, va, applied));
+                        }
+                        let b = &results[0];
+                        for (arm, a) in results.iter().enumerate().skip(1) {
+                            let on = format!("the lane walk on {} thread(s){}", threads[arm], if arm == 3 { " in rounds" } else { "" });
+                            let same = |x: &[f64], y: &[f64], what: &str| {
+                                if let Some(k) = (0..x.len()).find(|&k| x[k].to_bits() != y[k].to_bits()) {
+                                    panic!("{unit:?}, {n1}, {t1}, newton {newton_pair}, call {call}: {what} value {k}: {:e} on {on} against {:e}", x[k], y[k]);
+                                }
+                            };
+                            same(a.1.as_flattened(), b.1.as_flattened(), "force");
+                            same(a.2.as_flattened(), b.2.as_flattened(), "torque");
+                            same(&a.3, &b.3, "virial");
+                            same(a.4.as_flattened(), b.4.as_flattened(), "per-atom virial");
+                            for ii in 0..na {
+                                same(hist[arm].row(ii), hist[0].row(ii), "history");
                             }
-                        };
-                        same(a.1.as_flattened(), b.1.as_flattened(), "force");
-                        same(a.2.as_flattened(), b.2.as_flattened(), "torque");
-                        same(&a.3, &b.3, "virial");
-                        same(a.4.as_flattened(), b.4.as_flattened(), "per-atom virial");
-                        for ii in 0..na {
-                            same(hist[arm].row(ii), hist[0].row(ii), "history");
+                            // Debug prints each f64 so that it reads back to the same bits
+                            assert_eq!(a.5, b.5, "single() records on {on}");
+                            let counts = |s: &LearnedStats| (s.walk, s.fallback, s.outside_envelope, s.non_finite, s.coulomb, s.too_large, s.blended);
+                            assert_eq!(format!("{:?}", counts(&a.0)), format!("{:?}", counts(&b.0)), "counts on {on}");
                         }
-                        // Debug prints each f64 so that it reads back to the same bits
-                        assert_eq!(a.5, b.5, "single() records on {on}");
-                        let counts = |s: &LearnedStats| (s.walk, s.fallback, s.outside_envelope, s.non_finite, s.coulomb, s.too_large, s.blended);
-                        assert_eq!(format!("{:?}", counts(&a.0)), format!("{:?}", counts(&b.0)), "counts on {on}");
-                    }
-                    // the threaded arms ran on their threads (rounds: more pairs than 3 rounds)
-                    assert_eq!((scratch[2].lane_threads.len(), scratch[3].lane_threads.len()), (2, 3));
-                    assert!(b.0.walk.pairs > 3 * 3 * 1000, "{} pairs", b.0.walk.pairs);
-                    assert!(b.0.walk.contacts > BLOCK as u64, "{} contacts", b.0.walk.contacts);
-                    learned += b.0.walk.contacts - b.0.fallback;
-                    fallback += b.0.fallback;
-                    blended += b.0.blended;
-                    for (p, vel) in xs.iter_mut().zip(&sc.v) {
-                        for d in 0..3 {
-                            p[d] += 2e-3 * vel[d];
+                        // the threaded arms ran on their threads (rounds: more pairs than 3 rounds)
+                        assert_eq!((scratch[2].lane_threads.len(), scratch[3].lane_threads.len()), (2, 3));
+                        assert!(b.0.walk.pairs > 3 * 3 * 1000, "{} pairs", b.0.walk.pairs);
+                        assert!(b.0.walk.contacts > BLOCK as u64, "{} contacts", b.0.walk.contacts);
+                        learned += b.0.walk.contacts - b.0.fallback;
+                        fallback += b.0.fallback;
+                        blended += b.0.blended;
+                        for (p, vel) in xs.iter_mut().zip(&sc.v) {
+                            for d in 0..3 {
+                                p[d] += 2e-3 * vel[d];
+                            }
                         }
                     }
+                    assert!(learned > 0 && fallback > 0 && blended > 0, "{learned} learned, {fallback} fallback and {blended} blended contacts");
                 }
-                assert!(learned > 0 && fallback > 0 && blended > 0, "{learned} learned, {fallback} fallback and {blended} blended contacts");
             }
         }
     }

@@ -18,11 +18,24 @@ pub struct Select {
     /// `[select.kinematic]`: train a kinematic model (contact forces from snapshots,
     /// `gnn-train predict`; `crate::snapshot`) instead of a contact model.
     pub kinematic: Option<KinematicCfg>,
+    /// The force of an output of 1 (`crate::model::features::OutputUnit`): "force_scale" (F_s,
+    /// the default) or "contact_load" (F_s times the contact load, with the exponent of the runs'
+    /// normal model, so that the loss weighs every contact by its relative error).
+    pub output_unit: OutputUnitChoice,
+}
+
+/// `select.output_unit`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OutputUnitChoice {
+    #[default]
+    ForceScale,
+    ContactLoad,
 }
 
 impl Default for Select {
     fn default() -> Self {
-        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None }
+        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None, output_unit: OutputUnitChoice::ForceScale }
     }
 }
 
@@ -156,6 +169,9 @@ impl Config {
             if c.select.stride > 1 || c.train.rollout_steps > 0 {
                 return Err("select.kinematic: a kinematic model trains on snapshots only (no select.stride, no train.rollout_steps)".into());
             }
+            if c.select.output_unit != OutputUnitChoice::ForceScale {
+                return Err("select.kinematic: a kinematic model's outputs are forces over the snapshot's mean (select.output_unit applies to contact models)".into());
+            }
         }
         if c.model.latent == 0 || c.model.depth == 0 {
             return Err("model.latent and model.depth must be at least 1".into());
@@ -212,5 +228,15 @@ mod tests {
         assert!(parse("", "stress_weight = 1.0").unwrap_err().contains("needs select.stride > 1"));
         assert!(parse("stride = 10", "rollout_steps = 10\nstress_weight = -1").unwrap_err().contains("stress_weight = -1"));
         assert_eq!(parse("", "").unwrap().select.stride, 1, "default: the runs' own timestep");
+    }
+
+    #[test]
+    fn the_output_unit_is_force_scale_by_default_and_named_values_only() {
+        assert_eq!(parse("", "").unwrap().select.output_unit, OutputUnitChoice::ForceScale);
+        assert_eq!(parse("output_unit = \"contact_load\"", "").unwrap().select.output_unit, OutputUnitChoice::ContactLoad);
+        let e = parse("output_unit = \"load\"", "").unwrap_err();
+        assert!(e.contains("output_unit") || e.contains("unknown variant"), "{e}");
+        let e = parse("output_unit = \"contact_load\"\n[select.kinematic]\nposition_noise = 0.01\ngap_feature = true", "").unwrap_err();
+        assert!(e.contains("select.output_unit applies to contact models"), "{e}");
     }
 }

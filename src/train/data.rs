@@ -1,12 +1,13 @@
 //! A data set made into contact graphs, split by whole runs.
 
-use super::config::Select;
+use super::config::{OutputUnitChoice, Select};
 use crate::contact::vec3::Vec3;
 use crate::contact::ContactModel;
 use crate::dataset::graph::{snapshot_graph, LabelledGraph};
 use crate::dataset::kinematic::kinematic_sample;
 use crate::dataset::window::{recorded_accelerations, Window};
 use crate::dataset::RunData;
+use crate::model::features::OutputUnit;
 use std::path::Path;
 
 /// The graphs of one run and what identifies it.
@@ -33,6 +34,9 @@ pub struct DataSet {
     /// pair_coeff arguments of the runs' analytic model (identical across the selected runs).
     pub analytic: String,
     pub manifest_sha256: String,
+    /// The output unit of `select.output_unit` for these runs (the graphs' frames carry its
+    /// output scales).
+    pub output_unit: OutputUnit,
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {
@@ -121,6 +125,7 @@ fn read_run(f: &RunFile) -> Result<RunData, String> {
 
 fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: String) -> Result<DataSet, String> {
     let (mut runs, mut analytic, mut dt) = (Vec::new(), None::<String>, None);
+    let mut unit = None::<OutputUnit>;
     for f in files {
         let name = f.name.clone();
         let run = read_run(f)?;
@@ -134,8 +139,19 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
         let (args, model) = analytic_model(&run.meta.pair_coeff).map_err(|e| format!("run {name}: {e}"))?;
         // the stiffness may differ between runs: every run's own model gives its force scale
         let fs = |r: f64| model.normal.force_scale(r);
+        let run_unit = match select.output_unit {
+            OutputUnitChoice::ForceScale => OutputUnit::ForceScale,
+            OutputUnitChoice::ContactLoad => match model.normal.elastic_load_exponent() {
+                Some(exponent) => OutputUnit::ContactLoad { exponent },
+                None => return Err(format!("run {name}: select.output_unit = \"contact_load\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material), not {}", run.meta.pair_coeff)),
+            },
+        };
+        match unit {
+            Some(u) if u != run_unit => return Err(format!("run {name}: its normal model's elastic load exponent differs from the other runs' ({run_unit:?} against {u:?}): one contact_load model cannot serve both")),
+            _ => unit = Some(run_unit),
+        }
         let graphs = match &select.kinematic {
-            None => (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?,
+            None => (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs, run_unit)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?,
             Some(k) => kinematic_graphs(&run, k, p["seed"].as_i64().unwrap_or(0)).map_err(|e| format!("run {name}: {e}"))?,
         };
         if analytic.is_none() {
@@ -161,5 +177,5 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
     if runs.is_empty() {
         return Err(format!("no run in {what} matches dim {} model {} friction {}", select.dim, select.model, select.friction));
     }
-    Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256 })
+    Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256, output_unit: unit.unwrap_or_default() })
 }

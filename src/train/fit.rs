@@ -14,7 +14,7 @@ use super::stats::{stats, Stats};
 use crate::dataset::graph::{batch_labelled, LabelledGraph};
 use crate::dataset::window::Window;
 use crate::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
-use crate::model::features::{edge_feature_names, output_names, tangential_basis, NODE_FEATURES};
+use crate::model::features::{edge_feature_names, output_names, tangential_basis, OutputUnit, NODE_FEATURES};
 use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
 use crate::model::network::Architecture;
 use crate::model::Model;
@@ -81,7 +81,7 @@ fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
         let (bx, bv) = tangential_basis(f, st.basis_eps);
         for d in 0..3 {
             if let Some(ft) = &lg.target_ft {
-                tt[[k, d]] = ft[[k, d]] / f.fs;
+                tt[[k, d]] = ft[[k, d]] / f.fst;
             }
             xi[[k, d]] = bx[d];
             vt[[k, d]] = bv[d];
@@ -245,17 +245,19 @@ fn loss_weights(tc: &TrainCfg) -> (f64, f64, usize, f64) {
 
 /// The network sizes of a configuration.
 fn architecture(cfg: &Config) -> Architecture {
-    let (e, n, o) = feature_names(cfg);
+    // the output names depend on the unit, their number does not
+    let (e, n, o) = feature_names(cfg, OutputUnit::ForceScale);
     Architecture { latent: cfg.model.latent, depth: cfg.model.depth, message_passing: cfg.model.message_passing, edge_in: e.len(), node_in: n.len(), out: o.len() }
 }
 
-/// The edge features, node features and outputs of the model a configuration trains.
-fn feature_names(cfg: &Config) -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
+/// The edge features, node features and outputs of the model a configuration trains, with
+/// output unit `unit`.
+fn feature_names(cfg: &Config, unit: OutputUnit) -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
     use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
     match &cfg.select.kinematic {
         None => {
             let friction = cfg.select.friction;
-            (edge_feature_names(friction).to_vec(), NODE_FEATURES.to_vec(), output_names(friction).to_vec())
+            (edge_feature_names(friction).to_vec(), NODE_FEATURES.to_vec(), output_names(friction, unit).to_vec())
         }
         Some(k) => (kinematic_edge_feature_names(k.gap_feature), KINEMATIC_NODE_FEATURES.to_vec(), KINEMATIC_OUTPUTS.to_vec()),
     }
@@ -277,7 +279,7 @@ fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, 
     }
     if cfg.select.kinematic.is_some() {
         // a kinematic model's envelope: the range of each of its features
-        for (k, name) in feature_names(cfg).0.iter().enumerate() {
+        for (k, name) in feature_names(cfg, data.output_unit).0.iter().enumerate() {
             out.insert(name.to_string(), [st.envelope.min[k], st.envelope.max[k]]);
         }
     } else {
@@ -290,7 +292,7 @@ fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, 
 fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout: Option<RolloutTraining>, code_version: &str, metrics: BTreeMap<String, f64>) -> ModelMeta {
     let friction = cfg.select.tangential();
     let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
-    let (e, n, o) = feature_names(cfg);
+    let (e, n, o) = feature_names(cfg, data.output_unit);
     ModelMeta {
         arch: architecture(cfg),
         dtype: cfg.model.dtype.clone(),
@@ -312,6 +314,7 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
         trained_ranges: trained_ranges(cfg, data, st),
         blend: cfg.select.kinematic.is_none().then(crate::model::file::BlendBands::default),
         kinematic: cfg.select.kinematic.as_ref().map(|k| k.input()),
+        output_unit: data.output_unit,
         train_config: cfg_text.to_string(),
         metrics,
     }
@@ -415,15 +418,18 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     }
     let st = match init {
         Some(m) => {
-            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feature_names(cfg).0 || m.meta.friction != friction {
+            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feature_names(cfg, data.output_unit).0 || m.meta.friction != friction {
                 return Err("the initial model has another architecture, element type or feature list than [model] and [select]".into());
+            }
+            if m.meta.output_unit != data.output_unit {
+                return Err(format!("the initial model's output unit is {:?}, the data's under [select] {:?}", m.meta.output_unit, data.output_unit));
             }
             copy_weights(&vs, m, kind);
             log(&format!("initial weights and normalisation from the given model (code {})", m.meta.code_version));
             // its weights belong to its normalisation: keep it (and its envelope and basis scales)
             Stats::of_model(m)
         }
-        None => stats(&sp.train, friction),
+        None => stats(&sp.train, friction, data.output_unit),
     };
     let mut opt = nn::Adam::default().build(&vs, cfg.train.lr).map_err(|e| e.to_string())?;
     let val_batches: Vec<Batch> = sp.val.chunks(cfg.train.batch_graphs).map(|c| make_batch(c, &st, kind)).collect();

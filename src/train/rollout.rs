@@ -17,6 +17,7 @@ use super::stats::Stats;
 use crate::contact::torque_lever;
 use super::net::TchNet;
 use crate::dataset::window::{Window, SPHERE_INERTIA};
+use crate::model::features::OutputUnit;
 use tch::{Kind, Tensor};
 
 /// What a rollout batch needs, as tensors (f64 unless said otherwise).
@@ -247,6 +248,24 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
     };
     let o = net.forward(&norm(&ex, &st.edge), &norm(&nx, &st.node), &pi, &pj).to_kind(Kind::Double);
     let y0 = o.select(1, 0).unsqueeze(1) * st.out.scale[0] + st.out.shift[0];
+    // the output scales F_o of the model's unit in this state (features::OutputUnit::scales)
+    let (fs, fst) = match st.unit {
+        OutputUnit::ForceScale => (fs.shallow_clone(), fs),
+        OutputUnit::ContactLoad { exponent } => {
+            let d = &delta / &reff;
+            let (elastic, spring, viscous) = if exponent == 1.5 {
+                let s = d.sqrt();
+                (&d * &s, s.shallow_clone(), s.sqrt())
+            } else if exponent == 1.0 {
+                (d.shallow_clone(), d.ones_like(), d.ones_like())
+            } else {
+                (d.pow_tensor_scalar(exponent), d.pow_tensor_scalar(exponent - 1.0), d.pow_tensor_scalar(0.5 * (exponent - 1.0)))
+            };
+            let ln = (elastic + (&vn / &vs).abs() * &viscous).clamp_min(f64::MIN_POSITIVE);
+            let lt = (spring * norm_rows(&xi) + norm_rows(&vtn) * &viscous).clamp_min(f64::MIN_POSITIVE);
+            (&fs * ln, &fs * lt)
+        }
+    };
     let fnl = &fs * y0;
     let mut fvec = &fnl * &n;
     let nn3 = [nn, 3];
@@ -256,7 +275,7 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
         let bv = &vtn / (norm_rows(&vtn) + st.basis_eps[1]);
         let c1 = o.select(1, 1).unsqueeze(1) * st.out.scale[1];
         let c2 = o.select(1, 2).unsqueeze(1) * st.out.scale[2];
-        let mut ft = &fs * (c1 * bxi + c2 * bv);
+        let mut ft = &fst * (c1 * bxi + c2 * bv);
         if let Some(cap) = &b.coulomb {
             // onto the bound, as the pair style: |F_t| <= (1 + tol) mu |F_n|
             let bound = cap.index_select(0, &touch) * fnl.abs();

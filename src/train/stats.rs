@@ -5,6 +5,7 @@
 
 use crate::dataset::graph::LabelledGraph;
 use crate::model::envelope::Envelope;
+use crate::model::features::OutputUnit;
 use crate::model::normalization::{Normalizer, OutputScale};
 use crate::model::Model;
 use ndarray::{concatenate, Array1, Array2, Axis};
@@ -17,9 +18,13 @@ pub struct Stats {
     pub out: OutputScale,
     pub envelope: Envelope,
     pub basis_eps: [f64; 2],
+    /// The output unit whose scales the graphs' frames carry (the rollout loss computes the
+    /// same from its positions).
+    pub unit: OutputUnit,
 }
 
-pub fn stats(train: &[&LabelledGraph], friction: bool) -> Stats {
+/// The statistics of the training graphs `train`, whose frames carry the output scales of `unit`.
+pub fn stats(train: &[&LabelledGraph], friction: bool, unit: OutputUnit) -> Stats {
     let ex: Vec<_> = train.iter().map(|g| g.graph.edge_x.view()).collect();
     let nx: Vec<_> = train.iter().map(|g| g.graph.node_x.view()).collect();
     let ex = concatenate(Axis(0), &ex).expect("same width");
@@ -31,7 +36,7 @@ pub fn stats(train: &[&LabelledGraph], friction: bool) -> Stats {
         for (k, f) in g.graph.frames.iter().enumerate() {
             yn.push(t[k] / f.fs);
             if let Some(ft) = &g.target_ft {
-                let m2: f64 = (0..3).map(|d| ft[[k, d]].powi(2)).sum::<f64>() / (f.fs * f.fs);
+                let m2: f64 = (0..3).map(|d| ft[[k, d]].powi(2)).sum::<f64>() / (f.fst * f.fst);
                 tmag += m2;
                 ximag += f.xi.iter().map(|v| v * v).sum::<f64>();
                 vtmag += f.vt.iter().map(|v| v * v).sum::<f64>();
@@ -54,12 +59,13 @@ pub fn stats(train: &[&LabelledGraph], friction: bool) -> Stats {
         out: OutputScale { shift: Array1::from_vec(shift), scale: Array1::from_vec(scale) },
         envelope: Envelope::fit(ex.view()),
         basis_eps,
+        unit,
     }
 }
 
 impl Stats {
     /// The statistics stored in a model file.
     pub fn of_model(m: &Model) -> Stats {
-        Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps }
+        Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps, unit: m.meta.output_unit }
     }
 }

@@ -321,6 +321,7 @@ pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype
         trained_ranges: BTreeMap::new(),
         blend: None,
         kinematic: None,
+        output_unit: Default::default(),
     };
     ModelParts {
         meta,
