@@ -24,6 +24,7 @@ from pathlib import Path
 
 from .procs import run_lmp
 from .report import COMMON, DECKS, make_packings, timing
+from .cli import backstop
 
 
 def main() -> None:
@@ -81,4 +82,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(backstop("scripts/ab", main))

@@ -13,6 +13,7 @@ h^2 in (0, H]. lambda = 1, s = 0, c = 0 is the ordinary law, stable up to H = 4.
 """
 
 import numpy as np
+from .cli import backstop
 
 
 def spectral_radius(h2: float, s: float, lam: float, c: float) -> float:
@@ -39,4 +40,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(backstop("gnndata.coarse_stability", main))

@@ -59,6 +59,7 @@ from .procs import run_lmp
 from .report import make_packings
 from .results import publish
 from .validate import stress_deviation
+from .cli import backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "liggghts"
@@ -347,4 +348,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(backstop("scripts/crosscheck", main))

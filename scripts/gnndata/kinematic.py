@@ -27,6 +27,7 @@ from .crosscheck import DECKS as LIGGGHTS_DECKS, PACKING_SEED, npmncf_of, run_li
 from .dumps import read_local
 from .report import make_packings
 from .results import fmt, publish
+from .cli import backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
@@ -267,4 +268,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(backstop("scripts/kinematic_report", main))

@@ -18,6 +18,7 @@ from pathlib import Path
 from . import checks
 from .convert import convert_run
 from .procs import run_lmp
+from .cli import backstop
 
 PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax", "dist")
 COMPRESS_VARS = ("dim", "rate", "strain", "K", "K0", "n0", "nseries", "wpos", "wlen", "tstride", "tlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
@@ -63,4 +64,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(backstop("gnndata.one_run", main))

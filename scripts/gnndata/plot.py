@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from .cli import backstop
 
 
 def load_series(path: Path) -> tuple[dict, np.ndarray]:
@@ -63,4 +64,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(backstop("gnndata.plot", main))

@@ -24,6 +24,7 @@ import numpy as np
 
 from .procs import run_lmp
 from .validate import DECKS, ROOT, series, stress_deviation
+from .cli import backstop
 
 COMMON = {"decks": DECKS, "model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500}
 
@@ -103,4 +104,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(backstop("gnndata.pressures", main))

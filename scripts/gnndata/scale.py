@@ -30,6 +30,7 @@ from pathlib import Path
 from .procs import run_lmp
 from .report import timing
 from .results import publish
+from .cli import backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECK = ROOT / "lammps-inputs/parity/in.dense_compression"
@@ -134,4 +135,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(backstop("scripts/scale", main))

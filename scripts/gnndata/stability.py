@@ -51,6 +51,7 @@ from pathlib import Path
 
 from .procs import run_lmp
 from .results import fmt, publish
+from .cli import backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "stability"
@@ -365,4 +366,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(backstop("scripts/stability", main))

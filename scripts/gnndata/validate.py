@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .procs import run_lmp
+from .cli import backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "uniaxial"
@@ -123,4 +124,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(backstop("gnndata.validate", main))
