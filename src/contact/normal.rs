@@ -283,9 +283,7 @@ impl NormalModel {
             NormalModel::Hertz { k, .. } | NormalModel::HertzMaterial { k, .. } | NormalModel::Dmt { k, .. } | NormalModel::Jkr { k, .. } => k * r_eff * r_eff,
         }
     }
-}
 
-impl NormalModel {
     /// The exponent p of the elastic force over the force scale, F_ne / F_s = (delta/R_eff)^p:
     /// 1 for Hooke, 3/2 for Hertz and hertz/material; None for DMT and JKR, whose adhesion
     /// gives a force at zero overlap.

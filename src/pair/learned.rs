@@ -1016,7 +1016,7 @@ mod tests {
     #[test]
     fn the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0.gnn");
-        // m0, and its weights read as outputs over the elastic load: both walks scale them alike
+        // m0, and its weights read as outputs over the contact loads: both walks scale them alike
         for unit in [OutputUnit::ForceScale, OutputUnit::ContactLoad { exponent: 1.5 }] {
             let mut model = Model::load(&path).unwrap();
             model.meta.output_unit = unit;
