@@ -39,7 +39,7 @@ fn binary_impacts_agree_with_liggghts() {
     assert!(o.status.success(), "{text}");
     let res: Value = serde_json::from_str(&std::fs::read_to_string(out.join("crosscheck.json")).unwrap()).unwrap();
     let head_on = res["head_on"].as_array().unwrap();
-    assert_eq!(head_on.len(), 18);
+    assert_eq!(head_on.len(), 30, "2 moduli x 3 speeds x 5 restitution coefficients");
     for r in head_on {
         let l = &r["codes"]["liggghts"];
         let e = r["case"]["e"].as_f64().unwrap();

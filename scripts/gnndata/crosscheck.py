@@ -67,7 +67,9 @@ R, RHO, NU = 0.5e-3, 2500.0, 0.3
 LIGGGHTS_LAW = "gnn none mindlin/liggghts"  # pair gnn none with LIGGGHTS's tangential law
 PACKING_SEED = 43  # the compressed packing: a seed no training run and no report used
 
-HEAD_ON = [dict(v=v, e=e, E=E) for E in (7e10, 1e7) for v in (0.01, 0.1, 1.0) for e in (0.5, 0.7, 0.95)]
+HEAD_ON = [dict(v=v, e=e, E=E) for E in (7e10, 1e7) for v in (0.01, 0.1, 1.0)
+           for e in (0.3, 0.5, 0.7, 0.9, 0.95)]
+RANGE_WARNING = "outside the ranges the model was trained on"  # pair gnn's init warning (src/pair/ranges.rs)
 OBLIQUE = [dict(v=1.0, e=0.7, E=7e10, b=0.1, mu=0.5, regime="sticking"),
            dict(v=1.0, e=0.7, E=7e10, b=0.3, mu=0.5, regime="sticking"),
            dict(v=1.0, e=0.7, E=7e10, b=0.6, mu=0.1, regime="sliding"),
@@ -126,11 +128,16 @@ def impact(case: dict, codes: list[dict], out: Path, damped: bool = True) -> dic
                                                              **({} if damped else {"xgt": 0})},
                     env={"RAYON_NUM_THREADS": "1"}, nocite=True)
         res["codes"][c["key"]] = impact_measures(d / "run.track", case.get("b", 0.0))
+        if c.get("gmodel", "none") != "none":  # a learned model: did pair gnn warn that the pair falls back?
+            res["codes"][c["key"]]["range_warning"] = RANGE_WARNING in (d / "log.lammps").read_text(errors="replace")
     ref = res["codes"]["liggghts"]
     for k, m in res["codes"].items():
         m["restitution_rel_diff"] = abs(m["restitution"] - ref["restitution"]) / abs(ref["restitution"])
         m["contact_time_rel_diff"] = abs(m["contact_time"] - ref["contact_time"]) / ref["contact_time"]
         m["spin_rel_diff"] = abs(m["spin1"] - ref["spin1"]) / abs(ref["spin1"]) if ref["spin1"] != 0 else abs(m["spin1"])
+    gran = res["codes"]["granular"]["restitution"]
+    for m in res["codes"].values():
+        m["restitution_rel_diff_granular"] = abs(m["restitution"] - gran) / abs(gran)
     return res
 
 
@@ -265,8 +272,22 @@ def markdown(res: dict) -> str:
              "|" + "---|" * (5 + len(codes))]
     for r in res["head_on"]:
         c, l = r["case"], r["codes"]["liggghts"]
-        cells = [f"{r['codes'][k]['restitution_rel_diff']:.1e} / {r['codes'][k]['contact_time_rel_diff']:.1e}" for k in codes]
+        fb = lambda m: " (fallback)" if m.get("range_warning") else ""
+        cells = [f"{r['codes'][k]['restitution_rel_diff']:.1e} / {r['codes'][k]['contact_time_rel_diff']:.1e}{fb(r['codes'][k])}" for k in codes]
         lines.append(f"| {c['E']:g} | {c['v']:g} | {c['e']:g} | {l['restitution']:.9f} | {l['contact_time']:.6e} | " + " | ".join(cells) + " |")
+    learned = [k for k in codes if res["codes"][k].get("gmodel", "none") != "none"]
+    es = lambda rs: ", ".join(f"{e:g}" for e in sorted({r["case"]["e"] for r in rs})) or "none"
+    for k in learned:
+        acted = [r for r in res["head_on"] if not r["codes"][k].get("range_warning")]
+        warned = [r for r in res["head_on"] if r["codes"][k].get("range_warning")]
+        worst = max(acted, key=lambda r: r["codes"][k]["restitution_rel_diff_granular"], default=None)
+        lines += ["", f"{k}: learned forces acted in {len(acted)} head-on impacts (e = "
+                  f"{es(acted)}), worst restitution against pair "
+                  "granular's " + (f"{worst['codes'][k]['restitution_rel_diff_granular']:.1e} (E {worst['case']['E']:g}, v "
+                                   f"{worst['case']['v']:g}, e {worst['case']['e']:g})" if worst else "-") +
+                  f"; {len(warned)} impacts warned at init and fell back (e = "
+                  f"{es(warned)}), worst restitution against pair granular's "
+                  f"{max((r['codes'][k]['restitution_rel_diff_granular'] for r in warned), default=0.0):.1e}."]
     lines += ["", "Oblique impacts (E 70 GPa, 1 m/s, e 0.7; spin of sphere 1 after, and its relative difference to LIGGGHTS):", "",
               "| impact parameter | mu | regime | LIGGGHTS spin [rad/s] | " + " | ".join(codes) + " |", "|" + "---|" * (4 + len(codes))]
     for r in res["oblique"]:
