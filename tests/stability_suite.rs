@@ -89,6 +89,16 @@ fn stability_suite_every_case_every_style() {
             }
             assert_eq!(r["finite"], true, "{name} {style}");
             assert_eq!(r["atoms_end"], r["atoms_start"], "{name} {style}: no atom lost");
+            // every learned run (explicit and implicit) reports its final kinetic energy over
+            // pair granular's; the analytic styles do not
+            let gk = g["ke_end"].as_f64().unwrap();
+            if style.starts_with(learned) && gk > 0.0 {
+                let ratio = r["ke_end_over_granular"].as_f64().unwrap_or_else(|| panic!("{name} {style}: no KE ratio: {r}"));
+                let want = r["ke_end"].as_f64().unwrap() / gk;
+                assert!((ratio - want).abs() <= 1e-12 * want.abs(), "{name} {style}: KE ratio {ratio}, want {want}");
+            } else {
+                assert!(r["ke_end_over_granular"].is_null(), "{name} {style}: {r}");
+            }
             // every case without an external force reports its momentum drift, and it is round-off
             if c["flags"]["free"] == true {
                 let d = r["momentum_drift"].as_f64().unwrap_or_else(|| panic!("{name} {style}: no momentum drift reported: {r}"));

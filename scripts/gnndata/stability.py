@@ -20,7 +20,8 @@ Per run (deck `measure.in` prints the thermo every few steps):
   - a contact crossing a periodic boundary ends in the same relative state as the same contact
     away from it (relative 1e-9: the history follows the atoms);
   - timestep warning: whether pair gnn warned that the timestep is above its stable limit;
-  - the largest per-atom force, E_end / E_0, the fallback fraction of a learned model.
+  - the largest per-atom force, E_end / E_0, the fallback fraction of a learned model, and each
+    learned run's kinetic energy at the end over pair granular's (explicit and implicit styles).
 The outcome class is the first failed property (`error`, `non-finite`, `lost atoms`,
 `momentum drift`, `energy created`, `kinetic energy grows`, `history lost`) or `stable`; every
 style must have the outcome class of pair granular, and pair gnn none must print the same
@@ -187,6 +188,7 @@ def judge(case: dict, log: dict, ref: dict | None) -> dict:
         "energy_gain": gain,
         "energy_balance": e[-1] / e0 if e0 > 0 else None,
         "max_force": max(col("c_fmax")),
+        "ke_end": ke[-1],
         "fallback": rows[-1][c["v_fb"]],
         "dt_warnings": log["dt_warnings"],
         "results": log["results"],
@@ -274,6 +276,10 @@ def run_case(case: dict, sty: list[dict], out: Path) -> dict:
     implicit = {s["key"] for s in sty if "dtscale" in s}
     res["same_outcome"] = all(v["outcome"] in (g["outcome"], "n/a") for k, v in res["styles"].items() if k not in implicit)
     res["gnn_none_identical"] = res["styles"]["gnn none"].get("thermo_sha256") == g.get("thermo_sha256")
+    # every learned run's kinetic energy at the end against pair granular's (issue 18)
+    for k, v in res["styles"].items():
+        if any(s["key"] == k and s["learned"] for s in sty) and "ke_end" in v and "ke_end" in g:
+            v["ke_end_over_granular"] = v["ke_end"] / g["ke_end"] if g["ke_end"] > 0 else None
     res["dt_warning_expected"] = bool(case.get("dt_warn"))
     res["dt_warning_ok"] = all(v.get("dt_warnings") == (1 if case.get("dt_warn") and k not in implicit else 0)
                                for k, v in res["styles"].items() if k != "granular" and v["outcome"] != "n/a")
@@ -285,9 +291,11 @@ def run_case(case: dict, sty: list[dict], out: Path) -> dict:
 def markdown(res: dict) -> str:
     keys = res["styles"]
     learned = keys[2] if len(keys) > 2 and " implicit x" not in keys[2] else None
+    # the learned styles (explicit and implicit) whose final kinetic energy is set against pair granular's
+    ke_keys = [k for k in keys if any("ke_end_over_granular" in c["styles"].get(k, {}) for c in res["cases"].values())]
     head = ["case", "scene", *[f"{k}" for k in keys], "max force [N] granular" + (f" / {learned}" if learned else ""),
             "E_end/E_0 granular" + (f" / {learned}" if learned else ""), "fallback" + (f" ({learned})" if learned else ""),
-            "dt warning (gnn)"]
+            *[f"KE_end / granular's ({k})" for k in ke_keys], "dt warning (gnn)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, c in res["cases"].items():
         st = c["styles"]
@@ -298,7 +306,8 @@ def markdown(res: dict) -> str:
         gnn = [v.get("dt_warnings") for k, v in st.items() if k != "granular" and " implicit x" not in k and v["outcome"] != "n/a"]
         warn = "yes" if all(w == 1 for w in gnn) else "no" if all(w == 0 for w in gnn) else "mixed"
         row = [name, c["what"], *[st[k]["outcome"] for k in keys], pair("max_force", ".3g"), pair("energy_balance", ".4f"),
-               fmt(l.get("fallback") if l else None, ".1%"), warn + ("" if c["dt_warning_ok"] else " (WRONG)")]
+               fmt(l.get("fallback") if l else None, ".1%"),
+               *[fmt(st.get(k, {}).get("ke_end_over_granular"), ".3g") for k in ke_keys], warn + ("" if c["dt_warning_ok"] else " (WRONG)")]
         lines.append("| " + " | ".join(row) + " |")
     s = res["summary"]
     lines.append("")
