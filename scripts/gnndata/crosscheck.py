@@ -281,10 +281,11 @@ def markdown(res: dict) -> str:
         acted = [r for r in res["head_on"] if not r["codes"][k].get("range_warning")]
         warned = [r for r in res["head_on"] if r["codes"][k].get("range_warning")]
         worst = max(acted, key=lambda r: r["codes"][k]["restitution_rel_diff_granular"], default=None)
-        lines += ["", f"{k}: learned forces acted in {len(acted)} head-on impacts (e = "
+        lines += ["", f"{k}: no range warning in {len(acted)} head-on impacts (e = "
                   f"{es(acted)}), worst restitution against pair "
                   "granular's " + (f"{worst['codes'][k]['restitution_rel_diff_granular']:.1e} (E {worst['case']['E']:g}, v "
-                                   f"{worst['case']['v']:g}, e {worst['case']['e']:g})" if worst else "-") +
+                                   f"{worst['case']['v']:g}, e {worst['case']['e']:g}; a difference of 0 is a contact that fell back "
+                                   "through the envelope or the accuracy floor)" if worst else "-") +
                   f"; {len(warned)} impacts warned at init and fell back (e = "
                   f"{es(warned)}), worst restitution against pair granular's "
                   f"{max((r['codes'][k]['restitution_rel_diff_granular'] for r in warned), default=0.0):.1e}."]

@@ -2,6 +2,7 @@
 
     PYTHONPATH=scripts .venv/bin/python -m gnndata.pressures --model M [--n 1530] [--strain 0.02]
                                                               [--pressures 1e-5,1e-4,1e-3] [--out DIR]
+                                                              [--E 1e7] [--rate 1]
 
 For each pressure (pE, a fraction of E) one bimodal packing (radii 0.4 and 0.6 mm, seed 81 + k, no
 training run's) is made and relaxed by the project's pack.in, then:
@@ -13,6 +14,10 @@ training run's) is made and relaxed by the project's pack.in, then:
     1000 of the model): the largest kinetic energy over those 1000 steps relative to the relaxed
     packing's, and the work relative to the analytic law in the blend bands and on the learned
     contacts (compute pair gnn).
+--E sets Young's modulus of the scene (the pressures stay fractions of it) and --rate the strain
+rate [1/s]: with the rate scaled as sqrt(E / 1e7) the scene keeps the inertial number of the
+default one, so it is the default scene in the features' dimensionless numbers (a test of the
+features' scaling of E; for E = 7e10, glass, --rate 83.67).
 Writes DIR/pressures.json (default build/pressures/<model>) and prints one line per pressure.
 """
 
@@ -26,6 +31,7 @@ from .procs import run_lmp
 from .validate import DECKS, ROOT, series, stress_deviation
 from .cli import backstop
 
+RELAXED_DT = 3.46159330208942e-6  # relaxed_start.in's default timestep (E = 1e7)
 COMMON = {"decks": DECKS, "model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500}
 
 
@@ -54,21 +60,25 @@ def main(argv=None) -> int:
     ap.add_argument("--strain", type=float, default=0.02)
     ap.add_argument("--pressures", default="1e-5,1e-4,1e-3")
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--E", type=float, default=COMMON["E"], help="Young's modulus of the scene [Pa]")
+    ap.add_argument("--rate", type=float, default=1.0, help="strain rate of the compression [1/s]")
     a = ap.parse_args(argv)
+    if not (a.E > 0 and np.isfinite(a.E)) or not (a.rate > 0 and np.isfinite(a.rate)):
+        ap.error(f"--E {a.E} and --rate {a.rate} must be finite and positive")
     if not a.model.is_file():
         ap.error(f"--model {a.model}: no such file")
     pressures = [float(p) for p in a.pressures.split(",")]
     model = a.model.resolve()
     out = (a.out or ROOT / "build" / "pressures" / a.model.stem).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    results = {"model": str(model), "n": a.n, "strain": a.strain, "cases": []}
+    results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "cases": []}
     for k, pE in enumerate(pressures):
         d = out / f"pE{pE:g}"
         d.mkdir(exist_ok=True)
-        cv = {**COMMON, "rmin": 0.4e-3, "rmax": 0.6e-3}
+        cv = {**COMMON, "E": a.E, "rmin": 0.4e-3, "rmax": 0.6e-3}
         if not (d / "packing.data").is_file():
             run_lmp(DECKS / "pack.in", d, "pack.log", {**cv, "dim": 3, "n": a.n, "seed": 81 + k, "pE": pE, "dist": "bimodal", "out": "packing"})
-        run = {**cv, "dim": 3, "packing": "packing.data", "rate": 1.0, "strain": a.strain, "K": 100000, "n0": 0, "wlen": 0, "gnnstats": 1}
+        run = {**cv, "dim": 3, "packing": "packing.data", "rate": a.rate, "strain": a.strain, "K": 100000, "n0": 0, "wlen": 0, "gnnstats": 1}
         tg = run_lmp(DECKS / "compress.in", d, "granular.log", {**run, "pstyle": "granular", "out": "granular"})["wall"]
         tn = run_lmp(DECKS / "compress.in", d, "gnn.log", {**run, "pstyle": "gnn", "gnnmodel": model, "out": "gnn"})["wall"]
         g, n = series(d / "granular.series"), series(d / "gnn.series")
@@ -78,7 +88,10 @@ def main(argv=None) -> int:
         ke_ratio = ke_n / np.maximum(ke_g, 1e-300)
         fb = series(d / "gnn.gnnstats")
         run_lmp(ROOT / "lammps-inputs" / "validate" / "relaxed_start.in", d, "relaxed_start.log",
-                {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50})
+                {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50,
+                 # the deck's timestep is 0.1 T_R at E = 1e7; T_R scales as 1/sqrt(E)
+                 "dt": RELAXED_DT * (COMMON["E"] / a.E) ** 0.5,
+                 "law": f"hertz/material {a.E:g} {COMMON['e']} {COMMON['nu']} damping coeff_restitution tangential mindlin NULL 1.0 {COMMON['mu']}"})
         rows = thermo_rows(d / "relaxed_start.log")
         # the first block: steps 0 and nrelax (2 columns); the second starts at nrelax
         learned = [r for r in rows if len(r) > 3]

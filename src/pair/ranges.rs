@@ -1,9 +1,14 @@
 //! The material coefficients of a deck against the ranges a model was trained on
-//! (`ModelMeta::trained_ranges`). The network does not take E, nu, e or mu as inputs (E and the
-//! radii are scaled out by the features; nu, e and mu are those of its training data), so a type
-//! pair whose coefficients lie outside the trained ranges would get learned forces of another
-//! material: such a pair never takes a learned force (it falls back, counted as outside the
-//! envelope), and init warns naming the type pairs, coefficients and ranges.
+//! (`ModelMeta::trained_ranges`). The network does not take nu, e or mu as inputs: they are
+//! those of its training data, so a type pair whose nu, e or mu lies outside the trained ranges
+//! would get learned forces of another material. Such a pair never takes a learned force (it
+//! falls back, counted as outside the envelope), and init warns naming the type pairs,
+//! coefficients and ranges. E and the radii are not compared: the features scale them out
+//! exactly (F_s and v_s = sqrt(F_s R / m) carry E*, and Mindlin's k_t and every damping law are
+//! E* times functions of nu, e and the dimensionless state; `crate::model::features`), so a
+//! stiffer material at the same dimensionless state is the same input, and where its states
+//! differ (smaller overlaps, slower relative motion) the envelope and the accuracy floor judge
+//! them.
 
 use super::table::TypePairTable;
 use crate::contact::damping::DampingModel;
@@ -14,12 +19,12 @@ use std::collections::BTreeMap;
 /// Relative tolerance of the comparison (the ranges are those of the training runs' decks).
 const TOL: f64 = 1e-9;
 
-/// The coefficients of `m` that a trained range can speak for: E and nu of hertz/material, the
-/// restitution coefficient of the tsuji and coeff_restitution damping, mu.
+/// The coefficients of `m` that a trained range can speak for: nu of hertz/material, the
+/// restitution coefficient of the tsuji and coeff_restitution damping, mu (E is scaled out:
+/// module docs).
 fn coefficients(m: &ContactModel) -> Vec<(&'static str, f64)> {
     let mut c = vec![];
-    if let Some((e, nu)) = m.normal.material() {
-        c.push(("E", e));
+    if let Some((_, nu)) = m.normal.material() {
         c.push(("nu", nu));
     }
     if matches!(m.damping, DampingModel::Tsuji { .. } | DampingModel::CoeffRestitution { .. }) {
@@ -133,13 +138,18 @@ mod tests {
     #[test]
     fn a_pair_outside_a_trained_range_is_named_with_its_coefficient_and_range() {
         let ranges: BTreeMap<String, [f64; 2]> = [("E", [1e7, 1e7]), ("nu", [0.3, 0.3]), ("e", [0.5, 0.5]), ("mu", [0.1, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
-        let law = |e: f64, mu: f64| format!("hertz/material 1e7 {e} 0.3 damping coeff_restitution tangential mindlin NULL 1.0 {mu}");
-        let (a, b) = (law(0.5, 0.5), law(0.9, 0.3));
-        let t = table(&[(1, 1, a.as_str()), (2, 2, b.as_str()), (1, 2, a.as_str())]);
+        let law = |big_e: f64, e: f64, nu: f64, mu: f64| format!("hertz/material {big_e} {e} {nu} damping coeff_restitution tangential mindlin NULL 1.0 {mu}");
+        // 2-2: e outside, mu inside; 1-2: glass's E, which the features scale out, is not compared
+        let (a, b, glass) = (law(1e7, 0.5, 0.3, 0.5), law(1e7, 0.9, 0.3, 0.3), law(7e10, 0.5, 0.3, 0.5));
+        let t = table(&[(1, 1, a.as_str()), (2, 2, b.as_str()), (1, 2, glass.as_str())]);
         let out = outside_trained_ranges(&t, &ranges);
         assert_eq!(out.len(), 1, "{out:?}");
         assert_eq!((out[0].0, out[0].1), (2, 2));
         assert_eq!(out[0].2, vec!["e = 0.9 (trained 0.5 to 0.5)".to_string()], "mu 0.3 lies inside [0.1, 0.5]");
+        // nu is compared (it sets k_t / k_n, which the features do not scale out)
+        let soft_nu = law(7e10, 0.5, 0.45, 0.5);
+        let out_nu = outside_trained_ranges(&table(&[(1, 1, a.as_str()), (2, 2, soft_nu.as_str()), (1, 2, a.as_str())]), &ranges);
+        assert_eq!(out_nu, vec![(2, 2, vec!["nu = 0.45 (trained 0.3 to 0.3)".to_string()])]);
         let u = TypePairMask::new(2, &out);
         assert!(u.contains(2, 2) && !u.contains(1, 1) && !u.contains(1, 2) && !u.contains(2, 1));
         assert!(!TypePairMask::new(2, &[]).contains(2, 2));
