@@ -66,6 +66,7 @@ fn model_bytes() -> &'static Vec<u8> {
             blend: None,
             kinematic: None,
             output_unit: Default::default(),
+            material_inputs: vec![],
         };
         let parts = ModelParts {
             meta,

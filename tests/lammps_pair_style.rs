@@ -289,6 +289,72 @@ fn coefficients_outside_the_trained_ranges_are_named_and_fall_back() {
     }
 }
 
+/// A model that takes the restitution coefficient as an input (`select.material_inputs`) gives a
+/// deck's e to the network: two restitution coefficients inside its trained range give different
+/// learned forces, with no warning, and a damping law without e (mass_velocity) is named at init
+/// and falls back: pair granular's forces bit for bit (issue 18).
+#[test]
+fn a_model_with_e_as_an_input_takes_the_decks_e_and_refuses_a_law_without_one() {
+    use lammps_gnn::model::features::{MaterialInput, EDGE_FEATURES_FRICTION};
+    use lammps_gnn::model::network::Architecture;
+    let dir = scratch("pair_style_material_inputs");
+    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 7, node_in: 2, out: 3 };
+    let mut parts = random_weight_parts(arch, "f64", ANALYTIC);
+    parts.meta.material_inputs = vec![MaterialInput::Restitution];
+    parts.meta.edge_features = EDGE_FEATURES_FRICTION.iter().chain(&["restitution_damping_ratio"]).map(|s| s.to_string()).collect();
+    parts.meta.trained_ranges = [("nu", [0.3, 0.3]), ("e", [0.2, 0.95]), ("mu", [0.5, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    // the seventh column, the damping ratio of e (0.016 to 0.46 for e in [0.2, 0.95])
+    parts.edge_norm.mean = ndarray::Array1::from_iter((0..7).map(|k| if k == 6 { 0.2 } else { 0.0 }));
+    parts.edge_norm.std = ndarray::Array1::from_iter((0..7).map(|k| if k == 6 { 0.1 } else { 0.01 }));
+    parts.envelope.min = ndarray::Array1::from_iter((0..7).map(|k| if k == 6 { 0.0 } else { -1.0 }));
+    parts.envelope.max = ndarray::Array1::from_elem(7, 1.0);
+    let m = dir.join("restitution.gnn");
+    lammps_gnn::model::file::save_model(&m, &parts).unwrap();
+    let tail = "compute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2]\nthermo_modify format float %.17g\nthermo 5\nrun ${steps}\n\
+                write_dump all custom ${out}.dump id fx fy fz modify sort id format float %.17g\n";
+    let run_with = |name: &str, style: &str, coeff: &str, pre: &str, steps: &str, newton: &str| {
+        let deck = format!("{SCENE}{pre}pair_style {style}\npair_coeff * * {coeff}\n{}", if style == "granular" { tail.replace("compute pg all pair gnn\n", "").replace("c_pg[1] c_pg[2]", "pe") } else { tail.to_string() });
+        let r = run_deck_text(&dir, &deck, &[("newton", newton), ("out", name), ("steps", steps)]);
+        assert!(r.ok, "{name}: {:?}\n{}", error_line(&r.output), r.output);
+        r
+    };
+    let run = |name: &str, style: &str, coeff: &str| run_with(name, style, coeff, "", "10", "on");
+    let style = format!("gnn {}", m.display());
+    // at rest (no relative velocity, no history yet) the analytic forces do not depend on e:
+    // the learned ones differ only through the input. Both walks of the learned loop: the
+    // lane walk (newton on) and the contact-by-contact one (newton off on one rank, where the
+    // second listing of a contact across the boundary takes the first's force)
+    let rest = "velocity all set 0 0 0 units box\n";
+    for (walk, newton) in [("lanes", "on"), ("contacts", "off")] {
+        let (e3, e7) = (ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.3 0.3"), ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.7 0.3"));
+        let dumps: Vec<_> = [("e03", &e3), ("e07", &e7)]
+            .iter()
+            .map(|(e, coeff)| {
+                let name = format!("{e}_{walk}");
+                let r = run_with(&name, &style, coeff, rest, "0", newton);
+                assert!(!r.output.contains("outside the ranges") && !r.output.contains("as an input"), "{name}: {}", r.output);
+                let (_, rows) = thermo(&r.output);
+                assert!(rows.iter().any(|r| r[2] < r[1]), "{name}: some contacts take learned forces: {rows:?}");
+                run_with(&format!("{name}_granular"), "granular", coeff, rest, "0", newton);
+                let d = |n: &str| read_dump(&dir.join(format!("{n}.dump"))).into_values().next().unwrap();
+                (d(&name), d(&format!("{name}_granular")))
+            })
+            .collect();
+        assert_ne!(dumps[0].0.col("fx"), dumps[1].0.col("fx"), "{walk}: the network takes the deck's e: e = 0.3 and 0.7 give other learned forces");
+        assert_eq!(dumps[0].1.col("fx"), dumps[1].1.col("fx"), "{walk}: at rest pair granular's forces do not depend on e");
+    }
+    let mv = ANALYTIC.replace("damping coeff_restitution", "damping mass_velocity");
+    assert_ne!(mv, ANALYTIC);
+    let r = run("mass_velocity", &style, &mv);
+    let w = r.output.lines().find(|l| l.contains("as an input")).unwrap_or_else(|| panic!("no warning:\n{}", r.output)).to_string();
+    assert!(w.starts_with("WARNING: Pair gnn:") && w.contains("1-1: the model takes e as an input, and damping mass_velocity has no restitution coefficient") && w.contains("fall back"), "{w}");
+    run("granular_mv", "granular", &mv);
+    let (a, b) = (read_dump(&dir.join("mass_velocity.dump")).into_values().next().unwrap(), read_dump(&dir.join("granular_mv.dump")).into_values().next().unwrap());
+    for c in ["fx", "fy", "fz"] {
+        assert_eq!(a.col(c), b.col(c), "{c}: a pair without e under a model that takes it is pair granular");
+    }
+}
+
 /// A learned model trained without cohesion never gives a JKR pair a learned force: in the
 /// cohesive pull-apart (contacts stretched beyond touching, tensile, broken) every contact falls
 /// back to the analytic law, init says why, and the forces are pair granular's to the last bit.

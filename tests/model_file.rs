@@ -4,7 +4,7 @@
 
 use lammps_gnn::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{edge_features, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
+use lammps_gnn::model::features::{edge_features, MaterialInput, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
 use lammps_gnn::model::graph::{node_features, Graph};
 use lammps_gnn::model::network::Architecture;
@@ -64,6 +64,7 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
         blend: None,
         kinematic: None,
         output_unit: OutputUnit::ForceScale,
+        material_inputs: vec![],
     };
     ModelParts {
         meta,
@@ -134,9 +135,9 @@ fn bad_model_files_are_refused_with_the_reason() {
     assert!(err(&dir.join("flip.gnn")).contains("weights or metadata do not match their stored sha256: the file is corrupt"));
 
     // another format version, another format: same tensors, edited metadata
-    let text = String::from_utf8_lossy(&bytes).to_string();
+    // (the header itself: the 8-byte length before it need not be UTF-8)
     let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
-    let header = &text[8..8 + header_len];
+    let header = std::str::from_utf8(&bytes[8..8 + header_len]).unwrap();
     for (name, from, to, msg) in [
         ("v3.gnn", "\"format_version\":\"2\"", "\"format_version\":\"3\"", "model format version 3 is not supported (this build reads 2)"),
         ("v1.gnn", "\"format_version\":\"2\"", "\"format_version\":\"1\"", "model format version 1 is not supported (this build reads 2, which stores the accuracy floor and the rollout timesteps as typed fields): retrain the model"),
@@ -175,6 +176,14 @@ fn bad_model_files_are_refused_with_the_reason() {
     p.meta.output_unit = OutputUnit::ContactLoad { exponent: -1.0 };
     save_model(&dir.join("exponent.gnn"), &p).unwrap();
     assert!(err(&dir.join("exponent.gnn")).contains("output unit contact_load with exponent -1: it must lie in (0, 3]"), "{}", err(&dir.join("exponent.gnn")));
+    // a model with material inputs names them as its last edge features, each once
+    let mut p = parts(1, "f32");
+    p.meta.material_inputs = vec![MaterialInput::Restitution];
+    save_model(&dir.join("material.gnn"), &p).unwrap();
+    assert!(err(&dir.join("material.gnn")).contains("this build computes [delta_over_r, vn_over_vs, vt_over_vs, xi_over_r, xi_dot_vt, xi_dot_n, restitution_damping_ratio]"), "{}", err(&dir.join("material.gnn")));
+    p.meta.material_inputs = vec![MaterialInput::Friction, MaterialInput::Friction];
+    save_model(&dir.join("material2.gnn"), &p).unwrap();
+    assert!(err(&dir.join("material2.gnn")).contains("name a coefficient twice"), "{}", err(&dir.join("material2.gnn")));
     // a data set file is not a model
     let junk = dir.join("junk.gnn");
     std::fs::write(&junk, b"{\"not\": \"safetensors\"}").unwrap();

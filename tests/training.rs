@@ -68,6 +68,49 @@ fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
     assert!(worst <= 1e-5 * scale, "native against tch: max difference {worst:e} of {scale:e}");
 }
 
+/// A model with e as an input (`select.material_inputs`): each graph's last edge feature is the
+/// damping ratio of its run's e; a set whose runs share one e is refused for training, and one
+/// whose runs differ (here the validation run's e set to 0.7 in memory) trains a model that
+/// names the input, whose native inference equals tch's, and whose outputs depend on the input.
+#[test]
+fn a_material_input_is_the_runs_coefficient_and_trains_when_the_runs_vary_it() {
+    use lammps_gnn::model::features::{restitution_damping_ratio, MaterialInput};
+    let _one_at_a_time = training_lock();
+    let text = tiny_config(0, "epochs = 4\nbatch_graphs = 2\nlr = 3e-3\nseed = 5\nthreads = 1").replace("friction = true\n", "friction = true\nmaterial_inputs = [\"e\"]\n");
+    let cfg = Config::parse(&text).unwrap();
+    let mut set = load(data(), &cfg.select).unwrap();
+    let z5 = restitution_damping_ratio(0.5);
+    for r in &set.runs {
+        assert_eq!(r.material, vec![z5], "{}", r.name);
+        for g in &r.graphs {
+            assert_eq!(g.graph.edge_x.ncols(), 7);
+            assert!(g.graph.edge_x.column(6).iter().all(|&v| v == z5), "{}: the last feature is the damping ratio of e = 0.5", r.name);
+        }
+    }
+    let dir = scratch("training_material");
+    let out = dir.join("material.gnn");
+    let e = train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).err().expect("refused");
+    assert!(e.contains("every selected run has the same e (0.5)"), "{e}");
+    let z7 = restitution_damping_ratio(0.7);
+    for r in set.runs.iter_mut().filter(|r| r.seed == 14) {
+        r.material = vec![z7];
+        for g in &mut r.graphs {
+            g.graph.edge_x.column_mut(6).fill(z7);
+        }
+    }
+    train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
+    let model = Model::load(&out).unwrap();
+    assert_eq!(model.meta.material_inputs, vec![MaterialInput::Restitution]);
+    assert_eq!(model.meta.edge_features.last().map(String::as_str), Some("restitution_damping_ratio"));
+    let g = &set.runs.iter().find(|r| r.seed == 14).unwrap().graphs[0].graph;
+    let (a, b) = (model.forward_normalised(g), tch_forward(&model, g));
+    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() <= 1e-5 * scale), "native against tch");
+    let mut g5 = g.clone();
+    g5.edge_x.column_mut(6).fill(z5);
+    assert_ne!(model.forward_normalised(g).column(0).to_vec(), model.forward_normalised(&g5).column(0).to_vec(), "the outputs depend on the input");
+}
+
 #[test]
 fn training_is_reproducible_with_a_seed() {
     let _one_at_a_time = training_lock();
@@ -173,7 +216,7 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
         let fs = |r: f64| run.model.normal.force_scale(r);
         let k = 3;
         let exact = promoted_to_f64(Model::load(&out).unwrap());
-        let reference: Vec<Vec<[f64; 3]>> = rollout(&exact, w, 1, k, &fs).into_iter().map(|st| st.x).collect();
+        let reference: Vec<Vec<[f64; 3]>> = rollout(&exact, w, 1, k, &fs, &[]).into_iter().map(|st| st.x).collect();
         // the largest |f(step, atom, component)| over the k steps
         let largest = |f: &dyn Fn(usize, usize, usize) -> f64| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| f(s, a, d).abs()).fold(0.0, f64::max);
         let scale = largest(&|s, a, d| reference[s][a][d] - w.calls[1].x[a][d]);
@@ -181,7 +224,7 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
         // (not the absolute positions)
         let off = |x: &[Vec<[f64; 3]>]| largest(&|s, a, d| x[s][a][d] - reference[s][a][d]) / scale;
         let tch_exact = off(&tch_rollout(&exact, w, 1, k, &fs));
-        let native = off(&rollout(&model, w, 1, k, &fs).into_iter().map(|st| st.x).collect::<Vec<_>>());
+        let native = off(&rollout(&model, w, 1, k, &fs, &[]).into_iter().map(|st| st.x).collect::<Vec<_>>());
         let tch = off(&tch_rollout(&model, w, 1, k, &fs));
         eprintln!("rollout training ({unit}): loss {:.3e} -> {:.3e}; from the f64 rollout, of the displacement: tch f64 {tch_exact:.2e}, native f32 {native:.2e}, tch f32 {tch:.2e}", rep.first_train_loss, rep.last_train_loss);
         // positions of about 1e-2 m carry displacements of about 1e-7 m: f64 round-off of the
@@ -191,10 +234,10 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
 
         // the window figures: the one-step rollout error, scaled by dt^2 sigma_a, is the one-step
         // acceleration error (the k = 1 term of the loss is the acceleration loss)
-        let e = window_errors(&model, w, acc, k, &fs);
+        let e = window_errors(&model, w, acc, k, &fs, &[]);
         assert_eq!(e.rollout_steps, k);
         assert!(e.accel_rel_rmse > 0.0 && e.rollout_rel > 0.0 && e.rollout_max_diam > 0.0, "{e:?}");
-        let e1 = window_errors(&model, w, acc, 1, &fs);
+        let e1 = window_errors(&model, w, acc, 1, &fs, &[]);
         assert!((e1.rollout_rel - e1.accel_rel_rmse).abs() <= 1e-6 * e1.accel_rel_rmse, "one-step rollout {} against acceleration error {}", e1.rollout_rel, e1.accel_rel_rmse);
     }
 }

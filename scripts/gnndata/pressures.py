@@ -2,7 +2,7 @@
 
     PYTHONPATH=scripts .venv/bin/python -m gnndata.pressures --model M [--n 1530] [--strain 0.02]
                                                               [--pressures 1e-5,1e-4,1e-3] [--out DIR]
-                                                              [--E 1e7] [--rate 1]
+                                                              [--E 1e7] [--rate 1] [--e 0.5]
 
 For each pressure (pE, a fraction of E) one bimodal packing (radii 0.4 and 0.6 mm, seed 81 + k, no
 training run's) is made and relaxed by the project's pack.in, then:
@@ -18,6 +18,8 @@ training run's) is made and relaxed by the project's pack.in, then:
 rate [1/s]: with the rate scaled as sqrt(E / 1e7) the scene keeps the inertial number of the
 default one, so it is the default scene in the features' dimensionless numbers (a test of the
 features' scaling of E; for E = 7e10, glass, --rate 83.67).
+--e sets the restitution coefficient of the scene (a model with e as an input, or the range
+warning and fallback of one without).
 Writes DIR/pressures.json (default build/pressures/<model>) and prints one line per pressure.
 """
 
@@ -62,22 +64,31 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--E", type=float, default=COMMON["E"], help="Young's modulus of the scene [Pa]")
     ap.add_argument("--rate", type=float, default=1.0, help="strain rate of the compression [1/s]")
+    ap.add_argument("--e", type=float, default=COMMON["e"], help="restitution coefficient of the scene, in (0, 1]")
     a = ap.parse_args(argv)
+    if not (0 < a.e <= 1):
+        ap.error(f"--e {a.e}: the restitution coefficient must lie in (0, 1]")
     if not (a.E > 0 and np.isfinite(a.E)) or not (a.rate > 0 and np.isfinite(a.rate)):
         ap.error(f"--E {a.E} and --rate {a.rate} must be finite and positive")
     if not a.model.is_file():
         ap.error(f"--model {a.model}: no such file")
     pressures = [float(p) for p in a.pressures.split(",")]
     model = a.model.resolve()
-    out = (a.out or ROOT / "build" / "pressures" / a.model.stem).resolve()
+    # the packings are made once per folder: a scene of another E or e gets its own by default
+    tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "")
+    out = (a.out or ROOT / "build" / "pressures" / (a.model.stem + tag)).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "cases": []}
+    results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "e": a.e, "cases": []}
     for k, pE in enumerate(pressures):
         d = out / f"pE{pE:g}"
         d.mkdir(exist_ok=True)
-        cv = {**COMMON, "E": a.E, "rmin": 0.4e-3, "rmax": 0.6e-3}
-        if not (d / "packing.data").is_file():
-            run_lmp(DECKS / "pack.in", d, "pack.log", {**cv, "dim": 3, "n": a.n, "seed": 81 + k, "pE": pE, "dist": "bimodal", "out": "packing"})
+        cv = {**COMMON, "E": a.E, "e": a.e, "rmin": 0.4e-3, "rmax": 0.6e-3}
+        # the packing is made again when the folder's was made with other parameters
+        pack = {**cv, "dim": 3, "n": a.n, "seed": 81 + k, "pE": pE, "dist": "bimodal", "out": "packing"}
+        stamp, want = d / "packing.json", json.dumps(pack, default=str, sort_keys=True)
+        if not (d / "packing.data").is_file() or not stamp.is_file() or stamp.read_text() != want:
+            run_lmp(DECKS / "pack.in", d, "pack.log", pack)
+            stamp.write_text(want)
         run = {**cv, "dim": 3, "packing": "packing.data", "rate": a.rate, "strain": a.strain, "K": 100000, "n0": 0, "wlen": 0, "gnnstats": 1}
         tg = run_lmp(DECKS / "compress.in", d, "granular.log", {**run, "pstyle": "granular", "out": "granular"})["wall"]
         tn = run_lmp(DECKS / "compress.in", d, "gnn.log", {**run, "pstyle": "gnn", "gnnmodel": model, "out": "gnn"})["wall"]
@@ -91,7 +102,7 @@ def main(argv=None) -> int:
                 {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50,
                  # the deck's timestep is 0.1 T_R at E = 1e7; T_R scales as 1/sqrt(E)
                  "dt": RELAXED_DT * (COMMON["E"] / a.E) ** 0.5,
-                 "law": f"hertz/material {a.E:g} {COMMON['e']} {COMMON['nu']} damping coeff_restitution tangential mindlin NULL 1.0 {COMMON['mu']}"})
+                 "law": f"hertz/material {a.E:g} {a.e:g} {COMMON['nu']} damping coeff_restitution tangential mindlin NULL 1.0 {COMMON['mu']}"})
         rows = thermo_rows(d / "relaxed_start.log")
         # the first block: steps 0 and nrelax (2 columns); the second starts at nrelax
         learned = [r for r in rows if len(r) > 3]

@@ -320,7 +320,7 @@ fn figures(model: &Model, graphs: &[&LabelledGraph], data: &DataSet, windows: &[
     for &r in windows {
         let run = &data.runs[r];
         for (w, a) in rollout_windows(run, stride) {
-            let e = window_errors(model, w, a, k, &|reff| run.model.normal.force_scale(reff));
+            let e = window_errors(model, w, a, k, &|reff| run.model.normal.force_scale(reff), &run.material);
             acc = acc.max(e.accel_rel_rmse);
             worst = worst.max(e.rollout_max_diam);
             rel = rel.max(e.rollout_rel);
@@ -735,6 +735,9 @@ fn describe(path: &Path, model: &Model) -> Result<serde_json::Value, String> {
             lammps_gnn::model::features::OutputUnit::ForceScale => json!({ "kind": "force_scale", "force_of_an_output_of_1": "F_s (the contact's force scale)" }),
             lammps_gnn::model::features::OutputUnit::ContactLoad { exponent } => json!({ "kind": "contact_load", "exponent": exponent, "force_of_an_output_of_1": format!("normal: F_s (d^{exponent} + |v_n/v_s| d^{q}); tangential: F_s (d^{} |xi/R| + |v_t/v_s| d^{q}); d = delta/R_eff", exponent - 1.0, q = 0.5 * (exponent - 1.0)) }),
         } },
+        // the law's coefficients the network takes as inputs (after the geometric features);
+        // the others must lie in trained_ranges
+        "material_inputs": m.material_inputs.iter().map(|i| json!({ "coefficient": i.coefficient(), "feature": i.feature_name() })).collect::<Vec<_>>(),
         "feature_ranges": ranges(&m.edge_features, &model.envelope.min, &model.envelope.max),
         "trained_ranges": m.trained_ranges,
         "fallback_law": if m.kinematic.is_some() { serde_json::Value::Null } else { json!(m.analytic) },

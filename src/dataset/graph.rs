@@ -30,8 +30,9 @@ fn vec_at(a: &ndarray::ArrayViewD<f64>, s: usize, row: usize, d: usize) -> Vec3 
 
 /// The graph of snapshot `s` of a run; `force_scale(R_eff)` is the force scale of the run's
 /// analytic model, `friction` whether the model uses the history, `unit` the output unit of
-/// the frames.
-pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit) -> Result<LabelledGraph> {
+/// the frames, `material` the values of the model's material inputs for the run's law (the
+/// last edge features of every edge; `crate::model::features::MaterialInput`).
+pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit, material: &[f64]) -> Result<LabelledGraph> {
     let d = run.meta.dim;
     let radius = run.f64("node/radius")?;
     let mass = run.f64("node/mass")?;
@@ -44,7 +45,8 @@ pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn
     let hist = if friction { Some(run.f64("edge/history")?) } else { None };
     let edges = run.edges(s);
     let ne = edges.len();
-    let nf = n_edge_features(friction);
+    let ng = n_edge_features(friction);
+    let nf = ng + material.len();
     let mut edge_x = Array2::zeros((ne, nf));
     let mut frames = Vec::with_capacity(ne);
     let (mut edge_i, mut edge_j) = (Vec::with_capacity(ne), Vec::with_capacity(ne));
@@ -76,7 +78,8 @@ pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn
             v
         });
         let out = edge_x.row_mut(row).into_slice().expect("rows of a standard-layout array are contiguous");
-        frames.push(edge_features(&g, h.as_ref(), force_scale(g.reff), unit, out));
+        frames.push(edge_features(&g, h.as_ref(), force_scale(g.reff), unit, &mut out[..ng]));
+        out[ng..].copy_from_slice(material);
         target_fn[row] = fnv[e];
         if let Some(ft) = &ftv {
             for k in 0..d {

@@ -36,9 +36,10 @@ impl State {
 /// The contact graph of state `s` at call `n`: the candidate pairs that touch, with the call's
 /// recorded history; returns the graph and the pair index of each edge.
 /// `force_scale(R_eff)` is the data's analytic force scale, `unit` the model's output unit.
-pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit) -> (Graph, Vec<usize>) {
+pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit, material: &[f64]) -> (Graph, Vec<usize>) {
     let c = &w.calls[n];
-    let nf = n_edge_features(friction);
+    let ng = n_edge_features(friction);
+    let nf = ng + material.len();
     let (mut ei, mut ej, mut rows, mut frames, mut ids) = (vec![], vec![], vec![], vec![], vec![]);
     for (k, p) in w.pairs.iter().enumerate() {
         let st = w.pair_state(&s.x, &s.v, &s.omega, &c.box_len, p);
@@ -48,7 +49,8 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
         }
         let g = contact_geometry(&st, &sep, GeometryNeeds::default());
         let mut fx = vec![0.0; nf];
-        frames.push(edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), unit, &mut fx));
+        frames.push(edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), unit, &mut fx[..ng]));
+        fx[ng..].copy_from_slice(material);
         rows.extend(fx);
         ei.push(p.i);
         ej.push(p.j);
@@ -61,8 +63,9 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
 }
 
 /// Per-atom force and torque of the model in state `s` at call `n`.
-pub fn model_forces(model: &Model, w: &Window, n: usize, s: &State, force_scale: &dyn Fn(f64) -> f64) -> (Vec<Vec3>, Vec<Vec3>) {
-    let (g, _) = state_graph(w, n, s, model.meta.friction, force_scale, model.meta.output_unit);
+/// `material`: the values of the model's material inputs for the window's law.
+pub fn model_forces(model: &Model, w: &Window, n: usize, s: &State, force_scale: &dyn Fn(f64) -> f64, material: &[f64]) -> (Vec<Vec3>, Vec<Vec3>) {
+    let (g, _) = state_graph(w, n, s, model.meta.friction, force_scale, model.meta.output_unit, material);
     let p = model.predict(&g);
     let nn = w.radius.len();
     let (mut f, mut t) = (vec![[0.0; 3]; nn], vec![[0.0; 3]; nn]);
@@ -98,12 +101,12 @@ pub fn advance(w: &Window, n: usize, s: &State, f: &[Vec3], t: &[Vec3]) -> State
 }
 
 /// The states of calls n0 + 1 ..= n0 + k predicted from the recorded state of call n0 (n0 >= 1).
-pub fn rollout(model: &Model, w: &Window, n0: usize, k: usize, force_scale: &dyn Fn(f64) -> f64) -> Vec<State> {
+pub fn rollout(model: &Model, w: &Window, n0: usize, k: usize, force_scale: &dyn Fn(f64) -> f64, material: &[f64]) -> Vec<State> {
     assert!(n0 >= 1 && n0 + k < w.frames(), "rollout beyond the window");
     let mut s = State::of_call(w, n0);
     let mut out = Vec::with_capacity(k);
     for step in 0..k {
-        let (f, t) = model_forces(model, w, n0 + step, &s, force_scale);
+        let (f, t) = model_forces(model, w, n0 + step, &s, force_scale, material);
         s = advance(w, n0 + step, &s, &f, &t);
         out.push(s.clone());
     }
@@ -127,12 +130,12 @@ pub struct WindowErrors {
 
 /// One-step accelerations and K-step rollouts of `model` on window `w`; `accel_fd[n - 1]` are the
 /// recorded finite-difference accelerations of call n (`win/accel_fd`).
-pub fn window_errors(model: &Model, w: &Window, accel_fd: &[Vec<Vec3>], k: usize, force_scale: &dyn Fn(f64) -> f64) -> WindowErrors {
+pub fn window_errors(model: &Model, w: &Window, accel_fd: &[Vec<Vec3>], k: usize, force_scale: &dyn Fn(f64) -> f64, material: &[f64]) -> WindowErrors {
     let nn = w.radius.len();
     let (mut num, mut den) = (0.0, 0.0);
     for (m, a_fd) in accel_fd.iter().enumerate() {
         let n = m + 1;
-        let (f, _) = model_forces(model, w, n, &State::of_call(w, n), force_scale);
+        let (f, _) = model_forces(model, w, n, &State::of_call(w, n), force_scale, material);
         for a in 0..nn {
             num += lensq3(&sub3(&scale3(1.0 / w.mass[a], &f[a]), &a_fd[a]));
             den += lensq3(&a_fd[a]);
@@ -144,7 +147,7 @@ pub fn window_errors(model: &Model, w: &Window, accel_fd: &[Vec<Vec3>], k: usize
     if k > 0 {
         let c = (k * (k + 1)) as f64 / 2.0;
         for n0 in 1..w.frames().saturating_sub(k) {
-            let pred = rollout(model, w, n0, k, force_scale);
+            let pred = rollout(model, w, n0, k, force_scale, material);
             let truth = &w.calls[n0 + k].x;
             for a in 0..nn {
                 let e = len3(&sub3(&pred[k - 1].x[a], &truth[a]));

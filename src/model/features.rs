@@ -20,8 +20,9 @@
 //! normalisation keeps y1, y2 bounded for a contact sliding fast (where F_t = mu F_n along a unit
 //! direction). The pair of forces (+F on i, -F on j) conserves momentum by construction.
 
+use crate::contact::damping::DampingModel;
 use crate::contact::vec3::*;
-use crate::contact::ContactGeometry;
+use crate::contact::{ContactGeometry, ContactModel};
 use serde::{Deserialize, Serialize};
 
 /// Names of the edge features, in order, without and with friction.
@@ -29,6 +30,93 @@ pub const EDGE_FEATURES_FRICTIONLESS: [&str; 2] = ["delta_over_r", "vn_over_vs"]
 pub const EDGE_FEATURES_FRICTION: [&str; 6] = ["delta_over_r", "vn_over_vs", "vt_over_vs", "xi_over_r", "xi_dot_vt", "xi_dot_n"];
 /// Column of delta/R_eff among the edge features (first in both lists).
 pub const EDGE_DELTA_OVER_R: usize = 0;
+/// The most edge features a model has: the geometric ones with friction and every
+/// [`MaterialInput`].
+pub const MAX_EDGE_FEATURES: usize = EDGE_FEATURES_FRICTION.len() + MaterialInput::ALL.len();
+
+/// A coefficient of the contact law that a model may take as an edge feature, after the
+/// geometric ones, so that one model serves a range of it (`select.material_inputs`; stored
+/// in the model file as `material_inputs`). Every contact of a type pair has the pair's value.
+/// The value is dimensionless, as the rest of the features: E and the radii are scaled out
+/// by F_s and v_s, which leaves the restitution coefficient, the friction coefficient and
+/// Poisson's ratio of the law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MaterialInput {
+    /// The damping ratio of the restitution coefficient e of the `tsuji` and
+    /// `coeff_restitution` damping, zeta = -ln e / sqrt(pi^2 + ln^2 e) (0 for e = 1): a linear
+    /// spring-dashpot's damping ratio with restitution e, to which both laws' damping
+    /// coefficient is proportional for the dashpot (so the viscous force is linear in it).
+    Restitution,
+    /// The friction coefficient mu of the tangential model.
+    Friction,
+    /// Poisson's ratio nu of `hertz/material` (it sets Mindlin's k_t / k_n).
+    Poisson,
+}
+
+impl MaterialInput {
+    pub const ALL: [MaterialInput; 3] = [MaterialInput::Restitution, MaterialInput::Friction, MaterialInput::Poisson];
+
+    /// The feature's name among the edge features.
+    pub fn feature_name(self) -> &'static str {
+        match self {
+            MaterialInput::Restitution => "restitution_damping_ratio",
+            MaterialInput::Friction => "mu",
+            MaterialInput::Poisson => "nu",
+        }
+    }
+
+    /// The coefficient's name in a training config and in the trained ranges (`e`, `mu`, `nu`).
+    pub fn coefficient(self) -> &'static str {
+        match self {
+            MaterialInput::Restitution => "e",
+            MaterialInput::Friction => "mu",
+            MaterialInput::Poisson => "nu",
+        }
+    }
+
+    /// The input of a config name (`e`, `mu` or `nu`).
+    pub fn parse(name: &str) -> Option<MaterialInput> {
+        MaterialInput::ALL.into_iter().find(|m| m.coefficient() == name)
+    }
+
+    /// The feature's value for contacts of law `m`, or why the law has none (a damping law
+    /// without a restitution coefficient, a frictionless law, a normal model without nu).
+    pub fn value(self, m: &ContactModel) -> std::result::Result<f64, String> {
+        match self {
+            MaterialInput::Restitution => match m.damping {
+                DampingModel::Tsuji { .. } | DampingModel::CoeffRestitution { .. } => Ok(restitution_damping_ratio(m.normal.damp())),
+                _ => Err(format!("damping {} has no restitution coefficient", m.damping.name())),
+            },
+            MaterialInput::Friction => Ok(m.tangential.mu()),
+            MaterialInput::Poisson => match m.normal.material() {
+                Some((_, nu)) => Ok(nu),
+                None => Err(format!("normal model {} has no Poisson's ratio", m.normal.name())),
+            },
+        }
+    }
+}
+
+/// zeta(e) = -ln e / sqrt(pi^2 + ln^2 e) [-], e in (0, 1] (Schwager & Poeschel 2007, the
+/// linear dashpot's restitution e = exp(-pi zeta / sqrt(1 - zeta^2)) solved for zeta).
+pub fn restitution_damping_ratio(e: f64) -> f64 {
+    let l = e.ln();
+    -l / (std::f64::consts::PI * std::f64::consts::PI + l * l).sqrt()
+}
+
+/// The edge feature names of a model: the geometric ones ([`edge_feature_names`]), then its
+/// material inputs.
+pub fn model_edge_feature_names(friction: bool, inputs: &[MaterialInput]) -> Vec<&'static str> {
+    let mut v = edge_feature_names(friction).to_vec();
+    v.extend(inputs.iter().map(|m| m.feature_name()));
+    v
+}
+
+/// The values of `inputs` for law `m`, in order (the edge features after the geometric ones).
+pub fn material_values(inputs: &[MaterialInput], m: &ContactModel) -> std::result::Result<Vec<f64>, String> {
+    inputs.iter().map(|i| i.value(m)).collect()
+}
+
 /// Names of the node features (used by message passing).
 pub const NODE_FEATURES: [&str; 2] = ["contacts_over_6", "radius_over_neighbour_mean"];
 /// Names of the outputs y, in order, without and with friction: F_ntot/F_s, then the
@@ -197,8 +285,10 @@ const LB: usize = crate::contact::lanes::LANE_BLOCK;
 /// vectors of the CPU's width where it has AVX2.
 #[derive(Clone, Debug, Default)]
 pub struct BlockFeatures {
-    /// The raw features [feature][contact] ([`n_edge_features`] rows used).
-    pub raw: [[f64; LB]; 6],
+    /// The raw features [feature][contact] (the model's edge features: [`n_edge_features`]
+    /// geometric rows from [`block_features`], then its material inputs, which the caller
+    /// writes).
+    pub raw: [[f64; LB]; MAX_EDGE_FEATURES],
     /// The frames' xi (history over R), vt (v_trel / v_s) and their lengths.
     pub xi: [[f64; LB]; 3],
     pub vt: [[f64; LB]; 3],
@@ -292,6 +382,33 @@ fn block_features_lanes(g: &BlockGeometry, friction: bool, out: &mut BlockFeatur
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The restitution input is the linear dashpot's damping ratio of e (its closed form
+    /// inverted: e = exp(-pi zeta / sqrt(1 - zeta^2))), a law without e has none, and the
+    /// material inputs come after the geometric features under their names.
+    #[test]
+    fn material_inputs_are_the_laws_coefficients_after_the_geometric_features() {
+        assert_eq!(restitution_damping_ratio(1.0), 0.0);
+        for e in [0.05, 0.25, 0.5, 0.7, 0.9, 0.99] {
+            let z = restitution_damping_ratio(e);
+            let back = (-std::f64::consts::PI * z / (1.0 - z * z).sqrt()).exp();
+            assert!((back - e).abs() <= 1e-14, "e {e}: zeta {z} gives back {back}");
+        }
+        assert!((restitution_damping_ratio(0.5) - 0.215_453_761_966_246_8).abs() < 1e-15);
+        let law = |l: &str| crate::contact::model::analytic_model(l).unwrap().1;
+        let hm = law("hertz/material 1e7 0.7 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4");
+        assert_eq!(material_values(&MaterialInput::ALL, &hm).unwrap(), vec![restitution_damping_ratio(0.7), 0.4, 0.25]);
+        let ts = law("hertz/material 1e7 0.3 0.3 damping tsuji tangential mindlin NULL 1.0 0.5");
+        assert_eq!(MaterialInput::Restitution.value(&ts).unwrap(), restitution_damping_ratio(0.3));
+        let mv = law("hooke 300 0.5 damping mass_velocity tangential linear_history 150 0.5 0.1");
+        assert_eq!(MaterialInput::Restitution.value(&mv).unwrap_err(), "damping mass_velocity has no restitution coefficient");
+        assert_eq!(MaterialInput::Poisson.value(&mv).unwrap_err(), "normal model hooke has no Poisson's ratio");
+        assert_eq!(MaterialInput::Friction.value(&mv).unwrap(), 0.1);
+        assert_eq!(model_edge_feature_names(false, &[MaterialInput::Restitution, MaterialInput::Friction]), vec!["delta_over_r", "vn_over_vs", "restitution_damping_ratio", "mu"]);
+        assert_eq!(MaterialInput::parse("e"), Some(MaterialInput::Restitution));
+        assert_eq!(MaterialInput::parse("E"), None);
+        assert_eq!(serde_json::to_string(&[MaterialInput::Restitution, MaterialInput::Poisson]).unwrap(), r#"["restitution","poisson"]"#);
+    }
 
     /// The contact-load unit divides out Hertz's and Hooke's elastic forces (normal, and
     /// Mindlin's spring on the history) where the contact is at rest, and bounds a viscous force

@@ -7,7 +7,7 @@
 //! (`features.rs`, in order), is refused with a message saying which.
 
 use super::envelope::Envelope;
-use super::features::{edge_feature_names, output_names, OutputUnit, NODE_FEATURES};
+use super::features::{model_edge_feature_names, output_names, MaterialInput, OutputUnit, NODE_FEATURES};
 use super::network::{Architecture, Network, Real};
 use super::normalization::{Normalizer, OutputScale};
 use crate::error::{file_err, Result};
@@ -148,6 +148,10 @@ pub struct ModelMeta {
     /// recorded.
     #[serde(default)]
     pub output_unit: OutputUnit,
+    /// The law's coefficients the network takes as edge features after the geometric ones
+    /// (`features::MaterialInput`), in order; none in files written before they existed.
+    #[serde(default)]
+    pub material_inputs: Vec<MaterialInput>,
 }
 
 impl ModelMeta {
@@ -332,7 +336,13 @@ impl Model {
         }
         match &meta.kinematic {
             None => {
-                check_names(path, "edge features", &meta.edge_features, edge_feature_names(meta.friction))?;
+                let mut seen = meta.material_inputs.clone();
+                seen.sort();
+                seen.dedup();
+                if seen.len() != meta.material_inputs.len() {
+                    return file_err(path, format!("material inputs {:?} name a coefficient twice", meta.material_inputs));
+                }
+                check_names(path, "edge features", &meta.edge_features, &model_edge_feature_names(meta.friction, &meta.material_inputs))?;
                 check_names(path, "node features", &meta.node_features, &NODE_FEATURES)?;
                 if let OutputUnit::ContactLoad { exponent } = meta.output_unit {
                     if !(exponent > 0.0 && exponent <= 3.0) {
@@ -343,6 +353,9 @@ impl Model {
             }
             Some(k) => {
                 use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
+                if !meta.material_inputs.is_empty() {
+                    return file_err(path, "a kinematic model takes no material inputs");
+                }
                 check_names(path, "edge features", &meta.edge_features, &kinematic_edge_feature_names(k.gap_feature))?;
                 check_names(path, "node features", &meta.node_features, &KINEMATIC_NODE_FEATURES)?;
                 check_names(path, "outputs", &meta.outputs, &KINEMATIC_OUTPUTS)?;

@@ -56,7 +56,7 @@ use super::atoms::{AtomArrays, ForceCall, StepOutputs, StepSettings};
 use super::contacts::{ListSlot, StepStats};
 use super::kernel::{for_each_analytic_contact, for_each_lane_block, for_each_lane_block_in, LaneSpan, Waiting};
 use crate::contact::lanes::{LaneBlock, LANE_BLOCK};
-use super::ranges::TypePairMask;
+use super::ranges::{TypePairInputs, TypePairMask};
 use super::table::TypePairTable;
 use crate::contact::spec::Slot;
 use crate::contact::vec3::*;
@@ -64,7 +64,7 @@ use crate::contact::{ContactForces, Lever};
 use crate::history::ContactHistory;
 use crate::model::batch::ContactBatch;
 use crate::model::graph_batch::GraphBatch;
-use crate::model::features::{block_features, edge_features, n_edge_features, BlockFeatures, BlockGeometry, EdgeFrame, EDGE_DELTA_OVER_R};
+use crate::model::features::{block_features, edge_features, n_edge_features, BlockFeatures, BlockGeometry, EdgeFrame, EDGE_DELTA_OVER_R, MAX_EDGE_FEATURES};
 use crate::model::network::NodeExchange;
 use crate::model::envelope::Banded;
 use crate::model::Model;
@@ -170,6 +170,9 @@ pub struct LearnedScratch {
     /// The type pairs outside the model's trained material ranges, so never a learned force
     /// (`super::ranges`); set at init.
     pub untrusted_types: TypePairMask,
+    /// The model's material inputs of every type pair (`super::ranges::TypePairInputs`); set
+    /// at init.
+    pub material_inputs: TypePairInputs,
     /// The model's envelope widened by the margin, with its band, for the trust weights (made
     /// again when the model or the settings change).
     banded: Option<Banded>,
@@ -406,8 +409,9 @@ unsafe fn analytic_pass(
     let coarse = model.meta.is_coarse();
     // a coarse model has no floor (its forces are no instantaneous contact forces)
     let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
-    let nf = n_edge_features(friction);
-    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, serial, applied, finals, twin_of, banded, .. } = scratch;
+    let (ng, nf) = (n_edge_features(friction), model.meta.edge_features.len());
+    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, material_inputs, serial, applied, finals, twin_of, banded, .. } = scratch;
+    let material_inputs = &*material_inputs;
     let banded = banded_for(banded, model, trust.margin, if coarse { 0.0 } else { trust.blend });
     let serial = *serial;
     let untrusted_types = &*untrusted_types;
@@ -425,10 +429,12 @@ unsafe fn analytic_pass(
         // hold (x, v, stored history) and from which the analytic force follows exactly
         let t = c.model.slot_history_ref(Slot::Tangential, hist);
         let xi = if t.len() >= 3 { [t[0], t[1], t[2]] } else { [0.0; 3] };
-        let mut raw = [0.0; 6];
+        let mut raw = [0.0; MAX_EDGE_FEATURES];
         let raw = &mut raw[..nf];
-        let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), model.meta.output_unit, raw);
-        let material_ok = !untrusted_types.contains(type_[c.i] as usize, type_[c.j] as usize);
+        let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), model.meta.output_unit, &mut raw[..ng]);
+        let (ti, tj) = (type_[c.i] as usize, type_[c.j] as usize);
+        material_inputs.write(ti, tj, &mut raw[ng..]);
+        let material_ok = !untrusted_types.contains(ti, tj);
         let weight = if material_ok { banded.weight(raw) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
         let inside = weight > 0.0;
         // a coarse model's contact outside the envelope takes the force of its nearest point
@@ -461,6 +467,7 @@ struct LaneRead<'a> {
     trust: &'a TrustSettings,
     banded: &'a Banded,
     untrusted_types: &'a TypePairMask,
+    material_inputs: &'a TypePairInputs,
     /// The model's accuracy floor (delta/R; 0 without, or without `load_floor`).
     floor: f64,
     single_rank: bool,
@@ -469,9 +476,9 @@ struct LaneRead<'a> {
 }
 
 impl<'a> LaneRead<'a> {
-    fn new(model: &'a Model, trust: &'a TrustSettings, banded: &'a Banded, untrusted_types: &'a TypePairMask, single_rank: bool, serial: bool) -> Self {
+    fn new(model: &'a Model, trust: &'a TrustSettings, banded: &'a Banded, untrusted_types: &'a TypePairMask, material_inputs: &'a TypePairInputs, single_rank: bool, serial: bool) -> Self {
         let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
-        LaneRead { model, trust, banded, untrusted_types, floor, single_rank, serial }
+        LaneRead { model, trust, banded, untrusted_types, material_inputs, floor, single_rank, serial }
     }
 
     /// One block of the lane walk (`b`, its contacts `waiting` in list order) into `parts`:
@@ -483,7 +490,7 @@ impl<'a> LaneRead<'a> {
     unsafe fn take(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
         let (model, trust, banded) = (self.model, self.trust, self.banded);
         let friction = model.meta.friction;
-        let nf = n_edge_features(friction);
+        let (ng, nf) = (n_edge_features(friction), model.meta.edge_features.len());
         let type_ = call.atoms.type_;
         let (x, d) = (&b.input, &b.detail);
         let mut fs = [0.0; LANE_BLOCK];
@@ -495,6 +502,15 @@ impl<'a> LaneRead<'a> {
         // analytic_pass)
         let g = BlockGeometry { delta: &d.delta, reff: &d.reff, meff: &d.meff, vnnr: &d.vnnr, vtr: &d.vtr, nx: &d.nx, history: &b.xi, fs: &fs };
         block_features(&g, friction, fe);
+        if nf > ng {
+            let mut v = [0.0; MAX_EDGE_FEATURES];
+            for (k, w) in waiting.iter().enumerate() {
+                self.material_inputs.write(type_[w.i] as usize, type_[w.j] as usize, &mut v[ng..nf]);
+                for f in ng..nf {
+                    fe.raw[f][k] = v[f];
+                }
+            }
+        }
         // the rows deep inside the envelope (weight 1 without more work), and every row
         // normalised as the batch takes it
         let mut deep = [false; LANE_BLOCK];
@@ -504,7 +520,7 @@ impl<'a> LaneRead<'a> {
         for (k, w) in waiting.iter().enumerate() {
             let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
             let c_model = w.model.unwrap_unchecked();
-            let mut raw = [0.0; 6];
+            let mut raw = [0.0; MAX_EDGE_FEATURES];
             for (f, v) in raw[..nf].iter_mut().enumerate() {
                 *v = fe.raw[f][k];
             }
@@ -513,7 +529,7 @@ impl<'a> LaneRead<'a> {
             let envelope = if deep[k] { 1.0 } else { banded.weight(raw) };
             let weight = if material_ok { envelope * floor_weight(raw[EDGE_DELTA_OVER_R], self.floor, trust.blend_floor) } else { 0.0 };
             let row = if weight > 0.0 {
-                let mut x = [0.0; 6];
+                let mut x = [0.0; MAX_EDGE_FEATURES];
                 for (f, v) in x[..nf].iter_mut().enumerate() {
                     *v = norm[f][k];
                 }
@@ -551,8 +567,8 @@ unsafe fn lane_pass(
     stats: &mut LearnedStats,
     shadow: &mut (f64, u64),
 ) -> StepStats {
-    let LearnedScratch { contacts, batch, graph, untrusted_types, serial, applied, finals, twin_of, banded, features, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, single_rank, *serial);
+    let LearnedScratch { contacts, batch, graph, untrusted_types, material_inputs, serial, applied, finals, twin_of, banded, features, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial);
     let mut parts = Parts { contacts, batch, graph, finals, twin_of }.emptied();
     let fe = &mut **features;
     let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(&mut parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow));
@@ -614,8 +630,8 @@ unsafe fn lane_pass_threads(
     shadow: &mut (f64, u64),
     threads: usize,
 ) -> StepStats {
-    let LearnedScratch { untrusted_types, applied, banded, lane_threads, round_pairs, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, single_rank, true);
+    let LearnedScratch { untrusted_types, material_inputs, applied, banded, lane_threads, round_pairs, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, true);
     if lane_threads.len() < threads {
         lane_threads.resize_with(threads, Default::default);
     }
@@ -1015,10 +1031,11 @@ mod tests {
     /// (several ranks: a rank's blocks are its own).
     #[test]
     fn the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0.gnn");
-        // m0, and its weights read as outputs over the contact loads: both walks scale them alike
-        for unit in [OutputUnit::ForceScale, OutputUnit::ContactLoad { exponent: 1.5 }] {
-            let mut model = Model::load(&path).unwrap();
+        let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models");
+        // m0, its weights read as outputs over the contact loads (both walks scale them alike),
+        // and m0_restitution, which takes e as an input (both walks give it the pair's e)
+        for (file, unit) in [("m0.gnn", OutputUnit::ForceScale), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }), ("m0_restitution.gnn", OutputUnit::ForceScale)] {
+            let mut model = Model::load(&models.join(file)).unwrap();
             model.meta.output_unit = unit;
             assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
             // more contacts than a block of the per-contact loop (BLOCK) in each call
@@ -1040,6 +1057,10 @@ mod tests {
                         LearnedScratch::default(),
                         LearnedScratch { round_pairs: 1000, ..Default::default() },
                     ];
+                    // as init sets them: the type pairs' material inputs
+                    for sc_ in scratch.iter_mut() {
+                        sc_.material_inputs = super::super::ranges::TypePairInputs::new(&table, &model.meta.material_inputs).0;
+                    }
                     let threads = [1, 1, 2, 3];
                     let pools: Vec<rayon::ThreadPool> = threads.iter().map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()).collect();
                     let mut xs = sc.x.clone();

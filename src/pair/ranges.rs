@@ -11,6 +11,7 @@
 //! them.
 
 use super::table::TypePairTable;
+use crate::model::features::MaterialInput;
 use crate::contact::damping::DampingModel;
 use crate::contact::normal::NormalModel;
 use crate::contact::ContactModel;
@@ -111,6 +112,57 @@ impl TypePairMask {
     }
 }
 
+/// The material inputs of a model (`crate::model::features::MaterialInput`) for every type
+/// pair, both orders; no storage for a model without them.
+#[derive(Clone, Debug, Default)]
+pub struct TypePairInputs {
+    side: usize,
+    n: usize,
+    values: Vec<[f64; MaterialInput::ALL.len()]>,
+}
+
+impl TypePairInputs {
+    /// The values of `inputs` for every type pair of `table`, and the pairs whose law has no
+    /// value for one of them (with why, as [`outside_trained_ranges`] gives its pairs): those
+    /// never take a learned force.
+    pub fn new(table: &TypePairTable, inputs: &[MaterialInput]) -> (TypePairInputs, Vec<(usize, usize, Vec<String>)>) {
+        if inputs.is_empty() {
+            return (TypePairInputs::default(), vec![]);
+        }
+        let n = table.ntypes();
+        let side = n + 1;
+        let mut values = vec![[0.0; MaterialInput::ALL.len()]; side * side];
+        let mut without = vec![];
+        for i in 1..=n {
+            for j in i..=n {
+                let Some(m) = table.model(i, j) else { continue };
+                let mut v = [0.0; MaterialInput::ALL.len()];
+                let mut why = vec![];
+                for (k, input) in inputs.iter().enumerate() {
+                    match input.value(m) {
+                        Ok(x) => v[k] = x,
+                        Err(e) => why.push(format!("the model takes {} as an input, and {e}", input.coefficient())),
+                    }
+                }
+                values[i * side + j] = v;
+                values[j * side + i] = v;
+                if !why.is_empty() {
+                    without.push((i, j, why));
+                }
+            }
+        }
+        (TypePairInputs { side, n: inputs.len(), values }, without)
+    }
+
+    /// Writes the inputs of types (i, j) (1-based) into `out` (length: the model's inputs).
+    #[inline(always)]
+    pub fn write(&self, i: usize, j: usize, out: &mut [f64]) {
+        if self.n > 0 {
+            out[..self.n].copy_from_slice(&self.values[i * self.side + j][..self.n]);
+        }
+    }
+}
+
 /// The warning text, or None when every pair is inside.
 pub fn describe(outside: &[(usize, usize, Vec<String>)], coarse: bool) -> Option<String> {
     (!outside.is_empty()).then(|| {
@@ -158,6 +210,30 @@ mod tests {
         // no ranges recorded (a file written before they were): nothing is compared
         assert!(outside_trained_ranges(&t, &BTreeMap::new()).is_empty());
         assert!(describe(&[], false).is_none());
+    }
+
+    #[test]
+    fn every_type_pair_gets_its_laws_material_inputs_and_a_law_without_one_is_named() {
+        use crate::model::features::restitution_damping_ratio;
+        let a = "hertz/material 1e7 0.3 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
+        let b = "hertz/material 1e7 0.9 0.25 damping tsuji tangential mindlin NULL 1.0 0.2";
+        let c = "hertz/material 1e7 0.5 0.3 damping mass_velocity tangential mindlin NULL 1.0 0.5";
+        let t = table(&[(1, 1, a), (2, 2, b), (1, 2, c)]);
+        let (inputs, without) = TypePairInputs::new(&t, &[MaterialInput::Restitution, MaterialInput::Friction]);
+        let got = |i, j| {
+            let mut v = [f64::NAN; 2];
+            inputs.write(i, j, &mut v);
+            v
+        };
+        assert_eq!(got(1, 1), [restitution_damping_ratio(0.3), 0.5]);
+        assert_eq!(got(2, 2), [restitution_damping_ratio(0.9), 0.2]);
+        assert_eq!(got(2, 1), got(1, 2), "both orders");
+        assert_eq!(without, vec![(1, 2, vec!["the model takes e as an input, and damping mass_velocity has no restitution coefficient".to_string()])]);
+        // a model without material inputs writes nothing and names no pair
+        let (none, w) = TypePairInputs::new(&t, &[]);
+        let mut v: [f64; 0] = [];
+        none.write(1, 2, &mut v);
+        assert!(w.is_empty());
     }
 
     #[test]

@@ -187,6 +187,15 @@ impl PairStyle {
                     None => outside.push((i, j, why)),
                 }
             }
+            // a pair whose law lacks one of the model's material inputs: likewise
+            let (inputs, without) = ranges::TypePairInputs::new(table, &l.model.meta.material_inputs);
+            for (i, j, why) in without {
+                match outside.iter_mut().find(|(a, b, _)| (*a, *b) == (i, j)) {
+                    Some((_, _, w)) => w.extend(why),
+                    None => outside.push((i, j, why)),
+                }
+            }
+            l.scratch.material_inputs = inputs;
             l.scratch.untrusted_types = ranges::TypePairMask::new(table.ntypes(), &outside);
             l.outside_ranges = ranges::describe(&outside, l.model.meta.is_coarse());
             let threads = default_threads(l.threads, self.node_ranks);

@@ -1,5 +1,6 @@
 //! Training configuration (TOML). Every key has a default; unknown keys are refused.
 
+use crate::model::features::MaterialInput;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -22,6 +23,11 @@ pub struct Select {
     /// the default) or "contact_load" (F_s times the contact load, with the exponent of the runs'
     /// normal model, so that the loss weighs every contact by its relative error).
     pub output_unit: OutputUnitChoice,
+    /// Coefficients of the runs' contact law that the network takes as edge features
+    /// (`crate::model::features::MaterialInput`): any of "e" (the restitution coefficient, as
+    /// its damping ratio), "mu", "nu". Each must vary over the training runs. Empty (the
+    /// default): the network serves its training data's coefficients only.
+    pub material_inputs: Vec<String>,
 }
 
 /// `select.output_unit`.
@@ -35,7 +41,7 @@ pub enum OutputUnitChoice {
 
 impl Default for Select {
     fn default() -> Self {
-        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None, output_unit: OutputUnitChoice::ForceScale }
+        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None, output_unit: OutputUnitChoice::ForceScale, material_inputs: vec![] }
     }
 }
 
@@ -43,6 +49,11 @@ impl Select {
     /// Whether the model predicts tangential forces (a frictional contact model).
     pub fn tangential(&self) -> bool {
         self.friction && self.kinematic.is_none()
+    }
+
+    /// The material inputs, in the config's order (checked by [`Config::parse`]).
+    pub fn material_inputs(&self) -> Vec<MaterialInput> {
+        self.material_inputs.iter().filter_map(|n| MaterialInput::parse(n)).collect()
     }
 }
 
@@ -173,6 +184,16 @@ impl Config {
                 return Err("select.kinematic: a kinematic model's outputs are forces over the snapshot's mean (select.output_unit applies to contact models)".into());
             }
         }
+        let inputs = &c.select.material_inputs;
+        if let Some(bad) = inputs.iter().find(|n| MaterialInput::parse(n).is_none()) {
+            return Err(format!("select.material_inputs: unknown coefficient \"{bad}\" (known: \"e\", \"mu\", \"nu\")"));
+        }
+        if inputs.iter().enumerate().any(|(k, n)| inputs[..k].contains(n)) {
+            return Err(format!("select.material_inputs = {inputs:?} names a coefficient twice"));
+        }
+        if !inputs.is_empty() && (c.select.kinematic.is_some() || c.select.stride > 1 || c.train.rollout_steps > 0) {
+            return Err("select.material_inputs: material inputs are built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)".into());
+        }
         if c.model.latent == 0 || c.model.depth == 0 {
             return Err("model.latent and model.depth must be at least 1".into());
         }
@@ -228,6 +249,19 @@ mod tests {
         assert!(parse("", "stress_weight = 1.0").unwrap_err().contains("needs select.stride > 1"));
         assert!(parse("stride = 10", "rollout_steps = 10\nstress_weight = -1").unwrap_err().contains("stress_weight = -1"));
         assert_eq!(parse("", "").unwrap().select.stride, 1, "default: the runs' own timestep");
+    }
+
+    #[test]
+    fn material_inputs_are_named_coefficients_once_for_force_trained_contact_models() {
+        assert!(parse("", "").unwrap().select.material_inputs().is_empty());
+        let c = parse("material_inputs = [\"mu\", \"e\"]", "").unwrap();
+        assert_eq!(c.select.material_inputs(), vec![MaterialInput::Friction, MaterialInput::Restitution]);
+        let e = parse("material_inputs = [\"E\"]", "").unwrap_err();
+        assert!(e.contains("unknown coefficient \"E\""), "{e}");
+        let e = parse("material_inputs = [\"e\", \"e\"]", "").unwrap_err();
+        assert!(e.contains("twice"), "{e}");
+        let e = parse("material_inputs = [\"e\"]", "rollout_steps = 3").unwrap_err();
+        assert!(e.contains("trained on the force loss"), "{e}");
     }
 
     #[test]

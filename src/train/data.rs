@@ -7,7 +7,7 @@ use crate::dataset::graph::{snapshot_graph, LabelledGraph};
 use crate::dataset::kinematic::kinematic_sample;
 use crate::dataset::window::{recorded_accelerations, Window};
 use crate::dataset::RunData;
-use crate::model::features::OutputUnit;
+use crate::model::features::{material_values, OutputUnit};
 use std::path::Path;
 
 /// The graphs of one run and what identifies it.
@@ -24,6 +24,9 @@ pub struct RunGraphs {
     pub coarse: Vec<(Window, Vec<Vec<Vec3>>)>,
     /// The run's sweep parameters (scripts/gnndata/sweep.py: E, nu, e, mu, rmin, rmax, ...).
     pub params: serde_json::Value,
+    /// The values of `select.material_inputs` for the run's law (the last edge features of
+    /// every graph of the run).
+    pub material: Vec<f64>,
 }
 
 /// The selected runs of a data set and what they share.
@@ -99,6 +102,23 @@ pub fn load_one(dir: &Path, name: &str, rec: &serde_json::Value, select: &Select
     Ok((run.meta.dim == select.dim && p["model"] == select.model.as_str() && run.meta.friction == select.friction).then_some(run))
 }
 
+/// Refuses a training set whose runs do not vary one of `select.material_inputs`: a constant
+/// feature, whose effect the network cannot learn (evaluation on one run is fine).
+pub fn check_material_inputs_vary(data: &DataSet, select: &Select) -> Result<(), String> {
+    for (k, input) in select.material_inputs().into_iter().enumerate() {
+        let v0 = data.runs[0].material[k];
+        if data.runs.iter().all(|r| r.material[k] == v0) {
+            return Err(format!(
+                "select.material_inputs has \"{}\", but every selected run has the same {} ({}): the network cannot learn its effect (a sweep that varies it, or no such input)",
+                input.coefficient(),
+                input.coefficient(),
+                data.runs[0].params[input.coefficient()]
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Loads one run file (for example a converted run of `scripts/report`) as a data set of one run.
 pub fn load_run(path: &Path, select: &Select) -> Result<DataSet, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -150,8 +170,9 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
             Some(u) if u != run_unit => return Err(format!("run {name}: its normal model's elastic load exponent differs from the other runs' ({run_unit:?} against {u:?}): one contact_load model cannot serve both")),
             _ => unit = Some(run_unit),
         }
+        let material = material_values(&select.material_inputs(), &model).map_err(|e| format!("run {name}: select.material_inputs: {e} ({})", run.meta.pair_coeff))?;
         let graphs = match &select.kinematic {
-            None => (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs, run_unit)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?,
+            None => (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs, run_unit, &material)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?,
             Some(k) => kinematic_graphs(&run, k, p["seed"].as_i64().unwrap_or(0)).map_err(|e| format!("run {name}: {e}"))?,
         };
         if analytic.is_none() {
@@ -172,10 +193,11 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
         } else {
             vec![]
         };
-        runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs, model, window, coarse, params: p.clone() });
+        runs.push(RunGraphs { name, seed: p["seed"].as_i64().unwrap_or(-1), graphs, model, window, coarse, params: p.clone(), material });
     }
     if runs.is_empty() {
         return Err(format!("no run in {what} matches dim {} model {} friction {}", select.dim, select.model, select.friction));
     }
+
     Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256, output_unit: unit.unwrap_or_default() })
 }

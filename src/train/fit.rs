@@ -14,7 +14,7 @@ use super::stats::{stats, Stats};
 use crate::dataset::graph::{batch_labelled, LabelledGraph};
 use crate::dataset::window::Window;
 use crate::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
-use crate::model::features::{edge_feature_names, output_names, tangential_basis, OutputUnit, NODE_FEATURES};
+use crate::model::features::{model_edge_feature_names, output_names, tangential_basis, OutputUnit, NODE_FEATURES};
 use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
 use crate::model::network::Architecture;
 use crate::model::Model;
@@ -257,7 +257,7 @@ fn feature_names(cfg: &Config, unit: OutputUnit) -> (Vec<&'static str>, Vec<&'st
     match &cfg.select.kinematic {
         None => {
             let friction = cfg.select.friction;
-            (edge_feature_names(friction).to_vec(), NODE_FEATURES.to_vec(), output_names(friction, unit).to_vec())
+            (model_edge_feature_names(friction, &cfg.select.material_inputs()), NODE_FEATURES.to_vec(), output_names(friction, unit).to_vec())
         }
         Some(k) => (kinematic_edge_feature_names(k.gap_feature), KINEMATIC_NODE_FEATURES.to_vec(), KINEMATIC_OUTPUTS.to_vec()),
     }
@@ -315,6 +315,7 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
         blend: cfg.select.kinematic.is_none().then(crate::model::file::BlendBands::default),
         kinematic: cfg.select.kinematic.as_ref().map(|k| k.input()),
         output_unit: data.output_unit,
+        material_inputs: cfg.select.material_inputs(),
         train_config: cfg_text.to_string(),
         metrics,
     }
@@ -402,6 +403,7 @@ fn store_floor(out: &Path, val: &[&LabelledGraph], log: &mut dyn FnMut(&str)) ->
 /// Trains a model on `data` with `cfg` and writes it (the best by validation loss) to `out`.
 /// `init`: a saved model to start from (fine-tuning), whose normalisation is then kept.
 pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_version: &str, init: Option<&Model>, log: &mut dyn FnMut(&str)) -> Result<Report, String> {
+    super::data::check_material_inputs_vary(data, &cfg.select)?;
     let t0 = Instant::now();
     let friction = cfg.select.tangential();
     let sp = split(data, cfg)?;

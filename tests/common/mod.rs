@@ -322,6 +322,7 @@ pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype
         blend: None,
         kinematic: None,
         output_unit: Default::default(),
+        material_inputs: vec![],
     };
     ModelParts {
         meta,
