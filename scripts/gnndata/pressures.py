@@ -74,7 +74,7 @@ def main(argv=None) -> int:
         ap.error(f"--model {a.model}: no such file")
     pressures = [float(p) for p in a.pressures.split(",")]
     model = a.model.resolve()
-    # the packings are made once per folder: a scene of another E or e gets its own by default
+    # a scene of another E, e or rate writes its results to its own folder by default
     tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "")
     out = (a.out or ROOT / "build" / "pressures" / (a.model.stem + tag)).resolve()
     out.mkdir(parents=True, exist_ok=True)

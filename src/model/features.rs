@@ -80,12 +80,13 @@ impl MaterialInput {
         MaterialInput::ALL.into_iter().find(|m| m.coefficient() == name)
     }
 
-    /// The feature's value for contacts of law `m`, or why the law has none (a damping law
-    /// without a restitution coefficient, a frictionless law, a normal model without nu).
-    pub fn value(self, m: &ContactModel) -> std::result::Result<f64, String> {
+    /// The coefficient as law `m` has it (e, mu or nu as pair_coeff gives them; what the
+    /// trained ranges compare, `crate::pair::ranges`), or why the law has none (a damping law
+    /// without a restitution coefficient, a normal model without nu).
+    pub fn coefficient_of(self, m: &ContactModel) -> std::result::Result<f64, String> {
         match self {
             MaterialInput::Restitution => match m.damping {
-                DampingModel::Tsuji { .. } | DampingModel::CoeffRestitution { .. } => Ok(restitution_damping_ratio(m.normal.damp())),
+                DampingModel::Tsuji { .. } | DampingModel::CoeffRestitution { .. } => Ok(m.normal.damp()),
                 _ => Err(format!("damping {} has no restitution coefficient", m.damping.name())),
             },
             MaterialInput::Friction => Ok(m.tangential.mu()),
@@ -94,6 +95,13 @@ impl MaterialInput {
                 None => Err(format!("normal model {} has no Poisson's ratio", m.normal.name())),
             },
         }
+    }
+
+    /// The feature's value for contacts of law `m` (the coefficient, e as its damping ratio),
+    /// or why the law has none ([`Self::coefficient_of`]).
+    pub fn value(self, m: &ContactModel) -> std::result::Result<f64, String> {
+        let c = self.coefficient_of(m)?;
+        Ok(if self == MaterialInput::Restitution { restitution_damping_ratio(c) } else { c })
     }
 }
 

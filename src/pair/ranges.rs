@@ -12,7 +12,6 @@
 
 use super::table::TypePairTable;
 use crate::model::features::MaterialInput;
-use crate::contact::damping::DampingModel;
 use crate::contact::normal::NormalModel;
 use crate::contact::ContactModel;
 use std::collections::BTreeMap;
@@ -20,19 +19,11 @@ use std::collections::BTreeMap;
 /// Relative tolerance of the comparison (the ranges are those of the training runs' decks).
 const TOL: f64 = 1e-9;
 
-/// The coefficients of `m` that a trained range can speak for: nu of hertz/material, the
-/// restitution coefficient of the tsuji and coeff_restitution damping, mu (E is scaled out:
-/// module docs).
+/// The coefficients of `m` that a trained range can speak for, those a model may take as
+/// inputs (`MaterialInput::coefficient_of`): nu of hertz/material, the restitution coefficient
+/// of the tsuji and coeff_restitution damping, mu (E is scaled out: module docs).
 fn coefficients(m: &ContactModel) -> Vec<(&'static str, f64)> {
-    let mut c = vec![];
-    if let Some((_, nu)) = m.normal.material() {
-        c.push(("nu", nu));
-    }
-    if matches!(m.damping, DampingModel::Tsuji { .. } | DampingModel::CoeffRestitution { .. }) {
-        c.push(("e", m.normal.damp()));
-    }
-    c.push(("mu", m.tangential.mu()));
-    c
+    [MaterialInput::Poisson, MaterialInput::Restitution, MaterialInput::Friction].into_iter().filter_map(|i| i.coefficient_of(m).ok().map(|v| (i.coefficient(), v))).collect()
 }
 
 /// The type pairs (i <= j, 1-based) of `table` with a coefficient outside `ranges`, and for each
@@ -159,6 +150,17 @@ impl TypePairInputs {
     pub fn write(&self, i: usize, j: usize, out: &mut [f64]) {
         if self.n > 0 {
             out[..self.n].copy_from_slice(&self.values[i * self.side + j][..self.n]);
+        }
+    }
+}
+
+/// Adds the type pairs of `more` to `outside` (both as [`outside_trained_ranges`] gives them),
+/// a pair already there taking the new reasons after its own.
+pub fn add_reasons(outside: &mut Vec<(usize, usize, Vec<String>)>, more: Vec<(usize, usize, Vec<String>)>) {
+    for (i, j, why) in more {
+        match outside.iter_mut().find(|(a, b, _)| (*a, *b) == (i, j)) {
+            Some((_, _, w)) => w.extend(why),
+            None => outside.push((i, j, why)),
         }
     }
 }

@@ -181,20 +181,10 @@ impl PairStyle {
             let mut outside = ranges::outside_trained_ranges(table, &l.model.meta.trained_ranges);
             // a cohesive pair under a model trained without cohesion: likewise (and one pair's
             // reasons together)
-            for (i, j, why) in ranges::cohesive_outside_training(table, registry::cohesive_normal(&l.training)) {
-                match outside.iter_mut().find(|(a, b, _)| (*a, *b) == (i, j)) {
-                    Some((_, _, w)) => w.extend(why),
-                    None => outside.push((i, j, why)),
-                }
-            }
+            ranges::add_reasons(&mut outside, ranges::cohesive_outside_training(table, registry::cohesive_normal(&l.training)));
             // a pair whose law lacks one of the model's material inputs: likewise
             let (inputs, without) = ranges::TypePairInputs::new(table, &l.model.meta.material_inputs);
-            for (i, j, why) in without {
-                match outside.iter_mut().find(|(a, b, _)| (*a, *b) == (i, j)) {
-                    Some((_, _, w)) => w.extend(why),
-                    None => outside.push((i, j, why)),
-                }
-            }
+            ranges::add_reasons(&mut outside, without);
             l.scratch.material_inputs = inputs;
             l.scratch.untrusted_types = ranges::TypePairMask::new(table.ntypes(), &outside);
             l.outside_ranges = ranges::describe(&outside, l.model.meta.is_coarse());
