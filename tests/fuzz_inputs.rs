@@ -67,6 +67,7 @@ fn model_bytes() -> &'static Vec<u8> {
             kinematic: None,
             output_unit: Default::default(),
             material_inputs: vec![],
+            normal_output: Default::default(),
         };
         let parts = ModelParts {
             meta,

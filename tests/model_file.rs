@@ -4,7 +4,7 @@
 
 use lammps_gnn::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{edge_features, MaterialInput, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
+use lammps_gnn::model::features::{edge_features, MaterialInput, NormalOutput, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, NORMAL_DAMPING_OUTPUT, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
 use lammps_gnn::model::graph::{node_features, Graph};
 use lammps_gnn::model::network::Architecture;
@@ -33,6 +33,14 @@ fn uniform(seed: u64) -> impl FnMut() -> f64 {
 /// A model with deterministic pseudo-random weights.
 fn parts(m: usize, dtype: &str) -> ModelParts {
     let arch = Architecture { latent: 8, depth: 2, message_passing: m, edge_in: 6, node_in: 2, out: 3 };
+    let mut p = parts_of(arch);
+    p.meta.dtype = dtype.into();
+    p
+}
+
+/// [`parts`] of architecture `arch` (f32, three outputs named, statistics for three).
+fn parts_of(arch: Architecture) -> ModelParts {
+    let dtype = "f32";
     let mut u = uniform(12345);
     let mut rnd = || (u() - 0.5) * 0.8;
     let weights = arch.weight_shapes().into_iter().map(|(n, s)| {
@@ -65,6 +73,7 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
         kinematic: None,
         output_unit: OutputUnit::ForceScale,
         material_inputs: vec![],
+        normal_output: NormalOutput::Total,
     };
     ModelParts {
         meta,
@@ -184,6 +193,32 @@ fn bad_model_files_are_refused_with_the_reason() {
     p.meta.material_inputs = vec![MaterialInput::Friction, MaterialInput::Friction];
     save_model(&dir.join("material2.gnn"), &p).unwrap();
     assert!(err(&dir.join("material2.gnn")).contains("name a coefficient twice"), "{}", err(&dir.join("material2.gnn")));
+    // a dissipative normal output: the damping output is named, its network is blind to
+    // v_n/v_s (zero first-layer weights on it), its unit is the force scale
+    let mut p = parts(1, "f32");
+    p.meta.normal_output = NormalOutput::Dissipative { exponent: 1.5 };
+    p.meta.arch.out = 4;
+    p.meta.outputs.push(NORMAL_DAMPING_OUTPUT.into());
+    p.out = OutputScale { shift: Array1::zeros(4), scale: Array1::from_elem(4, 1e-3) };
+    p.weights = parts_of(p.meta.arch).weights;
+    save_model(&dir.join("diss.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss.gnn")).contains("a dissipative normal output needs a network blind to vn_over_vs: edge_enc.0.weight has non-zero weights on it"), "{}", err(&dir.join("diss.gnn")));
+    let (h, ne) = (p.meta.arch.latent, p.meta.arch.edge_in);
+    let w = &mut p.weights.iter_mut().find(|(n, _, _)| n == "edge_enc.0.weight").unwrap().2;
+    for r in 0..h {
+        w[r * ne + 1] = 0.0;
+    }
+    save_model(&dir.join("diss.gnn"), &p).unwrap();
+    assert_eq!(Model::load(&dir.join("diss.gnn")).unwrap().meta.normal_output, NormalOutput::Dissipative { exponent: 1.5 });
+    p.meta.outputs.pop();
+    p.meta.outputs.push("fn_damping".into());
+    save_model(&dir.join("diss_name.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss_name.gnn")).contains("this build computes [fn_over_fs, ft_xi_coeff, ft_vt_coeff, fn_damping_coeff]"), "{}", err(&dir.join("diss_name.gnn")));
+    p.meta.outputs.pop();
+    p.meta.outputs.push(NORMAL_DAMPING_OUTPUT.into());
+    p.meta.output_unit = OutputUnit::ContactLoad { exponent: 1.5 };
+    save_model(&dir.join("diss_unit.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss_unit.gnn")).contains("a dissipative normal output needs the output unit force_scale"), "{}", err(&dir.join("diss_unit.gnn")));
     // a data set file is not a model
     let junk = dir.join("junk.gnn");
     std::fs::write(&junk, b"{\"not\": \"safetensors\"}").unwrap();

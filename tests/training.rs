@@ -111,6 +111,51 @@ fn a_material_input_is_the_runs_coefficient_and_trains_when_the_runs_vary_it() {
     assert_ne!(model.forward_normalised(g).column(0).to_vec(), model.forward_normalised(&g5).column(0).to_vec(), "the outputs depend on the input");
 }
 
+/// A dissipative normal output (`select.normal_output = "dissipative"`): the trained network
+/// has the damping output, is blind to v_n/v_s (the file's first-layer weights on it are 0:
+/// `model_file` tests the refusal of a file where they are not), its native outputs equal
+/// tch's, and on every
+/// contact of a held-out graph the learned normal force at v_n differs from the force at v_n = 0
+/// by a term that opposes v_n (dissipative for either sign of v_n).
+#[test]
+fn a_dissipative_normal_output_is_blind_to_v_n_and_its_damping_opposes_v_n() {
+    use lammps_gnn::model::features::{NormalOutput, NORMAL_DAMPING_OUTPUT};
+    let _one_at_a_time = training_lock();
+    let text = tiny_config(0, "epochs = 4\nbatch_graphs = 2\nlr = 3e-3\nseed = 5\nthreads = 1").replace("friction = true\n", "friction = true\nnormal_output = \"dissipative\"\n");
+    let cfg = Config::parse(&text).unwrap();
+    let set = load(data(), &cfg.select).unwrap();
+    assert_eq!(set.normal_output, NormalOutput::Dissipative { exponent: 1.5 });
+    let dir = scratch("training_dissipative");
+    let out = dir.join("dissipative.gnn");
+    train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
+    let model = Model::load(&out).unwrap();
+    assert_eq!(model.meta.normal_output, NormalOutput::Dissipative { exponent: 1.5 });
+    assert_eq!((model.meta.arch.out, model.meta.outputs.last().map(String::as_str)), (4, Some(NORMAL_DAMPING_OUTPUT)));
+    let g = &set.runs.iter().find(|r| r.seed == 14).unwrap().graphs[0].graph;
+    let (a, b) = (model.forward_normalised(g), tch_forward(&model, g));
+    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(a.iter().zip(b.iter()).all(|(x, y)| (x - y).abs() <= 1e-5 * scale), "native against tch");
+    // the same contacts at rest along n, and at +-|v| of the largest approach speed of the graph
+    let vmax = g.edge_x.column(1).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(vmax > 0.0);
+    let at = |v: f64| {
+        let mut h = g.clone();
+        h.edge_x.column_mut(1).fill(v);
+        for f in &mut h.frames {
+            f.vn_over_vs = v;
+        }
+        (model.forward_normalised(&h), model.predict(&h).fn_total)
+    };
+    let (raw0, f0) = at(0.0);
+    for v in [vmax, -vmax, 1e-3 * vmax] {
+        let (raw, f) = at(v);
+        assert_eq!(raw, raw0, "the network does not read v_n/v_s (v = {v})");
+        for (k, (fv, fz)) in f.iter().zip(&f0).enumerate() {
+            assert!((fv - fz) * v < 0.0, "contact {k}: F_n(v = {v}) - F_n(0) = {} does not oppose v", fv - fz);
+        }
+    }
+}
+
 #[test]
 fn training_is_reproducible_with_a_seed() {
     let _one_at_a_time = training_lock();

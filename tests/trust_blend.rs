@@ -24,20 +24,29 @@ const DT: f64 = 3.46159330208942e-6;
 const SPEED: f64 = 1e-3;
 
 fn m0() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0.gnn")
+    shipped("m0.gnn")
+}
+
+fn shipped(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models").join(name)
 }
 
 /// pair gnn with m0 (or none), its analytic law from the model file on type 1 1, one thread,
 /// margin 0.2 (so that the untouched tangential features, 0, lie well inside), and the bands of
 /// the file unless `hard`.
 fn style(learned: bool, hard: bool) -> PairStyle {
-    let model = Model::load(&m0()).unwrap();
+    style_of(&m0(), learned, hard)
+}
+
+/// [`style`] with the model file `path`.
+fn style_of(path: &std::path::Path, learned: bool, hard: bool) -> PairStyle {
+    let model = Model::load(path).unwrap();
     let mut s = PairStyle::default();
     s.set_ntypes(1).unwrap();
     let words: Vec<&str> = model.meta.analytic.split_whitespace().collect();
     s.pair_coeff(1, 1, 1, 1, &words).unwrap();
     if learned {
-        s.load_model(&m0()).unwrap();
+        s.load_model(path).unwrap();
         s.set_option("threads", 1.0).unwrap();
         s.set_option("margin", 0.2).unwrap();
         if hard {
@@ -187,4 +196,29 @@ fn a_contact_crossing_the_envelope_edge_and_back_has_a_continuous_force() {
     // the widened edge (margin 0.2) at hi + 0.2 (hi - lo); from inside to beyond it
     let edge = hi + 0.2 * (hi - lo);
     check_crossing("envelope", 0.8 * edge * REFF, 1.1 * edge * REFF, false);
+}
+
+/// A model with a dissipative normal output (`normal_output = "dissipative"`, the shipped
+/// m0_restitution_diss) driven in and out along the normal, inside its envelope and above its
+/// floor (learned forces alone): at every overlap the force while loading exceeds the force
+/// while unloading (the elastic part is the same, the damping opposes v_n), so the closed cycle
+/// dissipates.
+#[test]
+fn a_dissipative_normal_output_loads_above_where_it_unloads_and_its_cycle_dissipates() {
+    let path = shipped("m0_restitution_diss.gnn");
+    let model = Model::load(&path).unwrap();
+    assert!(model.meta.normal_output.is_dissipative());
+    let floor = model.meta.accuracy_floor.unwrap().delta_over_r_min;
+    let (lo, hi) = (2.0 * floor * REFF, 0.5 * model.envelope.max[0] * REFF);
+    let mut learned = style_of(&path, true, false);
+    let mut analytic = style_of(&path, false, false);
+    let (c, a) = (cycle(&mut learned, lo, hi), cycle(&mut analytic, lo, hi));
+    assert!(c.stats.iter().all(|s| s.fallback == 0 && s.blended == 0), "every step takes the learned force alone");
+    let (up, down) = (&c.forces[0], &c.forces[1]);
+    let n = up.len() - 1;
+    for k in 0..=n {
+        assert!(up[k] > down[n - k], "overlap {:.4e} m: loading force {} not above unloading force {}", lo + (hi - lo) * k as f64 / n as f64, up[k], down[n - k]);
+    }
+    eprintln!("dissipative: cycle work learned {:.4e} J, analytic {:.4e} J", c.work, a.work);
+    assert!(c.work < 0.0 && a.work < 0.0, "the cycle dissipates: learned {}, analytic {}", c.work, a.work);
 }

@@ -735,6 +735,10 @@ fn describe(path: &Path, model: &Model) -> Result<serde_json::Value, String> {
             lammps_gnn::model::features::OutputUnit::ForceScale => json!({ "kind": "force_scale", "force_of_an_output_of_1": "F_s (the contact's force scale)" }),
             lammps_gnn::model::features::OutputUnit::ContactLoad { exponent } => json!({ "kind": "contact_load", "exponent": exponent, "force_of_an_output_of_1": format!("normal: F_s (d^{exponent} + |v_n/v_s| d^{q}); tangential: F_s (d^{} |xi/R| + |v_t/v_s| d^{q}); d = delta/R_eff", exponent - 1.0, q = 0.5 * (exponent - 1.0)) }),
         } },
+        "normal_output": if m.kinematic.is_some() { serde_json::Value::Null } else { match m.normal_output {
+            lammps_gnn::model::features::NormalOutput::Total => json!({ "kind": "total", "normal_output": "the first output" }),
+            lammps_gnn::model::features::NormalOutput::Dissipative { exponent } => json!({ "kind": "dissipative", "exponent": exponent, "normal_output": format!("y_el - softplus(z) s_z (v_n/v_s) d^{}, the network blind to v_n/v_s (z: the last output)", 0.5 * (exponent - 1.0)) }),
+        } },
         // the law's coefficients the network takes as inputs (after the geometric features);
         // the others must lie in trained_ranges
         "material_inputs": m.material_inputs.iter().map(|i| json!({ "coefficient": i.coefficient(), "feature": i.feature_name() })).collect::<Vec<_>>(),

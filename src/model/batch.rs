@@ -5,7 +5,7 @@
 //! the same contacts: the same normalisation, the same chunks of the same kernels, the same
 //! de-normalisation.
 
-use super::features::{edge_force, EdgeFrame};
+use super::features::EdgeFrame;
 use super::file::{Model, Weights};
 use super::network::{EdgePassBuffers, Network, Real};
 use crate::contact::vec3::Vec3;
@@ -27,10 +27,10 @@ impl<T: Real> Rows<T> {
     fn run(&mut self, net: &Network<T>, rows: usize, parallel: bool) {
         net.forward_edges_into(&self.x, rows, &mut self.pass, parallel);
     }
-    /// The dimensionless outputs of row `row` into y[..n_out].
-    fn outputs(&self, model: &Model, row: usize, n_out: usize, y: &mut [f64; 3]) {
-        for (k, (v, o)) in y[..n_out].iter_mut().zip(&self.pass.out[row * n_out..(row + 1) * n_out]).enumerate() {
-            *v = model.out.to_output(k, o.to_f64().expect("a float converts"));
+    /// The network's (normalised) outputs of row `row` into raw[..n_out].
+    fn outputs(&self, row: usize, n_out: usize, raw: &mut [f64; 4]) {
+        for (v, o) in raw[..n_out].iter_mut().zip(&self.pass.out[row * n_out..(row + 1) * n_out]) {
+            *v = o.to_f64().expect("a float converts");
         }
     }
 }
@@ -103,12 +103,12 @@ impl ContactBatch {
     /// (F_ntot [force], F_t on i [force]).
     pub fn force(&self, model: &Model, row: usize, frame: &EdgeFrame) -> (f64, Vec3) {
         let n_out = model.meta.arch.out;
-        // 1 or 3 outputs: a model file's output names are checked against features.rs at load
-        let mut y = [0.0; 3];
+        // 1 to 4 outputs: a model file's output names are checked against features.rs at load
+        let mut raw = [0.0; 4];
         match &model.net {
-            Weights::F32(_) => self.f32.outputs(model, row, n_out, &mut y),
-            Weights::F64(_) => self.f64.outputs(model, row, n_out, &mut y),
+            Weights::F32(_) => self.f32.outputs(row, n_out, &mut raw),
+            Weights::F64(_) => self.f64.outputs(row, n_out, &mut raw),
         }
-        edge_force(frame, &y[..n_out], model.meta.basis_eps)
+        model.force_of_outputs(&raw[..n_out], frame)
     }
 }

@@ -135,6 +135,76 @@ pub const OUTPUTS_FRICTION: [&str; 3] = ["fn_over_fs", "ft_xi_coeff", "ft_vt_coe
 pub const OUTPUTS_FRICTIONLESS_LOAD: [&str; 1] = ["fn_over_load"];
 pub const OUTPUTS_FRICTION_LOAD: [&str; 3] = ["fn_over_load", "ft_xi_over_load", "ft_vt_over_load"];
 
+/// Name of the extra network output of [`NormalOutput::Dissipative`] (after the outputs of
+/// [`output_names`]): the normal damping coefficient before its softplus.
+pub const NORMAL_DAMPING_OUTPUT: &str = "fn_damping_coeff";
+
+/// How the network's outputs give the normal output y0 = F_ntot / F_o (stored in the model file
+/// as `normal_output`; `select.normal_output` in a training config).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalOutput {
+    /// y0 is the network's first output: any function of the features, v_n/v_s included.
+    #[default]
+    Total,
+    /// Dissipative by construction. The network does not read v_n/v_s (its first layer's weights
+    /// on that feature are 0, checked when the file is read), and has one more output z, so that
+    ///   y0 = y_el - softplus(z) s_c (v_n/v_s) d^((p-1)/2),  d = delta/R_eff,
+    /// with y_el (the first output), z and the other outputs functions of the other features
+    /// only (s_c: the output scale of z; p the elastic load exponent of the training data's
+    /// normal model, 3/2 for Hertz, 1 for Hooke). It is the form of every damping law of pair
+    /// granular without limit_damping, F_ntot = F_ne(delta) - eta(delta) v_n with eta >= 0 (for
+    /// Hertz eta ~ sqrt(m k_n) ~ d^(1/4) in these units). For a contact whose tangential state
+    /// does not change, the elastic part is a function of the overlap alone, so a closed cycle
+    /// of the overlap does no work with it, and the viscous part's power on the normal motion,
+    /// -softplus(z) s_c F_o v_n^2 d^((p-1)/2) / v_s, is never positive: the network's error
+    /// cannot put energy in through the normal force's velocity dependence.
+    Dissipative { exponent: f64 },
+}
+
+impl NormalOutput {
+    /// Whether the network has the extra damping output (and does not read v_n/v_s).
+    pub fn is_dissipative(self) -> bool {
+        matches!(self, NormalOutput::Dissipative { .. })
+    }
+
+    /// (v_n/v_s) d^((p-1)/2) of a contact with features d = delta/R_eff and v = v_n/v_s: what
+    /// the damping coefficient multiplies (0 for [`NormalOutput::Total`]); p = 3/2 and 1 with
+    /// square roots instead of powers.
+    #[inline(always)]
+    pub fn viscous_load(self, d: f64, v: f64) -> f64 {
+        match self {
+            NormalOutput::Total => 0.0,
+            NormalOutput::Dissipative { exponent } => {
+                let w = if exponent == 1.5 {
+                    d.sqrt().sqrt()
+                } else if exponent == 1.0 {
+                    1.0
+                } else {
+                    d.powf(0.5 * (exponent - 1.0))
+                };
+                v * w
+            }
+        }
+    }
+}
+
+/// softplus(x) = ln(1 + e^x) > 0, without overflow (the trainer computes the same expression).
+#[inline(always)]
+pub fn softplus(x: f64) -> f64 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
+/// The network's output names of a model: [`output_names`], then the damping output of a
+/// dissipative normal output.
+pub fn model_output_names(friction: bool, unit: OutputUnit, normal: NormalOutput) -> Vec<&'static str> {
+    let mut v = output_names(friction, unit).to_vec();
+    if normal.is_dissipative() {
+        v.push(NORMAL_DAMPING_OUTPUT);
+    }
+    v
+}
+
 /// The force of an output of 1, F_o [force], which turns the network's dimensionless outputs
 /// into forces (stored in the model file; training divides the recorded forces by the same).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -229,13 +299,16 @@ pub struct EdgeFrame {
     /// |xi| and |vt| (the features xi_over_r and vt_over_vs, kept for the tangential basis).
     pub xi_len: f64,
     pub vt_len: f64,
+    /// The features delta/R_eff and v_n/v_s (for [`NormalOutput::viscous_load`]).
+    pub delta_over_r: f64,
+    pub vn_over_vs: f64,
 }
 
 impl EdgeFrame {
     /// The frame of normal `n`, history over R `xi`, v_trel / v_s `vt` and output scale `fs`
     /// (normal and tangential).
     pub fn new(n: Vec3, xi: Vec3, vt: Vec3, fs: f64) -> EdgeFrame {
-        EdgeFrame { n, xi, vt, fs, fst: fs, xi_len: len3(&xi), vt_len: len3(&vt) }
+        EdgeFrame { n, xi, vt, fs, fst: fs, xi_len: len3(&xi), vt_len: len3(&vt), delta_over_r: 0.0, vn_over_vs: 0.0 }
     }
 }
 
@@ -257,10 +330,11 @@ pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, unit:
             out[3] = xi_len;
             out[4] = dot3(&xi, &vt);
             out[5] = dot3(&xi, &g.nx);
-            EdgeFrame { n: g.nx, xi, vt, fs, fst: fs, xi_len, vt_len }
+            EdgeFrame { n: g.nx, xi, vt, fs, fst: fs, xi_len, vt_len, delta_over_r: 0.0, vn_over_vs: 0.0 }
         }
         None => EdgeFrame::new(g.nx, [0.0; 3], vt, fs),
     };
+    (frame.delta_over_r, frame.vn_over_vs) = (out[EDGE_DELTA_OVER_R], out[1]);
     (frame.fs, frame.fst) = unit.scales(fs, out[EDGE_DELTA_OVER_R], out[1], frame.xi_len, frame.vt_len);
     frame
 }
@@ -326,7 +400,7 @@ impl BlockFeatures {
         let v3 = |a: &[[f64; LB]; 3]| [a[0][k], a[1][k], a[2][k]];
         let (xi_len, vt_len) = (self.xi_len[k], self.vt_len[k]);
         let (fs, fst) = unit.scales(fs, self.raw[EDGE_DELTA_OVER_R][k], self.raw[1][k], xi_len, vt_len);
-        EdgeFrame { n, xi: v3(&self.xi), vt: v3(&self.vt), fs, fst, xi_len, vt_len }
+        EdgeFrame { n, xi: v3(&self.xi), vt: v3(&self.vt), fs, fst, xi_len, vt_len, delta_over_r: self.raw[EDGE_DELTA_OVER_R][k], vn_over_vs: self.raw[1][k] }
     }
 }
 

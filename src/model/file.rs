@@ -7,7 +7,7 @@
 //! (`features.rs`, in order), is refused with a message saying which.
 
 use super::envelope::Envelope;
-use super::features::{model_edge_feature_names, output_names, MaterialInput, OutputUnit, NODE_FEATURES};
+use super::features::{model_edge_feature_names, model_output_names, MaterialInput, NormalOutput, OutputUnit, EDGE_DELTA_OVER_R, NODE_FEATURES};
 use super::network::{Architecture, Network, Real};
 use super::normalization::{Normalizer, OutputScale};
 use crate::error::{file_err, Result};
@@ -152,6 +152,10 @@ pub struct ModelMeta {
     /// (`features::MaterialInput`), in order; none in files written before they existed.
     #[serde(default)]
     pub material_inputs: Vec<MaterialInput>,
+    /// How the outputs give the normal force (`features::NormalOutput`); the network's first
+    /// output in files written before it was recorded.
+    #[serde(default)]
+    pub normal_output: NormalOutput,
 }
 
 impl ModelMeta {
@@ -349,12 +353,34 @@ impl Model {
                         return file_err(path, format!("output unit contact_load with exponent {exponent}: it must lie in (0, 3]"));
                     }
                 }
-                check_names(path, "outputs", &meta.outputs, output_names(meta.friction, meta.output_unit))?;
+                if let NormalOutput::Dissipative { exponent } = meta.normal_output {
+                    if !(exponent > 0.0 && exponent <= 3.0) {
+                        return file_err(path, format!("normal output dissipative with exponent {exponent}: it must lie in (0, 3]"));
+                    }
+                    if meta.output_unit != OutputUnit::ForceScale {
+                        return file_err(path, "a dissipative normal output needs the output unit force_scale (the contact load depends on v_n)");
+                    }
+                    // the network must not read v_n/v_s: its edge encoder's first layer has
+                    // zero weights on that feature (the column after delta_over_r)
+                    let (h, col) = (meta.arch.latent, EDGE_DELTA_OVER_R + 1);
+                    let zero = match entries.get("edge_enc.0.weight") {
+                        Some((dt, shape, b)) if shape == &[h, ne] => match *dt {
+                            Dtype::F32 => values::<f32>(*dt, b).map(|v| (0..h).all(|r| v[r * ne + col] == 0.0)),
+                            Dtype::F64 => values::<f64>(*dt, b).map(|v| (0..h).all(|r| v[r * ne + col] == 0.0)),
+                            _ => None,
+                        },
+                        _ => None,
+                    };
+                    if zero == Some(false) {
+                        return file_err(path, format!("a dissipative normal output needs a network blind to {}: edge_enc.0.weight has non-zero weights on it", meta.edge_features[col]));
+                    }
+                }
+                check_names(path, "outputs", &meta.outputs, &model_output_names(meta.friction, meta.output_unit, meta.normal_output))?;
             }
             Some(k) => {
                 use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
-                if !meta.material_inputs.is_empty() {
-                    return file_err(path, "a kinematic model takes no material inputs");
+                if !meta.material_inputs.is_empty() || meta.normal_output != NormalOutput::Total {
+                    return file_err(path, "a kinematic model takes no material inputs and has no dissipative normal output");
                 }
                 check_names(path, "edge features", &meta.edge_features, &kinematic_edge_feature_names(k.gap_feature))?;
                 check_names(path, "node features", &meta.node_features, &KINEMATIC_NODE_FEATURES)?;

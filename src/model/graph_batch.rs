@@ -7,7 +7,7 @@
 //! normalisation, kernels and de-normalisation; only work whose result nothing reads is left out
 //! (the last edge update and the decoder run on the needed contacts alone).
 
-use super::features::{edge_force, EdgeFrame};
+use super::features::EdgeFrame;
 use super::file::{Model, Weights};
 use super::network::{grow, GraphPassBuffers, Network, NodeExchange, Real};
 use crate::contact::vec3::Vec3;
@@ -177,15 +177,14 @@ impl GraphBatch {
             return None;
         }
         let n_out = model.meta.arch.out;
-        let mut y = [0.0; 3];
-        for (c, v) in y[..n_out].iter_mut().enumerate() {
-            let raw = match &model.net {
+        let mut raw = [0.0; 4];
+        for (c, v) in raw[..n_out].iter_mut().enumerate() {
+            *v = match &model.net {
                 Weights::F32(_) => self.f32.output(row as usize, c, n_out),
                 Weights::F64(_) => self.f64.output(row as usize, c, n_out),
             };
-            *v = model.out.to_output(c, raw);
         }
-        Some(edge_force(frame, &y[..n_out], model.meta.basis_eps))
+        Some(model.force_of_outputs(&raw[..n_out], frame))
     }
 
     /// Grows the buffers of the node features and of the receptive field for `ne` contacts

@@ -1,7 +1,7 @@
 //! Native inference: features -> normalisation -> network -> contact forces, over all edges of a
 //! graph at once (rayon inside the network), in the model's element type.
 
-use super::features::edge_force;
+use super::features::{edge_force, EdgeFrame};
 use super::file::{Model, Weights};
 use super::graph::Graph;
 use super::network::{Network, Real};
@@ -37,14 +37,28 @@ impl Model {
         }
     }
 
+    /// The force of one contact (F_ntot [force], F_t on i [force]) from the network's
+    /// normalised outputs `raw` (all of them) in its frame: `OutputScale::outputs`, then
+    /// `features::edge_force`.
+    #[inline]
+    pub fn force_of_outputs(&self, raw: &[f64], frame: &EdgeFrame) -> (f64, Vec3) {
+        let mut y = [0.0; 3];
+        let n = self.out.outputs(self.meta.normal_output, raw, frame, &mut y);
+        edge_force(frame, &y[..n], self.meta.basis_eps)
+    }
+
     /// Contact forces of every edge.
     pub fn predict(&self, g: &Graph) -> Prediction {
-        let mut y = self.forward_normalised(g);
-        self.out.to_outputs(&mut y);
-        let mut fn_total = Vec::with_capacity(y.nrows());
-        let mut ft = Vec::with_capacity(y.nrows());
+        let raw = self.forward_normalised(g);
+        let n_y = if self.meta.normal_output.is_dissipative() { raw.ncols() - 1 } else { raw.ncols() };
+        let mut y = Array2::zeros((raw.nrows(), n_y));
+        let mut fn_total = Vec::with_capacity(raw.nrows());
+        let mut ft = Vec::with_capacity(raw.nrows());
         for (k, frame) in g.frames.iter().enumerate() {
-            let (f, t) = edge_force(frame, y.row(k).as_slice().expect("contiguous"), self.meta.basis_eps);
+            let mut row = [0.0; 3];
+            self.out.outputs(self.meta.normal_output, raw.row(k).as_slice().expect("contiguous"), frame, &mut row);
+            y.row_mut(k).assign(&ndarray::ArrayView1::from(&row[..n_y]));
+            let (f, t) = edge_force(frame, &row[..n_y], self.meta.basis_eps);
             fn_total.push(f);
             ft.push(t);
         }

@@ -1,5 +1,6 @@
 //! Normalisation statistics, computed from the training split and stored with the weights.
 
+use super::features::{softplus, EdgeFrame, NormalOutput};
 use ndarray::{Array1, Array2, ArrayView2, Axis};
 
 /// x_norm = (x - mean) / std, per column.
@@ -69,5 +70,59 @@ impl OutputScale {
     #[inline]
     pub fn to_output(&self, k: usize, v: f64) -> f64 {
         v * self.scale[k] + self.shift[k]
+    }
+
+    /// The dimensionless outputs y of `features.rs` (1 or 3 of them, written to y[..n]; returns
+    /// n) of one contact's normalised network outputs `raw` (all of the network's outputs) in
+    /// its frame. With [`NormalOutput::Dissipative`] the last network output is the damping
+    /// coefficient z, and y0 = y_el - softplus(z) s_z (v_n/v_s) d^((p-1)/2); else y = raw *
+    /// scale + shift.
+    #[inline]
+    pub fn outputs(&self, normal: NormalOutput, raw: &[f64], frame: &EdgeFrame, y: &mut [f64; 3]) -> usize {
+        let n = if normal.is_dissipative() { raw.len() - 1 } else { raw.len() };
+        for (k, (v, &r)) in y[..n].iter_mut().zip(raw).enumerate() {
+            *v = self.to_output(k, r);
+        }
+        if normal.is_dissipative() {
+            let c = softplus(raw[n]) * self.scale[n];
+            y[0] -= c * normal.viscous_load(frame.delta_over_r, frame.vn_over_vs);
+        }
+        n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A dissipative normal output is the first output de-normalised, minus softplus(z) s_z
+    /// (v_n/v_s) d^((p-1)/2) (z the last output), so its velocity term opposes v_n for every z;
+    /// a total output is the first output whatever v_n is.
+    #[test]
+    fn a_dissipative_normal_output_is_the_elastic_output_minus_a_damping_that_opposes_v_n() {
+        let out = OutputScale { shift: Array1::from_vec(vec![0.3, 0.0, 0.0, 0.0]), scale: Array1::from_vec(vec![2.0, 0.5, 0.5, 0.7]) };
+        let (hertz, hooke) = (NormalOutput::Dissipative { exponent: 1.5 }, NormalOutput::Dissipative { exponent: 1.0 });
+        for z in [-40.0, -3.0, 0.0, 2.0, 40.0] {
+            let raw = [0.1, -0.2, 0.4, z];
+            for d in [1e-5, 1e-3, 0.05] {
+                for v in [-0.3, -1e-6, 0.0, 1e-4, 0.3] {
+                    let frame = EdgeFrame { delta_over_r: d, vn_over_vs: v, ..EdgeFrame::default() };
+                    let mut y = [0.0; 3];
+                    assert_eq!(out.outputs(hertz, &raw, &frame, &mut y), 3);
+                    let el = 0.1 * 2.0 + 0.3;
+                    let c = (1.0 + f64::exp(z)).ln() * 0.7;
+                    let want = el - c * v * d.powf(0.25);
+                    assert!((y[0] - want).abs() <= 1e-15 * (el.abs() + (c * v).abs()) + 1e-300, "z {z}, d {d}, v {v}: {} against {want}", y[0]);
+                    assert!((y[0] - el) * v <= 0.0, "z {z}, d {d}, v {v}: the damping term {} does not oppose v", y[0] - el);
+                    assert_eq!((y[1], y[2]), (-0.1, 0.2));
+                    out.outputs(hooke, &raw, &frame, &mut y);
+                    assert!((y[0] - (el - c * v)).abs() <= 1e-15 * (el.abs() + (c * v).abs()) + 1e-300, "hooke: no d dependence");
+                    assert_eq!(out.outputs(NormalOutput::Total, &raw[..3], &frame, &mut y), 3);
+                    assert_eq!(y[0], el);
+                }
+            }
+        }
+        assert_eq!(softplus(800.0), 800.0);
+        assert!(softplus(-800.0) >= 0.0 && softplus(-30.0) > 0.0);
     }
 }

@@ -28,6 +28,20 @@ pub struct Select {
     /// its damping ratio), "mu", "nu". Each must vary over the training runs. Empty (the
     /// default): the network serves its training data's coefficients only.
     pub material_inputs: Vec<String>,
+    /// How the network gives the normal force (`crate::model::features::NormalOutput`):
+    /// "total" (the default: the first output, any function of the features) or "dissipative"
+    /// (an elastic output blind to v_n and a damping coefficient >= 0 times v_n, so that the
+    /// learned normal force cannot put energy in through its velocity dependence).
+    pub normal_output: NormalOutputChoice,
+}
+
+/// `select.normal_output`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalOutputChoice {
+    #[default]
+    Total,
+    Dissipative,
 }
 
 /// `select.output_unit`.
@@ -41,7 +55,7 @@ pub enum OutputUnitChoice {
 
 impl Default for Select {
     fn default() -> Self {
-        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None, output_unit: OutputUnitChoice::ForceScale, material_inputs: vec![] }
+        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None, output_unit: OutputUnitChoice::ForceScale, material_inputs: vec![], normal_output: NormalOutputChoice::Total }
     }
 }
 
@@ -194,6 +208,14 @@ impl Config {
         if !inputs.is_empty() && (c.select.kinematic.is_some() || c.select.stride > 1 || c.train.rollout_steps > 0) {
             return Err("select.material_inputs: material inputs are built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)".into());
         }
+        if c.select.normal_output == NormalOutputChoice::Dissipative {
+            if c.select.kinematic.is_some() || c.select.stride > 1 || c.train.rollout_steps > 0 {
+                return Err("select.normal_output = \"dissipative\" is built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)".into());
+            }
+            if c.select.output_unit != OutputUnitChoice::ForceScale {
+                return Err("select.normal_output = \"dissipative\" needs select.output_unit = \"force_scale\" (the contact load depends on v_n, which the dissipative network does not read)".into());
+            }
+        }
         if c.model.latent == 0 || c.model.depth == 0 {
             return Err("model.latent and model.depth must be at least 1".into());
         }
@@ -262,6 +284,18 @@ mod tests {
         assert!(e.contains("twice"), "{e}");
         let e = parse("material_inputs = [\"e\"]", "rollout_steps = 3").unwrap_err();
         assert!(e.contains("trained on the force loss"), "{e}");
+    }
+
+    #[test]
+    fn the_normal_output_is_total_by_default_and_dissipative_only_for_force_trained_contact_models() {
+        assert_eq!(parse("", "").unwrap().select.normal_output, NormalOutputChoice::Total);
+        assert_eq!(parse("normal_output = \"dissipative\"", "").unwrap().select.normal_output, NormalOutputChoice::Dissipative);
+        let e = parse("normal_output = \"damped\"", "").unwrap_err();
+        assert!(e.contains("normal_output") || e.contains("unknown variant"), "{e}");
+        let e = parse("normal_output = \"dissipative\"", "rollout_steps = 3").unwrap_err();
+        assert!(e.contains("trained on the force loss"), "{e}");
+        let e = parse("normal_output = \"dissipative\"\noutput_unit = \"contact_load\"", "").unwrap_err();
+        assert!(e.contains("needs select.output_unit = \"force_scale\""), "{e}");
     }
 
     #[test]

@@ -1,13 +1,13 @@
 //! A data set made into contact graphs, split by whole runs.
 
-use super::config::{OutputUnitChoice, Select};
+use super::config::{NormalOutputChoice, OutputUnitChoice, Select};
 use crate::contact::vec3::Vec3;
 use crate::contact::ContactModel;
 use crate::dataset::graph::{snapshot_graph, LabelledGraph};
 use crate::dataset::kinematic::kinematic_sample;
 use crate::dataset::window::{recorded_accelerations, Window};
 use crate::dataset::RunData;
-use crate::model::features::{material_values, OutputUnit};
+use crate::model::features::{material_values, NormalOutput, OutputUnit};
 use std::path::Path;
 
 /// The graphs of one run and what identifies it.
@@ -40,6 +40,9 @@ pub struct DataSet {
     /// The output unit of `select.output_unit` for these runs (the graphs' frames carry its
     /// output scales).
     pub output_unit: OutputUnit,
+    /// The normal output of `select.normal_output` for these runs (with the elastic load
+    /// exponent of their normal model).
+    pub normal_output: NormalOutput,
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {
@@ -146,6 +149,7 @@ fn read_run(f: &RunFile) -> Result<RunData, String> {
 fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: String) -> Result<DataSet, String> {
     let (mut runs, mut analytic, mut dt) = (Vec::new(), None::<String>, None);
     let mut unit = None::<OutputUnit>;
+    let mut normal = None::<NormalOutput>;
     for f in files {
         let name = f.name.clone();
         let run = read_run(f)?;
@@ -169,6 +173,17 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
         match unit {
             Some(u) if u != run_unit => return Err(format!("run {name}: its normal model's elastic load exponent differs from the other runs' ({run_unit:?} against {u:?}): one contact_load model cannot serve both")),
             _ => unit = Some(run_unit),
+        }
+        let run_normal = match select.normal_output {
+            NormalOutputChoice::Total => NormalOutput::Total,
+            NormalOutputChoice::Dissipative => match model.normal.elastic_load_exponent() {
+                Some(exponent) if !model.limit_damping => NormalOutput::Dissipative { exponent },
+                _ => return Err(format!("run {name}: select.normal_output = \"dissipative\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material) and no limit_damping, not {}", run.meta.pair_coeff)),
+            },
+        };
+        match normal {
+            Some(u) if u != run_normal => return Err(format!("run {name}: its normal model's elastic load exponent differs from the other runs' ({run_normal:?} against {u:?}): one dissipative model cannot serve both")),
+            _ => normal = Some(run_normal),
         }
         let material = material_values(&select.material_inputs(), &model).map_err(|e| format!("run {name}: select.material_inputs: {e} ({})", run.meta.pair_coeff))?;
         let graphs = match &select.kinematic {
@@ -199,5 +214,5 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
         return Err(format!("no run in {what} matches dim {} model {} friction {}", select.dim, select.model, select.friction));
     }
 
-    Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256, output_unit: unit.unwrap_or_default() })
+    Ok(DataSet { runs, dim: select.dim, dt: dt.unwrap(), analytic: analytic.unwrap(), manifest_sha256, output_unit: unit.unwrap_or_default(), normal_output: normal.unwrap_or_default() })
 }

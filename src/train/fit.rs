@@ -14,7 +14,7 @@ use super::stats::{stats, Stats};
 use crate::dataset::graph::{batch_labelled, LabelledGraph};
 use crate::dataset::window::Window;
 use crate::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
-use crate::model::features::{model_edge_feature_names, output_names, tangential_basis, OutputUnit, NODE_FEATURES};
+use crate::model::features::{model_edge_feature_names, model_output_names, tangential_basis, NormalOutput, OutputUnit, EDGE_DELTA_OVER_R, NODE_FEATURES};
 use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
 use crate::model::network::Architecture;
 use crate::model::Model;
@@ -67,6 +67,9 @@ struct Batch {
     tt: Tensor,
     xi: Tensor,
     vt: Tensor,
+    /// (v_n/v_s) d^((p-1)/2) per edge ([`NormalOutput::viscous_load`]; 0 for a total normal
+    /// output).
+    vl: Tensor,
 }
 
 fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
@@ -75,6 +78,7 @@ fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
     let ex = st.edge.apply(g.edge_x.view());
     let nx = st.node.apply(g.node_x.view());
     let tn: Vec<f64> = g.frames.iter().zip(lg.target_fn.iter()).map(|(f, v)| v / f.fs).collect();
+    let vl: Vec<f64> = g.frames.iter().map(|f| st.normal.viscous_load(f.delta_over_r, f.vn_over_vs)).collect();
     let ne = g.frames.len();
     let (mut tt, mut xi, mut vt) = (Array2::zeros((ne, 3)), Array2::zeros((ne, 3)), Array2::zeros((ne, 3)));
     for (k, f) in g.frames.iter().enumerate() {
@@ -96,15 +100,46 @@ fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
         tt: tensor2(&tt, kind),
         xi: tensor2(&xi, kind),
         vt: tensor2(&vt, kind),
+        vl: tensor1(&vl, kind),
     }
+}
+
+/// The normalised edge features a network of normal output `normal` reads: with
+/// [`NormalOutput::Dissipative`], v_n/v_s (the column after delta/R) is zeroed, so that the
+/// network is blind to it (its first layer's weights on it start at 0 and get no gradient).
+fn network_inputs(ex: Tensor, normal: NormalOutput) -> Tensor {
+    if !normal.is_dissipative() {
+        return ex;
+    }
+    let f = ex.size()[1];
+    let mask: Vec<f64> = (0..f).map(|k| if k as usize == EDGE_DELTA_OVER_R + 1 { 0.0 } else { 1.0 }).collect();
+    let kind = ex.kind();
+    ex * tensor1(&mask, kind)
+}
+
+/// y0 = F_ntot / F_o of the network's outputs `o` [E, out] (`OutputScale::outputs`): the first
+/// output de-normalised, minus softplus(z) s_z times the viscous loads `vl` for a dissipative
+/// normal output (z the last output).
+fn normal_output(o: &Tensor, st: &Stats, vl: &Tensor) -> Tensor {
+    let (s0, m0) = (st.out.scale[0], st.out.shift[0]);
+    let y0 = o.select(1, 0) * s0 + m0;
+    if !st.normal.is_dissipative() {
+        return y0;
+    }
+    let last = o.size()[1] - 1;
+    let z = o.select(1, last);
+    // softplus as features::softplus computes it: max(z, 0) + ln(1 + e^-|z|)
+    let c = (z.clamp_min(0.0) + (-z.abs()).exp().log1p()) * st.out.scale[last as usize];
+    y0 - c * vl
 }
 
 /// (normal, tangential) loss of a batch.
 fn losses(net: &TchNet, b: &Batch, st: &Stats, noise: f64, friction: bool) -> (Tensor, Option<Tensor>) {
     let ex = if noise > 0.0 { &b.ex + b.ex.randn_like() * noise } else { b.ex.shallow_clone() };
+    let ex = network_inputs(ex, st.normal);
     let o = net.forward(&ex, &b.nx, &b.ei, &b.ej);
-    let (s0, m0) = (st.out.scale[0], st.out.shift[0]);
-    let y0 = o.select(1, 0) * s0 + m0;
+    let s0 = st.out.scale[0];
+    let y0 = normal_output(&o, st, &b.vl);
     let ln = ((y0 - &b.tn) / s0).square().mean(Kind::Float);
     if !friction {
         return (ln, None);
@@ -246,20 +281,29 @@ fn loss_weights(tc: &TrainCfg) -> (f64, f64, usize, f64) {
 /// The network sizes of a configuration.
 fn architecture(cfg: &Config) -> Architecture {
     // the output names depend on the unit, their number does not
-    let (e, n, o) = feature_names(cfg, OutputUnit::ForceScale);
+    let (e, n, o) = feature_names(cfg, OutputUnit::ForceScale, normal_choice(cfg));
     Architecture { latent: cfg.model.latent, depth: cfg.model.depth, message_passing: cfg.model.message_passing, edge_in: e.len(), node_in: n.len(), out: o.len() }
 }
 
 /// The edge features, node features and outputs of the model a configuration trains, with
 /// output unit `unit`.
-fn feature_names(cfg: &Config, unit: OutputUnit) -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
+fn feature_names(cfg: &Config, unit: OutputUnit, normal: NormalOutput) -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
     use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
     match &cfg.select.kinematic {
         None => {
             let friction = cfg.select.friction;
-            (model_edge_feature_names(friction, &cfg.select.material_inputs()), NODE_FEATURES.to_vec(), output_names(friction, unit).to_vec())
+            (model_edge_feature_names(friction, &cfg.select.material_inputs()), NODE_FEATURES.to_vec(), model_output_names(friction, unit, normal))
         }
         Some(k) => (kinematic_edge_feature_names(k.gap_feature), KINEMATIC_NODE_FEATURES.to_vec(), KINEMATIC_OUTPUTS.to_vec()),
+    }
+}
+
+/// The normal output of a configuration as far as the network's outputs go (its exponent
+/// comes from the data, `DataSet::normal_output`).
+fn normal_choice(cfg: &Config) -> NormalOutput {
+    match cfg.select.normal_output {
+        super::config::NormalOutputChoice::Total => NormalOutput::Total,
+        super::config::NormalOutputChoice::Dissipative => NormalOutput::Dissipative { exponent: 1.5 },
     }
 }
 
@@ -279,7 +323,7 @@ fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, 
     }
     if cfg.select.kinematic.is_some() {
         // a kinematic model's envelope: the range of each of its features
-        for (k, name) in feature_names(cfg, data.output_unit).0.iter().enumerate() {
+        for (k, name) in feature_names(cfg, data.output_unit, data.normal_output).0.iter().enumerate() {
             out.insert(name.to_string(), [st.envelope.min[k], st.envelope.max[k]]);
         }
     } else {
@@ -292,7 +336,7 @@ fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, 
 fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout: Option<RolloutTraining>, code_version: &str, metrics: BTreeMap<String, f64>) -> ModelMeta {
     let friction = cfg.select.tangential();
     let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
-    let (e, n, o) = feature_names(cfg, data.output_unit);
+    let (e, n, o) = feature_names(cfg, data.output_unit, data.normal_output);
     ModelMeta {
         arch: architecture(cfg),
         dtype: cfg.model.dtype.clone(),
@@ -316,6 +360,7 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
         kinematic: cfg.select.kinematic.as_ref().map(|k| k.input()),
         output_unit: data.output_unit,
         material_inputs: cfg.select.material_inputs(),
+        normal_output: data.normal_output,
         train_config: cfg_text.to_string(),
         metrics,
     }
@@ -418,20 +463,31 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     if kind == Kind::Double {
         vs.double();
     }
+    if data.normal_output.is_dissipative() {
+        // blind to v_n/v_s: its weights start at 0, and the zeroed input gives them no gradient
+        tch::no_grad(|| {
+            let mut vars = vs.variables();
+            let w = vars.get_mut("edge_enc.0.weight").expect("the edge encoder's first layer");
+            let _ = w.narrow(1, (EDGE_DELTA_OVER_R + 1) as i64, 1).zero_();
+        });
+    }
     let st = match init {
         Some(m) => {
-            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feature_names(cfg, data.output_unit).0 || m.meta.friction != friction {
+            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feature_names(cfg, data.output_unit, data.normal_output).0 || m.meta.friction != friction {
                 return Err("the initial model has another architecture, element type or feature list than [model] and [select]".into());
             }
             if m.meta.output_unit != data.output_unit {
                 return Err(format!("the initial model's output unit is {:?}, the data's under [select] {:?}", m.meta.output_unit, data.output_unit));
+            }
+            if m.meta.normal_output != data.normal_output {
+                return Err(format!("the initial model's normal output is {:?}, [select]'s {:?}", m.meta.normal_output, data.normal_output));
             }
             copy_weights(&vs, m, kind);
             log(&format!("initial weights and normalisation from the given model (code {})", m.meta.code_version));
             // its weights belong to its normalisation: keep it (and its envelope and basis scales)
             Stats::of_model(m)
         }
-        None => stats(&sp.train, friction, data.output_unit),
+        None => stats(&sp.train, friction, data.output_unit, data.normal_output),
     };
     let mut opt = nn::Adam::default().build(&vs, cfg.train.lr).map_err(|e| e.to_string())?;
     let val_batches: Vec<Batch> = sp.val.chunks(cfg.train.batch_graphs).map(|c| make_batch(c, &st, kind)).collect();

@@ -5,7 +5,7 @@
 
 use crate::dataset::graph::LabelledGraph;
 use crate::model::envelope::Envelope;
-use crate::model::features::OutputUnit;
+use crate::model::features::{NormalOutput, OutputUnit};
 use crate::model::normalization::{Normalizer, OutputScale};
 use crate::model::Model;
 use ndarray::{concatenate, Array1, Array2, Axis};
@@ -21,10 +21,14 @@ pub struct Stats {
     /// The output unit whose scales the graphs' frames carry (the rollout loss computes the
     /// same from its positions).
     pub unit: OutputUnit,
+    /// The normal output (with [`NormalOutput::Dissipative`] the network has one more output,
+    /// the damping coefficient, of shift 0 and scale 1).
+    pub normal: NormalOutput,
 }
 
-/// The statistics of the training graphs `train`, whose frames carry the output scales of `unit`.
-pub fn stats(train: &[&LabelledGraph], friction: bool, unit: OutputUnit) -> Stats {
+/// The statistics of the training graphs `train`, whose frames carry the output scales of `unit`,
+/// for a model of normal output `normal`.
+pub fn stats(train: &[&LabelledGraph], friction: bool, unit: OutputUnit, normal: NormalOutput) -> Stats {
     let ex: Vec<_> = train.iter().map(|g| g.graph.edge_x.view()).collect();
     let nx: Vec<_> = train.iter().map(|g| g.graph.node_x.view()).collect();
     let ex = concatenate(Axis(0), &ex).expect("same width");
@@ -53,6 +57,12 @@ pub fn stats(train: &[&LabelledGraph], friction: bool, unit: OutputUnit) -> Stat
         shift.extend([0.0, 0.0]);
         scale.extend([st, st]);
     }
+    if normal.is_dissipative() {
+        // softplus(z) s_c is the damping coefficient in the units of NormalOutput::viscous_load,
+        // of order 1 for pair granular's laws (a Hertz dashpot's c in c |v/v_s| d^(1/4))
+        shift.push(0.0);
+        scale.push(1.0);
+    }
     Stats {
         edge: Normalizer::fit(ex.view()),
         node: Normalizer::fit(nx.view()),
@@ -60,12 +70,13 @@ pub fn stats(train: &[&LabelledGraph], friction: bool, unit: OutputUnit) -> Stat
         envelope: Envelope::fit(ex.view()),
         basis_eps,
         unit,
+        normal,
     }
 }
 
 impl Stats {
     /// The statistics stored in a model file.
     pub fn of_model(m: &Model) -> Stats {
-        Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps, unit: m.meta.output_unit }
+        Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps, unit: m.meta.output_unit, normal: m.meta.normal_output }
     }
 }

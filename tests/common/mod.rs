@@ -323,6 +323,7 @@ pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype
         kinematic: None,
         output_unit: Default::default(),
         material_inputs: vec![],
+        normal_output: Default::default(),
     };
     ModelParts {
         meta,
