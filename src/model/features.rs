@@ -175,16 +175,7 @@ impl NormalOutput {
     pub fn viscous_load(self, d: f64, v: f64) -> f64 {
         match self {
             NormalOutput::Total => 0.0,
-            NormalOutput::Dissipative { exponent } => {
-                let w = if exponent == 1.5 {
-                    d.sqrt().sqrt()
-                } else if exponent == 1.0 {
-                    1.0
-                } else {
-                    d.powf(0.5 * (exponent - 1.0))
-                };
-                v * w
-            }
+            NormalOutput::Dissipative { exponent } => v * load_powers(d, exponent).2,
         }
     }
 }
@@ -196,10 +187,10 @@ pub fn softplus(x: f64) -> f64 {
 }
 
 /// The network's output names of a model: [`output_names`], then the damping output of a
-/// dissipative normal output.
-pub fn model_output_names(friction: bool, unit: OutputUnit, normal: NormalOutput) -> Vec<&'static str> {
+/// dissipative normal output ([`NormalOutput::is_dissipative`]).
+pub fn model_output_names(friction: bool, unit: OutputUnit, dissipative: bool) -> Vec<&'static str> {
     let mut v = output_names(friction, unit).to_vec();
-    if normal.is_dissipative() {
+    if dissipative {
         v.push(NORMAL_DAMPING_OUTPUT);
     }
     v
@@ -245,19 +236,27 @@ impl OutputUnit {
     }
 }
 
-/// The contact loads (L_n, L_t) of [`OutputUnit::ContactLoad`] (d = delta/R_eff, v = v_n/v_s,
-/// xi = |xi/R|, vt = |v_t/v_s|), each at least the smallest positive f64; p = 3/2 and 1 with
-/// square roots instead of powers.
+/// (d^p, d^(p-1), d^((p-1)/2)) of d = delta/R_eff and the elastic load exponent p: the
+/// elastic, spring and viscous loads of [`contact_loads`] and [`NormalOutput::viscous_load`];
+/// p = 3/2 and 1 with square roots instead of powers.
 #[inline(always)]
-pub fn contact_loads(d: f64, v: f64, xi: f64, vt: f64, exponent: f64) -> (f64, f64) {
-    let (elastic, spring, viscous) = if exponent == 1.5 {
+fn load_powers(d: f64, exponent: f64) -> (f64, f64, f64) {
+    if exponent == 1.5 {
         let s = d.sqrt();
         (d * s, s, s.sqrt())
     } else if exponent == 1.0 {
         (d, 1.0, 1.0)
     } else {
         (d.powf(exponent), d.powf(exponent - 1.0), d.powf(0.5 * (exponent - 1.0)))
-    };
+    }
+}
+
+/// The contact loads (L_n, L_t) of [`OutputUnit::ContactLoad`] (d = delta/R_eff, v = v_n/v_s,
+/// xi = |xi/R|, vt = |v_t/v_s|), each at least the smallest positive f64; p = 3/2 and 1 with
+/// square roots instead of powers.
+#[inline(always)]
+pub fn contact_loads(d: f64, v: f64, xi: f64, vt: f64, exponent: f64) -> (f64, f64) {
+    let (elastic, spring, viscous) = load_powers(d, exponent);
     ((elastic + v.abs() * viscous).max(f64::MIN_POSITIVE), (spring * xi + vt * viscous).max(f64::MIN_POSITIVE))
 }
 

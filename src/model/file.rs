@@ -375,7 +375,7 @@ impl Model {
                         return file_err(path, format!("a dissipative normal output needs a network blind to {}: edge_enc.0.weight has non-zero weights on it", meta.edge_features[col]));
                     }
                 }
-                check_names(path, "outputs", &meta.outputs, &model_output_names(meta.friction, meta.output_unit, meta.normal_output))?;
+                check_names(path, "outputs", &meta.outputs, &model_output_names(meta.friction, meta.output_unit, meta.normal_output.is_dissipative()))?;
             }
             Some(k) => {
                 use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};

@@ -57,15 +57,6 @@ pub struct OutputScale {
 }
 
 impl OutputScale {
-    /// y = out * scale + shift, in place, for every row of `out` [rows, n_out].
-    pub fn to_outputs(&self, out: &mut Array2<f64>) {
-        for mut row in out.rows_mut() {
-            for k in 0..row.len() {
-                row[k] = self.to_output(k, row[k]);
-            }
-        }
-    }
-
     /// The output `k` of one normalised network output `v`.
     #[inline]
     pub fn to_output(&self, k: usize, v: f64) -> f64 {

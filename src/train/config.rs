@@ -205,11 +205,14 @@ impl Config {
         if inputs.iter().enumerate().any(|(k, n)| inputs[..k].contains(n)) {
             return Err(format!("select.material_inputs = {inputs:?} names a coefficient twice"));
         }
-        if !inputs.is_empty() && (c.select.kinematic.is_some() || c.select.stride > 1 || c.train.rollout_steps > 0) {
+        // a contact model trained on the force loss alone: what material inputs and the
+        // dissipative normal output are built for
+        let force_trained_contact_model = c.select.kinematic.is_none() && c.select.stride == 1 && c.train.rollout_steps == 0;
+        if !inputs.is_empty() && !force_trained_contact_model {
             return Err("select.material_inputs: material inputs are built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)".into());
         }
         if c.select.normal_output == NormalOutputChoice::Dissipative {
-            if c.select.kinematic.is_some() || c.select.stride > 1 || c.train.rollout_steps > 0 {
+            if !force_trained_contact_model {
                 return Err("select.normal_output = \"dissipative\" is built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)".into());
             }
             if c.select.output_unit != OutputUnitChoice::ForceScale {

@@ -146,6 +146,18 @@ fn read_run(f: &RunFile) -> Result<RunData, String> {
     RunData::from_bytes(&f.path, &bytes).map_err(|e| format!("run {}: {e}", f.name))
 }
 
+/// Records `value` of run `name` in `slot`, the value of the runs before it, or refuses a run
+/// whose value differs: a `what` model (its elastic load exponent in the value) cannot serve both.
+fn same_as_other_runs<T: PartialEq + std::fmt::Debug>(slot: &mut Option<T>, value: T, name: &str, what: &str) -> Result<(), String> {
+    match slot {
+        Some(u) if *u != value => Err(format!("run {name}: its normal model's elastic load exponent differs from the other runs' ({value:?} against {u:?}): one {what} model cannot serve both")),
+        _ => {
+            *slot = Some(value);
+            Ok(())
+        }
+    }
+}
+
 fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: String) -> Result<DataSet, String> {
     let (mut runs, mut analytic, mut dt) = (Vec::new(), None::<String>, None);
     let mut unit = None::<OutputUnit>;
@@ -170,10 +182,7 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
                 None => return Err(format!("run {name}: select.output_unit = \"contact_load\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material), not {}", run.meta.pair_coeff)),
             },
         };
-        match unit {
-            Some(u) if u != run_unit => return Err(format!("run {name}: its normal model's elastic load exponent differs from the other runs' ({run_unit:?} against {u:?}): one contact_load model cannot serve both")),
-            _ => unit = Some(run_unit),
-        }
+        same_as_other_runs(&mut unit, run_unit, &name, "contact_load")?;
         let run_normal = match select.normal_output {
             NormalOutputChoice::Total => NormalOutput::Total,
             NormalOutputChoice::Dissipative => match model.normal.elastic_load_exponent() {
@@ -181,10 +190,7 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
                 _ => return Err(format!("run {name}: select.normal_output = \"dissipative\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material) and no limit_damping, not {}", run.meta.pair_coeff)),
             },
         };
-        match normal {
-            Some(u) if u != run_normal => return Err(format!("run {name}: its normal model's elastic load exponent differs from the other runs' ({run_normal:?} against {u:?}): one dissipative model cannot serve both")),
-            _ => normal = Some(run_normal),
-        }
+        same_as_other_runs(&mut normal, run_normal, &name, "dissipative")?;
         let material = material_values(&select.material_inputs(), &model).map_err(|e| format!("run {name}: select.material_inputs: {e} ({})", run.meta.pair_coeff))?;
         let graphs = match &select.kinematic {
             None => (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs, run_unit, &material)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?,

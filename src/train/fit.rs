@@ -6,7 +6,7 @@
 //!   L = mean_e ((y0_e - F_n,e / F_s,e) / s_n)^2 + w_t mean_e |F_t,pred - F_t,e|^2 / (F_s,e s_t)^2
 //! with s_n, s_t the spreads of F_n/F_s and |F_t|/F_s over the training contacts.
 
-use super::config::{Config, TrainCfg};
+use super::config::{Config, NormalOutputChoice, TrainCfg};
 use super::data::DataSet;
 use super::net::{index_tensor, tensor1, tensor2, TchNet};
 use super::rollout::{rollout_loss, sigma_a, RolloutBatch};
@@ -281,29 +281,20 @@ fn loss_weights(tc: &TrainCfg) -> (f64, f64, usize, f64) {
 /// The network sizes of a configuration.
 fn architecture(cfg: &Config) -> Architecture {
     // the output names depend on the unit, their number does not
-    let (e, n, o) = feature_names(cfg, OutputUnit::ForceScale, normal_choice(cfg));
+    let (e, n, o) = feature_names(cfg, OutputUnit::ForceScale, cfg.select.normal_output == NormalOutputChoice::Dissipative);
     Architecture { latent: cfg.model.latent, depth: cfg.model.depth, message_passing: cfg.model.message_passing, edge_in: e.len(), node_in: n.len(), out: o.len() }
 }
 
 /// The edge features, node features and outputs of the model a configuration trains, with
-/// output unit `unit`.
-fn feature_names(cfg: &Config, unit: OutputUnit, normal: NormalOutput) -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
+/// output unit `unit` and, if `dissipative`, the damping output of a dissipative normal output.
+fn feature_names(cfg: &Config, unit: OutputUnit, dissipative: bool) -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
     use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
     match &cfg.select.kinematic {
         None => {
             let friction = cfg.select.friction;
-            (model_edge_feature_names(friction, &cfg.select.material_inputs()), NODE_FEATURES.to_vec(), model_output_names(friction, unit, normal))
+            (model_edge_feature_names(friction, &cfg.select.material_inputs()), NODE_FEATURES.to_vec(), model_output_names(friction, unit, dissipative))
         }
         Some(k) => (kinematic_edge_feature_names(k.gap_feature), KINEMATIC_NODE_FEATURES.to_vec(), KINEMATIC_OUTPUTS.to_vec()),
-    }
-}
-
-/// The normal output of a configuration as far as the network's outputs go (its exponent
-/// comes from the data, `DataSet::normal_output`).
-fn normal_choice(cfg: &Config) -> NormalOutput {
-    match cfg.select.normal_output {
-        super::config::NormalOutputChoice::Total => NormalOutput::Total,
-        super::config::NormalOutputChoice::Dissipative => NormalOutput::Dissipative { exponent: 1.5 },
     }
 }
 
@@ -323,7 +314,7 @@ fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, 
     }
     if cfg.select.kinematic.is_some() {
         // a kinematic model's envelope: the range of each of its features
-        for (k, name) in feature_names(cfg, data.output_unit, data.normal_output).0.iter().enumerate() {
+        for (k, name) in feature_names(cfg, data.output_unit, data.normal_output.is_dissipative()).0.iter().enumerate() {
             out.insert(name.to_string(), [st.envelope.min[k], st.envelope.max[k]]);
         }
     } else {
@@ -336,7 +327,7 @@ fn trained_ranges(cfg: &Config, data: &DataSet, st: &Stats) -> BTreeMap<String, 
 fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout: Option<RolloutTraining>, code_version: &str, metrics: BTreeMap<String, f64>) -> ModelMeta {
     let friction = cfg.select.tangential();
     let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
-    let (e, n, o) = feature_names(cfg, data.output_unit, data.normal_output);
+    let (e, n, o) = feature_names(cfg, data.output_unit, data.normal_output.is_dissipative());
     ModelMeta {
         arch: architecture(cfg),
         dtype: cfg.model.dtype.clone(),
@@ -473,7 +464,7 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
     }
     let st = match init {
         Some(m) => {
-            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feature_names(cfg, data.output_unit, data.normal_output).0 || m.meta.friction != friction {
+            if m.meta.arch != arch || m.meta.dtype != cfg.model.dtype || m.meta.edge_features != feature_names(cfg, data.output_unit, data.normal_output.is_dissipative()).0 || m.meta.friction != friction {
                 return Err("the initial model has another architecture, element type or feature list than [model] and [select]".into());
             }
             if m.meta.output_unit != data.output_unit {
