@@ -24,6 +24,9 @@ impl<T: Real> Rows<T> {
     fn push_normalized(&mut self, x: &[f64]) {
         self.x.extend(x.iter().map(|&v| T::from(v).expect("a float converts")));
     }
+    fn push_normalized_column<const N: usize>(&mut self, cols: &[[f64; N]], k: usize) {
+        self.x.extend(cols.iter().map(|c| T::of_f64(c[k])));
+    }
     fn run(&mut self, net: &Network<T>, rows: usize, parallel: bool) {
         net.forward_edges_into(&self.x, rows, &mut self.pass, parallel);
     }
@@ -79,6 +82,20 @@ impl ContactBatch {
         match &model.net {
             Weights::F32(_) => self.f32.push_normalized(x),
             Weights::F64(_) => self.f64.push_normalized(x),
+        }
+        self.rows += 1;
+        self.rows - 1
+    }
+
+    /// Appends one contact by its normalised features as the columns of a block hold them
+    /// (`cols[f][k]`, f over the model's edge_in features: the values of
+    /// [`ContactBatch::push_normalized`] of that row); returns its row.
+    #[inline]
+    pub fn push_normalized_column<const N: usize>(&mut self, model: &Model, cols: &[[f64; N]], k: usize) -> usize {
+        debug_assert_eq!(cols.len(), model.meta.arch.edge_in);
+        match &model.net {
+            Weights::F32(_) => self.f32.push_normalized_column(cols, k),
+            Weights::F64(_) => self.f64.push_normalized_column(cols, k),
         }
         self.rows += 1;
         self.rows - 1

@@ -29,6 +29,8 @@ pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::
     unsafe fn gemm(m: usize, k: usize, n: usize, a: *const Self, rsa: isize, csa: isize, b: *const Self, rsb: isize, csb: isize, c: *mut Self, rsc: isize, csc: isize);
     /// SiLU in place.
     fn silu(y: &mut [Self]);
+    /// `v` rounded to this type (what `NumCast::from(v)` gives for a float: `v as f32` for f32).
+    fn of_f64(v: f64) -> Self;
     /// Whether the lane kernels ([`super::lanes`]) run for this element type on this CPU: the
     /// callers of [`Real::lane_chain`] and [`Real::lane_edge_update`] ask this first.
     fn has_lanes() -> bool {
@@ -65,6 +67,10 @@ impl Real for f32 {
     fn silu(y: &mut [f32]) {
         kernels::silu_f32(y)
     }
+    #[inline(always)]
+    fn of_f64(v: f64) -> f32 {
+        v as f32
+    }
     fn has_lanes() -> bool {
         lanes::available()
     }
@@ -84,6 +90,10 @@ impl Real for f64 {
     }
     fn silu(y: &mut [f64]) {
         kernels::silu_exact(y)
+    }
+    #[inline(always)]
+    fn of_f64(v: f64) -> f64 {
+        v
     }
 }
 
@@ -443,6 +453,24 @@ fn edge_update_into<T: Real>(phi_e: &Mlp<T>, e: &[T], v: &[T], h: usize, ei: &[u
 pub struct Network<T> {
     pub arch: Architecture,
     pub mlps: Vec<Mlp<T>>,
+}
+
+impl Network<f32> {
+    /// A per-contact pass (M = 0) on the lane kernels over one block of m <= [`lanes::LANE_ROWS`]
+    /// rows, whose normalised inputs `fill(0, m, xt)` writes in the lanes' layout (xt
+    /// [edge_in][LANE_ROWS], the rows m.. zero), into y [m, out]: the numbers of
+    /// [`Network::forward_edges_into`] on the same rows (a row's values do not depend on the
+    /// others'), without a row-major input.
+    ///
+    /// # Panics
+    /// If the network passes messages, or the CPU has no lane kernels ([`Real::has_lanes`]).
+    pub fn forward_edge_lanes(&self, m: usize, fill: impl FnMut(usize, usize, &mut [f32]), y: &mut [f32], bufs: &mut [Vec<f32>; 2]) {
+        assert_eq!(self.arch.message_passing, 0, "a per-contact pass needs a network without message passing");
+        assert!(m <= lanes::LANE_ROWS, "one lane block of rows");
+        let isa = lanes::Isa::detect().expect("the lane kernels need AVX-512F or AVX2, with FMA");
+        let mlps = [&self.mlps[0], &self.mlps[1]];
+        lanes::run_chain_from(isa, lane_steps(&mlps), self.mlps[0].n_in(), m, fill, y, bufs);
+    }
 }
 
 impl<T: Real> Network<T> {

@@ -65,7 +65,9 @@ use crate::history::ContactHistory;
 use crate::model::batch::ContactBatch;
 use crate::model::graph_batch::GraphBatch;
 use crate::model::features::{block_features, edge_features, n_edge_features, BlockFeatures, BlockGeometry, EdgeFrame, EDGE_DELTA_OVER_R, MAX_EDGE_FEATURES};
-use crate::model::network::NodeExchange;
+use crate::model::file::Weights;
+use crate::model::lanes::LANE_ROWS;
+use crate::model::network::{NodeExchange, Real};
 use crate::model::envelope::Banded;
 use crate::model::Model;
 use rustc_hash::FxHashMap;
@@ -155,12 +157,9 @@ pub struct LearnedScratch {
     /// (list build, nlocal, nall, one rank) it was made for: ghosts change only with the list.
     node_of: Vec<u32>,
     node_of_for: Option<(i64, usize, usize, bool)>,
-    /// The touching contacts of the call, in list order.
-    contacts: Vec<Contact>,
-    /// Per-contact model (M = 0): the eligible contacts' normalised features and the network.
-    batch: ContactBatch,
-    /// Message passing (M > 0): the contact graph, its receptive field and the network.
-    graph: GraphBatch,
+    /// The touching contacts of the call (or of a per-contact model's block), their batch or
+    /// graph and what the trust checks keep.
+    parts: Parts,
     /// Run the per-contact network on this thread (a pool of one thread: no hand-over).
     pub serial: bool,
     /// The force each contact of the last call was given, in list order, and the (list build,
@@ -176,15 +175,13 @@ pub struct LearnedScratch {
     /// The model's envelope widened by the margin, with its band, for the trust weights (made
     /// again when the model or the settings change).
     banded: Option<Banded>,
-    /// With newton off on one rank, the force of each contact of a block and whether it is
-    /// learned, kept until the twin listings are mirrored, and the counted listing of each
-    /// (tag_i, tag_j) contact with a ghost.
-    finals: Vec<(ContactForces, bool)>,
-    twin_of: FxHashMap<(i32, i32), u32>,
     /// The features of a block of the lane walk ([`lane_pass`]).
     features: Box<BlockFeatures>,
-    /// Run the contact-by-contact walk where the lane walk would run (the tests compare them).
+    /// Run the contact-by-contact walk where the lane walk would run, and the lane walk with
+    /// contact records ([`LaneRead::take`]: an f64 model's, or without lane kernels) where
+    /// [`LaneRead::take_direct`] would run (the tests compare them).
     contact_walk: bool,
+    lane_records: bool,
     /// The buffers of each thread of the lane pass on several threads ([`lane_pass_threads`]),
     /// and its listed pairs per thread and round (0: [`ROUND_PAIRS`]; the tests make rounds
     /// small).
@@ -410,13 +407,13 @@ unsafe fn analytic_pass(
     // a coarse model has no floor (its forces are no instantaneous contact forces)
     let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let (ng, nf) = (n_edge_features(friction), model.meta.edge_features.len());
-    let LearnedScratch { contacts, batch, graph, node_of, node_of_for, untrusted_types, material_inputs, serial, applied, finals, twin_of, banded, .. } = scratch;
+    let LearnedScratch { parts, node_of, node_of_for, untrusted_types, material_inputs, serial, applied, banded, .. } = scratch;
     let material_inputs = &*material_inputs;
     let banded = banded_for(banded, model, trust.margin, if coarse { 0.0 } else { trust.blend });
     let serial = *serial;
     let untrusted_types = &*untrusted_types;
     let type_ = call.atoms.type_;
-    let mut parts = Parts { contacts, batch, graph, finals, twin_of }.emptied();
+    let parts = parts.emptied();
     let atoms = &call.atoms;
     let node_of: &[u32] = if per_contact { &[] } else { nodes_of_atoms(node_of, node_of_for, atoms, call.list.build, single_rank) };
     // newton off lists a contact across a periodic boundary twice (once from each owner): on one
@@ -473,26 +470,30 @@ struct LaneRead<'a> {
     single_rank: bool,
     /// The network on the walking thread.
     serial: bool,
+    /// An f32 network on the lane kernels: each lane block goes through the network and the
+    /// trust checks at once ([`LaneRead::take_direct`]).
+    direct: bool,
 }
 
+// take_direct runs a lane block's contacts as one block of the network's lanes
+const _: () = assert!(LANE_BLOCK <= LANE_ROWS);
+
 impl<'a> LaneRead<'a> {
-    fn new(model: &'a Model, trust: &'a TrustSettings, banded: &'a Banded, untrusted_types: &'a TypePairMask, material_inputs: &'a TypePairInputs, single_rank: bool, serial: bool) -> Self {
+    fn new(model: &'a Model, trust: &'a TrustSettings, banded: &'a Banded, untrusted_types: &'a TypePairMask, material_inputs: &'a TypePairInputs, single_rank: bool, serial: bool, records: bool) -> Self {
         let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
-        LaneRead { model, trust, banded, untrusted_types, material_inputs, floor, single_rank, serial }
+        let direct = !records && matches!(model.net, Weights::F32(_)) && <f32 as Real>::has_lanes();
+        LaneRead { model, trust, banded, untrusted_types, material_inputs, floor, single_rank, serial, direct }
     }
 
-    /// One block of the lane walk (`b`, its contacts `waiting` in list order) into `parts`:
-    /// [`analytic_pass`]'s contacts, features, weights and batch rows, with the block's features
-    /// computed as vectors from the law's geometry ([`block_features`]: the same values); each
-    /// [`BLOCK`] contacts go through the network and the trust checks to `to`.
-    #[allow(clippy::too_many_arguments)]
+    /// The features of a block of the lane walk (`b`, its contacts `waiting`) into `fe`
+    /// ([`block_features`], then the type pairs' material inputs), and each contact's force
+    /// scale F_s [force] and whether it lies deep inside the envelope (weight 1 without more
+    /// work).
     #[inline(always)]
-    unsafe fn take(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
-        let (model, trust, banded) = (self.model, self.trust, self.banded);
-        let friction = model.meta.friction;
-        let (ng, nf) = (n_edge_features(friction), model.meta.edge_features.len());
-        let type_ = call.atoms.type_;
-        let (x, d) = (&b.input, &b.detail);
+    unsafe fn block_features(&self, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall) -> ([f64; LANE_BLOCK], [bool; LANE_BLOCK]) {
+        let friction = self.model.meta.friction;
+        let (ng, nf) = (n_edge_features(friction), self.model.meta.edge_features.len());
+        let (type_, d) = (call.atoms.type_, &b.detail);
         let mut fs = [0.0; LANE_BLOCK];
         for (k, w) in waiting.iter().enumerate() {
             // SAFETY: the walk sets the model of every waiting contact.
@@ -511,10 +512,27 @@ impl<'a> LaneRead<'a> {
                 }
             }
         }
-        // the rows deep inside the envelope (weight 1 without more work), and every row
-        // normalised as the batch takes it
         let mut deep = [false; LANE_BLOCK];
-        banded.deep_rows(&fe.raw[..nf], &mut deep);
+        self.banded.deep_rows(&fe.raw[..nf], &mut deep);
+        (fs, deep)
+    }
+
+    /// One block of the lane walk (`b`, its contacts `waiting` in list order) into `parts`:
+    /// [`analytic_pass`]'s contacts, features, weights and batch rows, with the block's features
+    /// computed as vectors from the law's geometry ([`block_features`]: the same values); each
+    /// [`BLOCK`] contacts go through the network and the trust checks to `to`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn take(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+        if self.direct {
+            return self.take_direct(parts, fe, b, waiting, call, to, stats, shadow);
+        }
+        let (model, trust, banded) = (self.model, self.trust, self.banded);
+        let nf = model.meta.edge_features.len();
+        let type_ = call.atoms.type_;
+        let (x, d) = (&b.input, &b.detail);
+        let (fs, deep) = self.block_features(fe, b, waiting, call);
+        // every row normalised as the batch takes it
         let mut norm = fe.raw;
         model.edge_norm.apply_columns(&mut norm[..nf]);
         for (k, w) in waiting.iter().enumerate() {
@@ -529,11 +547,7 @@ impl<'a> LaneRead<'a> {
             let envelope = if deep[k] { 1.0 } else { banded.weight(raw) };
             let weight = if material_ok { envelope * floor_weight(raw[EDGE_DELTA_OVER_R], self.floor, trust.blend_floor) } else { 0.0 };
             let row = if weight > 0.0 {
-                let mut x = [0.0; MAX_EDGE_FEATURES];
-                for (f, v) in x[..nf].iter_mut().enumerate() {
-                    *v = norm[f][k];
-                }
-                parts.batch.push_normalized(model, &x[..nf]) as u32
+                parts.batch.push_normalized_column(model, &norm[..nf], k) as u32
             } else {
                 NOT_ELIGIBLE
             };
@@ -547,6 +561,99 @@ impl<'a> LaneRead<'a> {
                 parts.run_block(model, trust, &call.atoms, self.single_rank, &call.step, to, stats, shadow, self.serial);
             }
         }
+    }
+}
+
+impl LaneRead<'_> {
+    /// [`LaneRead::take`] of an f32 model on the lane kernels, with no contact records: the
+    /// block's features, weights and normalised rows as `take` makes them; its eligible
+    /// contacts through the network as one block of lanes ([`Network::forward_edge_lanes`]);
+    /// then each contact's force, in list order, through the trust checks of [`trust_block`]
+    /// ([`Decided::force`]) to `to`. The numbers are `take`'s (a row's outputs do not depend on
+    /// the other rows of its block), and the forces go out in the same order; only the shadow
+    /// deviations are summed in other groups.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn take_direct(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+        let (model, trust, banded) = (self.model, self.trust, self.banded);
+        let Weights::F32(net) = &model.net else { unreachable!("take_direct runs an f32 model") };
+        let friction = model.meta.friction;
+        let (nf, n_out) = (model.meta.edge_features.len(), model.meta.arch.out);
+        let type_ = call.atoms.type_;
+        let (x, d) = (&b.input, &b.detail);
+        let (fs, deep) = self.block_features(fe, b, waiting, call);
+        // the trust weights, and the rows of the eligible contacts in list order
+        let (mut weight, mut row_of, mut rows, mut m) = ([0.0; LANE_BLOCK], [0u8; LANE_BLOCK], [0u8; LANE_BLOCK], 0);
+        for (k, w) in waiting.iter().enumerate() {
+            let material_ok = !self.untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize);
+            let envelope = if deep[k] {
+                1.0
+            } else {
+                let mut raw = [0.0; MAX_EDGE_FEATURES];
+                for (f, v) in raw[..nf].iter_mut().enumerate() {
+                    *v = fe.raw[f][k];
+                }
+                banded.weight(&raw[..nf])
+            };
+            weight[k] = if material_ok { envelope * floor_weight(fe.raw[EDGE_DELTA_OVER_R][k], self.floor, trust.blend_floor) } else { 0.0 };
+            if weight[k] > 0.0 {
+                (row_of[k], rows[m]) = (m as u8, k as u8);
+                m += 1;
+            }
+        }
+        let Parts { lane_out, lane_bufs, .. } = parts;
+        if m > 0 {
+            let mut norm = [[0.0; LANE_BLOCK]; MAX_EDGE_FEATURES];
+            norm[..nf].copy_from_slice(&fe.raw[..nf]);
+            model.edge_norm.apply_columns(&mut norm[..nf]);
+            if lane_out.len() < LANE_ROWS * n_out {
+                lane_out.resize(LANE_ROWS * n_out, 0.0);
+            }
+            let rows = &rows[..m];
+            let fill = |_: usize, mm: usize, xt: &mut [f32]| {
+                for (f, col) in norm[..nf].iter().enumerate() {
+                    let dst = &mut xt[f * LANE_ROWS..(f + 1) * LANE_ROWS];
+                    for (v, &k) in dst[..mm].iter_mut().zip(rows) {
+                        *v = col[k as usize] as f32;
+                    }
+                    dst[mm..].fill(0.0);
+                }
+            };
+            let t0 = Instant::now();
+            net.forward_edge_lanes(m, fill, &mut lane_out[..m * n_out], lane_bufs);
+            stats.inference_seconds += t0.elapsed().as_secs_f64();
+        }
+        let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
+        let (atoms, step) = (&call.atoms, &call.step);
+        let (mut dev_sum, mut dev_n) = (0.0, 0u64);
+        for (k, w) in waiting.iter().enumerate() {
+            let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
+            let c_model = w.model.unwrap_unchecked();
+            let nx = v3(&d.nx);
+            let analytic = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
+            let lever = Lever { nx, radi: x.radi[k], radj: x.radj[k], delta: d.delta[k], reff: d.reff[k] };
+            let eligible = weight[k] > 0.0;
+            let (fnl, ftl) = if eligible {
+                let r = row_of[k] as usize;
+                let mut raw = [0.0; 4];
+                for (v, &o) in raw[..n_out].iter_mut().zip(&lane_out[r * n_out..(r + 1) * n_out]) {
+                    *v = o as f64;
+                }
+                model.force_of_outputs(&raw[..n_out], &fe.frame(k, nx, fs[k], model.meta.output_unit))
+            } else {
+                (f64::NAN, [f64::NAN; 3])
+            };
+            let learned = with_resistance_of(&analytic, Resists::of(c_model), &lever, ContactForces::from_normal_tangential(fnl, ftl, &lever));
+            let decided = Decided { eligible, weight: weight[k], mu: c_model.tangential.mu(), counted: w.slot.counted, factor_lj: w.factor_lj, i: w.i, j: w.j };
+            let (f, wt) = decided.force(fnl, &ftl, learned, &analytic, friction, hard, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
+            let dx = v3(&x.dx);
+            match to {
+                Emit::Now(out, applied) => deliver(w.i, w.j, w.factor_lj, &dx, d.rinv[k], 0.0, w.slot, &f, wt > 0.0, atoms.nlocal, step, out, applied),
+                Emit::Later(emitted) => emitted.push(Emitted { i: w.i, j: w.j, factor_lj: w.factor_lj, dx, rinv: d.rinv[k], heat: 0.0, slot: w.slot, forces: f, learned: wt > 0.0 }),
+            }
+        }
+        shadow.0 += dev_sum;
+        shadow.1 += dev_n;
     }
 }
 
@@ -567,11 +674,11 @@ unsafe fn lane_pass(
     stats: &mut LearnedStats,
     shadow: &mut (f64, u64),
 ) -> StepStats {
-    let LearnedScratch { contacts, batch, graph, untrusted_types, material_inputs, serial, applied, finals, twin_of, banded, features, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial);
-    let mut parts = Parts { contacts, batch, graph, finals, twin_of }.emptied();
+    let LearnedScratch { parts, untrusted_types, material_inputs, serial, applied, banded, features, lane_records, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial, *lane_records);
+    let parts = parts.emptied();
     let fe = &mut **features;
-    let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(&mut parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow));
+    let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow));
     walk.expect("lane_pass runs on a table with a lane kind")
 }
 
@@ -587,11 +694,7 @@ const ROUND_PAIRS: usize = 1 << 15;
 /// the next).
 #[derive(Debug, Default)]
 struct LaneThread {
-    contacts: Vec<Contact>,
-    batch: ContactBatch,
-    graph: GraphBatch,
-    finals: Vec<(ContactForces, bool)>,
-    twin_of: FxHashMap<(i32, i32), u32>,
+    parts: Parts,
     features: Box<BlockFeatures>,
     /// The decided forces of the thread's span in this round, in list order.
     emitted: Vec<Emitted>,
@@ -630,8 +733,8 @@ unsafe fn lane_pass_threads(
     shadow: &mut (f64, u64),
     threads: usize,
 ) -> StepStats {
-    let LearnedScratch { untrusted_types, material_inputs, applied, banded, lane_threads, round_pairs, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, true);
+    let LearnedScratch { untrusted_types, material_inputs, applied, banded, lane_threads, round_pairs, lane_records, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, true, *lane_records);
     if lane_threads.len() < threads {
         lane_threads.resize_with(threads, Default::default);
     }
@@ -675,14 +778,14 @@ unsafe fn lane_pass_threads(
 unsafe fn walk_spans(table: &TypePairTable, span: LaneSpan, read: &LaneRead, workers: &mut [LaneThread], call: &SharedCall, first: Option<(&mut StepOutputs, &mut Vec<Applied>)>) -> StepStats {
     if let [w] = workers {
         let call = call.0;
-        let LaneThread { contacts, batch, graph, finals, twin_of, features, emitted, stats, shadow } = w;
+        let LaneThread { parts, features, emitted, stats, shadow } = w;
         let mut to = match first {
             Some((out, applied)) => Emit::Now(out, applied),
             None => Emit::Later(emitted),
         };
-        let mut parts = Parts { contacts, batch, graph, finals, twin_of }.emptied();
+        let parts = parts.emptied();
         let fe = &mut **features;
-        let walk = for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(&mut parts, fe, b, waiting, call, &mut to, stats, shadow));
+        let walk = for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, &mut to, stats, shadow));
         if !parts.contacts.is_empty() {
             parts.run_block(read.model, read.trust, &call.atoms, read.single_rank, &call.step, &mut to, stats, shadow, true);
         }
@@ -701,9 +804,9 @@ unsafe fn walk_spans(table: &TypePairTable, span: LaneSpan, read: &LaneRead, wor
 /// restricted to the receptive field of the eligible contacts.
 fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall, exchange: Option<&dyn NodeExchange>) {
     if model.meta.arch.message_passing == 0 {
-        scratch.batch.run(model, !scratch.serial);
+        scratch.parts.batch.run(model, !scratch.serial);
     } else {
-        scratch.graph.run(model, call.atoms.x.len(), call.atoms.radius, !scratch.serial, exchange);
+        scratch.parts.graph.run(model, call.atoms.x.len(), call.atoms.radius, !scratch.serial, exchange);
     }
 }
 
@@ -712,9 +815,8 @@ fn predict(model: &Model, scratch: &mut LearnedScratch, call: &ForceCall, exchan
 /// then its force goes into LAMMPS's arrays.
 #[allow(clippy::too_many_arguments)]
 unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trust: &TrustSettings, atoms: &AtomArrays, single_rank: bool, step: &StepSettings, out: &mut StepOutputs, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
-    let LearnedScratch { contacts, batch, graph, applied, finals, twin_of, .. } = scratch;
-    let mut parts = Parts { contacts, batch, graph, finals, twin_of };
-    trust_block(&mut parts, model, trust, atoms, single_rank, step, &mut Emit::Now(out, applied), stats, shadow);
+    let LearnedScratch { parts, applied, .. } = scratch;
+    trust_block(parts, model, trust, atoms, single_rank, step, &mut Emit::Now(out, applied), stats, shadow);
 }
 
 /// Where [`trust_block`] puts each contact's force: into LAMMPS's arrays at once (and its
@@ -744,33 +846,53 @@ impl Emitted {
     /// into `applied`.
     #[inline(always)]
     unsafe fn deliver(&self, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, applied: &mut Vec<Applied>) {
-        let f = &self.forces;
-        accumulate(self.i, self.j, nlocal, self.factor_lj, f, &self.dx, step, out);
-        if let Some(heatflow) = out.heatflow.as_deref_mut() {
-            accumulate_heat(self.i, self.j, nlocal, self.heat, step.newton_pair, heatflow);
-        }
-        applied.push(Applied { ii: self.slot.ii, jj: self.slot.jj, i: self.i, j: self.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: self.dx, rinv: self.rinv, learned: self.learned });
+        deliver(self.i, self.j, self.factor_lj, &self.dx, self.rinv, self.heat, self.slot, &self.forces, self.learned, nlocal, step, out, applied)
     }
+}
+
+/// The force `f` of the contact (i, j) (its special-bond weight, x_i - x_j, 1/r, heat flow into
+/// i, list slot, and whether the force is learned) into LAMMPS's arrays (and the heat flow,
+/// when they hold one) and its record into `applied` (what [`Emitted::deliver`] does, without
+/// making an `Emitted` first).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn deliver(i: usize, j: usize, factor_lj: f64, dx: &Vec3, rinv: f64, heat: f64, slot: ListSlot, f: &ContactForces, learned: bool, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, applied: &mut Vec<Applied>) {
+    accumulate(i, j, nlocal, factor_lj, f, dx, step, out);
+    if let Some(heatflow) = out.heatflow.as_deref_mut() {
+        accumulate_heat(i, j, nlocal, heat, step.newton_pair, heatflow);
+    }
+    applied.push(Applied { ii: slot.ii, jj: slot.jj, i, j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: *dx, rinv, learned });
 }
 
 /// Contacts per block of a per-contact model (see [`compute_learned`]): two chunks of the
 /// network, about 1 MB of contact records.
 const BLOCK: usize = 2 * crate::model::network::CHUNK;
 
-/// What phase 1 fills and [`trust_block`] works on (borrowed from [`LearnedScratch`]): a block
-/// of contacts with its batch or graph and their network outputs, and the buffers trust_block
-/// appends to.
-struct Parts<'a> {
-    contacts: &'a mut Vec<Contact>,
-    batch: &'a mut ContactBatch,
-    graph: &'a mut GraphBatch,
-    finals: &'a mut Vec<(ContactForces, bool)>,
-    twin_of: &'a mut FxHashMap<(i32, i32), u32>,
+/// What phase 1 fills and [`trust_block`] works on (in [`LearnedScratch`], and in each thread's
+/// [`LaneThread`]): a block of contacts with its batch or graph and their network outputs, and
+/// the buffers trust_block fills.
+#[derive(Debug, Default)]
+struct Parts {
+    /// The touching contacts, in list order.
+    contacts: Vec<Contact>,
+    /// Per-contact model (M = 0): the eligible contacts' normalised features and the network.
+    batch: ContactBatch,
+    /// Message passing (M > 0): the contact graph, its receptive field and the network.
+    graph: GraphBatch,
+    /// The lane walk of an f32 model on the lane kernels ([`LaneRead::take_direct`]): one
+    /// block's network outputs [rows, out] and the kernels' buffers.
+    lane_out: Vec<f32>,
+    lane_bufs: [Vec<f32>; 2],
+    /// With newton off on one rank, the force of each contact of a block and whether it is
+    /// learned, kept until the twin listings are mirrored, and the counted listing of each
+    /// (tag_i, tag_j) contact with a ghost.
+    finals: Vec<(ContactForces, bool)>,
+    twin_of: FxHashMap<(i32, i32), u32>,
 }
 
-impl Parts<'_> {
+impl Parts {
     /// These parts with no contacts, batch rows or graph yet (a new force call's phase 1).
-    fn emptied(self) -> Self {
+    fn emptied(&mut self) -> &mut Self {
         self.contacts.clear();
         self.batch.clear();
         self.graph.clear();
@@ -800,19 +922,16 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     let per_contact = model.meta.arch.message_passing == 0;
     let coarse = model.meta.is_coarse();
     let (mut dev_sum, mut dev_n) = (0.0, 0u64);
-    let Parts { contacts, batch, graph, finals, twin_of } = parts;
-    let (contacts, batch, graph) = (contacts.as_slice(), &**batch, &**graph);
+    let Parts { contacts, batch, graph, finals, twin_of, .. } = parts;
+    let (contacts, batch, graph) = (contacts.as_slice(), &*batch, &*graph);
     finals.clear();
     let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
     // newton off on one rank: the second listing of a contact takes the first's force (below),
     // so the forces are kept until all are known; otherwise each goes into LAMMPS's arrays at once
     let twins = !step.newton_pair && single_rank;
-    let mut emit = |c: &Contact, f: &ContactForces, own: bool| {
-        let e = Emitted { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.dx, rinv: c.rinv, heat: c.heat, slot: c.slot, forces: *f, learned: own };
-        match to {
-            Emit::Now(out, applied) => e.deliver(nlocal, step, out, applied),
-            Emit::Later(emitted) => emitted.push(e),
-        }
+    let mut emit = |c: &Contact, f: &ContactForces, own: bool| match to {
+        Emit::Now(out, applied) => deliver(c.i, c.j, c.factor_lj, &c.dx, c.rinv, c.heat, c.slot, f, own, nlocal, step, out, applied),
+        Emit::Later(emitted) => emitted.push(Emitted { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.dx, rinv: c.rinv, heat: c.heat, slot: c.slot, forces: *f, learned: own }),
     };
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
@@ -832,48 +951,8 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             }
             continue;
         }
-        let mut w = c.weight;
-        if !c.eligible() {
-            stats.outside_envelope += n;
-        } else if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
-            stats.non_finite += n;
-            w = 0.0;
-        } else {
-            let coulomb = if friction { coulomb_weight(len3(&ftl), c.mu * fnl.abs(), trust.coulomb_tol, hard) } else { 1.0 };
-            if coulomb == 0.0 {
-                stats.coulomb += n;
-                w = 0.0;
-            } else {
-                let ratio = ratio_weight(len3(&learned.force), len3(&c.analytic.force), trust.max_ratio, hard);
-                if ratio == 0.0 {
-                    stats.too_large += n;
-                }
-                w *= coulomb * ratio;
-            }
-        }
-        let f = if w == 0.0 {
-            stats.fallback += n;
-            c.analytic
-        } else if w == 1.0 {
-            if trust.shadow && c.slot.counted {
-                let d = len3(&sub3(&learned.force, &c.analytic.force)) / len3(&c.analytic.force).max(1e-300);
-                dev_sum += d;
-                dev_n += 1;
-                stats.shadow_max = stats.shadow_max.max(d);
-            }
-            learned
-        } else {
-            stats.blended += n;
-            learned.blended_with(&c.analytic, w)
-        };
-        if w > 0.0 && c.slot.counted && trust.work_stats {
-            let work = step.dt * c.factor_lj * power_relative_to(&f, &c.analytic, atoms, c.i, c.j);
-            if w == 1.0 {
-                stats.learned_work += work;
-            } else {
-                stats.blend_work += work;
-            }
-        }
+        let d = Decided { eligible: c.eligible(), weight: c.weight, mu: c.mu, counted: c.slot.counted, factor_lj: c.factor_lj, i: c.i, j: c.j };
+        let (f, w) = d.force(fnl, &ftl, learned, &c.analytic, friction, hard, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
         if twins {
             finals.push((f, w > 0.0));
         } else {
@@ -914,6 +993,77 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     shadow.1 += dev_n;
 }
 
+/// What the trust checks of a (not coarse) contact read besides its forces ([`Decided::force`]).
+struct Decided {
+    /// Whether it may take a learned force, and its trust weight (envelope, floor, material).
+    eligible: bool,
+    weight: f64,
+    /// The friction coefficient of the pair's model.
+    mu: f64,
+    /// Whether this listing counts in the statistics (a contact listed twice counts once).
+    counted: bool,
+    factor_lj: f64,
+    i: usize,
+    j: usize,
+}
+
+impl Decided {
+    /// The force a contact takes, from the network's (F_ntot `fnl`, F_t `ftl`, and `learned`,
+    /// the contact forces they make) and the analytic law's, and its weight w (0: the analytic
+    /// force; 1: the learned one; else the blend): the trust weight, times the Coulomb guard's
+    /// and the size guard's (a non-finite prediction: 0). Counts each outcome in `stats`, the
+    /// shadow deviation of a learned force in `dev` (sum, count) and, with
+    /// [`TrustSettings::work_stats`], the work relative to the analytic force.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn force(&self, fnl: f64, ftl: &Vec3, learned: ContactForces, analytic: &ContactForces, friction: bool, hard: bool, trust: &TrustSettings, atoms: &AtomArrays, step: &StepSettings, stats: &mut LearnedStats, dev: (&mut f64, &mut u64)) -> (ContactForces, f64) {
+        let n = self.counted as u64;
+        let mut w = self.weight;
+        if !self.eligible {
+            stats.outside_envelope += n;
+        } else if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {
+            stats.non_finite += n;
+            w = 0.0;
+        } else {
+            let coulomb = if friction { coulomb_weight(ftl, self.mu * fnl.abs(), trust.coulomb_tol, hard) } else { 1.0 };
+            if coulomb == 0.0 {
+                stats.coulomb += n;
+                w = 0.0;
+            } else {
+                let ratio = ratio_weight(&learned.force, &analytic.force, trust.max_ratio, hard);
+                if ratio == 0.0 {
+                    stats.too_large += n;
+                }
+                w *= coulomb * ratio;
+            }
+        }
+        let f = if w == 0.0 {
+            stats.fallback += n;
+            *analytic
+        } else if w == 1.0 {
+            if trust.shadow && self.counted {
+                let d = len3(&sub3(&learned.force, &analytic.force)) / len3(&analytic.force).max(1e-300);
+                *dev.0 += d;
+                *dev.1 += 1;
+                stats.shadow_max = stats.shadow_max.max(d);
+            }
+            learned
+        } else {
+            stats.blended += n;
+            learned.blended_with(analytic, w)
+        };
+        if w > 0.0 && self.counted && trust.work_stats {
+            let work = step.dt * self.factor_lj * power_relative_to(&f, analytic, atoms, self.i, self.j);
+            if w == 1.0 {
+                stats.learned_work += work;
+            } else {
+                stats.blend_work += work;
+            }
+        }
+        (f, w)
+    }
+}
+
 /// The floor weight of a contact with overlap `delta_over_r`: 0 below `floor`, 1 at and above
 /// floor (1 + `band`), a smoothstep in between; `band` 0 (or no floor) is the hard step at
 /// the floor.
@@ -924,32 +1074,49 @@ fn floor_weight(delta_over_r: f64, floor: f64, band: f64) -> f64 {
     } else if band <= 0.0 || floor <= 0.0 {
         1.0
     } else {
-        crate::model::envelope::smoothstep((delta_over_r - floor) / (band * floor))
+        let (above, width) = (delta_over_r - floor, band * floor);
+        // above >= width makes the quotient at least 1 (rounding is monotone and 1 is a
+        // float), where the smoothstep is 1: no division
+        if above >= width {
+            1.0
+        } else {
+            crate::model::envelope::smoothstep(above / width)
+        }
     }
 }
 
 /// The Coulomb guard's weight of a learned tangential force `ft` against the bound `mu_fn`
 /// (mu |F_n| of the learned normal force): 1 up to (1 + tol / 2) mu |F_n|, 0 from
-/// (1 + tol) mu |F_n| on (the hard guard's limit), a smoothstep in between; `hard` (or tol 0):
-/// the step at (1 + tol) mu |F_n|.
+/// (1 + tol) mu |F_n| on (the hard guard's limit), a smoothstep in between of |ft|; `hard` (or
+/// tol 0): the step at (1 + tol) mu |F_n|.
 #[inline(always)]
-fn coulomb_weight(ft: f64, mu_fn: f64, tol: f64, hard: bool) -> f64 {
+fn coulomb_weight(ft: &Vec3, mu_fn: f64, tol: f64, hard: bool) -> f64 {
     guard_weight(ft, (1.0 + 0.5 * tol) * mu_fn, (1.0 + tol) * mu_fn + 1e-300, hard || tol <= 0.0)
 }
 
-/// The size guard's weight of a learned force of magnitude `learned` against the analytic one:
-/// 1 up to 0.8 `max_ratio` times it, 0 from `max_ratio` times it on (the hard guard's limit),
-/// a smoothstep in between; `hard`: the step at `max_ratio`.
+/// The size guard's weight of a learned force `learned` against the analytic one: 1 up to 0.8
+/// `max_ratio` times |analytic|, 0 from `max_ratio` times it on (the hard guard's limit), a
+/// smoothstep of |learned| in between; `hard`: the step at `max_ratio`.
 #[inline(always)]
-fn ratio_weight(learned: f64, analytic: f64, max_ratio: f64, hard: bool) -> f64 {
-    let limit = max_ratio * analytic.max(1e-300);
+fn ratio_weight(learned: &Vec3, analytic: &Vec3, max_ratio: f64, hard: bool) -> f64 {
+    let limit = max_ratio * len3(analytic).max(1e-300);
     guard_weight(learned, 0.8 * limit, limit, hard)
 }
 
-/// A guard's weight of the value `x`: 1 up to `start`, 0 from `limit` on, a falling smoothstep in
-/// between; `hard`: 1 up to and at `limit`, 0 above it (the guards before the blend).
+/// A guard's weight of the vector `v`'s length x = |v|: 1 up to `start`, 0 from `limit` on, a
+/// falling smoothstep in between; `hard`: 1 up to and at `limit`, 0 above it (the guards before
+/// the blend). Where |v|^2 is clearly below start^2 (start below limit), the weight is 1 without
+/// the square root: the value of the definition (see the comparison below).
 #[inline(always)]
-fn guard_weight(x: f64, start: f64, limit: f64, hard: bool) -> f64 {
+fn guard_weight(v: &Vec3, start: f64, limit: f64, hard: bool) -> f64 {
+    // |v|^2 <= fl(start^2) (1 - 1e-15) puts |v|^2 below start^2 (fl(start^2), a normal float
+    // far from overflow, is at most start^2 (1 + 2^-53)), so |v| < start and its rounded square
+    // root is at most start: at most start < limit, the weight is 1 whether hard or not
+    let s2 = start * start;
+    if 0.0 <= start && start < limit && (1e-300..=1e300).contains(&s2) && lensq3(v) <= s2 * (1.0 - 1e-15) {
+        return 1.0;
+    }
+    let x = len3(v);
     if hard {
         return if x > limit { 0.0 } else { 1.0 };
     }
@@ -981,8 +1148,14 @@ fn power_relative_to(f: &ContactForces, analytic: &ContactForces, atoms: &AtomAr
 /// learned |F_n| would cap a history that the analytic |F_n| had reset.
 #[inline(always)]
 fn with_resistance(c: &Contact, forces: ContactForces) -> ContactForces {
-    let a = &c.analytic;
-    forces.with_resistance(c.resistance.rolling.then_some(a.fr), c.resistance.twisting.then_some(a.twist), &c.lever)
+    with_resistance_of(&c.analytic, c.resistance, &c.lever, forces)
+}
+
+/// [`with_resistance`] of a contact with the analytic forces `a`, the sub-models `resistance`
+/// and the lever `lever`.
+#[inline(always)]
+fn with_resistance_of(a: &ContactForces, resistance: Resists, lever: &Lever, forces: ContactForces) -> ContactForces {
+    forces.with_resistance(resistance.rolling.then_some(a.fr), resistance.twisting.then_some(a.twist), lever)
 }
 
 /// The force of a coarse model's contact (module doc) and whether it is the network's own
@@ -1023,8 +1196,83 @@ mod tests {
     use crate::pair::test_scene::{scene_of, table_of};
     use crate::pair::{NeighborList, StepSettings};
 
-    /// The learned loop on the lane walk (on one thread, on two threads, on three threads in
-    /// small rounds) and on the contact-by-contact walk, on the shared test scene with the
+    /// The guards' and the floor's weights as their definitions compute them (|v| by its
+    /// square root, the floor's quotient), whatever the shortcuts (|v|^2 against start^2, the
+    /// floor's band top without the division): on random vectors and bands, and at the edges
+    /// (|v| one ulp from the band's start, bands as narrow as a few ulps, tiny and huge values).
+    #[test]
+    fn the_guard_and_floor_weights_are_their_definitions() {
+        use crate::model::envelope::smoothstep;
+        let guard = |x: f64, start: f64, limit: f64, hard: bool| {
+            if hard {
+                return if x > limit { 0.0 } else { 1.0 };
+            }
+            if !(x < limit) {
+                0.0
+            } else if x <= start {
+                1.0
+            } else {
+                1.0 - smoothstep((x - start) / (limit - start))
+            }
+        };
+        let floor_def = |d: f64, floor: f64, band: f64| {
+            if !(d >= floor) {
+                0.0
+            } else if band <= 0.0 || floor <= 0.0 {
+                1.0
+            } else {
+                smoothstep((d - floor) / (band * floor))
+            }
+        };
+        // xorshift64*, seeded: uniform in [0, 1)
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = || {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut checked, mut in_band) = (0, 0);
+        for _ in 0..200_000 {
+            let scale = 10f64.powf(-160.0 + 320.0 * uniform());
+            let start = scale * (0.5 + uniform());
+            let width = [1e-15, 4e-16, 1e-9, 0.3][(uniform() * 4.0) as usize];
+            let limit = start * (1.0 + width);
+            // |v| near start: within a few of the band's widths, or one ulp from it
+            let x = match (uniform() * 3.0) as usize {
+                0 => start * (1.0 + width * (4.0 * uniform() - 2.0)),
+                1 => f64::from_bits(start.to_bits() + (uniform() * 3.0) as u64).max(0.0) - if uniform() < 0.5 { start * 1e-16 } else { 0.0 },
+                _ => start * 3.0 * uniform(),
+            };
+            let (a, b) = (uniform(), uniform());
+            let dir = [a.cos() * b.sin(), a.sin() * b.sin(), b.cos()];
+            let v = scale3(x, &dir);
+            for hard in [false, true] {
+                let want = guard(len3(&v), start, limit, hard);
+                assert_eq!(guard_weight(&v, start, limit, hard).to_bits(), want.to_bits(), "|v| {:e}, start {start:e}, limit {limit:e}, hard {hard}", len3(&v));
+                in_band += (want > 0.0 && want < 1.0) as u32;
+            }
+            let floor = 10f64.powf(-5.0 + 3.0 * uniform());
+            let band = [0.0, 1e-12, 0.1, 0.5][(uniform() * 4.0) as usize];
+            let d = match (uniform() * 2.0) as usize {
+                0 => floor * (1.0 + band * (1.0 + 1e-12 * (2.0 * uniform() - 1.0))),
+                _ => floor * (1.0 + 1.2 * band * uniform()),
+            };
+            assert_eq!(floor_weight(d, floor, band).to_bits(), floor_def(d, floor, band).to_bits(), "delta/R {d:e}, floor {floor:e}, band {band}");
+            checked += 1;
+        }
+        assert!(checked == 200_000 && in_band > 1000, "{in_band} guard weights in a band");
+        // the guards of a zero bound and of no bound
+        for hard in [false, true] {
+            assert_eq!(coulomb_weight(&[0.0; 3], 0.0, 0.05, hard), guard(0.0, 0.0, 1e-300, hard));
+            assert_eq!(ratio_weight(&[0.0; 3], &[0.0; 3], 0.0, hard), guard(0.0, 0.0, 0.0, hard));
+            assert_eq!(ratio_weight(&[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0], f64::INFINITY, hard), 1.0);
+        }
+    }
+
+    /// The learned loop on the lane walk (direct: on one thread, on two threads, on three
+    /// threads in small rounds; with contact records, as an f64 model or a CPU without lane
+    /// kernels runs it: on one and on two threads) and on the contact-by-contact walk, on the shared test scene with the
     /// shipped per-contact model (some contacts inside its envelope, some in its bands, some
     /// outside), over several calls as the spheres move: the same forces, torques, virials,
     /// histories, counts and `single()` records, bit for bit, newton on (one rank) and off
@@ -1049,19 +1297,21 @@ mod tests {
                 let table = table_of([&format!("{n1} damping coeff_restitution tangential {t1}"), &format!("{n2} damping coeff_restitution tangential {t2}"), ""]);
                 assert!(table.lane_kind().is_some());
                 for (newton_pair, single_rank) in [(true, true), (false, false)] {
-                    let mut hist: Vec<ContactHistory> = (0..4).map(|_| ContactHistory::new(table.history_len())).collect();
+                    let mut hist: Vec<ContactHistory> = (0..6).map(|_| ContactHistory::new(table.history_len())).collect();
                     // the reference (the contact-by-contact walk) first
                     let mut scratch = [
                         LearnedScratch { serial: true, contact_walk: true, ..Default::default() },
                         LearnedScratch { serial: true, ..Default::default() },
                         LearnedScratch::default(),
                         LearnedScratch { round_pairs: 1000, ..Default::default() },
+                        LearnedScratch { serial: true, lane_records: true, ..Default::default() },
+                        LearnedScratch { lane_records: true, ..Default::default() },
                     ];
                     // as init sets them: the type pairs' material inputs
                     for sc_ in scratch.iter_mut() {
                         sc_.material_inputs = super::super::ranges::TypePairInputs::new(&table, &model.meta.material_inputs).0;
                     }
-                    let threads = [1, 1, 2, 3];
+                    let threads = [1, 1, 2, 3, 1, 2];
                     let pools: Vec<rayon::ThreadPool> = threads.iter().map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()).collect();
                     let mut xs = sc.x.clone();
                     let (mut learned, mut fallback, mut blended) = (0, 0, 0);
@@ -1083,7 +1333,7 @@ mod tests {
                         }
                         let b = &results[0];
                         for (arm, a) in results.iter().enumerate().skip(1) {
-                            let on = format!("the lane walk on {} thread(s){}", threads[arm], if arm == 3 { " in rounds" } else { "" });
+                            let on = format!("the lane walk on {} thread(s){}", threads[arm], [" direct", " direct", " direct, in rounds", " with contact records", " with contact records"][arm - 1]);
                             let same = |x: &[f64], y: &[f64], what: &str| {
                                 if let Some(k) = (0..x.len()).find(|&k| x[k].to_bits() != y[k].to_bits()) {
                                     panic!("{unit:?}, {n1}, {t1}, newton {newton_pair}, call {call}: {what} value {k}: {:e} on {on} against {:e}", x[k], y[k]);
