@@ -60,16 +60,21 @@ static COUNTING: Counting = Counting;
 
 const HERTZ: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
 
-/// A per-contact model (M = 0, latent 16) with deterministic pseudo-random weights, whose
+/// A per-contact model (M = 0, latent width `latent`) with deterministic pseudo-random weights, whose
 /// envelope admits the separating contacts only (v_n >= 0), in `dtype` (f32: an f64 model's
 /// layers go through matrixmultiply's GEMM, which allocates its packing buffers).
-fn per_contact_model(path: &std::path::Path, dtype: &str) {
-    model_with_message_passing(path, dtype, 0);
+fn per_contact_model(path: &std::path::Path, dtype: &str, latent: usize) {
+    model_of(path, dtype, 0, latent);
 }
 
 /// As [`per_contact_model`], with `m` message-passing steps.
 fn model_with_message_passing(path: &std::path::Path, dtype: &str, m: usize) {
-    let arch = Architecture { latent: 16, depth: 2, message_passing: m, edge_in: 6, node_in: 2, out: 3 };
+    model_of(path, dtype, m, 16);
+}
+
+/// As [`model_with_message_passing`], with latent width `latent`.
+fn model_of(path: &std::path::Path, dtype: &str, m: usize, latent: usize) {
+    let arch = Architecture { latent, depth: 2, message_passing: m, edge_in: 6, node_in: 2, out: 3 };
     let mut parts = common::random_weight_parts(arch, dtype, HERTZ);
     parts.meta.dt = 1e-7;
     parts.envelope = Envelope { min: Array1::from_elem(6, -1e9), max: Array1::from_elem(6, 1e9) };
@@ -190,15 +195,17 @@ fn steady_force_calls_allocate_nothing() {
     let lattice = Lattice::new(12);
     let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/lammps-tests/allocations");
     std::fs::create_dir_all(&dir).unwrap();
-    for threads in [1, 2] {
-        let path = dir.join("m0_f32.gnn");
-        per_contact_model(&path, "f32");
+    // (H 16: each lane block through the network at once; H 64: contact records, blocks of
+    // 2048 contacts)
+    for (latent, threads) in [(16, 1), (16, 2), (64, 1), (64, 2)] {
+        let path = dir.join(format!("m0_h{latent}_f32.gnn"));
+        per_contact_model(&path, "f32", latent);
         let mut style = learned_style(&path, threads);
         let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted_for(threads));
         assert!(contacts > 2 * 2048, "more contacts than two blocks: {contacts}");
         assert!(fallback > 0 && fallback < contacts, "some contacts fall back, not all: {fallback} of {contacts}");
-        assert!(counts[0] > 0, "{threads} threads: the first call sizes the buffers: {counts:?}");
-        assert!(counts[1..].iter().all(|&c| c == 0), "per-contact model, {threads} threads: allocations per force call after the first: {counts:?}");
+        assert!(counts[0] > 0, "H {latent}, {threads} threads: the first call sizes the buffers: {counts:?}");
+        assert!(counts[1..].iter().all(|&c| c == 0), "per-contact model (H {latent}), {threads} threads: allocations per force call after the first: {counts:?}");
         styles.push(style);
     }
 

@@ -455,6 +455,15 @@ pub struct Network<T> {
     pub mlps: Vec<Mlp<T>>,
 }
 
+impl<T> Network<T> {
+    /// The bytes of its weights, biases and LayerNorm parameters (what every row reads).
+    pub fn weight_bytes(&self) -> usize {
+        let layers: usize = self.mlps.iter().flat_map(|m| &m.layers).map(|l| l.wt.len() + l.b.len()).sum();
+        let norms: usize = self.mlps.iter().filter_map(|m| m.norm.as_ref()).map(|(g, b)| g.len() + b.len()).sum();
+        (layers + norms) * std::mem::size_of::<T>()
+    }
+}
+
 impl Network<f32> {
     /// A per-contact pass (M = 0) on the lane kernels over one block of m <= [`lanes::LANE_ROWS`]
     /// rows, whose normalised inputs `fill(0, m, xt)` writes in the lanes' layout (xt

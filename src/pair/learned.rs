@@ -177,17 +177,37 @@ pub struct LearnedScratch {
     banded: Option<Banded>,
     /// The features of a block of the lane walk ([`lane_pass`]).
     features: Box<BlockFeatures>,
-    /// Run the contact-by-contact walk where the lane walk would run, and the lane walk with
-    /// contact records ([`LaneRead::take`]: an f64 model's, or without lane kernels) where
-    /// [`LaneRead::take_direct`] would run (the tests compare them).
+    /// Run the contact-by-contact walk where the lane walk would run, and the lane walk's
+    /// blocks as `lane_path` says (the tests compare them).
     contact_walk: bool,
-    lane_records: bool,
+    lane_path: LanePath,
     /// The buffers of each thread of the lane pass on several threads ([`lane_pass_threads`]),
     /// and its listed pairs per thread and round (0: [`ROUND_PAIRS`]; the tests make rounds
     /// small).
     lane_threads: Vec<LaneThread>,
     round_pairs: usize,
 }
+
+/// How the lane walk of a per-contact model takes its blocks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum LanePath {
+    /// [`LaneRead::take_direct`] for an f32 network on the lane kernels whose weights take at
+    /// most [`DIRECT_WEIGHT_BYTES`], else [`LaneRead::take`].
+    #[default]
+    Auto,
+    /// [`LaneRead::take`]: contact records, the network once per [`BLOCK`] contacts.
+    Records,
+    /// [`LaneRead::take_direct`] for an f32 network on the lane kernels, whatever its size.
+    Direct,
+}
+
+/// The largest network, by the bytes of its weights, whose lane walk goes through the network
+/// block by block of 32 contacts ([`LaneRead::take_direct`]): half of a core's L1 data cache (32
+/// KB on the Zen 2 here), so that the walk between two blocks leaves the weights there. A larger
+/// network would read them from L2 again for every block: with m0 (H 64, 69 KB) the direct path
+/// took 1.920 us per atom-step against 1.881 with contact records, while H 16 depth 2 (5 KB)
+/// took 0.646 against 0.728 (scripts/ab on the report's compression, medians of 7, 2026-12-24).
+const DIRECT_WEIGHT_BYTES: usize = 16 * 1024;
 
 /// The force one contact was given in a force call: F_ntot and F_t on i, the branch vector
 /// x_i - x_j and 1/r, and whether it was the network's (else the analytic fallback).
@@ -479,9 +499,14 @@ struct LaneRead<'a> {
 const _: () = assert!(LANE_BLOCK <= LANE_ROWS);
 
 impl<'a> LaneRead<'a> {
-    fn new(model: &'a Model, trust: &'a TrustSettings, banded: &'a Banded, untrusted_types: &'a TypePairMask, material_inputs: &'a TypePairInputs, single_rank: bool, serial: bool, records: bool) -> Self {
+    fn new(model: &'a Model, trust: &'a TrustSettings, banded: &'a Banded, untrusted_types: &'a TypePairMask, material_inputs: &'a TypePairInputs, single_rank: bool, serial: bool, path: LanePath) -> Self {
         let floor = if trust.load_floor { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
-        let direct = !records && matches!(model.net, Weights::F32(_)) && <f32 as Real>::has_lanes();
+        let direct = match (&model.net, path) {
+            (_, LanePath::Records) => false,
+            (Weights::F32(net), LanePath::Auto) => <f32 as Real>::has_lanes() && net.weight_bytes() <= DIRECT_WEIGHT_BYTES,
+            (Weights::F32(_), LanePath::Direct) => <f32 as Real>::has_lanes(),
+            (Weights::F64(_), _) => false,
+        };
         LaneRead { model, trust, banded, untrusted_types, material_inputs, floor, single_rank, serial, direct }
     }
 
@@ -674,8 +699,8 @@ unsafe fn lane_pass(
     stats: &mut LearnedStats,
     shadow: &mut (f64, u64),
 ) -> StepStats {
-    let LearnedScratch { parts, untrusted_types, material_inputs, serial, applied, banded, features, lane_records, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial, *lane_records);
+    let LearnedScratch { parts, untrusted_types, material_inputs, serial, applied, banded, features, lane_path, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial, *lane_path);
     let parts = parts.emptied();
     let fe = &mut **features;
     let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow));
@@ -733,8 +758,8 @@ unsafe fn lane_pass_threads(
     shadow: &mut (f64, u64),
     threads: usize,
 ) -> StepStats {
-    let LearnedScratch { untrusted_types, material_inputs, applied, banded, lane_threads, round_pairs, lane_records, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, true, *lane_records);
+    let LearnedScratch { untrusted_types, material_inputs, applied, banded, lane_threads, round_pairs, lane_path, .. } = scratch;
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, true, *lane_path);
     if lane_threads.len() < threads {
         lane_threads.resize_with(threads, Default::default);
     }
@@ -1301,11 +1326,11 @@ mod tests {
                     // the reference (the contact-by-contact walk) first
                     let mut scratch = [
                         LearnedScratch { serial: true, contact_walk: true, ..Default::default() },
-                        LearnedScratch { serial: true, ..Default::default() },
-                        LearnedScratch::default(),
-                        LearnedScratch { round_pairs: 1000, ..Default::default() },
-                        LearnedScratch { serial: true, lane_records: true, ..Default::default() },
-                        LearnedScratch { lane_records: true, ..Default::default() },
+                        LearnedScratch { serial: true, lane_path: LanePath::Direct, ..Default::default() },
+                        LearnedScratch { lane_path: LanePath::Direct, ..Default::default() },
+                        LearnedScratch { round_pairs: 1000, lane_path: LanePath::Direct, ..Default::default() },
+                        LearnedScratch { serial: true, lane_path: LanePath::Records, ..Default::default() },
+                        LearnedScratch { lane_path: LanePath::Records, ..Default::default() },
                     ];
                     // as init sets them: the type pairs' material inputs
                     for sc_ in scratch.iter_mut() {
