@@ -188,8 +188,10 @@ pub struct LearnedScratch {
     round_pairs: usize,
 }
 
-/// How the lane walk of a per-contact model takes its blocks.
+/// How the lane walk of a per-contact model takes its blocks (only the tests ask for another
+/// path than `Auto`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(not(test), allow(dead_code))]
 enum LanePath {
     /// [`LaneRead::take_direct`] for an f32 network on the lane kernels whose weights take at
     /// most [`DIRECT_WEIGHT_BYTES`], else [`LaneRead::take`].
