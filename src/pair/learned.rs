@@ -38,6 +38,12 @@
 //! the network predicts no heat flow, and the analytic one depends on the geometry and the
 //! temperatures alone (not on the forces), so it is the same whichever force the contact takes.
 //!
+//! Blocks: a per-contact model on the lane walk goes through the network and the trust checks
+//! lane block by lane block of 32 contacts, from the block's arrays, when its f32 network's
+//! weights fit in the L1 cache ([`LaneRead::take_direct`]); otherwise its contacts become
+//! records that go through the network and the trust checks in blocks of [`BLOCK`]
+//! ([`LaneRead::take`]). The numbers are the same either way.
+//!
 //! Threads: a per-contact model on the lane walk runs the whole loop (the law, the features, the
 //! network, the trust checks) on the pool's threads, each on its own span of the list
 //! ([`lane_pass_threads`]), and the forces go into LAMMPS's arrays in list order, so that they
