@@ -21,9 +21,6 @@ impl<T: Real> Rows<T> {
     fn push(&mut self, model: &Model, raw: &[f64]) {
         self.x.extend(raw.iter().enumerate().map(|(k, &v)| T::from(model.edge_norm.apply_one(k, v)).expect("a float converts")));
     }
-    fn push_normalized(&mut self, x: &[f64]) {
-        self.x.extend(x.iter().map(|&v| T::from(v).expect("a float converts")));
-    }
     fn push_normalized_column<const N: usize>(&mut self, cols: &[[f64; N]], k: usize) {
         self.x.extend(cols.iter().map(|c| T::of_f64(c[k])));
     }
@@ -74,22 +71,9 @@ impl ContactBatch {
         self.rows - 1
     }
 
-    /// Appends one contact by its features normalised with the model's statistics
-    /// (`Normalizer::apply_columns`: the values [`ContactBatch::push`] computes); returns its
-    /// row.
-    pub fn push_normalized(&mut self, model: &Model, x: &[f64]) -> usize {
-        debug_assert_eq!(x.len(), model.meta.arch.edge_in);
-        match &model.net {
-            Weights::F32(_) => self.f32.push_normalized(x),
-            Weights::F64(_) => self.f64.push_normalized(x),
-        }
-        self.rows += 1;
-        self.rows - 1
-    }
-
-    /// Appends one contact by its normalised features as the columns of a block hold them
-    /// (`cols[f][k]`, f over the model's edge_in features: the values of
-    /// [`ContactBatch::push_normalized`] of that row); returns its row.
+    /// Appends one contact by its features normalised with the model's statistics, as the
+    /// columns of a block hold them (`cols[f][k]`, f over the model's edge_in features, from
+    /// `Normalizer::apply_columns`: the values [`ContactBatch::push`] computes); returns its row.
     #[inline]
     pub fn push_normalized_column<const N: usize>(&mut self, model: &Model, cols: &[[f64; N]], k: usize) -> usize {
         debug_assert_eq!(cols.len(), model.meta.arch.edge_in);

@@ -550,6 +550,27 @@ impl<'a> LaneRead<'a> {
         (fs, deep)
     }
 
+    /// The trust weight of contact `k` (`w`) of a block with features `fe` (after
+    /// [`LaneRead::block_features`], `deep` its rows deep inside the envelope): envelope, floor
+    /// and material, as [`analytic_pass`] weighs a contact.
+    #[inline(always)]
+    fn weight(&self, fe: &BlockFeatures, deep: &[bool; LANE_BLOCK], k: usize, w: &Waiting, type_: &[i32]) -> f64 {
+        if self.untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize) {
+            return 0.0;
+        }
+        let envelope = if deep[k] {
+            1.0
+        } else {
+            let nf = self.model.meta.edge_features.len();
+            let mut raw = [0.0; MAX_EDGE_FEATURES];
+            for (f, v) in raw[..nf].iter_mut().enumerate() {
+                *v = fe.raw[f][k];
+            }
+            self.banded.weight(&raw[..nf])
+        };
+        envelope * floor_weight(fe.raw[EDGE_DELTA_OVER_R][k], self.floor, self.trust.blend_floor)
+    }
+
     /// One block of the lane walk (`b`, its contacts `waiting` in list order) into `parts`:
     /// [`analytic_pass`]'s contacts, features, weights and batch rows, with the block's features
     /// computed as vectors from the law's geometry ([`block_features`]: the same values); each
@@ -560,41 +581,45 @@ impl<'a> LaneRead<'a> {
         if self.direct {
             return self.take_direct(parts, fe, b, waiting, call, to, stats, shadow);
         }
-        let (model, trust, banded) = (self.model, self.trust, self.banded);
+        let (model, trust) = (self.model, self.trust);
         let nf = model.meta.edge_features.len();
         let type_ = call.atoms.type_;
-        let (x, d) = (&b.input, &b.detail);
         let (fs, deep) = self.block_features(fe, b, waiting, call);
         // every row normalised as the batch takes it
         let mut norm = fe.raw;
         model.edge_norm.apply_columns(&mut norm[..nf]);
         for (k, w) in waiting.iter().enumerate() {
-            let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
             let c_model = w.model.unwrap_unchecked();
-            let mut raw = [0.0; MAX_EDGE_FEATURES];
-            for (f, v) in raw[..nf].iter_mut().enumerate() {
-                *v = fe.raw[f][k];
-            }
-            let raw = &raw[..nf];
-            let material_ok = !self.untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize);
-            let envelope = if deep[k] { 1.0 } else { banded.weight(raw) };
-            let weight = if material_ok { envelope * floor_weight(raw[EDGE_DELTA_OVER_R], self.floor, trust.blend_floor) } else { 0.0 };
+            let weight = self.weight(fe, &deep, k, w, type_);
             let row = if weight > 0.0 {
                 parts.batch.push_normalized_column(model, &norm[..nf], k) as u32
             } else {
                 NOT_ELIGIBLE
             };
-            let nx = v3(&d.nx);
-            let analytic = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
+            let (analytic, lever) = lane_contact(b, k);
             let resistance = Resists::of(c_model);
-            let lever = Lever { nx, radi: x.radi[k], radj: x.radj[k], delta: d.delta[k], reff: d.reff[k] };
-            let frame = fe.frame(k, nx, fs[k], model.meta.output_unit);
-            parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: v3(&x.dx), rinv: d.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
+            let frame = fe.frame(k, lever.nx, fs[k], model.meta.output_unit);
+            parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
             if parts.contacts.len() == BLOCK {
                 parts.run_block(model, trust, &call.atoms, self.single_rank, &call.step, to, stats, shadow, self.serial);
             }
         }
     }
+}
+
+/// Entry `k` of a lane block's vector `a` ([component][contact]).
+#[inline(always)]
+fn lane_vec(a: &[[f64; LANE_BLOCK]; 3], k: usize) -> Vec3 {
+    [a[0][k], a[1][k], a[2][k]]
+}
+
+/// The analytic forces of contact `k` of a lane block (the law's output) and its lever.
+#[inline(always)]
+fn lane_contact(b: &LaneBlock, k: usize) -> (ContactForces, Lever) {
+    let d = &b.detail;
+    let analytic = ContactForces { force: lane_vec(&b.force, k), torque_i: lane_vec(&b.torque_i, k), torque_j: lane_vec(&b.torque_j, k), fn_total: d.fn_total[k], ft: lane_vec(&d.ft, k), fr: lane_vec(&d.fr, k), twist: d.twist[k] };
+    let lever = Lever { nx: lane_vec(&d.nx, k), radi: b.input.radi[k], radj: b.input.radj[k], delta: d.delta[k], reff: d.reff[k] };
+    (analytic, lever)
 }
 
 impl LaneRead<'_> {
@@ -608,27 +633,16 @@ impl LaneRead<'_> {
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     unsafe fn take_direct(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
-        let (model, trust, banded) = (self.model, self.trust, self.banded);
+        let (model, trust) = (self.model, self.trust);
         let Weights::F32(net) = &model.net else { unreachable!("take_direct runs an f32 model") };
         let friction = model.meta.friction;
         let (nf, n_out) = (model.meta.edge_features.len(), model.meta.arch.out);
         let type_ = call.atoms.type_;
-        let (x, d) = (&b.input, &b.detail);
         let (fs, deep) = self.block_features(fe, b, waiting, call);
         // the trust weights, and the rows of the eligible contacts in list order
         let (mut weight, mut row_of, mut rows, mut m) = ([0.0; LANE_BLOCK], [0u8; LANE_BLOCK], [0u8; LANE_BLOCK], 0);
         for (k, w) in waiting.iter().enumerate() {
-            let material_ok = !self.untrusted_types.contains(type_[w.i] as usize, type_[w.j] as usize);
-            let envelope = if deep[k] {
-                1.0
-            } else {
-                let mut raw = [0.0; MAX_EDGE_FEATURES];
-                for (f, v) in raw[..nf].iter_mut().enumerate() {
-                    *v = fe.raw[f][k];
-                }
-                banded.weight(&raw[..nf])
-            };
-            weight[k] = if material_ok { envelope * floor_weight(fe.raw[EDGE_DELTA_OVER_R][k], self.floor, trust.blend_floor) } else { 0.0 };
+            weight[k] = self.weight(fe, &deep, k, w, type_);
             if weight[k] > 0.0 {
                 (row_of[k], rows[m]) = (m as u8, k as u8);
                 m += 1;
@@ -656,15 +670,11 @@ impl LaneRead<'_> {
             net.forward_edge_lanes(m, fill, &mut lane_out[..m * n_out], lane_bufs);
             stats.inference_seconds += t0.elapsed().as_secs_f64();
         }
-        let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
         let (atoms, step) = (&call.atoms, &call.step);
         let (mut dev_sum, mut dev_n) = (0.0, 0u64);
         for (k, w) in waiting.iter().enumerate() {
-            let v3 = |a: &[[f64; LANE_BLOCK]; 3]| [a[0][k], a[1][k], a[2][k]];
             let c_model = w.model.unwrap_unchecked();
-            let nx = v3(&d.nx);
-            let analytic = ContactForces { force: v3(&b.force), torque_i: v3(&b.torque_i), torque_j: v3(&b.torque_j), fn_total: d.fn_total[k], ft: v3(&d.ft), fr: v3(&d.fr), twist: d.twist[k] };
-            let lever = Lever { nx, radi: x.radi[k], radj: x.radj[k], delta: d.delta[k], reff: d.reff[k] };
+            let (analytic, lever) = lane_contact(b, k);
             let eligible = weight[k] > 0.0;
             let (fnl, ftl) = if eligible {
                 let r = row_of[k] as usize;
@@ -672,18 +682,14 @@ impl LaneRead<'_> {
                 for (v, &o) in raw[..n_out].iter_mut().zip(&lane_out[r * n_out..(r + 1) * n_out]) {
                     *v = o as f64;
                 }
-                model.force_of_outputs(&raw[..n_out], &fe.frame(k, nx, fs[k], model.meta.output_unit))
+                model.force_of_outputs(&raw[..n_out], &fe.frame(k, lever.nx, fs[k], model.meta.output_unit))
             } else {
                 (f64::NAN, [f64::NAN; 3])
             };
             let learned = with_resistance_of(&analytic, Resists::of(c_model), &lever, ContactForces::from_normal_tangential(fnl, ftl, &lever));
             let decided = Decided { eligible, weight: weight[k], mu: c_model.tangential.mu(), counted: w.slot.counted, factor_lj: w.factor_lj, i: w.i, j: w.j };
-            let (f, wt) = decided.force(fnl, &ftl, learned, &analytic, friction, hard, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
-            let dx = v3(&x.dx);
-            match to {
-                Emit::Now(out, applied) => deliver(w.i, w.j, w.factor_lj, &dx, d.rinv[k], 0.0, w.slot, &f, wt > 0.0, atoms.nlocal, step, out, applied),
-                Emit::Later(emitted) => emitted.push(Emitted { i: w.i, j: w.j, factor_lj: w.factor_lj, dx, rinv: d.rinv[k], heat: 0.0, slot: w.slot, forces: f, learned: wt > 0.0 }),
-            }
+            let (f, wt) = decided.force(fnl, &ftl, learned, &analytic, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
+            to.put(Emitted { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], heat: 0.0, slot: w.slot, forces: f, learned: wt > 0.0 }, atoms.nlocal, step);
         }
         shadow.0 += dev_sum;
         shadow.1 += dev_n;
@@ -879,22 +885,24 @@ impl Emitted {
     /// into `applied`.
     #[inline(always)]
     unsafe fn deliver(&self, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, applied: &mut Vec<Applied>) {
-        deliver(self.i, self.j, self.factor_lj, &self.dx, self.rinv, self.heat, self.slot, &self.forces, self.learned, nlocal, step, out, applied)
+        let f = &self.forces;
+        accumulate(self.i, self.j, nlocal, self.factor_lj, f, &self.dx, step, out);
+        if let Some(heatflow) = out.heatflow.as_deref_mut() {
+            accumulate_heat(self.i, self.j, nlocal, self.heat, step.newton_pair, heatflow);
+        }
+        applied.push(Applied { ii: self.slot.ii, jj: self.slot.jj, i: self.i, j: self.j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: self.dx, rinv: self.rinv, learned: self.learned });
     }
 }
 
-/// The force `f` of the contact (i, j) (its special-bond weight, x_i - x_j, 1/r, heat flow into
-/// i, list slot, and whether the force is learned) into LAMMPS's arrays (and the heat flow,
-/// when they hold one) and its record into `applied` (what [`Emitted::deliver`] does, without
-/// making an `Emitted` first).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-unsafe fn deliver(i: usize, j: usize, factor_lj: f64, dx: &Vec3, rinv: f64, heat: f64, slot: ListSlot, f: &ContactForces, learned: bool, nlocal: usize, step: &StepSettings, out: &mut StepOutputs, applied: &mut Vec<Applied>) {
-    accumulate(i, j, nlocal, factor_lj, f, dx, step, out);
-    if let Some(heatflow) = out.heatflow.as_deref_mut() {
-        accumulate_heat(i, j, nlocal, heat, step.newton_pair, heatflow);
+impl Emit<'_, '_> {
+    /// The decided force `e` where this says: into LAMMPS's arrays now, or kept in the list.
+    #[inline(always)]
+    unsafe fn put(&mut self, e: Emitted, nlocal: usize, step: &StepSettings) {
+        match self {
+            Emit::Now(out, applied) => e.deliver(nlocal, step, out, applied),
+            Emit::Later(emitted) => emitted.push(e),
+        }
     }
-    applied.push(Applied { ii: slot.ii, jj: slot.jj, i, j, fn_total: f.fn_total, ft: f.ft, fr: f.fr, twist: f.twist, dx: *dx, rinv, learned });
 }
 
 /// Contacts per block of a per-contact model (see [`compute_learned`]): two chunks of the
@@ -958,14 +966,10 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
     let Parts { contacts, batch, graph, finals, twin_of, .. } = parts;
     let (contacts, batch, graph) = (contacts.as_slice(), &*batch, &*graph);
     finals.clear();
-    let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
     // newton off on one rank: the second listing of a contact takes the first's force (below),
     // so the forces are kept until all are known; otherwise each goes into LAMMPS's arrays at once
     let twins = !step.newton_pair && single_rank;
-    let mut emit = |c: &Contact, f: &ContactForces, own: bool| match to {
-        Emit::Now(out, applied) => deliver(c.i, c.j, c.factor_lj, &c.dx, c.rinv, c.heat, c.slot, f, own, nlocal, step, out, applied),
-        Emit::Later(emitted) => emitted.push(Emitted { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.dx, rinv: c.rinv, heat: c.heat, slot: c.slot, forces: *f, learned: own }),
-    };
+    let mut emit = |c: &Contact, f: &ContactForces, own: bool| to.put(Emitted { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.dx, rinv: c.rinv, heat: c.heat, slot: c.slot, forces: *f, learned: own }, nlocal, step);
     for (k, c) in contacts.iter().enumerate() {
         let (fnl, ftl) = match (c.eligible(), per_contact) {
             (false, _) => (f64::NAN, [f64::NAN; 3]),
@@ -985,7 +989,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             continue;
         }
         let d = Decided { eligible: c.eligible(), weight: c.weight, mu: c.mu, counted: c.slot.counted, factor_lj: c.factor_lj, i: c.i, j: c.j };
-        let (f, w) = d.force(fnl, &ftl, learned, &c.analytic, friction, hard, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
+        let (f, w) = d.force(fnl, &ftl, learned, &c.analytic, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
         if twins {
             finals.push((f, w > 0.0));
         } else {
@@ -1049,7 +1053,9 @@ impl Decided {
     /// [`TrustSettings::work_stats`], the work relative to the analytic force.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn force(&self, fnl: f64, ftl: &Vec3, learned: ContactForces, analytic: &ContactForces, friction: bool, hard: bool, trust: &TrustSettings, atoms: &AtomArrays, step: &StepSettings, stats: &mut LearnedStats, dev: (&mut f64, &mut u64)) -> (ContactForces, f64) {
+    fn force(&self, fnl: f64, ftl: &Vec3, learned: ContactForces, analytic: &ContactForces, friction: bool, trust: &TrustSettings, atoms: &AtomArrays, step: &StepSettings, stats: &mut LearnedStats, dev: (&mut f64, &mut u64)) -> (ContactForces, f64) {
+        // no blend band at all: the guards are hard steps
+        let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
         let n = self.counted as u64;
         let mut w = self.weight;
         if !self.eligible {
