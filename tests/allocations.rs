@@ -61,8 +61,8 @@ static COUNTING: Counting = Counting;
 const HERTZ: &str = "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5";
 
 /// A per-contact model (M = 0, latent width `latent`) with deterministic pseudo-random weights, whose
-/// envelope admits the separating contacts only (v_n >= 0), in `dtype` (f32: an f64 model's
-/// layers go through matrixmultiply's GEMM, which allocates its packing buffers).
+/// envelope admits the separating contacts only (v_n >= 0), in `dtype` (an f64 model runs the
+/// row-major kernels instead of the lane kernels).
 fn per_contact_model(path: &std::path::Path, dtype: &str, latent: usize) {
     model_of(path, dtype, 0, latent);
 }
@@ -197,29 +197,30 @@ fn steady_force_calls_allocate_nothing() {
     std::fs::create_dir_all(&dir).unwrap();
     // (H 16: each lane block through the network at once; H 64: contact records, blocks of
     // 2048 contacts)
-    for (latent, threads) in [(16, 1), (16, 2), (64, 1), (64, 2)] {
-        let path = dir.join(format!("m0_h{latent}_f32.gnn"));
-        per_contact_model(&path, "f32", latent);
+    // (f64: the row-major kernels, records)
+    for (dtype, latent, threads) in [("f32", 16, 1), ("f32", 16, 2), ("f32", 64, 1), ("f32", 64, 2), ("f64", 16, 1), ("f64", 64, 2)] {
+        let path = dir.join(format!("m0_h{latent}_{dtype}.gnn"));
+        per_contact_model(&path, dtype, latent);
         let mut style = learned_style(&path, threads);
         let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted_for(threads));
         assert!(contacts > 2 * 2048, "more contacts than two blocks: {contacts}");
         assert!(fallback > 0 && fallback < contacts, "some contacts fall back, not all: {fallback} of {contacts}");
-        assert!(counts[0] > 0, "H {latent}, {threads} threads: the first call sizes the buffers: {counts:?}");
-        assert!(counts[1..].iter().all(|&c| c == 0), "per-contact model (H {latent}), {threads} threads: allocations per force call after the first: {counts:?}");
+        assert!(counts[0] > 0, "H {latent} {dtype}, {threads} threads: the first call sizes the buffers: {counts:?}");
+        assert!(counts[1..].iter().all(|&c| c == 0), "per-contact model (H {latent}, {dtype}), {threads} threads: allocations per force call after the first: {counts:?}");
         styles.push(style);
     }
 
-    // message-passing models (M = 1 and 2, f32): the graph, its receptive field and the
-    // network's buffers are kept from call to call
-    for m in [1, 2] {
+    // message-passing models (M = 1 and 2, f32; M = 1, f64): the graph, its receptive field
+    // and the network's buffers are kept from call to call
+    for (dtype, m) in [("f32", 1), ("f32", 2), ("f64", 1)] {
         for threads in [1, 2] {
-            let path = dir.join(format!("m{m}_f32.gnn"));
-            model_with_message_passing(&path, "f32", m);
+            let path = dir.join(format!("m{m}_{dtype}.gnn"));
+            model_with_message_passing(&path, dtype, m);
             let mut style = learned_style(&path, threads);
             let (counts, contacts, fallback) = lattice.allocations_per_call(&mut style, 10, counted_for(threads));
-            assert!(fallback > 0 && fallback < contacts, "M = {m}: some contacts fall back, not all: {fallback} of {contacts}");
-            assert!(counts[0] > 0, "M = {m}, {threads} threads: the first call sizes the buffers: {counts:?}");
-            assert!(counts[1..].iter().all(|&c| c == 0), "M = {m}, {threads} threads: allocations per force call after the first: {counts:?}");
+            assert!(fallback > 0 && fallback < contacts, "M = {m} {dtype}: some contacts fall back, not all: {fallback} of {contacts}");
+            assert!(counts[0] > 0, "M = {m} {dtype}, {threads} threads: the first call sizes the buffers: {counts:?}");
+            assert!(counts[1..].iter().all(|&c| c == 0), "M = {m} {dtype}, {threads} threads: allocations per force call after the first: {counts:?}");
             styles.push(style);
         }
     }

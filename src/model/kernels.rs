@@ -1,11 +1,15 @@
 //! The numerical kernels of the native forward pass on contiguous row-major buffers, where the
 //! lane kernels of [`super::lanes`] (f32 on AVX-512 or AVX2) do not run (f64 models, other CPUs): a
-//! dense layer as a GEMM from the bias (matrixmultiply's, which reaches more of this machine's
-//! rate at the network's skinny shapes than the `gemm` crate: 85 against 65 GFLOP/s at 1024x64
-//! by 64x64, measured on 2026-12-16), SiLU with a branch-free exponential that vectorises, and
-//! LayerNorm with lane-wise sums. The element-wise kernels are compiled for AVX-512 and AVX2 as
-//! well and picked at run time (the library itself targets baseline x86-64). The GEMM probe of
-//! `gnn-train bench` is here too.
+//! dense layer as the bias plus a register-blocked product ([`gemm_acc`], which allocates
+//! nothing), SiLU with a branch-free exponential that vectorises, and LayerNorm with lane-wise
+//! sums. These kernels are compiled for AVX-512 and AVX2 as well and picked at run time (the
+//! library itself targets baseline x86-64). The GEMM probe of `gnn-train bench` is here too; it
+//! runs matrixmultiply's GEMM, a well-kept reference the network is compared with.
+//!
+//! Before 2026-12-24 the dense layer ran matrixmultiply's GEMM as well. That allocated its
+//! packing buffers in every call (18 allocations per force call for an H 16 per-contact f64
+//! model), so an f64 model, or an f32 model on a CPU without AVX2 and FMA, allocated in every
+//! force call.
 
 use super::network::Real;
 
@@ -18,11 +22,110 @@ pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, wt: &[T], b: &[T], y: &mut
     for row in y[..rows * n].chunks_exact_mut(n) {
         row.copy_from_slice(b);
     }
-    // y = 1 (x W^T) + 1 y
-    // SAFETY: the sizes are checked above; strides describe row-major x, y and W^T.
-    unsafe { T::gemm(rows, k, n, x.as_ptr(), k as isize, 1, wt.as_ptr(), n as isize, 1, y.as_mut_ptr(), n as isize, 1) };
+    gemm_acc(x, rows, k, wt, n, y);
     if silu {
         T::silu(&mut y[..rows * n]);
+    }
+}
+
+/// y [rows, n] += x [rows, k] w [k, n], all row-major, allocating nothing. Each output is
+/// y + x[r, 0] w[0, c] + x[r, 1] w[1, c] + ..., added in that order with a rounded multiply and
+/// a rounded add (no fused multiply-add), so that the result does not depend on the CPU or on
+/// which of the compiled versions runs. Tiles of 4 rows by 16 columns of f32 or 8 of f64 keep
+/// their accumulators in 8 AVX2 registers over the whole of k; the last rows and columns go by
+/// narrower tiles. At the network's layer shapes (1024 rows; 6, 16, 48, 64 or 192 inputs; 3, 16
+/// or 64 outputs) it reached 0.5-1.0 times matrixmultiply's rate for f64 and 0.6-1.4 for f32 on
+/// this AVX2 machine (one run, medians of 7, 2026-12-24).
+pub fn gemm_acc<T: Real>(x: &[T], rows: usize, k: usize, w: &[T], n: usize, y: &mut [T]) {
+    assert!(x.len() >= rows * k && w.len() >= k * n && y.len() >= rows * n, "GEMM buffer sizes");
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { gemm_acc_avx512(x, rows, k, w, n, y) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { gemm_acc_avx2(x, rows, k, w, n, y) };
+        }
+    }
+    gemm_acc_rows(x, rows, k, w, n, y)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn gemm_acc_avx512<T: Real>(x: &[T], rows: usize, k: usize, w: &[T], n: usize, y: &mut [T]) {
+    gemm_acc_rows(x, rows, k, w, n, y)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gemm_acc_avx2<T: Real>(x: &[T], rows: usize, k: usize, w: &[T], n: usize, y: &mut [T]) {
+    gemm_acc_rows(x, rows, k, w, n, y)
+}
+
+#[inline(always)]
+fn gemm_acc_rows<T: Real>(x: &[T], rows: usize, k: usize, w: &[T], n: usize, y: &mut [T]) {
+    let mut r = 0;
+    // 16 columns of f32 or 8 of f64: two 256-bit registers a row
+    let wide = std::mem::size_of::<T>() == 4;
+    while r + 4 <= rows {
+        if wide {
+            gemm_acc_cols::<T, 4, 16>(x, r, k, w, n, y);
+        } else {
+            gemm_acc_cols::<T, 4, 8>(x, r, k, w, n, y);
+        }
+        r += 4;
+    }
+    while r < rows {
+        gemm_acc_cols::<T, 1, 8>(x, r, k, w, n, y);
+        r += 1;
+    }
+}
+
+#[inline(always)]
+fn gemm_acc_cols<T: Real, const R: usize, const C: usize>(x: &[T], r0: usize, k: usize, w: &[T], n: usize, y: &mut [T]) {
+    let mut c = 0;
+    while c + C <= n {
+        gemm_acc_tile::<T, R, C>(x, r0, k, w, n, c, y);
+        c += C;
+    }
+    while c + 8 <= n {
+        gemm_acc_tile::<T, R, 8>(x, r0, k, w, n, c, y);
+        c += 8;
+    }
+    while c + 4 <= n {
+        gemm_acc_tile::<T, R, 4>(x, r0, k, w, n, c, y);
+        c += 4;
+    }
+    // the last 1-3 columns in one tile (a decoder's 3 outputs in one pass over x)
+    match n - c {
+        3 => gemm_acc_tile::<T, R, 3>(x, r0, k, w, n, c, y),
+        2 => gemm_acc_tile::<T, R, 2>(x, r0, k, w, n, c, y),
+        1 => gemm_acc_tile::<T, R, 1>(x, r0, k, w, n, c, y),
+        _ => {}
+    }
+}
+
+/// The tile of rows r0..r0 + R and columns c0..c0 + C of [`gemm_acc`].
+#[inline(always)]
+fn gemm_acc_tile<T: Real, const R: usize, const C: usize>(x: &[T], r0: usize, k: usize, w: &[T], n: usize, c0: usize, y: &mut [T]) {
+    let mut acc = [[T::zero(); C]; R];
+    for (i, a) in acc.iter_mut().enumerate() {
+        a.copy_from_slice(&y[(r0 + i) * n + c0..][..C]);
+    }
+    let xs: [&[T]; R] = std::array::from_fn(|i| &x[(r0 + i) * k..][..k]);
+    for p in 0..k {
+        let wp: &[T; C] = w[p * n + c0..][..C].try_into().expect("C columns");
+        for i in 0..R {
+            let a = xs[i][p];
+            for j in 0..C {
+                acc[i][j] = acc[i][j] + a * wp[j];
+            }
+        }
+    }
+    for (i, a) in acc.iter().enumerate() {
+        y[(r0 + i) * n + c0..][..C].copy_from_slice(a);
     }
 }
 
@@ -325,6 +428,35 @@ mod tests {
         for n in [1, 3, 19, 48, 64, 80] {
             kernels_at(37, 6, n);
             kernels_at(9, 64, n);
+        }
+    }
+
+    /// Every output of [`gemm_acc`] is the sum in its documented order, bit for bit, for f32 and
+    /// f64, at shapes with every tile width and a remainder of rows; the values outside the
+    /// product stay as they were.
+    #[test]
+    fn gemm_acc_is_the_ordered_sum_of_products() {
+        fn check<T: Real>(rows: usize, k: usize, n: usize) {
+            let v = |i: usize, a: usize, m: usize| T::of_f64(((i * a % m) as f64 - m as f64 / 2.0) * 0.0173 + 1e-3 * (i % 7) as f64);
+            let x: Vec<T> = (0..rows * k).map(|i| v(i, 37, 101)).collect();
+            let w: Vec<T> = (0..k * n).map(|i| v(i, 13, 29)).collect();
+            let y0: Vec<T> = (0..rows * n + 3).map(|i| v(i, 7, 11)).collect();
+            let mut y = y0.clone();
+            gemm_acc(&x, rows, k, &w, n, &mut y);
+            for r in 0..rows {
+                for c in 0..n {
+                    let mut want = y0[r * n + c];
+                    for p in 0..k {
+                        want = want + x[r * k + p] * w[p * n + c];
+                    }
+                    assert_eq!(y[r * n + c].to_f64().unwrap().to_bits(), want.to_f64().unwrap().to_bits(), "({r}, {c}) of {rows}x{k} by {k}x{n}");
+                }
+            }
+            assert_eq!(&y[rows * n..], &y0[rows * n..], "beyond the product");
+        }
+        for (rows, k, n) in [(37, 6, 64), (9, 64, 3), (4, 16, 16), (5, 48, 19), (1, 1, 1), (7, 24, 13), (0, 8, 8), (6, 5, 30), (8, 3, 2), (4, 2, 7)] {
+            check::<f32>(rows, k, n);
+            check::<f64>(rows, k, n);
         }
     }
 

@@ -21,7 +21,9 @@ use rayon::slice::{ParallelSlice, ParallelSliceMut};
 
 /// Element type of a network (f32 or f64, as the model file says), with its GEMM and SiLU.
 pub trait Real: LinalgScalar + Float + std::ops::AddAssign + Send + Sync + std::fmt::Debug + 'static {
-    /// C = A B + C for A [m, k], B [k, n], C [m, n] with the given row and column strides.
+    /// C = A B + C for A [m, k], B [k, n], C [m, n] with the given row and column strides, by
+    /// matrixmultiply (the GEMM probe of `gnn-train bench`; it allocates, so the network's
+    /// layers run [`kernels::gemm_acc`]).
     ///
     /// # Safety
     /// The pointers and strides must describe valid, non-overlapping matrices of these sizes.
