@@ -87,15 +87,15 @@ phase $n "set-up (venv with LAMMPS and torch, LIGGGHTS, builds; seconds when don
 bash "$root/scripts/setup.sh"
 source "$root/scripts/env.sh"
 shipped="$root/lammps-inputs/models"
-phase $n "the example decks with the shipped model m0 and with pair gnn none" 45
-bash "$root/scripts/examples" --model "$shipped/m0.gnn" --out "$out/examples"
+phase $n "the example decks with the shipped model m0_h24_d1_long and with pair gnn none" 45
+bash "$root/scripts/examples" --model "$shipped/m0_h24_d1_long.gnn" --out "$out/examples"
 phase $n "a small data set (lammps-inputs/sweeps/quick.toml, resumable)" 30
 "$root/scripts/generate" "$root/lammps-inputs/sweeps/quick.toml" --out "$root/build/datasets/quick"
 phase $n "a brief training on it (scripts/configs/quick.toml: the pipeline, not a model to use)" 20
 "$root/target/release/gnn-train" train --data "$root/build/datasets/quick" --config "$root/scripts/configs/quick.toml" --out "$out/m0_quick.gnn"
 "$root/target/release/gnn-train" eval --model "$out/m0_quick.gnn" --data "$root/build/datasets/quick" --split test --out "$out/m0_quick-eval"
-phase $n "error against run time with the shipped model (scripts/report)" 60
-"$root/scripts/report" --models "$shipped/m0.gnn" --n 1000 --strain 0.004 --repeats 3 --scale 1,4 --out "$out/report"
+phase $n "error against run time with the shipped models m0 and m0_h24_d1_long (scripts/report)" 90
+"$root/scripts/report" --models "$shipped/m0.gnn" "$shipped/m0_h24_d1_long.gnn" --n 1000 --strain 0.004 --repeats 3 --scale 1,4 --out "$out/report"
 phase $n "the stability suite with the shipped model (scripts/stability)" 45
 "$root/scripts/stability" --model "$shipped/m0.gnn" --out "$out/stability"
 phase $n "the cross-check against LIGGGHTS 3.8 with the shipped model (scripts/crosscheck)" 90

@@ -24,7 +24,7 @@ from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, lammps  # noqa: E402
 
 root = Path(__file__).resolve().parents[2]
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-ap.add_argument("--model", default=str(root / "lammps-inputs/models/m0.gnn"))
+ap.add_argument("--model", default=str(root / "lammps-inputs/models/m0_h24_d1_long.gnn"))
 ap.add_argument("--settle", type=int, default=40000)
 ap.add_argument("--compress", type=int, default=20000)
 ap.add_argument("--strain", type=float, default=0.2, help="the lid's travel over the packing's height")
