@@ -6,7 +6,7 @@ errors of each against the reference; then the cost at three particle counts.
                    [--scale 1,4,20] [--scale-steps 150] [--out build/report]
 
 Per style: wall time and pair time per atom-step (LAMMPS's timing breakdown, medians over the
-repeats) and their ratios to pair granular; peak resident memory of the LAMMPS process; and from
+repeats, which run interleaved: every style once per repeat) and their ratios to pair granular; peak resident memory of the LAMMPS process; and from
 one recorded run each (snapshots at a quarter, half, three quarters and the end):
   - per-contact force error on the reference's contacts: the model evaluated (`gnn-train eval
     --run`) on the snapshots of the pair gnn none run, which follows pair granular bit for bit;
@@ -195,35 +195,39 @@ def main(argv=None) -> int:
                  "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
                  "n": a.n, "strain": a.strain, "repeats": a.repeats, "styles": {}}
     runs = out / "runs"
+    dirs, extras = {}, {}
     for name, pstyle, model in styles:
-        tag = name.replace(" ", "_")
-        d = runs / tag
-        d.mkdir(parents=True, exist_ok=True)
-        extra = {"pstyle": pstyle}
-        if model is not None:
-            extra["gnnmodel"] = model
-        # timed runs: no snapshots, the timing breakdown of the one run segment
-        times = []
-        for r in range(a.repeats):
-            m = lmp(DECKS / "compress.in", d, f"time{r}.log", {**run_vars, **extra, "K": 10**9, "runpost": "yes", "out": f"time{r}"})
-            times.append({**m, **timing(d / f"time{r}.log")})
+        dirs[name] = runs / name.replace(" ", "_")
+        dirs[name].mkdir(parents=True, exist_ok=True)
+        extras[name] = {"pstyle": pstyle, **({"gnnmodel": model} if model is not None else {})}
+    # timed runs, interleaved (repeat after repeat, every style in each), so that every style
+    # sees the same spells of a shared machine: no snapshots, the timing breakdown of the one
+    # run segment
+    times: dict = {name: [] for name, _, _ in styles}
+    for r in range(a.repeats):
+        for name, _, _ in styles:
+            d = dirs[name]
+            m = lmp(DECKS / "compress.in", d, f"time{r}.log", {**run_vars, **extras[name], "K": 10**9, "runpost": "yes", "out": f"time{r}"})
+            times[name].append({**m, **timing(d / f"time{r}.log")})
+    for name, _, model in styles:
+        d, ts = dirs[name], times[name]
         # the recorded run: four snapshots, the fallback statistics
-        rec = {**run_vars, **extra, "out": "rec", "gnnstats": 1 if model is not None else 0}
-        nsteps = times[0]["steps"]
+        rec = {**run_vars, **extras[name], "out": "rec", "gnnstats": 1 if model is not None else 0}
+        nsteps = ts[0]["steps"]
         rec["K"] = max(1, nsteps // 4)
         lmp(DECKS / "compress.in", d, "rec.log", rec)
-        atom_steps = times[0]["atoms"] * times[0]["steps"]
+        atom_steps = ts[0]["atoms"] * ts[0]["steps"]
         res["styles"][name] = {
             "model": str(model) if model else None,
-            "wall_s": [t["wall"] for t in times], "pair_s": [t["pair_s"] for t in times],
-            "loop_s": [t["loop_s"] for t in times],
-            "wall_us_per_atom_step": float(np.median([t["wall"] for t in times]) / atom_steps * 1e6),
-            "pair_us_per_atom_step": float(np.median([t["pair_s"] for t in times]) / atom_steps * 1e6),
-            "maxrss_mb": float(max(t["maxrss_mb"] for t in times)),
-            "atoms": times[0]["atoms"], "steps": nsteps,
+            "wall_s": [t["wall"] for t in ts], "pair_s": [t["pair_s"] for t in ts],
+            "loop_s": [t["loop_s"] for t in ts],
+            "wall_us_per_atom_step": float(np.median([t["wall"] for t in ts]) / atom_steps * 1e6),
+            "pair_us_per_atom_step": float(np.median([t["pair_s"] for t in ts]) / atom_steps * 1e6),
+            "maxrss_mb": float(max(t["maxrss_mb"] for t in ts)),
+            "atoms": ts[0]["atoms"], "steps": nsteps,
         }
         print(f"report: {name}: pair {res['styles'][name]['pair_us_per_atom_step']:.3f} us/atom-step, "
-              f"wall {np.median([t['wall'] for t in times]):.1f} s (median of {a.repeats})", flush=True)
+              f"wall {np.median([t['wall'] for t in ts]):.1f} s (median of {a.repeats} interleaved)", flush=True)
 
     ref = res["styles"]["granular"]
     gref = series(runs / "granular" / "rec.series")
@@ -254,22 +258,24 @@ def main(argv=None) -> int:
     # scaling: every style on each replica for a fixed number of steps
     res["scaling"] = {}
     for f in sorted(set(factors)):
-        for name, pstyle, model in styles:
-            d = runs / "scaling" / f"x{f}_{name.replace(' ', '_')}"
-            d.mkdir(parents=True, exist_ok=True)
-            extra = {"pstyle": pstyle, **({"gnnmodel": model} if model else {})}
-            # the strain that gives --scale-steps steps at this timestep
-            strain = a.strain * a.scale_steps / ref["steps"]
-            ts = []
-            for r in range(a.scale_repeats):
-                lmp(DECKS / "compress.in", d, f"t{r}.log", {**run_vars, **extra, "packing": packs[f], "strain": strain,
+        # the strain that gives --scale-steps steps at this timestep
+        strain = a.strain * a.scale_steps / ref["steps"]
+        ts: dict = {name: [] for name, _, _ in styles}
+        for r in range(a.scale_repeats):
+            # interleaved, as the timed runs above
+            for name, _, _ in styles:
+                d = runs / "scaling" / f"x{f}_{name.replace(' ', '_')}"
+                d.mkdir(parents=True, exist_ok=True)
+                lmp(DECKS / "compress.in", d, f"t{r}.log", {**run_vars, **extras[name], "packing": packs[f], "strain": strain,
                                                             "K": 10**9, "runpost": "yes", "out": f"t{r}"})
-                ts.append(timing(d / f"t{r}.log"))
-            atom_steps = ts[0]["atoms"] * ts[0]["steps"]
+                ts[name].append(timing(d / f"t{r}.log"))
+        for name, _, _ in styles:
+            t0 = ts[name][0]
+            atom_steps = t0["atoms"] * t0["steps"]
             res["scaling"].setdefault(name, []).append({
-                "atoms": ts[0]["atoms"], "steps": ts[0]["steps"],
-                "pair_us_per_atom_step": float(np.median([t["pair_s"] for t in ts]) / atom_steps * 1e6),
-                "loop_us_per_atom_step": float(np.median([t["loop_s"] for t in ts]) / atom_steps * 1e6)})
+                "atoms": t0["atoms"], "steps": t0["steps"],
+                "pair_us_per_atom_step": float(np.median([t["pair_s"] for t in ts[name]]) / atom_steps * 1e6),
+                "loop_us_per_atom_step": float(np.median([t["loop_s"] for t in ts[name]]) / atom_steps * 1e6)})
         print(f"report: scaling x{f} ({res['scaling']['granular'][-1]['atoms']} atoms) done", flush=True)
     res["seconds"] = time.perf_counter() - t_start
     (out / "report.json").write_text(json.dumps(res, indent=1))
