@@ -94,7 +94,7 @@ phase $n "a small data set (lammps-inputs/sweeps/quick.toml, resumable)" 30
 phase $n "a brief training on it (scripts/configs/quick.toml: the pipeline, not a model to use)" 20
 "$root/target/release/gnn-train" train --data "$root/build/datasets/quick" --config "$root/scripts/configs/quick.toml" --out "$out/m0_quick.gnn"
 "$root/target/release/gnn-train" eval --model "$out/m0_quick.gnn" --data "$root/build/datasets/quick" --split test --out "$out/m0_quick-eval"
-phase $n "error against run time with the shipped models m0 and m0_h24_d1_long (scripts/report)" 90
+phase $n "error against run time with the shipped models m0 and m0_h24_d1_long (scripts/report)" 40
 "$root/scripts/report" --models "$shipped/m0.gnn" "$shipped/m0_h24_d1_long.gnn" --n 1000 --strain 0.004 --repeats 3 --scale 1,4 --out "$out/report"
 phase $n "the stability suite with the shipped model (scripts/stability)" 45
 "$root/scripts/stability" --model "$shipped/m0.gnn" --out "$out/stability"
