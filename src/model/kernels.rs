@@ -31,11 +31,12 @@ pub fn dense<T: Real>(x: &[T], rows: usize, k: usize, wt: &[T], b: &[T], y: &mut
 /// y [rows, n] += x [rows, k] w [k, n], all row-major, allocating nothing. Each output is
 /// y + x[r, 0] w[0, c] + x[r, 1] w[1, c] + ..., added in that order with a rounded multiply and
 /// a rounded add (no fused multiply-add), so that the result does not depend on the CPU or on
-/// which of the compiled versions runs. Tiles of 4 rows by 16 columns of f32 or 8 of f64 keep
-/// their accumulators in 8 AVX2 registers over the whole of k; the last rows and columns go by
-/// narrower tiles. At the network's layer shapes (1024 rows; 6, 16, 48, 64 or 192 inputs; 3, 16
-/// or 64 outputs) it reached 0.5-1.0 times matrixmultiply's rate for f64 and 0.6-1.4 for f32 on
-/// this AVX2 machine (one run, medians of 7, 2026-12-24).
+/// which of the compiled versions runs (`gemm_acc_is_the_ordered_sum_of_products` checks it bit
+/// for bit). Tiles of 4 rows by 16 columns of f32 or 8 of f64 keep their accumulators in
+/// registers over the whole of k (8 of AVX2's 16); the last rows and columns go by narrower
+/// tiles. At the network's layer shapes (1024 rows; 6, 16, 48, 64 or 192 inputs; 3, 16 or 64
+/// outputs) its AVX-512 version reached 0.5-1.0 times matrixmultiply's rate for f64 and 0.6-1.4
+/// for f32 on an AVX-512 machine (one run, medians of 7, 2026-12-24).
 pub fn gemm_acc<T: Real>(x: &[T], rows: usize, k: usize, w: &[T], n: usize, y: &mut [T]) {
     assert!(x.len() >= rows * k && w.len() >= k * n && y.len() >= rows * n, "GEMM buffer sizes");
     #[cfg(target_arch = "x86_64")]
