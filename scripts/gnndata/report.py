@@ -6,8 +6,8 @@ errors of each against the reference; then the cost at three particle counts.
                    [--scale 1,4,20] [--scale-steps 150] [--out build/report]
 
 Per style: wall time and pair time per atom-step (LAMMPS's timing breakdown, medians over the
-repeats, which run interleaved: every style once per repeat) and their ratios to pair granular; peak resident memory of the LAMMPS process; and from
-one recorded run each (snapshots at a quarter, half, three quarters and the end):
+repeats, which run interleaved: every style once per repeat) and their ratios to pair granular;
+peak resident memory of the LAMMPS process; and from one recorded run each (snapshots at a quarter, half, three quarters and the end):
   - per-contact force error on the reference's contacts: the model evaluated (`gnn-train eval
     --run`) on the snapshots of the pair gnn none run, which follows pair granular bit for bit;
   - axial stress-strain deviation (max and mean relative, where the reference stress exceeds 10%
@@ -261,11 +261,13 @@ def main(argv=None) -> int:
         # the strain that gives --scale-steps steps at this timestep
         strain = a.strain * a.scale_steps / ref["steps"]
         ts: dict = {name: [] for name, _, _ in styles}
+        sdirs = {name: runs / "scaling" / f"x{f}_{name.replace(' ', '_')}" for name, _, _ in styles}
+        for d in sdirs.values():
+            d.mkdir(parents=True, exist_ok=True)
         for r in range(a.scale_repeats):
             # interleaved, as the timed runs above
             for name, _, _ in styles:
-                d = runs / "scaling" / f"x{f}_{name.replace(' ', '_')}"
-                d.mkdir(parents=True, exist_ok=True)
+                d = sdirs[name]
                 lmp(DECKS / "compress.in", d, f"t{r}.log", {**run_vars, **extras[name], "packing": packs[f], "strain": strain,
                                                             "K": 10**9, "runpost": "yes", "out": f"t{r}"})
                 ts[name].append(timing(d / f"t{r}.log"))
