@@ -460,6 +460,89 @@ fn block_features_lanes(g: &BlockGeometry, friction: bool, out: &mut BlockFeatur
     }
 }
 
+/// The forces of a block's contacts from their network outputs (structure of arrays, entry k
+/// one contact), as [`edge_force`] and `ContactForces::from_normal_tangential` compute them,
+/// with their operations in their order, so that every value is theirs bit for bit; as vectors
+/// of the CPU's width where it has AVX2.
+#[derive(Clone, Debug, Default)]
+pub struct BlockForces {
+    /// F_n,tot [force] along n (on i).
+    pub fn_total: [f64; LB],
+    /// F_t [force] (on i).
+    pub ft: [[f64; LB]; 3],
+    /// F_n,tot n + F_t [force] (on i).
+    pub force: [[f64; LB]; 3],
+    /// The torques on i and on j [force length].
+    pub torque_i: [[f64; LB]; 3],
+    pub torque_j: [[f64; LB]; 3],
+}
+
+/// What [`block_edge_forces`] reads of each contact of a block besides its features: the
+/// dimensionless outputs y [output][contact] (1 without friction, else 3; de-normalised), the
+/// normal and tangential force units (the frame's fs and fst) [force], the unit normal, the
+/// radii and the overlap [length].
+pub struct BlockOutputs<'a> {
+    pub y: &'a [[f64; LB]; 3],
+    pub n_y: usize,
+    pub fs: &'a [f64; LB],
+    pub fst: &'a [f64; LB],
+    pub nx: &'a [[f64; LB]; 3],
+    pub radi: &'a [f64; LB],
+    pub radj: &'a [f64; LB],
+    pub delta: &'a [f64; LB],
+}
+
+/// The forces of every entry of a block (`o`, with the tangential basis from `fe` and its soft
+/// normalisations `eps`) into `out` (see [`BlockForces`]).
+pub fn block_edge_forces(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { block_edge_forces_avx2(fe, o, eps, out) };
+        }
+    }
+    block_edge_forces_lanes(fe, o, eps, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_edge_forces_avx2(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
+    block_edge_forces_lanes(fe, o, eps, out)
+}
+
+/// [`block_edge_forces`]: loops over the block that the compiler turns into vectors.
+#[inline(always)]
+fn block_edge_forces_lanes(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
+    for k in 0..LB {
+        out.fn_total[k] = o.fs[k] * o.y[0][k];
+    }
+    if o.n_y > 1 {
+        for k in 0..LB {
+            // tangential_basis, then edge_force's sum
+            let (ix, iv) = (1.0 / (fe.xi_len[k] + eps[0]), 1.0 / (fe.vt_len[k] + eps[1]));
+            for c in 0..3 {
+                let (bx, bv) = (ix * fe.xi[c][k], iv * fe.vt[c][k]);
+                out.ft[c][k] = o.fst[k] * (o.y[1][k] * bx + o.y[2][k] * bv);
+            }
+        }
+    } else {
+        out.ft = [[0.0; LB]; 3];
+    }
+    for k in 0..LB {
+        let n = [o.nx[0][k], o.nx[1][k], o.nx[2][k]];
+        let ft = [out.ft[0][k], out.ft[1][k], out.ft[2][k]];
+        // contact_torques
+        let t = scale3(-1.0, &cross3(&n, &ft));
+        let (li, lj) = (crate::contact::torque_lever(o.radi[k], o.delta[k]), crate::contact::torque_lever(o.radj[k], o.delta[k]));
+        for c in 0..3 {
+            out.force[c][k] = out.fn_total[k] * n[c] + ft[c];
+            out.torque_i[c][k] = li * t[c];
+            out.torque_j[c][k] = lj * t[c];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

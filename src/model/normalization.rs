@@ -80,7 +80,33 @@ impl OutputScale {
         }
         n
     }
+
+    /// [`OutputScale::outputs`] of a block of contacts (structure of arrays, entry k one
+    /// contact): the normalised network outputs `raw` [output][contact] (the first `n_raw`
+    /// rows), with each contact's delta/R and v_n/v_s (what the frame gives `outputs`), into y
+    /// [output][contact]; returns the number of outputs. The same operations in the same
+    /// order, entry by entry, so every value is that of `outputs`.
+    #[inline(always)]
+    pub fn outputs_block(&self, normal: NormalOutput, raw: &[[f64; LB]; 4], n_raw: usize, delta_over_r: &[f64; LB], vn_over_vs: &[f64; LB], y: &mut [[f64; LB]; 3]) -> usize {
+        let n = if normal.is_dissipative() { n_raw - 1 } else { n_raw };
+        for (o, (yo, ro)) in y[..n].iter_mut().zip(raw).enumerate() {
+            let (scale, shift) = (self.scale[o], self.shift[o]);
+            for (v, &r) in yo.iter_mut().zip(ro) {
+                *v = r * scale + shift;
+            }
+        }
+        if normal.is_dissipative() {
+            for k in 0..LB {
+                let c = softplus(raw[n][k]) * self.scale[n];
+                y[0][k] -= c * normal.viscous_load(delta_over_r[k], vn_over_vs[k]);
+            }
+        }
+        n
+    }
 }
+
+/// Contacts of one lane block (`crate::contact::lanes::LANE_BLOCK`).
+const LB: usize = crate::contact::lanes::LANE_BLOCK;
 
 #[cfg(test)]
 mod tests {

@@ -70,7 +70,7 @@ use crate::contact::{ContactForces, Lever};
 use crate::history::ContactHistory;
 use crate::model::batch::ContactBatch;
 use crate::model::graph_batch::GraphBatch;
-use crate::model::features::{block_features, edge_features, n_edge_features, BlockFeatures, BlockGeometry, EdgeFrame, EDGE_DELTA_OVER_R, MAX_EDGE_FEATURES};
+use crate::model::features::{block_edge_forces, block_features, edge_features, n_edge_features, BlockFeatures, BlockForces, BlockGeometry, BlockOutputs, EdgeFrame, EDGE_DELTA_OVER_R, MAX_EDGE_FEATURES};
 use crate::model::file::Weights;
 use crate::model::lanes::LANE_ROWS;
 use crate::model::network::{NodeExchange, Real};
@@ -648,7 +648,7 @@ impl LaneRead<'_> {
                 m += 1;
             }
         }
-        let Parts { lane_out, lane_bufs, .. } = parts;
+        let Parts { lane_out, lane_bufs, block_forces, .. } = parts;
         if m > 0 {
             let mut norm = [[0.0; LANE_BLOCK]; MAX_EDGE_FEATURES];
             norm[..nf].copy_from_slice(&fe.raw[..nf]);
@@ -671,22 +671,39 @@ impl LaneRead<'_> {
             stats.inference_seconds += t0.elapsed().as_secs_f64();
         }
         let (atoms, step) = (&call.atoms, &call.step);
+        // the eligible contacts' forces as vectors: Model::force_of_outputs and
+        // ContactForces::from_normal_tangential of each, bit for bit (block_edge_forces)
+        let mut raw = [[0.0; LANE_BLOCK]; 4];
+        for (k, &wk) in weight[..waiting.len()].iter().enumerate() {
+            if wk > 0.0 {
+                let r = row_of[k] as usize;
+                for (o, &v) in lane_out[r * n_out..(r + 1) * n_out].iter().enumerate() {
+                    raw[o][k] = v as f64;
+                }
+            }
+        }
+        let mut y = [[0.0; LANE_BLOCK]; 3];
+        let n_y = model.out.outputs_block(model.meta.normal_output, &raw, n_out, &fe.raw[EDGE_DELTA_OVER_R], &fe.raw[1], &mut y);
+        let (mut fsn, mut fst) = ([0.0; LANE_BLOCK], [0.0; LANE_BLOCK]);
+        for k in 0..waiting.len() {
+            (fsn[k], fst[k]) = model.meta.output_unit.scales(fs[k], fe.raw[EDGE_DELTA_OVER_R][k], fe.raw[1][k], fe.xi_len[k], fe.vt_len[k]);
+        }
+        let d = &b.detail;
+        let outputs = BlockOutputs { y: &y, n_y, fs: &fsn, fst: &fst, nx: &d.nx, radi: &b.input.radi, radj: &b.input.radj, delta: &d.delta };
+        let bf = &mut **block_forces;
+        block_edge_forces(fe, &outputs, model.meta.basis_eps, bf);
         let (mut dev_sum, mut dev_n) = (0.0, 0u64);
         for (k, w) in waiting.iter().enumerate() {
             let c_model = w.model.unwrap_unchecked();
             let (analytic, lever) = lane_contact(b, k);
             let eligible = weight[k] > 0.0;
-            let (fnl, ftl) = if eligible {
-                let r = row_of[k] as usize;
-                let mut raw = [0.0; 4];
-                for (v, &o) in raw[..n_out].iter_mut().zip(&lane_out[r * n_out..(r + 1) * n_out]) {
-                    *v = o as f64;
-                }
-                model.force_of_outputs(&raw[..n_out], &fe.frame(k, lever.nx, fs[k], model.meta.output_unit))
+            let (fnl, ftl, forces) = if eligible {
+                let (fnl, ftl) = (bf.fn_total[k], lane_vec(&bf.ft, k));
+                (fnl, ftl, ContactForces { force: lane_vec(&bf.force, k), torque_i: lane_vec(&bf.torque_i, k), torque_j: lane_vec(&bf.torque_j, k), fn_total: fnl, ft: ftl, fr: [0.0; 3], twist: 0.0 })
             } else {
-                (f64::NAN, [f64::NAN; 3])
+                (f64::NAN, [f64::NAN; 3], ContactForces::from_normal_tangential(f64::NAN, [f64::NAN; 3], &lever))
             };
-            let learned = with_resistance_of(&analytic, Resists::of(c_model), &lever, ContactForces::from_normal_tangential(fnl, ftl, &lever));
+            let learned = with_resistance_of(&analytic, Resists::of(c_model), &lever, forces);
             let decided = Decided { eligible, weight: weight[k], mu: c_model.tangential.mu(), counted: w.slot.counted, factor_lj: w.factor_lj, i: w.i, j: w.j };
             let (f, wt) = decided.force(fnl, &ftl, learned, &analytic, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
             to.put(Emitted { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], heat: 0.0, slot: w.slot, forces: f, learned: wt > 0.0 }, atoms.nlocal, step);
@@ -924,6 +941,8 @@ struct Parts {
     /// block's network outputs [rows, out] and the kernels' buffers.
     lane_out: Vec<f32>,
     lane_bufs: [Vec<f32>; 2],
+    /// Its forces ([`block_edge_forces`]).
+    block_forces: Box<BlockForces>,
     /// With newton off on one rank, the force of each contact of a block and whether it is
     /// learned, kept until the twin listings are mirrored, and the counted listing of each
     /// (tag_i, tag_j) contact with a ghost.
@@ -1320,8 +1339,9 @@ mod tests {
     fn the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk() {
         let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models");
         // m0, its weights read as outputs over the contact loads (both walks scale them alike),
-        // and m0_restitution, which takes e as an input (both walks give it the pair's e)
-        for (file, unit) in [("m0.gnn", OutputUnit::ForceScale), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }), ("m0_restitution.gnn", OutputUnit::ForceScale)] {
+        // m0_restitution, which takes e as an input (both walks give it the pair's e), and
+        // m0_restitution_diss, whose normal output is dissipative
+        for (file, unit) in [("m0.gnn", OutputUnit::ForceScale), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }), ("m0_restitution.gnn", OutputUnit::ForceScale), ("m0_restitution_diss.gnn", OutputUnit::ForceScale)] {
             let mut model = Model::load(&models.join(file)).unwrap();
             model.meta.output_unit = unit;
             assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
