@@ -1341,7 +1341,11 @@ mod tests {
         // m0, its weights read as outputs over the contact loads (both walks scale them alike),
         // m0_restitution, which takes e as an input (both walks give it the pair's e), and
         // m0_restitution_diss, whose normal output is dissipative
-        for (file, unit) in [("m0.gnn", OutputUnit::ForceScale), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }), ("m0_restitution.gnn", OutputUnit::ForceScale), ("m0_restitution_diss.gnn", OutputUnit::ForceScale)] {
+        // m0 also with tight guards, so that the size and Coulomb guards weigh and refuse some
+        // learned forces
+        let tight = TrustSettings { max_ratio: 1.02, coulomb_tol: 0.01, ..Default::default() };
+        let mut refused = 0;
+        for (file, unit, trust) in [("m0.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, TrustSettings::default()), ("m0_restitution.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0_restitution_diss.gnn", OutputUnit::ForceScale, TrustSettings::default())] {
             let mut model = Model::load(&models.join(file)).unwrap();
             model.meta.output_unit = unit;
             assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
@@ -1385,7 +1389,7 @@ mod tests {
                             let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
                             // SAFETY: firstneigh points to numneigh valid indices below na.
                             // the force call's raw pointers on the pool, as PairStyle::compute runs it
-                            let run = OnCallerBehalf(|| unsafe { compute_learned(&table, h, &model, &TrustSettings::default(), single_rank, sc_, &fc, &mut out, None) });
+                            let run = OnCallerBehalf(|| unsafe { compute_learned(&table, h, &model, &trust, single_rank, sc_, &fc, &mut out, None) });
                             let st = pool.install(move || run.call());
                             let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
                             results.push((st, fo, t, vir, va, applied));
@@ -1414,6 +1418,7 @@ mod tests {
                         assert_eq!((scratch[2].lane_threads.len(), scratch[3].lane_threads.len()), (2, 3));
                         assert!(b.0.walk.pairs > 3 * 3 * 1000, "{} pairs", b.0.walk.pairs);
                         assert!(b.0.walk.contacts > BLOCK as u64, "{} contacts", b.0.walk.contacts);
+                        refused += b.0.too_large + b.0.coulomb;
                         learned += b.0.walk.contacts - b.0.fallback;
                         fallback += b.0.fallback;
                         blended += b.0.blended;
@@ -1425,6 +1430,9 @@ mod tests {
                     }
                     assert!(learned > 0 && fallback > 0 && blended > 0, "{learned} learned, {fallback} fallback and {blended} blended contacts");
                 }
+            }
+            if trust.max_ratio == tight.max_ratio {
+                assert!(refused > 0, "the tight guards refused no learned force");
             }
         }
     }
