@@ -162,6 +162,35 @@ impl Banded {
     /// work: `deep[k]` true only then (false for every row with band 0). The same comparisons as
     /// `weight`, feature after feature over the block so that they run as vectors.
     pub fn deep_rows<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+                // SAFETY: the CPU has AVX-512F and BW.
+                return unsafe { self.deep_rows_avx512(cols, deep) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2.
+                return unsafe { self.deep_rows_avx2(cols, deep) };
+            }
+        }
+        self.deep_rows_lanes(cols, deep)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    unsafe fn deep_rows_avx512<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
+        self.deep_rows_lanes(cols, deep)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn deep_rows_avx2<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
+        self.deep_rows_lanes(cols, deep)
+    }
+
+    /// [`Banded::deep_rows`]: loops that the compiler turns into vectors.
+    #[inline(always)]
+    fn deep_rows_lanes<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
         let n = cols.len().min(self.lo.len());
         *deep = [self.band > 0.0; N];
         for f in 0..n {

@@ -39,6 +39,36 @@ impl Normalizer {
     /// [`Normalizer::apply_one`] on a block of columns in place (`cols[k][r]`: column k of row
     /// r), column after column so that it runs as vectors.
     pub fn apply_columns<const N: usize>(&self, cols: &mut [[f64; N]]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F.
+                return unsafe { self.apply_columns_avx512(cols) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2.
+                return unsafe { self.apply_columns_avx2(cols) };
+            }
+        }
+        self.apply_columns_lanes(cols)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn apply_columns_avx512<const N: usize>(&self, cols: &mut [[f64; N]]) {
+        self.apply_columns_lanes(cols)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn apply_columns_avx2<const N: usize>(&self, cols: &mut [[f64; N]]) {
+        self.apply_columns_lanes(cols)
+    }
+
+    /// [`Normalizer::apply_columns`]: loops that the compiler turns into vectors (IEEE
+    /// quotients: the same values at every width).
+    #[inline(always)]
+    fn apply_columns_lanes<const N: usize>(&self, cols: &mut [[f64; N]]) {
         for (k, col) in cols.iter_mut().enumerate() {
             let (m, s) = (self.mean[k], self.std[k]);
             for v in col.iter_mut() {
