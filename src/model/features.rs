@@ -363,7 +363,7 @@ const LB: usize = crate::contact::lanes::LANE_BLOCK;
 /// The edge features and frames of a block of contacts (structure of arrays, entry k of each
 /// array one contact), with [`edge_features`]' operations in its order, so that every value is
 /// that function's, bit for bit (IEEE square roots and quotients, no fused operations); as
-/// vectors of the CPU's width where it has AVX2.
+/// vectors of the CPU's width where it has AVX2 or AVX-512.
 #[derive(Clone, Debug, Default)]
 pub struct BlockFeatures {
     /// The raw features [feature][contact] (the model's edge features: [`n_edge_features`]
@@ -408,12 +408,22 @@ impl BlockFeatures {
 pub fn block_features(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
     #[cfg(target_arch = "x86_64")]
     {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { block_features_avx512(g, friction, out) };
+        }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.
             return unsafe { block_features_avx2(g, friction, out) };
         }
     }
     block_features_lanes(g, friction, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn block_features_avx512(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
+    block_features_lanes(g, friction, out)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -463,7 +473,7 @@ fn block_features_lanes(g: &BlockGeometry, friction: bool, out: &mut BlockFeatur
 /// The forces of a block's contacts from their network outputs (structure of arrays, entry k
 /// one contact), as [`edge_force`] and `ContactForces::from_normal_tangential` compute them,
 /// with their operations in their order, so that every value is theirs bit for bit; as vectors
-/// of the CPU's width where it has AVX2.
+/// of the CPU's width where it has AVX2 or AVX-512.
 #[derive(Clone, Debug, Default)]
 pub struct BlockForces {
     /// F_n,tot [force] along n (on i).
@@ -497,12 +507,22 @@ pub struct BlockOutputs<'a> {
 pub fn block_edge_forces(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
     #[cfg(target_arch = "x86_64")]
     {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { block_edge_forces_avx512(fe, o, eps, out) };
+        }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.
             return unsafe { block_edge_forces_avx2(fe, o, eps, out) };
         }
     }
     block_edge_forces_lanes(fe, o, eps, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn block_edge_forces_avx512(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
+    block_edge_forces_lanes(fe, o, eps, out)
 }
 
 #[cfg(target_arch = "x86_64")]
