@@ -630,9 +630,44 @@ impl LaneRead<'_> {
     /// ([`Decided::force`]) to `to`. The numbers are `take`'s (a row's outputs do not depend on
     /// the other rows of its block), and the forces go out in the same order; only the shadow
     /// deviations are summed in other groups.
+    ///
+    /// Compiled for AVX-512 and AVX2 too, picked at run time: its loops over the block's
+    /// contacts then run as vectors of that width, with the same values (Rust fuses no
+    /// multiply-add on its own; IEEE sums, products, quotients and square roots are the same at
+    /// every width).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     unsafe fn take_direct(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
+                return self.take_direct_avx512(parts, fe, b, waiting, call, to, stats, shadow);
+            }
+            if has!("avx2") {
+                return self.take_direct_avx2(parts, fe, b, waiting, call, to, stats, shadow);
+            }
+        }
+        self.take_direct_any(parts, fe, b, waiting, call, to, stats, shadow)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+    unsafe fn take_direct_avx512(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+        self.take_direct_any(parts, fe, b, waiting, call, to, stats, shadow)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2")]
+    unsafe fn take_direct_avx2(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
+        self.take_direct_any(parts, fe, b, waiting, call, to, stats, shadow)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn take_direct_any(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
         let (model, trust) = (self.model, self.trust);
         let Weights::F32(net) = &model.net else { unreachable!("take_direct runs an f32 model") };
         let friction = model.meta.friction;
@@ -734,8 +769,84 @@ unsafe fn lane_pass(
     let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial, *lane_path);
     let parts = parts.emptied();
     let fe = &mut **features;
-    let walk = for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow));
+    let walk = lane_walk(table, history, call, out, &read, parts, fe, applied, stats, shadow);
     walk.expect("lane_pass runs on a table with a lane kind")
+}
+
+/// [`walk_spans`]' walk of one thread's span, compiled for AVX-512 and AVX2 too and picked at
+/// run time (as [`lane_walk`]).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn span_walk(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
+            return span_walk_avx512(table, span, call, read, parts, fe, to, stats, shadow);
+        }
+        if has!("avx2") {
+            return span_walk_avx2(table, span, call, read, parts, fe, to, stats, shadow);
+        }
+    }
+    span_walk_any(table, span, call, read, parts, fe, to, stats, shadow)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+unsafe fn span_walk_avx512(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, to, stats, shadow))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx2")]
+unsafe fn span_walk_avx2(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, to, stats, shadow))
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn span_walk_any(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, to, stats, shadow))
+}
+
+/// [`lane_pass`]'s walk, compiled for AVX-512 and AVX2 too and picked at run time (see
+/// [`LaneRead::take_direct`] for why the values are the same).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn lane_walk(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
+            return lane_walk_avx512(table, history, call, out, read, parts, fe, applied, stats, shadow);
+        }
+        if has!("avx2") {
+            return lane_walk_avx2(table, history, call, out, read, parts, fe, applied, stats, shadow);
+        }
+    }
+    lane_walk_any(table, history, call, out, read, parts, fe, applied, stats, shadow)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+unsafe fn lane_walk_avx512(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx2")]
+unsafe fn lane_walk_avx2(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow))
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn lane_walk_any(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+    for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow))
 }
 
 /// Listed pairs per thread below which [`lane_pass_threads`] uses fewer threads (about 16 lane
@@ -841,7 +952,7 @@ unsafe fn walk_spans(table: &TypePairTable, span: LaneSpan, read: &LaneRead, wor
         };
         let parts = parts.emptied();
         let fe = &mut **features;
-        let walk = for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, &mut to, stats, shadow));
+        let walk = span_walk(table, span, call, read, parts, fe, &mut to, stats, shadow);
         if !parts.contacts.is_empty() {
             parts.run_block(read.model, read.trust, &call.atoms, read.single_rank, &call.step, &mut to, stats, shadow, true);
         }
