@@ -190,6 +190,35 @@ pub(crate) struct Waiting<'m> {
 // contact-by-contact loop beside it, which ran 10-20% slower (bench_pair.sh, hertz_roll)
 #[inline(never)]
 unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    // the walk and the accumulation compiled for AVX-512 and AVX2 too, picked at run time: the
+    // same values (IEEE operations, and Rust fuses no multiply-add on its own)
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
+            return compute_lanes_avx512::<RESIST>(kind, table, history, call, out);
+        }
+        if has!("avx2") {
+            return compute_lanes_avx2::<RESIST>(kind, table, history, call, out);
+        }
+    }
+    compute_lanes_any::<RESIST>(kind, table, history, call, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+unsafe fn compute_lanes_avx512<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    compute_lanes_any::<RESIST>(kind, table, history, call, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn compute_lanes_avx2<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
+    compute_lanes_any::<RESIST>(kind, table, history, call, out)
+}
+
+#[inline(always)]
+unsafe fn compute_lanes_any<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
     let (nlocal, step) = (call.atoms.nlocal, &call.step);
     let span = LaneSpan::whole(history, call, out);
     walk_lanes::<RESIST, false, StepOutputs>(kind, table, span, call, out, |b, waiting, _, out| {
