@@ -328,6 +328,7 @@ enum Rows<'a> {
 
 impl Rows<'_> {
     /// Copies each owned atom's row to its ghosts.
+    #[inline(always)]
     fn forward(&self, v: &mut [Dof]) {
         if let Rows::Ranks(x) = self {
             x.forward(v.as_flattened_mut(), 6);
@@ -335,6 +336,7 @@ impl Rows<'_> {
     }
 
     /// Adds each ghost's row into its owner's (the ghosts' rows are left as they are).
+    #[inline(always)]
     fn reverse_sum(&self, v: &mut [Dof]) {
         if let Rows::Ranks(x) = self {
             x.reverse_sum(v.as_flattened_mut(), 6);
@@ -342,6 +344,7 @@ impl Rows<'_> {
     }
 
     /// Sums `values` over the ranks.
+    #[inline(always)]
     fn sum(&self, values: &mut [f64]) {
         if let Rows::Ranks(x) = self {
             x.sum_over_ranks(values);
@@ -349,6 +352,7 @@ impl Rows<'_> {
     }
 
     /// The dot product of the owned rows, over all ranks.
+    #[inline(always)]
     fn dot(&self, a: &[Dof], b: &[Dof]) -> f64 {
         // one partial sum per component (independent chains, in registers)
         let mut lanes = [0.0; 6];
@@ -397,6 +401,7 @@ impl ImplicitScratch {
     ///
     /// # Safety
     /// As [`super::compute_analytic`].
+    #[inline(always)]
     unsafe fn gather(&mut self, table: &TypePairTable, history: &ContactHistory, call: &ForceCall, owner: Option<&[u32]>, friction: f64) {
         let ForceCall { atoms, list, step } = call;
         let (dt, hlen, nall) = (step.dt, history.len_per_contact(), atoms.x.len());
@@ -480,6 +485,7 @@ impl ImplicitScratch {
     /// q = A p on the owned rows, A the matrix of `system` (p's ghost rows first take their
     /// owners'; a ghost's row of q starts at 0 through its zero mass; the rows of frozen atoms
     /// are not read: their p stays 0).
+    #[inline(always)]
     fn apply_matrix(&mut self, rows: &Rows, sum_ghosts: bool, system: System) {
         rows.forward(&mut self.p);
         let (p, q) = (&self.p, &mut self.q);
@@ -502,6 +508,7 @@ impl ImplicitScratch {
 
     /// The inverse of the diagonal of `system`'s matrix into `dinv` (0 for a frozen atom and a
     /// ghost's row), over `nrows` rows.
+    #[inline(always)]
     fn diagonal(&mut self, rows: &Rows, sum_ghosts: bool, system: System, nrows: usize) {
         zeroed(&mut self.dinv, nrows);
         for (d, m) in self.dinv.iter_mut().zip(&self.mass) {
@@ -536,6 +543,7 @@ impl ImplicitScratch {
     /// Adds B^T (c B u) over the links to `b` times `sign`, u the motion `motion` gives a link
     /// and c its coefficients (normal, tangential) from `coefficients`; then sums the ghosts'
     /// rows into their owners' when `sum_ghosts`.
+    #[inline(always)]
     fn add_link_forces(&mut self, rows: &Rows, sum_ghosts: bool, sign: f64, motion: impl Fn(&Link) -> Vec3, coefficients: impl Fn(&Link) -> (f64, f64)) {
         for l in &self.links {
             let u = motion(l);
@@ -552,6 +560,7 @@ impl ImplicitScratch {
     /// by [`Self::diagonal`]) as preconditioner, from x = 0, over the `n` owned rows of
     /// `nrows`, to the relative residual `settings.tol` in the preconditioned norm; `r` is left
     /// holding the residual b - A x. The rows of frozen atoms of b are zeroed first.
+    #[inline(always)]
     fn solve(&mut self, rows: &Rows, sum_ghosts: bool, system: System, n: usize, nrows: usize, settings: &ImplicitSettings) -> ImplicitStats {
         for (b, d) in self.b.iter_mut().zip(&self.dinv).take(n) {
             for k in 0..6 {
@@ -648,7 +657,39 @@ impl System {
 ///
 /// # Safety
 /// As [`super::compute_analytic`]; `history` is synced with the list of `call`.
+///
+/// Compiled for AVX-512 and AVX2 as well as baseline x86-64 and picked at run time (the gather,
+/// the conjugate-gradient solve and the matrix products inlined into each): the same values,
+/// since Rust reorders no floating-point sum and fuses no multiply-add on its own, and IEEE
+/// operations are the same at every vector width.
 pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
+            return apply_avx512(table, history, call, out, s, settings, exchange);
+        }
+        if has!("avx2") {
+            return apply_avx2(table, history, call, out, s, settings, exchange);
+        }
+    }
+    apply_any(table, history, call, out, s, settings, exchange)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+unsafe fn apply_avx512(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
+    apply_any(table, history, call, out, s, settings, exchange)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn apply_avx2(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
+    apply_any(table, history, call, out, s, settings, exchange)
+}
+
+#[inline(always)]
+unsafe fn apply_any(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
     let atoms = &call.atoms;
     let step = &call.step;
     let (dt, n, nall, gamma) = (step.dt, atoms.nlocal, atoms.x.len(), settings.damping);
