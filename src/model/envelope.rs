@@ -164,20 +164,18 @@ impl Banded {
     pub fn deep_rows<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
-                // SAFETY: the CPU has AVX-512F and BW.
-                return unsafe { self.deep_rows_avx512(cols, deep) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2.
-                return unsafe { self.deep_rows_avx2(cols, deep) };
+            // SAFETY: Wide::here picks a build this CPU runs.
+            match crate::wide::Wide::here() {
+                crate::wide::Wide::Avx512 => return unsafe { self.deep_rows_avx512(cols, deep) },
+                crate::wide::Wide::Avx2 => return unsafe { self.deep_rows_avx2(cols, deep) },
+                crate::wide::Wide::Baseline => {}
             }
         }
         self.deep_rows_lanes(cols, deep)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512bw")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
     unsafe fn deep_rows_avx512<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
         self.deep_rows_lanes(cols, deep)
     }

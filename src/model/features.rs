@@ -408,20 +408,18 @@ impl BlockFeatures {
 pub fn block_features(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F.
-            return unsafe { block_features_avx512(g, friction, out) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { block_features_avx2(g, friction, out) };
+        // SAFETY: Wide::here picks a build this CPU runs.
+        match crate::wide::Wide::here() {
+            crate::wide::Wide::Avx512 => return unsafe { block_features_avx512(g, friction, out) },
+            crate::wide::Wide::Avx2 => return unsafe { block_features_avx2(g, friction, out) },
+            crate::wide::Wide::Baseline => {}
         }
     }
     block_features_lanes(g, friction, out);
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
 unsafe fn block_features_avx512(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
     block_features_lanes(g, friction, out)
 }
@@ -507,20 +505,18 @@ pub struct BlockOutputs<'a> {
 pub fn block_edge_forces(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F.
-            return unsafe { block_edge_forces_avx512(fe, o, eps, out) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { block_edge_forces_avx2(fe, o, eps, out) };
+        // SAFETY: Wide::here picks a build this CPU runs.
+        match crate::wide::Wide::here() {
+            crate::wide::Wide::Avx512 => return unsafe { block_edge_forces_avx512(fe, o, eps, out) },
+            crate::wide::Wide::Avx2 => return unsafe { block_edge_forces_avx2(fe, o, eps, out) },
+            crate::wide::Wide::Baseline => {}
         }
     }
     block_edge_forces_lanes(fe, o, eps, out);
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
 unsafe fn block_edge_forces_avx512(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
     block_edge_forces_lanes(fe, o, eps, out)
 }

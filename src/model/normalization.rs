@@ -41,20 +41,18 @@ impl Normalizer {
     pub fn apply_columns<const N: usize>(&self, cols: &mut [[f64; N]]) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has AVX-512F.
-                return unsafe { self.apply_columns_avx512(cols) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2.
-                return unsafe { self.apply_columns_avx2(cols) };
+            // SAFETY: Wide::here picks a build this CPU runs.
+            match crate::wide::Wide::here() {
+                crate::wide::Wide::Avx512 => return unsafe { self.apply_columns_avx512(cols) },
+                crate::wide::Wide::Avx2 => return unsafe { self.apply_columns_avx2(cols) },
+                crate::wide::Wide::Baseline => {}
             }
         }
         self.apply_columns_lanes(cols)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
     unsafe fn apply_columns_avx512<const N: usize>(&self, cols: &mut [[f64; N]]) {
         self.apply_columns_lanes(cols)
     }

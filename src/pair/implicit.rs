@@ -665,12 +665,10 @@ impl System {
 pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
-            return apply_avx512(table, history, call, out, s, settings, exchange);
-        }
-        if has!("avx2") {
-            return apply_avx2(table, history, call, out, s, settings, exchange);
+        match crate::wide::Wide::here() {
+            crate::wide::Wide::Avx512 => return apply_avx512(table, history, call, out, s, settings, exchange),
+            crate::wide::Wide::Avx2 => return apply_avx2(table, history, call, out, s, settings, exchange),
+            crate::wide::Wide::Baseline => {}
         }
     }
     apply_any(table, history, call, out, s, settings, exchange)
@@ -1062,6 +1060,36 @@ mod tests {
         for filter in [0.0, 1.0, 3.0] {
             let stiff = ringing(settings(filter), 10.0, 400);
             assert!(stiff < 1e-6, "filter {filter} at 10 x the limit kept {stiff}");
+        }
+    }
+
+    #[test]
+    fn every_build_of_the_step_gives_the_same_forces() {
+        // the jittered lattice with friction, filtered and not: the step's forces, torques and
+        // virial on each build of the wide loops (crate::wide), bit for bit
+        let mut a = scene();
+        let table = table_of(["hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5", "hooke 300 0.5 damping mass_velocity tangential linear_history 150 0.5 0.1", "hertz 2e5 0.3 tangential linear_history 150 0.5 0.6 damping tsuji"]);
+        a.neigh = a.neigh.iter().map(|l| l.iter().map(|j| j & 0x1FFF_FFFF).collect()).collect();
+        for filter in [0.0, 10.0] {
+            let settings = ImplicitSettings { tol: 1e-10, max_iter: 10_000, damping: 1.0, filter, friction: DEFAULT_FRICTION };
+            let runs: Vec<_> = crate::wide::Wide::ALL
+                .iter()
+                .map(|&w| {
+                    let _cap = crate::wide::Wide::cap(w);
+                    let (mut h, mut s) = (ContactHistory::new(table.history_len()), ImplicitScratch::default());
+                    let (f, t, vir, stats) = force_call(&table, &mut h, &mut s, &a, 1e-4, Some(settings));
+                    (f, t, vir, stats.iterations)
+                })
+                .collect();
+            let explicit = force_call(&table, &mut ContactHistory::new(table.history_len()), &mut ImplicitScratch::default(), &a, 1e-4, None).0;
+            assert!(runs[0].3 >= 10 && runs[0].0 != explicit, "filter {filter}: the step changed nothing ({} iterations)", runs[0].3);
+            for (w, r) in crate::wide::Wide::ALL.iter().zip(&runs).skip(1) {
+                let bits = |v: &[Vec3]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&r.0), bits(&runs[0].0), "filter {filter}: forces on {w:?}");
+                assert_eq!(bits(&r.1), bits(&runs[0].1), "filter {filter}: torques on {w:?}");
+                assert_eq!(r.2.map(f64::to_bits), runs[0].2.map(f64::to_bits), "filter {filter}: virial on {w:?}");
+                assert_eq!(r.3, runs[0].3, "filter {filter}: iterations on {w:?}");
+            }
         }
     }
 

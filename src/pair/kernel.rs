@@ -194,12 +194,10 @@ unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTabl
     // same values (IEEE operations, and Rust fuses no multiply-add on its own)
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
-            return compute_lanes_avx512::<RESIST>(kind, table, history, call, out);
-        }
-        if has!("avx2") {
-            return compute_lanes_avx2::<RESIST>(kind, table, history, call, out);
+        match crate::wide::Wide::here() {
+            crate::wide::Wide::Avx512 => return compute_lanes_avx512::<RESIST>(kind, table, history, call, out),
+            crate::wide::Wide::Avx2 => return compute_lanes_avx2::<RESIST>(kind, table, history, call, out),
+            crate::wide::Wide::Baseline => {}
         }
     }
     compute_lanes_any::<RESIST>(kind, table, history, call, out)
@@ -520,7 +518,10 @@ mod tests {
                     let s = unsafe { f(table, h, &fc, &mut out) };
                     (s, fo, t, vir, va)
                 };
+                // each build of the lane walk in turn (crate::wide)
+                let cap = crate::wide::Wide::cap(crate::wide::Wide::ALL[call % 3]);
                 let (sa, fa, ta, va, vaa) = run(compute_analytic, &mut ha);
+                drop(cap);
                 let (sb, fb, tb, vb, vab) = run(one_by_one, &mut hb);
                 assert_eq!(sa, sb, "call {call}: counts");
                 // bit for bit, naming the first value that differs

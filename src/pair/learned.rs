@@ -640,12 +640,10 @@ impl LaneRead<'_> {
     unsafe fn take_direct(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
         #[cfg(target_arch = "x86_64")]
         {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
-                return self.take_direct_avx512(parts, fe, b, waiting, call, to, stats, shadow);
-            }
-            if has!("avx2") {
-                return self.take_direct_avx2(parts, fe, b, waiting, call, to, stats, shadow);
+            match crate::wide::Wide::here() {
+                crate::wide::Wide::Avx512 => return self.take_direct_avx512(parts, fe, b, waiting, call, to, stats, shadow),
+                crate::wide::Wide::Avx2 => return self.take_direct_avx2(parts, fe, b, waiting, call, to, stats, shadow),
+                crate::wide::Wide::Baseline => {}
             }
         }
         self.take_direct_any(parts, fe, b, waiting, call, to, stats, shadow)
@@ -780,12 +778,10 @@ unsafe fn lane_pass(
 unsafe fn span_walk(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
-            return span_walk_avx512(table, span, call, read, parts, fe, to, stats, shadow);
-        }
-        if has!("avx2") {
-            return span_walk_avx2(table, span, call, read, parts, fe, to, stats, shadow);
+        match crate::wide::Wide::here() {
+            crate::wide::Wide::Avx512 => return span_walk_avx512(table, span, call, read, parts, fe, to, stats, shadow),
+            crate::wide::Wide::Avx2 => return span_walk_avx2(table, span, call, read, parts, fe, to, stats, shadow),
+            crate::wide::Wide::Baseline => {}
         }
     }
     span_walk_any(table, span, call, read, parts, fe, to, stats, shadow)
@@ -818,12 +814,10 @@ unsafe fn span_walk_any(table: &TypePairTable, span: LaneSpan, call: &ForceCall,
 unsafe fn lane_walk(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
-            return lane_walk_avx512(table, history, call, out, read, parts, fe, applied, stats, shadow);
-        }
-        if has!("avx2") {
-            return lane_walk_avx2(table, history, call, out, read, parts, fe, applied, stats, shadow);
+        match crate::wide::Wide::here() {
+            crate::wide::Wide::Avx512 => return lane_walk_avx512(table, history, call, out, read, parts, fe, applied, stats, shadow),
+            crate::wide::Wide::Avx2 => return lane_walk_avx2(table, history, call, out, read, parts, fe, applied, stats, shadow),
+            crate::wide::Wide::Baseline => {}
         }
     }
     lane_walk_any(table, history, call, out, read, parts, fe, applied, stats, shadow)
@@ -1456,7 +1450,11 @@ mod tests {
         // learned forces
         let tight = TrustSettings { max_ratio: 1.02, coulomb_tol: 0.01, ..Default::default() };
         let mut refused = 0;
-        for (file, unit, trust) in [("m0.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, TrustSettings::default()), ("m0_restitution.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0_restitution_diss.gnn", OutputUnit::ForceScale, TrustSettings::default())] {
+        // each configuration on one build of the wide loops, in turn (crate::wide; the reference
+        // walk is the same on every build)
+        let configs = [("m0.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, TrustSettings::default()), ("m0_restitution.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0_restitution_diss.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight)];
+        for (c, (file, unit, trust)) in configs.into_iter().enumerate() {
+            let _cap = crate::wide::Wide::cap(crate::wide::Wide::ALL[c % 3]);
             let mut model = Model::load(&models.join(file)).unwrap();
             model.meta.output_unit = unit;
             assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
