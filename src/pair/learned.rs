@@ -1444,17 +1444,17 @@ mod tests {
     fn the_lane_walk_gives_the_learned_forces_of_the_contact_by_contact_walk() {
         let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models");
         // m0, its weights read as outputs over the contact loads (both walks scale them alike),
-        // m0_restitution, which takes e as an input (both walks give it the pair's e), and
-        // m0_restitution_diss, whose normal output is dissipative
-        // m0 also with tight guards, so that the size and Coulomb guards weigh and refuse some
-        // learned forces
+        // m0_restitution, which takes e as an input (both walks give it the pair's e),
+        // m0_restitution_diss, whose normal output is dissipative, and m0 with tight guards, so
+        // that the size and Coulomb guards weigh and refuse some learned forces. Each
+        // configuration runs on one build of the wide loops, in turn (crate::wide; the reference
+        // walk is the same on every build); the tight guards come twice, on the AVX2 and on the
+        // baseline build.
         let tight = TrustSettings { max_ratio: 1.02, coulomb_tol: 0.01, ..Default::default() };
-        let mut refused = 0;
-        // each configuration on one build of the wide loops, in turn (crate::wide; the reference
-        // walk is the same on every build)
         let configs = [("m0.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, TrustSettings::default()), ("m0_restitution.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0_restitution_diss.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight)];
         for (c, (file, unit, trust)) in configs.into_iter().enumerate() {
             let _cap = crate::wide::Wide::cap(crate::wide::Wide::ALL[c % 3]);
+            let mut refused = 0;
             let mut model = Model::load(&models.join(file)).unwrap();
             model.meta.output_unit = unit;
             assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
@@ -1541,7 +1541,7 @@ mod tests {
                 }
             }
             if trust.max_ratio == tight.max_ratio {
-                assert!(refused > 0, "the tight guards refused no learned force");
+                assert!(refused > 0, "configuration {c}: the tight guards refused no learned force");
             }
         }
     }
