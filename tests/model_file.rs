@@ -219,6 +219,25 @@ fn bad_model_files_are_refused_with_the_reason() {
     p.meta.output_unit = OutputUnit::ContactLoad { exponent: 1.5 };
     save_model(&dir.join("diss_unit.gnn"), &p).unwrap();
     assert!(err(&dir.join("diss_unit.gnn")).contains("a dissipative normal output needs the output unit force_scale"), "{}", err(&dir.join("diss_unit.gnn")));
+    // the elastic output over the elastic load: the same checks, and it goes with the
+    // tangential load's unit (whose normal unit is F_s) but not with the contact load's
+    p.meta.normal_output = NormalOutput::DissipativeLoad { exponent: 1.5 };
+    save_model(&dir.join("diss_load.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss_load.gnn")).contains("a dissipative normal output needs the output unit force_scale"), "{}", err(&dir.join("diss_load.gnn")));
+    p.meta.output_unit = OutputUnit::TangentialLoad { exponent: 1.5 };
+    save_model(&dir.join("diss_load.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss_load.gnn")).contains("this build computes [fn_over_fs, ft_xi_over_load, ft_vt_over_load, fn_damping_coeff]"), "{}", err(&dir.join("diss_load.gnn")));
+    p.meta.outputs = vec!["fn_over_fs".into(), "ft_xi_over_load".into(), "ft_vt_over_load".into(), NORMAL_DAMPING_OUTPUT.into()];
+    save_model(&dir.join("diss_load.gnn"), &p).unwrap();
+    let m = Model::load(&dir.join("diss_load.gnn")).unwrap();
+    assert_eq!((m.meta.normal_output, m.meta.output_unit), (NormalOutput::DissipativeLoad { exponent: 1.5 }, OutputUnit::TangentialLoad { exponent: 1.5 }));
+    p.meta.normal_output = NormalOutput::DissipativeLoad { exponent: 0.0 };
+    save_model(&dir.join("diss_load.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss_load.gnn")).contains("normal output dissipative_load with exponent 0: it must lie in (0, 3]"), "{}", err(&dir.join("diss_load.gnn")));
+    p.meta.normal_output = NormalOutput::DissipativeLoad { exponent: 1.5 };
+    p.meta.output_unit = OutputUnit::TangentialLoad { exponent: 4.0 };
+    save_model(&dir.join("diss_load.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss_load.gnn")).contains("output unit tangential_load with exponent 4: it must lie in (0, 3]"), "{}", err(&dir.join("diss_load.gnn")));
     // a data set file is not a model
     let junk = dir.join("junk.gnn");
     std::fs::write(&junk, b"{\"not\": \"safetensors\"}").unwrap();

@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use lammps_gnn::model::Model;
 use lammps_gnn::train::data::load;
-use lammps_gnn::train::fit::{split, tch_forward, train};
+use lammps_gnn::train::fit::{split, tch_forces, tch_forward, train};
 use lammps_gnn::train::Config;
 use std::path::PathBuf;
 use std::process::Command;
@@ -153,6 +153,49 @@ fn a_dissipative_normal_output_is_blind_to_v_n_and_its_damping_opposes_v_n() {
         for (k, (fv, fz)) in f.iter().zip(&f0).enumerate() {
             assert!((fv - fz) * v < 0.0, "contact {k}: F_n(v = {v}) - F_n(0) = {} does not oppose v", fv - fz);
         }
+    }
+}
+
+/// The elastic output in units of the elastic load and the tangential outputs in units of the
+/// tangential load (`normal_output = "dissipative_load"`, `output_unit = "tangential_load"`):
+/// the trainer's forces (tch, the loss's own computation) are the native ones, and at v_n = 0
+/// the normal force is F_s y_el (delta/R)^(3/2) of the first output y_el.
+#[test]
+fn an_elastic_load_output_gives_the_trainers_forces_and_scales_with_the_overlap() {
+    use lammps_gnn::model::features::{NormalOutput, OutputUnit};
+    let _one_at_a_time = training_lock();
+    let text = tiny_config(0, "epochs = 3\nbatch_graphs = 2\nlr = 3e-3\nseed = 5\nthreads = 1").replace("friction = true\n", "friction = true\nnormal_output = \"dissipative_load\"\noutput_unit = \"tangential_load\"\n");
+    let cfg = Config::parse(&text).unwrap();
+    let set = load(data(), &cfg.select).unwrap();
+    assert_eq!((set.normal_output, set.output_unit), (NormalOutput::DissipativeLoad { exponent: 1.5 }, OutputUnit::TangentialLoad { exponent: 1.5 }));
+    let dir = scratch("training_elastic_load");
+    let out = dir.join("elastic_load.gnn");
+    train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
+    let model = Model::load(&out).unwrap();
+    assert_eq!((model.meta.normal_output, model.meta.output_unit), (set.normal_output, set.output_unit));
+    let lg = &set.runs.iter().find(|r| r.seed == 14).unwrap().graphs[0];
+    let p = model.predict(&lg.graph);
+    let (fn_t, ft_t) = tch_forces(&model, lg);
+    let ft_t = ft_t.expect("a frictional model");
+    let nmax = fn_t.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let tmax = ft_t.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(nmax > 0.0 && tmax > 0.0);
+    for k in 0..fn_t.len() {
+        assert!((p.fn_total[k] - fn_t[k]).abs() <= 1e-5 * nmax, "contact {k}: F_n native {} against the trainer's {}", p.fn_total[k], fn_t[k]);
+        for d in 0..3 {
+            assert!((p.ft[k][d] - ft_t[k][d]).abs() <= 1e-5 * tmax, "contact {k}: F_t native {:?} against the trainer's {:?}", p.ft[k], ft_t[k]);
+        }
+    }
+    // at rest along n: F_n = F_s y_el d^(3/2), y_el the first output de-normalised
+    let mut h = lg.graph.clone();
+    h.edge_x.column_mut(1).fill(0.0);
+    for f in &mut h.frames {
+        f.vn_over_vs = 0.0;
+    }
+    let (raw, rest) = (model.forward_normalised(&h), model.predict(&h));
+    for (k, f) in h.frames.iter().enumerate() {
+        let want = f.fs * (raw[[k, 0]] * model.out.scale[0] + model.out.shift[0]) * f.delta_over_r.powf(1.5);
+        assert!((rest.fn_total[k] - want).abs() <= 1e-12 * want.abs() + 1e-300, "contact {k}: F_n at rest {} against F_s y_el d^1.5 = {want}", rest.fn_total[k]);
     }
 }
 

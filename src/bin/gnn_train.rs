@@ -14,7 +14,7 @@
 //! work starts; a bad argument exits with code 2 and a message naming it.
 
 use lammps_gnn::dataset::graph::{batch_labelled, LabelledGraph};
-use lammps_gnn::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL};
+use lammps_gnn::eval::accuracy::{measure_floor_in_bins, LOAD_FLOOR_BINS, LOAD_FLOOR_TOL};
 use lammps_gnn::eval::metrics::evaluate;
 use lammps_gnn::eval::rollout::window_errors;
 use lammps_gnn::train::fit::rollout_windows;
@@ -120,6 +120,7 @@ const COMMANDS: &[Cmd] = &[
             opt("--model", "MODEL.gnn", Kind::File, true, "model file (rewritten with the floor)"),
             opt("--data", "DIR", Kind::DataSet, true, "data set folder"),
             opt("--tol", "X", Kind::Positive, false, "relative force error of the floor's bins (default 0.1)"),
+            opt("--bins", "N", Kind::Count, false, "equal-count bins of delta/R over the val contacts (default 20)"),
         ],
     },
     Cmd {
@@ -531,7 +532,11 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
                 Some(t) => t.parse::<f64>().map_err(|_| format!("--tol {t}: not a number"))?,
                 None => LOAD_FLOOR_TOL,
             };
-            let f = measure_floor(&model, &sp.val, tol);
+            let bins = match arg(args, "--bins") {
+                Some(b) => b.parse::<usize>().ok().filter(|&b| b >= 2).ok_or_else(|| format!("--bins {b}: not a whole number of at least 2"))?,
+                None => LOAD_FLOOR_BINS,
+            };
+            let f = measure_floor_in_bins(&model, &sp.val, tol, bins);
             store_accuracy_floor(&model_path, f).map_err(|e| e.to_string())?;
             println!("calibrate: {}: {}", model_path.display(), serde_json::to_string(&f).unwrap());
             Ok(())
@@ -734,10 +739,12 @@ fn describe(path: &Path, model: &Model) -> Result<serde_json::Value, String> {
         "output_unit": if m.kinematic.is_some() { serde_json::Value::Null } else { match m.output_unit {
             lammps_gnn::model::features::OutputUnit::ForceScale => json!({ "kind": "force_scale", "force_of_an_output_of_1": "F_s (the contact's force scale)" }),
             lammps_gnn::model::features::OutputUnit::ContactLoad { exponent } => json!({ "kind": "contact_load", "exponent": exponent, "force_of_an_output_of_1": format!("normal: F_s (d^{exponent} + |v_n/v_s| d^{q}); tangential: F_s (d^{} |xi/R| + |v_t/v_s| d^{q}); d = delta/R_eff", exponent - 1.0, q = 0.5 * (exponent - 1.0)) }),
+            lammps_gnn::model::features::OutputUnit::TangentialLoad { exponent } => json!({ "kind": "tangential_load", "exponent": exponent, "force_of_an_output_of_1": format!("normal: F_s; tangential: F_s (d^{} |xi/R| + |v_t/v_s| d^{q}); d = delta/R_eff", exponent - 1.0, q = 0.5 * (exponent - 1.0)) }),
         } },
         "normal_output": if m.kinematic.is_some() { serde_json::Value::Null } else { match m.normal_output {
             lammps_gnn::model::features::NormalOutput::Total => json!({ "kind": "total", "normal_output": "the first output" }),
             lammps_gnn::model::features::NormalOutput::Dissipative { exponent } => json!({ "kind": "dissipative", "exponent": exponent, "normal_output": format!("y_el - softplus(z) s_z (v_n/v_s) d^{}, the network blind to v_n/v_s (z: the last output)", 0.5 * (exponent - 1.0)) }),
+            lammps_gnn::model::features::NormalOutput::DissipativeLoad { exponent } => json!({ "kind": "dissipative_load", "exponent": exponent, "normal_output": format!("y_el d^{exponent} - softplus(z) s_z (v_n/v_s) d^{}, the network blind to v_n/v_s (z: the last output)", 0.5 * (exponent - 1.0)) }),
         } },
         // the law's coefficients the network takes as inputs (after the geometric features);
         // the others must lie in trained_ranges

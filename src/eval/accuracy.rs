@@ -23,11 +23,18 @@ pub const NOTHING_TRUSTED: f64 = f64::MAX;
 pub const LOAD_FLOOR_BINS: usize = 20;
 
 /// Measures the floor of `model` on graphs built from data (the validation split) with
-/// tolerance `tol`: the floor, the tolerance, and the fraction of these contacts below it.
+/// tolerance `tol` and [`LOAD_FLOOR_BINS`] bins: the floor, the tolerance, and the fraction of
+/// these contacts below it.
 pub fn measure_floor(model: &Model, graphs: &[&LabelledGraph], tol: f64) -> AccuracyFloor {
+    measure_floor_in_bins(model, graphs, tol, LOAD_FLOOR_BINS)
+}
+
+/// [`measure_floor`] with `bins` equal-count bins (more bins: a finer floor, each bin's 90th
+/// percentile from fewer contacts).
+pub fn measure_floor_in_bins(model: &Model, graphs: &[&LabelledGraph], tol: f64, bins: usize) -> AccuracyFloor {
     let preds: Vec<_> = graphs.iter().map(|g| model.predict(&g.graph)).collect();
     let (x, e) = super::metrics::contact_relative_errors(graphs, &preds);
-    let floor = load_floor(&x, &e, LOAD_FLOOR_BINS, tol);
+    let floor = load_floor(&x, &e, bins, tol);
     let below = x.iter().filter(|&&v| v < floor).count() as f64 / x.len().max(1) as f64;
     AccuracyFloor { delta_over_r_min: floor, p90_rel_error: tol, val_below_fraction: below }
 }

@@ -134,6 +134,9 @@ pub const OUTPUTS_FRICTION: [&str; 3] = ["fn_over_fs", "ft_xi_coeff", "ft_vt_coe
 /// The same outputs over the contact load F_s L ([`OutputUnit::ContactLoad`]).
 pub const OUTPUTS_FRICTIONLESS_LOAD: [&str; 1] = ["fn_over_load"];
 pub const OUTPUTS_FRICTION_LOAD: [&str; 3] = ["fn_over_load", "ft_xi_over_load", "ft_vt_over_load"];
+/// The outputs of [`OutputUnit::TangentialLoad`]: the normal one over F_s, the tangential ones
+/// over the tangential load F_s L_t.
+pub const OUTPUTS_FRICTION_TANGENTIAL_LOAD: [&str; 3] = ["fn_over_fs", "ft_xi_over_load", "ft_vt_over_load"];
 
 /// Name of the extra network output of [`NormalOutput::Dissipative`] (after the outputs of
 /// [`output_names`]): the normal damping coefficient before its softplus.
@@ -160,12 +163,39 @@ pub enum NormalOutput {
     /// -softplus(z) s_c F_o v_n^2 d^((p-1)/2) / v_s, is never positive: the network's error
     /// cannot put energy in through the normal force's velocity dependence.
     Dissipative { exponent: f64 },
+    /// [`NormalOutput::Dissipative`] with the elastic output in units of the elastic load d^p:
+    ///   y0 = y_el d^p - softplus(z) s_c (v_n/v_s) d^((p-1)/2).
+    /// An elastic contact of hooke, hertz and hertz/material has y_el = 1 (F_ne / F_s = d^p,
+    /// [`crate::contact::normal::NormalModel::force_scale`]), so the network learns a function
+    /// that is nearly constant instead of one that spans the forces' orders of magnitude, and
+    /// its relative error need not grow as the overlap falls (issue 18: the weak contacts of a
+    /// packing at low pressure). The loss still weighs the contacts by their error in units of
+    /// F_s, as for the other normal outputs.
+    DissipativeLoad { exponent: f64 },
 }
 
 impl NormalOutput {
     /// Whether the network has the extra damping output (and does not read v_n/v_s).
     pub fn is_dissipative(self) -> bool {
-        matches!(self, NormalOutput::Dissipative { .. })
+        matches!(self, NormalOutput::Dissipative { .. } | NormalOutput::DissipativeLoad { .. })
+    }
+
+    /// The elastic load exponent p of a dissipative normal output (None for a total one).
+    pub fn exponent(self) -> Option<f64> {
+        match self {
+            NormalOutput::Total => None,
+            NormalOutput::Dissipative { exponent } | NormalOutput::DissipativeLoad { exponent } => Some(exponent),
+        }
+    }
+
+    /// What the elastic output y_el multiplies: d^p for [`NormalOutput::DissipativeLoad`]
+    /// (d = delta/R_eff), else 1; p = 3/2 and 1 with square roots instead of powers.
+    #[inline(always)]
+    pub fn elastic_load(self, d: f64) -> f64 {
+        match self {
+            NormalOutput::DissipativeLoad { exponent } => load_powers(d, exponent).0,
+            _ => 1.0,
+        }
     }
 
     /// (v_n/v_s) d^((p-1)/2) of a contact with features d = delta/R_eff and v = v_n/v_s: what
@@ -175,7 +205,7 @@ impl NormalOutput {
     pub fn viscous_load(self, d: f64, v: f64) -> f64 {
         match self {
             NormalOutput::Total => 0.0,
-            NormalOutput::Dissipative { exponent } => v * load_powers(d, exponent).2,
+            NormalOutput::Dissipative { exponent } | NormalOutput::DissipativeLoad { exponent } => v * load_powers(d, exponent).2,
         }
     }
 }
@@ -217,6 +247,13 @@ pub enum OutputUnit {
     /// for a purely elastic contact, about the damping coefficient where the viscous force
     /// dominates), so the loss weighs every contact by its relative error.
     ContactLoad { exponent: f64 },
+    /// F_o = F_s for the normal output and F_s L_t for the tangential ones (L_t of
+    /// [`OutputUnit::ContactLoad`]): the tangential outputs weigh every contact by its relative
+    /// error, while the normal unit does not depend on v_n, so that it serves a dissipative
+    /// normal output ([`NormalOutput::DissipativeLoad`] gives the normal force the same
+    /// relative accuracy through its elastic load). Without friction it is
+    /// [`OutputUnit::ForceScale`].
+    TangentialLoad { exponent: f64 },
 }
 
 impl OutputUnit {
@@ -231,6 +268,10 @@ impl OutputUnit {
             OutputUnit::ContactLoad { exponent } => {
                 let (n, t) = contact_loads(delta_over_r, vn_over_vs, xi_len, vt_len, exponent);
                 (fs * n, fs * t)
+            }
+            OutputUnit::TangentialLoad { exponent } => {
+                let (_, t) = contact_loads(delta_over_r, vn_over_vs, xi_len, vt_len, exponent);
+                (fs, fs * t)
             }
         }
     }
@@ -271,6 +312,8 @@ pub fn output_names(friction: bool, unit: OutputUnit) -> &'static [&'static str]
         (false, OutputUnit::ForceScale) => &OUTPUTS_FRICTIONLESS,
         (true, OutputUnit::ContactLoad { .. }) => &OUTPUTS_FRICTION_LOAD,
         (false, OutputUnit::ContactLoad { .. }) => &OUTPUTS_FRICTIONLESS_LOAD,
+        (true, OutputUnit::TangentialLoad { .. }) => &OUTPUTS_FRICTION_TANGENTIAL_LOAD,
+        (false, OutputUnit::TangentialLoad { .. }) => &OUTPUTS_FRICTIONLESS,
     }
 }
 
@@ -629,6 +672,9 @@ mod tests {
         assert_eq!(output_names(true, OutputUnit::ContactLoad { exponent: 1.5 }), &OUTPUTS_FRICTION_LOAD);
         assert_eq!(output_names(false, OutputUnit::ForceScale), &OUTPUTS_FRICTIONLESS);
         assert_eq!(serde_json::to_string(&OutputUnit::ContactLoad { exponent: 1.5 }).unwrap(), r#"{"contact_load":{"exponent":1.5}}"#);
+        assert_eq!(OutputUnit::TangentialLoad { exponent: 1.5 }.scales(2.0, 0.01, 0.3, 0.02, 0.1), (2.0, OutputUnit::ContactLoad { exponent: 1.5 }.scales(2.0, 0.01, 0.3, 0.02, 0.1).1));
+        assert_eq!(output_names(true, OutputUnit::TangentialLoad { exponent: 1.5 }), &OUTPUTS_FRICTION_TANGENTIAL_LOAD);
+        assert_eq!(output_names(false, OutputUnit::TangentialLoad { exponent: 1.5 }), &OUTPUTS_FRICTIONLESS);
         assert_eq!(serde_json::to_string(&OutputUnit::ForceScale).unwrap(), r#""force_scale""#);
     }
 }

@@ -348,17 +348,19 @@ impl Model {
                 }
                 check_names(path, "edge features", &meta.edge_features, &model_edge_feature_names(meta.friction, &meta.material_inputs))?;
                 check_names(path, "node features", &meta.node_features, &NODE_FEATURES)?;
-                if let OutputUnit::ContactLoad { exponent } = meta.output_unit {
+                if let OutputUnit::ContactLoad { exponent } | OutputUnit::TangentialLoad { exponent } = meta.output_unit {
                     if !(exponent > 0.0 && exponent <= 3.0) {
-                        return file_err(path, format!("output unit contact_load with exponent {exponent}: it must lie in (0, 3]"));
+                        let name = if let OutputUnit::ContactLoad { .. } = meta.output_unit { "contact_load" } else { "tangential_load" };
+                        return file_err(path, format!("output unit {name} with exponent {exponent}: it must lie in (0, 3]"));
                     }
                 }
-                if let NormalOutput::Dissipative { exponent } = meta.normal_output {
+                if let Some(exponent) = meta.normal_output.exponent() {
                     if !(exponent > 0.0 && exponent <= 3.0) {
-                        return file_err(path, format!("normal output dissipative with exponent {exponent}: it must lie in (0, 3]"));
+                        let name = if let NormalOutput::Dissipative { .. } = meta.normal_output { "dissipative" } else { "dissipative_load" };
+                        return file_err(path, format!("normal output {name} with exponent {exponent}: it must lie in (0, 3]"));
                     }
-                    if meta.output_unit != OutputUnit::ForceScale {
-                        return file_err(path, "a dissipative normal output needs the output unit force_scale (the contact load depends on v_n)");
+                    if let OutputUnit::ContactLoad { .. } = meta.output_unit {
+                        return file_err(path, "a dissipative normal output needs the output unit force_scale or tangential_load (the contact load depends on v_n)");
                     }
                     // the network must not read v_n/v_s: its edge encoder's first layer has
                     // zero weights on that feature (the column after delta_over_r)

@@ -94,13 +94,17 @@ impl OutputScale {
     /// The dimensionless outputs y of `features.rs` (1 or 3 of them, written to y[..n]; returns
     /// n) of one contact's normalised network outputs `raw` (all of the network's outputs) in
     /// its frame. With [`NormalOutput::Dissipative`] the last network output is the damping
-    /// coefficient z, and y0 = y_el - softplus(z) s_z (v_n/v_s) d^((p-1)/2); else y = raw *
-    /// scale + shift.
+    /// coefficient z, and y0 = y_el - softplus(z) s_z (v_n/v_s) d^((p-1)/2) (with
+    /// [`NormalOutput::DissipativeLoad`] y_el d^p in place of y_el); else y = raw * scale +
+    /// shift.
     #[inline]
     pub fn outputs(&self, normal: NormalOutput, raw: &[f64], frame: &EdgeFrame, y: &mut [f64; 3]) -> usize {
         let n = if normal.is_dissipative() { raw.len() - 1 } else { raw.len() };
         for (k, (v, &r)) in y[..n].iter_mut().zip(raw).enumerate() {
             *v = self.to_output(k, r);
+        }
+        if let NormalOutput::DissipativeLoad { .. } = normal {
+            y[0] *= normal.elastic_load(frame.delta_over_r);
         }
         if normal.is_dissipative() {
             let c = softplus(raw[n]) * self.scale[n];
@@ -121,6 +125,11 @@ impl OutputScale {
             let (scale, shift) = (self.scale[o], self.shift[o]);
             for (v, &r) in yo.iter_mut().zip(ro) {
                 *v = r * scale + shift;
+            }
+        }
+        if let NormalOutput::DissipativeLoad { .. } = normal {
+            for (v, &d) in y[0].iter_mut().zip(delta_over_r) {
+                *v *= normal.elastic_load(d);
             }
         }
         if normal.is_dissipative() {
@@ -169,5 +178,56 @@ mod tests {
         }
         assert_eq!(softplus(800.0), 800.0);
         assert!(softplus(-800.0) >= 0.0 && softplus(-30.0) > 0.0);
+    }
+
+    /// With the elastic output in units of the elastic load, y0 = y_el d^p - softplus(z) s_z
+    /// (v_n/v_s) d^((p-1)/2): a constant y_el gives F_ne / F_s = y_el d^p at rest, for every d.
+    #[test]
+    fn a_dissipative_load_output_scales_the_elastic_output_by_the_elastic_load() {
+        let out = OutputScale { shift: Array1::from_vec(vec![1.0, 0.0, 0.0, 0.0]), scale: Array1::from_vec(vec![1.0, 0.5, 0.5, 0.7]) };
+        for (p, pow) in [(1.5, 1.5f64), (1.0, 1.0)] {
+            let normal = NormalOutput::DissipativeLoad { exponent: p };
+            for d in [1e-5, 1e-3, 0.05] {
+                for v in [-0.3, 0.0, 1e-4] {
+                    let raw = [0.02, -0.2, 0.4, 0.5];
+                    let frame = EdgeFrame { delta_over_r: d, vn_over_vs: v, ..EdgeFrame::default() };
+                    let mut y = [0.0; 3];
+                    assert_eq!(out.outputs(normal, &raw, &frame, &mut y), 3);
+                    let c = (1.0 + f64::exp(0.5)).ln() * 0.7;
+                    let want = 1.02 * d.powf(pow) - c * v * d.powf(0.5 * (pow - 1.0));
+                    assert!((y[0] - want).abs() <= 1e-14 * (want.abs() + (c * v).abs()) + 1e-300, "p {p}, d {d}, v {v}: {} against {want}", y[0]);
+                    assert_eq!((y[1], y[2]), (-0.1, 0.2));
+                }
+            }
+        }
+    }
+
+    /// The block form gives every contact the values of the contact-by-contact one, bit for
+    /// bit, for every normal output.
+    #[test]
+    fn the_block_outputs_are_the_outputs_of_each_contact() {
+        let out = OutputScale { shift: Array1::from_vec(vec![0.9, 0.0, 0.0, 0.0]), scale: Array1::from_vec(vec![1.3, 0.5, 0.5, 0.7]) };
+        for normal in [NormalOutput::Total, NormalOutput::Dissipative { exponent: 1.5 }, NormalOutput::DissipativeLoad { exponent: 1.5 }, NormalOutput::DissipativeLoad { exponent: 1.0 }, NormalOutput::DissipativeLoad { exponent: 1.2 }] {
+            let n_raw = if normal.is_dissipative() { 4 } else { 3 };
+            let (mut raw, mut d, mut v) = ([[0.0; LB]; 4], [0.0; LB], [0.0; LB]);
+            for k in 0..LB {
+                let x = k as f64 / LB as f64;
+                for (o, r) in raw.iter_mut().enumerate() {
+                    r[k] = (0.37 * (k + 3 * o) as f64).sin();
+                }
+                (d[k], v[k]) = (1e-4 + 0.1 * x * x, 0.01 * (x - 0.4));
+            }
+            let mut y = [[0.0; LB]; 3];
+            assert_eq!(out.outputs_block(normal, &raw, n_raw, &d, &v, &mut y), 3);
+            for k in 0..LB {
+                let r: Vec<f64> = (0..n_raw).map(|o| raw[o][k]).collect();
+                let frame = EdgeFrame { delta_over_r: d[k], vn_over_vs: v[k], ..EdgeFrame::default() };
+                let mut one = [0.0; 3];
+                out.outputs(normal, &r, &frame, &mut one);
+                for o in 0..3 {
+                    assert_eq!(one[o].to_bits(), y[o][k].to_bits(), "{normal:?}, contact {k}, output {o}");
+                }
+            }
+        }
     }
 }

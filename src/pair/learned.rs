@@ -1354,7 +1354,7 @@ fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, fricti
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::features::OutputUnit;
+    use crate::model::features::{NormalOutput, OutputUnit};
     use crate::pair::style::OnCallerBehalf;
     use crate::pair::test_scene::{scene_of, table_of};
     use crate::pair::{NeighborList, StepSettings};
@@ -1451,12 +1451,25 @@ mod tests {
         // walk is the same on every build); the tight guards come twice, on the AVX2 and on the
         // baseline build.
         let tight = TrustSettings { max_ratio: 1.02, coulomb_tol: 0.01, ..Default::default() };
-        let configs = [("m0.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight), ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, TrustSettings::default()), ("m0_restitution.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0_restitution_diss.gnn", OutputUnit::ForceScale, TrustSettings::default()), ("m0.gnn", OutputUnit::ForceScale, tight)];
-        for (c, (file, unit, trust)) in configs.into_iter().enumerate() {
+        // m0_restitution_diss's weights also read as an elastic output over the elastic load with
+        // tangential outputs over the tangential load (NormalOutput::DissipativeLoad,
+        // OutputUnit::TangentialLoad).
+        let (diss, load) = (NormalOutput::Dissipative { exponent: 1.5 }, NormalOutput::DissipativeLoad { exponent: 1.5 });
+        let configs = [
+            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, TrustSettings::default()),
+            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, tight),
+            ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, NormalOutput::Total, TrustSettings::default()),
+            ("m0_restitution.gnn", OutputUnit::ForceScale, NormalOutput::Total, TrustSettings::default()),
+            ("m0_restitution_diss.gnn", OutputUnit::ForceScale, diss, TrustSettings::default()),
+            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, tight),
+            ("m0_restitution_diss.gnn", OutputUnit::TangentialLoad { exponent: 1.5 }, load, TrustSettings::default()),
+        ];
+        for (c, (file, unit, normal, trust)) in configs.into_iter().enumerate() {
             let _cap = crate::wide::Wide::cap(crate::wide::Wide::ALL[c % 3]);
             let mut refused = 0;
             let mut model = Model::load(&models.join(file)).unwrap();
-            model.meta.output_unit = unit;
+            assert_eq!(model.meta.normal_output.is_dissipative(), normal.is_dissipative());
+            (model.meta.output_unit, model.meta.normal_output) = (unit, normal);
             assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
             // more contacts than a block of the per-contact loop (BLOCK) in each call
             let sc = scene_of(16);

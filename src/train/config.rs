@@ -20,8 +20,10 @@ pub struct Select {
     /// `gnn-train predict`; `crate::snapshot`) instead of a contact model.
     pub kinematic: Option<KinematicCfg>,
     /// The force of an output of 1 (`crate::model::features::OutputUnit`): "force_scale" (F_s,
-    /// the default) or "contact_load" (F_s times the contact load, with the exponent of the runs'
-    /// normal model, so that the loss weighs every contact by its relative error).
+    /// the default), "contact_load" (F_s times the contact load, with the exponent of the runs'
+    /// normal model, so that the loss weighs every contact by its relative error) or
+    /// "tangential_load" (F_s for the normal output, the tangential load for the tangential
+    /// ones).
     pub output_unit: OutputUnitChoice,
     /// Coefficients of the runs' contact law that the network takes as edge features
     /// (`crate::model::features::MaterialInput`): any of "e" (the restitution coefficient, as
@@ -31,7 +33,9 @@ pub struct Select {
     /// How the network gives the normal force (`crate::model::features::NormalOutput`):
     /// "total" (the default: the first output, any function of the features) or "dissipative"
     /// (an elastic output blind to v_n and a damping coefficient >= 0 times v_n, so that the
-    /// learned normal force cannot put energy in through its velocity dependence).
+    /// learned normal force cannot put energy in through its velocity dependence), or
+    /// "dissipative_load" (the same with the elastic output in units of the elastic load
+    /// (delta/R)^p, so that it is about 1 at every load).
     pub normal_output: NormalOutputChoice,
 }
 
@@ -42,6 +46,23 @@ pub enum NormalOutputChoice {
     #[default]
     Total,
     Dissipative,
+    DissipativeLoad,
+}
+
+impl NormalOutputChoice {
+    /// Whether the network has the damping output and is blind to v_n.
+    pub fn is_dissipative(self) -> bool {
+        self != NormalOutputChoice::Total
+    }
+
+    /// The name in a training config.
+    pub fn name(self) -> &'static str {
+        match self {
+            NormalOutputChoice::Total => "total",
+            NormalOutputChoice::Dissipative => "dissipative",
+            NormalOutputChoice::DissipativeLoad => "dissipative_load",
+        }
+    }
 }
 
 /// `select.output_unit`.
@@ -51,6 +72,7 @@ pub enum OutputUnitChoice {
     #[default]
     ForceScale,
     ContactLoad,
+    TangentialLoad,
 }
 
 impl Default for Select {
@@ -158,11 +180,15 @@ pub struct TrainCfg {
     /// forces against the recorded one (see `crate::train::rollout::rollout_loss`; needs
     /// select.stride > 1, whose trajectories record the pressure).
     pub stress_weight: f64,
+    /// Equal-count bins of delta/R over the validation contacts in which the accuracy floor is
+    /// measured (`crate::eval::accuracy::load_floor`; 20 by default: the floor in steps of 5% of
+    /// the contacts).
+    pub floor_bins: usize,
 }
 
 impl Default for TrainCfg {
     fn default() -> Self {
-        TrainCfg { epochs: 40, batch_graphs: 4, lr: 2e-3, lr_decay: 0.95, noise: 0.01, tangential_weight: 1.0, patience: 8, seed: 1, max_minutes: 14.0, threads: 0, force_weight: 1.0, rollout_steps: 0, rollout_weight: 0.1, rollout_decay: 0.5, rollout_batch: 2, stress_weight: 0.0 }
+        TrainCfg { epochs: 40, batch_graphs: 4, lr: 2e-3, lr_decay: 0.95, noise: 0.01, tangential_weight: 1.0, patience: 8, seed: 1, max_minutes: 14.0, threads: 0, force_weight: 1.0, rollout_steps: 0, rollout_weight: 0.1, rollout_decay: 0.5, rollout_batch: 2, stress_weight: 0.0, floor_bins: crate::eval::accuracy::LOAD_FLOOR_BINS }
     }
 }
 
@@ -211,12 +237,13 @@ impl Config {
         if !inputs.is_empty() && !force_trained_contact_model {
             return Err("select.material_inputs: material inputs are built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)".into());
         }
-        if c.select.normal_output == NormalOutputChoice::Dissipative {
+        if c.select.normal_output.is_dissipative() {
+            let name = c.select.normal_output.name();
             if !force_trained_contact_model {
-                return Err("select.normal_output = \"dissipative\" is built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)".into());
+                return Err(format!("select.normal_output = \"{name}\" is built for contact models trained on the force loss (no select.kinematic, no select.stride, no train.rollout_steps)"));
             }
-            if c.select.output_unit != OutputUnitChoice::ForceScale {
-                return Err("select.normal_output = \"dissipative\" needs select.output_unit = \"force_scale\" (the contact load depends on v_n, which the dissipative network does not read)".into());
+            if c.select.output_unit == OutputUnitChoice::ContactLoad {
+                return Err(format!("select.normal_output = \"{name}\" needs select.output_unit = \"force_scale\" or \"tangential_load\" (the contact load depends on v_n, which the dissipative network does not read)"));
             }
         }
         if c.model.latent == 0 || c.model.depth == 0 {
@@ -234,6 +261,9 @@ impl Config {
         }
         if !(t.lr_decay > 0.0 && t.lr_decay.is_finite()) || !(t.noise >= 0.0 && t.noise.is_finite()) || !(t.tangential_weight >= 0.0 && t.tangential_weight.is_finite()) {
             return Err(format!("train.lr_decay = {} must be > 0, train.noise = {} and train.tangential_weight = {} >= 0 (all finite)", t.lr_decay, t.noise, t.tangential_weight));
+        }
+        if t.floor_bins < 2 {
+            return Err(format!("train.floor_bins = {}: the accuracy floor needs at least 2 bins", t.floor_bins));
         }
         if !(t.max_minutes > 0.0) || t.threads < 0 {
             return Err(format!("train.max_minutes = {} must be > 0 and train.threads = {} >= 0", t.max_minutes, t.threads));
@@ -293,6 +323,9 @@ mod tests {
     fn the_normal_output_is_total_by_default_and_dissipative_only_for_force_trained_contact_models() {
         assert_eq!(parse("", "").unwrap().select.normal_output, NormalOutputChoice::Total);
         assert_eq!(parse("normal_output = \"dissipative\"", "").unwrap().select.normal_output, NormalOutputChoice::Dissipative);
+        assert_eq!(parse("normal_output = \"dissipative_load\"", "").unwrap().select.normal_output, NormalOutputChoice::DissipativeLoad);
+        let e = parse("normal_output = \"dissipative_load\"\noutput_unit = \"contact_load\"", "").unwrap_err();
+        assert!(e.contains("\"dissipative_load\" needs select.output_unit = \"force_scale\""), "{e}");
         let e = parse("normal_output = \"damped\"", "").unwrap_err();
         assert!(e.contains("normal_output") || e.contains("unknown variant"), "{e}");
         let e = parse("normal_output = \"dissipative\"", "rollout_steps = 3").unwrap_err();
@@ -302,9 +335,20 @@ mod tests {
     }
 
     #[test]
+    fn the_floor_is_measured_in_20_bins_unless_the_config_says_otherwise() {
+        assert_eq!(parse("", "").unwrap().train.floor_bins, 20);
+        assert_eq!(parse("", "floor_bins = 40").unwrap().train.floor_bins, 40);
+        let e = parse("", "floor_bins = 1").unwrap_err();
+        assert!(e.contains("train.floor_bins = 1"), "{e}");
+    }
+
+    #[test]
     fn the_output_unit_is_force_scale_by_default_and_named_values_only() {
         assert_eq!(parse("", "").unwrap().select.output_unit, OutputUnitChoice::ForceScale);
         assert_eq!(parse("output_unit = \"contact_load\"", "").unwrap().select.output_unit, OutputUnitChoice::ContactLoad);
+        assert_eq!(parse("output_unit = \"tangential_load\"", "").unwrap().select.output_unit, OutputUnitChoice::TangentialLoad);
+        let c = parse("output_unit = \"tangential_load\"\nnormal_output = \"dissipative_load\"", "").unwrap();
+        assert_eq!((c.select.output_unit, c.select.normal_output), (OutputUnitChoice::TangentialLoad, NormalOutputChoice::DissipativeLoad));
         let e = parse("output_unit = \"load\"", "").unwrap_err();
         assert!(e.contains("output_unit") || e.contains("unknown variant"), "{e}");
         let e = parse("output_unit = \"contact_load\"\n[select.kinematic]\nposition_noise = 0.01\ngap_feature = true", "").unwrap_err();

@@ -181,13 +181,18 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
                 Some(exponent) => OutputUnit::ContactLoad { exponent },
                 None => return Err(format!("run {name}: select.output_unit = \"contact_load\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material), not {}", run.meta.pair_coeff)),
             },
+            OutputUnitChoice::TangentialLoad => match model.normal.elastic_load_exponent() {
+                Some(exponent) => OutputUnit::TangentialLoad { exponent },
+                None => return Err(format!("run {name}: select.output_unit = \"tangential_load\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material), not {}", run.meta.pair_coeff)),
+            },
         };
         same_as_other_runs(&mut unit, run_unit, &name, "contact_load")?;
         let run_normal = match select.normal_output {
             NormalOutputChoice::Total => NormalOutput::Total,
-            NormalOutputChoice::Dissipative => match model.normal.elastic_load_exponent() {
-                Some(exponent) if !model.limit_damping => NormalOutput::Dissipative { exponent },
-                _ => return Err(format!("run {name}: select.normal_output = \"dissipative\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material) and no limit_damping, not {}", run.meta.pair_coeff)),
+            choice => match model.normal.elastic_load_exponent() {
+                Some(exponent) if !model.limit_damping && choice == NormalOutputChoice::Dissipative => NormalOutput::Dissipative { exponent },
+                Some(exponent) if !model.limit_damping => NormalOutput::DissipativeLoad { exponent },
+                _ => return Err(format!("run {name}: select.normal_output = \"{}\" needs a normal model whose force vanishes at zero overlap (hooke, hertz, hertz/material) and no limit_damping, not {}", choice.name(), run.meta.pair_coeff)),
             },
         };
         same_as_other_runs(&mut normal, run_normal, &name, "dissipative")?;

@@ -6,14 +6,14 @@
 //!   L = mean_e ((y0_e - F_n,e / F_s,e) / s_n)^2 + w_t mean_e |F_t,pred - F_t,e|^2 / (F_s,e s_t)^2
 //! with s_n, s_t the spreads of F_n/F_s and |F_t|/F_s over the training contacts.
 
-use super::config::{Config, NormalOutputChoice, TrainCfg};
+use super::config::{Config, TrainCfg};
 use super::data::DataSet;
 use super::net::{index_tensor, tensor1, tensor2, TchNet};
 use super::rollout::{rollout_loss, sigma_a, RolloutBatch};
 use super::stats::{stats, Stats};
 use crate::dataset::graph::{batch_labelled, LabelledGraph};
 use crate::dataset::window::Window;
-use crate::eval::accuracy::{measure_floor, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
+use crate::eval::accuracy::{measure_floor_in_bins, LOAD_FLOOR_TOL, NOTHING_TRUSTED};
 use crate::model::features::{model_edge_feature_names, model_output_names, tangential_basis, NormalOutput, OutputUnit, EDGE_DELTA_OVER_R, NODE_FEATURES};
 use crate::model::file::{save_model, store_accuracy_floor, ModelMeta, ModelParts, RolloutTraining};
 use crate::model::network::Architecture;
@@ -70,6 +70,8 @@ struct Batch {
     /// (v_n/v_s) d^((p-1)/2) per edge ([`NormalOutput::viscous_load`]; 0 for a total normal
     /// output).
     vl: Tensor,
+    /// What the elastic output multiplies per edge ([`NormalOutput::elastic_load`]: d^p or 1).
+    el: Tensor,
 }
 
 fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
@@ -79,6 +81,7 @@ fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
     let nx = st.node.apply(g.node_x.view());
     let tn: Vec<f64> = g.frames.iter().zip(lg.target_fn.iter()).map(|(f, v)| v / f.fs).collect();
     let vl: Vec<f64> = g.frames.iter().map(|f| st.normal.viscous_load(f.delta_over_r, f.vn_over_vs)).collect();
+    let el: Vec<f64> = g.frames.iter().map(|f| st.normal.elastic_load(f.delta_over_r)).collect();
     let ne = g.frames.len();
     let (mut tt, mut xi, mut vt) = (Array2::zeros((ne, 3)), Array2::zeros((ne, 3)), Array2::zeros((ne, 3)));
     for (k, f) in g.frames.iter().enumerate() {
@@ -101,6 +104,7 @@ fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
         xi: tensor2(&xi, kind),
         vt: tensor2(&vt, kind),
         vl: tensor1(&vl, kind),
+        el: tensor1(&el, kind),
     }
 }
 
@@ -118,11 +122,15 @@ fn network_inputs(ex: Tensor, normal: NormalOutput) -> Tensor {
 }
 
 /// y0 = F_ntot / F_o of the network's outputs `o` [E, out] (`OutputScale::outputs`): the first
-/// output de-normalised, minus softplus(z) s_z times the viscous loads `vl` for a dissipative
-/// normal output (z the last output).
-fn normal_output(o: &Tensor, st: &Stats, vl: &Tensor) -> Tensor {
+/// output de-normalised (times the elastic loads `el` for [`NormalOutput::DissipativeLoad`]),
+/// minus softplus(z) s_z times the viscous loads `vl` for a dissipative normal output (z the
+/// last output).
+fn normal_output(o: &Tensor, st: &Stats, vl: &Tensor, el: &Tensor) -> Tensor {
     let (s0, m0) = (st.out.scale[0], st.out.shift[0]);
-    let y0 = o.select(1, 0) * s0 + m0;
+    let mut y0 = o.select(1, 0) * s0 + m0;
+    if let NormalOutput::DissipativeLoad { .. } = st.normal {
+        y0 = y0 * el;
+    }
     if !st.normal.is_dissipative() {
         return y0;
     }
@@ -138,19 +146,46 @@ fn losses(net: &TchNet, b: &Batch, st: &Stats, noise: f64, friction: bool) -> (T
     let ex = if noise > 0.0 { &b.ex + b.ex.randn_like() * noise } else { b.ex.shallow_clone() };
     let ex = network_inputs(ex, st.normal);
     let o = net.forward(&ex, &b.nx, &b.ei, &b.ej);
-    let s0 = st.out.scale[0];
-    let y0 = normal_output(&o, st, &b.vl);
+    let s0 = st.normal_loss_scale;
+    let (y0, ft) = outputs_of(&o, st, b, friction);
     let ln = ((y0 - &b.tn) / s0).square().mean(Kind::Float);
+    let Some(ft) = ft else { return (ln, None) };
+    let s1 = st.out.scale[1];
+    // s_t (= out scale 1): the RMS of |F_t|/F_ot over the training contacts
+    let lt = (ft - &b.tt).square().sum_dim_intlist(1, false, Kind::Float).mean(Kind::Float) / (s1 * s1).max(1e-300);
+    (ln, Some(lt))
+}
+
+/// The trainer's dimensionless outputs of the network outputs `o` of batch `b`: y0 = F_ntot /
+/// F_o [E] and, with friction, F_t / F_ot [E, 3] (what the loss compares with the targets).
+fn outputs_of(o: &Tensor, st: &Stats, b: &Batch, friction: bool) -> (Tensor, Option<Tensor>) {
+    let y0 = normal_output(o, st, &b.vl, &b.el);
     if !friction {
-        return (ln, None);
+        return (y0, None);
     }
     let (s1, s2) = (st.out.scale[1], st.out.scale[2]);
     let c1 = (o.select(1, 1) * s1).unsqueeze(1);
     let c2 = (o.select(1, 2) * s2).unsqueeze(1);
-    let ft = &b.xi * c1 + &b.vt * c2;
-    // s_t (= out scale 1): the RMS of |F_t|/F_s over the training contacts
-    let lt = (ft - &b.tt).square().sum_dim_intlist(1, false, Kind::Float).mean(Kind::Float) / (s1 * s1).max(1e-300);
-    (ln, Some(lt))
+    (y0, Some(&b.xi * c1 + &b.vt * c2))
+}
+
+/// The forces that training gives a saved model on a labelled graph (tch, f64 outputs): F_ntot
+/// [force] per contact and, with friction, F_t [force] per contact, to check native inference
+/// (`Model::predict`) against the loss's own computation.
+pub fn tch_forces(model: &Model, g: &LabelledGraph) -> (Vec<f64>, Option<Vec<[f64; 3]>>) {
+    let (_vs, net, kind) = tch_net_of(model);
+    let st = Stats::of_model(model);
+    let b = make_batch(&[g], &st, kind);
+    let o = tch::no_grad(|| net.forward(&network_inputs(b.ex.shallow_clone(), st.normal), &b.nx, &b.ei, &b.ej)).to_kind(Kind::Double);
+    let (y0, ft) = outputs_of(&o, &st, &b, model.meta.friction);
+    let y0: Vec<f64> = Vec::<f64>::try_from(&y0.to_kind(Kind::Double)).unwrap();
+    let fr = &g.graph.frames;
+    let fnl = y0.iter().zip(fr).map(|(y, f)| y * f.fs).collect();
+    let ft = ft.map(|t| {
+        let v: Vec<f64> = Vec::<f64>::try_from(&t.to_kind(Kind::Double).flatten(0, -1)).unwrap();
+        v.chunks(3).zip(fr).map(|(c, f)| [c[0] * f.fst, c[1] * f.fst, c[2] * f.fst]).collect()
+    });
+    (fnl, ft)
 }
 
 /// Seeded Fisher-Yates shuffle with a xorshift generator whose state `rng` carries on between
@@ -281,7 +316,7 @@ fn loss_weights(tc: &TrainCfg) -> (f64, f64, usize, f64) {
 /// The network sizes of a configuration.
 fn architecture(cfg: &Config) -> Architecture {
     // the output names depend on the unit, their number does not
-    let (e, n, o) = feature_names(cfg, OutputUnit::ForceScale, cfg.select.normal_output == NormalOutputChoice::Dissipative);
+    let (e, n, o) = feature_names(cfg, OutputUnit::ForceScale, cfg.select.normal_output.is_dissipative());
     Architecture { latent: cfg.model.latent, depth: cfg.model.depth, message_passing: cfg.model.message_passing, edge_in: e.len(), node_in: n.len(), out: o.len() }
 }
 
@@ -423,11 +458,11 @@ fn validation_loss(val_batches: &[Batch], rollouts: Option<&Rollouts>, net: &Tch
     })
 }
 
-/// Measures the accuracy floor of the model at `out` on the validation contacts
+/// Measures the accuracy floor of the model at `out` on the validation contacts in `bins` bins
 /// (`crate::eval::accuracy`) and stores it in the file.
-fn store_floor(out: &Path, val: &[&LabelledGraph], log: &mut dyn FnMut(&str)) -> Result<(), String> {
+fn store_floor(out: &Path, val: &[&LabelledGraph], bins: usize, log: &mut dyn FnMut(&str)) -> Result<(), String> {
     let best_model = Model::load(out).map_err(|e| e.to_string())?;
-    let f = measure_floor(&best_model, val, LOAD_FLOOR_TOL);
+    let f = measure_floor_in_bins(&best_model, val, LOAD_FLOOR_TOL, bins);
     if f.delta_over_r_min == NOTHING_TRUSTED {
         log("accuracy floor: delta/R >= none: no bin of validation contacts is accurate enough, pair gnn will trust no contact (pair_style keyword load_floor no overrides)");
     } else {
@@ -475,8 +510,13 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
             }
             copy_weights(&vs, m, kind);
             log(&format!("initial weights and normalisation from the given model (code {})", m.meta.code_version));
-            // its weights belong to its normalisation: keep it (and its envelope and basis scales)
-            Stats::of_model(m)
+            // its weights belong to its normalisation: keep it (and its envelope and basis
+            // scales); a DissipativeLoad model does not store its normal loss's unit: the data's
+            let mut st = Stats::of_model(m);
+            if let NormalOutput::DissipativeLoad { .. } = m.meta.normal_output {
+                st.normal_loss_scale = stats(&sp.train, friction, data.output_unit, data.normal_output).normal_loss_scale;
+            }
+            st
         }
         None => stats(&sp.train, friction, data.output_unit, data.normal_output),
     };
@@ -543,7 +583,7 @@ pub fn train(data: &DataSet, cfg: &Config, cfg_text: &str, out: &Path, code_vers
         // forces are the mean force over a coarse step instead
         log("coarse-step model: no accuracy floor (its forces are the impulse of a coarse step over dt, not instantaneous contact forces)");
     } else if !sp.val.is_empty() && out.exists() {
-        store_floor(out, &sp.val, log)?;
+        store_floor(out, &sp.val, cfg.train.floor_bins, log)?;
     }
     Ok(Report {
         epochs,

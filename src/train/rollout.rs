@@ -251,7 +251,7 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
     // the output scales F_o of the model's unit in this state (features::OutputUnit::scales)
     let (fs, fst) = match st.unit {
         OutputUnit::ForceScale => (fs.shallow_clone(), fs),
-        OutputUnit::ContactLoad { exponent } => {
+        OutputUnit::ContactLoad { exponent } | OutputUnit::TangentialLoad { exponent } => {
             let d = &delta / &reff;
             let (elastic, spring, viscous) = if exponent == 1.5 {
                 let s = d.sqrt();
@@ -263,7 +263,10 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
             };
             let ln = (elastic + (&vn / &vs).abs() * &viscous).clamp_min(f64::MIN_POSITIVE);
             let lt = (spring * norm_rows(&xi) + norm_rows(&vtn) * &viscous).clamp_min(f64::MIN_POSITIVE);
-            (&fs * ln, &fs * lt)
+            match st.unit {
+                OutputUnit::TangentialLoad { .. } => (fs.shallow_clone(), &fs * lt),
+                _ => (&fs * ln, &fs * lt),
+            }
         }
     };
     let fnl = &fs * y0;

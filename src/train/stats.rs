@@ -24,6 +24,10 @@ pub struct Stats {
     /// The normal output (with [`NormalOutput::Dissipative`] the network has one more output,
     /// the damping coefficient, of shift 0 and scale 1).
     pub normal: NormalOutput,
+    /// The normal loss's unit: the standard deviation of the training contacts' y0 = F_ntot /
+    /// F_o (the first output's scale, except for [`NormalOutput::DissipativeLoad`], whose first
+    /// output is y_el of y0 = y_el d^p - ...).
+    pub normal_loss_scale: f64,
 }
 
 /// The statistics of the training graphs `train`, whose frames carry the output scales of `unit`,
@@ -48,9 +52,13 @@ pub fn stats(train: &[&LabelledGraph], friction: bool, unit: OutputUnit, normal:
             n += 1.0;
         }
     }
+    let elastic = elastic_output_scale(train, normal);
     let yn = Array2::from_shape_vec((yn.len(), 1), yn).unwrap();
     let ny = Normalizer::fit(yn.view());
-    let (mut shift, mut scale) = (vec![ny.mean[0]], vec![ny.std[0]]);
+    let (mut shift, mut scale) = match elastic {
+        Some(m) => (vec![m], vec![m.abs().max(f64::MIN_POSITIVE)]),
+        None => (vec![ny.mean[0]], vec![ny.std[0]]),
+    };
     let basis_eps = [(ximag / n).sqrt().max(1e-300), (vtmag / n).sqrt().max(1e-300)];
     if friction {
         let st = (tmag / n).sqrt();
@@ -71,12 +79,38 @@ pub fn stats(train: &[&LabelledGraph], friction: bool, unit: OutputUnit, normal:
         basis_eps,
         unit,
         normal,
+        normal_loss_scale: ny.std[0],
     }
+}
+
+/// The shift and scale of the elastic output y_el of [`NormalOutput::DissipativeLoad`] (None
+/// for the other normal outputs): the median m of y0 / d^p over the training contacts with d > 0
+/// (1 for an elastic contact of hooke, hertz and hertz/material; the damping moves it little in
+/// the quasi-static states that make up most of the data), so that y_el = m (1 + r) of the
+/// network's normalised output r.
+fn elastic_output_scale(train: &[&LabelledGraph], normal: NormalOutput) -> Option<f64> {
+    let NormalOutput::DissipativeLoad { .. } = normal else { return None };
+    let mut r: Vec<f64> = vec![];
+    for g in train {
+        for (k, f) in g.graph.frames.iter().enumerate() {
+            let load = normal.elastic_load(f.delta_over_r);
+            let v = g.target_fn[k] / f.fs / load;
+            if load > 0.0 && v.is_finite() {
+                r.push(v);
+            }
+        }
+    }
+    if r.is_empty() {
+        return Some(1.0);
+    }
+    let mid = r.len() / 2;
+    let (_, m, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m)
 }
 
 impl Stats {
     /// The statistics stored in a model file.
     pub fn of_model(m: &Model) -> Stats {
-        Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps, unit: m.meta.output_unit, normal: m.meta.normal_output }
+        Stats { edge: m.edge_norm.clone(), node: m.node_norm.clone(), out: m.out.clone(), envelope: m.envelope.clone(), basis_eps: m.meta.basis_eps, unit: m.meta.output_unit, normal: m.meta.normal_output, normal_loss_scale: m.out.scale[0] }
     }
 }
