@@ -2,8 +2,9 @@
 # The main job.
 #   bash scripts/run_main.sh            the quick default (under 20 minutes on a fresh clone of a
 #                                       2-core machine, set-up included)
-#   bash scripts/run_main.sh --retrain  the quick default, then the shipped models retrained on the
-#                                       default sweep and their figures checked against their cards
+#   bash scripts/run_main.sh --retrain  the quick default, then the shipped models retrained, each
+#                                       on the sweep its config names (the default sweep for most),
+#                                       and their figures checked against their cards
 #   bash scripts/run_main.sh --full     the whole pipeline: the default sweep, four models, their
 #                                       evaluation and validation, the parity deck and benchmark,
 #                                       then the report, stability suite and cross-check with them
@@ -104,11 +105,19 @@ if [ "$mode" = retrain ]; then
   data="$root/build/datasets/default"
   phase $n "the default training data set (scripts/generate, resumable)" 200
   "$root/scripts/generate" "$root/lammps-inputs/sweeps/default.toml" --out "$data"
-  phase $n "the shipped models retrained on it (build/models: m0 about 150 s, default about 660 s)" 840
+  phase $n "the shipped models retrained, each on the data set its config names (build/models: m0 about 150 s, default about 660 s)" 840
   mkdir -p "$root/build/models"
   for card in "$shipped"/*.card.json; do
     m="$(basename "$card" .card.json)"
-    "$root/target/release/gnn-train" train --data "$data" --config "$root/scripts/configs/$m.toml" --out "$root/build/models/$m.gnn"
+    cfg="$root/scripts/configs/$m.toml"
+    # the config's header names its data set (--data build/datasets/NAME, made from
+    # lammps-inputs/sweeps/NAME.toml); the default sweep's if it names none
+    set="$(grep -o -m1 -- '--data build/datasets/[A-Za-z0-9_]*' "$cfg" | sed 's|.*/||' || true)"
+    set="${set:-default}"
+    if [ "$set" != default ]; then
+      "$root/scripts/generate" "$root/lammps-inputs/sweeps/$set.toml" --out "$root/build/datasets/$set"
+    fi
+    "$root/target/release/gnn-train" train --data "$root/build/datasets/$set" --config "$cfg" --out "$root/build/models/$m.gnn"
   done
   phase $n "their figures against the shipped cards" 10
   PYTHONPATH="$root/scripts" "$root/.venv/bin/python" -m gnndata.cards --shipped "$shipped" --retrained "$root/build/models"

@@ -2,10 +2,10 @@
 
     PYTHONPATH=scripts .venv/bin/python -m gnndata.pressures --model M [--n 1530] [--strain 0.02]
                                                               [--pressures 1e-5,1e-4,1e-3] [--out DIR]
-                                                              [--E 1e7] [--rate 1] [--e 0.5]
+                                                              [--E 1e7] [--rate 1] [--e 0.5] [--seed 81]
 
 For each pressure (pE, a fraction of E) one bimodal packing (radii 0.4 and 0.6 mm, seed 81 + k, no
-training run's) is made and relaxed by the project's pack.in, then:
+training run's; --seed S gives seeds S + k instead) is made and relaxed by the project's pack.in, then:
   - compressed along z at 1 /s to --strain with pair granular and with pair gnn M (compress.in):
     axial stress deviation (max and mean, where the reference exceeds 10% of its final stress),
     the ratio of the kinetic energies (gnn over granular) at every series row, its maximum, and the
@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path)
     ap.add_argument("--E", type=float, default=COMMON["E"], help="Young's modulus of the scene [Pa]")
     ap.add_argument("--rate", type=float, default=1.0, help="strain rate of the compression [1/s]")
+    ap.add_argument("--seed", type=int, default=81, help="seed of the first pressure's packing (the k-th has seed + k)")
     ap.add_argument("--e", type=float, default=COMMON["e"], help="restitution coefficient of the scene, in (0, 1]")
     a = ap.parse_args(argv)
     if not (0 < a.e <= 1):
@@ -75,7 +76,7 @@ def main(argv=None) -> int:
     pressures = [float(p) for p in a.pressures.split(",")]
     model = a.model.resolve()
     # a scene of another E, e or rate writes its results to its own folder by default
-    tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "")
+    tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "") + (f"_seed{a.seed}" if a.seed != 81 else "")
     out = (a.out or ROOT / "build" / "pressures" / (a.model.stem + tag)).resolve()
     out.mkdir(parents=True, exist_ok=True)
     results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "e": a.e, "cases": []}
@@ -84,7 +85,7 @@ def main(argv=None) -> int:
         d.mkdir(exist_ok=True)
         cv = {**COMMON, "E": a.E, "e": a.e, "rmin": 0.4e-3, "rmax": 0.6e-3}
         # the packing is made again when the folder's was made with other parameters
-        pack = {**cv, "dim": 3, "n": a.n, "seed": 81 + k, "pE": pE, "dist": "bimodal", "out": "packing"}
+        pack = {**cv, "dim": 3, "n": a.n, "seed": a.seed + k, "pE": pE, "dist": "bimodal", "out": "packing"}
         stamp, want = d / "packing.json", json.dumps(pack, default=str, sort_keys=True)
         if not (d / "packing.data").is_file() or not stamp.is_file() or stamp.read_text() != want:
             run_lmp(DECKS / "pack.in", d, "pack.log", pack)
@@ -108,7 +109,7 @@ def main(argv=None) -> int:
         learned = [r for r in rows if len(r) > 3]
         ke0 = learned[0][1]
         res = {
-            "pE": pE, "seed": 81 + k, **dev,
+            "pE": pE, "seed": a.seed + k, **dev,
             "ke_ratio_max": float(ke_ratio.max()), "ke_ratio_end": float(ke_ratio[-1]),
             "fallback_fraction_cumulative": float(fb[-1, 4]),
             "wall_granular_s": tg, "wall_gnn_s": tn,
