@@ -277,9 +277,9 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
     let _one_at_a_time = training_lock();
     use lammps_gnn::eval::rollout::{rollout, window_errors};
     use lammps_gnn::train::fit::tch_rollout;
-    // the outputs in the force scale and in the contact load (whose scale the differentiable
-    // rollout computes from its own positions and velocities)
-    for unit in ["force_scale", "contact_load"] {
+    // the outputs in the force scale, in the contact load and in the tangential load (whose
+    // scales the differentiable rollout computes from its own positions and velocities)
+    for unit in ["force_scale", "contact_load", "tangential_load"] {
         let text = rollout_config(unit);
         let cfg = Config::parse(&text).unwrap();
         let set = load(data(), &cfg.select).unwrap();

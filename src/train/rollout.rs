@@ -249,9 +249,9 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
     let o = net.forward(&norm(&ex, &st.edge), &norm(&nx, &st.node), &pi, &pj).to_kind(Kind::Double);
     let y0 = o.select(1, 0).unsqueeze(1) * st.out.scale[0] + st.out.shift[0];
     // the output scales F_o of the model's unit in this state (features::OutputUnit::scales)
-    let (fs, fst) = match st.unit {
-        OutputUnit::ForceScale => (fs.shallow_clone(), fs),
-        OutputUnit::ContactLoad { exponent } | OutputUnit::TangentialLoad { exponent } => {
+    let (fs, fst) = {
+        // the contact loads (L_n, L_t) of features::contact_loads
+        let loads = |exponent: f64| {
             let d = &delta / &reff;
             let (elastic, spring, viscous) = if exponent == 1.5 {
                 let s = d.sqrt();
@@ -263,10 +263,15 @@ fn forces(net: &TchNet, b: &RolloutBatch, st: &Stats, friction: bool, kind: Kind
             };
             let ln = (elastic + (&vn / &vs).abs() * &viscous).clamp_min(f64::MIN_POSITIVE);
             let lt = (spring * norm_rows(&xi) + norm_rows(&vtn) * &viscous).clamp_min(f64::MIN_POSITIVE);
-            match st.unit {
-                OutputUnit::TangentialLoad { .. } => (fs.shallow_clone(), &fs * lt),
-                _ => (&fs * ln, &fs * lt),
+            (ln, lt)
+        };
+        match st.unit {
+            OutputUnit::ForceScale => (fs.shallow_clone(), fs),
+            OutputUnit::ContactLoad { exponent } => {
+                let (ln, lt) = loads(exponent);
+                (&fs * ln, &fs * lt)
             }
+            OutputUnit::TangentialLoad { exponent } => (fs.shallow_clone(), &fs * loads(exponent).1),
         }
     };
     let fnl = &fs * y0;
