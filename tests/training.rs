@@ -452,6 +452,12 @@ fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
     let o = Command::new(&bin).args(["describe", "--model", out.to_str().unwrap()]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // issue 17's form, `describe MODEL --json`, prints the same; a second model is refused
+    let bare = Command::new(&bin).args(["describe", out.to_str().unwrap(), "--json"]).output().unwrap();
+    assert!(bare.status.success() && bare.stdout == o.stdout, "{}", String::from_utf8_lossy(&bare.stderr));
+    let twice = Command::new(&bin).args(["describe", out.to_str().unwrap(), "--model", out.to_str().unwrap()]).output().unwrap();
+    let msg = String::from_utf8_lossy(&twice.stderr);
+    assert!(!twice.status.success() && msg.contains("--model given twice"), "{msg}");
     assert_eq!((d["coarse"].as_bool(), d["stride"].as_u64(), d["dimension"].as_u64()), (Some(true), Some(20), Some(3)));
     assert_eq!(d["timestep"]["min"].as_f64(), Some(r.dt_min));
     assert_eq!(d["edge_features"].as_array().unwrap().len(), model.meta.edge_features.len());

@@ -127,7 +127,7 @@ const COMMANDS: &[Cmd] = &[
         name: "describe",
         help: "what a model needs and knows, as JSON: dimension, units, timestep and coarse stride, features and their trained ranges, material and scene ranges, fallback law, training configuration, test figures",
         opts: &[
-            opt("--model", "MODEL.gnn", Kind::File, true, "model file"),
+            opt("--model", "MODEL.gnn", Kind::File, true, "model file (or the bare word: describe MODEL.gnn [--json]; the output is JSON either way)"),
             opt("--card", "CARD.json", Kind::NewFile, false, "also write it as the model's card (the file named without its folder), atomically"),
         ],
     },
@@ -157,11 +157,39 @@ fn usage() -> String {
 /// A command line that cannot be used: the message names the argument.
 struct Usage(String);
 
+/// `describe MODEL [--json]` in the options' form: a bare word (not an option's value) is the
+/// model, `--model MODEL`; `--json` is accepted and changes nothing, since JSON is describe's
+/// only output. Twice a model (a bare word and `--model`, or two words) is refused by `parse`.
+fn describe_args(args: &[String]) -> Vec<String> {
+    let mut out = Vec::with_capacity(args.len() + 1);
+    let mut k = 0;
+    while k < args.len() {
+        let a = &args[k];
+        if a == "--json" {
+            k += 1;
+        } else if a.starts_with('-') {
+            out.extend(args[k..(k + 2).min(args.len())].iter().cloned());
+            k += 2;
+        } else {
+            out.extend(["--model".to_string(), a.clone()]);
+            k += 1;
+        }
+    }
+    out
+}
+
 /// The options of `args` (after the command) for `cmd`, every value checked: unknown, repeated
 /// or value-less options, stray words and bad values are refused before any work starts.
 fn parse(cmd: &Cmd, args: &[String]) -> Result<BTreeMap<&'static str, String>, Usage> {
     let bad = |m: String| Usage(format!("{}: {m}", cmd.name));
     let mut got: BTreeMap<&'static str, String> = BTreeMap::new();
+    let describe_form;
+    let args = if cmd.name == "describe" {
+        describe_form = describe_args(args);
+        &describe_form[..]
+    } else {
+        args
+    };
     let mut k = 0;
     while k < args.len() {
         let a = &args[k];
