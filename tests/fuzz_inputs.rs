@@ -68,6 +68,7 @@ fn model_bytes() -> &'static Vec<u8> {
             output_unit: Default::default(),
             material_inputs: vec![],
             normal_output: Default::default(),
+            damping_unit: Default::default(),
         };
         let parts = ModelParts {
             meta,

@@ -4,7 +4,7 @@
 
 use lammps_gnn::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{edge_features, MaterialInput, NormalOutput, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, NORMAL_DAMPING_OUTPUT, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
+use lammps_gnn::model::features::{edge_features, DampingUnit, MaterialInput, NormalOutput, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, NORMAL_DAMPING_OUTPUT, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
 use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
 use lammps_gnn::model::graph::{node_features, Graph};
 use lammps_gnn::model::network::Architecture;
@@ -74,6 +74,7 @@ fn parts_of(arch: Architecture) -> ModelParts {
         output_unit: OutputUnit::ForceScale,
         material_inputs: vec![],
         normal_output: NormalOutput::Total,
+        damping_unit: Default::default(),
     };
     ModelParts {
         meta,
@@ -193,6 +194,11 @@ fn bad_model_files_are_refused_with_the_reason() {
     p.meta.material_inputs = vec![MaterialInput::Friction, MaterialInput::Friction];
     save_model(&dir.join("material2.gnn"), &p).unwrap();
     assert!(err(&dir.join("material2.gnn")).contains("name a coefficient twice"), "{}", err(&dir.join("material2.gnn")));
+    // a damping unit is the unit of a damping output
+    let mut p = parts(1, "f32");
+    p.meta.damping_unit = DampingUnit::RestitutionDampingRatio;
+    save_model(&dir.join("zeta_total.gnn"), &p).unwrap();
+    assert!(err(&dir.join("zeta_total.gnn")).contains("damping unit restitution_damping_ratio without a dissipative normal output"), "{}", err(&dir.join("zeta_total.gnn")));
     // a dissipative normal output: the damping output is named, its network is blind to
     // v_n/v_s (zero first-layer weights on it), its unit is the force scale
     let mut p = parts(1, "f32");
@@ -231,6 +237,11 @@ fn bad_model_files_are_refused_with_the_reason() {
     save_model(&dir.join("diss_load.gnn"), &p).unwrap();
     let m = Model::load(&dir.join("diss_load.gnn")).unwrap();
     assert_eq!((m.meta.normal_output, m.meta.output_unit), (NormalOutput::DissipativeLoad { exponent: 1.5 }, OutputUnit::TangentialLoad { exponent: 1.5 }));
+    // the damping in units of zeta(e) needs e among the inputs (a model with it: training.rs)
+    p.meta.damping_unit = DampingUnit::RestitutionDampingRatio;
+    save_model(&dir.join("diss_zeta.gnn"), &p).unwrap();
+    assert!(err(&dir.join("diss_zeta.gnn")).contains("damping_unit \"restitution_damping_ratio\" needs e among the material inputs"), "{}", err(&dir.join("diss_zeta.gnn")));
+    p.meta.damping_unit = DampingUnit::One;
     p.meta.normal_output = NormalOutput::DissipativeLoad { exponent: 0.0 };
     save_model(&dir.join("diss_load.gnn"), &p).unwrap();
     assert!(err(&dir.join("diss_load.gnn")).contains("normal output dissipative_load with exponent 0: it must lie in (0, 3]"), "{}", err(&dir.join("diss_load.gnn")));

@@ -199,6 +199,59 @@ fn an_elastic_load_output_gives_the_trainers_forces_and_scales_with_the_overlap(
     }
 }
 
+/// The damping coefficient in units of the law's zeta(e) (`damping_unit =
+/// "restitution_damping_ratio"`, with e as an input): the trainer's forces (tch) are the native
+/// ones on runs of two e, and the learned normal force at v_n differs from the force at rest by
+/// F_s softplus(z) s_z zeta(e) (v_n/v_s) d^(1/4) exactly.
+#[test]
+fn a_damping_in_units_of_the_damping_ratio_trains_and_is_proportional_to_it() {
+    use lammps_gnn::model::features::{restitution_damping_ratio, softplus, DampingUnit};
+    let _one_at_a_time = training_lock();
+    let text = tiny_config(0, "epochs = 3\nbatch_graphs = 2\nlr = 3e-3\nseed = 5\nthreads = 1").replace("friction = true\n", "friction = true\nmaterial_inputs = [\"e\"]\nnormal_output = \"dissipative_load\"\ndamping_unit = \"restitution_damping_ratio\"\n");
+    let cfg = Config::parse(&text).unwrap();
+    let mut set = load(data(), &cfg.select).unwrap();
+    let (z5, z7) = (restitution_damping_ratio(0.5), restitution_damping_ratio(0.7));
+    assert!(set.runs.iter().all(|r| r.graphs.iter().all(|g| g.graph.frames.iter().all(|f| f.damping == z5))), "the frames carry the runs' zeta(0.5)");
+    // one run of e = 0.7, as a sweep over e gives it
+    for r in set.runs.iter_mut().filter(|r| r.seed == 14) {
+        r.material = vec![z7];
+        for g in &mut r.graphs {
+            g.graph.edge_x.column_mut(6).fill(z7);
+            g.graph.frames.iter_mut().for_each(|f| f.damping = z7);
+        }
+    }
+    let dir = scratch("training_damping_unit");
+    let out = dir.join("damping_unit.gnn");
+    train(&set, &cfg, &text, &out, "test", None, &mut |_| {}).unwrap();
+    let model = Model::load(&out).unwrap();
+    assert_eq!((model.meta.damping_unit, model.meta.damping_column()), (DampingUnit::RestitutionDampingRatio, Some(6)));
+    for seed in [14, 11] {
+        let lg = &set.runs.iter().find(|r| r.seed == seed).unwrap().graphs[0];
+        let p = model.predict(&lg.graph);
+        let (fn_t, _) = tch_forces(&model, lg);
+        let nmax = fn_t.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for k in 0..fn_t.len() {
+            assert!((p.fn_total[k] - fn_t[k]).abs() <= 1e-5 * nmax, "seed {seed}, contact {k}: F_n native {} against the trainer's {}", p.fn_total[k], fn_t[k]);
+        }
+        // the viscous force: F_n(v) - F_n(0) = -F_s softplus(z) s_z zeta (v_n/v_s) d^(1/4)
+        let vmax = lg.graph.edge_x.column(1).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let at = |v: f64| {
+            let mut h = lg.graph.clone();
+            h.edge_x.column_mut(1).fill(v);
+            h.frames.iter_mut().for_each(|f| f.vn_over_vs = v);
+            model.predict(&h).fn_total
+        };
+        let (f0, fv) = (at(0.0), at(vmax));
+        let raw = model.forward_normalised(&lg.graph);
+        let (zc, sz) = (raw.ncols() - 1, model.out.scale[raw.ncols() - 1]);
+        let u = if seed == 14 { z7 } else { z5 };
+        for (k, f) in lg.graph.frames.iter().enumerate() {
+            let want = -f.fs * softplus(raw[[k, zc]]) * sz * u * vmax * f.delta_over_r.powf(0.25);
+            assert!((fv[k] - f0[k] - want).abs() <= 1e-9 * want.abs() + 1e-300, "seed {seed}, contact {k}: the viscous force {} against {want}", fv[k] - f0[k]);
+        }
+    }
+}
+
 #[test]
 fn training_is_reproducible_with_a_seed() {
     let _one_at_a_time = training_lock();

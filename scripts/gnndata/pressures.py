@@ -2,7 +2,7 @@
 
     PYTHONPATH=scripts .venv/bin/python -m gnndata.pressures --model M [--n 1530] [--strain 0.02]
                                                               [--pressures 1e-5,1e-4,1e-3] [--out DIR]
-                                                              [--E 1e7] [--rate 1] [--e 0.5] [--seed 81]
+                                                              [--E 1e7] [--rate 1] [--e 0.5] [--mu 0.5] [--seed 81]
 
 For each pressure (pE, a fraction of E) one bimodal packing (radii 0.4 and 0.6 mm, seed 81 + k, no
 training run's; --seed S gives seeds S + k instead) is made and relaxed by the project's pack.in, then:
@@ -18,8 +18,8 @@ training run's; --seed S gives seeds S + k instead) is made and relaxed by the p
 rate [1/s]: with the rate scaled as sqrt(E / 1e7) the scene keeps the inertial number of the
 default one, so it is the default scene in the features' dimensionless numbers (a test of the
 features' scaling of E; for E = 7e10, glass, --rate 83.67).
---e sets the restitution coefficient of the scene (a model with e as an input, or the range
-warning and fallback of one without).
+--e sets the restitution coefficient of the scene and --mu its friction coefficient (a model with
+e or mu as an input, or the range warning and fallback of one without).
 Writes DIR/pressures.json (default build/pressures/<model>) and prints one line per pressure.
 """
 
@@ -66,7 +66,10 @@ def main(argv=None) -> int:
     ap.add_argument("--rate", type=float, default=1.0, help="strain rate of the compression [1/s]")
     ap.add_argument("--seed", type=int, default=81, help="seed of the first pressure's packing (the k-th has seed + k)")
     ap.add_argument("--e", type=float, default=COMMON["e"], help="restitution coefficient of the scene, in (0, 1]")
+    ap.add_argument("--mu", type=float, default=COMMON["mu"], help="friction coefficient of the scene, > 0")
     a = ap.parse_args(argv)
+    if not (a.mu > 0 and np.isfinite(a.mu)):
+        ap.error(f"--mu {a.mu}: the friction coefficient must be finite and positive")
     if not (0 < a.e <= 1):
         ap.error(f"--e {a.e}: the restitution coefficient must lie in (0, 1]")
     if not (a.E > 0 and np.isfinite(a.E)) or not (a.rate > 0 and np.isfinite(a.rate)):
@@ -76,14 +79,14 @@ def main(argv=None) -> int:
     pressures = [float(p) for p in a.pressures.split(",")]
     model = a.model.resolve()
     # a scene of another E, e or rate writes its results to its own folder by default
-    tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "") + (f"_seed{a.seed}" if a.seed != 81 else "")
+    tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_mu{a.mu:g}" if a.mu != COMMON["mu"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "") + (f"_seed{a.seed}" if a.seed != 81 else "")
     out = (a.out or ROOT / "build" / "pressures" / (a.model.stem + tag)).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "e": a.e, "cases": []}
+    results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "e": a.e, "mu": a.mu, "cases": []}
     for k, pE in enumerate(pressures):
         d = out / f"pE{pE:g}"
         d.mkdir(exist_ok=True)
-        cv = {**COMMON, "E": a.E, "e": a.e, "rmin": 0.4e-3, "rmax": 0.6e-3}
+        cv = {**COMMON, "E": a.E, "e": a.e, "mu": a.mu, "rmin": 0.4e-3, "rmax": 0.6e-3}
         # the packing is made again when the folder's was made with other parameters
         pack = {**cv, "dim": 3, "n": a.n, "seed": a.seed + k, "pE": pE, "dist": "bimodal", "out": "packing"}
         stamp, want = d / "packing.json", json.dumps(pack, default=str, sort_keys=True)
@@ -103,7 +106,7 @@ def main(argv=None) -> int:
                 {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50,
                  # the deck's timestep is 0.1 T_R at E = 1e7; T_R scales as 1/sqrt(E)
                  "dt": RELAXED_DT * (COMMON["E"] / a.E) ** 0.5,
-                 "law": f"hertz/material {a.E:g} {a.e:g} {COMMON['nu']} damping coeff_restitution tangential mindlin NULL 1.0 {COMMON['mu']}"})
+                 "law": f"hertz/material {a.E:g} {a.e:g} {COMMON['nu']} damping coeff_restitution tangential mindlin NULL 1.0 {a.mu:g}"})
         rows = thermo_rows(d / "relaxed_start.log")
         # the first block: steps 0 and nrelax (2 columns); the second starts at nrelax
         learned = [r for r in rows if len(r) > 3]

@@ -6,7 +6,7 @@ use super::RunData;
 use crate::contact::vec3::Vec3;
 use crate::contact::{contact_geometry, separation, GeometryNeeds, PairState};
 use crate::error::Result;
-use crate::model::features::{edge_features, n_edge_features, OutputUnit};
+use crate::model::features::{damping_factor, edge_features, n_edge_features, OutputUnit};
 use crate::model::graph::{batch, node_features, Graph};
 use ndarray::{Array1, Array2};
 
@@ -31,8 +31,10 @@ fn vec_at(a: &ndarray::ArrayViewD<f64>, s: usize, row: usize, d: usize) -> Vec3 
 /// The graph of snapshot `s` of a run; `force_scale(R_eff)` is the force scale of the run's
 /// analytic model, `friction` whether the model uses the history, `unit` the output unit of
 /// the frames, `material` the values of the model's material inputs for the run's law (the
-/// last edge features of every edge; `crate::model::features::MaterialInput`).
-pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit, material: &[f64]) -> Result<LabelledGraph> {
+/// last edge features of every edge; `crate::model::features::MaterialInput`), `damping` the
+/// edge feature that is the frames' damping unit (`crate::model::features::DampingUnit::column`;
+/// None: 1).
+pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit, material: &[f64], damping: Option<usize>) -> Result<LabelledGraph> {
     let d = run.meta.dim;
     let radius = run.f64("node/radius")?;
     let mass = run.f64("node/mass")?;
@@ -78,8 +80,10 @@ pub fn snapshot_graph(run: &RunData, s: usize, friction: bool, force_scale: &dyn
             v
         });
         let out = edge_x.row_mut(row).into_slice().expect("rows of a standard-layout array are contiguous");
-        frames.push(edge_features(&g, h.as_ref(), force_scale(g.reff), unit, &mut out[..ng]));
+        let mut frame = edge_features(&g, h.as_ref(), force_scale(g.reff), unit, &mut out[..ng]);
         out[ng..].copy_from_slice(material);
+        frame.damping = damping_factor(damping, out);
+        frames.push(frame);
         target_fn[row] = fnv[e];
         if let Some(ft) = &ftv {
             for k in 0..d {

@@ -12,7 +12,7 @@
 use crate::contact::vec3::*;
 use crate::contact::{contact_geometry, contact_torques, separation, GeometryNeeds};
 use crate::dataset::window::{remap, Window, SPHERE_INERTIA};
-use crate::model::features::{edge_features, n_edge_features, OutputUnit, EDGE_DELTA_OVER_R};
+use crate::model::features::{damping_factor, edge_features, n_edge_features, OutputUnit, EDGE_DELTA_OVER_R};
 use crate::model::graph::{node_features, Graph};
 use crate::model::Model;
 use ndarray::Array2;
@@ -36,7 +36,10 @@ impl State {
 /// The contact graph of state `s` at call `n`: the candidate pairs that touch, with the call's
 /// recorded history; returns the graph and the pair index of each edge.
 /// `force_scale(R_eff)` is the data's analytic force scale, `unit` the model's output unit.
-pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit, material: &[f64]) -> (Graph, Vec<usize>) {
+/// `damping` is the edge feature that is the frames' damping unit (None: 1;
+/// `crate::model::features::DampingUnit::column`).
+#[allow(clippy::too_many_arguments)]
+pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale: &dyn Fn(f64) -> f64, unit: OutputUnit, material: &[f64], damping: Option<usize>) -> (Graph, Vec<usize>) {
     let c = &w.calls[n];
     let ng = n_edge_features(friction);
     let nf = ng + material.len();
@@ -49,8 +52,10 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
         }
         let g = contact_geometry(&st, &sep, GeometryNeeds::default());
         let mut fx = vec![0.0; nf];
-        frames.push(edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), unit, &mut fx[..ng]));
+        let mut frame = edge_features(&g, friction.then_some(&c.history[k]), force_scale(g.reff), unit, &mut fx[..ng]);
         fx[ng..].copy_from_slice(material);
+        frame.damping = damping_factor(damping, &fx);
+        frames.push(frame);
         rows.extend(fx);
         ei.push(p.i);
         ej.push(p.j);
@@ -65,7 +70,7 @@ pub fn state_graph(w: &Window, n: usize, s: &State, friction: bool, force_scale:
 /// Per-atom force and torque of the model in state `s` at call `n`.
 /// `material`: the values of the model's material inputs for the window's law.
 pub fn model_forces(model: &Model, w: &Window, n: usize, s: &State, force_scale: &dyn Fn(f64) -> f64, material: &[f64]) -> (Vec<Vec3>, Vec<Vec3>) {
-    let (g, _) = state_graph(w, n, s, model.meta.friction, force_scale, model.meta.output_unit, material);
+    let (g, _) = state_graph(w, n, s, model.meta.friction, force_scale, model.meta.output_unit, material, model.meta.damping_column());
     let p = model.predict(&g);
     let nn = w.radius.len();
     let (mut f, mut t) = (vec![[0.0; 3]; nn], vec![[0.0; 3]; nn]);

@@ -112,6 +112,54 @@ pub fn restitution_damping_ratio(e: f64) -> f64 {
     -l / (std::f64::consts::PI * std::f64::consts::PI + l * l).sqrt()
 }
 
+/// What a dissipative normal output's damping coefficient is in units of (`select.damping_unit`;
+/// stored in the model file as `damping_unit`): the viscous term of
+/// [`NormalOutput::Dissipative`] and [`NormalOutput::DissipativeLoad`] is
+///   softplus(z) s_z u (v_n/v_s) d^((p-1)/2),
+/// with u the contact's [`EdgeFrame::damping`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingUnit {
+    /// u = 1 (every model before this field, and the default).
+    #[default]
+    One,
+    /// u = zeta(e), the contact law's restitution damping ratio ([`restitution_damping_ratio`],
+    /// the model's [`MaterialInput::Restitution`] input). The dashpot of `damping
+    /// coeff_restitution` is eta = 2 zeta sqrt(m_eff k_n) exactly (Schwager & Poeschel 2007), so
+    /// softplus(z) s_z is then a function of the geometry alone, the same at every e: the
+    /// network need not learn how the damping grows with zeta from the few restitution
+    /// coefficients of its training runs (issue 18: slow impacts at an unseen, low e).
+    RestitutionDampingRatio,
+}
+
+impl DampingUnit {
+    /// Its name in a training config and in `gnn-train describe`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DampingUnit::One => "one",
+            DampingUnit::RestitutionDampingRatio => "restitution_damping_ratio",
+        }
+    }
+
+    /// The column among a model's edge features (`friction`, material inputs `inputs`) whose raw
+    /// value is u, or None for u = 1; Err when the model has no such input.
+    pub fn column(self, friction: bool, inputs: &[MaterialInput]) -> std::result::Result<Option<usize>, String> {
+        match self {
+            DampingUnit::One => Ok(None),
+            DampingUnit::RestitutionDampingRatio => match inputs.iter().position(|&m| m == MaterialInput::Restitution) {
+                Some(k) => Ok(Some(n_edge_features(friction) + k)),
+                None => Err("damping_unit \"restitution_damping_ratio\" needs e among the material inputs".into()),
+            },
+        }
+    }
+}
+
+/// u of a contact with the raw edge features `raw` (all of them): `raw[column]`, or 1.
+#[inline(always)]
+pub fn damping_factor(column: Option<usize>, raw: &[f64]) -> f64 {
+    column.map_or(1.0, |c| raw[c])
+}
+
 /// The edge feature names of a model: the geometric ones ([`edge_feature_names`]), then its
 /// material inputs.
 pub fn model_edge_feature_names(friction: bool, inputs: &[MaterialInput]) -> Vec<&'static str> {
@@ -326,7 +374,7 @@ pub fn n_outputs(friction: bool) -> usize {
 }
 
 /// The contact frame: what turns dimensionless outputs into a force on i.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EdgeFrame {
     /// Unit normal from j to i.
     pub n: Vec3,
@@ -344,13 +392,22 @@ pub struct EdgeFrame {
     /// The features delta/R_eff and v_n/v_s (for [`NormalOutput::viscous_load`]).
     pub delta_over_r: f64,
     pub vn_over_vs: f64,
+    /// The unit u of the damping coefficient ([`DampingUnit`]; 1 unless the model's
+    /// `damping_unit` says otherwise, set by whoever writes the material inputs).
+    pub damping: f64,
+}
+
+impl Default for EdgeFrame {
+    fn default() -> EdgeFrame {
+        EdgeFrame { n: [0.0; 3], xi: [0.0; 3], vt: [0.0; 3], fs: 0.0, fst: 0.0, xi_len: 0.0, vt_len: 0.0, delta_over_r: 0.0, vn_over_vs: 0.0, damping: 1.0 }
+    }
 }
 
 impl EdgeFrame {
     /// The frame of normal `n`, history over R `xi`, v_trel / v_s `vt` and output scale `fs`
     /// (normal and tangential).
     pub fn new(n: Vec3, xi: Vec3, vt: Vec3, fs: f64) -> EdgeFrame {
-        EdgeFrame { n, xi, vt, fs, fst: fs, xi_len: len3(&xi), vt_len: len3(&vt), delta_over_r: 0.0, vn_over_vs: 0.0 }
+        EdgeFrame { n, xi, vt, fs, fst: fs, xi_len: len3(&xi), vt_len: len3(&vt), delta_over_r: 0.0, vn_over_vs: 0.0, damping: 1.0 }
     }
 }
 
@@ -372,7 +429,7 @@ pub fn edge_features(g: &ContactGeometry, history: Option<&Vec3>, fs: f64, unit:
             out[3] = xi_len;
             out[4] = dot3(&xi, &vt);
             out[5] = dot3(&xi, &g.nx);
-            EdgeFrame { n: g.nx, xi, vt, fs, fst: fs, xi_len, vt_len, delta_over_r: 0.0, vn_over_vs: 0.0 }
+            EdgeFrame { n: g.nx, xi, vt, fs, fst: fs, xi_len, vt_len, delta_over_r: 0.0, vn_over_vs: 0.0, damping: 1.0 }
         }
         None => EdgeFrame::new(g.nx, [0.0; 3], vt, fs),
     };
@@ -442,7 +499,7 @@ impl BlockFeatures {
         let v3 = |a: &[[f64; LB]; 3]| [a[0][k], a[1][k], a[2][k]];
         let (xi_len, vt_len) = (self.xi_len[k], self.vt_len[k]);
         let (fs, fst) = unit.scales(fs, self.raw[EDGE_DELTA_OVER_R][k], self.raw[1][k], xi_len, vt_len);
-        EdgeFrame { n, xi: v3(&self.xi), vt: v3(&self.vt), fs, fst, xi_len, vt_len, delta_over_r: self.raw[EDGE_DELTA_OVER_R][k], vn_over_vs: self.raw[1][k] }
+        EdgeFrame { n, xi: v3(&self.xi), vt: v3(&self.vt), fs, fst, xi_len, vt_len, delta_over_r: self.raw[EDGE_DELTA_OVER_R][k], vn_over_vs: self.raw[1][k], damping: 1.0 }
     }
 }
 

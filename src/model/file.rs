@@ -7,7 +7,7 @@
 //! (`features.rs`, in order), is refused with a message saying which.
 
 use super::envelope::Envelope;
-use super::features::{model_edge_feature_names, model_output_names, MaterialInput, NormalOutput, OutputUnit, EDGE_DELTA_OVER_R, NODE_FEATURES};
+use super::features::{model_edge_feature_names, model_output_names, DampingUnit, MaterialInput, NormalOutput, OutputUnit, EDGE_DELTA_OVER_R, NODE_FEATURES};
 use super::network::{Architecture, Network, Real};
 use super::normalization::{Normalizer, OutputScale};
 use crate::error::{file_err, Result};
@@ -156,6 +156,10 @@ pub struct ModelMeta {
     /// output in files written before it was recorded.
     #[serde(default)]
     pub normal_output: NormalOutput,
+    /// The unit of a dissipative normal output's damping coefficient (`features::DampingUnit`;
+    /// 1 in files written before it was recorded).
+    #[serde(default)]
+    pub damping_unit: DampingUnit,
 }
 
 impl ModelMeta {
@@ -168,6 +172,12 @@ impl ModelMeta {
     /// Whether the model is a coarse-step model (stride > 1).
     pub fn is_coarse(&self) -> bool {
         self.stride() > 1
+    }
+
+    /// The edge feature whose raw value is a contact's damping unit u (`features::DampingUnit`),
+    /// or None for u = 1 (checked when the file is read).
+    pub fn damping_column(&self) -> Option<usize> {
+        self.damping_unit.column(self.friction, &self.material_inputs).unwrap_or(None)
     }
 }
 
@@ -377,11 +387,19 @@ impl Model {
                         return file_err(path, format!("a dissipative normal output needs a network blind to {}: edge_enc.0.weight has non-zero weights on it", meta.edge_features[col]));
                     }
                 }
+                if meta.damping_unit != DampingUnit::One {
+                    if !meta.normal_output.is_dissipative() {
+                        return file_err(path, format!("damping unit {} without a dissipative normal output (it is the unit of the damping output)", meta.damping_unit.name()));
+                    }
+                    if let Err(e) = meta.damping_unit.column(meta.friction, &meta.material_inputs) {
+                        return file_err(path, e);
+                    }
+                }
                 check_names(path, "outputs", &meta.outputs, &model_output_names(meta.friction, meta.output_unit, meta.normal_output.is_dissipative()))?;
             }
             Some(k) => {
                 use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
-                if !meta.material_inputs.is_empty() || meta.normal_output != NormalOutput::Total {
+                if !meta.material_inputs.is_empty() || meta.normal_output != NormalOutput::Total || meta.damping_unit != DampingUnit::One {
                     return file_err(path, "a kinematic model takes no material inputs and has no dissipative normal output");
                 }
                 check_names(path, "edge features", &meta.edge_features, &kinematic_edge_feature_names(k.gap_feature))?;

@@ -94,9 +94,9 @@ impl OutputScale {
     /// The dimensionless outputs y of `features.rs` (1 or 3 of them, written to y[..n]; returns
     /// n) of one contact's normalised network outputs `raw` (all of the network's outputs) in
     /// its frame. With [`NormalOutput::Dissipative`] the last network output is the damping
-    /// coefficient z, and y0 = y_el - softplus(z) s_z (v_n/v_s) d^((p-1)/2) (with
-    /// [`NormalOutput::DissipativeLoad`] y_el d^p in place of y_el); else y = raw * scale +
-    /// shift.
+    /// coefficient z, and y0 = y_el - softplus(z) s_z u (v_n/v_s) d^((p-1)/2) (with
+    /// [`NormalOutput::DissipativeLoad`] y_el d^p in place of y_el; u the frame's damping unit,
+    /// [`crate::model::features::DampingUnit`]); else y = raw * scale + shift.
     #[inline]
     pub fn outputs(&self, normal: NormalOutput, raw: &[f64], frame: &EdgeFrame, y: &mut [f64; 3]) -> usize {
         let n = if normal.is_dissipative() { raw.len() - 1 } else { raw.len() };
@@ -108,18 +108,19 @@ impl OutputScale {
         }
         if normal.is_dissipative() {
             let c = softplus(raw[n]) * self.scale[n];
-            y[0] -= c * normal.viscous_load(frame.delta_over_r, frame.vn_over_vs);
+            y[0] -= c * normal.viscous_load(frame.delta_over_r, frame.vn_over_vs) * frame.damping;
         }
         n
     }
 
     /// [`OutputScale::outputs`] of a block of contacts (structure of arrays, entry k one
     /// contact): the normalised network outputs `raw` [output][contact] (the first `n_raw`
-    /// rows), with each contact's delta/R and v_n/v_s (what the frame gives `outputs`), into y
-    /// [output][contact]; returns the number of outputs. The same operations in the same
-    /// order, entry by entry, so every value is that of `outputs`.
+    /// rows), with each contact's delta/R, v_n/v_s and damping unit u (what the frame gives
+    /// `outputs`; None: u = 1), into y [output][contact]; returns the number of outputs. The
+    /// same operations in the same order, entry by entry, so every value is that of `outputs`.
     #[inline(always)]
-    pub fn outputs_block(&self, normal: NormalOutput, raw: &[[f64; LB]; 4], n_raw: usize, delta_over_r: &[f64; LB], vn_over_vs: &[f64; LB], y: &mut [[f64; LB]; 3]) -> usize {
+    #[allow(clippy::too_many_arguments)]
+    pub fn outputs_block(&self, normal: NormalOutput, raw: &[[f64; LB]; 4], n_raw: usize, delta_over_r: &[f64; LB], vn_over_vs: &[f64; LB], damping: Option<&[f64; LB]>, y: &mut [[f64; LB]; 3]) -> usize {
         let n = if normal.is_dissipative() { n_raw - 1 } else { n_raw };
         for (o, (yo, ro)) in y[..n].iter_mut().zip(raw).enumerate() {
             let (scale, shift) = (self.scale[o], self.shift[o]);
@@ -135,7 +136,7 @@ impl OutputScale {
         if normal.is_dissipative() {
             for k in 0..LB {
                 let c = softplus(raw[n][k]) * self.scale[n];
-                y[0][k] -= c * normal.viscous_load(delta_over_r[k], vn_over_vs[k]);
+                y[0][k] -= c * normal.viscous_load(delta_over_r[k], vn_over_vs[k]) * damping.map_or(1.0, |u| u[k]);
             }
         }
         n
@@ -180,20 +181,22 @@ mod tests {
         assert!(softplus(-800.0) >= 0.0 && softplus(-30.0) > 0.0);
     }
 
-    /// With the elastic output in units of the elastic load, y0 = y_el d^p - softplus(z) s_z
-    /// (v_n/v_s) d^((p-1)/2): a constant y_el gives F_ne / F_s = y_el d^p at rest, for every d.
+    /// With the elastic output in units of the elastic load, y0 = y_el d^p - softplus(z) s_z u
+    /// (v_n/v_s) d^((p-1)/2): a constant y_el gives F_ne / F_s = y_el d^p at rest, for every d,
+    /// and the viscous term is linear in the damping unit u.
     #[test]
     fn a_dissipative_load_output_scales_the_elastic_output_by_the_elastic_load() {
         let out = OutputScale { shift: Array1::from_vec(vec![1.0, 0.0, 0.0, 0.0]), scale: Array1::from_vec(vec![1.0, 0.5, 0.5, 0.7]) };
         for (p, pow) in [(1.5, 1.5f64), (1.0, 1.0)] {
             let normal = NormalOutput::DissipativeLoad { exponent: p };
             for d in [1e-5, 1e-3, 0.05] {
-                for v in [-0.3, 0.0, 1e-4] {
+                for (v, u) in [(-0.3, 1.0), (0.0, 1.0), (1e-4, 1.0), (-0.3, 0.215), (1e-4, 0.04)] {
                     let raw = [0.02, -0.2, 0.4, 0.5];
-                    let frame = EdgeFrame { delta_over_r: d, vn_over_vs: v, ..EdgeFrame::default() };
+                    // u: the damping unit (a damping ratio zeta(e) with damping_unit = restitution_damping_ratio)
+                    let frame = EdgeFrame { delta_over_r: d, vn_over_vs: v, damping: u, ..EdgeFrame::default() };
                     let mut y = [0.0; 3];
                     assert_eq!(out.outputs(normal, &raw, &frame, &mut y), 3);
-                    let c = (1.0 + f64::exp(0.5)).ln() * 0.7;
+                    let c = (1.0 + f64::exp(0.5)).ln() * 0.7 * u;
                     let want = 1.02 * d.powf(pow) - c * v * d.powf(0.5 * (pow - 1.0));
                     assert!((y[0] - want).abs() <= 1e-14 * (want.abs() + (c * v).abs()) + 1e-300, "p {p}, d {d}, v {v}: {} against {want}", y[0]);
                     assert_eq!((y[1], y[2]), (-0.1, 0.2));
@@ -217,15 +220,19 @@ mod tests {
                 }
                 (d[k], v[k]) = (1e-4 + 0.1 * x * x, 0.01 * (x - 0.4));
             }
-            let mut y = [[0.0; LB]; 3];
-            assert_eq!(out.outputs_block(normal, &raw, n_raw, &d, &v, &mut y), 3);
-            for k in 0..LB {
-                let r: Vec<f64> = (0..n_raw).map(|o| raw[o][k]).collect();
-                let frame = EdgeFrame { delta_over_r: d[k], vn_over_vs: v[k], ..EdgeFrame::default() };
-                let mut one = [0.0; 3];
-                out.outputs(normal, &r, &frame, &mut one);
-                for o in 0..3 {
-                    assert_eq!(one[o].to_bits(), y[o][k].to_bits(), "{normal:?}, contact {k}, output {o}");
+            // the damping unit u = 1 (None) and per contact (a damping ratio zeta(e))
+            let u: [f64; LB] = std::array::from_fn(|k| 0.05 + 0.3 * (k % 5) as f64 / 4.0);
+            for damping in [None, Some(&u)] {
+                let mut y = [[0.0; LB]; 3];
+                assert_eq!(out.outputs_block(normal, &raw, n_raw, &d, &v, damping, &mut y), 3);
+                for k in 0..LB {
+                    let r: Vec<f64> = (0..n_raw).map(|o| raw[o][k]).collect();
+                    let frame = EdgeFrame { delta_over_r: d[k], vn_over_vs: v[k], damping: damping.map_or(1.0, |u| u[k]), ..EdgeFrame::default() };
+                    let mut one = [0.0; 3];
+                    out.outputs(normal, &r, &frame, &mut one);
+                    for o in 0..3 {
+                        assert_eq!(one[o].to_bits(), y[o][k].to_bits(), "{normal:?}, u {:?}, contact {k}, output {o}", damping.map(|u| u[k]));
+                    }
                 }
             }
         }

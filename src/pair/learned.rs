@@ -70,7 +70,7 @@ use crate::contact::{ContactForces, Lever};
 use crate::history::ContactHistory;
 use crate::model::batch::ContactBatch;
 use crate::model::graph_batch::GraphBatch;
-use crate::model::features::{block_edge_forces, block_features, edge_features, n_edge_features, BlockFeatures, BlockForces, BlockGeometry, BlockOutputs, EdgeFrame, EDGE_DELTA_OVER_R, MAX_EDGE_FEATURES};
+use crate::model::features::{block_edge_forces, block_features, damping_factor, edge_features, n_edge_features, BlockFeatures, BlockForces, BlockGeometry, BlockOutputs, EdgeFrame, EDGE_DELTA_OVER_R, MAX_EDGE_FEATURES};
 use crate::model::file::Weights;
 use crate::model::lanes::LANE_ROWS;
 use crate::model::network::{NodeExchange, Real};
@@ -435,6 +435,7 @@ unsafe fn analytic_pass(
     // a coarse model has no floor (its forces are no instantaneous contact forces)
     let floor = if trust.load_floor && !coarse { model.meta.accuracy_floor.map_or(0.0, |f| f.delta_over_r_min) } else { 0.0 };
     let (ng, nf) = (n_edge_features(friction), model.meta.edge_features.len());
+    let damping = model.meta.damping_column();
     let LearnedScratch { parts, node_of, node_of_for, untrusted_types, material_inputs, serial, applied, banded, .. } = scratch;
     let material_inputs = &*material_inputs;
     let banded = banded_for(banded, model, trust.margin, if coarse { 0.0 } else { trust.blend });
@@ -456,9 +457,10 @@ unsafe fn analytic_pass(
         let xi = if t.len() >= 3 { [t[0], t[1], t[2]] } else { [0.0; 3] };
         let mut raw = [0.0; MAX_EDGE_FEATURES];
         let raw = &mut raw[..nf];
-        let frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), model.meta.output_unit, &mut raw[..ng]);
+        let mut frame = edge_features(&c.g, friction.then_some(&xi), c.model.normal.force_scale(c.g.reff), model.meta.output_unit, &mut raw[..ng]);
         let (ti, tj) = (type_[c.i] as usize, type_[c.j] as usize);
         material_inputs.write(ti, tj, &mut raw[ng..]);
+        frame.damping = damping_factor(damping, raw);
         let material_ok = !untrusted_types.contains(ti, tj);
         let weight = if material_ok { banded.weight(raw) * floor_weight(raw[EDGE_DELTA_OVER_R], floor, trust.blend_floor) } else { 0.0 };
         let inside = weight > 0.0;
@@ -582,7 +584,7 @@ impl<'a> LaneRead<'a> {
             return self.take_direct(parts, fe, b, waiting, call, to, stats, shadow);
         }
         let (model, trust) = (self.model, self.trust);
-        let nf = model.meta.edge_features.len();
+        let (nf, damping) = (model.meta.edge_features.len(), model.meta.damping_column());
         let type_ = call.atoms.type_;
         let (fs, deep) = self.block_features(fe, b, waiting, call);
         // every row normalised as the batch takes it
@@ -598,7 +600,10 @@ impl<'a> LaneRead<'a> {
             };
             let (analytic, lever) = lane_contact(b, k);
             let resistance = Resists::of(c_model);
-            let frame = fe.frame(k, lever.nx, fs[k], model.meta.output_unit);
+            let mut frame = fe.frame(k, lever.nx, fs[k], model.meta.output_unit);
+            if let Some(c) = damping {
+                frame.damping = fe.raw[c][k];
+            }
             parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
             if parts.contacts.len() == BLOCK {
                 parts.run_block(model, trust, &call.atoms, self.single_rank, &call.step, to, stats, shadow, self.serial);
@@ -716,7 +721,7 @@ impl LaneRead<'_> {
             }
         }
         let mut y = [[0.0; LANE_BLOCK]; 3];
-        let n_y = model.out.outputs_block(model.meta.normal_output, &raw, n_out, &fe.raw[EDGE_DELTA_OVER_R], &fe.raw[1], &mut y);
+        let n_y = model.out.outputs_block(model.meta.normal_output, &raw, n_out, &fe.raw[EDGE_DELTA_OVER_R], &fe.raw[1], model.meta.damping_column().map(|c| &fe.raw[c]), &mut y);
         let (mut fsn, mut fst) = ([0.0; LANE_BLOCK], [0.0; LANE_BLOCK]);
         for k in 0..waiting.len() {
             (fsn[k], fst[k]) = model.meta.output_unit.scales(fs[k], fe.raw[EDGE_DELTA_OVER_R][k], fe.raw[1][k], fe.xi_len[k], fe.vt_len[k]);
@@ -1354,7 +1359,7 @@ fn coarse_force(c: &Contact, fnl: f64, ftl: Vec3, learned: ContactForces, fricti
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::features::{NormalOutput, OutputUnit};
+    use crate::model::features::{DampingUnit, NormalOutput, OutputUnit};
     use crate::pair::style::OnCallerBehalf;
     use crate::pair::test_scene::{scene_of, table_of};
     use crate::pair::{NeighborList, StepSettings};
@@ -1455,21 +1460,25 @@ mod tests {
         // tangential outputs over the tangential load (NormalOutput::DissipativeLoad,
         // OutputUnit::TangentialLoad).
         let (diss, load) = (NormalOutput::Dissipative { exponent: 1.5 }, NormalOutput::DissipativeLoad { exponent: 1.5 });
+        // The last reads them with the damping in units of the pairs' zeta(e) (DampingUnit).
+        let (one, zeta) = (DampingUnit::One, DampingUnit::RestitutionDampingRatio);
         let configs = [
-            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, TrustSettings::default()),
-            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, tight),
-            ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, NormalOutput::Total, TrustSettings::default()),
-            ("m0_restitution.gnn", OutputUnit::ForceScale, NormalOutput::Total, TrustSettings::default()),
-            ("m0_restitution_diss.gnn", OutputUnit::ForceScale, diss, TrustSettings::default()),
-            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, tight),
-            ("m0_restitution_diss.gnn", OutputUnit::TangentialLoad { exponent: 1.5 }, load, TrustSettings::default()),
+            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, one, TrustSettings::default()),
+            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, one, tight),
+            ("m0.gnn", OutputUnit::ContactLoad { exponent: 1.5 }, NormalOutput::Total, one, TrustSettings::default()),
+            ("m0_restitution.gnn", OutputUnit::ForceScale, NormalOutput::Total, one, TrustSettings::default()),
+            ("m0_restitution_diss.gnn", OutputUnit::ForceScale, diss, one, TrustSettings::default()),
+            ("m0.gnn", OutputUnit::ForceScale, NormalOutput::Total, one, tight),
+            ("m0_restitution_diss.gnn", OutputUnit::TangentialLoad { exponent: 1.5 }, load, one, TrustSettings::default()),
+            ("m0_restitution_diss.gnn", OutputUnit::ForceScale, load, zeta, TrustSettings::default()),
         ];
-        for (c, (file, unit, normal, trust)) in configs.into_iter().enumerate() {
+        for (c, (file, unit, normal, damping_unit, trust)) in configs.into_iter().enumerate() {
             let _cap = crate::wide::Wide::cap(crate::wide::Wide::ALL[c % 3]);
             let mut refused = 0;
             let mut model = Model::load(&models.join(file)).unwrap();
             assert_eq!(model.meta.normal_output.is_dissipative(), normal.is_dissipative());
-            (model.meta.output_unit, model.meta.normal_output) = (unit, normal);
+            (model.meta.output_unit, model.meta.normal_output, model.meta.damping_unit) = (unit, normal, damping_unit);
+            assert_eq!(model.meta.damping_column().is_some(), damping_unit != one);
             assert!(model.meta.arch.message_passing == 0 && model.meta.friction);
             // more contacts than a block of the per-contact loop (BLOCK) in each call
             let sc = scene_of(16);

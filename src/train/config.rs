@@ -1,6 +1,6 @@
 //! Training configuration (TOML). Every key has a default; unknown keys are refused.
 
-use crate::model::features::MaterialInput;
+use crate::model::features::{DampingUnit, MaterialInput};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -37,6 +37,12 @@ pub struct Select {
     /// "dissipative_load" (the same with the elastic output in units of the elastic load
     /// (delta/R)^p, so that it is about 1 at every load).
     pub normal_output: NormalOutputChoice,
+    /// The unit of a dissipative normal output's damping coefficient
+    /// (`crate::model::features::DampingUnit`): "one" (the default) or
+    /// "restitution_damping_ratio" (the law's zeta(e), which needs "e" among the material inputs),
+    /// so that the damping at an e between the training runs' is proportional to zeta(e) by
+    /// construction.
+    pub damping_unit: DampingUnit,
 }
 
 /// `select.normal_output`.
@@ -77,7 +83,7 @@ pub enum OutputUnitChoice {
 
 impl Default for Select {
     fn default() -> Self {
-        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None, output_unit: OutputUnitChoice::ForceScale, material_inputs: vec![], normal_output: NormalOutputChoice::Total }
+        Select { dim: 3, model: "hertz_cr".into(), friction: true, stride: 1, kinematic: None, output_unit: OutputUnitChoice::ForceScale, material_inputs: vec![], normal_output: NormalOutputChoice::Total, damping_unit: DampingUnit::One }
     }
 }
 
@@ -246,6 +252,13 @@ impl Config {
                 return Err(format!("select.normal_output = \"{name}\" needs select.output_unit = \"force_scale\" or \"tangential_load\" (the contact load depends on v_n, which the dissipative network does not read)"));
             }
         }
+        if c.select.damping_unit != DampingUnit::One {
+            let name = c.select.damping_unit.name();
+            if !c.select.normal_output.is_dissipative() {
+                return Err(format!("select.damping_unit = \"{name}\" is the unit of the damping output: it needs select.normal_output = \"dissipative\" or \"dissipative_load\""));
+            }
+            c.select.damping_unit.column(c.select.friction, &c.select.material_inputs()).map_err(|e| format!("select.{e} (select.material_inputs = {inputs:?})"))?;
+        }
         if c.model.latent == 0 || c.model.depth == 0 {
             return Err("model.latent and model.depth must be at least 1".into());
         }
@@ -332,6 +345,20 @@ mod tests {
         assert!(e.contains("trained on the force loss"), "{e}");
         let e = parse("normal_output = \"dissipative\"\noutput_unit = \"contact_load\"", "").unwrap_err();
         assert!(e.contains("needs select.output_unit = \"force_scale\""), "{e}");
+    }
+
+    #[test]
+    fn the_damping_unit_is_one_by_default_and_zeta_only_with_e_as_an_input_and_a_damping_output() {
+        assert_eq!(parse("", "").unwrap().select.damping_unit, DampingUnit::One);
+        let c = parse("normal_output = \"dissipative_load\"\nmaterial_inputs = [\"mu\", \"e\"]\ndamping_unit = \"restitution_damping_ratio\"", "").unwrap();
+        assert_eq!(c.select.damping_unit, DampingUnit::RestitutionDampingRatio);
+        assert_eq!(c.select.damping_unit.column(true, &c.select.material_inputs()), Ok(Some(7)), "e is the second material input, after the 6 geometric features");
+        let e = parse("normal_output = \"dissipative\"\nmaterial_inputs = [\"mu\"]\ndamping_unit = \"restitution_damping_ratio\"", "").unwrap_err();
+        assert!(e.contains("needs e among the material inputs"), "{e}");
+        let e = parse("material_inputs = [\"e\"]\ndamping_unit = \"restitution_damping_ratio\"", "").unwrap_err();
+        assert!(e.contains("it needs select.normal_output = \"dissipative\""), "{e}");
+        let e = parse("damping_unit = \"zeta\"", "").unwrap_err();
+        assert!(e.contains("damping_unit") || e.contains("unknown variant"), "{e}");
     }
 
     #[test]

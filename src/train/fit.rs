@@ -67,8 +67,8 @@ struct Batch {
     tt: Tensor,
     xi: Tensor,
     vt: Tensor,
-    /// (v_n/v_s) d^((p-1)/2) per edge ([`NormalOutput::viscous_load`]; 0 for a total normal
-    /// output).
+    /// u (v_n/v_s) d^((p-1)/2) per edge ([`NormalOutput::viscous_load`] times the frame's damping
+    /// unit u; 0 for a total normal output).
     vl: Tensor,
     /// What the elastic output multiplies per edge ([`NormalOutput::elastic_load`]: d^p or 1).
     el: Tensor,
@@ -80,7 +80,7 @@ fn make_batch(graphs: &[&LabelledGraph], st: &Stats, kind: Kind) -> Batch {
     let ex = st.edge.apply(g.edge_x.view());
     let nx = st.node.apply(g.node_x.view());
     let tn: Vec<f64> = g.frames.iter().zip(lg.target_fn.iter()).map(|(f, v)| v / f.fs).collect();
-    let vl: Vec<f64> = g.frames.iter().map(|f| st.normal.viscous_load(f.delta_over_r, f.vn_over_vs)).collect();
+    let vl: Vec<f64> = g.frames.iter().map(|f| st.normal.viscous_load(f.delta_over_r, f.vn_over_vs) * f.damping).collect();
     let el: Vec<f64> = g.frames.iter().map(|f| st.normal.elastic_load(f.delta_over_r)).collect();
     let ne = g.frames.len();
     let (mut tt, mut xi, mut vt) = (Array2::zeros((ne, 3)), Array2::zeros((ne, 3)), Array2::zeros((ne, 3)));
@@ -387,6 +387,7 @@ fn model_meta(cfg: &Config, cfg_text: &str, data: &DataSet, st: &Stats, rollout:
         output_unit: data.output_unit,
         material_inputs: cfg.select.material_inputs(),
         normal_output: data.normal_output,
+        damping_unit: cfg.select.damping_unit,
         train_config: cfg_text.to_string(),
         metrics,
     }

@@ -324,6 +324,7 @@ pub fn random_weight_parts(arch: lammps_gnn::model::network::Architecture, dtype
         output_unit: Default::default(),
         material_inputs: vec![],
         normal_output: Default::default(),
+        damping_unit: Default::default(),
     };
     ModelParts {
         meta,
