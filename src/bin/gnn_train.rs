@@ -775,10 +775,10 @@ fn describe(path: &Path, model: &Model) -> Result<serde_json::Value, String> {
             lammps_gnn::model::features::NormalOutput::DissipativeLoad { exponent } => json!({ "kind": "dissipative_load", "exponent": exponent, "normal_output": format!("y_el d^{exponent} - softplus(z) s_z (v_n/v_s) d^{}, the network blind to v_n/v_s (z: the last output)", 0.5 * (exponent - 1.0)) }),
         } },
         // what the damping coefficient softplus(z) s_z is in units of (u in u (v_n/v_s) d^q)
-        "damping_unit": if m.normal_output.is_dissipative() { json!(match m.damping_unit {
+        "damping_unit": if !m.normal_output.is_dissipative() { serde_json::Value::Null } else { match m.damping_unit {
             lammps_gnn::model::features::DampingUnit::One => json!({ "kind": "one", "u": "1" }),
             lammps_gnn::model::features::DampingUnit::RestitutionDampingRatio => json!({ "kind": "restitution_damping_ratio", "u": "zeta(e) = -ln e / sqrt(pi^2 + ln^2 e) of the contact's law (the feature restitution_damping_ratio)" }),
-        }) } else { serde_json::Value::Null },
+        } },
         // the law's coefficients the network takes as inputs (after the geometric features);
         // the others must lie in trained_ranges
         "material_inputs": m.material_inputs.iter().map(|i| json!({ "coefficient": i.coefficient(), "feature": i.feature_name() })).collect::<Vec<_>>(),

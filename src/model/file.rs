@@ -400,7 +400,7 @@ impl Model {
             Some(k) => {
                 use crate::snapshot::features::{kinematic_edge_feature_names, KINEMATIC_NODE_FEATURES, KINEMATIC_OUTPUTS};
                 if !meta.material_inputs.is_empty() || meta.normal_output != NormalOutput::Total || meta.damping_unit != DampingUnit::One {
-                    return file_err(path, "a kinematic model takes no material inputs and has no dissipative normal output");
+                    return file_err(path, "a kinematic model takes no material inputs and has no dissipative normal output nor damping unit");
                 }
                 check_names(path, "edge features", &meta.edge_features, &kinematic_edge_feature_names(k.gap_feature))?;
                 check_names(path, "node features", &meta.node_features, &KINEMATIC_NODE_FEATURES)?;

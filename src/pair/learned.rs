@@ -497,6 +497,8 @@ struct LaneRead<'a> {
     material_inputs: &'a TypePairInputs,
     /// The model's accuracy floor (delta/R; 0 without, or without `load_floor`).
     floor: f64,
+    /// The edge feature that is a contact's damping unit (`ModelMeta::damping_column`).
+    damping: Option<usize>,
     single_rank: bool,
     /// The network on the walking thread.
     serial: bool,
@@ -517,7 +519,7 @@ impl<'a> LaneRead<'a> {
             (Weights::F32(_), LanePath::Direct) => <f32 as Real>::has_lanes(),
             (Weights::F64(_), _) => false,
         };
-        LaneRead { model, trust, banded, untrusted_types, material_inputs, floor, single_rank, serial, direct }
+        LaneRead { model, trust, banded, untrusted_types, material_inputs, floor, damping: model.meta.damping_column(), single_rank, serial, direct }
     }
 
     /// The features of a block of the lane walk (`b`, its contacts `waiting`) into `fe`
@@ -584,7 +586,7 @@ impl<'a> LaneRead<'a> {
             return self.take_direct(parts, fe, b, waiting, call, to, stats, shadow);
         }
         let (model, trust) = (self.model, self.trust);
-        let (nf, damping) = (model.meta.edge_features.len(), model.meta.damping_column());
+        let nf = model.meta.edge_features.len();
         let type_ = call.atoms.type_;
         let (fs, deep) = self.block_features(fe, b, waiting, call);
         // every row normalised as the batch takes it
@@ -601,7 +603,7 @@ impl<'a> LaneRead<'a> {
             let (analytic, lever) = lane_contact(b, k);
             let resistance = Resists::of(c_model);
             let mut frame = fe.frame(k, lever.nx, fs[k], model.meta.output_unit);
-            if let Some(c) = damping {
+            if let Some(c) = self.damping {
                 frame.damping = fe.raw[c][k];
             }
             parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
@@ -721,7 +723,7 @@ impl LaneRead<'_> {
             }
         }
         let mut y = [[0.0; LANE_BLOCK]; 3];
-        let n_y = model.out.outputs_block(model.meta.normal_output, &raw, n_out, &fe.raw[EDGE_DELTA_OVER_R], &fe.raw[1], model.meta.damping_column().map(|c| &fe.raw[c]), &mut y);
+        let n_y = model.out.outputs_block(model.meta.normal_output, &raw, n_out, &fe.raw[EDGE_DELTA_OVER_R], &fe.raw[1], self.damping.map(|c| &fe.raw[c]), &mut y);
         let (mut fsn, mut fst) = ([0.0; LANE_BLOCK], [0.0; LANE_BLOCK]);
         for k in 0..waiting.len() {
             (fsn[k], fst[k]) = model.meta.output_unit.scales(fs[k], fe.raw[EDGE_DELTA_OVER_R][k], fe.raw[1][k], fe.xi_len[k], fe.vt_len[k]);

@@ -162,6 +162,8 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
     let (mut runs, mut analytic, mut dt) = (Vec::new(), None::<String>, None);
     let mut unit = None::<OutputUnit>;
     let mut normal = None::<NormalOutput>;
+    // the edge feature that is the frames' damping unit: the same for every run
+    let damping = select.damping_unit.column(select.friction, &select.material_inputs()).map_err(|e| format!("select.{e}"))?;
     for f in files {
         let name = f.name.clone();
         let run = read_run(f)?;
@@ -198,10 +200,7 @@ fn load_files(files: &[RunFile], select: &Select, what: &str, manifest_sha256: S
         same_as_other_runs(&mut normal, run_normal, &name, "dissipative")?;
         let material = material_values(&select.material_inputs(), &model).map_err(|e| format!("run {name}: select.material_inputs: {e} ({})", run.meta.pair_coeff))?;
         let graphs = match &select.kinematic {
-            None => {
-                let damping = select.damping_unit.column(select.friction, &select.material_inputs()).map_err(|e| format!("select.{e}"))?;
-                (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs, run_unit, &material, damping)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?
-            }
+            None => (0..run.snapshots()).map(|s| snapshot_graph(&run, s, select.friction, &fs, run_unit, &material, damping)).collect::<crate::Result<Vec<_>>>().map_err(|e| e.to_string())?,
             Some(k) => kinematic_graphs(&run, k, p["seed"].as_i64().unwrap_or(0)).map_err(|e| format!("run {name}: {e}"))?,
         };
         if analytic.is_none() {
