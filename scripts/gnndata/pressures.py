@@ -3,6 +3,7 @@
     PYTHONPATH=scripts .venv/bin/python -m gnndata.pressures --model M [--n 1530] [--strain 0.02]
                                                               [--pressures 1e-5,1e-4,1e-3] [--out DIR]
                                                               [--E 1e7] [--rate 1] [--e 0.5] [--mu 0.5] [--seed 81]
+                                                              [--spread K] [--jitter 1e-9]
 
 For each pressure (pE, a fraction of E) one bimodal packing (radii 0.4 and 0.6 mm, seed 81 + k, no
 training run's; --seed S gives seeds S + k instead) is made and relaxed by the project's pack.in, then:
@@ -18,6 +19,11 @@ training run's; --seed S gives seeds S + k instead) is made and relaxed by the p
 rate [1/s]: with the rate scaled as sqrt(E / 1e7) the scene keeps the inertial number of the
 default one, so it is the default scene in the features' dimensionless numbers (a test of the
 features' scaling of E; for E = 7e10, glass, --rate 83.67).
+--spread K also runs pair granular K more times from the same packing, each with every atom displaced
+by a random vector of at most --jitter (a fraction of the smaller radius, 1e-9 by default: round-off
+of the positions), and reports how far those runs drift from the unperturbed one by the same
+measures (stress deviation, KE ratio): how close two runs of the same physics stay on that scene,
+the floor below which a learned run's deviation says nothing about its forces.
 --e sets the restitution coefficient of the scene and --mu its friction coefficient (a model with
 e or mu as an input, or the range warning and fallback of one without).
 Writes DIR/pressures.json (default build/pressures/<model>) and prints one line per pressure.
@@ -67,7 +73,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=81, help="seed of the first pressure's packing (the k-th has seed + k)")
     ap.add_argument("--e", type=float, default=COMMON["e"], help="restitution coefficient of the scene, in (0, 1]")
     ap.add_argument("--mu", type=float, default=COMMON["mu"], help="friction coefficient of the scene, > 0")
+    ap.add_argument("--spread", type=int, default=0, help="pair granular runs from the jittered packing")
+    ap.add_argument("--jitter", type=float, default=1e-9, help="their displacement bound, over the smaller radius")
     a = ap.parse_args(argv)
+    if a.spread < 0 or not (a.jitter > 0 and np.isfinite(a.jitter)):
+        ap.error(f"--spread {a.spread} --jitter {a.jitter}: the count must be >= 0 and the jitter finite and positive")
     if not (a.mu > 0 and np.isfinite(a.mu)):
         ap.error(f"--mu {a.mu}: the friction coefficient must be finite and positive")
     if not (0 < a.e <= 1):
@@ -102,6 +112,15 @@ def main(argv=None) -> int:
         ke_g, ke_n = g[np.isin(g[:, 0], steps), 6], n[np.isin(n[:, 0], steps), 6]
         ke_ratio = ke_n / np.maximum(ke_g, 1e-300)
         fb = series(d / "gnn.gnnstats")
+        spread = []
+        for s in range(1, a.spread + 1):
+            name = f"granular_jitter{s}"
+            run_lmp(DECKS / "compress.in", d, name + ".log",
+                    {**run, "pstyle": "granular", "out": name, "jitter": a.jitter * cv["rmin"], "jseed": 1000 + s})
+            j = series(d / (name + ".series"))
+            sj = np.intersect1d(g[:, 0], j[:, 0])
+            kr = j[np.isin(j[:, 0], sj), 6] / np.maximum(g[np.isin(g[:, 0], sj), 6], 1e-300)
+            spread.append({**stress_deviation(g, j), "ke_ratio_max": float(kr.max()), "ke_ratio_min": float(kr.min())})
         run_lmp(ROOT / "lammps-inputs" / "validate" / "relaxed_start.in", d, "relaxed_start.log",
                 {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50,
                  # the deck's timestep is 0.1 T_R at E = 1e7; T_R scales as 1/sqrt(E)
@@ -120,12 +139,20 @@ def main(argv=None) -> int:
             "relaxed_start_fallback_end": learned[-1][5],
             "relaxed_start_blend_work": learned[-1][7], "relaxed_start_learned_work": learned[-1][8],
         }
+        if spread:
+            res["granular_spread"] = {"jitter_over_rmin": a.jitter, "runs": spread}
         results["cases"].append(res)
         print(f"pressures: pE {pE:g}: stress max deviation {dev['max_rel']:.4f} (mean {dev['mean_rel']:.4f}), "
               f"KE gnn/granular max {res['ke_ratio_max']:.3g}, fallback {res['fallback_fraction_cumulative']:.3f}; "
               f"from rest: KE max {res['relaxed_start_ke_ratio_max']:.3g} x relaxed, work in bands "
               f"{res['relaxed_start_blend_work']:.2e} J, learned {res['relaxed_start_learned_work']:.2e} J; "
               f"wall {tg:.1f} / {tn:.1f} s", flush=True)
+        if spread:
+            devs = ", ".join(f"{r['max_rel']:.4f}" for r in spread)
+            means = ", ".join(f"{r['mean_rel']:.4f}" for r in spread)
+            kes = ", ".join(f"{r['ke_ratio_min']:.3g}-{r['ke_ratio_max']:.3g}" for r in spread)
+            print(f"pressures: pE {pE:g}: pair granular from the packing jittered by {a.jitter:g} rmin, {len(spread)} runs: "
+                  f"stress max deviation {devs} (mean {means}), KE ratio {kes}", flush=True)
     (out / "pressures.json").write_text(json.dumps(results, indent=1))
     print(f"pressures: {out / 'pressures.json'}")
     return 0
