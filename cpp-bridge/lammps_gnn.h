@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 13
+#define GNN_API_VERSION 14
 
 /*
  Status of a call: success.
@@ -207,6 +207,11 @@ typedef struct GnnStats {
    */
   int64_t implicit_iterations;
   double implicit_residual;
+  /*
+   With a learned model: learned contacts whose tangential force is (part) the Coulomb limit
+   of the learned normal force, where the law slides (`slip yes`, `pair::slip`).
+   */
+  int64_t slipping;
 } GnnStats;
 
 #ifdef __cplusplus

@@ -82,7 +82,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   // non-finite prediction, above the Coulomb bound, above max_ratio times the analytic force;
   // then contacts in a blend band (step), and the cumulative work [energy] of the forces
   // relative to the analytic law's over the contacts in a band and over the fully learned ones
-  nextra = 17;
+  nextra = 18;
   pvector = new double[nextra];
   for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
   learned = false;
@@ -719,7 +719,7 @@ void PairGNN::compute(int eflag, int vflag)
     pvector[16] = comm->me == 0 ? implicit_residual : 0.0;
     return;
   }
-  enum { C, FB, ENV, NF, COUL, BIG, SHADOW_SUM, TIME, BLENDED, BLEND_WORK, LEARNED_WORK, N };
+  enum { C, FB, ENV, NF, COUL, BIG, SHADOW_SUM, TIME, BLENDED, BLEND_WORK, LEARNED_WORK, SLIP, N };
   double mine[N], all[N];
   mine[C] = (double) stats.contacts;
   mine[FB] = (double) stats.fallback;
@@ -733,6 +733,7 @@ void PairGNN::compute(int eflag, int vflag)
   mine[BLENDED] = (double) stats.blended;
   mine[BLEND_WORK] = stats.blend_work;
   mine[LEARNED_WORK] = stats.learned_work;
+  mine[SLIP] = (double) stats.slipping;
   double shadow_max = stats.shadow_max;
   if (comm->nprocs > 1) {
     MPI_Allreduce(mine, all, N, MPI_DOUBLE, MPI_SUM, world);
@@ -765,6 +766,7 @@ void PairGNN::compute(int eflag, int vflag)
     pvector[14] = total_learned_work;
     pvector[15] = implicit_iterations;
     pvector[16] = implicit_residual;
+    pvector[17] = all[SLIP];
   }
   if (!warned && c > 0.0 && fb / c > warn_fraction) {
     warned = true;

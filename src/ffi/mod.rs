@@ -22,7 +22,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 13;
+pub const GNN_API_VERSION: c_int = 14;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -764,6 +764,7 @@ pub unsafe extern "C" fn gnn_compute(
                 history_bytes: r.history_bytes as i64,
                 implicit_iterations: r.implicit.iterations as i64,
                 implicit_residual: r.implicit.residual,
+                slipping: l.slipping as i64,
             };
         }
         Ok(())

@@ -116,4 +116,7 @@ pub struct GnnStats {
     /// residual it reached (0 without).
     pub implicit_iterations: i64,
     pub implicit_residual: f64,
+    /// With a learned model: learned contacts whose tangential force is (part) the Coulomb limit
+    /// of the learned normal force, where the law slides (`slip yes`, `pair::slip`).
+    pub slipping: i64,
 }

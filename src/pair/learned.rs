@@ -98,6 +98,11 @@ pub struct TrustSettings {
     /// keywords `blend` and `blend_floor`). 0: a hard edge.
     pub blend: f64,
     pub blend_floor: f64,
+    /// Whether a learned contact that the law finds sliding takes its tangential force on the
+    /// Coulomb limit of the learned normal force (`super::slip`; keyword `slip`), and the band of
+    /// the law's mobilisation over which it turns to it (keyword `slip_band`).
+    pub slip: bool,
+    pub slip_band: f64,
     /// Sum the work of the learned and blended forces relative to the analytic law
     /// ([`LearnedStats::learned_work`], [`LearnedStats::blend_work`]); not a keyword: the plugin
     /// turns it off for a run without a `compute pair`, which is the only reader of those sums.
@@ -107,7 +112,7 @@ pub struct TrustSettings {
 impl Default for TrustSettings {
     fn default() -> Self {
         let bands = crate::model::file::BlendBands::default();
-        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false, load_floor: true, blend: bands.envelope, blend_floor: bands.floor, work_stats: true }
+        TrustSettings { margin: 0.05, coulomb_tol: 0.05, max_ratio: 3.0, shadow: false, load_floor: true, blend: bands.envelope, blend_floor: bands.floor, slip: true, slip_band: 0.05, work_stats: true }
     }
 }
 
@@ -121,6 +126,9 @@ pub struct LearnedStats {
     pub non_finite: u64,
     pub coulomb: u64,
     pub too_large: u64,
+    /// Learned contacts whose tangential force is (part) the Coulomb limit of the learned normal
+    /// force (slip weight > 0, `super::slip`).
+    pub slipping: u64,
     /// Seconds spent in the network (summed over threads).
     pub inference_seconds: f64,
     /// Shadow: mean and maximum of |F_learned - F_analytic| / |F_analytic| over trusted contacts.
@@ -147,6 +155,7 @@ impl LearnedStats {
         self.non_finite += other.non_finite;
         self.coulomb += other.coulomb;
         self.too_large += other.too_large;
+        self.slipping += other.slipping;
         self.inference_seconds += other.inference_seconds;
         self.shadow_max = self.shadow_max.max(other.shadow_max);
         self.blended += other.blended;
@@ -745,7 +754,7 @@ impl LaneRead<'_> {
             };
             let learned = with_resistance_of(&analytic, Resists::of(c_model), &lever, forces);
             let decided = Decided { eligible, weight: weight[k], mu: c_model.tangential.mu(), counted: w.slot.counted, factor_lj: w.factor_lj, i: w.i, j: w.j };
-            let (f, wt) = decided.force(fnl, &ftl, learned, &analytic, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
+            let (f, wt) = decided.force(fnl, &ftl, learned, &analytic, &lever, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
             to.put(Emitted { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], heat: 0.0, slot: w.slot, forces: f, learned: wt > 0.0 }, atoms.nlocal, step);
         }
         shadow.0 += dev_sum;
@@ -1120,7 +1129,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             continue;
         }
         let d = Decided { eligible: c.eligible(), weight: c.weight, mu: c.mu, counted: c.slot.counted, factor_lj: c.factor_lj, i: c.i, j: c.j };
-        let (f, w) = d.force(fnl, &ftl, learned, &c.analytic, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
+        let (f, w) = d.force(fnl, &ftl, learned, &c.analytic, &c.lever, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
         if twins {
             finals.push((f, w > 0.0));
         } else {
@@ -1184,11 +1193,29 @@ impl Decided {
     /// [`TrustSettings::work_stats`], the work relative to the analytic force.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn force(&self, fnl: f64, ftl: &Vec3, learned: ContactForces, analytic: &ContactForces, friction: bool, trust: &TrustSettings, atoms: &AtomArrays, step: &StepSettings, stats: &mut LearnedStats, dev: (&mut f64, &mut u64)) -> (ContactForces, f64) {
+    fn force(&self, fnl: f64, ftl: &Vec3, mut learned: ContactForces, analytic: &ContactForces, lever: &Lever, friction: bool, trust: &TrustSettings, atoms: &AtomArrays, step: &StepSettings, stats: &mut LearnedStats, dev: (&mut f64, &mut u64)) -> (ContactForces, f64) {
         // no blend band at all: the guards are hard steps
         let hard = trust.blend <= 0.0 && trust.blend_floor <= 0.0;
         let n = self.counted as u64;
         let mut w = self.weight;
+        let mut ftl = *ftl;
+        // a contact the law finds sliding: its tangential force on the Coulomb limit of the
+        // learned normal force (super::slip), the torques of the change added
+        if friction && trust.slip && self.eligible && fnl.is_finite() {
+            let s = super::slip::slip_weight(analytic, self.mu, trust.slip_band);
+            if s > 0.0 {
+                let ft = super::slip::pinned_tangential(fnl, &ftl, analytic, self.mu, s);
+                let change = sub3(&ft, &ftl);
+                let (ti, tj) = crate::contact::contact_torques(&lever.nx, &change, lever.radi, lever.radj, lever.delta);
+                learned.force = add3(&learned.force, &change);
+                learned.torque_i = add3(&learned.torque_i, &ti);
+                learned.torque_j = add3(&learned.torque_j, &tj);
+                learned.ft = ft;
+                ftl = ft;
+                stats.slipping += n;
+            }
+        }
+        let ftl = &ftl;
         if !self.eligible {
             stats.outside_envelope += n;
         } else if !(fnl.is_finite() && learned.force.iter().all(|v| v.is_finite())) {

@@ -14,6 +14,7 @@ pub mod learned;
 pub mod options;
 pub mod ranges;
 pub mod single;
+pub mod slip;
 pub mod style;
 pub mod table;
 #[cfg(test)]

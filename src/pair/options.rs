@@ -81,7 +81,7 @@ const fn opt(name: &'static str, kind: OptionKind, learned_only: bool, valid: Va
 }
 
 /// Every keyword, in the order the messages list them.
-pub const STYLE_OPTIONS: [StyleOption; 16] = [
+pub const STYLE_OPTIONS: [StyleOption; 18] = [
     opt("cutoff", OptionKind::Number, false, Valid::Positive),
     opt("implicit", OptionKind::Logical, false, Valid::Logical),
     opt("implicit_tol", OptionKind::Number, false, Valid::Positive),
@@ -96,6 +96,8 @@ pub const STYLE_OPTIONS: [StyleOption; 16] = [
     opt("load_floor", OptionKind::Logical, true, Valid::Logical),
     opt("blend", OptionKind::Number, true, Valid::NonNegative),
     opt("blend_floor", OptionKind::Number, true, Valid::NonNegative),
+    opt("slip", OptionKind::Logical, true, Valid::Logical),
+    opt("slip_band", OptionKind::Number, true, Valid::Fraction),
     opt("threads", OptionKind::Number, true, Valid::Threads),
     opt("warn_fraction", OptionKind::Number, true, Valid::Fraction),
 ];
@@ -148,6 +150,8 @@ pub fn apply(o: &StyleOption, value: f64, trust: &mut TrustSettings, settings: &
         "load_floor" => trust.load_floor = value != 0.0,
         "blend" => trust.blend = value,
         "blend_floor" => trust.blend_floor = value,
+        "slip" => trust.slip = value != 0.0,
+        "slip_band" => trust.slip_band = value,
         "threads" => *threads = (value >= 1.0).then_some(value as usize),
         "warn_fraction" => settings.warn_fraction = value,
         "implicit" => settings.implicit = value != 0.0,
@@ -176,7 +180,7 @@ mod tests {
         assert_eq!(lookup("margin", false).unwrap_err().to_string(), "unknown keyword 'margin' for gnn none (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter, implicit_friction)");
         assert_eq!(
             lookup("x", true).unwrap_err().to_string(),
-            "unknown keyword 'x' (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter, implicit_friction, margin, coulomb_tol, max_ratio, shadow, load_floor, blend, blend_floor, threads, warn_fraction)"
+            "unknown keyword 'x' (valid: cutoff, implicit, implicit_tol, implicit_iter, implicit_damping, implicit_filter, implicit_friction, margin, coulomb_tol, max_ratio, shadow, load_floor, blend, blend_floor, slip, slip_band, threads, warn_fraction)"
         );
         let (mut t, mut s, mut th) = (TrustSettings::default(), StyleSettings::default(), None);
         let o = lookup("max_ratio", true).unwrap();
