@@ -65,6 +65,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   fix_history = nullptr;
   list_built = false;
   replaying = false;
+  model_default = false;
   comm_values = nullptr;
   comm_values_width = 0;
 
@@ -139,6 +140,7 @@ void PairGNN::allocate()
   memory->create(setflag, n + 1, n + 1, "pair:setflag");
   for (int i = 1; i <= n; i++)
     for (int j = i; j <= n; j++) setflag[i][j] = 0;
+  deck_coeff.assign((size_t) (n + 1) * (n + 1), 0);
   memory->create(cutsq, n + 1, n + 1, "pair:cutsq");
   onerad_dynamic = new double[n + 1];
   onerad_frozen = new double[n + 1];
@@ -158,8 +160,8 @@ void PairGNN::settings(int narg, char **arg)
     error->all(FLERR, "Illegal pair_style gnn command: expected 'pair_style gnn none [cutoff] [keyword value ...]' or "
                       "'pair_style gnn <model file> [cutoff] [keyword value ...]'");
   record_call("pair_style", narg, arg);
-  // a pair_style gnn given again starts from no model and default keywords (the coefficients
-  // stay, as LAMMPS keeps them for a re-specified pair style)
+  // a pair_style gnn given again starts from no model and default keywords; the coefficients
+  // that pair_coeff commands gave stay, as LAMMPS keeps them for a re-specified pair style
   check(gnn_begin_settings(handle), "pair_style");
   for (int k = 0; k < nextra; k++) pvector[k] = 0.0;
   total_contacts = total_fallback = total_inference = 0.0;
@@ -190,19 +192,42 @@ void PairGNN::settings(int narg, char **arg)
   }
   check(gnn_style_settings(handle, &cutoff_global, &warn_fraction), "pair_style");
   // the fallback defaults to the analytic model recorded in the model file, for every type
-  // pair; pair_coeff lines given afterwards replace it for their type pairs
+  // pair that no pair_coeff command gave coefficients (before this pair_style, with another
+  // model or with none: those stay); pair_coeff lines given afterwards replace it for their pairs
   if (learned && domain->box_exist) {
     char buf[1024];
     check(gnn_model_analytic(handle, buf, sizeof(buf)), "model");
-    std::vector<std::string> words = utils::split_words(std::string("* * ") + buf);
-    std::vector<char *> argv;
-    for (auto &w : words) argv.push_back(&w[0]);
-    const bool was = replaying;
-    replaying = true;    // replayed by the pair_style call itself
-    coeff((int) argv.size(), argv.data());
-    replaying = was;
-    if (comm->me == 0)
-      utils::logmesg(lmp, "pair gnn: fallback from the model file (until pair_coeff replaces it): {}\n", buf);
+    if (!allocated) allocate();
+    const int n = atom->ntypes;
+    int kept = 0;
+    for (int i = 1; i <= n; i++)
+      for (int j = i; j <= n; j++) kept += deck_coeff[(size_t) i * (n + 1) + j] ? 1 : 0;
+    auto apply = [&](const std::string &pairs) {
+      std::vector<std::string> words = utils::split_words(pairs + " " + buf);
+      std::vector<char *> argv;
+      for (auto &w : words) argv.push_back(&w[0]);
+      const bool was = replaying;
+      replaying = model_default = true;    // replayed by the pair_style call itself
+      coeff((int) argv.size(), argv.data());
+      replaying = was;
+      model_default = false;
+    };
+    if (kept == 0) {
+      apply("* *");
+    } else {
+      for (int i = 1; i <= n; i++)
+        for (int j = i; j <= n; j++)
+          if (!deck_coeff[(size_t) i * (n + 1) + j]) apply(fmt::format("{} {}", i, j));
+    }
+    const int pairs = n * (n + 1) / 2;
+    if (comm->me == 0) {
+      if (kept == 0)
+        utils::logmesg(lmp, "pair gnn: fallback from the model file (until pair_coeff replaces it): {}\n", buf);
+      else
+        utils::logmesg(lmp, "pair gnn: {} of {} type pairs keep the coefficients of their pair_coeff; {} "
+                            "take the model file's law (until pair_coeff replaces it): {}\n",
+                       kept, pairs, pairs - kept, buf);
+    }
   }
 }
 
@@ -228,6 +253,7 @@ void PairGNN::coeff(int narg, char **arg)
   for (int i = ilo; i <= ihi; i++)
     for (int j = MAX(jlo, i); j <= jhi; j++) {
       setflag[i][j] = 1;
+      deck_coeff[(size_t) i * (atom->ntypes + 1) + j] = model_default ? 0 : 1;
       count++;
     }
   if (count == 0) error->all(FLERR, "Incorrect args for pair coefficients");

@@ -75,6 +75,11 @@ class PairGNN : public Pair {
   // arguments), for restart files: read_restart replays them
   std::vector<std::vector<std::string>> restart_calls;
   bool replaying;    // settings()/coeff() called by read_restart, or coeff() by settings()
+  // the type pairs (i <= j, index i * (ntypes + 1) + j) whose coefficients a pair_coeff command
+  // gave (a deck's or a restart's), which a later pair_style gnn MODEL keeps; the others take the
+  // model file's law
+  std::vector<char> deck_coeff;
+  bool model_default;    // coeff() called by settings() with the model file's law
 
   // what pack/unpack_*_comm carry: the rigid-body masses, or a pass's values (width per atom)
   double *comm_values;

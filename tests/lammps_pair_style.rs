@@ -289,6 +289,40 @@ fn coefficients_outside_the_trained_ranges_are_named_and_fall_back() {
     }
 }
 
+/// A deck's coefficients survive a change of pair style to a model (`pair_style gnn none`, its
+/// pair_coeff, a run, then `pair_style gnn MODEL` without pair_coeff: as LAMMPS keeps the
+/// coefficients of a re-specified pair style), so that the model's range check sees the deck's e,
+/// names it and falls back; only the type pairs no pair_coeff gave take the model file's law, and
+/// a model given again after a model without pair_coeff takes its own file's law.
+#[test]
+fn a_decks_coefficients_stay_when_a_model_follows_pair_gnn_none() {
+    use lammps_gnn::model::network::Architecture;
+    let dir = scratch("pair_style_coefficients_stay");
+    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
+    let mut parts = random_weight_parts(arch, "f64", ANALYTIC);
+    parts.meta.trained_ranges = [("E", [1e7, 1e7]), ("nu", [0.3, 0.3]), ("e", [0.5, 0.5]), ("mu", [0.5, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let m = dir.join("ranged.gnn");
+    lammps_gnn::model::file::save_model(&m, &parts).unwrap();
+    let e09 = ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.9 0.3");
+    let tail = "compute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2]\nthermo 5\nrun 10\n";
+    let deck = format!("{SCENE}pair_style gnn none\npair_coeff * * {e09}\nrun 0\npair_style gnn {}\n{tail}", m.display());
+    let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", "kept")]);
+    assert!(r.ok, "{:?}\n{}", error_line(&r.output), r.output);
+    assert!(r.output.contains("pair gnn: 3 of 3 type pairs keep the coefficients of their pair_coeff; 0 take"), "{}", r.output);
+    let w = r.output.lines().find(|l| l.contains("outside the ranges")).unwrap_or_else(|| panic!("the deck's e = 0.9 was replaced:\n{}", r.output)).to_string();
+    assert!(w.contains("1-1: e = 0.9 (trained 0.5 to 0.5)"), "{w}");
+    // the rows of the learned run (step, contacts, fallback; the run 0 before has other columns)
+    let (_, rows) = thermo(&r.output);
+    let rows: Vec<_> = rows.into_iter().filter(|r| r.len() == 3).collect();
+    assert!(rows.len() == 3 && rows.iter().all(|r| r[2] == r[1] && r[1] > 0.0), "every contact falls back: {rows:?}");
+    // a model after a model, no pair_coeff in between: the second model's file law, no warning
+    let deck = format!("{SCENE}pair_style gnn {m}\nrun 0\npair_style gnn {m}\n{tail}", m = m.display());
+    let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", "again")]);
+    assert!(r.ok, "{:?}\n{}", error_line(&r.output), r.output);
+    assert_eq!(r.output.matches("fallback from the model file").count(), 2, "{}", r.output);
+    assert!(!r.output.contains("keep the coefficients") && !r.output.contains("outside the ranges"), "{}", r.output);
+}
+
 /// A model that takes the restitution coefficient as an input (`select.material_inputs`) gives a
 /// deck's e to the network: two restitution coefficients inside its trained range give different
 /// learned forces, with no warning, and a damping law without e (mass_velocity) is named at init
