@@ -8,10 +8,12 @@
 //! jump above the size of one step of the spring with the band (`slip_band`, 0.05 by default),
 //! and the hard switch (`slip_band 0`) jumps by the network's error.
 
+mod common;
+use common::two_sphere_call;
 use lammps_gnn::contact::vec3::*;
 use lammps_gnn::model::Model;
 use lammps_gnn::pair::style::PairStyle;
-use lammps_gnn::pair::{AtomArrays, ForceCall, LearnedStats, NeighborList, StepOutputs, StepSettings};
+use lammps_gnn::pair::LearnedStats;
 use std::path::PathBuf;
 
 const R: f64 = 0.5e-3;
@@ -58,21 +60,8 @@ fn style(options: &[(&str, f64)]) -> (PairStyle, f64) {
 /// One force call: sphere i at the origin, j on +x at distance 2R - DELTA moving along y at
 /// `speed`. Returns the force on j, the torques on i and j, and the call's statistics.
 fn call(style: &mut PairStyle, speed: f64, first: bool) -> (Vec3, [Vec3; 2], LearnedStats) {
-    let x: Vec<Vec3> = vec![[0.0; 3], [2.0 * R - DELTA, 0.0, 0.0]];
-    let v: Vec<Vec3> = vec![[0.0; 3], [0.0, speed, 0.0]];
-    let omega: Vec<Vec3> = vec![[0.0; 3]; 2];
-    let (radius, rmass, type_, tag, mask) = (vec![R; 2], vec![MASS; 2], vec![1; 2], vec![1, 2], vec![0; 2]);
-    let neigh_i = [1i32];
-    let (ilist, numneigh) = ([0i32, 1], [1i32, 0]);
-    let firstneigh: [*const i32; 2] = [neigh_i.as_ptr(), neigh_i.as_ptr()];
-    let atoms = AtomArrays { nlocal: 2, x: &x, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None, temperature: None };
-    let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
-    let step = StepSettings { dt: DT, history_update: !first, newton_pair: true, special_lj: [1.0; 4], vflag_global: false, vflag_atom: false };
-    let (mut f, mut torque, mut virial) = (vec![[0.0; 3]; 2], vec![[0.0; 3]; 2], [0.0; 6]);
-    let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None, heatflow: None };
-    // SAFETY: firstneigh points to numneigh[i] valid indices below nlocal for each list entry.
-    let r = unsafe { style.compute(&ForceCall { atoms, list, step }, 1, &mut out, None) }.unwrap();
-    (f[1], [torque[0], torque[1]], r.stats)
+    let (f, torque, stats) = two_sphere_call(style, [2.0 * R - DELTA, 0.0, 0.0], [0.0, speed, 0.0], R, MASS, DT, first);
+    (f[1], torque, stats)
 }
 
 struct Path {

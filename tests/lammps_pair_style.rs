@@ -251,19 +251,26 @@ fn a_global_cutoff_after_the_model_is_pair_granulars() {
     assert!(e.contains("cutoff") && e.contains("-1"), "{e}");
 }
 
+/// A random-weight per-contact model (f64, H 8) with ANALYTIC as its law, trained ranges E 1e7,
+/// nu 0.3, e 0.5 and mu 0.5, written to `dir`/ranged.gnn.
+fn ranged_model(dir: &std::path::Path) -> std::path::PathBuf {
+    use lammps_gnn::model::network::Architecture;
+    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
+    let mut parts = random_weight_parts(arch, "f64", ANALYTIC);
+    parts.meta.trained_ranges = [("E", [1e7, 1e7]), ("nu", [0.3, 0.3]), ("e", [0.5, 0.5]), ("mu", [0.5, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let m = dir.join("ranged.gnn");
+    lammps_gnn::model::file::save_model(&m, &parts).unwrap();
+    m
+}
+
 /// A deck whose coefficients lie outside the ranges the model was trained on (the network does
 /// not take e, mu or nu as inputs) is told so at init, naming the type pairs, coefficients and
 /// ranges, and those pairs never take a learned force: with every pair outside, the forces are
 /// pair granular's bit for bit; inside, some contacts take learned forces (issue 18).
 #[test]
 fn coefficients_outside_the_trained_ranges_are_named_and_fall_back() {
-    use lammps_gnn::model::network::Architecture;
     let dir = scratch("pair_style_ranges");
-    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
-    let mut parts = random_weight_parts(arch, "f64", ANALYTIC);
-    parts.meta.trained_ranges = [("E", [1e7, 1e7]), ("nu", [0.3, 0.3]), ("e", [0.5, 0.5]), ("mu", [0.5, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
-    let m = dir.join("ranged.gnn");
-    lammps_gnn::model::file::save_model(&m, &parts).unwrap();
+    let m = ranged_model(&dir);
     let tail = "compute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2]\nthermo_modify format float %.17g\nthermo 5\nrun 10\n\
                 write_dump all custom ${out}.dump id fx fy fz modify sort id format float %.17g\n";
     let e09 = ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.9 0.3");
@@ -296,13 +303,8 @@ fn coefficients_outside_the_trained_ranges_are_named_and_fall_back() {
 /// a model given again after a model without pair_coeff takes its own file's law.
 #[test]
 fn a_decks_coefficients_stay_when_a_model_follows_pair_gnn_none() {
-    use lammps_gnn::model::network::Architecture;
     let dir = scratch("pair_style_coefficients_stay");
-    let arch = Architecture { latent: 8, depth: 2, message_passing: 0, edge_in: 6, node_in: 2, out: 3 };
-    let mut parts = random_weight_parts(arch, "f64", ANALYTIC);
-    parts.meta.trained_ranges = [("E", [1e7, 1e7]), ("nu", [0.3, 0.3]), ("e", [0.5, 0.5]), ("mu", [0.5, 0.5])].iter().map(|(k, v)| (k.to_string(), *v)).collect();
-    let m = dir.join("ranged.gnn");
-    lammps_gnn::model::file::save_model(&m, &parts).unwrap();
+    let m = ranged_model(&dir);
     let e09 = ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.9 0.3");
     let tail = "compute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2]\nthermo 5\nrun 10\n";
     let deck = format!("{SCENE}pair_style gnn none\npair_coeff * * {e09}\nrun 0\npair_style gnn {}\n{tail}", m.display());

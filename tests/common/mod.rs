@@ -357,3 +357,26 @@ pub fn read_rows(path: &Path) -> Vec<Vec<f64>> {
         .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
         .collect()
 }
+
+/// One force call of `style`, as pair gnn makes it in LAMMPS (one rank, newton on), on two
+/// spheres of type 1, radius `r` [length] and mass `mass` each: i at the origin at rest, j at
+/// `xj` moving at `vj`, timestep `dt` (`first`: the setup call, no history update). Returns the
+/// forces and the torques on i and j and the call's statistics.
+pub fn two_sphere_call(style: &mut lammps_gnn::pair::style::PairStyle, xj: [f64; 3], vj: [f64; 3], r: f64, mass: f64, dt: f64, first: bool) -> ([[f64; 3]; 2], [[f64; 3]; 2], lammps_gnn::pair::LearnedStats) {
+    use lammps_gnn::pair::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
+    let x = vec![[0.0; 3], xj];
+    let v = vec![[0.0; 3], vj];
+    let omega = vec![[0.0; 3]; 2];
+    let (radius, rmass, type_, tag, mask) = (vec![r; 2], vec![mass; 2], vec![1; 2], vec![1, 2], vec![0; 2]);
+    let neigh_i = [1i32];
+    let (ilist, numneigh) = ([0i32, 1], [1i32, 0]);
+    let firstneigh: [*const i32; 2] = [neigh_i.as_ptr(), neigh_i.as_ptr()];
+    let atoms = AtomArrays { nlocal: 2, x: &x, v: &v, omega: &omega, radius: &radius, rmass: &rmass, type_: &type_, tag: &tag, mask: &mask, freeze_groupbit: 0, mass_rigid: None, temperature: None };
+    let list = NeighborList { ilist: &ilist, numneigh: &numneigh, firstneigh: &firstneigh, build: 1 };
+    let step = StepSettings { dt, history_update: !first, newton_pair: true, special_lj: [1.0; 4], vflag_global: false, vflag_atom: false };
+    let (mut f, mut torque, mut virial) = (vec![[0.0; 3]; 2], vec![[0.0; 3]; 2], [0.0; 6]);
+    let mut out = StepOutputs { f: &mut f, torque: &mut torque, virial: &mut virial, vatom: None, heatflow: None };
+    // SAFETY: firstneigh points to numneigh[i] valid indices below nlocal for each list entry.
+    let res = unsafe { style.compute(&ForceCall { atoms, list, step }, 1, &mut out, None) }.unwrap();
+    ([f[0], f[1]], [torque[0], torque[1]], res.stats)
+}
