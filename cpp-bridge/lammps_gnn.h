@@ -269,6 +269,15 @@ int gnn_pair_coeff(struct gnn_handle *h,
                    const char *const *args);
 
 /*
+ Forgets the analytic model given to type pair (i, j) (either order), so that `gnn_init`
+ mixes it from (i, i) and (j, j) again, as for a pair no pair_coeff named.
+
+ # Safety
+ `h` must be a live handle.
+ */
+int gnn_pair_unset(struct gnn_handle *h, int i, int j);
+
+/*
  Resolves all type pairs (mixing the unset ones) and sets up history storage.
 
  # Safety

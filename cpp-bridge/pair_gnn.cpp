@@ -66,6 +66,7 @@ PairGNN::PairGNN(LAMMPS *lmp) : Pair(lmp)
   list_built = false;
   replaying = false;
   model_default = false;
+  restoring = false;
   comm_values = nullptr;
   comm_values_width = 0;
 
@@ -193,8 +194,11 @@ void PairGNN::settings(int narg, char **arg)
   check(gnn_style_settings(handle, &cutoff_global, &warn_fraction), "pair_style");
   // the fallback defaults to the analytic model recorded in the model file, for every type
   // pair that no pair_coeff command gave coefficients (before this pair_style, with another
-  // model or with none: those stay); pair_coeff lines given afterwards replace it for their pairs
-  if (learned && domain->box_exist) {
+  // model or with none: those stay); pair_coeff lines given afterwards replace it for their
+  // pairs. When some pairs keep a pair_coeff's, the cross pairs without one are left to mixing
+  // from their two types, as pair granular mixes them. What it does is recorded for restart
+  // files, whose replay does the same without this block.
+  if (learned && domain->box_exist && !restoring) {
     char buf[1024];
     check(gnn_model_analytic(handle, buf, sizeof(buf)), "model");
     if (!allocated) allocate();
@@ -211,22 +215,30 @@ void PairGNN::settings(int narg, char **arg)
       coeff((int) argv.size(), argv.data());
       replaying = was;
       model_default = false;
+      words.insert(words.begin(), "pair_coeff_default");
+      restart_calls.push_back(words);
     };
     if (kept == 0) {
       apply("* *");
     } else {
       for (int i = 1; i <= n; i++)
-        for (int j = i; j <= n; j++)
-          if (!deck_coeff[(size_t) i * (n + 1) + j]) apply(fmt::format("{} {}", i, j));
+        if (!deck_coeff[(size_t) i * (n + 1) + i]) apply(fmt::format("{} {}", i, i));
+      for (int i = 1; i <= n; i++)
+        for (int j = i + 1; j <= n; j++)
+          if (!deck_coeff[(size_t) i * (n + 1) + j] && setflag[i][j]) {
+            unset_pair(i, j);
+            restart_calls.push_back({"pair_unset", std::to_string(i), std::to_string(j)});
+          }
     }
     const int pairs = n * (n + 1) / 2;
     if (comm->me == 0) {
       if (kept == 0)
         utils::logmesg(lmp, "pair gnn: fallback from the model file (until pair_coeff replaces it): {}\n", buf);
       else
-        utils::logmesg(lmp, "pair gnn: {} of {} type pairs keep the coefficients of their pair_coeff; {} "
-                            "take the model file's law (until pair_coeff replaces it): {}\n",
-                       kept, pairs, pairs - kept, buf);
+        utils::logmesg(lmp, "pair gnn: {} of {} type pairs keep the coefficients of their pair_coeff; the "
+                            "other types take the model file's law and the other cross pairs are mixed "
+                            "(until pair_coeff replaces them): {}\n",
+                       kept, pairs, buf);
     }
   }
 }
@@ -257,6 +269,21 @@ void PairGNN::coeff(int narg, char **arg)
       count++;
     }
   if (count == 0) error->all(FLERR, "Incorrect args for pair coefficients");
+}
+
+/* ----------------------------------------------------------------------
+   type pair (i, j) back to mixing from its two types (no coefficients of its own)
+------------------------------------------------------------------------- */
+
+void PairGNN::unset_pair(int i, int j)
+{
+  if (!allocated) allocate();
+  if (i < 1 || j < 1 || i > atom->ntypes || j > atom->ntypes)
+    error->all(FLERR, "Pair gnn: type pair {} {} outside 1..{}", i, j, atom->ntypes);
+  check(gnn_pair_unset(handle, i, j), "pair_coeff");
+  const int a = MIN(i, j), b = MAX(i, j);
+  setflag[a][b] = 0;
+  deck_coeff[(size_t) a * (atom->ntypes + 1) + b] = 0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -582,9 +609,12 @@ void PairGNN::record_call(const char *what, int narg, char **arg)
 
 void PairGNN::write_restart(FILE *fp)
 {
-  const int ncalls = (int) restart_calls.size();
+  // the first call marks a file that records what settings() did to the coefficients
+  std::vector<std::vector<std::string>> all{{"pair_gnn_calls", "2"}};
+  all.insert(all.end(), restart_calls.begin(), restart_calls.end());
+  const int ncalls = (int) all.size();
   fwrite(&ncalls, sizeof(int), 1, fp);
-  for (const auto &call : restart_calls) {
+  for (const auto &call : all) {
     const int nwords = (int) call.size();
     fwrite(&nwords, sizeof(int), 1, fp);
     for (const auto &w : call) {
@@ -642,15 +672,30 @@ void PairGNN::read_restart(FILE *fp)
       at += n;
     }
   }
-  // replay them in order, as the deck gave them
-  for (auto &call : calls) {
+  // replay them in order, as the deck gave them; a file that recorded what settings() did to
+  // the coefficients (its first call "pair_gnn_calls 2") replays that too, and settings() then
+  // leaves them alone (older files: settings() does it again)
+  restoring = !calls.empty() && calls[0].size() == 2 && calls[0][0] == "pair_gnn_calls" && calls[0][1] == "2";
+  for (size_t c = restoring ? 1 : 0; c < calls.size(); c++) {
+    auto &call = calls[c];
     std::vector<char *> argv;
     for (size_t k = 1; k < call.size(); k++) argv.push_back(&call[k][0]);
-    if (call[0] == "pair_style")
+    if (call[0] == "pair_style") {
       settings((int) argv.size(), argv.data());
-    else
+    } else if (call[0] == "pair_coeff_default") {
+      replaying = model_default = true;
       coeff((int) argv.size(), argv.data());
+      replaying = model_default = false;
+      restart_calls.push_back(call);
+    } else if (call[0] == "pair_unset") {
+      if (call.size() != 3) error->all(FLERR, "Pair gnn read_restart: corrupt restart file");
+      unset_pair(utils::inumeric(FLERR, call[1], false, lmp), utils::inumeric(FLERR, call[2], false, lmp));
+      restart_calls.push_back(call);
+    } else {
+      coeff((int) argv.size(), argv.data());
+    }
   }
+  restoring = false;
   if (comm->me == 0)
     utils::logmesg(lmp, "pair gnn: restored from the restart file ({} pair_style and pair_coeff calls)\n",
                    calls.size());

@@ -80,6 +80,11 @@ class PairGNN : public Pair {
   // model file's law
   std::vector<char> deck_coeff;
   bool model_default;    // coeff() called by settings() with the model file's law
+  // read_restart replays a restart file that recorded what settings() did to the coefficients
+  // (the model file's law per pair, the pairs left to mixing): settings() then does nothing of
+  // its own to them
+  bool restoring;
+  void unset_pair(int i, int j);
 
   // what pack/unpack_*_comm carry: the rigid-body masses, or a pass's values (width per atom)
   double *comm_values;

@@ -310,13 +310,31 @@ fn a_decks_coefficients_stay_when_a_model_follows_pair_gnn_none() {
     let deck = format!("{SCENE}pair_style gnn none\npair_coeff * * {e09}\nrun 0\npair_style gnn {}\n{tail}", m.display());
     let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", "kept")]);
     assert!(r.ok, "{:?}\n{}", error_line(&r.output), r.output);
-    assert!(r.output.contains("pair gnn: 3 of 3 type pairs keep the coefficients of their pair_coeff; 0 take"), "{}", r.output);
+    assert!(r.output.contains("pair gnn: 3 of 3 type pairs keep the coefficients of their pair_coeff; the other types"), "{}", r.output);
     let w = r.output.lines().find(|l| l.contains("outside the ranges")).unwrap_or_else(|| panic!("the deck's e = 0.9 was replaced:\n{}", r.output)).to_string();
     assert!(w.contains("1-1: e = 0.9 (trained 0.5 to 0.5)"), "{w}");
     // the rows of the learned run (step, contacts, fallback; the run 0 before has other columns)
     let (_, rows) = thermo(&r.output);
     let rows: Vec<_> = rows.into_iter().filter(|r| r.len() == 3).collect();
     assert!(rows.len() == 3 && rows.iter().all(|r| r[2] == r[1] && r[1] > 0.0), "every contact falls back: {rows:?}");
+    // per-type coefficients with the cross pair left to mixing: after the model, and after a
+    // restart of that run, the cross pair is mixed as pair gnn none mixes it (geometric e 0.6),
+    // not the model file's law
+    let e04 = ANALYTIC.replace("1e7 0.5 0.3", "1e7 0.4 0.3");
+    let coeffs = format!("pair_coeff 1 1 {e09}\npair_coeff 2 2 {e04}\n");
+    let cross = |out: &str| out.lines().filter(|l| l.starts_with("pair gnn: types 1 2:")).last().unwrap_or_else(|| panic!("{out}")).to_string();
+    let none = run_deck_text(&dir, &format!("{SCENE}pair_style gnn none\n{coeffs}run 0\n"), &[("newton", "on"), ("out", "none")]);
+    assert!(none.ok, "{}", none.output);
+    let mixed = cross(&none.output);
+    assert!(mixed.contains(" 0.6 ") || mixed.contains(" 0.6000"), "{mixed}");
+    let deck = format!("{SCENE}pair_style gnn none\n{coeffs}run 0\npair_style gnn {}\nrun 0\nwrite_restart mixed.restart\n", m.display());
+    let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", "mixed")]);
+    assert!(r.ok, "{:?}\n{}", error_line(&r.output), r.output);
+    assert_eq!(cross(&r.output), mixed, "the cross pair after the model");
+    let again = "read_restart mixed.restart\ncomm_modify vel yes\nneighbor 0.1e-3 bin\ntimestep 1e-6\nfix 1 all nve/sphere\nrun 0\n";
+    let r = run_deck_text(&dir, again, &[("newton", "on"), ("out", "restarted")]);
+    assert!(r.ok, "{:?}\n{}", error_line(&r.output), r.output);
+    assert_eq!(cross(&r.output), mixed, "the cross pair after the restart");
     // a model after a model, no pair_coeff in between: the second model's file law, no warning
     let deck = format!("{SCENE}pair_style gnn {m}\nrun 0\npair_style gnn {m}\n{tail}", m = m.display());
     let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", "again")]);

@@ -179,6 +179,16 @@ pub unsafe extern "C" fn gnn_pair_coeff(h: *mut GnnHandle, ilo: c_int, ihi: c_in
     })
 }
 
+/// Forgets the analytic model given to type pair (i, j) (either order), so that `gnn_init`
+/// mixes it from (i, i) and (j, j) again, as for a pair no pair_coeff named.
+///
+/// # Safety
+/// `h` must be a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_pair_unset(h: *mut GnnHandle, i: c_int, j: c_int) -> c_int {
+    guarded(h, |s| s.pair_unset(index(i), index(j)))
+}
+
 /// Resolves all type pairs (mixing the unset ones) and sets up history storage.
 ///
 /// # Safety

@@ -319,6 +319,9 @@ struct Contact {
     /// The analytic force (the fallback) and the friction coefficient of the pair's model.
     analytic: ContactForces,
     mu: f64,
+    /// The friction coefficient of the slip (`super::slip::slip_mu`): mu, or 0 where the law's
+    /// Coulomb limit is not mu |F_ntot| (cohesive normal models).
+    slip_mu: f64,
     /// Whether the pair's model has the rolling and twisting sub-models, whose analytic
     /// pseudo-force and torque (in `analytic`) are added to the learned force too (the network
     /// predicts neither).
@@ -490,7 +493,7 @@ unsafe fn analytic_pass(
         }
         let resistance = Resists::of(c.model);
         let heat = temperature.map_or(0.0, |t| c.model.heat.flow(c.g.contact_radius, t[c.i], t[c.j]));
-        parts.contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.g.dx, rinv: c.g.rinv, lever: c.g.lever(), analytic: c.forces, mu: c.model.tangential.mu(), resistance, heat, frame, row, slot, clamped, weight });
+        parts.contacts.push(Contact { i: c.i, j: c.j, factor_lj: c.factor_lj, dx: c.g.dx, rinv: c.g.rinv, lever: c.g.lever(), analytic: c.forces, mu: c.model.tangential.mu(), slip_mu: super::slip::slip_mu(c.model), resistance, heat, frame, row, slot, clamped, weight });
         if blocked && parts.contacts.len() == BLOCK {
             parts.run_block(model, trust, atoms, single_rank, &call.step, &mut Emit::Now(out, applied), stats, shadow, serial);
         }
@@ -615,7 +618,7 @@ impl<'a> LaneRead<'a> {
             if let Some(c) = self.damping {
                 frame.damping = fe.raw[c][k];
             }
-            parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], lever, analytic, mu: c_model.tangential.mu(), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
+            parts.contacts.push(Contact { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], lever, analytic, mu: c_model.tangential.mu(), slip_mu: super::slip::slip_mu(c_model), resistance, heat: 0.0, frame, row, slot: w.slot, clamped: false, weight });
             if parts.contacts.len() == BLOCK {
                 parts.run_block(model, trust, &call.atoms, self.single_rank, &call.step, to, stats, shadow, self.serial);
             }
@@ -753,7 +756,7 @@ impl LaneRead<'_> {
                 (f64::NAN, [f64::NAN; 3], ContactForces::from_normal_tangential(f64::NAN, [f64::NAN; 3], &lever))
             };
             let learned = with_resistance_of(&analytic, Resists::of(c_model), &lever, forces);
-            let decided = Decided { eligible, weight: weight[k], mu: c_model.tangential.mu(), counted: w.slot.counted, factor_lj: w.factor_lj, i: w.i, j: w.j };
+            let decided = Decided { eligible, weight: weight[k], mu: c_model.tangential.mu(), slip_mu: super::slip::slip_mu(c_model), counted: w.slot.counted, factor_lj: w.factor_lj, i: w.i, j: w.j };
             let (f, wt) = decided.force(fnl, &ftl, learned, &analytic, &lever, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
             to.put(Emitted { i: w.i, j: w.j, factor_lj: w.factor_lj, dx: lane_vec(&b.input.dx, k), rinv: b.detail.rinv[k], heat: 0.0, slot: w.slot, forces: f, learned: wt > 0.0 }, atoms.nlocal, step);
         }
@@ -1128,7 +1131,7 @@ unsafe fn trust_block(parts: &mut Parts, model: &Model, trust: &TrustSettings, a
             }
             continue;
         }
-        let d = Decided { eligible: c.eligible(), weight: c.weight, mu: c.mu, counted: c.slot.counted, factor_lj: c.factor_lj, i: c.i, j: c.j };
+        let d = Decided { eligible: c.eligible(), weight: c.weight, mu: c.mu, slip_mu: c.slip_mu, counted: c.slot.counted, factor_lj: c.factor_lj, i: c.i, j: c.j };
         let (f, w) = d.force(fnl, &ftl, learned, &c.analytic, &c.lever, friction, trust, atoms, step, stats, (&mut dev_sum, &mut dev_n));
         if twins {
             finals.push((f, w > 0.0));
@@ -1175,8 +1178,9 @@ struct Decided {
     /// Whether it may take a learned force, and its trust weight (envelope, floor, material).
     eligible: bool,
     weight: f64,
-    /// The friction coefficient of the pair's model.
+    /// The friction coefficient of the pair's model, and that of its slip (0: none).
     mu: f64,
+    slip_mu: f64,
     /// Whether this listing counts in the statistics (a contact listed twice counts once).
     counted: bool,
     factor_lj: f64,
@@ -1201,10 +1205,11 @@ impl Decided {
         let mut ftl = *ftl;
         // a contact the law finds sliding: its tangential force on the Coulomb limit of the
         // learned normal force (super::slip), the torques of the change added
+        let mut slipping = false;
         if friction && trust.slip && self.eligible && fnl.is_finite() {
-            let s = super::slip::slip_weight(analytic, self.mu, trust.slip_band);
+            let s = super::slip::slip_weight(analytic, self.slip_mu, trust.slip_band);
             if s > 0.0 {
-                let ft = super::slip::pinned_tangential(fnl, &ftl, analytic, self.mu, s);
+                let ft = super::slip::pinned_tangential(fnl, &ftl, analytic, self.slip_mu, s);
                 let change = sub3(&ft, &ftl);
                 let (ti, tj) = crate::contact::contact_torques(&lever.nx, &change, lever.radi, lever.radj, lever.delta);
                 learned.force = add3(&learned.force, &change);
@@ -1212,7 +1217,7 @@ impl Decided {
                 learned.torque_j = add3(&learned.torque_j, &tj);
                 learned.ft = ft;
                 ftl = ft;
-                stats.slipping += n;
+                slipping = true;
             }
         }
         let ftl = &ftl;
@@ -1233,6 +1238,10 @@ impl Decided {
                 }
                 w *= coulomb * ratio;
             }
+        }
+        // counted where the pinned force is (part of) the force applied
+        if slipping && w > 0.0 {
+            stats.slipping += n;
         }
         let f = if w == 0.0 {
             stats.fallback += n;

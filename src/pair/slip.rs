@@ -19,8 +19,19 @@
 //! force exactly with the learned normal force where the law slides, and the network's where the
 //! contact sticks with room to spare. band 0 is the hard switch at m = 1.
 
+use crate::contact::normal::NormalModel;
 use crate::contact::vec3::*;
-use crate::contact::ContactForces;
+use crate::contact::{ContactForces, ContactModel};
+
+/// The friction coefficient with which a contact of `model` slips onto the Coulomb limit: mu,
+/// or 0 (no slip) for the cohesive normal models (dmt, jkr), whose law caps the tangential force
+/// at mu |F_ne + 2 F_pulloff| rather than at mu |F_ntot|.
+pub fn slip_mu(model: &ContactModel) -> f64 {
+    match model.normal {
+        NormalModel::Dmt { .. } | NormalModel::Jkr { .. } => 0.0,
+        _ => model.tangential.mu(),
+    }
+}
 
 /// The slip weight s in [0, 1] of a contact whose analytic forces (at the same state, after the
 /// law's Coulomb cap) are `analytic`, with friction coefficient `mu` and band width `band` (a

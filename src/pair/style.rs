@@ -166,6 +166,14 @@ impl PairStyle {
         Ok(())
     }
 
+    /// Forgets the analytic model given to type pair (i, j), which `init` then mixes again.
+    pub fn pair_unset(&mut self, i: usize, j: usize) -> Result<()> {
+        let Some(table) = self.table.as_mut() else { return abi("gnn_set_ntypes must be called before gnn_pair_unset") };
+        table.unset(i, j)?;
+        self.initialized = false;
+        Ok(())
+    }
+
     /// Resolves all type pairs (mixing the unset ones) and sets up the history storage. As a
     /// sub-style of `pair_style hybrid`, pairs without pair_coeff that cannot be mixed are
     /// another sub-style's (see [`TypePairTable::init`]).

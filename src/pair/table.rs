@@ -64,6 +64,16 @@ impl TypePairTable {
         Ok(count)
     }
 
+    /// Forgets the spec given to pair (i, j) (either order): `init` mixes it again.
+    pub fn unset(&mut self, i: usize, j: usize) -> Result<()> {
+        if i < 1 || j < 1 || i > self.ntypes || j > self.ntypes {
+            return Err(GnnError::Abi(format!("type pair {i} {j} outside 1..{}", self.ntypes)));
+        }
+        let k = self.idx(i.min(j), i.max(j));
+        self.explicit[k] = None;
+        Ok(())
+    }
+
     /// Resolves every pair: explicit ones as given, others mixed from (i, i) and (j, j). As a
     /// sub-style of `pair_style hybrid` (`sub_style`), a pair with no pair_coeff that cannot be
     /// mixed belongs to another sub-style and is left without a model (hybrid itself checks that
