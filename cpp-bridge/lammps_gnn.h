@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 14
+#define GNN_API_VERSION 15
 
 /*
  Status of a call: success.

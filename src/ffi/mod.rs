@@ -22,7 +22,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 14;
+pub const GNN_API_VERSION: c_int = 15;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
