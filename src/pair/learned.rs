@@ -1580,7 +1580,7 @@ mod tests {
                             }
                             // Debug prints each f64 so that it reads back to the same bits
                             assert_eq!(a.5, b.5, "single() records on {on}");
-                            let counts = |s: &LearnedStats| (s.walk, s.fallback, s.outside_envelope, s.non_finite, s.coulomb, s.too_large, s.blended);
+                            let counts = |s: &LearnedStats| (s.walk, s.fallback, s.outside_envelope, s.non_finite, s.coulomb, s.too_large, s.blended, s.slipping);
                             assert_eq!(format!("{:?}", counts(&a.0)), format!("{:?}", counts(&b.0)), "counts on {on}");
                         }
                         // the threaded arms ran on their threads (rounds: more pairs than 3 rounds)

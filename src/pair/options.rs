@@ -27,6 +27,9 @@ pub enum Valid {
     Count,
     /// In [0, 1].
     Fraction,
+    /// In [0, 0.5]: a band below a limit, as a fraction of it, that stays clear of the contacts
+    /// far from the limit.
+    HalfFraction,
     /// A whole number from 1 to the cores of the machine, or 0 (rayon's default).
     Threads,
     /// yes or no (the plugin's `utils::logical` gives 1 or 0).
@@ -43,6 +46,7 @@ impl Valid {
                 Valid::AtLeastOne => value >= 1.0,
                 Valid::Count => value >= 1.0 && value.fract() == 0.0,
                 Valid::Fraction => (0.0..=1.0).contains(&value),
+                Valid::HalfFraction => (0.0..=0.5).contains(&value),
                 Valid::Threads => value >= 0.0 && value.fract() == 0.0 && value <= cores() as f64,
                 Valid::Logical => value == 0.0 || value == 1.0,
             };
@@ -55,6 +59,7 @@ impl Valid {
             Valid::AtLeastOne => "finite and >= 1".into(),
             Valid::Count => "a whole number >= 1".into(),
             Valid::Fraction => "in [0, 1]".into(),
+            Valid::HalfFraction => "in [0, 0.5]".into(),
             Valid::Threads => format!("a whole number from 1 to {} (the cores of this machine), or 0 for the default", cores()),
             Valid::Logical => "yes or no".into(),
         })
@@ -97,7 +102,7 @@ pub const STYLE_OPTIONS: [StyleOption; 18] = [
     opt("blend", OptionKind::Number, true, Valid::NonNegative),
     opt("blend_floor", OptionKind::Number, true, Valid::NonNegative),
     opt("slip", OptionKind::Logical, true, Valid::Logical),
-    opt("slip_band", OptionKind::Number, true, Valid::Fraction),
+    opt("slip_band", OptionKind::Number, true, Valid::HalfFraction),
     opt("threads", OptionKind::Number, true, Valid::Threads),
     opt("warn_fraction", OptionKind::Number, true, Valid::Fraction),
 ];
@@ -173,7 +178,8 @@ mod tests {
     fn every_keyword_is_applied_and_unknown_ones_are_refused() {
         for o in &STYLE_OPTIONS {
             let (mut t, mut s, mut th) = (TrustSettings::default(), StyleSettings::default(), None);
-            apply(o, 1.0, &mut t, &mut s, &mut th).unwrap();
+            let v = if matches!(o.valid, Valid::HalfFraction) { 0.5 } else { 1.0 };
+            apply(o, v, &mut t, &mut s, &mut th).unwrap();
             assert!(lookup(o.name, true).is_ok());
             assert_eq!(lookup(o.name, false).is_ok(), !o.learned_only);
         }
@@ -188,6 +194,11 @@ mod tests {
         for v in [0.5, 0.0, -1.0, f64::NAN] {
             assert_eq!(apply(o, v, &mut t, &mut s, &mut th).unwrap_err().to_string(), format!("keyword max_ratio = {v} must be finite and >= 1"));
         }
+        // slip_band: at most half the Coulomb limit
+        let o = lookup("slip_band", true).unwrap();
+        apply(o, 0.5, &mut t, &mut s, &mut th).unwrap();
+        assert_eq!(t.slip_band, 0.5);
+        assert_eq!(apply(o, 0.6, &mut t, &mut s, &mut th).unwrap_err().to_string(), "keyword slip_band = 0.6 must be in [0, 0.5]");
         // implicit_iter: a count (1.5 iterations is not one)
         let o = lookup("implicit_iter", false).unwrap();
         apply(o, 25.0, &mut t, &mut s, &mut th).unwrap();
