@@ -205,27 +205,16 @@ void PairGNN::settings(int narg, char **arg)
     const int n = atom->ntypes;
     int kept = 0;
     for (int i = 1; i <= n; i++)
-      for (int j = i; j <= n; j++) kept += deck_coeff[(size_t) i * (n + 1) + j] ? 1 : 0;
-    auto apply = [&](const std::string &pairs) {
-      std::vector<std::string> words = utils::split_words(pairs + " " + buf);
-      std::vector<char *> argv;
-      for (auto &w : words) argv.push_back(&w[0]);
-      const bool was = replaying;
-      replaying = model_default = true;    // replayed by the pair_style call itself
-      coeff((int) argv.size(), argv.data());
-      replaying = was;
-      model_default = false;
-      words.insert(words.begin(), "pair_coeff_default");
-      restart_calls.push_back(words);
-    };
+      for (int j = i; j <= n; j++) kept += deck_coeff_of(i, j) ? 1 : 0;
+    auto apply = [&](const std::string &pairs) { coeff_default(utils::split_words(pairs + " " + buf)); };
     if (kept == 0) {
       apply("* *");
     } else {
       for (int i = 1; i <= n; i++)
-        if (!deck_coeff[(size_t) i * (n + 1) + i]) apply(fmt::format("{} {}", i, i));
+        if (!deck_coeff_of(i, i)) apply(fmt::format("{} {}", i, i));
       for (int i = 1; i <= n; i++)
         for (int j = i + 1; j <= n; j++)
-          if (!deck_coeff[(size_t) i * (n + 1) + j] && setflag[i][j]) {
+          if (!deck_coeff_of(i, j) && setflag[i][j]) {
             unset_pair(i, j);
             restart_calls.push_back({"pair_unset", std::to_string(i), std::to_string(j)});
           }
@@ -265,10 +254,33 @@ void PairGNN::coeff(int narg, char **arg)
   for (int i = ilo; i <= ihi; i++)
     for (int j = MAX(jlo, i); j <= jhi; j++) {
       setflag[i][j] = 1;
-      deck_coeff[(size_t) i * (atom->ntypes + 1) + j] = model_default ? 0 : 1;
+      deck_coeff_of(i, j) = model_default ? 0 : 1;
       count++;
     }
   if (count == 0) error->all(FLERR, "Incorrect args for pair coefficients");
+}
+
+char &PairGNN::deck_coeff_of(int i, int j)
+{
+  return deck_coeff[(size_t) i * (atom->ntypes + 1) + j];
+}
+
+/* ----------------------------------------------------------------------
+   pair_coeff with the model file's law (`words`: the type ranges and the law), which a later
+   pair_style gnn MODEL replaces; recorded for restart files as pair_coeff_default
+------------------------------------------------------------------------- */
+
+void PairGNN::coeff_default(std::vector<std::string> words)
+{
+  std::vector<char *> argv;
+  for (auto &w : words) argv.push_back(&w[0]);
+  const bool was = replaying;
+  replaying = model_default = true;    // recorded below, not as a deck's pair_coeff
+  coeff((int) argv.size(), argv.data());
+  replaying = was;
+  model_default = false;
+  words.insert(words.begin(), "pair_coeff_default");
+  restart_calls.push_back(std::move(words));
 }
 
 /* ----------------------------------------------------------------------
@@ -283,7 +295,7 @@ void PairGNN::unset_pair(int i, int j)
   check(gnn_pair_unset(handle, i, j), "pair_coeff");
   const int a = MIN(i, j), b = MAX(i, j);
   setflag[a][b] = 0;
-  deck_coeff[(size_t) a * (atom->ntypes + 1) + b] = 0;
+  deck_coeff_of(a, b) = 0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -683,10 +695,7 @@ void PairGNN::read_restart(FILE *fp)
     if (call[0] == "pair_style") {
       settings((int) argv.size(), argv.data());
     } else if (call[0] == "pair_coeff_default") {
-      replaying = model_default = true;
-      coeff((int) argv.size(), argv.data());
-      replaying = model_default = false;
-      restart_calls.push_back(call);
+      coeff_default(std::vector<std::string>(call.begin() + 1, call.end()));
     } else if (call[0] == "pair_unset") {
       if (call.size() != 3) error->all(FLERR, "Pair gnn read_restart: corrupt restart file");
       unset_pair(utils::inumeric(FLERR, call[1], false, lmp), utils::inumeric(FLERR, call[2], false, lmp));

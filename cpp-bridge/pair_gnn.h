@@ -84,6 +84,8 @@ class PairGNN : public Pair {
   // (the model file's law per pair, the pairs left to mixing): settings() then does nothing of
   // its own to them
   bool restoring;
+  char &deck_coeff_of(int i, int j);    // deck_coeff's entry of pair (i, j), i <= j
+  void coeff_default(std::vector<std::string> words);
   void unset_pair(int i, int j);
 
   // what pack/unpack_*_comm carry: the rigid-body masses, or a pass's values (width per atom)

@@ -61,6 +61,12 @@ def thermo_rows(log: Path) -> list[list[float]]:
     return rows
 
 
+def ke_ratio(ref: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """The kinetic energy of `test` over that of `ref` (series column 6) on their common steps."""
+    steps = np.intersect1d(ref[:, 0], test[:, 0])
+    return test[np.isin(test[:, 0], steps), 6] / np.maximum(ref[np.isin(ref[:, 0], steps), 6], 1e-300)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", type=Path, required=True)
@@ -108,9 +114,7 @@ def main(argv=None) -> int:
         tn = run_lmp(DECKS / "compress.in", d, "gnn.log", {**run, "pstyle": "gnn", "gnnmodel": model, "out": "gnn"})["wall"]
         g, n = series(d / "granular.series"), series(d / "gnn.series")
         dev = stress_deviation(g, n)
-        steps = np.intersect1d(g[:, 0], n[:, 0])
-        ke_g, ke_n = g[np.isin(g[:, 0], steps), 6], n[np.isin(n[:, 0], steps), 6]
-        ke_ratio = ke_n / np.maximum(ke_g, 1e-300)
+        ke = ke_ratio(g, n)
         fb = series(d / "gnn.gnnstats")
         spread = []
         for s in range(1, a.spread + 1):
@@ -118,8 +122,7 @@ def main(argv=None) -> int:
             run_lmp(DECKS / "compress.in", d, name + ".log",
                     {**run, "pstyle": "granular", "out": name, "jitter": a.jitter * cv["rmin"], "jseed": 1000 + s})
             j = series(d / (name + ".series"))
-            sj = np.intersect1d(g[:, 0], j[:, 0])
-            kr = j[np.isin(j[:, 0], sj), 6] / np.maximum(g[np.isin(g[:, 0], sj), 6], 1e-300)
+            kr = ke_ratio(g, j)
             spread.append({**stress_deviation(g, j), "ke_ratio_max": float(kr.max()), "ke_ratio_min": float(kr.min())})
         run_lmp(ROOT / "lammps-inputs" / "validate" / "relaxed_start.in", d, "relaxed_start.log",
                 {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50,
@@ -132,7 +135,7 @@ def main(argv=None) -> int:
         ke0 = learned[0][1]
         res = {
             "pE": pE, "seed": a.seed + k, **dev,
-            "ke_ratio_max": float(ke_ratio.max()), "ke_ratio_end": float(ke_ratio[-1]),
+            "ke_ratio_max": float(ke.max()), "ke_ratio_end": float(ke[-1]),
             "fallback_fraction_cumulative": float(fb[-1, 4]),
             "wall_granular_s": tg, "wall_gnn_s": tn,
             "relaxed_ke": ke0, "relaxed_start_ke_ratio_max": max(r[1] for r in learned) / ke0,

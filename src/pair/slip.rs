@@ -52,9 +52,13 @@ pub fn slip_weight(analytic: &ContactForces, mu: f64, band: f64) -> f64 {
         return 0.0;
     }
     let t = t2.sqrt();
-    if t >= limit * (1.0 - 1e-12) || band <= 0.0 {
-        // the law slides (|F_t,a| is mu |F_n,a| to its rounding) or the hard switch
-        return if t >= limit * (1.0 - 1e-12) { 1.0 } else { 0.0 };
+    // the law slides: |F_t,a| is mu |F_n,a| to its rounding
+    if t >= limit * (1.0 - 1e-12) {
+        return 1.0;
+    }
+    // the hard switch: below the limit, the network's force
+    if band <= 0.0 {
+        return 0.0;
     }
     crate::model::envelope::smoothstep((t - start) / (limit - start))
 }
