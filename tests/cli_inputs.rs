@@ -167,3 +167,63 @@ fn timestep_report_refuses_bad_implicit_arguments_naming_them() {
     refused(&run(&["--implicit-models", typo.to_str().unwrap()]), 2, &format!("--implicit-models {}: no such file", typo.display()), "--implicit-models typo.gnn");
     assert!(!out.exists(), "refused before any run");
 }
+
+/// Every sweep file the repository ships loads and validates (no LAMMPS run), and the coverage
+/// sweep spans what issue 18 asks of the learned model's data: confining pressures over at least
+/// two decades, e from 0.3 to 0.95, mu from 0.1 to 1, more than one Poisson ratio, size ratios
+/// from 1 to 3, and uniform as well as bimodal packings.
+#[test]
+fn every_shipped_sweep_loads_and_the_coverage_sweep_spans_issue_18s_ranges() {
+    let code = r#"
+import glob, json, sys
+from gnndata import sweep
+span = {}
+for f in sorted(glob.glob("lammps-inputs/sweeps/*.toml")):
+    s = sweep.load(f)
+    assert s.runs, f
+    if s.name == "coverage":
+        r = s.runs
+        span = {k: [min(p[k] for p in r), max(p[k] for p in r)] for k in ("pE", "e", "mu", "nu")}
+        span["ratio"] = [min(p["rmax"] / p["rmin"] for p in r), max(p["rmax"] / p["rmin"] for p in r)]
+        span["dists"] = sorted({p["dist"] for p in r})
+print(json.dumps(span))
+"#;
+    let out = Command::new(root().join(".venv/bin/python")).args(["-c", code]).env("PYTHONPATH", root().join("scripts")).current_dir(root()).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "a shipped sweep does not load:\n{text}");
+    let span: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"));
+    let r = |k: &str| (span[k][0].as_f64().unwrap(), span[k][1].as_f64().unwrap());
+    let (p0, p1) = r("pE");
+    assert!(p1 / p0 >= 100.0 * (1.0 - 1e-12), "pressures {p0:e} to {p1:e}: less than two decades");
+    let (e0, e1) = r("e");
+    assert!(e0 <= 0.3 && e1 >= 0.95, "e from {e0} to {e1}");
+    let (m0, m1) = r("mu");
+    assert!(m0 <= 0.1 && m1 >= 1.0, "mu from {m0} to {m1}");
+    let (n0, n1) = r("nu");
+    assert!(n1 > n0, "one Poisson ratio only ({n0})");
+    let (q0, q1) = r("ratio");
+    assert!((q0 - 1.0).abs() < 1e-12 && q1 >= 3.0 - 1e-12, "size ratios from {q0} to {q1}");
+    assert_eq!(span["dists"], serde_json::json!(["bimodal", "uniform"]), "size distributions");
+}
+
+#[test]
+fn pressures_refuses_bad_scene_coefficients_naming_them() {
+    let dir = scratch("cli_pressures");
+    let out = dir.join("p");
+    for (args, msg) in [
+        (["--nu", "0.5"], "--nu 0.5: Poisson's ratio must lie in (-1, 0.5)"),
+        (["--e", "1.5"], "--e 1.5: the restitution coefficient must lie in (0, 1]"),
+        (["--mu", "-1"], "--mu -1.0: the friction coefficient must be finite and positive"),
+    ] {
+        let b = run_bounded(
+            Command::new(root().join(".venv/bin/python"))
+                .args(["-m", "gnndata.pressures", "--model", "lammps-inputs/models/m0.gnn", "--out", out.to_str().unwrap()])
+                .args(args)
+                .env("PYTHONPATH", root().join("scripts"))
+                .current_dir(root()),
+            LIMIT,
+        );
+        refused(&b, 2, msg, &format!("{args:?}"));
+        assert!(!out.exists(), "{args:?}: refused before any run");
+    }
+}

@@ -2,7 +2,7 @@
 
     PYTHONPATH=scripts .venv/bin/python -m gnndata.pressures --model M [--n 1530] [--strain 0.02]
                                                               [--pressures 1e-5,1e-4,1e-3] [--out DIR]
-                                                              [--E 1e7] [--rate 1] [--e 0.5] [--mu 0.5] [--seed 81]
+                                                              [--E 1e7] [--rate 1] [--e 0.5] [--mu 0.5] [--nu 0.3] [--seed 81]
                                                               [--spread K] [--jitter 1e-9]
 
 For each pressure (pE, a fraction of E) one bimodal packing (radii 0.4 and 0.6 mm, seed 81 + k, no
@@ -24,8 +24,8 @@ by a random vector of at most --jitter (a fraction of the smaller radius, 1e-9 b
 of the positions), and reports how far those runs drift from the unperturbed one by the same
 measures (stress deviation, KE ratio): how close two runs of the same physics stay on that scene,
 the floor below which a learned run's deviation says nothing about its forces.
---e sets the restitution coefficient of the scene and --mu its friction coefficient (a model with
-e or mu as an input, or the range warning and fallback of one without).
+--e sets the restitution coefficient of the scene, --mu its friction coefficient and --nu its Poisson
+ratio (a model with e, mu or nu as an input, or the range warning and fallback of one without).
 Writes DIR/pressures.json (default build/pressures/<model>) and prints one line per pressure.
 """
 
@@ -79,6 +79,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=81, help="seed of the first pressure's packing (the k-th has seed + k)")
     ap.add_argument("--e", type=float, default=COMMON["e"], help="restitution coefficient of the scene, in (0, 1]")
     ap.add_argument("--mu", type=float, default=COMMON["mu"], help="friction coefficient of the scene, > 0")
+    ap.add_argument("--nu", type=float, default=COMMON["nu"], help="Poisson ratio of the scene, in (-1, 0.5)")
     ap.add_argument("--spread", type=int, default=0, help="pair granular runs from the jittered packing")
     ap.add_argument("--jitter", type=float, default=1e-9, help="their displacement bound, over the smaller radius")
     a = ap.parse_args(argv)
@@ -86,6 +87,8 @@ def main(argv=None) -> int:
         ap.error(f"--spread {a.spread} --jitter {a.jitter}: the count must be >= 0 and the jitter finite and positive")
     if not (a.mu > 0 and np.isfinite(a.mu)):
         ap.error(f"--mu {a.mu}: the friction coefficient must be finite and positive")
+    if not (-1 < a.nu < 0.5):
+        ap.error(f"--nu {a.nu}: Poisson's ratio must lie in (-1, 0.5)")
     if not (0 < a.e <= 1):
         ap.error(f"--e {a.e}: the restitution coefficient must lie in (0, 1]")
     if not (a.E > 0 and np.isfinite(a.E)) or not (a.rate > 0 and np.isfinite(a.rate)):
@@ -95,14 +98,14 @@ def main(argv=None) -> int:
     pressures = [float(p) for p in a.pressures.split(",")]
     model = a.model.resolve()
     # a scene of another E, e or rate writes its results to its own folder by default
-    tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_mu{a.mu:g}" if a.mu != COMMON["mu"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "") + (f"_seed{a.seed}" if a.seed != 81 else "")
+    tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_mu{a.mu:g}" if a.mu != COMMON["mu"] else "") + (f"_nu{a.nu:g}" if a.nu != COMMON["nu"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "") + (f"_seed{a.seed}" if a.seed != 81 else "")
     out = (a.out or ROOT / "build" / "pressures" / (a.model.stem + tag)).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "e": a.e, "mu": a.mu, "cases": []}
+    results = {"model": str(model), "n": a.n, "strain": a.strain, "E": a.E, "rate": a.rate, "e": a.e, "mu": a.mu, "nu": a.nu, "cases": []}
     for k, pE in enumerate(pressures):
         d = out / f"pE{pE:g}"
         d.mkdir(exist_ok=True)
-        cv = {**COMMON, "E": a.E, "e": a.e, "mu": a.mu, "rmin": 0.4e-3, "rmax": 0.6e-3}
+        cv = {**COMMON, "E": a.E, "e": a.e, "mu": a.mu, "nu": a.nu, "rmin": 0.4e-3, "rmax": 0.6e-3}
         # the packing is made again when the folder's was made with other parameters
         pack = {**cv, "dim": 3, "n": a.n, "seed": a.seed + k, "pE": pE, "dist": "bimodal", "out": "packing"}
         stamp, want = d / "packing.json", json.dumps(pack, default=str, sort_keys=True)
@@ -128,7 +131,7 @@ def main(argv=None) -> int:
                 {"packing": "packing.data", "model": model, "nrelax": 30000, "n": 1000, "every": 50,
                  # the deck's timestep is 0.1 T_R at E = 1e7; T_R scales as 1/sqrt(E)
                  "dt": RELAXED_DT * (COMMON["E"] / a.E) ** 0.5,
-                 "law": f"hertz/material {a.E:g} {a.e:g} {COMMON['nu']} damping coeff_restitution tangential mindlin NULL 1.0 {a.mu:g}"})
+                 "law": f"hertz/material {a.E:g} {a.e:g} {a.nu:g} damping coeff_restitution tangential mindlin NULL 1.0 {a.mu:g}"})
         rows = thermo_rows(d / "relaxed_start.log")
         # the first block: steps 0 and nrelax (2 columns); the second starts at nrelax
         learned = [r for r in rows if len(r) > 3]
