@@ -438,3 +438,47 @@ fn jkr_pairs_under_a_model_trained_without_cohesion_fall_back_to_pair_granular()
         }
     }
 }
+
+/// The shipped `m0_coverage` takes the deck's e and nu (issue 18): at two Poisson ratios inside
+/// its trained range (0.2 to 0.45) it gives learned forces, with no range warning, within 1%
+/// (RMS) of pair granular's at each on this dense, agitated scene (its torques are about 5% off
+/// here; `tests/material_inputs.rs` shows on a sheared contact that the network's tangential
+/// force follows the deck's nu); at nu = 0.1, outside the range, init names the type pair, the
+/// coefficient and the range, and the forces and torques are pair granular's bit for bit.
+#[test]
+fn the_shipped_coverage_model_takes_the_decks_nu_and_falls_back_outside_its_range() {
+    let dir = scratch("pair_style_coverage_nu");
+    let model = root().join("lammps-inputs/models/m0_coverage.gnn");
+    // five steps from the scene's random velocities: the contacts' tangential histories grow
+    let tail = "compute pg all pair gnn\nthermo_style custom step c_pg[1] c_pg[2]\nthermo 1\nrun 5\n\
+                write_dump all custom ${out}.dump id fx fy fz tqx tqy tqz modify sort id format float %.17g\n";
+    let run = |name: &str, style: &str, nu: &str| {
+        let coeff = ANALYTIC.replace("1e7 0.5 0.3", &format!("1e7 0.5 {nu}"));
+        let t = if style == "granular" { tail.replace("compute pg all pair gnn\n", "").replace("c_pg[1] c_pg[2]", "pe") } else { tail.to_string() };
+        let deck = format!("{SCENE}pair_style {style}\npair_coeff * * {coeff}\n{t}");
+        let r = run_deck_text(&dir, &deck, &[("newton", "on"), ("out", name)]);
+        assert!(r.ok, "{name}: {:?}\n{}", error_line(&r.output), r.output);
+        let f = read_dump(&dir.join(format!("{name}.dump"))).into_values().next().unwrap();
+        let col = |cs: [&str; 3]| -> Vec<f64> { cs.iter().flat_map(|c| f.col(c)).collect() };
+        (r, col(["fx", "fy", "fz"]), col(["tqx", "tqy", "tqz"]))
+    };
+    let style = format!("gnn {}", model.display());
+    let rms = |a: &[f64]| (a.iter().map(|x| x * x).sum::<f64>() / a.len() as f64).sqrt();
+    let rel = |a: &[f64], b: &[f64]| rms(&a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<_>>()) / rms(b);
+    for nu in ["0.25", "0.4"] {
+        let (_, gf, gt) = run(&format!("granular_{nu}"), "granular", nu);
+        let (r, nf, nt) = run(&format!("gnn_{nu}"), &style, nu);
+        assert!(!r.output.contains("outside the ranges") && !r.output.contains("as an input"), "nu {nu}: {}", r.output);
+        let (_, rows) = thermo(&r.output);
+        assert!(rows.iter().all(|r| r[2] < 0.5 * r[1]), "nu {nu}: most contacts take learned forces: {rows:?}");
+        assert!(nf != gf, "nu {nu}: learned forces, not the fallback's");
+        let ef = rel(&nf, &gf);
+        assert!(ef < 0.01, "nu {nu}: learned forces {ef:.3e} (RMS) off pair granular's");
+        assert!(nt != gt, "nu {nu}: learned torques");
+    }
+    let (r, nf, nt) = run("gnn_0.1", &style, "0.1");
+    let w = r.output.lines().find(|l| l.contains("outside the ranges")).unwrap_or_else(|| panic!("no warning:\n{}", r.output)).to_string();
+    assert!(w.starts_with("WARNING: Pair gnn:") && w.contains("1-1: nu = 0.1 (trained 0.2 to 0.45)") && w.contains("fall back"), "{w}");
+    let (_, gf, gt) = run("granular_0.1", "granular", "0.1");
+    assert!(nf == gf && nt == gt, "a pair outside the trained nu is pair granular bit for bit");
+}

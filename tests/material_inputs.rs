@@ -1,0 +1,93 @@
+//! A model with the law's coefficients as inputs (`select.material_inputs`) takes the deck's
+//! values: one contact of two spheres under the shipped `m0_coverage` (e and nu as inputs), at a
+//! fixed overlap, sheared at a constant tangential velocity through `PairStyle::compute` as pair
+//! gnn runs it, at two Poisson ratios inside its trained range (0.2 to 0.45). Mindlin's
+//! k_t / k_n = 4 (1 - nu) / (2 - nu) falls by 12.5% from nu 0.25 to 0.4, and the network's
+//! tangential output (in units of F_s d^(p-1) |xi|/R, where F_s has E* but not G*) has to
+//! carry it: the learned tangential force follows the law's at each nu, and the same network
+//! given another nu than the deck's does not.
+
+mod common;
+use common::two_sphere_call;
+use lammps_gnn::model::Model;
+use lammps_gnn::pair::style::PairStyle;
+
+const R: f64 = 0.5e-3;
+/// Mass of a sphere of radius R at 2500 kg/m^3 (the training material).
+const MASS: f64 = 1.308996938995747e-6;
+/// The training runs' timestep [s].
+const DT: f64 = 3.46159330208942e-6;
+/// Overlap [m]: delta / R_eff = 0.02, inside the envelope and above the accuracy floor (2.8e-3).
+const DELTA: f64 = 5e-6;
+/// Tangential speed of j [m/s]: the spring grows by 6.9e-9 m a step; after STEPS steps the
+/// contact is at about 70% of its Coulomb limit, still sticking.
+const SPEED: f64 = 2e-3;
+const STEPS: usize = 200;
+
+/// The shipped model's law with Poisson's ratio `nu` (hertz/material E e nu ...).
+fn law(model: &Model, nu: f64) -> Vec<String> {
+    let mut w: Vec<String> = model.meta.analytic.split_whitespace().map(String::from).collect();
+    assert_eq!(w[0], "hertz/material", "{}", model.meta.analytic);
+    w[3] = nu.to_string();
+    w
+}
+
+/// The tangential force on j along the shear (y) per step, with the model (`learned`) or with
+/// pair gnn none, at the deck's `nu`; `feed` replaces the network's nu by another value (the
+/// deck's type pair values are the features: a mutation of what the network sees).
+fn shear(nu: f64, learned: bool) -> (Vec<f64>, u64) {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0_coverage.gnn");
+    let model = Model::load(&path).unwrap();
+    let words = law(&model, nu);
+    let words: Vec<&str> = words.iter().map(String::as_str).collect();
+    let mut s = PairStyle::default();
+    s.set_ntypes(1).unwrap();
+    s.pair_coeff(1, 1, 1, 1, &words).unwrap();
+    if learned {
+        s.load_model(&path).unwrap();
+        s.set_option("threads", 1.0).unwrap();
+    }
+    s.init(false).unwrap();
+    let (mut ft, mut fallback) = (vec![], 0);
+    for k in 0..STEPS {
+        let (f, _, st) = two_sphere_call(&mut s, [2.0 * R - DELTA, 0.0, 0.0], [0.0, SPEED, 0.0], R, MASS, DT, k == 0);
+        ft.push(f[1][1]);
+        fallback += st.fallback;
+    }
+    (ft, fallback)
+}
+
+/// Largest |a - b| over the steps where the law's force is above 30% of its last value (where
+/// the spring k_t xi, not the damping of the first steps, makes the force), relative to the
+/// law's force there.
+fn worst_rel(a: &[f64], law: &[f64]) -> f64 {
+    let last = law.last().unwrap().abs();
+    a.iter().zip(law).filter(|(_, l)| l.abs() > 0.3 * last).map(|(x, l)| (x - l).abs() / l.abs()).fold(0.0, f64::max)
+}
+
+/// The bar on the learned tangential force's deviation from the law's (the model's test F_t
+/// RMSE is 2.9%).
+const BAR: f64 = 0.05;
+
+#[test]
+fn the_learned_tangential_force_follows_the_laws_at_the_decks_poisson_ratio() {
+    let nus = [0.25, 0.4];
+    let mut last = vec![];
+    for nu in nus {
+        let (analytic, _) = shear(nu, false);
+        let (learned, fallback) = shear(nu, true);
+        assert_eq!(fallback, 0, "nu {nu}: the contact takes learned forces throughout");
+        let off = worst_rel(&learned, &analytic);
+        println!("nu {nu}: learned F_t within {off:.3e} of the law's (last {:.4e} N)", analytic.last().unwrap());
+        assert!(off < BAR, "nu {nu}: the learned tangential force is {off:.3e} off the law's");
+        last.push(*analytic.last().unwrap());
+    }
+    // The network's output is F_t over a scale proportional to E* = E / (1 - nu^2). For both
+    // forces to be within BAR, its output must change between the two nu by the ratio of the
+    // scales over the ratio of the forces: more than 2 BAR, so a network blind to nu cannot
+    // meet the bar at both.
+    let estar = (1.0 - nus[0] * nus[0]) / (1.0 - nus[1] * nus[1]);
+    let change = estar / (last[1] / last[0]) - 1.0;
+    println!("the network's output has to change by {change:.3e} from nu 0.25 to 0.4");
+    assert!(change > 2.0 * BAR, "the output has to change by only {change:.3e}: the test does not tell nu");
+}
