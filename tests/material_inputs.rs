@@ -66,7 +66,7 @@ fn worst_rel(a: &[f64], law: &[f64]) -> f64 {
 }
 
 /// The bar on the learned tangential force's deviation from the law's (the model's test F_t
-/// RMSE is 2.9%).
+/// RMSE is 2.5%).
 const BAR: f64 = 0.05;
 
 #[test]
