@@ -169,41 +169,51 @@ fn timestep_report_refuses_bad_implicit_arguments_naming_them() {
 }
 
 /// Every sweep file the repository ships loads and validates (no LAMMPS run), and the coverage
-/// sweep spans what issue 18 asks of the learned model's data: confining pressures over at least
-/// two decades, e from 0.3 to 0.95, mu from 0.1 to 1, more than one Poisson ratio, size ratios
-/// from 1 to 3, and uniform as well as bimodal packings.
+/// sweeps (`coverage`, and `coverage_fast`, the shipped m0_coverage's data) span what issue 18
+/// asks of the learned model's data: confining pressures over at least two decades, e from 0.3
+/// to 0.95, mu from 0.1 to 1, more than one Poisson ratio, size ratios from 1 to 3, and uniform
+/// as well as bimodal packings.
 #[test]
 fn every_shipped_sweep_loads_and_the_coverage_sweep_spans_issue_18s_ranges() {
     let code = r#"
 import glob, json, sys
 from gnndata import sweep
-span = {}
+spans = {}
 for f in sorted(glob.glob("lammps-inputs/sweeps/*.toml")):
     s = sweep.load(f)
     assert s.runs, f
-    if s.name == "coverage":
+    if s.name.startswith("coverage"):
         r = s.runs
         span = {k: [min(p[k] for p in r), max(p[k] for p in r)] for k in ("pE", "e", "mu", "nu")}
         span["ratio"] = [min(p["rmax"] / p["rmin"] for p in r), max(p["rmax"] / p["rmin"] for p in r)]
         span["dists"] = sorted({p["dist"] for p in r})
-print(json.dumps(span))
+        spans[s.name] = span
+print(json.dumps(spans))
 "#;
     let out = Command::new(root().join(".venv/bin/python")).args(["-c", code]).env("PYTHONPATH", root().join("scripts")).current_dir(root()).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "a shipped sweep does not load:\n{text}");
-    let span: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"));
+    let (text, err) = (String::from_utf8_lossy(&out.stdout).to_string(), String::from_utf8_lossy(&out.stderr).to_string());
+    assert!(out.status.success(), "a shipped sweep does not load:\n{text}{err}");
+    let spans: serde_json::Value = serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}{err}"));
+    let names: Vec<&String> = spans.as_object().unwrap().keys().collect();
+    assert_eq!(names, ["coverage", "coverage_fast"], "the coverage sweeps");
+    for (name, span) in spans.as_object().unwrap() {
+        coverage_spans_issue_18s_ranges(name, span);
+    }
+}
+
+fn coverage_spans_issue_18s_ranges(name: &str, span: &serde_json::Value) {
     let r = |k: &str| (span[k][0].as_f64().unwrap(), span[k][1].as_f64().unwrap());
     let (p0, p1) = r("pE");
-    assert!(p1 / p0 >= 100.0 * (1.0 - 1e-12), "pressures {p0:e} to {p1:e}: less than two decades");
+    assert!(p1 / p0 >= 100.0 * (1.0 - 1e-12), "{name}: pressures {p0:e} to {p1:e}: less than two decades");
     let (e0, e1) = r("e");
-    assert!(e0 <= 0.3 && e1 >= 0.95, "e from {e0} to {e1}");
+    assert!(e0 <= 0.3 && e1 >= 0.95, "{name}: e from {e0} to {e1}");
     let (m0, m1) = r("mu");
-    assert!(m0 <= 0.1 && m1 >= 1.0, "mu from {m0} to {m1}");
+    assert!(m0 <= 0.1 && m1 >= 1.0, "{name}: mu from {m0} to {m1}");
     let (n0, n1) = r("nu");
-    assert!(n1 > n0, "one Poisson ratio only ({n0})");
+    assert!(n1 > n0, "{name}: one Poisson ratio only ({n0})");
     let (q0, q1) = r("ratio");
-    assert!((q0 - 1.0).abs() < 1e-12 && q1 >= 3.0 - 1e-12, "size ratios from {q0} to {q1}");
-    assert_eq!(span["dists"], serde_json::json!(["bimodal", "uniform"]), "size distributions");
+    assert!((q0 - 1.0).abs() < 1e-12 && q1 >= 3.0 - 1e-12, "{name}: size ratios from {q0} to {q1}");
+    assert_eq!(span["dists"], serde_json::json!(["bimodal", "uniform"]), "{name}: size distributions");
 }
 
 #[test]

@@ -441,7 +441,7 @@ fn jkr_pairs_under_a_model_trained_without_cohesion_fall_back_to_pair_granular()
 
 /// The shipped `m0_coverage` takes the deck's e and nu (issue 18): at two Poisson ratios inside
 /// its trained range (0.2 to 0.45) it gives learned forces, with no range warning, within 1%
-/// (RMS) of pair granular's at each on this dense, agitated scene (its torques are 3-5% off
+/// (RMS) of pair granular's at each on this dense, agitated scene (its torques are 3-6% off
 /// here; `tests/material_inputs.rs` shows on a sheared contact that the network's tangential
 /// force follows the deck's nu); at nu = 0.1, outside the range, init names the type pair, the
 /// coefficient and the range, and the forces and torques are pair granular's bit for bit.

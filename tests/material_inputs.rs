@@ -4,8 +4,8 @@
 //! gnn runs it, at two Poisson ratios inside its trained range (0.2 to 0.45). Mindlin's
 //! k_t / k_n = 4 (1 - nu) / (2 - nu) falls by 12.5% from nu 0.25 to 0.4, and the network's
 //! tangential output (in units of F_s d^(p-1) |xi|/R, where F_s has E* but not G*) has to
-//! carry it: the learned tangential force follows the law's at each nu, and the same network
-//! given another nu than the deck's does not.
+//! carry it: the learned tangential force follows the law's at each nu, closer than a network
+//! blind to nu could at both (given nu 0.3 at both, a mutation, it is 4.4% and 8.9% off).
 
 mod common;
 use common::two_sphere_call;
@@ -15,7 +15,7 @@ use lammps_gnn::pair::style::PairStyle;
 const R: f64 = 0.5e-3;
 /// Mass of a sphere of radius R at 2500 kg/m^3 (the training material).
 const MASS: f64 = 1.308996938995747e-6;
-/// The training runs' timestep [s].
+/// Timestep [s] (the default sweep's; the coverage runs' is 3.39e-6).
 const DT: f64 = 3.46159330208942e-6;
 /// Overlap [m]: delta / R_eff = 0.02, inside the envelope and above the accuracy floor (2.8e-3).
 const DELTA: f64 = 5e-6;
@@ -32,9 +32,8 @@ fn law(model: &Model, nu: f64) -> Vec<String> {
     w
 }
 
-/// The tangential force on j along the shear (y) per step, with the model (`learned`) or with
-/// pair gnn none, at the deck's `nu`; `feed` replaces the network's nu by another value (the
-/// deck's type pair values are the features: a mutation of what the network sees).
+/// The tangential force on j along the shear (y) per step [N], with the model (`learned`) or
+/// with pair gnn none, at the deck's `nu`, and the number of contact-steps that fell back.
 fn shear(nu: f64, learned: bool) -> (Vec<f64>, u64) {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("lammps-inputs/models/m0_coverage.gnn");
     let model = Model::load(&path).unwrap();

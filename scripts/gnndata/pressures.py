@@ -97,7 +97,7 @@ def main(argv=None) -> int:
         ap.error(f"--model {a.model}: no such file")
     pressures = [float(p) for p in a.pressures.split(",")]
     model = a.model.resolve()
-    # a scene of another E, e or rate writes its results to its own folder by default
+    # a scene of another E, e, mu, nu, rate or seed writes its results to its own folder by default
     tag = (f"_E{a.E:g}" if a.E != COMMON["E"] else "") + (f"_e{a.e:g}" if a.e != COMMON["e"] else "") + (f"_mu{a.mu:g}" if a.mu != COMMON["mu"] else "") + (f"_nu{a.nu:g}" if a.nu != COMMON["nu"] else "") + (f"_rate{a.rate:g}" if a.rate != 1.0 else "") + (f"_seed{a.seed}" if a.seed != 81 else "")
     out = (a.out or ROOT / "build" / "pressures" / (a.model.stem + tag)).resolve()
     out.mkdir(parents=True, exist_ok=True)
