@@ -16,13 +16,9 @@ use lammps_gnn::pair::style::PairStyle;
 use lammps_gnn::pair::LearnedStats;
 use std::path::PathBuf;
 
-const R: f64 = 0.5e-3;
-/// Mass of a sphere of radius R at 2500 kg/m^3 (the training material).
-const MASS: f64 = 1.308996938995747e-6;
-/// The training runs' timestep [s].
-const DT: f64 = 3.46159330208942e-6;
-/// Overlap [m]: delta / R_eff = 0.02, inside m0's envelope and above its accuracy floor (0.0108).
-const DELTA: f64 = 5e-6;
+// The overlap DELTA (delta / R_eff = 0.02) lies inside m0's envelope and above its accuracy floor
+// (0.0108).
+use common::sheared_pair::{DELTA, DT, MASS, R};
 /// Tangential speed of j [m/s]: the spring grows by 6.9e-9 m a step, and would reach the
 /// Coulomb limit (about 0.4 delta for Hertz-Mindlin at mu 0.5) after about 290 steps. After
 /// FAST steps (mobilisation about 0.85) j slows to SPEED / 100, so that one step of the spring

@@ -12,13 +12,9 @@ use common::two_sphere_call;
 use lammps_gnn::model::Model;
 use lammps_gnn::pair::style::PairStyle;
 
-const R: f64 = 0.5e-3;
-/// Mass of a sphere of radius R at 2500 kg/m^3 (the training material).
-const MASS: f64 = 1.308996938995747e-6;
-/// Timestep [s] (the default sweep's; the coverage runs' is 3.39e-6).
-const DT: f64 = 3.46159330208942e-6;
-/// Overlap [m]: delta / R_eff = 0.02, inside the envelope and above the accuracy floor (2.8e-3).
-const DELTA: f64 = 5e-6;
+// The overlap DELTA (delta / R_eff = 0.02) lies inside the envelope and above the accuracy floor
+// (2.8e-3).
+use common::sheared_pair::{DELTA, DT, MASS, R};
 /// Tangential speed of j [m/s]: the spring grows by 6.9e-9 m a step; after STEPS steps the
 /// contact is at about 70% of its Coulomb limit, still sticking.
 const SPEED: f64 = 2e-3;

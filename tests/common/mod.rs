@@ -358,6 +358,19 @@ pub fn read_rows(path: &Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The two spheres of the sheared-contact tests (`tests/coulomb_slip.rs`,
+/// `tests/material_inputs.rs`) for [`two_sphere_call`].
+pub mod sheared_pair {
+    /// Radius [m].
+    pub const R: f64 = 0.5e-3;
+    /// Mass of a sphere of radius R at 2500 kg/m^3 (the training material) [kg].
+    pub const MASS: f64 = 1.308996938995747e-6;
+    /// Timestep [s]: the default sweep's runs' (the coverage runs' is 3.39e-6).
+    pub const DT: f64 = 3.46159330208942e-6;
+    /// Overlap [m]: delta / R_eff = 0.02.
+    pub const DELTA: f64 = 5e-6;
+}
+
 /// One force call of `style`, as pair gnn makes it in LAMMPS (one rank, newton on), on two
 /// spheres of type 1, radius `r` [length] and mass `mass` each: i at the origin at rest, j at
 /// `xj` moving at `vj`, timestep `dt` (`first`: the setup call, no history update). Returns the
