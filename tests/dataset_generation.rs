@@ -2,7 +2,8 @@
 //! (tests/data/tiny_sweep.toml), run twice (the second does nothing), killed half-way with
 //! SIGKILL (no LAMMPS process outlives it) and resumed (complete, checksums verify), a run file
 //! changed after generation made again, a second sweep merged into the manifest, a truncated
-//! manifest refused, bad sweep files refused before any LAMMPS process; the data set
+//! manifest refused, bad sweep files refused before any LAMMPS process, a sweep extending
+//! another (its runs first, under their names; cycles refused); the data set
 //! read back in Rust and checked against physics and against the raw LAMMPS dumps: contact forces
 //! sum to the per-atom forces, second differences of positions give force/mass.
 
@@ -189,6 +190,58 @@ fn bad_sweep_files_are_refused_before_any_lammps_process() {
         assert_eq!(o.status.code(), Some(2), "{name}: {t}");
         assert!(t.contains("ERROR: bad sweep file") && t.contains(msg), "{name}: expected '{msg}' in:\n{t}");
         assert!(!out.exists(), "{name}: nothing was created (no LAMMPS process started)");
+    }
+}
+
+/// A sweep that `extends` another lists the other's runs first under the same folder names (so a
+/// data set of the other is a finished part of it), starts its own runs from the other's
+/// `[defaults]` updated by its own, and records a change of either file in its sha256. A cycle, a
+/// missing file and a bad run in the extended file are refused, naming the file.
+#[test]
+fn a_sweep_extending_another_keeps_its_runs_and_names_and_refuses_cycles() {
+    let dir = scratch("sweep_extends");
+    let write = |name: &str, body: &str| std::fs::write(dir.join(name), body).unwrap();
+    write("base.toml", "name = \"base\"\n[defaults]\nn = 200\npE = 2e-4\n[[runs]]\nseed = 1\n[[runs]]\nseed = 2\nmu = 0.0\nmodel = \"hooke_lh\"\n");
+    write("ext.toml", "name = \"ext\"\nextends = \"base.toml\"\n[defaults]\nn = 300\n[[runs]]\nseed = 3\n");
+    let code = r#"
+import json, sys
+from gnndata import sweep
+b, x = sweep.load(sys.argv[1] + "/base.toml"), sweep.load(sys.argv[1] + "/ext.toml")
+print(json.dumps({"base": [n for n, _ in b.named_runs()], "ext": [n for n, _ in x.named_runs()],
+                  "new": x.runs[2], "sha": [b.sha256, x.sha256], "sources": [str(p) for p in x.sources]}))
+"#;
+    let load = || {
+        let o = Command::new(root().join(".venv/bin/python")).args(["-c", code, dir.to_str().unwrap()]).env("PYTHONPATH", root().join("scripts")).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_str::<serde_json::Value>(String::from_utf8_lossy(&o.stdout).trim()).unwrap()
+    };
+    let v = load();
+    let (base, ext) = (v["base"].as_array().unwrap(), v["ext"].as_array().unwrap());
+    assert_eq!(ext.len(), 3, "{v}");
+    assert_eq!(&ext[..2], &base[..], "the extended sweep's runs come first, under their names");
+    assert!(ext[2].as_str().unwrap().starts_with("run002-"), "{v}");
+    assert_eq!(v["new"]["n"], 300, "this file's [defaults] update the other's");
+    assert_eq!(v["new"]["pE"], 2e-4, "the other's [defaults] are this file's start");
+    assert_eq!(v["sources"].as_array().unwrap().len(), 2, "{v}");
+    write("base.toml", "name = \"base\"\n[defaults]\nn = 200\npE = 3e-4\n[[runs]]\nseed = 1\n[[runs]]\nseed = 2\nmu = 0.0\nmodel = \"hooke_lh\"\n");
+    assert_ne!(load()["sha"][1], v["sha"][1], "a change of the extended file changes the sweep's sha256");
+
+    let cases = [
+        ("cycle", "name = \"a\"\nextends = \"b.toml\"\n", "makes a cycle"),
+        ("missing", "name = \"a\"\nextends = \"nowhere.toml\"\n", "extends = 'nowhere.toml': no such file"),
+        ("bad_base", "name = \"a\"\nextends = \"bad.toml\"\n", "bad.toml: runs[0]: rmin = -0.0004 must be positive and finite"),
+        ("not_a_path", "name = \"a\"\nextends = 3\n", "extends = 3 must be the path of another sweep file"),
+    ];
+    write("b.toml", "name = \"b\"\nextends = \"a.toml\"\n");
+    write("bad.toml", "name = \"bad\"\n[[runs]]\nseed = 1\nrmin = -0.4e-3\n");
+    for (name, body, msg) in cases {
+        write("a.toml", body);
+        let out = dir.join(format!("out_{name}"));
+        let o = generate(&[dir.join("a.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {t}");
+        assert!(t.contains("ERROR: bad sweep file") && t.contains(msg), "{name}: expected '{msg}' in:\n{t}");
+        assert!(!out.exists(), "{name}: nothing was created");
     }
 }
 

@@ -4,6 +4,9 @@ process starts.
 File layout (see lammps-inputs/sweeps/default.toml):
 
     name = "default"            # data set name
+    extends = "coverage.toml"   # optional: another sweep (path relative to this file) whose runs
+                                # come first, unchanged (names and indices), and whose [defaults]
+                                # this file's [defaults] update
     [defaults]                  # parameters of every run (any key of PARAMS)
     n = 1000
     [grid]                      # optional: lists whose cartesian product makes runs
@@ -13,7 +16,9 @@ File layout (see lammps-inputs/sweeps/default.toml):
     dim = 2
 
 Each run is the defaults, updated by one point of the grid (if any), or by one `[[runs]]` entry.
-Every error names the entry (`defaults`, `grid.mu[2]`, `runs[3]`) and the parameter.
+Every error names the file, the entry (`defaults`, `grid.mu[2]`, `runs[3]`) and the parameter.
+A sweep that extends another one lists the other's runs first, so that a data set made from the
+other one is a finished part of it (its runs keep their folder names).
 """
 
 from __future__ import annotations
@@ -186,29 +191,59 @@ def run_name(index: int, p: dict) -> str:
 class Sweep:
     name: str
     runs: list[dict]
+    # of the file's bytes, and of the sweep it extends (so that a change of either changes it)
     sha256: str
     path: Path
+    # the parameters a run of this file starts from: PARAMS' defaults, the extended sweep's
+    # [defaults], this file's [defaults]
+    defaults: dict
+    # the file and the files it extends, this file first
+    sources: list[Path]
 
     def named_runs(self) -> list[tuple[str, dict]]:
         return [(run_name(i, p), p) for i, p in enumerate(self.runs)]
 
 
 def load(path: str | Path) -> Sweep:
-    """Reads and validates a sweep file; raises SweepError on the first problem."""
-    path = Path(path)
+    """Reads and validates a sweep file (and the one it extends); raises SweepError on the first
+    problem."""
+    return _load(Path(path), ())
+
+
+def _load(path: Path, chain: tuple[Path, ...]) -> Sweep:
     raw = path.read_bytes()
     try:
         doc = tomllib.loads(raw.decode())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise SweepError(f"{path}: not a valid TOML file: {e}") from None
     for key in doc:
-        if key not in ("name", "defaults", "grid", "runs"):
-            raise SweepError(f"{path}: unknown top-level key '{key}' (known: name, defaults, grid, runs)")
+        if key not in ("name", "extends", "defaults", "grid", "runs"):
+            raise SweepError(f"{path}: unknown top-level key '{key}' (known: name, extends, defaults, grid, runs)")
     name = doc.get("name", path.stem)
     if not isinstance(name, str) or not name or any(c in name for c in "/\\ "):
         raise SweepError(f"{path}: name = {name!r} must be a word usable as a folder name")
 
-    base = {k: v.default for k, v in PARAMS.items()}
+    parent = None
+    if "extends" in doc:
+        ext = doc["extends"]
+        if not isinstance(ext, str) or not ext:
+            raise SweepError(f"{path}: extends = {ext!r} must be the path of another sweep file")
+        target = (path.parent / ext).resolve()
+        if target in chain or target == path.resolve():
+            raise SweepError(f"{path}: extends = {ext!r} makes a cycle of sweeps extending each other")
+        if not target.is_file():
+            raise SweepError(f"{path}: extends = {ext!r}: no such file {target}")
+        parent = _load(target, chain + (path.resolve(),))
+    try:
+        return _resolve(path, raw, doc, name, parent)
+    except SweepError as e:
+        # every message names the file (a sweep may extend another one)
+        raise e if str(e).startswith(str(path)) else SweepError(f"{path}: {e}") from None
+
+
+def _resolve(path: Path, raw: bytes, doc: dict, name: str, parent: Sweep | None) -> Sweep:
+    """The runs of one sweep file, after those of the sweep it extends (`parent`)."""
+    base = dict(parent.defaults) if parent else {k: v.default for k, v in PARAMS.items()}
     defaults = doc.get("defaults", {})
     if not isinstance(defaults, dict):
         raise SweepError(f"{path}: [defaults] must be a table")
@@ -235,10 +270,10 @@ def load(path: str | Path) -> Sweep:
         if not isinstance(r, dict):
             raise SweepError(f"runs[{i}]: must be a table")
         points.append((f"runs[{i}]", {k: _typed(f"runs[{i}]", k, v) for k, v in r.items()}))
-    if not points:
+    if not points and parent is None:
         points.append(("defaults", {}))
 
-    out = []
+    out = list(parent.runs) if parent else []
     for where, over in points:
         p = dict(base, **over)
         for k, (d3, d2) in DIM_DEFAULTS.items():
@@ -249,4 +284,8 @@ def load(path: str | Path) -> Sweep:
     dup = {json.dumps(p, sort_keys=True) for p in out}
     if len(dup) != len(out):
         raise SweepError(f"{path}: two runs have identical parameters")
-    return Sweep(name=name, runs=out, sha256=hashlib.sha256(raw).hexdigest(), path=path)
+    digest = hashlib.sha256(raw)
+    if parent:
+        digest.update(parent.sha256.encode())
+    return Sweep(name=name, runs=out, sha256=digest.hexdigest(), path=path, defaults=base,
+                 sources=[path] + (parent.sources if parent else []))
