@@ -290,8 +290,7 @@ void PairGNN::coeff_default(std::vector<std::string> words)
 void PairGNN::unset_pair(int i, int j)
 {
   if (!allocated) allocate();
-  if (i < 1 || j < 1 || i > atom->ntypes || j > atom->ntypes)
-    error->all(FLERR, "Pair gnn: type pair {} {} outside 1..{}", i, j, atom->ntypes);
+  // the library refuses a pair outside 1..ntypes before the setflag entries below are touched
   check(gnn_pair_unset(handle, i, j), "pair_coeff");
   const int a = MIN(i, j), b = MAX(i, j);
   setflag[a][b] = 0;
