@@ -195,8 +195,9 @@ fn bad_sweep_files_are_refused_before_any_lammps_process() {
 
 /// A sweep that `extends` another lists the other's runs first under the same folder names (so a
 /// data set of the other is a finished part of it), starts its own runs from the other's
-/// `[defaults]` updated by its own, and records a change of either file in its sha256. A cycle, a
-/// missing file and a bad run in the extended file are refused, naming the file.
+/// `[defaults]` updated by its own, and records a change of the extended file in its sha256. A
+/// cycle, a missing file, a bad run in the extended file and an `extends` that is not a path are
+/// refused, each message naming the file at fault.
 #[test]
 fn a_sweep_extending_another_keeps_its_runs_and_names_and_refuses_cycles() {
     let dir = scratch("sweep_extends");
@@ -227,10 +228,10 @@ print(json.dumps({"base": [n for n, _ in b.named_runs()], "ext": [n for n, _ in 
     assert_ne!(load()["sha"][1], v["sha"][1], "a change of the extended file changes the sweep's sha256");
 
     let cases = [
-        ("cycle", "name = \"a\"\nextends = \"b.toml\"\n", "makes a cycle"),
-        ("missing", "name = \"a\"\nextends = \"nowhere.toml\"\n", "extends = 'nowhere.toml': no such file"),
+        ("cycle", "name = \"a\"\nextends = \"b.toml\"\n", "b.toml: extends = 'a.toml' makes a cycle"),
+        ("missing", "name = \"a\"\nextends = \"nowhere.toml\"\n", "a.toml: extends = 'nowhere.toml': no such file"),
         ("bad_base", "name = \"a\"\nextends = \"bad.toml\"\n", "bad.toml: runs[0]: rmin = -0.0004 must be positive and finite"),
-        ("not_a_path", "name = \"a\"\nextends = 3\n", "extends = 3 must be the path of another sweep file"),
+        ("not_a_path", "name = \"a\"\nextends = 3\n", "a.toml: extends = 3 must be the path of another sweep file"),
     ];
     write("b.toml", "name = \"b\"\nextends = \"a.toml\"\n");
     write("bad.toml", "name = \"bad\"\n[[runs]]\nseed = 1\nrmin = -0.4e-3\n");

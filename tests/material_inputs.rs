@@ -13,7 +13,7 @@ use lammps_gnn::model::Model;
 use lammps_gnn::pair::style::PairStyle;
 
 // The overlap DELTA (delta / R_eff = 0.02) lies inside the envelope and above both models'
-// accuracy floor (2.8e-3).
+// accuracy floors (2.8e-3 and 4.3e-3).
 use common::sheared_pair::{DELTA, DT, MASS, R};
 /// Tangential speed of j [m/s]: the spring grows by 6.9e-9 m a step; after STEPS steps the
 /// contact is at about 70% of its Coulomb limit, still sticking.
