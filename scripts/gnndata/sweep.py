@@ -210,7 +210,9 @@ def load(path: str | Path) -> Sweep:
     return _load(Path(path), ())
 
 
-def _load(path: Path, chain: tuple[Path, ...]) -> Sweep:
+def _load(path: Path, extending: tuple[Path, ...]) -> Sweep:
+    """`load` of a file that the files `extending` (resolved paths) extend, one another in turn."""
+    chain = extending + (path.resolve(),)
     raw = path.read_bytes()
     try:
         doc = tomllib.loads(raw.decode())
@@ -229,11 +231,11 @@ def _load(path: Path, chain: tuple[Path, ...]) -> Sweep:
         if not isinstance(ext, str) or not ext:
             raise SweepError(f"{path}: extends = {ext!r} must be the path of another sweep file")
         target = (path.parent / ext).resolve()
-        if target in chain or target == path.resolve():
+        if target in chain:
             raise SweepError(f"{path}: extends = {ext!r} makes a cycle of sweeps extending each other")
         if not target.is_file():
             raise SweepError(f"{path}: extends = {ext!r}: no such file {target}")
-        parent = _load(target, chain + (path.resolve(),))
+        parent = _load(target, chain)
     try:
         return _resolve(path, raw, doc, name, parent)
     except SweepError as e:
