@@ -24,11 +24,11 @@ from pathlib import Path
 
 from .procs import run_lmp
 from .report import COMMON, DECKS, make_packings, timing
-from .cli import backstop
+from .cli import Parser, backstop
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = Parser()
     ap.add_argument("--arm", nargs=3, action="append", metavar=("NAME", "PLUGIN_DIR", "STYLE"), required=True)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--n", type=int, default=1000)

@@ -19,7 +19,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from .cli import ArgError, backstop, number, path
+from .cli import ArgError, Parser, backstop, number, path
 
 ROOT = Path(__file__).resolve().parents[2]
 GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
@@ -53,7 +53,7 @@ def compare(card: dict, now: dict, rel: float) -> list[str]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="gnndata.cards", description=__doc__.splitlines()[0])
+    ap = Parser(prog="gnndata.cards", description=__doc__.splitlines()[0])
     ap.add_argument("--shipped", type=path, default=ROOT / "lammps-inputs" / "models")
     ap.add_argument("--retrained", type=path, default=ROOT / "build" / "models")
     ap.add_argument("--rel", type=number(0.0, 1.0, open_low=False), default=1e-3, help="relative tolerance of a figure")

@@ -8,12 +8,25 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shlex
 import sys
 from pathlib import Path
 
 
 class ArgError(ValueError):
     """A command-line argument that cannot be used; the message names it."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, except that the arguments it does not recognise are shown quoted as a
+    shell would need them (`unrecognized arguments: ''` for an empty one, which argparse itself
+    prints as nothing)."""
+
+    def parse_args(self, args=None, namespace=None):
+        ns, extra = self.parse_known_args(args, namespace)
+        if extra:
+            self.error("unrecognized arguments: " + " ".join(shlex.quote(a) for a in extra))
+        return ns
 
 
 class Once(argparse.Action):

@@ -59,7 +59,7 @@ from .procs import run_lmp
 from .report import make_packings
 from .results import publish
 from .validate import stress_deviation
-from .cli import backstop
+from .cli import Parser, backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "liggghts"
@@ -329,7 +329,7 @@ def markdown(res: dict) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", type=Path, default=ROOT / "build" / "models" / "default.gnn",
                     help="learned model for pair gnn (none: pair granular and pair gnn none only)")
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "crosscheck")

@@ -31,7 +31,7 @@ import sys
 import time
 from pathlib import Path
 
-from .cli import ArgError, Once, backstop, input_folder, output_folder, path, whole
+from .cli import ArgError, Once, Parser, backstop, input_folder, output_folder, path, whole
 from .convert import sha256
 from .procs import dies_with_this_process, program_env
 from .sweep import SweepError, compression_steps, load
@@ -188,7 +188,7 @@ def verify(out: Path) -> int:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="scripts/generate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(prog="scripts/generate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("sweep", nargs="?", default=str(ROOT / "lammps-inputs/sweeps/default.toml"))
     ap.add_argument("--out", type=path, help="data set folder (default build/datasets/<sweep name>)", action=Once)
     ap.add_argument("--jobs", type=whole(1), default=os.cpu_count() or 1, help="runs at a time (at least 1; default: the cores)", action=Once)

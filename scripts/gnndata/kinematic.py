@@ -27,7 +27,7 @@ from .crosscheck import DECKS as LIGGGHTS_DECKS, PACKING_SEED, npmncf_of, run_li
 from .dumps import read_local
 from .report import make_packings
 from .results import fmt, publish
-from .cli import backstop
+from .cli import Parser, backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 GNN_TRAIN = ROOT / "target" / "release" / "gnn-train"
@@ -225,7 +225,7 @@ def plot(res: dict, path: Path) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=Path, nargs="+", help="kinematic models (default build/models/kinematic/*.gnn)")
     ap.add_argument("--data", type=Path, default=ROOT / "build" / "datasets" / "default", help="data set with the models' test runs")
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "kinematic")

@@ -18,7 +18,7 @@ from pathlib import Path
 from . import checks
 from .convert import convert_run
 from .procs import run_lmp
-from .cli import backstop
+from .cli import Parser, backstop
 
 PACK_VARS = ("dim", "n", "rmin", "rmax", "density", "model", "E", "nu", "e", "mu", "seed", "pE", "kefrac", "phi0", "phistart", "phimax", "dist")
 COMPRESS_VARS = ("dim", "rate", "strain", "K", "K0", "n0", "nseries", "wpos", "wlen", "tstride", "tlen", "model", "E", "nu", "e", "mu", "rmin", "rmax", "density")
@@ -29,7 +29,7 @@ def lmp(deck: Path, cwd: Path, log: str, vars_: dict) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser()
+    ap = Parser()
     ap.add_argument("--dir", required=True, type=Path)
     ap.add_argument("--params", required=True)
     ap.add_argument("--decks", required=True, type=Path)

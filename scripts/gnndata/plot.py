@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from .cli import backstop
+from .cli import Parser, backstop
 
 
 def load_series(path: Path) -> tuple[dict, np.ndarray]:
@@ -54,7 +54,7 @@ def plot(dataset: Path, out: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser()
+    ap = Parser()
     ap.add_argument("dataset", type=Path)
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)

@@ -37,7 +37,7 @@ import numpy as np
 
 from .procs import run_lmp
 from .validate import DECKS, ROOT, series, stress_deviation
-from .cli import backstop
+from .cli import Parser, backstop
 
 RELAXED_DT = 3.46159330208942e-6  # relaxed_start.in's default timestep (E = 1e7)
 COMMON = {"decks": DECKS, "model": "hertz_cr", "E": 1e7, "nu": 0.3, "e": 0.5, "mu": 0.5, "density": 2500}
@@ -68,7 +68,7 @@ def ke_ratio(ref: np.ndarray, test: np.ndarray) -> np.ndarray:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", type=Path, required=True)
     ap.add_argument("--n", type=int, default=1530)
     ap.add_argument("--strain", type=float, default=0.02)

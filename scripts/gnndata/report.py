@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import ArgError, Once, backstop, input_file, number, output_folder, path, whole
+from .cli import ArgError, Once, Parser, backstop, input_file, number, output_folder, path, whole
 from .procs import run_lmp
 from .results import fmt, update_readme
 from .validate import stress_deviation
@@ -167,7 +167,7 @@ def model_files(given: list[Path] | None) -> list[Path]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="scripts/report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(prog="scripts/report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=path, nargs="*", action=Once)
     ap.add_argument("--n", type=whole(2), default=1000, action=Once)
     ap.add_argument("--strain", type=number(0, 1), default=0.004, action=Once)

@@ -30,7 +30,7 @@ from pathlib import Path
 from .procs import run_lmp
 from .report import timing
 from .results import publish
-from .cli import backstop
+from .cli import Parser, backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECK = ROOT / "lammps-inputs/parity/in.dense_compression"
@@ -58,7 +58,7 @@ def styles(model: Path) -> list[tuple[str, dict, dict]]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ncell", type=int, nargs="+", default=[6, 14, 29, 40])
     ap.add_argument("--model", type=Path, default=ROOT / "lammps-inputs/models/m0.gnn")
     ap.add_argument("--repeats", type=int, default=3)

@@ -52,7 +52,7 @@ from pathlib import Path
 
 from .procs import run_lmp
 from .results import fmt, publish
-from .cli import backstop
+from .cli import Parser, backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "stability"
@@ -324,7 +324,7 @@ def markdown(res: dict) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", type=Path, default=ROOT / "build" / "models" / "default.gnn",
                     help="learned model for the third style (missing file: only granular and gnn none)")
     ap.add_argument("--model-args", default="", help="pair_style gnn keywords after the model file (e.g. 'load_floor no')")

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import ArgError, Once, backstop, input_file, number, output_folder, path, whole
+from .cli import ArgError, Once, Parser, backstop, input_file, number, output_folder, path, whole
 from .procs import run_lmp
 from .report import last_positions
 from .sweep import rayleigh_time
@@ -146,7 +146,7 @@ def loop_seconds(log: Path) -> float:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="scripts/timestep_report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(prog="scripts/timestep_report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", type=path, nargs="*", action=Once, default=[])
     ap.add_argument("--ladder", type=ladder, default="0.05,0.1,0.2,0.3,0.5,1", action=Once)
     ap.add_argument("--implicit", type=fractions, default="3,5,10,20", action=Once,

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .procs import run_lmp
-from .cli import backstop
+from .cli import Parser, backstop
 
 ROOT = Path(__file__).resolve().parents[2]
 DECKS = ROOT / "lammps-inputs" / "uniaxial"
@@ -59,7 +59,7 @@ def gnn_diagnostics(log: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser()
+    ap = Parser()
     ap.add_argument("--model", type=Path, required=True)
     ap.add_argument("--n", type=int, default=1500)
     ap.add_argument("--strain", type=float, default=0.02)
