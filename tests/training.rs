@@ -273,14 +273,16 @@ fn training_is_reproducible_with_a_seed() {
 fn command_line_trains_and_evaluates_with_a_parity_plot() {
     let dir = scratch("training_cli");
     let cfg = dir.join("cfg.toml");
-    std::fs::write(&cfg, config().replace("epochs = 12", "epochs = 3").replace("val_seeds = [14]", "val_seeds = [14]\ntest_seeds = [11]\n").replace("[split]\n", "[split]\n")).unwrap();
-    // test split = seed 11 leaves no training run: refused with a message
+    std::fs::write(&cfg, config().replace("epochs = 12", "epochs = 3")).unwrap();
+    // a configuration that extends it with test split = seed 11 leaves no training run: refused
+    // with a message (the command line reads the extends chain)
+    let child = dir.join("child.toml");
+    std::fs::write(&child, "extends = \"cfg.toml\"\n[split]\ntest_seeds = [11]\n").unwrap();
     let bin = PathBuf::from(env!("CARGO_BIN_EXE_gnn-train"));
-    let o = Command::new(&bin).args(["train", "--data", data().to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--out", dir.join("m.gnn").to_str().unwrap()]).output().unwrap();
+    let o = Command::new(&bin).args(["train", "--data", data().to_str().unwrap(), "--config", child.to_str().unwrap(), "--out", dir.join("m.gnn").to_str().unwrap()]).output().unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("the split leaves no training or no validation run"), "{}", String::from_utf8_lossy(&o.stderr));
 
-    std::fs::write(&cfg, config().replace("epochs = 12", "epochs = 3")).unwrap();
     let model = dir.join("m.gnn");
     let o = Command::new(&bin).args(["train", "--data", data().to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--out", model.to_str().unwrap()]).output().unwrap();
     let t = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);

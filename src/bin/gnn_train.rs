@@ -80,7 +80,7 @@ const COMMANDS: &[Cmd] = &[
         help: "train a model on a scripts/generate data set (the best by validation loss is written, with its accuracy floor)",
         opts: &[
             opt("--data", "DIR", Kind::DataSet, true, "data set folder (scripts/generate --out)"),
-            opt("--config", "FILE", Kind::File, true, "training configuration (TOML, scripts/configs/*.toml)"),
+            opt("--config", "FILE", Kind::File, true, "training configuration (TOML, scripts/configs/*.toml; extends = \"other.toml\" starts it from another)"),
             opt("--out", "MODEL.gnn", Kind::NewFile, true, "model file to write"),
             opt("--init", "MODEL.gnn", Kind::File, false, "start from this model's weights and normalisation"),
         ],
@@ -462,8 +462,7 @@ fn run(cmd: &str, args: &BTreeMap<&'static str, String>) -> Result<(), String> {
             let data_dir = PathBuf::from(need(args, "--data")?);
             let cfg_path = need(args, "--config")?;
             let out = PathBuf::from(need(args, "--out")?);
-            let text = std::fs::read_to_string(&cfg_path).map_err(|e| format!("{cfg_path}: {e}"))?;
-            let cfg = Config::parse(&text).map_err(|e| format!("{cfg_path}: {e}"))?;
+            let (cfg, text) = Config::load(Path::new(&cfg_path))?;
             let init = match arg(args, "--init") {
                 Some(p) => Some(Model::load(Path::new(&p)).map_err(|e| format!("--init {p}: {e}"))?),
                 None => None,

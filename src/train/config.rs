@@ -1,7 +1,9 @@
-//! Training configuration (TOML). Every key has a default; unknown keys are refused.
+//! Training configuration (TOML). Every key has a default; unknown keys are refused. A file may
+//! start from another one (`extends = "other.toml"`, see [`Config::load`]).
 
 use crate::model::features::{DampingUnit, MaterialInput};
 use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -208,7 +210,39 @@ pub struct Config {
 }
 
 impl Config {
+    /// Reads a configuration file. A top-level `extends = "other.toml"` (a path relative to this
+    /// file's folder) starts it from another configuration file, whose own `extends` is followed
+    /// in turn: this file's keys replace the other's key by key, inside every table (a nested
+    /// table such as `select.kinematic` key by key too; an array as a whole). Each file of the
+    /// chain is checked alone for unknown keys and types, with its name in the message; the
+    /// resolved configuration is then checked as [`Config::parse`] checks a text. A cycle and a
+    /// missing file are refused.
+    ///
+    /// Returns the configuration and the text a model stores as its training configuration:
+    /// the file's own text when it extends nothing; else its leading comment lines, a line naming
+    /// the chain and the resolved tables, a text that [`Config::parse`] reads alone.
+    pub fn load(path: &Path) -> Result<(Config, String), String> {
+        let mut chain = Vec::new();
+        let table = resolve(path, &mut chain)?;
+        let own = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = if chain.len() == 1 {
+            own
+        } else {
+            let comments: String = own.lines().take_while(|l| l.trim_start().starts_with('#')).map(|l| format!("{l}\n")).collect();
+            let names: Vec<String> = chain.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect();
+            let body = toml::to_string(&table).map_err(|e| format!("{}: {e}", path.display()))?;
+            format!("{comments}# resolved from {}\n{body}", names.join(", which extends "))
+        };
+        let what = if chain.len() == 1 { String::new() } else { " (with its extends chain resolved)".into() };
+        let c = Config::parse(&text).map_err(|e| format!("{}{what}: {e}", path.display()))?;
+        Ok((c, text))
+    }
+
+    /// Parses and checks a configuration text (the file's or a model's stored one).
     pub fn parse(text: &str) -> Result<Config, String> {
+        if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("extends")) {
+            return Err("extends names another file: it is read from a configuration file (gnn-train train --config FILE)".into());
+        }
         let c: Config = toml::from_str(text).map_err(|e| e.to_string())?;
         if c.select.stride == 0 {
             return Err("select.stride must be at least 1 (1: the runs' own timestep)".into());
@@ -300,6 +334,44 @@ impl Config {
     }
 }
 
+/// The table of the configuration file `path` with its `extends` chain merged in; `chain`
+/// receives the files read, this one first.
+fn resolve(path: &Path, chain: &mut Vec<PathBuf>) -> Result<toml::Table, String> {
+    let here = path.canonicalize().map_err(|e| format!("{}: {e}", path.display()))?;
+    if chain.contains(&here) {
+        let names: Vec<String> = chain.iter().map(|p| p.display().to_string()).collect();
+        return Err(format!("{}: extends a file of its own chain ({} -> {})", path.display(), names.join(" -> "), path.display()));
+    }
+    chain.push(here);
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut table: toml::Table = text.parse().map_err(|e| format!("{}: {e}", path.display()))?;
+    let parent = table.remove("extends");
+    // this file's own keys, alone: an unknown key or a wrong type is reported against this file
+    toml::Table::try_into::<Config>(table.clone()).map_err(|e| format!("{}: {e}", path.display()))?;
+    match parent {
+        None => Ok(table),
+        Some(toml::Value::String(other)) => {
+            let other_path = path.parent().unwrap_or(Path::new(".")).join(&other);
+            let mut base = resolve(&other_path, chain).map_err(|e| format!("{}: extends \"{other}\": {e}", path.display()))?;
+            merge_into(&mut base, table);
+            Ok(base)
+        }
+        Some(v) => Err(format!("{}: extends = {v} must be the path of another configuration file (a string)", path.display())),
+    }
+}
+
+/// Puts `over`'s keys into `base`: a table into a table key by key, anything else replacing.
+fn merge_into(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_into(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -380,5 +452,87 @@ mod tests {
         assert!(e.contains("output_unit") || e.contains("unknown variant"), "{e}");
         let e = parse("output_unit = \"contact_load\"\n[select.kinematic]\nposition_noise = 0.01\ngap_feature = true", "").unwrap_err();
         assert!(e.contains("select.output_unit applies to contact models"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod file_tests {
+    use super::*;
+
+    /// A fresh scratch folder for one test.
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("gnn-config-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_file_extending_another_replaces_its_keys_one_by_one_and_stores_a_text_that_reads_alone() {
+        let d = scratch("extends");
+        std::fs::write(d.join("base.toml"), "# the base\n[select]\ndim = 2\nmaterial_inputs = [\"e\", \"nu\"]\nnormal_output = \"dissipative\"\n[model]\nlatent = 32\ndepth = 2\n[train]\nseed = 1\nepochs = 7\n").unwrap();
+        std::fs::create_dir_all(d.join("sub")).unwrap();
+        std::fs::write(d.join("sub/mid.toml"), "extends = \"../base.toml\"\n[model]\nlatent = 16\n").unwrap();
+        std::fs::write(d.join("sub/leaf.toml"), "# the leaf: --data build/datasets/x\nextends = \"mid.toml\"\n[select]\nmaterial_inputs = [\"e\"]\n[train]\nseed = 4\n").unwrap();
+        let (base, base_text) = Config::load(&d.join("base.toml")).unwrap();
+        assert_eq!(base_text, std::fs::read_to_string(d.join("base.toml")).unwrap(), "a file that extends nothing is stored as it is");
+        let (leaf, text) = Config::load(&d.join("sub/leaf.toml")).unwrap();
+        assert_eq!((leaf.select.dim, leaf.model.latent, leaf.model.depth, leaf.train.seed, leaf.train.epochs), (2, 16, 2, 4, 7));
+        assert_eq!(leaf.select.material_inputs, vec!["e".to_string()], "an array is replaced as a whole");
+        assert_eq!(leaf.select.normal_output, NormalOutputChoice::Dissipative, "a table's other keys are kept");
+        assert_eq!(base.model.latent, 32);
+        assert!(text.starts_with("# the leaf: --data build/datasets/x\n# resolved from leaf.toml, which extends mid.toml, which extends base.toml\n"), "{text}");
+        let again = Config::parse(&text).unwrap();
+        assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&leaf).unwrap(), "the stored text gives the same configuration");
+        // a nested table is merged key by key
+        std::fs::write(d.join("k.toml"), "[select.kinematic]\nposition_noise = 0.01\ngap_tolerance = 0.02\ncopies = 3\n").unwrap();
+        std::fs::write(d.join("k2.toml"), "extends = \"k.toml\"\n[select.kinematic]\ngap_tolerance = 0.05\n").unwrap();
+        let k = Config::load(&d.join("k2.toml")).unwrap().0.select.kinematic.unwrap();
+        assert_eq!((k.position_noise, k.gap_tolerance, k.copies), (0.01, 0.05, 3));
+        // the resolved configuration is checked as a whole: a kinematic base with material inputs
+        // added by the file that extends it
+        std::fs::write(d.join("k3.toml"), "extends = \"k.toml\"\n[select]\nmaterial_inputs = [\"e\"]\n").unwrap();
+        let e = Config::load(&d.join("k3.toml")).unwrap_err();
+        assert!(e.contains("k3.toml (with its extends chain resolved): select.material_inputs"), "{e}");
+    }
+
+    #[test]
+    fn a_cycle_a_missing_file_a_bad_key_up_the_chain_and_a_stored_extends_are_refused_by_name() {
+        let d = scratch("refused");
+        std::fs::write(d.join("self.toml"), "extends = \"self.toml\"\n").unwrap();
+        let e = Config::load(&d.join("self.toml")).unwrap_err();
+        assert!(e.contains("extends a file of its own chain"), "{e}");
+        std::fs::write(d.join("a.toml"), "extends = \"b.toml\"\n").unwrap();
+        std::fs::write(d.join("b.toml"), "extends = \"a.toml\"\n[train]\nseed = 2\n").unwrap();
+        let e = Config::load(&d.join("a.toml")).unwrap_err();
+        assert!(e.contains("a.toml: extends \"b.toml\"") && e.contains("extends a file of its own chain"), "{e}");
+        std::fs::write(d.join("orphan.toml"), "extends = \"gone.toml\"\n").unwrap();
+        let e = Config::load(&d.join("orphan.toml")).unwrap_err();
+        assert!(e.contains("orphan.toml: extends \"gone.toml\"") && e.contains("gone.toml: "), "{e}");
+        std::fs::write(d.join("typo.toml"), "[train]\nsed = 2\n").unwrap();
+        std::fs::write(d.join("child.toml"), "extends = \"typo.toml\"\n").unwrap();
+        let e = Config::load(&d.join("child.toml")).unwrap_err();
+        assert!(e.contains("typo.toml: ") && e.contains("sed"), "the file with the unknown key is named: {e}");
+        std::fs::write(d.join("num.toml"), "extends = 3\n").unwrap();
+        let e = Config::load(&d.join("num.toml")).unwrap_err();
+        assert!(e.contains("num.toml: extends = 3 must be the path"), "{e}");
+        let e = Config::parse("extends = \"a.toml\"\n").unwrap_err();
+        assert!(e.contains("read from a configuration file"), "{e}");
+    }
+
+    #[test]
+    fn every_configuration_of_scripts_configs_loads() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/configs");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                let (c, text) = Config::load(&p).unwrap_or_else(|e| panic!("{e}"));
+                let again = Config::parse(&text).unwrap_or_else(|e| panic!("{}: the stored text: {e}", p.display()));
+                assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&c).unwrap(), "{}", p.display());
+                n += 1;
+            }
+        }
+        assert!(n >= 10, "{n} configurations in {}", dir.display());
     }
 }
