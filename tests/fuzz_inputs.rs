@@ -11,15 +11,12 @@ mod common;
 use common::{root, run_bounded};
 use lammps_gnn::dataset::RunData;
 use lammps_gnn::ffi::*;
-use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{EdgeFrame, EDGE_FEATURES_FRICTION, NODE_FEATURES, OUTPUTS_FRICTION};
-use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
+use lammps_gnn::model::features::EdgeFrame;
+use lammps_gnn::model::file::{save_model, Model};
 use lammps_gnn::model::graph::Graph;
 use lammps_gnn::model::network::Architecture;
-use lammps_gnn::model::normalization::{Normalizer, OutputScale};
-use ndarray::{Array1, Array2};
+use ndarray::Array2;
 use proptest::prelude::*;
-use std::collections::BTreeMap;
 use std::ffi::CString;
 use std::panic::catch_unwind;
 use std::path::PathBuf;
@@ -38,46 +35,7 @@ fn model_bytes() -> &'static Vec<u8> {
     static B: OnceLock<Vec<u8>> = OnceLock::new();
     B.get_or_init(|| {
         let arch = Architecture { latent: 4, depth: 1, message_passing: 1, edge_in: 6, node_in: 2, out: 3 };
-        let weights = arch.weight_shapes().into_iter().map(|(n, s)| {
-            let len = s.iter().product();
-            (n, s, (0..len).map(|k| ((k % 7) as f64 - 3.0) * 0.1).collect())
-        }).collect();
-        let meta = ModelMeta {
-            arch,
-            dtype: "f32".into(),
-            dim: 3,
-            units: "si".into(),
-            friction: true,
-            edge_features: EDGE_FEATURES_FRICTION.iter().map(|s| s.to_string()).collect(),
-            node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
-            outputs: OUTPUTS_FRICTION.iter().map(|s| s.to_string()).collect(),
-            basis_eps: [1e-3, 1e-3],
-            analytic: "hooke 1000 0.5 tangential linear_nohistory 0 0".into(),
-            dt: 1e-6,
-            integrator: "verlet".into(),
-            rollout: None,
-        accuracy_floor: None,
-            noise: 0.0,
-            dataset_manifest_sha256: String::new(),
-            code_version: String::new(),
-            train_config: String::new(),
-            metrics: BTreeMap::new(),
-            trained_ranges: BTreeMap::new(),
-            blend: None,
-            kinematic: None,
-            output_unit: Default::default(),
-            material_inputs: vec![],
-            normal_output: Default::default(),
-            damping_unit: Default::default(),
-        };
-        let parts = ModelParts {
-            meta,
-            weights,
-            edge_norm: Normalizer { mean: Array1::zeros(6), std: Array1::ones(6) },
-            node_norm: Normalizer { mean: Array1::zeros(2), std: Array1::ones(2) },
-            out: OutputScale { shift: Array1::zeros(3), scale: Array1::ones(3) },
-            envelope: Envelope { min: Array1::zeros(6), max: Array1::ones(6) },
-        };
+        let parts = common::random_weight_parts(arch, "f32", "hooke 1000 0.5 tangential linear_nohistory 0 0");
         let p = dir().join("valid.gnn");
         save_model(&p, &parts).unwrap();
         std::fs::read(p).unwrap()

@@ -3,16 +3,17 @@
 //! force obeys Newton's third law and rotation invariance by construction.
 
 use lammps_gnn::contact::{contact_geometry, separation, GeometryNeeds, PairState};
-use lammps_gnn::model::envelope::Envelope;
-use lammps_gnn::model::features::{edge_features, DampingUnit, MaterialInput, NormalOutput, OutputUnit, EDGE_FEATURES_FRICTION, NODE_FEATURES, NORMAL_DAMPING_OUTPUT, OUTPUTS_FRICTION, OUTPUTS_FRICTION_LOAD};
-use lammps_gnn::model::file::{save_model, Model, ModelMeta, ModelParts};
+use lammps_gnn::model::features::{edge_features, DampingUnit, MaterialInput, NormalOutput, OutputUnit, NORMAL_DAMPING_OUTPUT, OUTPUTS_FRICTION_LOAD};
+use lammps_gnn::model::file::{save_model, Model, ModelParts};
 use lammps_gnn::model::graph::{node_features, Graph};
 use lammps_gnn::model::network::Architecture;
-use lammps_gnn::model::normalization::{Normalizer, OutputScale};
+use lammps_gnn::model::normalization::OutputScale;
 use ndarray::{Array1, Array2};
 use proptest::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+mod common;
 
 fn scratch(name: &str) -> PathBuf {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/lammps-tests").join(name);
@@ -40,50 +41,7 @@ fn parts(m: usize, dtype: &str) -> ModelParts {
 
 /// [`parts`] of architecture `arch` (f32, three outputs named, statistics for three).
 fn parts_of(arch: Architecture) -> ModelParts {
-    let dtype = "f32";
-    let mut u = uniform(12345);
-    let mut rnd = || (u() - 0.5) * 0.8;
-    let weights = arch.weight_shapes().into_iter().map(|(n, s)| {
-        let len = s.iter().product();
-        let v = if n.ends_with("norm.weight") { vec![1.0; len] } else { (0..len).map(|_| rnd()).collect() };
-        (n, s, v)
-    }).collect();
-    let meta = ModelMeta {
-        arch,
-        dtype: dtype.into(),
-        dim: 3,
-        units: "si".into(),
-        friction: true,
-        edge_features: EDGE_FEATURES_FRICTION.iter().map(|s| s.to_string()).collect(),
-        node_features: NODE_FEATURES.iter().map(|s| s.to_string()).collect(),
-        outputs: OUTPUTS_FRICTION.iter().map(|s| s.to_string()).collect(),
-        basis_eps: [1e-3, 1e-3],
-        analytic: "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5".into(),
-        dt: 1e-6,
-        integrator: "velocity Verlet (fix nve/sphere)".into(),
-        rollout: None,
-        accuracy_floor: None,
-        noise: 0.0,
-        dataset_manifest_sha256: "0".repeat(64),
-        code_version: "test".into(),
-        train_config: String::new(),
-        metrics: BTreeMap::new(),
-        trained_ranges: BTreeMap::new(),
-        blend: None,
-        kinematic: None,
-        output_unit: OutputUnit::ForceScale,
-        material_inputs: vec![],
-        normal_output: NormalOutput::Total,
-        damping_unit: Default::default(),
-    };
-    ModelParts {
-        meta,
-        weights,
-        edge_norm: Normalizer { mean: Array1::zeros(6), std: Array1::from_elem(6, 0.01) },
-        node_norm: Normalizer { mean: Array1::zeros(2), std: Array1::ones(2) },
-        out: OutputScale { shift: Array1::zeros(3), scale: Array1::from_elem(3, 1e-3) },
-        envelope: Envelope { min: Array1::from_elem(6, -1.0), max: Array1::from_elem(6, 1.0) },
-    }
+    common::random_weight_parts(arch, "f32", "hertz/material 1e7 0.5 0.3 damping coeff_restitution tangential mindlin NULL 1.0 0.5")
 }
 
 fn saved(dir: &Path, m: usize, dtype: &str) -> PathBuf {
