@@ -94,6 +94,127 @@ impl Drop for WideCap {
     }
 }
 
+/// Defines a function (`fn NAME / NAME_AVX512 / NAME_AVX2 => BODY <const generics> (args) -> R`)
+/// that runs `BODY`, an `#[inline(always)]` function of the same arguments written once,
+/// compiled for the widest build this CPU runs ([`Wide::here`]): two wrappers with AVX-512's and
+/// AVX2's target features, into which `BODY` is inlined (so its loops run as vectors of that
+/// width), and the baseline call. The attributes before `fn` (its documentation, `inline`) go
+/// to `NAME`. In an `impl` block with `&self` first, the three are methods.
+///
+/// With `/ NAME_ANY` and a body instead of `=> BODY`, the body is written into each of the
+/// three (`NAME_ANY` the baseline one): a closure in it is then one closure per build, which
+/// takes that build's target features (a closure written once in `BODY` would be compiled for
+/// baseline x86-64 alone, and the compiler does not always inline it into the wrappers).
+macro_rules! wide_dispatch {
+    (@go [$($unsafe:tt)?] $(#[$attr:meta])* $vis:vis fn $name:ident / $avx512:ident / $avx2:ident / $any:ident ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+        $(#[$attr])*
+        #[allow(clippy::too_many_arguments)]
+        $vis $($unsafe)? fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                // SAFETY: Wide::here picks a build this CPU runs.
+                #[allow(unused_unsafe)]
+                match $crate::wide::Wide::here() {
+                    $crate::wide::Wide::Avx512 => return unsafe { $avx512($($arg),*) },
+                    $crate::wide::Wide::Avx2 => return unsafe { $avx2($($arg),*) },
+                    $crate::wide::Wide::Baseline => {}
+                }
+            }
+            #[allow(unused_unsafe)]
+            unsafe { $any($($arg),*) }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+        unsafe fn $avx512($($arg: $ty),*) $(-> $ret)? $body
+
+        #[cfg(target_arch = "x86_64")]
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2($($arg: $ty),*) $(-> $ret)? $body
+
+        #[allow(clippy::too_many_arguments)]
+        #[inline(always)]
+        $($unsafe)? fn $any($($arg: $ty),*) $(-> $ret)? $body
+    };
+    ($(#[$attr:meta])* $vis:vis unsafe fn $($rest:tt)*) => {
+        $crate::wide::wide_dispatch!(@go [unsafe] $(#[$attr])* $vis fn $($rest)*);
+    };
+    ($(#[$attr:meta])* $vis:vis fn $($rest:tt)*) => {
+        $crate::wide::wide_dispatch!(@go [] $(#[$attr])* $vis fn $($rest)*);
+    };
+    (@go [$($unsafe:tt)?] $(#[$attr:meta])* $vis:vis fn $name:ident / $avx512:ident / $avx2:ident => $body:ident $(<$(const $g:ident: $gt:ty),+>)? (&self $(, $arg:ident: $ty:ty)* $(,)?) $(-> $ret:ty)?) => {
+        $(#[$attr])*
+        #[allow(clippy::too_many_arguments)]
+        $vis $($unsafe)? fn $name $(<$(const $g: $gt),+>)? (&self $(, $arg: $ty)*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                // SAFETY: Wide::here picks a build this CPU runs.
+                #[allow(unused_unsafe)]
+                match $crate::wide::Wide::here() {
+                    $crate::wide::Wide::Avx512 => return unsafe { self.$avx512::<$($($g),+)?>($($arg),*) },
+                    $crate::wide::Wide::Avx2 => return unsafe { self.$avx2::<$($($g),+)?>($($arg),*) },
+                    $crate::wide::Wide::Baseline => {}
+                }
+            }
+            #[allow(unused_unsafe)]
+            unsafe { self.$body::<$($($g),+)?>($($arg),*) }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+        unsafe fn $avx512 $(<$(const $g: $gt),+>)? (&self $(, $arg: $ty)*) $(-> $ret)? {
+            #[allow(unused_unsafe)]
+            unsafe { self.$body::<$($($g),+)?>($($arg),*) }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2 $(<$(const $g: $gt),+>)? (&self $(, $arg: $ty)*) $(-> $ret)? {
+            #[allow(unused_unsafe)]
+            unsafe { self.$body::<$($($g),+)?>($($arg),*) }
+        }
+    };
+    (@go [$($unsafe:tt)?] $(#[$attr:meta])* $vis:vis fn $name:ident / $avx512:ident / $avx2:ident => $body:ident $(<$(const $g:ident: $gt:ty),+>)? ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {
+        $(#[$attr])*
+        #[allow(clippy::too_many_arguments)]
+        $vis $($unsafe)? fn $name $(<$(const $g: $gt),+>)? ($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                // SAFETY: Wide::here picks a build this CPU runs.
+                #[allow(unused_unsafe)]
+                match $crate::wide::Wide::here() {
+                    $crate::wide::Wide::Avx512 => return unsafe { $avx512::<$($($g),+)?>($($arg),*) },
+                    $crate::wide::Wide::Avx2 => return unsafe { $avx2::<$($($g),+)?>($($arg),*) },
+                    $crate::wide::Wide::Baseline => {}
+                }
+            }
+            #[allow(unused_unsafe)]
+            unsafe { $body::<$($($g),+)?>($($arg),*) }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
+        unsafe fn $avx512 $(<$(const $g: $gt),+>)? ($($arg: $ty),*) $(-> $ret)? {
+            #[allow(unused_unsafe)]
+            unsafe { $body::<$($($g),+)?>($($arg),*) }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2 $(<$(const $g: $gt),+>)? ($($arg: $ty),*) $(-> $ret)? {
+            #[allow(unused_unsafe)]
+            unsafe { $body::<$($($g),+)?>($($arg),*) }
+        }
+    };
+}
+pub(crate) use wide_dispatch;
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -157,33 +157,12 @@ impl Banded {
         weight
     }
 
-    /// Which rows of a block of feature columns (`cols[f][k]`: feature f of row k) lie deeper
-    /// than the band inside the widened envelope, where [`Banded::weight`] is 1 without further
-    /// work: `deep[k]` true only then (false for every row with band 0). The same comparisons as
-    /// `weight`, feature after feature over the block so that they run as vectors.
-    pub fn deep_rows<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            // SAFETY: Wide::here picks a build this CPU runs.
-            match crate::wide::Wide::here() {
-                crate::wide::Wide::Avx512 => return unsafe { self.deep_rows_avx512(cols, deep) },
-                crate::wide::Wide::Avx2 => return unsafe { self.deep_rows_avx2(cols, deep) },
-                crate::wide::Wide::Baseline => {}
-            }
-        }
-        self.deep_rows_lanes(cols, deep)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-    unsafe fn deep_rows_avx512<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
-        self.deep_rows_lanes(cols, deep)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn deep_rows_avx2<const N: usize>(&self, cols: &[[f64; N]], deep: &mut [bool; N]) {
-        self.deep_rows_lanes(cols, deep)
+    crate::wide::wide_dispatch! {
+        /// Which rows of a block of feature columns (`cols[f][k]`: feature f of row k) lie deeper
+        /// than the band inside the widened envelope, where [`Banded::weight`] is 1 without further
+        /// work: `deep[k]` true only then (false for every row with band 0). The same comparisons as
+        /// `weight`, feature after feature over the block so that they run as vectors.
+        pub fn deep_rows / deep_rows_avx512 / deep_rows_avx2 => deep_rows_lanes <const N: usize> (&self, cols: &[[f64; N]], deep: &mut [bool; N])
     }
 
     /// [`Banded::deep_rows`]: loops that the compiler turns into vectors.

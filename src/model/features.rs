@@ -503,31 +503,10 @@ impl BlockFeatures {
     }
 }
 
-/// The features of every entry of a block into `out` (see [`BlockFeatures`]; entries past the
-/// block's contacts get values that nothing reads); `friction` as the model's.
-pub fn block_features(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        // SAFETY: Wide::here picks a build this CPU runs.
-        match crate::wide::Wide::here() {
-            crate::wide::Wide::Avx512 => return unsafe { block_features_avx512(g, friction, out) },
-            crate::wide::Wide::Avx2 => return unsafe { block_features_avx2(g, friction, out) },
-            crate::wide::Wide::Baseline => {}
-        }
-    }
-    block_features_lanes(g, friction, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-unsafe fn block_features_avx512(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
-    block_features_lanes(g, friction, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn block_features_avx2(g: &BlockGeometry, friction: bool, out: &mut BlockFeatures) {
-    block_features_lanes(g, friction, out)
+crate::wide::wide_dispatch! {
+    /// The features of every entry of a block into `out` (see [`BlockFeatures`]; entries past the
+    /// block's contacts get values that nothing reads); `friction` as the model's.
+    pub fn block_features / block_features_avx512 / block_features_avx2 => block_features_lanes (g: &BlockGeometry, friction: bool, out: &mut BlockFeatures)
 }
 
 /// [`block_features`]: loops over the block that the compiler turns into vectors.
@@ -600,31 +579,10 @@ pub struct BlockOutputs<'a> {
     pub delta: &'a [f64; LB],
 }
 
-/// The forces of every entry of a block (`o`, with the tangential basis from `fe` and its soft
-/// normalisations `eps`) into `out` (see [`BlockForces`]).
-pub fn block_edge_forces(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        // SAFETY: Wide::here picks a build this CPU runs.
-        match crate::wide::Wide::here() {
-            crate::wide::Wide::Avx512 => return unsafe { block_edge_forces_avx512(fe, o, eps, out) },
-            crate::wide::Wide::Avx2 => return unsafe { block_edge_forces_avx2(fe, o, eps, out) },
-            crate::wide::Wide::Baseline => {}
-        }
-    }
-    block_edge_forces_lanes(fe, o, eps, out);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-unsafe fn block_edge_forces_avx512(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
-    block_edge_forces_lanes(fe, o, eps, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn block_edge_forces_avx2(fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces) {
-    block_edge_forces_lanes(fe, o, eps, out)
+crate::wide::wide_dispatch! {
+    /// The forces of every entry of a block (`o`, with the tangential basis from `fe` and its soft
+    /// normalisations `eps`) into `out` (see [`BlockForces`]).
+    pub fn block_edge_forces / block_edge_forces_avx512 / block_edge_forces_avx2 => block_edge_forces_lanes (fe: &BlockFeatures, o: &BlockOutputs, eps: [f64; 2], out: &mut BlockForces)
 }
 
 /// [`block_edge_forces`]: loops over the block that the compiler turns into vectors.

@@ -36,31 +36,10 @@ impl Normalizer {
         (v - self.mean[k]) / self.std[k]
     }
 
-    /// [`Normalizer::apply_one`] on a block of columns in place (`cols[k][r]`: column k of row
-    /// r), column after column so that it runs as vectors.
-    pub fn apply_columns<const N: usize>(&self, cols: &mut [[f64; N]]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            // SAFETY: Wide::here picks a build this CPU runs.
-            match crate::wide::Wide::here() {
-                crate::wide::Wide::Avx512 => return unsafe { self.apply_columns_avx512(cols) },
-                crate::wide::Wide::Avx2 => return unsafe { self.apply_columns_avx2(cols) },
-                crate::wide::Wide::Baseline => {}
-            }
-        }
-        self.apply_columns_lanes(cols)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-    unsafe fn apply_columns_avx512<const N: usize>(&self, cols: &mut [[f64; N]]) {
-        self.apply_columns_lanes(cols)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn apply_columns_avx2<const N: usize>(&self, cols: &mut [[f64; N]]) {
-        self.apply_columns_lanes(cols)
+    crate::wide::wide_dispatch! {
+        /// [`Normalizer::apply_one`] on a block of columns in place (`cols[k][r]`: column k of row
+        /// r), column after column so that it runs as vectors.
+        pub fn apply_columns / apply_columns_avx512 / apply_columns_avx2 => apply_columns_lanes <const N: usize> (&self, cols: &mut [[f64; N]])
     }
 
     /// [`Normalizer::apply_columns`]: loops that the compiler turns into vectors (IEEE

@@ -651,39 +651,19 @@ impl System {
     }
 }
 
-/// Adds to `out` the force changes (2) of the implicit step of this force call (after the force
-/// loop has accumulated the forces F of (1) into it). `exchange`: the plugin's communication on
-/// several MPI ranks (None on one rank).
-///
-/// # Safety
-/// As [`super::compute_analytic`]; `history` is synced with the list of `call`.
-///
-/// Compiled for AVX-512 and AVX2 as well as baseline x86-64 and picked at run time (the gather,
-/// the conjugate-gradient solve and the matrix products inlined into each): the same values,
-/// since Rust reorders no floating-point sum and fuses no multiply-add on its own, and IEEE
-/// operations are the same at every vector width.
-pub unsafe fn apply(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        match crate::wide::Wide::here() {
-            crate::wide::Wide::Avx512 => return apply_avx512(table, history, call, out, s, settings, exchange),
-            crate::wide::Wide::Avx2 => return apply_avx2(table, history, call, out, s, settings, exchange),
-            crate::wide::Wide::Baseline => {}
-        }
-    }
-    apply_any(table, history, call, out, s, settings, exchange)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-unsafe fn apply_avx512(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
-    apply_any(table, history, call, out, s, settings, exchange)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn apply_avx2(table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats> {
-    apply_any(table, history, call, out, s, settings, exchange)
+crate::wide::wide_dispatch! {
+    /// Adds to `out` the force changes (2) of the implicit step of this force call (after the force
+    /// loop has accumulated the forces F of (1) into it). `exchange`: the plugin's communication on
+    /// several MPI ranks (None on one rank).
+    ///
+    /// # Safety
+    /// As [`super::compute_analytic`]; `history` is synced with the list of `call`.
+    ///
+    /// Compiled for AVX-512 and AVX2 as well as baseline x86-64 and picked at run time (the gather,
+    /// the conjugate-gradient solve and the matrix products inlined into each): the same values,
+    /// since Rust reorders no floating-point sum and fuses no multiply-add on its own, and IEEE
+    /// operations are the same at every vector width.
+    pub unsafe fn apply / apply_avx512 / apply_avx2 => apply_any (table: &TypePairTable, history: &ContactHistory, call: &ForceCall, out: &mut StepOutputs, s: &mut ImplicitScratch, settings: &ImplicitSettings, exchange: Option<&dyn NodeExchange>) -> Result<ImplicitStats>
 }
 
 #[inline(always)]

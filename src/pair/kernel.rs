@@ -178,41 +178,22 @@ pub(crate) struct Waiting<'m> {
     pub slot: ListSlot,
 }
 
-/// [`compute_analytic`] for a table whose models all have the lane kind `kind`: every touching
-/// contact's inputs go into a [`LaneBlock`]; when it is full (and at the end) the vectorised
-/// law computes the block, and each contact's tangential history is stored and its forces
-/// accumulated, contact by contact in list order (the numbers of the contact-by-contact loop,
-/// tested bit for bit).
-///
-/// # Safety
-/// As [`compute_analytic`]; every model of `table` has a lane law of kind `kind`.
 // not inlined into compute_analytic: inlined, it changed how the compiler laid out the
 // contact-by-contact loop beside it, which ran 10-20% slower (bench_pair.sh, hertz_roll)
-#[inline(never)]
-unsafe fn compute_lanes<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
-    // the walk and the accumulation compiled for AVX-512 and AVX2 too, picked at run time: the
-    // same values (IEEE operations, and Rust fuses no multiply-add on its own)
-    #[cfg(target_arch = "x86_64")]
-    {
-        match crate::wide::Wide::here() {
-            crate::wide::Wide::Avx512 => return compute_lanes_avx512::<RESIST>(kind, table, history, call, out),
-            crate::wide::Wide::Avx2 => return compute_lanes_avx2::<RESIST>(kind, table, history, call, out),
-            crate::wide::Wide::Baseline => {}
-        }
-    }
-    compute_lanes_any::<RESIST>(kind, table, history, call, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-unsafe fn compute_lanes_avx512<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
-    compute_lanes_any::<RESIST>(kind, table, history, call, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn compute_lanes_avx2<const RESIST: bool>(kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats {
-    compute_lanes_any::<RESIST>(kind, table, history, call, out)
+crate::wide::wide_dispatch! {
+    /// [`compute_analytic`] for a table whose models all have the lane kind `kind`: every touching
+    /// contact's inputs go into a [`LaneBlock`]; when it is full (and at the end) the vectorised
+    /// law computes the block, and each contact's tangential history is stored and its forces
+    /// accumulated, contact by contact in list order (the numbers of the contact-by-contact loop,
+    /// tested bit for bit).
+    ///
+    /// # Safety
+    /// As [`compute_analytic`]; every model of `table` has a lane law of kind `kind`.
+    ///
+    /// The walk and the accumulation are compiled for AVX-512 and AVX2 too, picked at run time:
+    /// the same values (IEEE operations, and Rust fuses no multiply-add on its own).
+    #[inline(never)]
+    unsafe fn compute_lanes / compute_lanes_avx512 / compute_lanes_avx2 => compute_lanes_any <const RESIST: bool> (kind: LaneKind, table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs) -> StepStats
 }
 
 #[inline(always)]

@@ -642,44 +642,21 @@ fn lane_contact(b: &LaneBlock, k: usize) -> (ContactForces, Lever) {
 }
 
 impl LaneRead<'_> {
-    /// [`LaneRead::take`] of an f32 model on the lane kernels, with no contact records: the
-    /// block's features, weights and normalised rows as `take` makes them; its eligible
-    /// contacts through the network as one block of lanes ([`Network::forward_edge_lanes`]);
-    /// then each contact's force, in list order, through the trust checks of [`trust_block`]
-    /// ([`Decided::force`]) to `to`. The numbers are `take`'s (a row's outputs do not depend on
-    /// the other rows of its block), and the forces go out in the same order; only the shadow
-    /// deviations are summed in other groups.
-    ///
-    /// Compiled for AVX-512 and AVX2 too, picked at run time: its loops over the block's
-    /// contacts then run as vectors of that width, with the same values (Rust fuses no
-    /// multiply-add on its own; IEEE sums, products, quotients and square roots are the same at
-    /// every width).
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    unsafe fn take_direct(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            match crate::wide::Wide::here() {
-                crate::wide::Wide::Avx512 => return self.take_direct_avx512(parts, fe, b, waiting, call, to, stats, shadow),
-                crate::wide::Wide::Avx2 => return self.take_direct_avx2(parts, fe, b, waiting, call, to, stats, shadow),
-                crate::wide::Wide::Baseline => {}
-            }
-        }
-        self.take_direct_any(parts, fe, b, waiting, call, to, stats, shadow)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-    unsafe fn take_direct_avx512(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
-        self.take_direct_any(parts, fe, b, waiting, call, to, stats, shadow)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx2")]
-    unsafe fn take_direct_avx2(&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) {
-        self.take_direct_any(parts, fe, b, waiting, call, to, stats, shadow)
+    crate::wide::wide_dispatch! {
+        /// [`LaneRead::take`] of an f32 model on the lane kernels, with no contact records: the
+        /// block's features, weights and normalised rows as `take` makes them; its eligible
+        /// contacts through the network as one block of lanes ([`Network::forward_edge_lanes`]);
+        /// then each contact's force, in list order, through the trust checks of [`trust_block`]
+        /// ([`Decided::force`]) to `to`. The numbers are `take`'s (a row's outputs do not depend on
+        /// the other rows of its block), and the forces go out in the same order; only the shadow
+        /// deviations are summed in other groups.
+        ///
+        /// Compiled for AVX-512 and AVX2 too, picked at run time: its loops over the block's
+        /// contacts then run as vectors of that width, with the same values (Rust fuses no
+        /// multiply-add on its own; IEEE sums, products, quotients and square roots are the same at
+        /// every width).
+        #[inline(always)]
+        unsafe fn take_direct / take_direct_avx512 / take_direct_avx2 => take_direct_any (&self, parts: &mut Parts, fe: &mut BlockFeatures, b: &LaneBlock, waiting: &[Waiting], call: &ForceCall, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -790,76 +767,22 @@ unsafe fn lane_pass(
     walk.expect("lane_pass runs on a table with a lane kind")
 }
 
-/// [`walk_spans`]' walk of one thread's span, compiled for AVX-512 and AVX2 too and picked at
-/// run time (as [`lane_walk`]).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-unsafe fn span_walk(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        match crate::wide::Wide::here() {
-            crate::wide::Wide::Avx512 => return span_walk_avx512(table, span, call, read, parts, fe, to, stats, shadow),
-            crate::wide::Wide::Avx2 => return span_walk_avx2(table, span, call, read, parts, fe, to, stats, shadow),
-            crate::wide::Wide::Baseline => {}
-        }
+crate::wide::wide_dispatch! {
+    /// [`walk_spans`]' walk of one thread's span, compiled for AVX-512 and AVX2 too and picked at
+    /// run time (as [`lane_walk`]).
+    #[inline(always)]
+    unsafe fn span_walk / span_walk_avx512 / span_walk_avx2 / span_walk_any (table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+        for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, to, stats, shadow))
     }
-    span_walk_any(table, span, call, read, parts, fe, to, stats, shadow)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-unsafe fn span_walk_avx512(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, to, stats, shadow))
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-#[target_feature(enable = "avx2")]
-unsafe fn span_walk_avx2(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, to, stats, shadow))
-}
-
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-unsafe fn span_walk_any(table: &TypePairTable, span: LaneSpan, call: &ForceCall, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, to: &mut Emit, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    for_each_lane_block_in(table, span, call, &mut (), |b, waiting, _, _| read.take(parts, fe, b, waiting, call, to, stats, shadow))
-}
-
-/// [`lane_pass`]'s walk, compiled for AVX-512 and AVX2 too and picked at run time (see
-/// [`LaneRead::take_direct`] for why the values are the same).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-unsafe fn lane_walk(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        match crate::wide::Wide::here() {
-            crate::wide::Wide::Avx512 => return lane_walk_avx512(table, history, call, out, read, parts, fe, applied, stats, shadow),
-            crate::wide::Wide::Avx2 => return lane_walk_avx2(table, history, call, out, read, parts, fe, applied, stats, shadow),
-            crate::wide::Wide::Baseline => {}
-        }
+crate::wide::wide_dispatch! {
+    /// [`lane_pass`]'s walk, compiled for AVX-512 and AVX2 too and picked at run time (see
+    /// [`LaneRead::take_direct`] for why the values are the same).
+    #[inline(always)]
+    unsafe fn lane_walk / lane_walk_avx512 / lane_walk_avx2 / lane_walk_any (table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
+        for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow))
     }
-    lane_walk_any(table, history, call, out, read, parts, fe, applied, stats, shadow)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
-unsafe fn lane_walk_avx512(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow))
-}
-
-#[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
-#[target_feature(enable = "avx2")]
-unsafe fn lane_walk_avx2(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow))
-}
-
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-unsafe fn lane_walk_any(table: &TypePairTable, history: &mut ContactHistory, call: &ForceCall, out: &mut StepOutputs, read: &LaneRead, parts: &mut Parts, fe: &mut BlockFeatures, applied: &mut Vec<Applied>, stats: &mut LearnedStats, shadow: &mut (f64, u64)) -> Option<StepStats> {
-    for_each_lane_block(table, history, call, out, |b, waiting, _, out| read.take(parts, fe, b, waiting, call, &mut Emit::Now(out, applied), stats, shadow))
 }
 
 /// Listed pairs per thread below which [`lane_pass_threads`] uses fewer threads (about 16 lane
