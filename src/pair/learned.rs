@@ -46,7 +46,7 @@
 //!
 //! Threads: a per-contact model on the lane walk runs the whole loop (the law, the features, the
 //! network, the trust checks) on the pool's threads, each on its own span of the list
-//! ([`lane_pass_threads`]), and the forces go into LAMMPS's arrays in list order, so that they
+//! ([`lane_pass`]), and the forces go into LAMMPS's arrays in list order, so that they
 //! are those of one thread bit for bit. Otherwise the network's batches run on the pool and the
 //! rest on one thread.
 //!
@@ -196,7 +196,7 @@ pub struct LearnedScratch {
     /// blocks as `lane_path` says (the tests compare them).
     contact_walk: bool,
     lane_path: LanePath,
-    /// The buffers of each thread of the lane pass on several threads ([`lane_pass_threads`]),
+    /// The buffers of each thread of the lane pass on several threads ([`lane_pass`]),
     /// and its listed pairs per thread and round (0: [`ROUND_PAIRS`]; the tests make rounds
     /// small).
     lane_threads: Vec<LaneThread>,
@@ -404,10 +404,8 @@ pub unsafe fn compute_learned(
         let pairs: usize = call.list.ilist.iter().map(|&i| call.list.numneigh[i as usize] as usize).sum();
         rayon::current_num_threads().min(pairs / PAIRS_PER_THREAD_MIN).max(1)
     };
-    stats.walk = if on_lanes && threads > 1 {
-        lane_pass_threads(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow, threads)
-    } else if on_lanes {
-        lane_pass(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow)
+    stats.walk = if on_lanes {
+        lane_pass(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow, threads)
     } else {
         analytic_pass(table, history, model, trust, single_rank, scratch, call, out, blocked, &mut stats, &mut shadow)
     };
@@ -742,31 +740,6 @@ impl LaneRead<'_> {
     }
 }
 
-/// Phase 1 of a per-contact model on the lane walk ([`for_each_lane_block`]; see
-/// [`compute_learned`] for when), block after block ([`LaneRead::take`]), with the blocks of
-/// [`BLOCK`] contacts through the network, the trust checks and into LAMMPS's arrays as the walk
-/// fills them (the last, partial one is left to [`compute_learned`]).
-#[allow(clippy::too_many_arguments)]
-unsafe fn lane_pass(
-    table: &TypePairTable,
-    history: &mut ContactHistory,
-    model: &Model,
-    trust: &TrustSettings,
-    single_rank: bool,
-    scratch: &mut LearnedScratch,
-    call: &ForceCall,
-    out: &mut StepOutputs,
-    stats: &mut LearnedStats,
-    shadow: &mut (f64, u64),
-) -> StepStats {
-    let LearnedScratch { parts, untrusted_types, material_inputs, serial, applied, banded, features, lane_path, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial, *lane_path);
-    let parts = parts.emptied();
-    let fe = &mut **features;
-    let walk = lane_walk(table, history, call, out, &read, parts, fe, applied, stats, shadow);
-    walk.expect("lane_pass runs on a table with a lane kind")
-}
-
 crate::wide::wide_dispatch! {
     /// [`walk_spans`]' walk of one thread's span, compiled for AVX-512 and AVX2 too and picked at
     /// run time (as [`lane_walk`]).
@@ -785,15 +758,15 @@ crate::wide::wide_dispatch! {
     }
 }
 
-/// Listed pairs per thread below which [`lane_pass_threads`] uses fewer threads (about 16 lane
+/// Listed pairs per thread below which [`lane_pass`] uses fewer threads (about 16 lane
 /// blocks of contacts on a dense packing): less work than that does not pay the hand-over.
 const PAIRS_PER_THREAD_MIN: usize = 1024;
 
-/// Listed pairs per thread and round of [`lane_pass_threads`] (a round's decided forces are
+/// Listed pairs per thread and round of [`lane_pass`] (a round's decided forces are
 /// kept until all its threads are done: about 4 MB per thread on a dense packing).
 const ROUND_PAIRS: usize = 1 << 15;
 
-/// One thread's buffers in [`lane_pass_threads`] (kept in [`LearnedScratch`] from one call to
+/// One thread's buffers in [`lane_pass`] (kept in [`LearnedScratch`] from one call to
 /// the next).
 #[derive(Debug, Default)]
 struct LaneThread {
@@ -805,25 +778,29 @@ struct LaneThread {
     shadow: (f64, u64),
 }
 
-/// A force call shared by the threads of [`lane_pass_threads`]: LAMMPS's arrays, which they only
+/// A force call shared by the threads of [`lane_pass`]: LAMMPS's arrays, which they only
 /// read (its list holds raw pointers, so it is not `Sync` by itself).
 struct SharedCall<'c, 'a>(&'c ForceCall<'a>);
 // SAFETY: the threads only read the call's arrays, which LAMMPS does not change while the
 // calling thread waits for them.
 unsafe impl Sync for SharedCall<'_, '_> {}
 
-/// [`lane_pass`] on `threads` threads of the current rayon pool: in rounds of at most
-/// [`ROUND_PAIRS`] listed pairs per thread, the list's entries are cut into one span per thread
-/// (the same number of listed pairs each); each thread walks its span ([`LaneRead::take`]: the
-/// law, which advances the span's histories, the features, the network, the trust checks) and
-/// keeps each decided force, but the first span's go into LAMMPS's arrays at once; then the
-/// calling thread puts the others' into LAMMPS's arrays in list order. Every contact's numbers
-/// are those of `lane_pass` (a row of the network does not depend on the other rows of its
-/// batch), and they are added in the same order, so the forces, torques, virials and histories
-/// are those of one thread bit for bit; the work sums of [`LearnedStats`] are added in another
-/// order.
+/// Phase 1 of a per-contact model on the lane walk ([`for_each_lane_block`]; see
+/// [`compute_learned`] for when), block after block ([`LaneRead::take`]), with the blocks of
+/// [`BLOCK`] contacts through the network, the trust checks and into LAMMPS's arrays as the walk
+/// fills them (the last, partial one is left to [`compute_learned`]).
+///
+/// On `threads` > 1 threads of the current rayon pool: in rounds of at most [`ROUND_PAIRS`]
+/// listed pairs per thread, the list's entries are cut into one span per thread (the same number
+/// of listed pairs each); each thread walks its span ([`LaneRead::take`]: the law, which advances
+/// the span's histories, the features, the network, the trust checks) and keeps each decided
+/// force, but the first span's go into LAMMPS's arrays at once; then the calling thread puts the
+/// others' into LAMMPS's arrays in list order. Every contact's numbers are those of one thread
+/// (a row of the network does not depend on the other rows of its batch), and they are added in
+/// the same order, so the forces, torques, virials and histories are those of one thread bit for
+/// bit; the work sums of [`LearnedStats`] are added in another order.
 #[allow(clippy::too_many_arguments)]
-unsafe fn lane_pass_threads(
+unsafe fn lane_pass(
     table: &TypePairTable,
     history: &mut ContactHistory,
     model: &Model,
@@ -836,8 +813,13 @@ unsafe fn lane_pass_threads(
     shadow: &mut (f64, u64),
     threads: usize,
 ) -> StepStats {
-    let LearnedScratch { untrusted_types, material_inputs, applied, banded, lane_threads, round_pairs, lane_path, .. } = scratch;
-    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, true, *lane_path);
+    let LearnedScratch { parts, untrusted_types, material_inputs, serial, applied, banded, features, lane_threads, round_pairs, lane_path, .. } = scratch;
+    // on several threads each thread's network runs serially
+    let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial || threads > 1, *lane_path);
+    if threads <= 1 {
+        let walk = lane_walk(table, history, call, out, &read, parts.emptied(), &mut **features, applied, stats, shadow);
+        return walk.expect("lane_pass runs on a table with a lane kind");
+    }
     if lane_threads.len() < threads {
         lane_threads.resize_with(threads, Default::default);
     }
@@ -892,7 +874,7 @@ unsafe fn walk_spans(table: &TypePairTable, span: LaneSpan, read: &LaneRead, wor
         if !parts.contacts.is_empty() {
             parts.run_block(read.model, read.trust, &call.atoms, read.single_rank, &call.step, &mut to, stats, shadow, true);
         }
-        return walk.expect("lane_pass_threads runs on a table with a lane kind");
+        return walk.expect("lane_pass runs on a table with a lane kind");
     }
     let half = workers.len() / 2;
     let pairs = span.pairs() * half / workers.len();
@@ -924,7 +906,7 @@ unsafe fn trust_and_accumulate(scratch: &mut LearnedScratch, model: &Model, trus
 
 /// Where [`trust_block`] puts each contact's force: into LAMMPS's arrays at once (and its
 /// `single()` record into the vector), or into a thread's list for the calling thread to deliver
-/// in list order ([`lane_pass_threads`]).
+/// in list order ([`lane_pass`]).
 enum Emit<'v, 'o> {
     Now(&'v mut StepOutputs<'o>, &'v mut Vec<Applied>),
     Later(&'v mut Vec<Emitted>),
