@@ -120,8 +120,7 @@ macro_rules! wide_dispatch {
                     $crate::wide::Wide::Baseline => {}
                 }
             }
-            #[allow(unused_unsafe)]
-            unsafe { $any($($arg),*) }
+            $($unsafe)? { $any($($arg),*) }
         }
 
         #[cfg(target_arch = "x86_64")]
@@ -158,24 +157,22 @@ macro_rules! wide_dispatch {
                     $crate::wide::Wide::Baseline => {}
                 }
             }
-            #[allow(unused_unsafe)]
-            unsafe { self.$body::<$($($g),+)?>($($arg),*) }
+            // an unsafe block only in an unsafe function: a safe one cannot call an unsafe body
+            $($unsafe)? { self.$body::<$($($g),+)?>($($arg),*) }
         }
 
         #[cfg(target_arch = "x86_64")]
         #[allow(clippy::too_many_arguments)]
         #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
         unsafe fn $avx512 $(<$(const $g: $gt),+>)? (&self $(, $arg: $ty)*) $(-> $ret)? {
-            #[allow(unused_unsafe)]
-            unsafe { self.$body::<$($($g),+)?>($($arg),*) }
+            $($unsafe)? { self.$body::<$($($g),+)?>($($arg),*) }
         }
 
         #[cfg(target_arch = "x86_64")]
         #[allow(clippy::too_many_arguments)]
         #[target_feature(enable = "avx2")]
         unsafe fn $avx2 $(<$(const $g: $gt),+>)? (&self $(, $arg: $ty)*) $(-> $ret)? {
-            #[allow(unused_unsafe)]
-            unsafe { self.$body::<$($($g),+)?>($($arg),*) }
+            $($unsafe)? { self.$body::<$($($g),+)?>($($arg),*) }
         }
     };
     (@go [$($unsafe:tt)?] $(#[$attr:meta])* $vis:vis fn $name:ident / $avx512:ident / $avx2:ident => $body:ident $(<$(const $g:ident: $gt:ty),+>)? ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {
@@ -192,24 +189,22 @@ macro_rules! wide_dispatch {
                     $crate::wide::Wide::Baseline => {}
                 }
             }
-            #[allow(unused_unsafe)]
-            unsafe { $body::<$($($g),+)?>($($arg),*) }
+            // an unsafe block only in an unsafe function: a safe one cannot call an unsafe body
+            $($unsafe)? { $body::<$($($g),+)?>($($arg),*) }
         }
 
         #[cfg(target_arch = "x86_64")]
         #[allow(clippy::too_many_arguments)]
         #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2")]
         unsafe fn $avx512 $(<$(const $g: $gt),+>)? ($($arg: $ty),*) $(-> $ret)? {
-            #[allow(unused_unsafe)]
-            unsafe { $body::<$($($g),+)?>($($arg),*) }
+            $($unsafe)? { $body::<$($($g),+)?>($($arg),*) }
         }
 
         #[cfg(target_arch = "x86_64")]
         #[allow(clippy::too_many_arguments)]
         #[target_feature(enable = "avx2")]
         unsafe fn $avx2 $(<$(const $g: $gt),+>)? ($($arg: $ty),*) $(-> $ret)? {
-            #[allow(unused_unsafe)]
-            unsafe { $body::<$($($g),+)?>($($arg),*) }
+            $($unsafe)? { $body::<$($($g),+)?>($($arg),*) }
         }
     };
 }

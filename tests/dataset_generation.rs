@@ -209,7 +209,7 @@ import json, sys
 from gnndata import sweep
 b, x = sweep.load(sys.argv[1] + "/base.toml"), sweep.load(sys.argv[1] + "/ext.toml")
 print(json.dumps({"base": [n for n, _ in b.named_runs()], "ext": [n for n, _ in x.named_runs()],
-                  "new": x.runs[2], "sha": [b.sha256, x.sha256], "sources": [str(p) for p in x.sources]}))
+                  "new": x.runs[2], "sha": [b.sha256, x.sha256], "sources": [str(p) for p in x.sources], "texts": x.texts}))
 "#;
     let load = || {
         let o = Command::new(root().join(".venv/bin/python")).args(["-c", code, dir.to_str().unwrap()]).env("PYTHONPATH", root().join("scripts")).output().unwrap();
@@ -224,6 +224,8 @@ print(json.dumps({"base": [n for n, _ in b.named_runs()], "ext": [n for n, _ in 
     assert_eq!(v["new"]["n"], 300, "this file's [defaults] update the other's");
     assert_eq!(v["new"]["pE"], 2e-4, "the other's [defaults] are this file's start");
     assert_eq!(v["sources"].as_array().unwrap().len(), 2, "{v}");
+    let read = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+    assert_eq!((v["texts"][0].as_str(), v["texts"][1].as_str()), (Some(&read("ext.toml")[..]), Some(&read("base.toml")[..])), "the texts read and hashed, which the manifest records");
     write("base.toml", "name = \"base\"\n[defaults]\nn = 200\npE = 3e-4\n[[runs]]\nseed = 1\n[[runs]]\nseed = 2\nmu = 0.0\nmodel = \"hooke_lh\"\n");
     assert_ne!(load()["sha"][1], v["sha"][1], "a change of the extended file changes the sweep's sha256");
 

@@ -16,7 +16,6 @@ atom-step, not per strain. Writes OUT/ab.json.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import statistics

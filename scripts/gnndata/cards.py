@@ -14,7 +14,6 @@ a figure lies outside the tolerance.
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 from pathlib import Path

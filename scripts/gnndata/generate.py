@@ -235,11 +235,11 @@ def main(argv=None) -> int:
         say(f"ERROR: {e}; move it aside to record the finished runs again from their folders")
         return 1
     planned = [n for n, _ in runs]
-    this = {"name": sweep.name, "file": str(Path(a.sweep).resolve()), "sha256": sweep.sha256, "text": Path(a.sweep).read_text(),
+    this = {"name": sweep.name, "file": str(Path(a.sweep).resolve()), "sha256": sweep.sha256, "text": sweep.texts[0],
             "planned": planned}
     if len(sweep.sources) > 1:
         # the sweeps it extends, so that the record alone says what was run
-        this["extends"] = [{"file": str(p.resolve()), "text": p.read_text()} for p in sweep.sources[1:]]
+        this["extends"] = [{"file": str(p.resolve()), "text": t} for p, t in zip(sweep.sources[1:], sweep.texts[1:])]
     # every sweep made into this folder (a version 1 manifest had one, with its plan at the top)
     sweeps = manifest.get("sweeps") or ([{**manifest["sweep"], "planned": manifest.get("planned", [])}] if "sweep" in manifest else [])
     sweeps = [s for s in sweeps if s.get("sha256") != sweep.sha256] + [this]

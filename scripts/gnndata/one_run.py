@@ -9,7 +9,6 @@ The parent (generate.py) makes the folder final only after this process succeede
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time

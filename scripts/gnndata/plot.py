@@ -6,7 +6,6 @@ run), from the time series stored in each run's safetensors file.
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 

@@ -199,6 +199,8 @@ class Sweep:
     defaults: dict
     # the file and the files it extends, this file first
     sources: list[Path]
+    # their texts as read and hashed (the manifest records them without reading the files again)
+    texts: list[str]
 
     def named_runs(self) -> list[tuple[str, dict]]:
         return [(run_name(i, p), p) for i, p in enumerate(self.runs)]
@@ -290,4 +292,4 @@ def _resolve(path: Path, raw: bytes, doc: dict, name: str, parent: Sweep | None)
     if parent:
         digest.update(parent.sha256.encode())
     return Sweep(name=name, runs=out, sha256=digest.hexdigest(), path=path, defaults=base,
-                 sources=[path] + (parent.sources if parent else []))
+                 sources=[path] + (parent.sources if parent else []), texts=[raw.decode()] + (parent.texts if parent else []))

@@ -10,7 +10,6 @@ Writes DIR/validate.json (every figure) and DIR/stress_strain_gnn.png.
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 

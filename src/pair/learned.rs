@@ -788,7 +788,8 @@ unsafe impl Sync for SharedCall<'_, '_> {}
 /// Phase 1 of a per-contact model on the lane walk ([`for_each_lane_block`]; see
 /// [`compute_learned`] for when), block after block ([`LaneRead::take`]), with the blocks of
 /// [`BLOCK`] contacts through the network, the trust checks and into LAMMPS's arrays as the walk
-/// fills them (the last, partial one is left to [`compute_learned`]).
+/// fills them (on one thread the last, partial one is left to [`compute_learned`]; on several,
+/// each span's last one is its thread's, in [`walk_spans`]).
 ///
 /// On `threads` > 1 threads of the current rayon pool: in rounds of at most [`ROUND_PAIRS`]
 /// listed pairs per thread, the list's entries are cut into one span per thread (the same number

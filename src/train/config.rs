@@ -219,7 +219,8 @@ impl Config {
     /// missing file are refused.
     ///
     /// Returns the configuration and the text a model stores as its training configuration:
-    /// the file's own text when it extends nothing; else its leading comment lines, a line naming
+    /// the file's own text when it extends nothing; else its comment lines before the first
+    /// table, a line naming
     /// the chain and the resolved tables, a text that [`Config::parse`] reads alone.
     pub fn load(path: &Path) -> Result<(Config, String), String> {
         let mut chain = Vec::new();
@@ -228,7 +229,8 @@ impl Config {
         let text = if chain.len() == 1 {
             own
         } else {
-            let comments: String = own.lines().take_while(|l| l.trim_start().starts_with('#')).map(|l| format!("{l}\n")).collect();
+            // the comment lines before the first table (the extends line and blank lines aside)
+            let comments: String = own.lines().take_while(|l| !l.trim_start().starts_with('[')).filter(|l| l.trim_start().starts_with('#')).map(|l| format!("{l}\n")).collect();
             let names: Vec<String> = chain.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect();
             let body = toml::to_string(&table).map_err(|e| format!("{}: {e}", path.display()))?;
             format!("{comments}# resolved from {}\n{body}", names.join(", which extends "))
@@ -473,7 +475,7 @@ mod file_tests {
         std::fs::write(d.join("base.toml"), "# the base\n[select]\ndim = 2\nmaterial_inputs = [\"e\", \"nu\"]\nnormal_output = \"dissipative\"\n[model]\nlatent = 32\ndepth = 2\n[train]\nseed = 1\nepochs = 7\n").unwrap();
         std::fs::create_dir_all(d.join("sub")).unwrap();
         std::fs::write(d.join("sub/mid.toml"), "extends = \"../base.toml\"\n[model]\nlatent = 16\n").unwrap();
-        std::fs::write(d.join("sub/leaf.toml"), "# the leaf: --data build/datasets/x\nextends = \"mid.toml\"\n[select]\nmaterial_inputs = [\"e\"]\n[train]\nseed = 4\n").unwrap();
+        std::fs::write(d.join("sub/leaf.toml"), "extends = \"mid.toml\"\n# the leaf:\n\n# --data build/datasets/x\n[select]\nmaterial_inputs = [\"e\"]\n[train]\nseed = 4\n").unwrap();
         let (base, base_text) = Config::load(&d.join("base.toml")).unwrap();
         assert_eq!(base_text, std::fs::read_to_string(d.join("base.toml")).unwrap(), "a file that extends nothing is stored as it is");
         let (leaf, text) = Config::load(&d.join("sub/leaf.toml")).unwrap();
@@ -481,7 +483,7 @@ mod file_tests {
         assert_eq!(leaf.select.material_inputs, vec!["e".to_string()], "an array is replaced as a whole");
         assert_eq!(leaf.select.normal_output, NormalOutputChoice::Dissipative, "a table's other keys are kept");
         assert_eq!(base.model.latent, 32);
-        assert!(text.starts_with("# the leaf: --data build/datasets/x\n# resolved from leaf.toml, which extends mid.toml, which extends base.toml\n"), "{text}");
+        assert!(text.starts_with("# the leaf:\n# --data build/datasets/x\n# resolved from leaf.toml, which extends mid.toml, which extends base.toml\n"), "{text}");
         let again = Config::parse(&text).unwrap();
         assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&leaf).unwrap(), "the stored text gives the same configuration");
         // a nested table is merged key by key
