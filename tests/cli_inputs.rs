@@ -159,7 +159,7 @@ fn timestep_report_refuses_bad_implicit_arguments_naming_them() {
     let out = dir.join("report");
     let run = |args: &[&str]| run_bounded(Command::new(root().join("scripts/timestep_report")).args(args).arg("--out").arg(&out), LIMIT);
     refused(&run(&["--implicit", "3,0"]), 2, "every fraction of T_R must be in (0, 100)", "--implicit 3,0");
-    refused(&run(&["--implicit-tol", "-1"]), 2, "--implicit-tol", "--implicit-tol -1");
+    refused(&run(&["--implicit-tol", "-1"]), 2, "argument --implicit-tol: -1 is not a finite number in (0, inf)", "--implicit-tol -1");
     refused(&run(&["--implicit-filter", "0,-3"]), 2, "every implicit_filter value must be finite and >= 0", "--implicit-filter 0,-3");
     refused(&run(&["--implicit-filter", "3,x"]), 2, "is not a comma-separated list of numbers", "--implicit-filter 3,x");
     refused(&run(&["--implicit-friction", "-1"]), 2, "argument --implicit-friction: -1 is not a finite number in [0, inf)", "--implicit-friction -1");

@@ -117,7 +117,7 @@ fn a_sliding_learned_contact_takes_the_coulomb_limit_of_its_learned_normal_force
         assert!((pinned.mobilised[k] - 1.0).abs() < 1e-12, "step {k}: |F_t| / mu |F_n| = {}", pinned.mobilised[k]);
     }
     // the network's own tangential force is off the limit by its error
-    let off = sliding.map(|k| (free.mobilised[k] - 1.0).abs()).fold(0.0f64, f64::max);
+    let off = sliding.map(|k| (free.mobilised[k] - 1.0).abs()).fold(0.0, common::nan_max);
     assert!(off > 1e-4, "the network's F_t is already on the Coulomb limit to {off}");
     // well before the limit (mobilisation below 0.9) the force is the network's, unchanged
     for k in 0..first_slip {

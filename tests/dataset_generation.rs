@@ -323,8 +323,18 @@ fn contact_forces_sum_to_the_atom_forces_and_fd_accelerations_match() {
         let roundoff = f64::EPSILON * umax / (dt * dt);
         assert!(maxdiff < 16.0 * roundoff, "{name}: FD accelerations off by {maxdiff:e} (round-off {roundoff:e}, relative RMS {rel:e})");
         // the converter's own FD targets are the same numbers
-        let acc = run.f64("win/accel_fd").unwrap();
-        assert_eq!(acc.shape(), &[w - 2, run.atoms(), d]);
+        let conv = run.f64("win/accel_fd").unwrap();
+        assert_eq!(conv.shape(), &[w - 2, run.atoms(), d]);
+        let mut worst_conv: f64 = 0.0;
+        for t in 1..w - 1 {
+            for a in 0..run.atoms() {
+                for k in 0..d {
+                    let acc = (before_remap(t + 1, a, k) - unwrapped(t, a, k) - before_remap(t, a, k) + unwrapped(t - 1, a, k)) / (dt * dt);
+                    worst_conv = common::nan_max(worst_conv, (conv[[t - 1, a, k]] - acc).abs());
+                }
+            }
+        }
+        assert!(worst_conv < 16.0 * roundoff, "{name}: the converter's FD accelerations differ from these by {worst_conv:e} (round-off {roundoff:e})");
         println!("{name}: force sum {worst:.1e}, FD vs f/m relative RMS {rel:.1e}, max {:.1} x round-off", maxdiff / roundoff);
     }
 }

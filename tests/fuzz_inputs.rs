@@ -215,17 +215,20 @@ fn cli_word(good: &'static [&'static str]) -> impl Strategy<Value = String> {
     ]
 }
 
-/// Runs a command line; the properties every case must have.
-fn cli_case(cmd: &mut Command, args: &[String]) -> Result<(), TestCaseError> {
+/// Runs a command line; the properties every case must have. The first `fixed` arguments (a
+/// command word that every message of that command repeats) do not count as named.
+fn cli_case(cmd: &mut Command, args: &[String], fixed: usize) -> Result<(), TestCaseError> {
     let b = run_bounded(cmd.args(args), Duration::from_secs(30));
     let shown = format!("{args:?}:\n{}", b.output);
     prop_assert!(!b.timed_out, "still running after 30 s (killed): {}", shown);
     prop_assert!(b.code.is_some() && b.code != Some(0), "exit {:?}: {}", b.code, shown);
     prop_assert!(!b.output.contains("Traceback") && !b.output.contains("panicked"), "{}", shown);
-    // the message names an argument: one of the words given is a word of the output (quotes,
-    // colons and brackets around it aside; an empty one is named as '')
-    let words: std::collections::HashSet<&str> = b.output.split_whitespace().map(|w| w.trim_matches(|c: char| "'\"`:,;()[]{}".contains(c))).collect();
-    let named = args.iter().any(|a| if a.is_empty() { b.output.contains("''") } else { words.contains(a.as_str()) });
+    // the message names an argument: one of the words given is a word of the error line (quotes,
+    // colons and brackets around it aside; an empty one is named as '' or ""), not only of the
+    // usage line, which names every option
+    let error = b.output.lines().filter(|l| l.to_lowercase().contains("error")).collect::<Vec<_>>().join(" ");
+    let words: std::collections::HashSet<&str> = error.split_whitespace().map(|w| w.trim_matches(|c: char| "'\"`:,;()[]{}".contains(c))).collect();
+    let named = args[fixed..].iter().any(|a| if a.is_empty() { error.contains("''") || error.contains("\"\"") } else { words.contains(a.as_str()) });
     prop_assert!(named, "no argument named: {}", shown);
     Ok(())
 }
@@ -293,7 +296,7 @@ proptest! {
         bad in generate_bad(), at in any::<prop::sample::Index>(),
     ) {
         let args = with_bad(words, bad, at);
-        cli_case(Command::new(root().join("scripts/generate")).current_dir(root()), &args)?;
+        cli_case(Command::new(root().join("scripts/generate")).current_dir(root()), &args, 0)?;
     }
 
     #[test]
@@ -302,7 +305,7 @@ proptest! {
         bad in report_bad(), at in any::<prop::sample::Index>(),
     ) {
         let args = with_bad(words, bad, at);
-        cli_case(Command::new(root().join("scripts/report")).current_dir(root()), &args)?;
+        cli_case(Command::new(root().join("scripts/report")).current_dir(root()), &args, 0)?;
     }
 }
 
@@ -318,6 +321,6 @@ proptest! {
     ) {
         let mut args = vec![command.to_string()];
         args.extend(with_bad(words, bad, at));
-        cli_case(&mut Command::new(env!("CARGO_BIN_EXE_gnn-train")), &args)?;
+        cli_case(&mut Command::new(env!("CARGO_BIN_EXE_gnn-train")), &args, 1)?;
     }
 }

@@ -98,7 +98,7 @@ fn predict_on_a_lammps_dump_reproduces_the_models_forces() {
             for (pair, (r, a)) in &want {
                 let w = if tag == "relative" { *r } else { *a };
                 let g = got.get(pair).unwrap_or_else(|| panic!("contact {pair:?} missing from predict's output"));
-                worst = worst.max((g - w).abs() / w.abs().max(1e-300 + 1e-12 * a.abs().max(*r)));
+                worst = common::nan_max(worst, (g - w).abs() / w.abs().max(1e-300 + 1e-12 * a.abs().max(*r)));
             }
             assert!(worst < 1e-9, "snapshot {s} {tag}: predict's forces differ from the model's by {worst:e} (relative)");
             // the per-atom dump is a LAMMPS dump again, with the NPMNCF column
@@ -187,5 +187,11 @@ fn eval_of_a_kinematic_model_reports_every_snapshot_of_the_split() {
     assert!(rows.iter().all(|l| l.contains(",0.01,")), "at the asked noise: {csv}");
     let m: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
     let p = m["npmncf_pearson_min"].as_f64().unwrap();
-    assert!(p.is_finite() && p > -1.0 && p <= 1.0, "{m}");
+    // the minimum is the csv's column's (printed to 6 digits), and the model's NPMNCF correlates
+    // positively with the recorded one at every snapshot (4 epochs on the tiny runs, at a noise
+    // of 1% it was not trained for: 0.17 at least, 0.33 on average when written)
+    let column: Vec<f64> = rows.iter().map(|l| l.split(',').nth(5).unwrap().parse().unwrap()).collect();
+    let least = column.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!((p - least).abs() <= 1e-6, "npmncf_pearson_min {p} against the csv's least {least}: {csv}");
+    assert!(p > 0.0, "the model's NPMNCF correlates with the recorded one: {m}");
 }

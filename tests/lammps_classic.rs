@@ -227,7 +227,7 @@ fn yaml_forces(block: &str) -> std::collections::BTreeMap<i64, [f64; 3]> {
 /// EXPECT_FP_LE_WITH_EPS).
 fn rel_err(got: &[f64], want: &[f64]) -> f64 {
     assert_eq!(got.len(), want.len());
-    got.iter().zip(want).map(|(a, b)| if *b == 0.0 { a.abs() } else { (a - b).abs() / b.abs() }).fold(0.0, f64::max)
+    got.iter().zip(want).map(|(a, b)| if *b == 0.0 { a.abs() } else { (a - b).abs() / b.abs() }).fold(0.0, common::nan_max)
 }
 
 /// Runs the system of LAMMPS's unit test `file` as its harness does (test_pair_style.cpp: the

@@ -62,7 +62,7 @@ fn stress_deviation(reference: &[Vec<f64>], test: &[Vec<f64>]) -> f64 {
         let (a, b) = (&test[k - 1], &test[k]);
         a[3] + (b[3] - a[3]) * (e - a[2]) / (b[2] - a[2])
     };
-    reference.iter().filter(|r| r[3] > 0.1 * last && r[2] <= test.last().unwrap()[2]).map(|r| ((interp(r[2]) - r[3]) / r[3]).abs()).fold(0.0, f64::max)
+    reference.iter().filter(|r| r[3] > 0.1 * last && r[2] <= test.last().unwrap()[2]).map(|r| ((interp(r[2]) - r[3]) / r[3]).abs()).fold(0.0, common::nan_max)
 }
 
 #[test]
@@ -219,15 +219,15 @@ fn several_ranks_and_newton_off_give_the_one_rank_run() {
             // positions after 20 steps within 1e-12 m (radii 0.4-0.6 mm); forces and torques
             // within 1e-8 of the largest (an atom near equilibrium has a net force near 0)
             let x = f.col("xu");
-            let dx = x0.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let dx = x0.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, common::nan_max);
             assert!(dx < 1e-12, "{tag}: positions differ by {dx:e} m");
             let largest = |fr: &Frame, c: [&str; 3]| {
                 let cols: Vec<Vec<f64>> = c.iter().map(|n| fr.col(n)).collect();
-                (0..cols[0].len()).map(|k| cols.iter().map(|v| v[k] * v[k]).sum::<f64>().sqrt()).fold(0.0, f64::max)
+                (0..cols[0].len()).map(|k| cols.iter().map(|v| v[k] * v[k]).sum::<f64>().sqrt()).fold(0.0, common::nan_max)
             };
             let diff = |c: [&str; 3]| {
                 let (a, b): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (c.iter().map(|n| base.col(n)).collect(), c.iter().map(|n| f.col(n)).collect());
-                (0..a[0].len()).map(|k| (0..3).map(|d| (a[d][k] - b[d][k]).powi(2)).sum::<f64>().sqrt()).fold(0.0, f64::max) / largest(base, c)
+                (0..a[0].len()).map(|k| (0..3).map(|d| (a[d][k] - b[d][k]).powi(2)).sum::<f64>().sqrt()).fold(0.0, common::nan_max) / largest(base, c)
             };
             let (df, dt) = (diff(["fx", "fy", "fz"]), diff(["tqx", "tqy", "tqz"]));
             assert!(df < 1e-8 && dt < 1e-8, "{tag}: forces differ by {df:e}, torques by {dt:e} of the largest");
@@ -235,7 +235,7 @@ fn several_ranks_and_newton_off_give_the_one_rank_run() {
         ends.push(x0);
     }
     // the filter changed the run (more than the rank counts differ)
-    let moved = ends[0].iter().zip(&ends[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let moved = ends[0].iter().zip(&ends[1]).map(|(a, b)| (a - b).abs()).fold(0.0, common::nan_max);
     assert!(moved > 1e-10, "the filtered run moved the atoms by {moved:e} m from the plain one");
 }
 
@@ -427,8 +427,8 @@ fn a_rust_rollout_of_the_learned_model_with_the_implicit_step_is_the_lammps_run(
         let (mut dx, mut df, mut fmax): (f64, f64, f64) = (0.0, 0.0, 0.0);
         for a in 0..64 {
             for k in 0..3 {
-                dx = dx.max((x[a][k] - xl[k][a]).abs());
-                df = df.max((f[a][k] - fl[k][a]).abs());
+                dx = common::nan_max(dx, (x[a][k] - xl[k][a]).abs());
+                df = common::nan_max(df, (f[a][k] - fl[k][a]).abs());
                 fmax = fmax.max(fl[k][a].abs());
                 moved = moved.max((xl[k][a] - x0[k][a]).abs());
             }

@@ -83,6 +83,9 @@ fn learned_compression_runs_and_reports_its_fallback() {
         assert!((r[3] - r[2] / r[1]).abs() <= 1e-12, "step fallback fraction {} is {} / {}", r[3], r[2], r[1]);
     }
     assert!(rows.iter().all(|r| (0.0..=1.0).contains(&r[4])), "cumulative fallback fractions");
+    // the comparison with pair granular above is of a learned run: most contacts took the
+    // network's forces (a run that fell back everywhere would be pair granular's)
+    assert!(rows.iter().all(|r| r[2] < 0.5 * r[1]), "most contacts learned at every step: {:?}", rows.iter().map(|r| (r[2], r[1])).collect::<Vec<_>>());
 }
 
 const CLOSED_BOX: &str = "
@@ -132,7 +135,7 @@ fn momentum_is_conserved_and_newton_on_and_off_agree() {
         for row in &rows {
             let p = (row[1] * row[1] + row[2] * row[2] + row[3] * row[3]).sqrt();
             assert!(p <= 1e-13 * row[4], "newton {newton}: total momentum {p:e} of sum |p| {:e}", row[4]);
-            assert!(row[5] > 0.0, "contacts");
+            assert!(row[5] > 0.0 && row[6] < 0.5 * row[5], "newton {newton}: most of the {} contacts learned ({} fell back)", row[5], row[6]);
         }
         finals.push((read_dump(&dir.join("start.dump")).into_values().next().unwrap(), read_dump(&dir.join("final.dump")).into_values().next().unwrap()));
     }
@@ -413,7 +416,7 @@ fn learned_contacts_take_the_rolling_and_twisting_torques_of_the_fallback_law() 
     let (analytic, learned) = (diff(&torques[1], &torques[0]), diff(&torques[3], &torques[2]));
     let scale = analytic.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(scale > 0.0, "rolling and twisting add torque");
-    let worst = analytic.iter().flatten().zip(learned.iter().flatten()).map(|(a, l)| (a - l).abs()).fold(0.0f64, f64::max);
+    let worst = analytic.iter().flatten().zip(learned.iter().flatten()).map(|(a, l)| (a - l).abs()).fold(0.0, common::nan_max);
     eprintln!("rolling + twisting torque of the learned run against pair granular's: max difference {:e} of {scale:e}", worst);
     assert!(worst <= 1e-9 * scale, "the learned run's rolling and twisting torques differ from the fallback law's by {worst:e} (of {scale:e})");
 }

@@ -66,7 +66,7 @@ fn two_ranks_pour_with_history_matches_pair_granular() {
         let runs = both_styles(&name, 2, "lammps-inputs/parity/in.pour_two_materials", &[("newton", newton), ("procs", "2 1 1")]);
         assert_eq!(runs[0].0.rows.len(), 200, "all 200 spheres poured");
         let z = runs[0].0.col("z");
-        assert!(z.iter().cloned().fold(0.0, f64::max) < 0.012, "the pile has formed on the floor");
+        assert!(z.iter().cloned().fold(0.0, common::nan_max) < 0.012, "the pile has formed on the floor");
         let x = runs[0].0.col("x");
         assert!(x.iter().any(|&v| (v - 3e-3).abs() < 5e-4), "spheres sit at the sub-domain boundary");
         assert_same(&name, &runs);
@@ -161,12 +161,12 @@ fn learned_models_give_the_same_forces_on_1_2_and_4_ranks() {
             frames.push((ranks, newton_threads, read_dump(&d.join("run.dump")).remove(&0).expect("step 0")));
         }
         let reference = &frames[0].2;
-        let scale = ["fx", "fy", "fz"].iter().flat_map(|c| reference.col(c)).fold(0.0, |m: f64, v| m.max(v.abs()));
+        let scale = ["fx", "fy", "fz"].iter().flat_map(|c| reference.col(c)).fold(0.0, |m: f64, v| common::nan_max(m, v.abs()));
         for (ranks, newton, f) in &frames[1..] {
             assert_eq!(f.col("id"), reference.col("id"));
             assert_eq!(f.col("x"), reference.col("x"), "the same packing");
             for c in ["fx", "fy", "fz", "tqx", "tqy", "tqz"] {
-                let d = f.col(c).iter().zip(reference.col(c)).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+                let d = f.col(c).iter().zip(reference.col(c)).map(|(a, b)| (a - b).abs()).fold(0.0, common::nan_max) / scale;
                 assert!(d <= *bound, "{name} on {ranks} ranks, newton {newton}: {c} differs by {d:e} of the largest force (bound {bound:e})");
             }
         }

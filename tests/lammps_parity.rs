@@ -502,7 +502,7 @@ fn compare_heat(name: &str, coeffs: (&str, &str), extra: &[(&str, &str)]) {
     for (step, fa) in a {
         let fb = &b[step];
         for (k, col) in fa.cols.iter().enumerate() {
-            let diff = fa.rows.iter().zip(&fb.rows).map(|(p, q)| (p[k] - q[k]).abs()).fold(0.0f64, f64::max);
+            let diff = fa.rows.iter().zip(&fb.rows).map(|(p, q)| (p[k] - q[k]).abs()).fold(0.0, common::nan_max);
             let differing = fa.rows.iter().zip(&fb.rows).filter(|(p, q)| p[k].to_bits() != q[k].to_bits()).count();
             assert!(differing == 0, "{name} step {step}: {col} differs for {differing} atoms (by up to {diff:e})");
         }

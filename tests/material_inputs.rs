@@ -61,7 +61,7 @@ fn shear(name: &str, nu: f64, learned: bool) -> (Vec<f64>, u64) {
 /// law's force there.
 fn worst_rel(a: &[f64], law: &[f64]) -> f64 {
     let last = law.last().unwrap().abs();
-    a.iter().zip(law).filter(|(_, l)| l.abs() > 0.3 * last).map(|(x, l)| (x - l).abs() / l.abs()).fold(0.0, f64::max)
+    a.iter().zip(law).filter(|(_, l)| l.abs() > 0.3 * last).map(|(x, l)| (x - l).abs() / l.abs()).fold(0.0, common::nan_max)
 }
 
 /// The bar on the learned tangential force's deviation from the law's (the models' test F_t

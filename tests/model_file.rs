@@ -247,7 +247,7 @@ proptest! {
         let (pa, pb) = (model.predict(&a), model.predict(&b));
         let fa: Vec<f64> = (0..3).map(|k| pa.fn_total[0] * a.frames[0].n[k] + pa.ft[0][k]).collect();
         let fb: Vec<f64> = (0..3).map(|k| pb.fn_total[0] * b.frames[0].n[k] + pb.ft[0][k]).collect();
-        let scale = fa.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let scale = fa.iter().map(|x| x.abs()).fold(0.0, common::nan_max);
         for k in 0..3 {
             prop_assert!((fa[k] + fb[k]).abs() <= 1e-9 * scale, "F(i,j) = -F(j,i): {fa:?} {fb:?}");
         }

@@ -52,7 +52,11 @@ fn small_model_trains_its_loss_falls_and_native_inference_equals_tch() {
     assert!(model.meta.analytic.starts_with("hertz/material"), "{}", model.meta.analytic);
     assert_eq!(model.meta.dataset_manifest_sha256.len(), 64);
     let floor = model.meta.accuracy_floor.expect("the accuracy floor is stored");
-    assert!(floor.delta_over_r_min > 0.0 && floor.delta_over_r_min.is_finite(), "the accuracy floor: {floor:?}");
+    // a floor inside the data's overlaps (delta/R below 0.1) with some validation contacts above
+    // it, or, for a model accurate nowhere (this one trains 12 epochs: it is, when written), the
+    // sentinel with every validation contact below it; nothing in between
+    let nowhere = floor.delta_over_r_min == lammps_gnn::eval::accuracy::NOTHING_TRUSTED;
+    assert!(if nowhere { floor.val_below_fraction == 1.0 } else { floor.delta_over_r_min > 0.0 && floor.delta_over_r_min < 0.1 && floor.val_below_fraction < 1.0 }, "the accuracy floor: {floor:?}");
     assert_eq!(floor.p90_rel_error, lammps_gnn::eval::accuracy::LOAD_FLOOR_TOL);
 
     let sp = split(&set, &cfg).unwrap();
@@ -315,6 +319,14 @@ fn command_line_trains_and_evaluates_with_a_parity_plot() {
     assert!((fig("normal_r2") - (1.0 - ss_res / ss_tot)).abs() <= 1e-4, "normal_r2 {} against {}", fig("normal_r2"), 1.0 - ss_res / ss_tot);
     assert!((fig("normal_pearson") - pearson).abs() <= 1e-4, "normal_pearson {} against {pearson}", fig("normal_pearson"));
     assert!(fig("tangential_rel_rmse") > 0.0 && fig("npmncf_pearson") <= 1.0 && fig("npmncf_pearson") > 0.0, "{metrics}");
+    // parity.csv has the tangential forces' magnitudes: |f_p - f_t| >= ||f_p| - |f_t||, so the
+    // RMSE of the magnitudes (over the same contacts, those above 1% of the mean) bounds the
+    // vector RMSE from below
+    let (tt, pt): (Vec<f64>, Vec<f64>) = rows.iter().map(|r| (r[2], r[3])).unzip();
+    let tmean = tt.iter().sum::<f64>() / tt.len() as f64;
+    let (num, den) = tt.iter().zip(&pt).filter(|(t, _)| **t > 0.01 * tmean).fold((0.0, 0.0), |(n, d), (t, p)| (n + (p - t).powi(2), d + t * t));
+    let magnitude_rmse = (num / den).sqrt();
+    assert!(magnitude_rmse > 0.0 && fig("tangential_rel_rmse") >= magnitude_rmse * (1.0 - 1e-6), "tangential_rel_rmse {} below the RMSE of the magnitudes {magnitude_rmse}", fig("tangential_rel_rmse"));
     assert!(fig("native_vs_tch_max_rel") <= 1e-5, "native inference is the tch forward pass: {}", fig("native_vs_tch_max_rel"));
     // the command line's validation figures are the ones training stored in the model file
     assert_eq!(m.meta.metrics["val_normal_rel_rmse"], fig("normal_rel_rmse"), "train and eval compute the same figures");
@@ -361,7 +373,7 @@ fn rollout_loss_from_positions_alone_falls_and_tch_rollout_equals_native() {
         let exact = promoted_to_f64(Model::load(&out).unwrap());
         let reference: Vec<Vec<[f64; 3]>> = rollout(&exact, w, 1, k, &fs, &[]).into_iter().map(|st| st.x).collect();
         // the largest |f(step, atom, component)| over the k steps
-        let largest = |f: &dyn Fn(usize, usize, usize) -> f64| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| f(s, a, d).abs()).fold(0.0, f64::max);
+        let largest = |f: &dyn Fn(usize, usize, usize) -> f64| (0..k).flat_map(|s| (0..w.radius.len()).flat_map(move |a| (0..3).map(move |d| (s, a, d)))).map(|(s, a, d)| f(s, a, d).abs()).fold(0.0, common::nan_max);
         let scale = largest(&|s, a, d| reference[s][a][d] - w.calls[1].x[a][d]);
         // the largest distance from the exact trajectory, over the displacement from the start
         // (not the absolute positions)
@@ -545,7 +557,7 @@ fn coarse_model_trains_on_the_trajectories_and_runs_at_its_timestep_only() {
         };
         let (free, loose, none) = (go(None), go(Some(1e12)), go(Some(0.0)));
         assert_eq!(free, loose, "a bound no force reaches changes nothing");
-        let moved = free.iter().zip(&none).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max);
+        let moved = free.iter().zip(&none).map(|(a, b)| (a - b).abs()).fold(0.0, common::nan_max);
         assert!(moved > 0.0, "mu = 0 removes the tangential forces, which moved the particles");
     }
 

@@ -114,7 +114,7 @@ fn roughness(c: &Cycle) -> f64 {
         let mut m: Vec<f64> = d.iter().map(|v| v.abs()).collect();
         m.sort_by(|a, b| a.partial_cmp(b).unwrap());
         let median = m[m.len() / 2];
-        let s = d.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+        let s = d.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, common::nan_max);
         worst = worst.max(s / median);
     }
     worst
@@ -147,7 +147,7 @@ fn check_crossing(name: &str, lo: f64, hi: f64, analytic_at_lo: bool) {
     // excess is the learned law's own (the network's damping against the analytic one: along a
     // path of overlaps alone, the elastic parts of every position-dependent force cancel over
     // the cycle, with or without a switch)
-    let scale: f64 = a.forces[0].iter().map(|f| f.abs()).fold(0.0, f64::max) * (hi - lo);
+    let scale: f64 = a.forces[0].iter().map(|f| f.abs()).fold(0.0, common::nan_max) * (hi - lo);
     eprintln!(
         "{name}: cycle work analytic {:.4e} J, blended {:.4e} J, hard {:.4e} J; beyond the analytic: blended {:.3e}, hard {:.3e} (force x path {scale:.3e} J)",
         a.work,

@@ -11,11 +11,11 @@ use lammps_gnn::dataset::window::Window;
 use lammps_gnn::dataset::RunData;
 
 fn max_rel(a: &[Vec3], b: &[Vec3]) -> f64 {
-    let scale = b.iter().map(len3).fold(0.0, f64::max);
+    let scale = b.iter().map(len3).fold(0.0, common::nan_max);
     a.iter()
         .zip(b)
         .map(|(x, y)| len3(&sub3(x, y)))
-        .fold(0.0, f64::max)
+        .fold(0.0, common::nan_max)
         / scale
 }
 
@@ -37,7 +37,7 @@ fn window_states_reproduce_recorded_forces() {
             // frame 0 (setup call, dumped velocities) agrees to 1e-11; later frames take their
             // half-step velocities from differences of 17-digit positions, whose round-off
             // (about 1e-16 |x| / dt) the damping forces carry: observed up to 1.0e-9
-            worst_f = worst_f.max(ef);
+            worst_f = common::nan_max(worst_f, ef);
             assert!(
                 ef < 1e-8,
                 "{}: frame {f}: force max rel. difference {ef:e}",
@@ -45,7 +45,7 @@ fn window_states_reproduce_recorded_forces() {
             );
             if run.meta.friction {
                 let et = max_rel(&c.analytic_torque, &c.torque);
-                worst_t = worst_t.max(et);
+                worst_t = common::nan_max(worst_t, et);
                 assert!(
                     et < 1e-8,
                     "{}: frame {f}: torque max rel. difference {et:e}",

@@ -206,6 +206,12 @@ fn parse(cmd: &Cmd, args: &[String]) -> Result<BTreeMap<&'static str, String>, U
         }
         k += 2;
     }
+    // the values given first (the user's own words, as argparse does), then what is missing
+    for o in cmd.opts {
+        if let Some(v) = got.get(o.flag) {
+            check_value(o, v).map_err(|m| bad(format!("{} {v}: {m}", o.flag)))?;
+        }
+    }
     for o in cmd.opts {
         if o.required && !got.contains_key(o.flag) {
             return Err(bad(format!("missing {} {}", o.flag, o.value)));
@@ -217,11 +223,6 @@ fn parse(cmd: &Cmd, args: &[String]) -> Result<BTreeMap<&'static str, String>, U
         }
         if got.contains_key("--run") && got.contains_key("--split") {
             return Err(bad("--split goes with --data, not with --run".into()));
-        }
-    }
-    for o in cmd.opts {
-        if let Some(v) = got.get(o.flag) {
-            check_value(o, v).map_err(|m| bad(format!("{} {v}: {m}", o.flag)))?;
         }
     }
     Ok(got)

@@ -6,6 +6,16 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The larger of `m` and `x`, NaN if either is NaN: the fold of the tests' largest deviations
+/// (`f64::max` returns the other argument for a NaN, so a NaN deviation would pass a bar).
+pub fn nan_max(m: f64, x: f64) -> f64 {
+    if m.is_nan() || x.is_nan() {
+        f64::NAN
+    } else {
+        m.max(x)
+    }
+}
+
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -99,13 +109,13 @@ pub fn max_rel_diff(a: &Frame, b: &Frame, cols: [&str; 3]) -> f64 {
     let cb: Vec<Vec<f64>> = cols.iter().map(|c| b.col(c)).collect();
     let n = ca[0].len();
     let mag = |k: usize| (ca[0][k].powi(2) + ca[1][k].powi(2) + ca[2][k].powi(2)).sqrt();
-    let global = (0..n).map(mag).fold(0.0, f64::max);
+    let global = (0..n).map(mag).fold(0.0, nan_max);
     (0..n)
         .map(|k| {
             let d = ((ca[0][k] - cb[0][k]).powi(2) + (ca[1][k] - cb[1][k]).powi(2) + (ca[2][k] - cb[2][k]).powi(2)).sqrt();
             d / mag(k).max(1e-12 * global).max(f64::MIN_POSITIVE)
         })
-        .fold(0.0, f64::max)
+        .fold(0.0, nan_max)
 }
 
 /// Asserts that two dump frames have the same columns and every value equal, naming the first
@@ -114,7 +124,7 @@ pub fn assert_frames_equal(what: &str, a: &Frame, b: &Frame) {
     assert_eq!(a.cols, b.cols, "{what}: columns");
     assert_eq!(a.rows.len(), b.rows.len(), "{what}: atom count");
     for (c, name) in a.cols.iter().enumerate() {
-        let d = a.rows.iter().zip(&b.rows).map(|(x, y)| if x[c] == y[c] { 0.0 } else { (x[c] - y[c]).abs().max(f64::MIN_POSITIVE) }).fold(0.0, f64::max);
+        let d = a.rows.iter().zip(&b.rows).map(|(x, y)| if x[c] == y[c] { 0.0 } else { (x[c] - y[c]).abs().max(f64::MIN_POSITIVE) }).fold(0.0, nan_max);
         assert!(d == 0.0, "{what}: column {name} differs by {d:e}");
     }
 }
