@@ -102,7 +102,7 @@ fn a_compression_far_above_the_explicit_limit_follows_pair_granular() {
         assert!((last[5] - z).abs() < 0.3, "{tag}: coordination {} against {z}", last[5]);
         // compute pair gnn: the solve's iterations and residual (default implicit_tol 0.1)
         let g = read_rows(&dir.join(format!("{tag}.gnnstats")));
-        assert!(g.iter().all(|r| r[6] >= 1.0 && r[7] <= 0.1 && r[1] > 0.0), "{tag}: {g:?}");
+        assert!(!g.is_empty() && g.iter().all(|r| r[6] >= 1.0 && r[7] <= 0.1 && r[1] > 0.0), "{tag}: {g:?}");
     }
 }
 

@@ -157,7 +157,7 @@ fn learned_models_give_the_same_forces_on_1_2_and_4_ranks() {
             assert!(r.ok, "{name} on {ranks}: {:?}\n{}", error_line(&r.output), r.output);
             let (head, rows) = thermo(&r.output);
             let k = head.iter().position(|h| h == "c_pg[3]").expect("fallback fraction column");
-            assert!(rows[0][k] < 0.9, "{name}: most contacts take the network's force (fallback {})", rows[0][k]);
+            assert!(rows[0][k] < 0.9, "{name}: at least a tenth of the contacts take the network's force (fallback {})", rows[0][k]);
             frames.push((ranks, newton_threads, read_dump(&d.join("run.dump")).remove(&0).expect("step 0")));
         }
         let reference = &frames[0].2;

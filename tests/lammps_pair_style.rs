@@ -288,7 +288,7 @@ fn coefficients_outside_the_trained_ranges_are_named_and_fall_back() {
     let w = outside.output.lines().find(|l| l.contains("outside the ranges")).unwrap_or_else(|| panic!("no warning:\n{}", outside.output)).to_string();
     assert!(w.starts_with("WARNING: Pair gnn:") && w.contains("1-1: e = 0.9 (trained 0.5 to 0.5)") && w.contains("fall back"), "{w}");
     let (_, rows) = thermo(&outside.output);
-    assert!(rows.iter().all(|r| r[2] == r[1] && r[1] > 0.0), "every contact falls back: {rows:?}");
+    assert!(!rows.is_empty() && rows.iter().all(|r| r[2] == r[1] && r[1] > 0.0), "every contact falls back: {rows:?}");
     run("granular", "granular", &e09);
     let (a, b) = (read_dump(&dir.join("outside.dump")).into_values().next().unwrap(), read_dump(&dir.join("granular.dump")).into_values().next().unwrap());
     for c in ["fx", "fy", "fz"] {
@@ -470,7 +470,7 @@ fn the_shipped_coverage_model_takes_the_decks_nu_and_falls_back_outside_its_rang
         let (r, nf, nt) = run(&format!("gnn_{nu}"), &style, nu);
         assert!(!r.output.contains("outside the ranges") && !r.output.contains("as an input"), "nu {nu}: {}", r.output);
         let (_, rows) = thermo(&r.output);
-        assert!(rows.iter().all(|r| r[2] < 0.5 * r[1]), "nu {nu}: most contacts take learned forces: {rows:?}");
+        assert!(!rows.is_empty() && rows.iter().all(|r| r[2] < 0.5 * r[1]), "nu {nu}: most contacts take learned forces: {rows:?}");
         assert!(nf != gf, "nu {nu}: learned forces, not the fallback's");
         let ef = rel(&nf, &gf);
         assert!(ef < 0.01, "nu {nu}: learned forces {ef:.3e} (RMS) off pair granular's");

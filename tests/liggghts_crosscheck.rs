@@ -51,6 +51,7 @@ fn binary_impacts_agree_with_liggghts() {
             assert!(m["contact_time_rel_diff"].as_f64().unwrap() <= 1e-6, "{code}: {r}");
         }
     }
+    assert!(!res["oblique_undamped"].as_array().unwrap().is_empty() && !res["oblique"].as_array().unwrap().is_empty(), "oblique impacts ran: {res}");
     for r in res["oblique_undamped"].as_array().unwrap() {
         let bar = if r["case"]["regime"] == "sliding" { 1e-6 } else { 1e-2 };
         assert!(r["codes"]["liggghts"]["spin1"].as_f64().unwrap().abs() > 1.0, "the impact spins the spheres: {r}");
@@ -69,11 +70,13 @@ fn binary_impacts_agree_with_liggghts() {
     assert!(g["stress"]["max_rel"].as_f64().unwrap() <= 0.05, "stress-strain within 5% of LIGGGHTS: {g}");
     assert_eq!(g["stress"]["finite"], true);
     assert!(g["coordination_max_abs_dev"].as_f64().unwrap() <= 0.1, "coordination: {g}");
+    assert!(!g["npmncf_pearson"].as_array().unwrap().is_empty(), "NPMNCF of every snapshot: {g}");
     assert!(g["npmncf_pearson"].as_array().unwrap().iter().all(|p| p.as_f64().unwrap() >= 0.99), "NPMNCF: {g}");
     assert!(c["liggghts"]["contacts_end"].as_i64().unwrap() > 300, "a contact network: {}", c["liggghts"]);
     assert_eq!(c["gnn none"]["final_axial_stress"], g["final_axial_stress"], "pair gnn none is pair granular");
     assert_eq!(c["gnn none"]["position_max_dev_diam"], g["position_max_dev_diam"]);
     let l = &c[LIGGGHTS_LAW];
     assert!(l["stress"]["max_rel"].as_f64().unwrap() <= 0.05, "LIGGGHTS's law, stress-strain: {l}");
+    assert_eq!(l["npmncf_pearson"].as_array().unwrap().len(), g["npmncf_pearson"].as_array().unwrap().len(), "NPMNCF of every snapshot: {l}");
     assert!(l["npmncf_pearson"].as_array().unwrap().iter().all(|p| p.as_f64().unwrap() >= 0.99), "NPMNCF: {l}");
 }

@@ -48,6 +48,7 @@ fn learned_exception(name: &str, flags: &Value) -> Option<&'static str> {
 fn stability_suite_every_case_every_style() {
     let model = tiny_model("stability_model");
     let out = scratch("stability");
+    let readme = std::fs::read(root().join("README.md")).unwrap();
     let o = Command::new(root().join("scripts/stability"))
         .args(["--model", model.to_str().unwrap(), "--model-args", "load_floor no", "--out", out.to_str().unwrap(), "--jobs", "2", "--implicit", "10"])
         .output()
@@ -124,6 +125,7 @@ fn stability_suite_every_case_every_style() {
     let log = std::fs::read_to_string(out.join("stiff_dt4/gnn_none/log.lammps")).unwrap();
     let w = log.lines().find(|l| l.starts_with("WARNING: Pair gnn: timestep")).unwrap();
     assert!(w.contains("4.00 times the stable limit of its contacts") && w.contains("Rayleigh time pi r sqrt(rho/G)/(0.1631 nu + 0.8766)"), "{w}");
-    // the README table is written only on request
+    // the table goes into OUT; into the README only on request (--readme)
     assert!(out.join("stability.md").exists());
+    assert!(std::fs::read(root().join("README.md")).unwrap() == readme, "the suite without --readme left README.md as it was");
 }

@@ -222,6 +222,13 @@ def judge(case: dict, log: dict, ref: dict | None) -> dict:
     return out
 
 
+def _thermo_sha256(text: str) -> str | None:
+    """The sha256 of a log's thermo lines (step and one more number at least), None if it has
+    none."""
+    lines = [l for l in text.splitlines() if re.match(r"^\s+\d+\s+\d+\s", l)]
+    return hashlib.sha256("\n".join(lines).encode()).hexdigest() if lines else None
+
+
 def run_one(case: dict, style: dict, out: Path, extra: dict | None = None, tag: str = "") -> dict:
     """Runs (or reuses) one deck with one style; returns the parsed log and the run's record."""
     d = out / case["name"] / (style["key"].replace(" ", "_") + tag)
@@ -247,7 +254,7 @@ def run_one(case: dict, style: dict, out: Path, extra: dict | None = None, tag: 
     text = (d / "log.lammps").read_text(errors="replace") if (d / "log.lammps").exists() else ""
     rec = {"key": key, "vars": {k: str(v) for k, v in vars_.items()}, "error": error, "seconds": time.perf_counter() - t0,
            "log": parse_log(text),
-           "thermo_sha256": hashlib.sha256("\n".join(l for l in text.splitlines() if re.match(r"^\s+\d+\s+\d+\s", l)).encode()).hexdigest()}
+           "thermo_sha256": _thermo_sha256(text)}
     tmp = rec_path.with_suffix(".json.partial")
     tmp.write_text(json.dumps(rec))
     tmp.replace(rec_path)
@@ -275,7 +282,8 @@ def run_case(case: dict, sty: list[dict], out: Path) -> dict:
     g = res["styles"]["granular"]
     implicit = {s["key"] for s in sty if "dtscale" in s}
     res["same_outcome"] = all(v["outcome"] in (g["outcome"], "n/a") for k, v in res["styles"].items() if k not in implicit)
-    res["gnn_none_identical"] = res["styles"]["gnn none"].get("thermo_sha256") == g.get("thermo_sha256")
+    # equal thermo lines, and some (two logs without any would hash alike)
+    res["gnn_none_identical"] = g.get("thermo_sha256") is not None and res["styles"]["gnn none"].get("thermo_sha256") == g.get("thermo_sha256")
     # every learned run's kinetic energy at the end against pair granular's (issue 18)
     for k, v in res["styles"].items():
         if any(s["key"] == k and s["learned"] for s in sty) and "ke_end" in v and "ke_end" in g:

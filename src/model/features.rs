@@ -632,7 +632,6 @@ mod tests {
             let back = (-std::f64::consts::PI * z / (1.0 - z * z).sqrt()).exp();
             assert!((back - e).abs() <= 1e-14, "e {e}: zeta {z} gives back {back}");
         }
-        assert!((restitution_damping_ratio(0.5) - 0.215_453_761_966_246_8).abs() < 1e-15);
         let law = |l: &str| crate::contact::model::analytic_model(l).unwrap().1;
         let hm = law("hertz/material 1e7 0.7 0.25 damping coeff_restitution tangential mindlin NULL 1.0 0.4");
         assert_eq!(material_values(&MaterialInput::ALL, &hm).unwrap(), vec![restitution_damping_ratio(0.7), 0.4, 0.25]);

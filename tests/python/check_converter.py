@@ -67,6 +67,8 @@ check("edge fn", t["edge/fn"], c["fn"])
 check("edge dist", t["edge/dist"], c["dist"])
 check("edge fn_vec", t["edge/fn_vec"], np.stack([c["fn" + a] for a in xyz], -1))
 check("edge branch", t["edge/branch"], np.stack([c["b" + a] for a in xyz], -1))
+# a frictional run dumps and converts the tangential forces, a frictionless one neither
+assert ("ftx" in c) == (meta["friction"] == "yes") == ("edge/ft" in t), f"tangential forces: dump {'ftx' in c}, friction {meta['friction']}"
 if "ftx" in c:
     check("edge ft", t["edge/ft"], np.stack([c["ft" + a] for a in xyz], -1))
 if "hx" in c:
