@@ -324,3 +324,22 @@ proptest! {
         cli_case(&mut Command::new(env!("CARGO_BIN_EXE_gnn-train")), &args, 1)?;
     }
 }
+
+/// Sweep files mutated at random (lines dropped, repeated, cut short; keys, values and table
+/// headers added; a sweep extending itself or another): each is read by `gnndata.sweep.load`,
+/// and is either a valid sweep or refused with a SweepError naming the file, never another
+/// exception (tests/python/fuzz_sweep.py; 5 times [`cases`] mutants, the seed printed).
+#[test]
+fn sweep_reader_refuses_mutated_sweep_files_naming_them() {
+    let seed = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos() % 100_000;
+    let scratch = dir().join("sweeps");
+    let o = Command::new(root().join(".venv/bin/python"))
+        .arg(root().join("tests/python/fuzz_sweep.py"))
+        .args([scratch.to_str().unwrap(), &(5 * cases()).to_string(), &seed.to_string()])
+        .env("PYTHONPATH", root().join("scripts"))
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "seed {seed} (python tests/python/fuzz_sweep.py DIR {} {seed} repeats it):\n{text}", 5 * cases());
+    assert!(text.contains(" valid, ") && text.contains(" refused with a message naming the file"), "{text}");
+}

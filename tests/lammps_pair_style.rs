@@ -142,6 +142,8 @@ fn compute_pair_gnn_counts_each_contact_once_on_any_ranks() {
             assert_eq!(frac, fb / c, "{ranks} ranks, newton {newton}: the step's fraction is fallback / contacts");
             assert!((0.0..=1.0).contains(&total), "{ranks} ranks, newton {newton}: cumulative fraction {total}");
         }
+        // at the first force call the whole run is that call
+        assert_eq!(rows[0][4], rows[0][3], "{ranks} ranks, newton {newton}: the cumulative fraction of the first step is its own");
         first.push(((ranks, newton), rows[0][1], rows[0][2]));
     }
     // the same contacts; the fallback may differ by a contact or two at a trust bound, which a
