@@ -538,3 +538,73 @@ mod file_tests {
         assert!(n >= 10, "{n} configurations in {}", dir.display());
     }
 }
+
+#[cfg(test)]
+mod fuzz_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Values that no key takes, or only some.
+    const VALUES: [&str; 14] = ["0", "-1", "1e999", "nan", "inf", "\"\"", "\"x\"", "true", "[]", "[\"e\", \"e\"]", "{}", "3.5", "\"dissipative_load\"", "\"m0.toml\""];
+    /// Keys of every table, and some of none.
+    const KEYS: [&str; 16] = ["seed", "latent", "depth", "message_passing", "dtype", "epochs", "lr", "stride", "rollout_steps", "material_inputs", "normal_output", "damping_unit", "floor_bins", "extends", "frobnicate", "kinematic"];
+    const HEADERS: [&str; 6] = ["[select]", "[model]", "[train]", "[split]", "[select.kinematic]", "[x]"];
+
+    /// `text` with `edits` applied: (line, what, pick) drops, repeats or rewrites a line, adds a
+    /// key or a table header, or cuts the text there.
+    fn mutate(text: &str, edits: &[(usize, u8, usize)]) -> String {
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        for &(at, what, pick) in edits {
+            let k = at % (lines.len() + 1);
+            let j = k.min(lines.len().saturating_sub(1));
+            let keyed: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].contains('=') && !lines[i].trim_start().starts_with('#')).collect();
+            match what % 10 {
+                // half the edits give a key of the file another value
+                5..=9 if !keyed.is_empty() => {
+                    let i = keyed[at % keyed.len()];
+                    let key = lines[i].split('=').next().unwrap().to_string();
+                    lines[i] = format!("{key}= {}", VALUES[pick % VALUES.len()]);
+                }
+                0 if !lines.is_empty() => drop(lines.remove(j)),
+                1 if !lines.is_empty() => lines.insert(k, lines[j].clone()),
+                2 => lines.insert(k, format!("{} = {}", KEYS[pick % KEYS.len()], VALUES[pick / KEYS.len() % VALUES.len()])),
+                3 if lines.get(j).is_some_and(|l| l.contains('=')) => {
+                    let key = lines[j].split('=').next().unwrap().to_string();
+                    lines[j] = format!("{key}= {}", VALUES[pick % VALUES.len()]);
+                }
+                4 => lines.insert(k, HEADERS[pick % HEADERS.len()].to_string()),
+                _ => lines.truncate(k),
+            }
+        }
+        lines.join("\n") + "\n"
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// A mutated shipped configuration, as a text and as a file extending another shipped
+        /// one, is a configuration or refused with a message (the file named), never a panic.
+        #[test]
+        fn mutated_configurations_are_read_or_refused_never_a_panic(pick in 0usize..1000, edits in prop::collection::vec((any::<usize>(), any::<u8>(), any::<usize>()), 1..4)) {
+            let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/configs");
+            let shipped = ["m0.toml", "m0_coverage.toml", "m0_coverage_h16.toml", "kin_n1.toml", "coarse_s10.toml", "m0_rollout.toml"];
+            let base = shipped[pick % shipped.len()];
+            let text = mutate(&std::fs::read_to_string(dir.join(base)).unwrap(), &edits);
+            if let Err(e) = Config::parse(&text) {
+                prop_assert!(!e.trim().is_empty(), "an empty message for:\n{}", text);
+            }
+            let scratch = std::env::temp_dir().join(format!("gnn-config-fuzz-{}", std::process::id()));
+            std::fs::create_dir_all(&scratch).unwrap();
+            let file = scratch.join("mutant.toml");
+            std::fs::write(&file, format!("extends = \"{}\"\n{text}", dir.join(shipped[(pick / 7) % shipped.len()]).display())).unwrap();
+            match Config::load(&file) {
+                Ok((c, stored)) => {
+                    let again = Config::parse(&stored);
+                    prop_assert!(again.is_ok(), "the stored text of a loaded file reads alone: {:?}\n{}", again.err(), stored);
+                    prop_assert_eq!(serde_json::to_string(&again.unwrap()).unwrap(), serde_json::to_string(&c).unwrap());
+                }
+                Err(e) => prop_assert!(e.contains("mutant.toml") || e.contains(&dir.display().to_string()), "the message names a file: {}\n{}", e, text),
+            }
+        }
+    }
+}
