@@ -83,6 +83,8 @@ fn learned_compression_runs_and_reports_its_fallback() {
         assert!((r[3] - r[2] / r[1]).abs() <= 1e-12, "step fallback fraction {} is {} / {}", r[3], r[2], r[1]);
     }
     assert!(rows.iter().all(|r| (0.0..=1.0).contains(&r[4])), "cumulative fallback fractions");
+    assert_eq!(rows[0][0], 0.0, "the first row is the first force call");
+    assert_eq!(rows[0][4], rows[0][3], "the cumulative fraction of the first force call is its own");
     // the comparison with pair granular above is of a learned run: most contacts took the
     // network's forces (a run that fell back everywhere would be pair granular's)
     assert!(rows.iter().all(|r| r[2] < 0.5 * r[1]), "most contacts learned at every step: {:?}", rows.iter().map(|r| (r[2], r[1])).collect::<Vec<_>>());

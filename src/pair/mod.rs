@@ -2,7 +2,8 @@
 //! ([`atoms`]), the one walk over the neighbour list ([`contacts`]), the force loops of the
 //! analytic ([`kernel`]) and the learned ([`learned`]) model, their accumulation into LAMMPS's
 //! arrays ([`accumulate`]), the linearly implicit step for time steps above the explicit limit
-//! ([`implicit`]), one pair on its own ([`single`]), the stable timestep, and the pair
+//! ([`implicit`]), the weights of the learned forces' blend ([`trust_weights`]), one pair on its
+//! own ([`single`]), the stable timestep, and the pair
 //! style itself ([`style`]) with its keywords ([`options`]), which the C ABI drives.
 
 pub mod accumulate;
@@ -20,6 +21,7 @@ pub mod table;
 #[cfg(test)]
 pub(crate) mod test_scene;
 pub mod timestep;
+pub mod trust_weights;
 
 pub use atoms::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
 pub use contacts::StepStats;
