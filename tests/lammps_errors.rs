@@ -418,3 +418,53 @@ fn fix_gnn_history_by_hand() {
     let r = run_deck_text(&scratch("fix_by_hand"), &text, &[]);
     assert_error(&r, "ERROR: Fix gnn/history is created and used by pair gnn; it cannot be used on its own");
 }
+
+/// Keywords of `pair_style gnn MODEL` (and one that is none), values of every kind, and words
+/// of a pair_coeff line, for the property below.
+const STYLE_WORDS: [&str; 20] = ["cutoff", "implicit", "implicit_tol", "implicit_iter", "implicit_damping", "implicit_filter", "implicit_friction", "margin", "coulomb_tol", "max_ratio", "shadow", "load_floor", "blend", "blend_floor", "slip", "slip_band", "threads", "warn_fraction", "frobnicate", "none"];
+const VALUES: [&str; 14] = ["0", "-1", "nan", "inf", "1e999", "yes", "no", "x", "0.5", "2", "1e-3", "1.5", "7", "*"];
+const COEFF_WORDS: [&str; 16] = ["damping", "tangential", "rolling", "twisting", "heat", "limit_damping", "mindlin", "sds", "tsuji", "hooke", "hertz", "dmt", "jkr", "NULL", "linear_history", "coeff_restitution"];
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(std::env::var("GNN_DECK_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(40)))]
+
+    /// A deck with random keywords and values on `pair_style gnn MODEL` (the shipped m0) and a
+    /// mutated pair_coeff line (words dropped, replaced by values, keywords put in) runs, or
+    /// stops with an ERROR line; never a crash, a panic or a hang (60 s).
+    #[test]
+    fn random_pair_style_and_pair_coeff_words_run_or_stop_with_an_error_line(
+        keywords in proptest::collection::vec((0usize..STYLE_WORDS.len(), 0usize..VALUES.len(), 0u8..8), 0..4),
+        edits in proptest::collection::vec((0usize..32, 0u8..3, 0usize..64), 0..3),
+    ) {
+        let model = root().join("lammps-inputs/models/m0.gnn");
+        let mut style = format!("gnn {}", model.display());
+        for (k, v, how) in &keywords {
+            style += &format!(" {}", STYLE_WORDS[*k]);
+            if *how > 0 {
+                // mostly a keyword with a value, sometimes one without
+                style += &format!(" {}", VALUES[*v]);
+            }
+        }
+        let mut coeff: Vec<String> = GOOD.split_whitespace().map(String::from).collect();
+        for (at, what, pick) in &edits {
+            let k = at % (coeff.len() + 1);
+            match what {
+                0 if k < coeff.len() => drop(coeff.remove(k)),
+                1 if k < coeff.len() => coeff[k] = VALUES[pick % VALUES.len()].to_string(),
+                _ => coeff.insert(k, COEFF_WORDS[pick % COEFF_WORDS.len()].to_string()),
+            }
+        }
+        let coeff = coeff.join(" ");
+        let dir = scratch("random_deck_words");
+        let text = deck_text(&Deck { style: &style, coeff: &coeff, ..Default::default() });
+        std::fs::write(dir.join("in.test"), &text).unwrap();
+        let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
+        let shown = format!("pair_style {style}\npair_coeff 1 1 {coeff}\n{}", b.output);
+        proptest::prop_assert!(!b.timed_out, "still running after 60 s: {}", shown);
+        proptest::prop_assert!(b.code.is_some(), "killed by a signal: {}", shown);
+        proptest::prop_assert!(!b.output.contains("panicked") && !b.output.contains("Segmentation fault"), "{}", shown);
+        if b.code != Some(0) {
+            proptest::prop_assert!(error_line(&b.output).is_some(), "a failed run without an ERROR line: {}", shown);
+        }
+    }
+}
