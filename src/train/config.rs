@@ -220,12 +220,11 @@ impl Config {
     ///
     /// Returns the configuration and the text a model stores as its training configuration:
     /// the file's own text when it extends nothing; else its comment lines before the first
-    /// table, a line naming
-    /// the chain and the resolved tables, a text that [`Config::parse`] reads alone.
+    /// table, a line naming the chain and the resolved tables, a text that [`Config::parse`]
+    /// reads alone.
     pub fn load(path: &Path) -> Result<(Config, String), String> {
         let mut chain = Vec::new();
-        let table = resolve(path, &mut chain)?;
-        let own = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let (table, own) = resolve(path, &mut chain)?;
         let text = if chain.len() == 1 {
             own
         } else {
@@ -242,10 +241,14 @@ impl Config {
 
     /// Parses and checks a configuration text (the file's or a model's stored one).
     pub fn parse(text: &str) -> Result<Config, String> {
-        if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("extends")) {
-            return Err("extends names another file: it is read from a configuration file (gnn-train train --config FILE)".into());
-        }
-        let c: Config = toml::from_str(text).map_err(|e| e.to_string())?;
+        let c: Config = toml::from_str(text).map_err(|e| {
+            // deny_unknown_fields refuses a top-level extends: say why
+            if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("extends")) {
+                "extends names another file: it is read from a configuration file (gnn-train train --config FILE)".to_string()
+            } else {
+                e.to_string()
+            }
+        })?;
         if c.select.stride == 0 {
             return Err("select.stride must be at least 1 (1: the runs' own timestep)".into());
         }
@@ -336,9 +339,9 @@ impl Config {
     }
 }
 
-/// The table of the configuration file `path` with its `extends` chain merged in; `chain`
-/// receives the files read, this one first.
-fn resolve(path: &Path, chain: &mut Vec<PathBuf>) -> Result<toml::Table, String> {
+/// The table of the configuration file `path` with its `extends` chain merged in, and the
+/// file's own text; `chain` receives the files read, this one first.
+fn resolve(path: &Path, chain: &mut Vec<PathBuf>) -> Result<(toml::Table, String), String> {
     let here = path.canonicalize().map_err(|e| format!("{}: {e}", path.display()))?;
     if chain.contains(&here) {
         let names: Vec<String> = chain.iter().map(|p| p.display().to_string()).collect();
@@ -351,12 +354,12 @@ fn resolve(path: &Path, chain: &mut Vec<PathBuf>) -> Result<toml::Table, String>
     // this file's own keys, alone: an unknown key or a wrong type is reported against this file
     toml::Table::try_into::<Config>(table.clone()).map_err(|e| format!("{}: {e}", path.display()))?;
     match parent {
-        None => Ok(table),
+        None => Ok((table, text)),
         Some(toml::Value::String(other)) => {
             let other_path = path.parent().unwrap_or(Path::new(".")).join(&other);
-            let mut base = resolve(&other_path, chain).map_err(|e| format!("{}: extends \"{other}\": {e}", path.display()))?;
+            let (mut base, _) = resolve(&other_path, chain).map_err(|e| format!("{}: extends \"{other}\": {e}", path.display()))?;
             merge_into(&mut base, table);
-            Ok(base)
+            Ok((base, text))
         }
         Some(v) => Err(format!("{}: extends = {v} must be the path of another configuration file (a string)", path.display())),
     }
@@ -550,8 +553,8 @@ mod fuzz_tests {
     const KEYS: [&str; 16] = ["seed", "latent", "depth", "message_passing", "dtype", "epochs", "lr", "stride", "rollout_steps", "material_inputs", "normal_output", "damping_unit", "floor_bins", "extends", "frobnicate", "kinematic"];
     const HEADERS: [&str; 6] = ["[select]", "[model]", "[train]", "[split]", "[select.kinematic]", "[x]"];
 
-    /// `text` with `edits` applied: (line, what, pick) drops, repeats or rewrites a line, adds a
-    /// key or a table header, or cuts the text there.
+    /// `text` with `edits` applied: (line, what, pick) gives a key another value, drops or
+    /// repeats a line, adds a key or a table header, or cuts the text there.
     fn mutate(text: &str, edits: &[(usize, u8, usize)]) -> String {
         let mut lines: Vec<String> = text.lines().map(String::from).collect();
         for &(at, what, pick) in edits {
@@ -559,8 +562,8 @@ mod fuzz_tests {
             let j = k.min(lines.len().saturating_sub(1));
             let keyed: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].contains('=') && !lines[i].trim_start().starts_with('#')).collect();
             match what % 10 {
-                // half the edits give a key of the file another value
-                5..=9 if !keyed.is_empty() => {
+                // most edits give a key of the file another value
+                3 | 5..=9 if !keyed.is_empty() => {
                     let i = keyed[at % keyed.len()];
                     let key = lines[i].split('=').next().unwrap().to_string();
                     lines[i] = format!("{key}= {}", VALUES[pick % VALUES.len()]);
@@ -568,10 +571,6 @@ mod fuzz_tests {
                 0 if !lines.is_empty() => drop(lines.remove(j)),
                 1 if !lines.is_empty() => lines.insert(k, lines[j].clone()),
                 2 => lines.insert(k, format!("{} = {}", KEYS[pick % KEYS.len()], VALUES[pick / KEYS.len() % VALUES.len()])),
-                3 if lines.get(j).is_some_and(|l| l.contains('=')) => {
-                    let key = lines[j].split('=').next().unwrap().to_string();
-                    lines[j] = format!("{key}= {}", VALUES[pick % VALUES.len()]);
-                }
                 4 => lines.insert(k, HEADERS[pick % HEADERS.len()].to_string()),
                 _ => lines.truncate(k),
             }
