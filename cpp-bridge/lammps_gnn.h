@@ -12,7 +12,7 @@
 /*
  Version of this C ABI; the plugin refuses a library with another version.
  */
-#define GNN_API_VERSION 15
+#define GNN_API_VERSION 16
 
 /*
  Status of a call: success.
@@ -386,6 +386,25 @@ int gnn_history_import(struct gnn_handle *h,
  `h` must be a live handle and `cutoff` a valid pointer.
  */
 int gnn_pair_cutoff(struct gnn_handle *h, int i, int j, double *cutoff);
+
+/*
+ Refuses an interaction range of types (i, j) (`i` = `j` = 0: the global cutoff) of `cutoff`
+ plus `skin` [length] that reaches more than `crate::pair::reach::MAX_REACH` widths of a
+ periodic dimension of the box: `width` holds the 3 widths [length] (for a triclinic box, the
+ distances between opposite faces), `periodic` the 3 periodicity flags (non-zero: periodic),
+ of which the first `dimension` count. Does not need [`gnn_init`].
+
+ # Safety
+ `h` must be a live handle; `width` and `periodic` hold 3 values each.
+ */
+int gnn_check_reach(struct gnn_handle *h,
+                    int i,
+                    int j,
+                    double cutoff,
+                    double skin,
+                    const double *width,
+                    const int *periodic,
+                    int dimension);
 
 /*
  The distance beyond touching [length] up to which a contact of types (i, j) between

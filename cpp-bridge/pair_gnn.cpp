@@ -18,6 +18,7 @@
 #include "update.h"
 #include "utils.h"
 
+#include <cmath>
 #include <cstring>
 #include <vector>
 
@@ -484,16 +485,39 @@ void PairGNN::check_timestep()
 }
 
 /* ----------------------------------------------------------------------
-   interaction range of types i, j: the largest contact distance of their particles
+   interaction range of types i, j: the pair's or the global cutoff, or else the largest
+   contact distance of their particles
 ------------------------------------------------------------------------- */
 
 double PairGNN::init_one(int i, int j)
 {
   double pair_cut = -1.0;
   check(gnn_pair_cutoff(handle, i, j, &pair_cut), "init");
-  if (pair_cut > 0.0) return pair_cut;
-  if (cutoff_global > 0.0) return cutoff_global;
+  const bool global = pair_cut <= 0.0 && cutoff_global > 0.0;
+  const double cut = pair_cut > 0.0 ? pair_cut : global ? cutoff_global : contact_range(i, j);
 
+  // a range of many periodic box widths would make millions of ghost copies of each atom
+  // (LAMMPS builds them without a word): refused, with the widths (for a triclinic box, the
+  // distances between opposite faces, as comm measures the ghost cutoff)
+  double width[3] = {domain->prd[0], domain->prd[1], domain->prd[2]};
+  if (domain->triclinic) {
+    const double *h = domain->h_inv;
+    width[0] = 1.0 / sqrt(h[0] * h[0] + h[5] * h[5] + h[4] * h[4]);
+    width[1] = 1.0 / sqrt(h[1] * h[1] + h[3] * h[3]);
+    width[2] = 1.0 / h[2];
+  }
+  check(gnn_check_reach(handle, global ? 0 : i, global ? 0 : j, cut, neighbor->skin, width,
+                        domain->periodicity, domain->dimension),
+        "init");
+  return cut;
+}
+
+/* ----------------------------------------------------------------------
+   the largest contact distance of the particles of types i, j
+------------------------------------------------------------------------- */
+
+double PairGNN::contact_range(int i, int j)
+{
   bool known = (maxrad_dynamic[i] > 0.0 && maxrad_dynamic[j] > 0.0) ||
       (maxrad_dynamic[i] > 0.0 && maxrad_frozen[j] > 0.0) ||
       (maxrad_frozen[i] > 0.0 && maxrad_dynamic[j] > 0.0);

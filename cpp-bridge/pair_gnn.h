@@ -103,6 +103,7 @@ class PairGNN : public Pair {
   void record_call(const char *, int, char **);
   void check(int rc, const char *what);
   void check_timestep();
+  double contact_range(int, int);
 };
 
 }    // namespace LAMMPS_NS

@@ -419,6 +419,39 @@ fn fix_gnn_history_by_hand() {
     assert_error(&r, "ERROR: Fix gnn/history is created and used by pair gnn; it cannot be used on its own");
 }
 
+/// A cutoff (global or per type pair) that reaches more than three widths of a periodic box
+/// with the skin would make millions of ghost copies of each atom (LAMMPS builds them without
+/// a word, for pair granular too, until memory or time runs out): refused at init, naming the
+/// range, the axis and the width. Within three widths, or across a box that is not periodic, it
+/// runs.
+#[test]
+fn a_cutoff_of_many_periodic_box_widths_is_refused() {
+    // the deck's box is 4 mm wide, periodic, and units si give a skin of 1 mm; without the
+    // check a deck hangs while LAMMPS builds its ghosts, hence the time limit
+    let bounded = |name: &str, text: String| {
+        let dir = scratch(name);
+        std::fs::write(dir.join("in.test"), &text).unwrap();
+        let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
+        assert!(!b.timed_out, "still running after 60 s:\n{}", b.output);
+        LammpsRun { ok: b.code == Some(0), output: b.output }
+    };
+    let deck = |style: &str, coeff: &str| deck_text(&Deck { style, coeff, ..Default::default() });
+    let r = bounded("reach_global", deck("gnn none cutoff 0.5", GOOD));
+    assert_error(
+        &r,
+        "ERROR: Pair gnn init: the cutoff: the interaction range 0.5 plus the skin 0.001 is 125 widths of the periodic box in x (width 0.004): \
+         LAMMPS would make about 1.6e7 ghost copies of each atom",
+    );
+    let r = bounded("reach_pair", deck("gnn none", &format!("{GOOD} cutoff 0.02")));
+    assert_error(&r, "ERROR: Pair gnn init: types 1 1: the interaction range 0.02 plus the skin 0.001 is 5.25 widths of the periodic box in x");
+    let r = bounded("reach_within", deck("gnn none cutoff 0.0105", GOOD));
+    assert!(r.ok, "{}", r.output);
+    let r = bounded("reach_not_periodic", deck("gnn none cutoff 0.5", GOOD).replace("atom_style", "boundary f f f\natom_style"));
+    assert!(r.ok, "{}", r.output);
+    let r = bounded("reach_z_periodic", deck("gnn none cutoff 0.5", GOOD).replace("atom_style", "boundary f f p\natom_style"));
+    assert_error(&r, "ERROR: Pair gnn init: the cutoff: the interaction range 0.5 plus the skin 0.001 is 125 widths of the periodic box in z (width 0.004): LAMMPS would make about 2.5e2 ghost copies");
+}
+
 /// Keywords of `pair_style gnn MODEL` (and one that is none), values of every kind, and words
 /// of a pair_coeff line, for the property below.
 const STYLE_WORDS: [&str; 20] = ["cutoff", "implicit", "implicit_tol", "implicit_iter", "implicit_damping", "implicit_filter", "implicit_friction", "margin", "coulomb_tol", "max_ratio", "shadow", "load_floor", "blend", "blend_floor", "slip", "slip_band", "threads", "warn_fraction", "frobnicate", "none"];

@@ -22,7 +22,7 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this C ABI; the plugin refuses a library with another version.
-pub const GNN_API_VERSION: c_int = 15;
+pub const GNN_API_VERSION: c_int = 16;
 
 /// Status of a call: success.
 pub const GNN_OK: c_int = 0;
@@ -369,6 +369,32 @@ pub unsafe extern "C" fn gnn_pair_cutoff(h: *mut GnnHandle, i: c_int, j: c_int, 
         let Some(c) = cutoff.as_mut() else { return abi("null cutoff pointer") };
         *c = s.pair_cutoff(index(i), index(j))?.unwrap_or(-1.0);
         Ok(())
+    })
+}
+
+/// Refuses an interaction range of types (i, j) (`i` = `j` = 0: the global cutoff) of `cutoff`
+/// plus `skin` [length] that reaches more than `crate::pair::reach::MAX_REACH` widths of a
+/// periodic dimension of the box: `width` holds the 3 widths [length] (for a triclinic box, the
+/// distances between opposite faces), `periodic` the 3 periodicity flags (non-zero: periodic),
+/// of which the first `dimension` count. Does not need [`gnn_init`].
+///
+/// # Safety
+/// `h` must be a live handle; `width` and `periodic` hold 3 values each.
+#[no_mangle]
+pub unsafe extern "C" fn gnn_check_reach(
+    h: *mut GnnHandle,
+    i: c_int,
+    j: c_int,
+    cutoff: f64,
+    skin: f64,
+    width: *const f64,
+    periodic: *const c_int,
+    dimension: c_int,
+) -> c_int {
+    guarded(h, |_| {
+        let (w, p) = (slice(width, 3, "width")?, slice(periodic, 3, "periodic")?);
+        let types = (i > 0 && j > 0).then_some((i, j));
+        crate::pair::reach::check_periodic_reach(types, cutoff, skin, [w[0], w[1], w[2]], [p[0] != 0, p[1] != 0, p[2] != 0], index(dimension))
     })
 }
 

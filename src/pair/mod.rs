@@ -3,8 +3,8 @@
 //! analytic ([`kernel`]) and the learned ([`learned`]) model, their accumulation into LAMMPS's
 //! arrays ([`accumulate`]), the linearly implicit step for time steps above the explicit limit
 //! ([`implicit`]), the weights of the learned forces' blend ([`trust_weights`]), one pair on its
-//! own ([`single`]), the stable timestep, and the pair
-//! style itself ([`style`]) with its keywords ([`options`]), which the C ABI drives.
+//! own ([`single`]), the stable timestep, the reach of the cutoff across a periodic box
+//! ([`reach`]), and the pair style itself ([`style`]) with its keywords ([`options`]), which the C ABI drives.
 
 pub mod accumulate;
 pub mod atoms;
@@ -14,6 +14,7 @@ pub mod kernel;
 pub mod learned;
 pub mod options;
 pub mod ranges;
+pub mod reach;
 pub mod single;
 pub mod slip;
 pub mod style;
