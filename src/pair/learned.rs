@@ -365,24 +365,32 @@ impl Contact {
     }
 }
 
+/// What the passes of a learned force call read and leave as they are.
+#[derive(Clone, Copy)]
+pub struct LearnedSetup<'a> {
+    /// The type pairs' analytic laws: the fallback, and the histories they advance.
+    pub table: &'a TypePairTable,
+    pub model: &'a Model,
+    pub trust: &'a TrustSettings,
+    /// The run is on one MPI rank (no ghost atom's messages come from another rank).
+    pub single_rank: bool,
+}
+
 /// Computes every contact with the learned model and its analytic fallback, in three phases:
 /// the analytic pass with the features and the envelope ([`analytic_pass`]), the network
 /// ([`predict`]), and trust, fallback and accumulation ([`trust_and_accumulate`]).
 ///
 /// # Safety
 /// As [`super::compute_analytic`].
-#[allow(clippy::too_many_arguments)]
 pub unsafe fn compute_learned(
-    table: &TypePairTable,
+    setup: LearnedSetup,
     history: &mut ContactHistory,
-    model: &Model,
-    trust: &TrustSettings,
-    single_rank: bool,
     scratch: &mut LearnedScratch,
     call: &ForceCall,
     out: &mut StepOutputs,
     exchange: Option<&dyn NodeExchange>,
 ) -> LearnedStats {
+    let LearnedSetup { table, model, trust, single_rank } = setup;
     if table.conducts_heat() {
         assert!(call.atoms.temperature.is_some() && out.heatflow.is_some(), "a heat model needs the per-atom temperature and heatflow");
     }
@@ -406,9 +414,9 @@ pub unsafe fn compute_learned(
         rayon::current_num_threads().min(pairs / PAIRS_PER_THREAD_MIN).max(1)
     };
     stats.walk = if on_lanes {
-        lane_pass(table, history, model, trust, single_rank, scratch, call, out, &mut stats, &mut shadow, threads)
+        lane_pass(setup, history, scratch, call, out, &mut stats, &mut shadow, threads)
     } else {
-        analytic_pass(table, history, model, trust, single_rank, scratch, call, out, blocked, &mut stats, &mut shadow)
+        analytic_pass(setup, history, scratch, call, out, blocked, &mut stats, &mut shadow)
     };
     let t0 = Instant::now();
     predict(model, scratch, call, if single_rank { None } else { exchange });
@@ -428,11 +436,8 @@ pub unsafe fn compute_learned(
 /// eligible contacts go into the batch as they are found.
 #[allow(clippy::too_many_arguments)]
 unsafe fn analytic_pass(
-    table: &TypePairTable,
+    setup: LearnedSetup,
     history: &mut ContactHistory,
-    model: &Model,
-    trust: &TrustSettings,
-    single_rank: bool,
     scratch: &mut LearnedScratch,
     call: &ForceCall,
     out: &mut StepOutputs,
@@ -440,6 +445,7 @@ unsafe fn analytic_pass(
     stats: &mut LearnedStats,
     shadow: &mut (f64, u64),
 ) -> StepStats {
+    let LearnedSetup { table, model, trust, single_rank } = setup;
     let friction = model.meta.friction;
     let per_contact = model.meta.arch.message_passing == 0;
     let coarse = model.meta.is_coarse();
@@ -803,11 +809,8 @@ unsafe impl Sync for SharedCall<'_, '_> {}
 /// bit; the work sums of [`LearnedStats`] are added in another order.
 #[allow(clippy::too_many_arguments)]
 unsafe fn lane_pass(
-    table: &TypePairTable,
+    setup: LearnedSetup,
     history: &mut ContactHistory,
-    model: &Model,
-    trust: &TrustSettings,
-    single_rank: bool,
     scratch: &mut LearnedScratch,
     call: &ForceCall,
     out: &mut StepOutputs,
@@ -815,6 +818,7 @@ unsafe fn lane_pass(
     shadow: &mut (f64, u64),
     threads: usize,
 ) -> StepStats {
+    let LearnedSetup { table, model, trust, single_rank } = setup;
     let LearnedScratch { parts, untrusted_types, material_inputs, serial, applied, banded, features, lane_threads, round_pairs, lane_path, .. } = scratch;
     // on several threads each thread's network runs serially
     let read = LaneRead::new(model, trust, banded_for(banded, model, trust.margin, trust.blend), untrusted_types, material_inputs, single_rank, *serial || threads > 1, *lane_path);
@@ -1325,7 +1329,7 @@ mod tests {
                             let mut out = StepOutputs { f: &mut fo, torque: &mut t, virial: &mut vir, vatom: Some(&mut va), heatflow: None };
                             // SAFETY: firstneigh points to numneigh valid indices below na.
                             // the force call's raw pointers on the pool, as PairStyle::compute runs it
-                            let run = OnCallerBehalf(|| unsafe { compute_learned(&table, h, &model, &trust, single_rank, sc_, &fc, &mut out, None) });
+                            let run = OnCallerBehalf(|| unsafe { compute_learned(LearnedSetup { table: &table, model: &model, trust: &trust, single_rank }, h, sc_, &fc, &mut out, None) });
                             let st = pool.install(move || run.call());
                             let applied: Vec<String> = sc_.applied.iter().map(|a| format!("{a:?}")).collect();
                             results.push((st, fo, t, vir, va, applied));

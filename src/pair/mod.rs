@@ -27,7 +27,7 @@ pub mod trust_weights;
 pub use atoms::{AtomArrays, ForceCall, NeighborList, StepOutputs, StepSettings};
 pub use contacts::StepStats;
 pub use kernel::compute_analytic;
-pub use learned::{compute_learned, LearnedStats, TrustSettings};
+pub use learned::{compute_learned, LearnedSetup, LearnedStats, TrustSettings};
 pub use single::{single_pair, SinglePair, SINGLE_EXTRA};
 pub use table::TypePairTable;
 pub use timestep::{stable_timestep, StableTimestep};

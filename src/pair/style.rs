@@ -5,7 +5,7 @@
 
 use super::atoms::{first_non_finite, AtomArrays, ForceCall, NeighborList, StepOutputs};
 use super::implicit::{self, ImplicitScratch, ImplicitStats};
-use super::learned::{compute_learned, LearnedScratch, LearnedStats, TrustSettings};
+use super::learned::{compute_learned, LearnedScratch, LearnedSetup, LearnedStats, TrustSettings};
 use super::options::{self, OptionKind, StyleSettings, Threads};
 use super::ranges;
 use super::single::single_applied;
@@ -547,7 +547,7 @@ impl PairStyle {
                 scratch.serial = pool.is_some_and(|p| p.current_num_threads() == 1);
                 let serial = scratch.serial;
                 let exchange = exchange.map(|x| x as &dyn NodeExchange);
-                let mut run = || compute_learned(table, history, model, &trust, nprocs <= 1, scratch, call, out, exchange);
+                let mut run = || compute_learned(LearnedSetup { table, model, trust: &trust, single_rank: nprocs <= 1 }, history, scratch, call, out, exchange);
                 match pool {
                     Some(_) if serial => run(),
                     // the calling thread waits inside install, so LAMMPS's arrays stay valid
