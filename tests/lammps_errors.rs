@@ -456,7 +456,7 @@ fn a_cutoff_of_many_periodic_box_widths_is_refused() {
 /// of a pair_coeff line, for the property below.
 const STYLE_WORDS: [&str; 20] = ["cutoff", "implicit", "implicit_tol", "implicit_iter", "implicit_damping", "implicit_filter", "implicit_friction", "margin", "coulomb_tol", "max_ratio", "shadow", "load_floor", "blend", "blend_floor", "slip", "slip_band", "threads", "warn_fraction", "frobnicate", "none"];
 const VALUES: [&str; 14] = ["0", "-1", "nan", "inf", "1e999", "yes", "no", "x", "0.5", "2", "1e-3", "1.5", "7", "*"];
-const COEFF_WORDS: [&str; 16] = ["damping", "tangential", "rolling", "twisting", "heat", "limit_damping", "mindlin", "sds", "tsuji", "hooke", "hertz", "dmt", "jkr", "NULL", "linear_history", "coeff_restitution"];
+const COEFF_WORDS: [&str; 17] = ["damping", "cutoff", "tangential", "rolling", "twisting", "heat", "limit_damping", "mindlin", "sds", "tsuji", "hooke", "hertz", "dmt", "jkr", "NULL", "linear_history", "coeff_restitution"];
 
 proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig::with_cases(std::env::var("GNN_DECK_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(40)))]
