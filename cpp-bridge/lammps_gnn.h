@@ -388,8 +388,9 @@ int gnn_history_import(struct gnn_handle *h,
 int gnn_pair_cutoff(struct gnn_handle *h, int i, int j, double *cutoff);
 
 /*
- Refuses an interaction range of types (i, j) (`i` = `j` = 0: the global cutoff) of `cutoff`
- plus `skin` [length] that reaches more than `crate::pair::reach::MAX_REACH` widths of a
+ Refuses an interaction range of types (i, j) of `cutoff` (`source`: 0 the global cutoff, 1
+ the pair's `cutoff`, 2 the largest contact distance of the pair's particles) plus `skin`
+ [length] that reaches more than `crate::pair::reach::MAX_REACH` widths of a
  periodic dimension of the box: `width` holds the 3 widths [length] (for a triclinic box, the
  distances between opposite faces), `periodic` the 3 periodicity flags (non-zero: periodic),
  of which the first `dimension` count. Does not need [`gnn_init`].
@@ -400,6 +401,7 @@ int gnn_pair_cutoff(struct gnn_handle *h, int i, int j, double *cutoff);
 int gnn_check_reach(struct gnn_handle *h,
                     int i,
                     int j,
+                    int source,
                     double cutoff,
                     double skin,
                     const double *width,

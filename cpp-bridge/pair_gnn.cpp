@@ -506,7 +506,7 @@ double PairGNN::init_one(int i, int j)
     width[1] = 1.0 / sqrt(h[1] * h[1] + h[3] * h[3]);
     width[2] = 1.0 / h[2];
   }
-  check(gnn_check_reach(handle, global ? 0 : i, global ? 0 : j, cut, neighbor->skin, width,
+  check(gnn_check_reach(handle, i, j, pair_cut > 0.0 ? 1 : global ? 0 : 2, cut, neighbor->skin, width,
                         domain->periodicity, domain->dimension),
         "init");
   return cut;

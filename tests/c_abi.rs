@@ -56,6 +56,17 @@ fn misuse_is_reported_not_fatal() {
         let estar = 1e7 / (2.0 * (1.0 - 0.09));
         let want = 1.2277228507842888 * (0.5e-3 * 4.0 / (estar * estar) as f64).cbrt();
         assert!((d - want).abs() <= 1e-14 * want, "{d} vs {want}");
+        // the reach of a range across a periodic box: null arrays and an unknown source are
+        // refused; 3 widths pass, more are refused naming the axis
+        let (width, periodic) = ([1.0, 1.0, 1.0], [1, 1, 1]);
+        assert_eq!(gnn_check_reach(h, 1, 1, 2, 2.0, 1.0, width.as_ptr(), periodic.as_ptr(), 3), 0);
+        assert_ne!(gnn_check_reach(h, 1, 1, 2, 2.5, 1.0, width.as_ptr(), periodic.as_ptr(), 3), 0);
+        assert!(last_error(h).starts_with("types 1 1: the largest contact distance of their particles, 2.5, plus the skin 1 is 3.50 widths of the periodic box in x"), "{}", last_error(h));
+        assert_ne!(gnn_check_reach(h, 1, 1, 3, 0.1, 0.0, width.as_ptr(), periodic.as_ptr(), 3), 0);
+        assert!(last_error(h).contains("source 3 is not 0, 1 or 2"), "{}", last_error(h));
+        assert_ne!(gnn_check_reach(h, 1, 1, 0, 0.1, 0.0, null(), periodic.as_ptr(), 3), 0);
+        assert_ne!(gnn_check_reach(h, 1, 1, 0, 0.1, 0.0, width.as_ptr(), null(), 3), 0);
+        assert!(last_error(h).contains("periodic is null"), "{}", last_error(h));
         // a null handle is an error code, not a crash
         assert_ne!(gnn_init(null_mut()), 0);
         assert_eq!(gnn_history_len(null()), -1);

@@ -422,7 +422,7 @@ fn fix_gnn_history_by_hand() {
 /// A cutoff (global or per type pair) that reaches more than three widths of a periodic box
 /// with the skin would make millions of ghost copies of each atom (LAMMPS builds them without
 /// a word, for pair granular too, until memory or time runs out): refused at init, naming the
-/// range, the axis and the width. Within three widths, or across a box that is not periodic, it
+/// range and where it comes from (a cutoff, or the particles' diameters), the axis and the width. Within three widths, or across a box that is not periodic, it
 /// runs.
 #[test]
 fn a_cutoff_of_many_periodic_box_widths_is_refused() {
@@ -444,6 +444,13 @@ fn a_cutoff_of_many_periodic_box_widths_is_refused() {
     );
     let r = bounded("reach_pair", deck("gnn none", &format!("{GOOD} cutoff 0.02")));
     assert_error(&r, "ERROR: Pair gnn init: types 1 1: the interaction range 0.02 plus the skin 0.001 is 5.25 widths of the periodic box in x");
+    // spheres of 20 mm in the 4 mm box, without a cutoff keyword
+    let r = bounded("reach_radii", deck("gnn none", GOOD).replace("diameter 1.05e-3", "diameter 0.02"));
+    assert_error(
+        &r,
+        "ERROR: Pair gnn init: types 1 1: the largest contact distance of their particles, 0.02, plus the skin 0.001 is 5.25 widths of the periodic box in x",
+    );
+    assert!(r.output.contains("check the diameters (set, create_atoms, read_data) against the box"), "{}", r.output);
     let r = bounded("reach_within", deck("gnn none cutoff 0.0105", GOOD));
     assert!(r.ok, "{}", r.output);
     let r = bounded("reach_not_periodic", deck("gnn none cutoff 0.5", GOOD).replace("atom_style", "boundary f f f\natom_style"));

@@ -372,8 +372,9 @@ pub unsafe extern "C" fn gnn_pair_cutoff(h: *mut GnnHandle, i: c_int, j: c_int, 
     })
 }
 
-/// Refuses an interaction range of types (i, j) (`i` = `j` = 0: the global cutoff) of `cutoff`
-/// plus `skin` [length] that reaches more than `crate::pair::reach::MAX_REACH` widths of a
+/// Refuses an interaction range of types (i, j) of `cutoff` (`source`: 0 the global cutoff, 1
+/// the pair's `cutoff`, 2 the largest contact distance of the pair's particles) plus `skin`
+/// [length] that reaches more than `crate::pair::reach::MAX_REACH` widths of a
 /// periodic dimension of the box: `width` holds the 3 widths [length] (for a triclinic box, the
 /// distances between opposite faces), `periodic` the 3 periodicity flags (non-zero: periodic),
 /// of which the first `dimension` count. Does not need [`gnn_init`].
@@ -385,6 +386,7 @@ pub unsafe extern "C" fn gnn_check_reach(
     h: *mut GnnHandle,
     i: c_int,
     j: c_int,
+    source: c_int,
     cutoff: f64,
     skin: f64,
     width: *const f64,
@@ -393,8 +395,14 @@ pub unsafe extern "C" fn gnn_check_reach(
 ) -> c_int {
     guarded(h, |_| {
         let (w, p) = (slice(width, 3, "width")?, slice(periodic, 3, "periodic")?);
-        let types = (i > 0 && j > 0).then_some((i, j));
-        crate::pair::reach::check_periodic_reach(types, cutoff, skin, [w[0], w[1], w[2]], [p[0] != 0, p[1] != 0, p[2] != 0], index(dimension))
+        use crate::pair::reach::{check_periodic_reach, RangeSource};
+        let source = match source {
+            0 => RangeSource::Global,
+            1 => RangeSource::Pair(i, j),
+            2 => RangeSource::Radii(i, j),
+            _ => return abi(format!("gnn_check_reach: source {source} is not 0, 1 or 2")),
+        };
+        check_periodic_reach(source, cutoff, skin, [w[0], w[1], w[2]], [p[0] != 0, p[1] != 0, p[2] != 0], index(dimension))
     })
 }
 

@@ -12,7 +12,7 @@
 //! touching): a contact at a distance of more than one box width joins a sphere and a periodic
 //! image of another, and needs spheres larger than the box. So a range of more than
 //! [`MAX_REACH`] box widths serves no contact DEM models, and is refused at init with the widths,
-//! the range and the ghost count it would take.
+//! the range, where it comes from, and the ghost count it would take.
 
 use crate::error::{coeff_err, Result};
 
@@ -21,15 +21,31 @@ use crate::error::{coeff_err, Result};
 /// periodic box.
 pub const MAX_REACH: f64 = 3.0;
 
-/// The refusal of a type pair's interaction range of `cutoff` [length] plus the neighbour `skin`
-/// [length] in a box whose periodic dimensions (`periodic`, the first `dimension` of the three)
-/// have the widths `width` [length] (for a triclinic box, the distances between opposite faces),
-/// when it reaches more than [`MAX_REACH`] widths of one of them. `types` names the type pair
-/// (`None`: the global cutoff).
-pub fn check_periodic_reach(types: Option<(i32, i32)>, cutoff: f64, skin: f64, width: [f64; 3], periodic: [bool; 3], dimension: usize) -> Result<()> {
+/// Where a type pair's interaction range comes from, for the message.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RangeSource {
+    /// The global `cutoff` of `pair_style gnn`.
+    Global,
+    /// The `cutoff` of the type pair's `pair_coeff`.
+    Pair(i32, i32),
+    /// The largest contact distance of the type pair's particles (their radii, and a pull-off
+    /// distance), the default.
+    Radii(i32, i32),
+}
+
+/// The refusal of an interaction range `cutoff` [length] (from `source`) plus the neighbour
+/// `skin` [length] in a box whose periodic dimensions (`periodic`, the first `dimension` of the
+/// three) have the widths `width` [length] (for a triclinic box, the distances between opposite
+/// faces), when it reaches more than [`MAX_REACH`] widths of one of them.
+pub fn check_periodic_reach(source: RangeSource, cutoff: f64, skin: f64, width: [f64; 3], periodic: [bool; 3], dimension: usize) -> Result<()> {
     let reach = cutoff + skin;
+    let what = match source {
+        RangeSource::Global => format!("the cutoff: the interaction range {cutoff}"),
+        RangeSource::Pair(i, j) => format!("types {i} {j}: the interaction range {cutoff}"),
+        RangeSource::Radii(i, j) => format!("types {i} {j}: the largest contact distance of their particles, {cutoff},"),
+    };
     if !reach.is_finite() {
-        return coeff_err(format!("{}: the interaction range {cutoff} plus the skin {skin} is not finite", whose(types)));
+        return coeff_err(format!("{what} plus the skin {skin} is not finite"));
     }
     let axes = ["x", "y", "z"];
     let mut copies = 1.0f64;
@@ -45,23 +61,17 @@ pub fn check_periodic_reach(types: Option<(i32, i32)>, cutoff: f64, skin: f64, w
         }
     }
     let Some((d, widths)) = worst else { return Ok(()) };
+    let remedy = match source {
+        RangeSource::Radii(..) => "spheres larger than the box have no DEM contact: check the diameters (set, create_atoms, read_data) against the box",
+        _ => "a contact that far joins spheres larger than the box: set a smaller cutoff, or none (pair gnn then takes the largest contact distance of the particles)",
+    };
     coeff_err(format!(
-        "{}: the interaction range {cutoff} plus the skin {skin} is {} widths of the periodic box in {} (width {}): \
-         LAMMPS would make about {:.1e} ghost copies of each atom; a contact that far joins spheres larger than the box, \
-         so the range may reach at most {MAX_REACH} widths (set a smaller cutoff, or none: pair gnn takes the largest contact distance of the particles)",
-        whose(types),
+        "{what} plus the skin {skin} is {} widths of the periodic box in {} (width {}): LAMMPS would make about {copies:.1e} ghost copies of each atom; \
+         the range may reach at most {MAX_REACH} widths, and {remedy}",
         sig3(widths),
         axes[d],
         width[d],
-        copies
     ))
-}
-
-fn whose(types: Option<(i32, i32)>) -> String {
-    match types {
-        Some((i, j)) => format!("types {i} {j}"),
-        None => "the cutoff".to_string(),
-    }
 }
 
 /// `x` to three significant digits, as a plain number.
@@ -79,34 +89,38 @@ mod tests {
     #[test]
     fn a_range_within_the_limit_passes_and_one_beyond_it_is_refused_naming_the_axis() {
         // 1 mm spheres in a 4 mm periodic cube: the contact distance and the default skin pass
-        assert!(check_periodic_reach(Some((1, 1)), 0.001, 0.001, CUBE, [true; 3], 3).is_ok());
+        assert!(check_periodic_reach(RangeSource::Radii(1, 1), 0.001, 0.001, CUBE, [true; 3], 3).is_ok());
         // up to MAX_REACH widths passes, beyond it is refused
-        assert!(check_periodic_reach(Some((1, 2)), 0.011, 0.001, CUBE, [true; 3], 3).is_ok());
-        let e = check_periodic_reach(Some((1, 2)), 0.013, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
+        assert!(check_periodic_reach(RangeSource::Pair(1, 2), 0.011, 0.001, CUBE, [true; 3], 3).is_ok());
+        let e = check_periodic_reach(RangeSource::Pair(1, 2), 0.013, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
         assert!(e.starts_with("types 1 2: the interaction range 0.013 plus the skin 0.001 is 3.50 widths of the periodic box in x (width 0.004)"), "{e}");
         // (1 + 7)^3 copies
         assert!(e.contains("about 5.1e2 ghost copies of each atom"), "{e}");
-        let e = check_periodic_reach(None, 0.5, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
+        let e = check_periodic_reach(RangeSource::Global, 0.5, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
         assert!(e.starts_with("the cutoff: the interaction range 0.5 plus the skin 0.001 is 125 widths"), "{e}");
+        assert!(e.ends_with("set a smaller cutoff, or none (pair gnn then takes the largest contact distance of the particles)"), "{e}");
+        let e = check_periodic_reach(RangeSource::Radii(2, 1), 0.02, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
+        assert!(e.starts_with("types 2 1: the largest contact distance of their particles, 0.02, plus the skin 0.001 is 5.25 widths"), "{e}");
+        assert!(e.ends_with("spheres larger than the box have no DEM contact: check the diameters (set, create_atoms, read_data) against the box"), "{e}");
     }
 
     #[test]
     fn only_periodic_dimensions_of_the_run_count() {
         // a shrink-wrapped or fixed dimension has no images
-        assert!(check_periodic_reach(None, 0.5, 0.0, CUBE, [false; 3], 3).is_ok());
-        let e = check_periodic_reach(None, 0.5, 0.0, [1.0, 1.0, 0.004], [false, false, true], 3).unwrap_err().to_string();
+        assert!(check_periodic_reach(RangeSource::Global, 0.5, 0.0, CUBE, [false; 3], 3).is_ok());
+        let e = check_periodic_reach(RangeSource::Global, 0.5, 0.0, [1.0, 1.0, 0.004], [false, false, true], 3).unwrap_err().to_string();
         assert!(e.contains("periodic box in z (width 0.004)"), "{e}");
         // z of a 2D run does not count
-        assert!(check_periodic_reach(None, 0.5, 0.0, [1.0, 1.0, 0.004], [true; 3], 2).is_ok());
+        assert!(check_periodic_reach(RangeSource::Global, 0.5, 0.0, [1.0, 1.0, 0.004], [true; 3], 2).is_ok());
         // the widest reach is named
-        let e = check_periodic_reach(None, 0.5, 0.0, [0.1, 0.004, 1.0], [true; 3], 3).unwrap_err().to_string();
+        let e = check_periodic_reach(RangeSource::Global, 0.5, 0.0, [0.1, 0.004, 1.0], [true; 3], 3).unwrap_err().to_string();
         assert!(e.contains("in y (width 0.004)"), "{e}");
     }
 
     #[test]
     fn a_range_that_is_not_finite_is_refused() {
-        let e = check_periodic_reach(Some((2, 2)), f64::INFINITY, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
-        assert_eq!(e, "types 2 2: the interaction range inf plus the skin 0.001 is not finite");
-        assert!(check_periodic_reach(None, 0.001, f64::NAN, CUBE, [true; 3], 3).is_err());
+        let e = check_periodic_reach(RangeSource::Radii(2, 2), f64::INFINITY, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
+        assert_eq!(e, "types 2 2: the largest contact distance of their particles, inf, plus the skin 0.001 is not finite");
+        assert!(check_periodic_reach(RangeSource::Global, 0.001, f64::NAN, CUBE, [true; 3], 3).is_err());
     }
 }
