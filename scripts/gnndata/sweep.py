@@ -217,7 +217,8 @@ def _load(path: Path, extending: tuple[Path, ...]) -> Sweep:
     chain = extending + (path.resolve(),)
     raw = path.read_bytes()
     try:
-        doc = tomllib.loads(raw.decode())
+        text = raw.decode()
+        doc = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise SweepError(f"{path}: not a valid TOML file: {e}") from None
     for key in doc:
@@ -239,13 +240,13 @@ def _load(path: Path, extending: tuple[Path, ...]) -> Sweep:
             raise SweepError(f"{path}: extends = {ext!r}: no such file {target}")
         parent = _load(target, chain)
     try:
-        return _resolve(path, raw, doc, name, parent)
+        return _resolve(path, raw, text, doc, name, parent)
     except SweepError as e:
         # every message names the file (a sweep may extend another one)
         raise e if str(e).startswith(str(path)) else SweepError(f"{path}: {e}") from None
 
 
-def _resolve(path: Path, raw: bytes, doc: dict, name: str, parent: Sweep | None) -> Sweep:
+def _resolve(path: Path, raw: bytes, text: str, doc: dict, name: str, parent: Sweep | None) -> Sweep:
     """The runs of one sweep file, after those of the sweep it extends (`parent`)."""
     base = dict(parent.defaults) if parent else {k: v.default for k, v in PARAMS.items()}
     defaults = doc.get("defaults", {})
@@ -292,4 +293,4 @@ def _resolve(path: Path, raw: bytes, doc: dict, name: str, parent: Sweep | None)
     if parent:
         digest.update(parent.sha256.encode())
     return Sweep(name=name, runs=out, sha256=digest.hexdigest(), path=path, defaults=base,
-                 sources=[path] + (parent.sources if parent else []), texts=[raw.decode()] + (parent.texts if parent else []))
+                 sources=[path] + (parent.sources if parent else []), texts=[text] + (parent.texts if parent else []))
