@@ -451,6 +451,10 @@ fn a_cutoff_of_many_periodic_box_widths_is_refused() {
         "ERROR: Pair gnn init: types 1 1: the largest contact distance of their particles, 0.02, plus the skin 0.001 is 5.25 widths of the periodic box in x",
     );
     assert!(r.output.contains("check the diameters (set, create_atoms, read_data) against the box"), "{}", r.output);
+    // a skin of 0.5 m
+    let r = bounded("reach_skin", deck("gnn none", GOOD).replace("timestep", "neighbor 0.5 bin\ntimestep"));
+    assert_error(&r, "ERROR: Pair gnn init: types 1 1: the largest contact distance of their particles, 0.00105, plus the skin 0.5 is 125 widths");
+    assert!(r.output.contains("most of it is the neighbour skin: set a smaller one (neighbor command)"), "{}", r.output);
     let r = bounded("reach_within", deck("gnn none cutoff 0.0105", GOOD));
     assert!(r.ok, "{}", r.output);
     let r = bounded("reach_not_periodic", deck("gnn none cutoff 0.5", GOOD).replace("atom_style", "boundary f f f\natom_style"));

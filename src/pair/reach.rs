@@ -62,6 +62,7 @@ pub fn check_periodic_reach(source: RangeSource, cutoff: f64, skin: f64, width: 
     }
     let Some((d, widths)) = worst else { return Ok(()) };
     let remedy = match source {
+        _ if skin >= cutoff => "most of it is the neighbour skin: set a smaller one (neighbor command)",
         RangeSource::Radii(..) => "spheres larger than the box have no DEM contact: check the diameters (set, create_atoms, read_data) against the box",
         _ => "a contact that far joins spheres larger than the box: set a smaller cutoff, or none (pair gnn then takes the largest contact distance of the particles)",
     };
@@ -102,6 +103,12 @@ mod tests {
         let e = check_periodic_reach(RangeSource::Radii(2, 1), 0.02, 0.001, CUBE, [true; 3], 3).unwrap_err().to_string();
         assert!(e.starts_with("types 2 1: the largest contact distance of their particles, 0.02, plus the skin 0.001 is 5.25 widths"), "{e}");
         assert!(e.ends_with("spheres larger than the box have no DEM contact: check the diameters (set, create_atoms, read_data) against the box"), "{e}");
+    }
+
+    #[test]
+    fn a_range_that_is_mostly_skin_says_so() {
+        let e = check_periodic_reach(RangeSource::Radii(1, 1), 0.001, 0.5, CUBE, [true; 3], 3).unwrap_err().to_string();
+        assert!(e.ends_with("most of it is the neighbour skin: set a smaller one (neighbor command)"), "{e}");
     }
 
     #[test]
