@@ -127,6 +127,34 @@ proptest! {
         prop_assert!(catch_unwind(|| RunData::open(&p).is_ok()).is_ok(), "RunData::open panicked");
     }
 
+    /// The reach check takes any numbers: it passes, or refuses with a message; it passes only
+    /// a finite range, and only one within 3 widths of every periodic dimension it counts.
+    #[test]
+    fn c_abi_reach_check_takes_any_numbers(
+        source in -2i32..5, cutoff in length(), skin in length(),
+        width in prop::array::uniform3(length()), periodic in prop::array::uniform3(-1i32..3), dimension in -2i32..6,
+    ) {
+        unsafe {
+            let h = gnn_new();
+            let rc = gnn_check_reach(h, 1, 2, source, cutoff, skin, width.as_ptr(), periodic.as_ptr(), dimension);
+            let msg = std::ffi::CStr::from_ptr(gnn_last_error(h)).to_string_lossy().to_string();
+            gnn_free(h);
+            if !(0..=2).contains(&source) {
+                prop_assert_eq!(rc, GNN_ERROR);
+                prop_assert!(msg.contains(&format!("source {source} is not 0, 1 or 2")), "{}", msg);
+            } else if rc == GNN_OK {
+                let reach = cutoff + skin;
+                prop_assert!(reach.is_finite(), "a range that is not finite passed");
+                for d in 0..(dimension.clamp(0, 3) as usize) {
+                    prop_assert!(periodic[d] == 0 || !(width[d] > 0.0) || reach / width[d] <= 3.0, "{reach} passed in {d} of width {}", width[d]);
+                }
+            } else {
+                prop_assert_eq!(rc, GNN_ERROR);
+                prop_assert!(msg.contains(" plus the skin "), "{}", msg);
+            }
+        }
+    }
+
     #[test]
     fn c_abi_rejects_bad_arguments_without_crashing(
         words in prop::collection::vec("[a-z/_]{0,12}|[-+0-9.eE]{1,8}|NULL", 0..12),
@@ -179,6 +207,12 @@ proptest! {
             gnn_free(h);
         }
     }
+}
+
+/// Any f64 or, as often, a length of 0 to 10 mm (so that ranges of a few box widths, on both
+/// sides of the reach check's limit, come up).
+fn length() -> impl Strategy<Value = f64> {
+    prop_oneof![prop::num::f64::ANY, 0.0f64..0.01]
 }
 
 /// Cases per command-line property: a tenth of [`cases`] (each case starts a process).
