@@ -512,3 +512,45 @@ proptest::proptest! {
         }
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(std::env::var("GNN_SCENE_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(20)))]
+
+    /// A deck with a random box (lattice spacing S, 4 S wide, each boundary periodic, fixed or
+    /// shrink-wrapped), sphere diameters from half of S to 20 S, a random neighbour skin and a
+    /// random cutoff (none, or 0.5 S to 100 S), with pair gnn none or the shipped m0: it runs, or
+    /// stops with an ERROR line; never a crash, a panic or a hang (60 s). Ranges of many box
+    /// widths were a hang before the reach check.
+    #[test]
+    fn random_boxes_diameters_skins_and_cutoffs_run_or_stop_with_an_error_line(
+        spacing in proptest::sample::select(vec![5e-4, 1e-3, 2e-3]),
+        boundary in proptest::collection::vec(proptest::sample::select(vec!["p", "f", "s"]), 3),
+        diameter in proptest::sample::select(vec![0.5, 1.05, 1.5, 3.0, 20.0]),
+        skin in proptest::sample::select(vec![None, Some(1e-5), Some(1e-3), Some(1e-2), Some(0.5)]),
+        cutoff in proptest::sample::select(vec![None, Some(0.5), Some(2.0), Some(10.0), Some(100.0)]),
+        learned in proptest::bool::ANY,
+    ) {
+        let model = root().join("lammps-inputs/models/m0.gnn");
+        let mut style = if learned { format!("gnn {}", model.display()) } else { "gnn none".to_string() };
+        if let Some(c) = cutoff {
+            style += &format!(" cutoff {}", c * spacing);
+        }
+        let mut text = deck_text(&Deck { style: &style, ..Default::default() })
+            .replace("lattice sc 1.0e-3", &format!("lattice sc {spacing}"))
+            .replace("diameter 1.05e-3", &format!("diameter {}", diameter * spacing))
+            .replace("atom_style", &format!("boundary {}\natom_style", boundary.join(" ")));
+        if let Some(s) = skin {
+            text = text.replace("timestep", &format!("neighbor {s} bin\ntimestep"));
+        }
+        let dir = scratch("random_scene");
+        std::fs::write(dir.join("in.test"), &text).unwrap();
+        let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
+        let shown = format!("{text}\n{}", b.output);
+        proptest::prop_assert!(!b.timed_out, "still running after 60 s: {}", shown);
+        proptest::prop_assert!(b.code.is_some(), "killed by a signal: {}", shown);
+        proptest::prop_assert!(!b.output.contains("panicked") && !b.output.contains("Segmentation fault"), "{}", shown);
+        if b.code != Some(0) {
+            proptest::prop_assert!(error_line(&b.output).is_some(), "a failed run without an ERROR line: {}", shown);
+        }
+    }
+}
