@@ -463,6 +463,23 @@ fn a_cutoff_of_many_periodic_box_widths_is_refused() {
     assert_error(&r, "ERROR: Pair gnn init: the cutoff: the interaction range 0.5 plus the skin 0.001 is 125 widths of the periodic box in z (width 0.004): LAMMPS would make about 2.5e2 ghost copies");
 }
 
+/// Runs `text` as a deck in the scratch folder `name` for at most 60 s: it must end, by itself,
+/// without a panic or a segmentation fault, and with an ERROR line if it fails. `what` (the
+/// deck's words that vary) goes into the failure's message with the output.
+fn run_or_stop_with_an_error_line(name: &str, text: &str, what: &str) -> Result<(), proptest::test_runner::TestCaseError> {
+    let dir = scratch(name);
+    std::fs::write(dir.join("in.test"), text).unwrap();
+    let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
+    let shown = format!("{what}\n{}", b.output);
+    proptest::prop_assert!(!b.timed_out, "still running after 60 s: {}", shown);
+    proptest::prop_assert!(b.code.is_some(), "killed by a signal: {}", shown);
+    proptest::prop_assert!(!b.output.contains("panicked") && !b.output.contains("Segmentation fault"), "{}", shown);
+    if b.code != Some(0) {
+        proptest::prop_assert!(error_line(&b.output).is_some(), "a failed run without an ERROR line: {}", shown);
+    }
+    Ok(())
+}
+
 /// Keywords of `pair_style gnn MODEL` (and one that is none), values of every kind, and words
 /// of a pair_coeff line, for the property below.
 const STYLE_WORDS: [&str; 20] = ["cutoff", "implicit", "implicit_tol", "implicit_iter", "implicit_damping", "implicit_filter", "implicit_friction", "margin", "coulomb_tol", "max_ratio", "shadow", "load_floor", "blend", "blend_floor", "slip", "slip_band", "threads", "warn_fraction", "frobnicate", "none"];
@@ -499,17 +516,8 @@ proptest::proptest! {
             }
         }
         let coeff = coeff.join(" ");
-        let dir = scratch("random_deck_words");
         let text = deck_text(&Deck { style: &style, coeff: &coeff, ..Default::default() });
-        std::fs::write(dir.join("in.test"), &text).unwrap();
-        let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
-        let shown = format!("pair_style {style}\npair_coeff 1 1 {coeff}\n{}", b.output);
-        proptest::prop_assert!(!b.timed_out, "still running after 60 s: {}", shown);
-        proptest::prop_assert!(b.code.is_some(), "killed by a signal: {}", shown);
-        proptest::prop_assert!(!b.output.contains("panicked") && !b.output.contains("Segmentation fault"), "{}", shown);
-        if b.code != Some(0) {
-            proptest::prop_assert!(error_line(&b.output).is_some(), "a failed run without an ERROR line: {}", shown);
-        }
+        run_or_stop_with_an_error_line("random_deck_words", &text, &format!("pair_style {style}\npair_coeff 1 1 {coeff}"))?;
     }
 }
 
@@ -542,15 +550,6 @@ proptest::proptest! {
         if let Some(s) = skin {
             text = text.replace("timestep", &format!("neighbor {s} bin\ntimestep"));
         }
-        let dir = scratch("random_scene");
-        std::fs::write(dir.join("in.test"), &text).unwrap();
-        let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
-        let shown = format!("{text}\n{}", b.output);
-        proptest::prop_assert!(!b.timed_out, "still running after 60 s: {}", shown);
-        proptest::prop_assert!(b.code.is_some(), "killed by a signal: {}", shown);
-        proptest::prop_assert!(!b.output.contains("panicked") && !b.output.contains("Segmentation fault"), "{}", shown);
-        if b.code != Some(0) {
-            proptest::prop_assert!(error_line(&b.output).is_some(), "a failed run without an ERROR line: {}", shown);
-        }
+        run_or_stop_with_an_error_line("random_scene", &text, &text)?;
     }
 }
