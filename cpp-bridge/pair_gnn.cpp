@@ -493,8 +493,10 @@ double PairGNN::init_one(int i, int j)
 {
   double pair_cut = -1.0;
   check(gnn_pair_cutoff(handle, i, j, &pair_cut), "init");
-  const bool global = pair_cut <= 0.0 && cutoff_global > 0.0;
-  const double cut = pair_cut > 0.0 ? pair_cut : global ? cutoff_global : contact_range(i, j);
+  // where the range comes from, numbered as gnn_check_reach takes it: 1 the pair's cutoff, 0
+  // the global one, 2 the particles' largest contact distance
+  const int source = pair_cut > 0.0 ? 1 : cutoff_global > 0.0 ? 0 : 2;
+  const double cut = source == 1 ? pair_cut : source == 0 ? cutoff_global : contact_range(i, j);
 
   // a range of many periodic box widths would make millions of ghost copies of each atom
   // (LAMMPS builds them without a word): refused, with the widths (for a triclinic box, the
@@ -506,7 +508,7 @@ double PairGNN::init_one(int i, int j)
     width[1] = 1.0 / sqrt(h[1] * h[1] + h[3] * h[3]);
     width[2] = 1.0 / h[2];
   }
-  check(gnn_check_reach(handle, i, j, pair_cut > 0.0 ? 1 : global ? 0 : 2, cut, neighbor->skin, width,
+  check(gnn_check_reach(handle, i, j, source, cut, neighbor->skin, width,
                         domain->periodicity, domain->dimension),
         "init");
   return cut;

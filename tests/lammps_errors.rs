@@ -422,16 +422,14 @@ fn fix_gnn_history_by_hand() {
 /// A cutoff (global or per type pair) that reaches more than three widths of a periodic box
 /// with the skin would make millions of ghost copies of each atom (LAMMPS builds them without
 /// a word, for pair granular too, until memory or time runs out): refused at init, naming the
-/// range and where it comes from (a cutoff, or the particles' diameters), the axis and the width. Within three widths, or across a box that is not periodic, it
-/// runs.
+/// range and where it comes from (a cutoff, or the particles' diameters), the axis and the
+/// width. Within three widths, or across a box that is not periodic, it runs.
 #[test]
 fn a_cutoff_of_many_periodic_box_widths_is_refused() {
     // the deck's box is 4 mm wide, periodic, and units si give a skin of 1 mm; without the
     // check a deck hangs while LAMMPS builds its ghosts, hence the time limit
     let bounded = |name: &str, text: String| {
-        let dir = scratch(name);
-        std::fs::write(dir.join("in.test"), &text).unwrap();
-        let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
+        let b = run_deck_for_a_minute(name, &text);
         assert!(!b.timed_out, "still running after 60 s:\n{}", b.output);
         LammpsRun { ok: b.code == Some(0), output: b.output }
     };
@@ -463,13 +461,18 @@ fn a_cutoff_of_many_periodic_box_widths_is_refused() {
     assert_error(&r, "ERROR: Pair gnn init: the cutoff: the interaction range 0.5 plus the skin 0.001 is 125 widths of the periodic box in z (width 0.004): LAMMPS would make about 2.5e2 ghost copies");
 }
 
+/// Runs `text` as a deck on one rank in the scratch folder `name`, killed after 60 s.
+fn run_deck_for_a_minute(name: &str, text: &str) -> Bounded {
+    let dir = scratch(name);
+    std::fs::write(dir.join("in.test"), text).unwrap();
+    run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60))
+}
+
 /// Runs `text` as a deck in the scratch folder `name` for at most 60 s: it must end, by itself,
 /// without a panic or a segmentation fault, and with an ERROR line if it fails. `what` (the
 /// deck's words that vary) goes into the failure's message with the output.
 fn run_or_stop_with_an_error_line(name: &str, text: &str, what: &str) -> Result<(), proptest::test_runner::TestCaseError> {
-    let dir = scratch(name);
-    std::fs::write(dir.join("in.test"), text).unwrap();
-    let b = run_bounded(&mut lammps_command(1, &dir, &dir.join("in.test"), &[]), std::time::Duration::from_secs(60));
+    let b = run_deck_for_a_minute(name, text);
     let shown = format!("{what}\n{}", b.output);
     proptest::prop_assert!(!b.timed_out, "still running after 60 s: {}", shown);
     proptest::prop_assert!(b.code.is_some(), "killed by a signal: {}", shown);

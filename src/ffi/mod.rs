@@ -393,9 +393,9 @@ pub unsafe extern "C" fn gnn_check_reach(
     periodic: *const c_int,
     dimension: c_int,
 ) -> c_int {
+    use crate::pair::reach::{check_periodic_reach, RangeSource};
     guarded(h, |_| {
         let (w, p) = (slice(width, 3, "width")?, slice(periodic, 3, "periodic")?);
-        use crate::pair::reach::{check_periodic_reach, RangeSource};
         let source = match source {
             0 => RangeSource::Global,
             1 => RangeSource::Pair(i, j),
